@@ -1,0 +1,87 @@
+# The paper's experiments as hjb-drake scenarios (see hjb_drake/scenario.py
+# for every field). Load one with
+#   load_scenario("diagrams/scenarios.yaml", "regulation")
+# or run it with
+#   python examples/run_regulation.py --scenario diagrams/scenarios.yaml:NAME
+#
+# Poses are in the UR10 base frame W, metres; quaternion_xyzw reads the paper's
+# numbers in (x, y, z, w) order.
+
+# Case I without obstacles (paper section V-B1).
+regulation: &regulation
+  name: regulation
+  description: Case I, fixed target pose, no obstacles (paper V-B1)
+  plant: {mode: dynamic}
+  controller: {gains: default}
+  start:
+    pose:
+      position: [-0.7, 0.3, 0.65]
+      quaternion_xyzw: [-0.500, 0.512, 0.500, 0.487]
+  target: !FixedTarget
+    pose:
+      position: [-0.5, 0.5, 0.2]
+      quaternion_xyzw: [-0.500, 0.512, 0.500, 0.487]
+  duration: 5.0
+
+# Case I with an obstacle (paper section V-B2). The paper's target,
+# [0, 0.1, 0.4] m with the start orientation, lies inside the UR10's
+# unreachable inner cylinder around the base axis (best IK residual 0.075:
+# 74 mm, 0.8 deg; see regulation_obstacle_paper_target). The substitute is
+# the nearest reachable position on a 5 cm grid around it: [0, 0.2, 0.4] m,
+# 10 cm farther out along y, with the same orientation. The obstacle stays
+# 9.8 cm from the straight start-goal line.
+regulation_obstacle: &regulation_obstacle
+  <<: *regulation
+  name: regulation_obstacle
+  description: Case I with the paper's obstacle, reachable substitute target
+  controller: {gains: default}
+  start:
+    pose:
+      position: [-0.25, -0.25, 0.1]
+      quaternion_xyzw: [-0.053, 0.034, 0.704, 0.707]
+  target: !FixedTarget
+    pose:
+      position: [0.0, 0.2, 0.4]
+      quaternion_xyzw: [-0.053, 0.034, 0.704, 0.707]
+  obstacles:
+    - name: sphere
+      center: [-0.125, -0.175, 0.25]
+      radius: 0.05
+  collision_cost: {w: 5.0, k: 50.0}
+
+# The paper's own obstacle-case target, which the UR10 cannot reach. Loading
+# works; running it is refused unless allow_unreachable_target is true, as
+# here: the arm then stops at the closest pose it can reach.
+regulation_obstacle_paper_target:
+  <<: *regulation_obstacle
+  name: regulation_obstacle_paper_target
+  description: Case I with obstacle, the paper's (unreachable) target
+  target: !FixedTarget
+    pose:
+      position: [0.0, 0.1, 0.4]
+      quaternion_xyzw: [-0.053, 0.034, 0.704, 0.707]
+  allow_unreachable_target: true
+
+# Case II (paper section V-C): a circle of radius 0.2 m centred at
+# [-0.8, 0, 0.5] m at 1.5 rad/s. The paper gives neither the circle's plane
+# nor the tool orientation. Here the circle is horizontal (normal +z) and the
+# tool points straight down (roll 180 deg): along it the smallest singular
+# value of J stays above 0.25. With the Case I orientation the circle passes
+# within 0.014 of a singularity and the feed-forward J+ Xdot_r saturates.
+# The arm starts at the circle's centre (0.2 m from the target), elbow up.
+tracking_circle:
+  <<: *regulation
+  name: tracking_circle
+  description: Case II, circle r = 0.2 m at 1.5 rad/s, tool pointing down
+  start:
+    pose:
+      position: [-0.8, 0.0, 0.5]
+      rpy_deg: [180.0, 0.0, 0.0]
+  target: !CircularTarget
+    center: [-0.8, 0.0, 0.5]
+    radius: 0.2
+    angular_speed: 1.5
+    normal: [0.0, 0.0, 1.0]
+    phase: 0.0
+    rpy_deg: [180.0, 0.0, 0.0]
+  duration: 6.0

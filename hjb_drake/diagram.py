@@ -1,0 +1,156 @@
+"""The one builder: a scenario in, the HJB diagram and its named parts out."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional, Union
+
+import numpy as np
+from pydrake.geometry import Meshcat
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+
+from hjb_drake.gains import resolve_gains
+from hjb_drake.kinematics import ArmKinematics
+from hjb_drake.scenario import CircularTarget, FixedTarget, Scenario, orientation_wxyz, pose_vector
+from hjb_drake.station import Ur10Station, add_ur10_station, arm_kinematics
+from hjb_drake.systems import (
+    CircularTrajectorySource,
+    CollisionCostObserver,
+    FixedPoseSource,
+    HjbController,
+)
+
+TargetSource = Union[FixedPoseSource, CircularTrajectorySource]
+
+
+def make_target_source(target: Union[FixedTarget, CircularTarget]) -> TargetSource:
+    """Returns the target source system a scenario's target describes."""
+    if isinstance(target, FixedTarget):
+        return FixedPoseSource(pose_vector(target.pose, "target.pose"))
+    return CircularTrajectorySource(
+        center=target.center,
+        radius=target.radius,
+        angular_speed=target.angular_speed,
+        normal=target.normal,
+        quaternion_wxyz=orientation_wxyz(target.quaternion_xyzw, target.rpy_deg, "target"),
+        phase=target.phase,
+    )
+
+
+@dataclass
+class HjbDiagram:
+    """The built diagram and handles to its named parts."""
+
+    diagram: Diagram
+    station: Ur10Station
+    kinematics: ArmKinematics
+    controller: HjbController
+    target: TargetSource
+    observer: CollisionCostObserver
+    # Loggers at the control period, by signal name.
+    loggers: dict[str, VectorLogSink] = field(default_factory=dict)
+
+
+def build_diagram(
+    scenario: Scenario,
+    *,
+    meshcat: Optional[Meshcat] = None,
+    meldis: bool = False,
+) -> HjbDiagram:
+    """Builds the HJB diagram of a scenario.
+
+    Systems: ``ur10.*`` (the station), ``ur10.controller``, ``target``,
+    ``collision_observer`` and the loggers ``log.<signal>``, all at the
+    control period.
+
+    Args:
+        scenario: a validated scenario.
+        meshcat: when given, a MeshcatVisualizer draws the scene there.
+        meldis: when true, a DrakeVisualizer publishes the scene over LCM
+            (run ``python -m pydrake.visualization.meldis -w`` to see it).
+    """
+    builder = DiagramBuilder()
+    period = scenario.controller.period
+    station = add_ur10_station(
+        builder, scenario.plant, scenario.obstacles, control_period=period
+    )
+    kinematics = arm_kinematics(station, scenario.tool_offset)
+
+    Q, R = resolve_gains(
+        scenario.controller.gains, scenario.controller.q_diag, scenario.controller.r_diag
+    )
+    controller = builder.AddNamedSystem(
+        "ur10.controller",
+        HjbController(
+            kinematics,
+            Q,
+            R,
+            period=period,
+            feedback_threshold=scenario.controller.feedback_threshold,
+            singular_value_threshold=scenario.controller.singular_value_threshold,
+            max_damping=scenario.controller.max_damping,
+            step_fraction=scenario.controller.step_fraction or None,
+        ),
+    )
+    target = builder.AddNamedSystem("target", make_target_source(scenario.target))
+    obstacles = scenario.obstacles
+    observer = builder.AddNamedSystem(
+        "collision_observer",
+        CollisionCostObserver(
+            kinematics,
+            np.array([o.center for o in obstacles], dtype=float).reshape(-1, 3),
+            np.array([o.radius for o in obstacles], dtype=float),
+            w=scenario.collision_cost.w,
+            k=scenario.collision_cost.k,
+        ),
+    )
+
+    builder.Connect(station.estimated_state, controller.GetInputPort("estimated_state"))
+    builder.Connect(target.GetOutputPort("desired_pose"), controller.GetInputPort("desired_pose"))
+    builder.Connect(
+        target.GetOutputPort("desired_twist"), controller.GetInputPort("desired_twist")
+    )
+    builder.Connect(station.estimated_state, observer.GetInputPort("estimated_state"))
+    builder.Connect(station.query_object, observer.GetInputPort("query_object"))
+    builder.Connect(
+        observer.GetOutputPort("collision_cost"), controller.GetInputPort("collision_cost")
+    )
+    builder.Connect(controller.GetOutputPort("velocity_command"), station.velocity_command)
+
+    logged = {
+        "velocity_command": controller.GetOutputPort("velocity_command"),
+        "pose_error": controller.GetOutputPort("pose_error"),
+        "value": controller.GetOutputPort("value"),
+        "hjb_residual": controller.GetOutputPort("hjb_residual"),
+        "saturated": controller.GetOutputPort("saturated"),
+        "fault": controller.GetOutputPort("fault"),
+        "estimated_state": station.estimated_state,
+        "desired_pose": target.GetOutputPort("desired_pose"),
+        "collision_cost": observer.GetOutputPort("collision_cost"),
+        "arm_clearance": observer.GetOutputPort("arm_clearance"),
+    }
+    if observer.num_obstacles:
+        logged["end_effector_clearance"] = observer.GetOutputPort("end_effector_clearance")
+    loggers = {}
+    for signal, port in logged.items():
+        logger = LogVectorOutput(port, builder, publish_period=period)
+        logger.set_name(f"log.{signal}")
+        loggers[signal] = logger
+
+    if meshcat is not None or meldis:
+        from hjb_drake.viz import add_visualization  # noqa: PLC0415 (optional)
+
+        add_visualization(builder, station.scene_graph, meshcat=meshcat, meldis=meldis)
+
+    diagram = builder.Build()
+    diagram.set_name(f"hjb_{scenario.name}")
+    return HjbDiagram(
+        diagram=diagram,
+        station=station,
+        kinematics=kinematics,
+        controller=controller,
+        target=target,
+        observer=observer,
+        loggers=loggers,
+    )

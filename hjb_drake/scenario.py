@@ -1,0 +1,428 @@
+"""Scenario schemas and ``load_scenario``.
+
+(No ``from __future__ import annotations`` here: pydrake.common.yaml reads
+the dataclass field types at run time.)
+
+A scenario is data: the plant mode, the controller and its gains, the start,
+the target, the obstacles and how long to simulate. Scenario files live in
+``diagrams/`` and hold several named scenarios that share YAML anchors::
+
+    regulation: &regulation
+      plant: {mode: dynamic}
+      target: !FixedTarget
+        pose: {position: [-0.5, 0.5, 0.2], quaternion_xyzw: [...]}
+    regulation_kinematic:
+      <<: *regulation
+      plant: {mode: kinematic}
+
+Files are read with ``pydrake.common.yaml``; every problem (an unknown field, a
+wrong length, a bad quaternion) is a ``ScenarioError`` naming the file and the
+field.
+"""
+
+
+import dataclasses
+import math
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional, Union
+
+import numpy as np
+import yaml
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.math import RollPitchYaw, RotationMatrix
+
+from hjb_drake.task_space import (
+    InvalidQuaternionError,
+    normalized_quaternion,
+    wxyz_from_xyzw,
+)
+
+PLANT_MODES = ("dynamic", "kinematic")
+
+
+class ScenarioError(ValueError):
+    """A scenario file or value that cannot be used; the message names the
+    file (when there is one) and the field."""
+
+
+@dataclass
+class PoseConfig:
+    # Position of the end effector in W (the UR base frame), metres.
+    position: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Orientation as a quaternion in (x, y, z, w) order: the ROS order, and how
+    # the paper's numbers read. Give exactly one of this and rpy_deg.
+    quaternion_xyzw: Optional[list[float]] = None
+    # Orientation as Drake roll-pitch-yaw (fixed axes X, Y, Z), degrees.
+    rpy_deg: Optional[list[float]] = None
+
+
+@dataclass
+class FixedTarget:
+    """A constant target pose (the paper's Case I)."""
+
+    pose: PoseConfig = field(default_factory=PoseConfig)
+
+
+@dataclass
+class CircularTarget:
+    """A target moving on a circle at constant angular speed with a fixed
+    orientation (the paper's Case II)."""
+
+    # Centre of the circle in W, metres.
+    center: list[float] = field(default_factory=lambda: [-0.8, 0.0, 0.5])
+    # Radius, metres.
+    radius: float = 0.2
+    # Angular speed, rad/s (the sign gives the direction about `normal`).
+    angular_speed: float = 1.5
+    # Normal of the circle's plane in W (normalized on use).
+    normal: list[float] = field(default_factory=lambda: [0.0, 0.0, 1.0])
+    # Phase at t = 0, radians, measured from the plane's first axis.
+    phase: float = 0.0
+    # The fixed orientation of the target: one of these two.
+    quaternion_xyzw: Optional[list[float]] = None
+    rpy_deg: Optional[list[float]] = None
+
+
+@dataclass
+class StartConfig:
+    # Start joint positions, rad. When absent, they are solved from `pose`
+    # with Drake's InverseKinematics from `ik_seed`.
+    joint_positions: Optional[list[float]] = None
+    # Start pose of the end effector.
+    pose: Optional[PoseConfig] = None
+    # Seed of the start IK; it picks the branch (shoulder, elbow, wrist).
+    ik_seed: list[float] = field(
+        default_factory=lambda: [0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0]
+    )
+
+
+@dataclass
+class PlantConfig:
+    # "dynamic": discrete MultibodyPlant with gravity, PD servos tracking the
+    # integral of the velocity command (the default, like the real UR10).
+    # "kinematic": ideal velocity tracking, qdot = u.
+    mode: str = "dynamic"
+    # Discrete time step of the dynamic plant, seconds.
+    time_step: float = 0.001
+    # Joint PD servo gains of the dynamic plant (N m/rad, N m s/rad).
+    servo_kp: list[float] = field(
+        default_factory=lambda: [8000.0, 8000.0, 4000.0, 500.0, 500.0, 200.0]
+    )
+    servo_kd: list[float] = field(
+        default_factory=lambda: [400.0, 400.0, 200.0, 20.0, 20.0, 8.0]
+    )
+    # Gravity compensation feed-forward in the servo (the UR's does this).
+    gravity_compensation: bool = True
+
+
+@dataclass
+class HjbControllerConfig:
+    # Control period, seconds (125 Hz is the UR10 real-time interface).
+    period: float = 0.008
+    # Named gain preset (see hjb_drake.gains.GAIN_PRESETS): "default",
+    # "paper" or "paper_obstacle".
+    gains: str = "default"
+    # Explicit diag(Q) (6) and diag(R) (6); each overrides the preset's.
+    q_diag: Optional[list[float]] = None
+    r_diag: Optional[list[float]] = None
+    # Sampled-data guard: the feedback is scaled so that one control period
+    # removes at most this fraction of any error mode (see
+    # hjb_drake.laws.sampled_data_scale); 0 turns it off (the paper's law as
+    # written, which chatters at 125 Hz with large gains or near
+    # singularities).
+    step_fraction: float = 0.9
+    # Below this ‖Jᵀe‖ the feedback term is zero (no 0/0).
+    feedback_threshold: float = 1e-9
+    # Damped pseudo-inverse of the tracking feed-forward.
+    singular_value_threshold: float = 0.05
+    max_damping: float = 0.05
+
+
+@dataclass
+class SphereObstacle:
+    # Name used in visualization and reports.
+    name: str = "obstacle"
+    # Centre in W, metres: the paper's virtual collision point p_j.
+    center: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Radius, metres (for clearance and visualization; the paper's C_o uses
+    # the distance to the centre).
+    radius: float = 0.05
+
+
+@dataclass
+class CollisionCostConfig:
+    # C_o = Σ w exp(-k ‖p - p_j‖); the paper uses w = 5, k = 50.
+    w: float = 5.0
+    k: float = 50.0
+
+
+@dataclass
+class Scenario:
+    # A short name, used for output files.
+    name: str = "scenario"
+    # One line saying what this scenario is.
+    description: str = ""
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    controller: HjbControllerConfig = field(default_factory=HjbControllerConfig)
+    start: StartConfig = field(default_factory=StartConfig)
+    target: Union[FixedTarget, CircularTarget] = field(default_factory=FixedTarget)
+    obstacles: list[SphereObstacle] = field(default_factory=list)
+    collision_cost: CollisionCostConfig = field(default_factory=CollisionCostConfig)
+    # Tool offset from the tool0 flange to the controlled point, in tool0, m.
+    tool_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Simulated time, seconds.
+    duration: float = 5.0
+    # RMS pose error (m and rad mixed, see README) counted as converged.
+    convergence_threshold: float = 1e-3
+    # Largest IK pose residual (norm of the 6-vector error) for a target to be
+    # called reachable.
+    reachability_tolerance: float = 1e-4
+    # Run anyway when the target is not reachable (the error becomes a
+    # warning and the result records it).
+    allow_unreachable_target: bool = False
+    # Seed of any randomness in the run.
+    random_seed: int = 0
+
+
+# ---------------------------------------------------------------------------
+# Loading.
+
+
+class _TaggedMapping(dict):
+    """A YAML mapping that carried a ``!Tag``."""
+
+    tag: str = ""
+
+
+def _construct_tagged(loader, tag_suffix, node):
+    mapping = _TaggedMapping(loader.construct_mapping(node, deep=True))
+    mapping.tag = tag_suffix
+    return mapping
+
+
+class _RawLoader(yaml.SafeLoader):
+    pass
+
+
+_RawLoader.add_multi_constructor("!", _construct_tagged)
+
+
+def _unwrap_optional(annotation):
+    if typing.get_origin(annotation) is Union:
+        args = [a for a in typing.get_args(annotation) if a is not type(None)]
+        return args
+    return [annotation]
+
+
+def _check_fields(value, annotation, path: str) -> None:
+    """Raises ScenarioError naming the first unknown field under `path`."""
+    candidates = _unwrap_optional(annotation)
+    if value is None:
+        return
+    classes = [c for c in candidates if dataclasses.is_dataclass(c)]
+    if classes and isinstance(value, dict):
+        if isinstance(value, _TaggedMapping):
+            matching = [c for c in classes if c.__name__ == value.tag]
+            if not matching:
+                names = ", ".join(f"!{c.__name__}" for c in classes)
+                raise ScenarioError(f"{path}: unknown type !{value.tag} (expected one of {names})")
+            schema = matching[0]
+        else:
+            schema = classes[0]
+        hints = typing.get_type_hints(schema)
+        for key, item in value.items():
+            if key == "<<":
+                continue
+            if key not in hints:
+                known = ", ".join(hints)
+                raise ScenarioError(f"{path}.{key}: unknown field (known: {known})")
+            _check_fields(item, hints[key], f"{path}.{key}")
+        return
+    for candidate in candidates:
+        if typing.get_origin(candidate) is list and isinstance(value, list):
+            (item_type,) = typing.get_args(candidate)
+            for i, item in enumerate(value):
+                _check_fields(item, item_type, f"{path}[{i}]")
+
+
+def load_scenario(path, name: Optional[str] = None) -> Scenario:
+    """Loads and validates a scenario.
+
+    Args:
+        path: a YAML file; ``"FILE:NAME"`` is accepted as well.
+        name: the top-level key of the scenario in the file; when None, the
+            file's root is the scenario (or, with exactly one top-level key
+            holding a mapping, that one).
+
+    Raises:
+        ScenarioError: naming the file and field of the first problem.
+    """
+    path_str = str(path)
+    if name is None and ":" in path_str and not Path(path_str).exists():
+        path_str, name = path_str.rsplit(":", 1)
+    filename = Path(path_str)
+    if not filename.is_file():
+        raise ScenarioError(f"{filename}: no such scenario file")
+    try:
+        raw = yaml.load(filename.read_text(), Loader=_RawLoader)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{filename}: not valid YAML: {exc}") from exc
+    if name is not None:
+        if not isinstance(raw, dict) or name not in raw:
+            available = ", ".join(k for k in (raw or {}) if not str(k).startswith("_"))
+            raise ScenarioError(f"{filename}: no scenario named {name!r} (has: {available})")
+        raw = raw[name]
+    where = f"{filename}:{name}" if name else str(filename)
+    try:
+        _check_fields(raw, Scenario, "scenario")
+    except ScenarioError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
+    try:
+        scenario = yaml_load_typed(
+            schema=Scenario, filename=str(filename), child_name=name
+        )
+    except Exception as exc:  # pydrake raises RuntimeError / TypeError / ...
+        raise ScenarioError(f"{where}: {exc}") from exc
+    if name and scenario.name == "scenario":
+        scenario.name = name
+    try:
+        validate_scenario(scenario)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
+    return scenario
+
+
+def load_scenario_text(text: str) -> Scenario:
+    """Loads and validates a scenario from a YAML string."""
+    raw = yaml.load(text, Loader=_RawLoader)
+    _check_fields(raw, Scenario, "scenario")
+    try:
+        scenario = yaml_load_typed(schema=Scenario, data=text)
+    except Exception as exc:
+        raise ScenarioError(f"<text>: {exc}") from exc
+    validate_scenario(scenario)
+    return scenario
+
+
+def dump_scenario(scenario: Scenario) -> str:
+    """Returns the scenario as YAML (to write next to results)."""
+    return yaml_dump_typed(scenario)
+
+
+# ---------------------------------------------------------------------------
+# Validation and resolved values.
+
+
+def _check_vector(value, size: int, path: str, *, positive: bool = False) -> None:
+    if value is None:
+        raise ScenarioError(f"{path}: missing")
+    array = np.asarray(value, dtype=float).reshape(-1)
+    if array.size != size:
+        raise ScenarioError(f"{path}: expected {size} numbers, got {array.size}")
+    if not np.all(np.isfinite(array)):
+        raise ScenarioError(f"{path}: not finite: {array.tolist()}")
+    if positive and not np.all(array > 0.0):
+        raise ScenarioError(f"{path}: every element must be > 0, got {array.tolist()}")
+
+
+def _check_positive(value: float, path: str) -> None:
+    if not (math.isfinite(value) and value > 0.0):
+        raise ScenarioError(f"{path}: must be a positive number, got {value}")
+
+
+def orientation_wxyz(quaternion_xyzw, rpy_deg, path: str) -> np.ndarray:
+    """Returns the unit quaternion (w, x, y, z) of one of the two orientation
+    fields; raises ScenarioError naming `path` otherwise."""
+    if (quaternion_xyzw is None) == (rpy_deg is None):
+        raise ScenarioError(f"{path}: give exactly one of quaternion_xyzw and rpy_deg")
+    if quaternion_xyzw is not None:
+        _check_vector(quaternion_xyzw, 4, f"{path}.quaternion_xyzw")
+        try:
+            return normalized_quaternion(
+                wxyz_from_xyzw(quaternion_xyzw), name=f"{path}.quaternion_xyzw"
+            )
+        except InvalidQuaternionError as exc:
+            raise ScenarioError(str(exc)) from None
+    _check_vector(rpy_deg, 3, f"{path}.rpy_deg")
+    quaternion = RotationMatrix(RollPitchYaw(np.radians(rpy_deg))).ToQuaternion()
+    return np.array([quaternion.w(), quaternion.x(), quaternion.y(), quaternion.z()])
+
+
+def pose_vector(pose: PoseConfig, path: str) -> np.ndarray:
+    """Returns the 7-vector [p ; q_wxyz] of a PoseConfig."""
+    _check_vector(pose.position, 3, f"{path}.position")
+    q = orientation_wxyz(pose.quaternion_xyzw, pose.rpy_deg, path)
+    return np.concatenate([np.asarray(pose.position, dtype=float), q])
+
+
+def validate_scenario(scenario: Scenario) -> None:
+    """Raises ScenarioError naming the first field that cannot be used."""
+    plant = scenario.plant
+    if plant.mode not in PLANT_MODES:
+        raise ScenarioError(f"plant.mode: {plant.mode!r} is not one of {PLANT_MODES}")
+    _check_positive(plant.time_step, "plant.time_step")
+    _check_vector(plant.servo_kp, 6, "plant.servo_kp", positive=True)
+    _check_vector(plant.servo_kd, 6, "plant.servo_kd", positive=True)
+
+    controller = scenario.controller
+    _check_positive(controller.period, "controller.period")
+    from hjb_drake.gains import GAIN_PRESETS  # noqa: PLC0415 (avoid a cycle)
+
+    if controller.gains not in GAIN_PRESETS:
+        raise ScenarioError(
+            f"controller.gains: unknown preset {controller.gains!r} "
+            f"(known: {', '.join(GAIN_PRESETS)})"
+        )
+    if controller.q_diag is not None:
+        _check_vector(controller.q_diag, 6, "controller.q_diag", positive=True)
+    if controller.r_diag is not None:
+        _check_vector(controller.r_diag, 6, "controller.r_diag", positive=True)
+    if not (0.0 <= controller.step_fraction <= 1.0):
+        raise ScenarioError(
+            f"controller.step_fraction: must be in [0, 1], got {controller.step_fraction}"
+        )
+    _check_positive(controller.feedback_threshold, "controller.feedback_threshold")
+    _check_positive(controller.singular_value_threshold, "controller.singular_value_threshold")
+    _check_positive(controller.max_damping, "controller.max_damping")
+    if plant.mode == "dynamic":
+        steps = controller.period / plant.time_step
+        if abs(steps - round(steps)) > 1e-9:
+            raise ScenarioError(
+                "plant.time_step: must divide controller.period "
+                f"({controller.period} / {plant.time_step} = {steps:.4g})"
+            )
+
+    start = scenario.start
+    if start.joint_positions is None and start.pose is None:
+        raise ScenarioError("start: give joint_positions or pose")
+    if start.joint_positions is not None:
+        _check_vector(start.joint_positions, 6, "start.joint_positions")
+    if start.pose is not None:
+        pose_vector(start.pose, "start.pose")
+    _check_vector(start.ik_seed, 6, "start.ik_seed")
+
+    target = scenario.target
+    if isinstance(target, FixedTarget):
+        pose_vector(target.pose, "target.pose")
+    else:
+        _check_vector(target.center, 3, "target.center")
+        _check_positive(target.radius, "target.radius")
+        if not math.isfinite(target.angular_speed):
+            raise ScenarioError("target.angular_speed: not finite")
+        _check_vector(target.normal, 3, "target.normal")
+        if np.linalg.norm(target.normal) < 1e-9:
+            raise ScenarioError("target.normal: must be nonzero")
+        orientation_wxyz(target.quaternion_xyzw, target.rpy_deg, "target")
+
+    for i, obstacle in enumerate(scenario.obstacles):
+        _check_vector(obstacle.center, 3, f"obstacles[{i}].center")
+        _check_positive(obstacle.radius, f"obstacles[{i}].radius")
+    if scenario.collision_cost.w < 0.0 or not math.isfinite(scenario.collision_cost.w):
+        raise ScenarioError("collision_cost.w: must be >= 0")
+    _check_positive(scenario.collision_cost.k, "collision_cost.k")
+    _check_vector(scenario.tool_offset, 3, "tool_offset")
+    _check_positive(scenario.duration, "duration")
+    _check_positive(scenario.convergence_threshold, "convergence_threshold")
+    _check_positive(scenario.reachability_tolerance, "reachability_tolerance")

@@ -1,0 +1,211 @@
+"""The UR10 station: plant, servo and scene, in either plant mode.
+
+Both modes load the same ``models/ur10.urdf`` (``package://hjb_drake_models``),
+weld its ``base`` frame to the world at identity and register the obstacles as
+illustration geometry (they are virtual, as in the paper: the arm is not
+stopped by them, and the clearance reports how close it came).
+
+- ``dynamic``: a discrete ``MultibodyPlant`` with gravity; each joint is a
+  PD-controlled actuator (Drake's ``desired_state`` input) tracking the
+  integral of the velocity command, plus gravity compensation, clamped to the
+  UR10's effort limits, as the UR10's internal servo tracks ``speedj``.
+- ``kinematic``: an ideal arm, qdot = u (``JointVelocityIntegrator``), whose
+  positions drive the plant's geometry in SceneGraph, so visualization and
+  distance queries work the same.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import SceneGraph, Sphere
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex, PdControllerGains
+from pydrake.systems.controllers import InverseDynamics
+from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
+from pydrake.systems.primitives import ConstantVectorSource
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
+
+from hjb_drake.kinematics import ArmKinematics
+from hjb_drake.scenario import PlantConfig, SphereObstacle
+from hjb_drake.systems.integrator import JointVelocityIntegrator
+
+MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+MODEL_URL = "package://hjb_drake_models/ur10.urdf"
+OBSTACLE_RGBA = (0.9, 0.25, 0.2, 0.55)
+
+
+def add_ur10_model(plant: MultibodyPlant) -> ModelInstanceIndex:
+    """Adds the UR10 to an unfinalized plant, ``base`` welded to the world."""
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(MODELS_DIR / "package.xml"))
+    (instance,) = parser.AddModels(url=MODEL_URL)
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", instance))
+    return instance
+
+
+def register_obstacles(plant: MultibodyPlant, obstacles: list[SphereObstacle]) -> None:
+    """Registers each obstacle as illustration-only geometry on the world."""
+    for i, obstacle in enumerate(obstacles):
+        plant.RegisterVisualGeometry(
+            plant.world_body(),
+            RigidTransform(np.asarray(obstacle.center, dtype=float)),
+            Sphere(obstacle.radius),
+            f"obstacle_{i}_{obstacle.name}",
+            np.asarray(OBSTACLE_RGBA),
+        )
+
+
+def make_kinematics_plant() -> MultibodyPlant:
+    """Returns a finalized, standalone UR10 plant (no SceneGraph), for
+    kinematics and IK outside a diagram."""
+    plant = MultibodyPlant(time_step=0.0)
+    add_ur10_model(plant)
+    plant.Finalize()
+    return plant
+
+
+@dataclass
+class Ur10Station:
+    """The station's parts and the ports the rest of the diagram uses."""
+
+    mode: str
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    model_instance: ModelInstanceIndex
+    # The ideal arm (kinematic) or the servo reference (dynamic).
+    integrator: JointVelocityIntegrator
+    # Where the joint-velocity command goes (n).
+    velocity_command: InputPort
+    # The measured arm state [q ; v] (2n).
+    estimated_state: OutputPort
+    # SceneGraph's query object, for distance queries.
+    query_object: OutputPort
+
+    def set_initial_positions(self, diagram, root_context, q0) -> None:
+        """Sets q(0) = q0 (and zero velocity) in a diagram context."""
+        q0 = np.asarray(q0, dtype=float)
+        self.integrator.set_initial_positions(
+            self.integrator.GetMyMutableContextFromRoot(root_context), q0
+        )
+        if self.mode == "dynamic":
+            plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
+            self.plant.SetPositions(plant_context, self.model_instance, q0)
+            self.plant.SetVelocities(plant_context, self.model_instance, np.zeros(q0.size))
+
+
+def add_ur10_station(
+    builder: DiagramBuilder,
+    config: PlantConfig,
+    obstacles: list[SphereObstacle],
+    *,
+    control_period: float,
+) -> Ur10Station:
+    """Adds the UR10 station to `builder` (systems named ``ur10.*``)."""
+    if config.mode == "dynamic":
+        return _add_dynamic(builder, config, obstacles, control_period)
+    if config.mode == "kinematic":
+        return _add_kinematic(builder, obstacles, control_period)
+    raise ValueError(f"unknown plant mode {config.mode!r}")
+
+
+def _add_dynamic(builder, config: PlantConfig, obstacles, control_period) -> Ur10Station:
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=config.time_step)
+    plant.set_name("ur10.plant")
+    scene_graph.set_name("scene_graph")
+    instance = add_ur10_model(plant)
+    register_obstacles(plant, obstacles)
+    # (Before Finalize, GetJointActuatorIndices(instance) is empty: filter.)
+    actuators = [
+        plant.get_mutable_joint_actuator(index)
+        for index in plant.GetJointActuatorIndices()
+        if plant.get_joint_actuator(index).model_instance() == instance
+    ]
+    for actuator, kp, kd in zip(actuators, config.servo_kp, config.servo_kd, strict=True):
+        actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
+    plant.Finalize()
+
+    reference = builder.AddNamedSystem(
+        "ur10.servo_reference",
+        JointVelocityIntegrator(
+            plant.num_positions(instance),
+            control_period,
+            position_limits=(plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()),
+        ),
+    )
+    builder.Connect(
+        reference.get_output_port(), plant.get_desired_state_input_port(instance)
+    )
+    if config.gravity_compensation:
+        gravity = builder.AddNamedSystem(
+            "ur10.gravity_compensation",
+            InverseDynamics(plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation),
+        )
+        builder.Connect(
+            plant.get_state_output_port(instance),
+            gravity.get_input_port_estimated_state(),
+        )
+        builder.Connect(
+            gravity.get_output_port_generalized_force(),
+            plant.get_actuation_input_port(instance),
+        )
+    else:
+        zero = builder.AddNamedSystem(
+            "ur10.zero_feedforward", ConstantVectorSource(np.zeros(plant.num_actuators()))
+        )
+        builder.Connect(zero.get_output_port(), plant.get_actuation_input_port(instance))
+    return Ur10Station(
+        mode="dynamic",
+        plant=plant,
+        scene_graph=scene_graph,
+        model_instance=instance,
+        integrator=reference,
+        velocity_command=reference.get_input_port(),
+        estimated_state=plant.get_state_output_port(instance),
+        query_object=scene_graph.get_query_output_port(),
+    )
+
+
+def _add_kinematic(builder, obstacles, control_period) -> Ur10Station:
+    scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
+    plant = MultibodyPlant(time_step=0.0)
+    plant.set_name("ur10.plant")
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    instance = add_ur10_model(plant)
+    register_obstacles(plant, obstacles)
+    plant.Finalize()
+
+    arm = builder.AddNamedSystem(
+        "ur10.kinematic_arm",
+        JointVelocityIntegrator(
+            plant.num_positions(),
+            control_period,
+            position_limits=(plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()),
+        ),
+    )
+    to_pose = builder.AddNamedSystem(
+        "ur10.geometry_pose", MultibodyPositionToGeometryPose(plant, input_multibody_state=True)
+    )
+    builder.Connect(arm.get_output_port(), to_pose.get_input_port())
+    builder.Connect(
+        to_pose.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id())
+    )
+    return Ur10Station(
+        mode="kinematic",
+        plant=plant,
+        scene_graph=scene_graph,
+        model_instance=instance,
+        integrator=arm,
+        velocity_command=arm.get_input_port(),
+        estimated_state=arm.get_output_port(),
+        query_object=scene_graph.get_query_output_port(),
+    )
+
+
+def arm_kinematics(station: Ur10Station, p_TE) -> ArmKinematics:
+    """Returns the end-effector kinematics of the station's plant."""
+    return ArmKinematics(station.plant, p_TE=p_TE)

@@ -1,0 +1,133 @@
+"""The task-space pose vector and the pose error the controller regulates.
+
+A pose is the 7-vector ``X = [x, y, z, qw, qx, qy, qz]`` (Drake's quaternion
+order, w first), the pose of the end effector E in the world frame W, which is
+the UR controller's ``base`` frame.
+
+The pose error is the 6-vector ``e = X ⊖ X_r = [p - p_r ; rotvec(R R_rᵀ)]``,
+both halves expressed in W so that they match the rows of the geometric
+Jacobian ``J_WE = [Jv ; Jw]`` (translational rows first). The paper writes the
+rotation part as ``R_r⁻¹ R``: the same rotation, expressed in the target frame.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RigidTransform, RotationMatrix
+
+# A quaternion whose norm differs from 1 by more than this is normalized with a
+# warning; below it, silently.
+QUATERNION_NORM_TOLERANCE = 1e-3
+
+
+class InvalidQuaternionError(ValueError):
+    """A quaternion that cannot name a rotation (zero or non-finite)."""
+
+
+def normalized_quaternion(
+    quaternion_wxyz, *, name: str = "quaternion", warn: bool = True
+) -> np.ndarray:
+    """Returns the unit quaternion (w, x, y, z) of ``quaternion_wxyz``.
+
+    Args:
+        quaternion_wxyz: four numbers, w first.
+        name: what to call the quaternion in warnings and errors.
+        warn: whether to warn when the norm is off by more than
+            ``QUATERNION_NORM_TOLERANCE`` (it is normalized either way).
+
+    Raises:
+        InvalidQuaternionError: if it is not four finite numbers or its norm is
+            zero.
+    """
+    q = np.asarray(quaternion_wxyz, dtype=float).reshape(-1)
+    if q.shape != (4,):
+        raise InvalidQuaternionError(f"{name} must have 4 elements, got {q.size}")
+    if not np.all(np.isfinite(q)):
+        raise InvalidQuaternionError(f"{name} is not finite: {q.tolist()}")
+    norm = float(np.linalg.norm(q))
+    if norm < 1e-12:
+        raise InvalidQuaternionError(f"{name} has zero norm: {q.tolist()}")
+    if warn and abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
+        warnings.warn(
+            f"{name} has norm {norm:.6g}, not 1; normalizing it", stacklevel=2
+        )
+    return q / norm
+
+
+def wxyz_from_xyzw(quaternion_xyzw) -> np.ndarray:
+    """Reorders a quaternion from (x, y, z, w) (ROS, the paper) to (w, x, y, z)."""
+    x, y, z, w = np.asarray(quaternion_xyzw, dtype=float).reshape(4)
+    return np.array([w, x, y, z])
+
+
+def make_pose(p_WE, quaternion_wxyz, *, name: str = "pose") -> np.ndarray:
+    """Returns the pose vector ``[p ; q]`` with a validated unit quaternion."""
+    p = np.asarray(p_WE, dtype=float).reshape(-1)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise ValueError(f"{name}: position must be 3 finite numbers, got {p}")
+    q = normalized_quaternion(quaternion_wxyz, name=f"{name} quaternion")
+    return np.concatenate([p, q])
+
+
+def pose_from_rigid_transform(X_WE: RigidTransform) -> np.ndarray:
+    """Returns the pose vector of a ``RigidTransform``."""
+    q = X_WE.rotation().ToQuaternion()
+    return np.concatenate([X_WE.translation(), [q.w(), q.x(), q.y(), q.z()]])
+
+
+def rigid_transform_from_pose(X) -> RigidTransform:
+    """Returns the ``RigidTransform`` of a pose vector (quaternion validated)."""
+    X = np.asarray(X, dtype=float).reshape(-1)
+    if X.shape != (7,):
+        raise ValueError(f"a pose vector has 7 elements, got {X.size}")
+    q = normalized_quaternion(X[3:])
+    return RigidTransform(RotationMatrix(Quaternion(q)), X[:3])
+
+
+def _quaternion_product(a, b) -> np.ndarray:
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ]
+    )
+
+
+def rotation_vector(quaternion_wxyz) -> np.ndarray:
+    """Returns the rotation vector (axis times angle in [0, π]) of a unit
+    quaternion; exact and smooth at small angles."""
+    q = np.asarray(quaternion_wxyz, dtype=float)
+    if q[0] < 0.0:
+        q = -q
+    s = float(np.linalg.norm(q[1:]))
+    if s < 1e-12:
+        return 2.0 * q[1:]
+    angle = 2.0 * np.arctan2(s, q[0])
+    return q[1:] * (angle / s)
+
+
+def pose_error(X, X_r) -> np.ndarray:
+    """Returns ``e = X ⊖ X_r = [p - p_r ; rotvec(R R_rᵀ)]`` (6,), in W.
+
+    Both poses are 7-vectors ``[x, y, z, qw, qx, qy, qz]``; their quaternions
+    are normalized (unit quaternions are expected; see ``make_pose``).
+    """
+    X = np.asarray(X, dtype=float)
+    X_r = np.asarray(X_r, dtype=float)
+    q = X[3:] / np.linalg.norm(X[3:])
+    q_r = X_r[3:] / np.linalg.norm(X_r[3:])
+    q_r_inverse = q_r * np.array([1.0, -1.0, -1.0, -1.0])
+    return np.concatenate([X[:3] - X_r[:3], rotation_vector(_quaternion_product(q, q_r_inverse))])
+
+
+def rms(e) -> float:
+    """Root mean square of a pose error 6-vector (the convergence measure)."""
+    e = np.asarray(e, dtype=float)
+    return float(np.sqrt(np.mean(e * e)))
