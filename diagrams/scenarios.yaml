@@ -23,13 +23,17 @@ regulation: &regulation
       quaternion_xyzw: [-0.500, 0.512, 0.500, 0.487]
   duration: 5.0
 
-# Case I with an obstacle (paper section V-B2). The paper's target,
-# [0, 0.1, 0.4] m with the start orientation, lies inside the UR10's
-# unreachable inner cylinder around the base axis (best IK residual 0.075:
-# 74 mm, 0.8 deg; see regulation_obstacle_paper_target). The substitute is
-# the nearest reachable position on a 5 cm grid around it: [0, 0.2, 0.4] m,
-# 10 cm farther out along y, with the same orientation. The obstacle stays
-# 9.8 cm from the straight start-goal line.
+# Case I with an obstacle (paper section V-B2): the paper's start pose and
+# obstacle (w = 5, k = 50). The paper's target, [0, 0.1, 0.4] m with the start
+# orientation, lies inside the UR10's unreachable inner cylinder around the
+# base axis (best IK residual 0.075: 74 mm and 0.8 deg away; see
+# regulation_obstacle_paper_target). It would not put the obstacle midway
+# either (9.8 cm off the start-goal line); [0, -0.1, 0.4] would, exactly, but
+# is unreachable too (residual 0.053). The substitute, [-0.05, -0.2, 0.4] m
+# with the same orientation, is reachable with the obstacle 5.2 cm from the
+# straight start-goal line at 56 % of the way: the paper's "obstacle placed
+# midway". It was picked from a 5 cm grid of reachable targets as the one
+# closest to midway on which the paper's law converges in both plant modes.
 regulation_obstacle: &regulation_obstacle
   <<: *regulation
   name: regulation_obstacle
@@ -41,7 +45,7 @@ regulation_obstacle: &regulation_obstacle
       quaternion_xyzw: [-0.053, 0.034, 0.704, 0.707]
   target: !FixedTarget
     pose:
-      position: [0.0, 0.2, 0.4]
+      position: [-0.05, -0.2, 0.4]
       quaternion_xyzw: [-0.053, 0.034, 0.704, 0.707]
   obstacles:
     - name: sphere

@@ -1,0 +1,254 @@
+"""Each system alone: FixValue, update or CalcOutput, compare with the laws."""
+
+import numpy as np
+import pytest
+from pydrake.geometry import SceneGraph
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.systems.framework import DiagramBuilder
+
+from hjb_drake import laws
+from hjb_drake.kinematics import ArmKinematics
+from hjb_drake.scenario import SphereObstacle
+from hjb_drake.station import add_ur10_model
+from hjb_drake.systems import (
+    CircularTrajectorySource,
+    CollisionCostObserver,
+    FixedPoseSource,
+    HjbController,
+    JointVelocityIntegrator,
+)
+from hjb_drake.task_space import pose_error
+
+Q = np.array([100.0] * 3 + [10.0] * 3)
+R = np.array([0.5] * 3 + [1.0] * 3)
+Q0 = np.array([0.1, -1.2, 1.4, -1.7, -1.5, 0.3])
+
+
+def _discrete_update(system, context) -> None:
+    """Applies the periodic discrete update once, in place."""
+    context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
+
+
+def _controller_context(controller, q, X_r, twist=None, cost=None):
+    context = controller.CreateDefaultContext()
+    controller.GetInputPort("estimated_state").FixValue(context, np.concatenate([q, np.zeros(6)]))
+    controller.GetInputPort("desired_pose").FixValue(context, X_r)
+    if twist is not None:
+        controller.GetInputPort("desired_twist").FixValue(context, twist)
+    if cost is not None:
+        controller.GetInputPort("collision_cost").FixValue(context, [cost])
+    return context
+
+
+def test_controller_ports_and_no_feedthrough(kinematics):
+    controller = HjbController(kinematics, Q, R)
+    inputs = [controller.get_input_port(i).get_name() for i in range(controller.num_input_ports())]
+    outputs = [
+        controller.get_output_port(i).get_name() for i in range(controller.num_output_ports())
+    ]
+    assert inputs == ["estimated_state", "desired_pose", "desired_twist", "collision_cost"]
+    assert outputs == [
+        "velocity_command",
+        "pose_error",
+        "value",
+        "hjb_residual",
+        "saturated",
+        "fault",
+    ]
+    assert not controller.HasAnyDirectFeedthrough()
+    assert controller.period == pytest.approx(0.008)
+
+
+def test_controller_matches_the_law(kinematics):
+    controller = HjbController(kinematics, Q, R, step_fraction=None)
+    X_r = kinematics.pose(Q0 + 0.05)
+    context = _controller_context(controller, Q0, X_r, cost=0.3)
+    # Before any update the held command is zero.
+    assert np.all(controller.GetOutputPort("velocity_command").Eval(context) == 0.0)
+    _discrete_update(controller, context)
+    X, J = kinematics.pose_and_jacobian(Q0)
+    e = pose_error(X, X_r)
+    expected = laws.hjb_regulation_velocity(J, e, Q, R, 0.3)
+    expected, scale = laws.saturate_velocity(expected, kinematics.velocity_limits())
+    u = controller.GetOutputPort("velocity_command").Eval(context)
+    assert np.allclose(u, expected, atol=1e-12)
+    assert np.allclose(controller.GetOutputPort("pose_error").Eval(context), e)
+    assert controller.GetOutputPort("value").Eval(context)[0] == pytest.approx(
+        laws.potential(e, Q, 0.3)
+    )
+    assert controller.GetOutputPort("fault").Eval(context)[0] == 0.0
+    assert controller.GetOutputPort("saturated").Eval(context)[0] == float(scale < 1.0)
+    if scale == 1.0:
+        assert abs(controller.GetOutputPort("hjb_residual").Eval(context)[0]) < 1e-9
+
+
+def test_controller_tracking_feedforward(kinematics):
+    controller = HjbController(kinematics, Q, R, step_fraction=None)
+    twist = np.array([0.05, -0.02, 0.01, 0.0, 0.0, 0.1])
+    context = _controller_context(controller, Q0, kinematics.pose(Q0), twist=twist)
+    _discrete_update(controller, context)
+    u = controller.GetOutputPort("velocity_command").Eval(context)
+    # At zero error only the feed-forward remains: J u = Ẋ_r.
+    assert np.allclose(kinematics.jacobian(Q0) @ u, twist, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "corrupt",
+    [
+        lambda X: np.full(7, np.nan),
+        lambda X: np.concatenate([X[:3], [np.nan, 0, 0, 1]]),
+        lambda X: np.concatenate([X[:3], np.zeros(4)]),
+        lambda X: np.concatenate([[np.inf], X[1:]]),
+    ],
+    ids=["all_nan", "nan_quaternion", "zero_quaternion", "inf_position"],
+)
+def test_controller_bad_desired_pose_gives_zero_and_fault(kinematics, corrupt):
+    controller = HjbController(kinematics, Q, R)
+    context = _controller_context(controller, Q0, corrupt(kinematics.pose(Q0 + 0.1)))
+    _discrete_update(controller, context)
+    u = controller.GetOutputPort("velocity_command").Eval(context)
+    assert np.array_equal(u, np.zeros(6))
+    assert controller.GetOutputPort("fault").Eval(context)[0] == 1.0
+    for name in ["pose_error", "value", "hjb_residual", "saturated"]:
+        assert np.all(np.isfinite(controller.GetOutputPort(name).Eval(context)))
+
+
+def test_controller_nan_state_gives_zero_and_fault(kinematics):
+    controller = HjbController(kinematics, Q, R)
+    q = Q0.copy()
+    q[3] = np.nan
+    context = _controller_context(controller, q, kinematics.pose(Q0))
+    _discrete_update(controller, context)
+    assert np.array_equal(controller.GetOutputPort("velocity_command").Eval(context), np.zeros(6))
+    assert controller.GetOutputPort("fault").Eval(context)[0] == 1.0
+
+
+def test_fixed_pose_source(kinematics):
+    X_r = kinematics.pose(Q0)
+    source = FixedPoseSource(X_r)
+    context = source.CreateDefaultContext()
+    assert np.allclose(source.GetOutputPort("desired_pose").Eval(context), X_r)
+    assert np.all(source.GetOutputPort("desired_twist").Eval(context) == 0.0)
+    with pytest.raises(ValueError):
+        FixedPoseSource(np.concatenate([X_r[:3], np.zeros(4)]))
+
+
+@pytest.mark.parametrize("normal", [[0, 0, 1], [1, 0, 0], [0.3, -0.5, 0.8]])
+def test_circular_source_pose_and_twist_agree(normal):
+    source = CircularTrajectorySource(
+        center=[-0.8, 0.0, 0.5],
+        radius=0.2,
+        angular_speed=1.5,
+        normal=normal,
+        quaternion_wxyz=[0, 1, 0, 0],
+        phase=0.3,
+    )
+    context = source.CreateDefaultContext()
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    h = 1e-6
+    for t in np.linspace(0.0, 4.0, 9):
+        context.SetTime(t)
+        pose = source.GetOutputPort("desired_pose").Eval(context).copy()
+        twist = source.GetOutputPort("desired_twist").Eval(context).copy()
+        p = pose[:3]
+        # On the circle, in the plane.
+        assert np.linalg.norm(p - [-0.8, 0, 0.5]) == pytest.approx(0.2)
+        assert (p - [-0.8, 0, 0.5]) @ n == pytest.approx(0.0, abs=1e-12)
+        # The twist is the pose's derivative; speed r ω; no rotation.
+        derivative = (source.position(t + h) - source.position(t - h)) / (2 * h)
+        assert np.allclose(twist[:3], derivative, atol=1e-7)
+        assert np.linalg.norm(twist[:3]) == pytest.approx(0.3)
+        assert np.all(twist[3:] == 0.0)
+        assert np.allclose(pose[3:], [0, 1, 0, 0])
+    # Positive ω turns counter-clockwise about the normal.
+    p0, v0 = source.position(0.0) - [-0.8, 0, 0.5], source.velocity(0.0)
+    assert np.cross(p0, v0) @ n > 0
+
+
+def test_integrator_is_exact_for_held_commands():
+    integrator = JointVelocityIntegrator(2, 0.008, initial_positions=[0.0, 1.0])
+    context = integrator.CreateDefaultContext()
+    integrator.get_input_port().FixValue(context, [1.0, -2.0])
+    context.SetTime(0.004)
+    state = integrator.get_output_port().Eval(context)
+    assert np.allclose(state, [0.004, 1.0 - 0.008, 1.0, -2.0])
+    # Limits hold q and zero the outward velocity.
+    limited = JointVelocityIntegrator(
+        1, 0.008, initial_positions=[0.99], position_limits=([-1.0], [1.0])
+    )
+    context = limited.CreateDefaultContext()
+    limited.get_input_port().FixValue(context, [1.0])
+    context.SetTime(0.1)
+    assert np.allclose(limited.get_output_port().Eval(context), [1.0, 0.0])
+
+
+def _observer_fixture(obstacles):
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+    add_ur10_model(plant)
+    plant.Finalize()
+    kinematics = ArmKinematics(plant)
+    observer = builder.AddSystem(
+        CollisionCostObserver(
+            kinematics,
+            np.array([o.center for o in obstacles]).reshape(-1, 3),
+            np.array([o.radius for o in obstacles]),
+            w=5.0,
+            k=50.0,
+        )
+    )
+    builder.Connect(plant.get_state_output_port(), observer.GetInputPort("estimated_state"))
+    builder.Connect(scene_graph.get_query_output_port(), observer.GetInputPort("query_object"))
+    diagram = builder.Build()
+    return diagram, plant, observer, kinematics
+
+
+def test_observer_cost_and_clearances():
+    # An obstacle far away, and one centred 2 cm inside the last link.
+    diagram, plant, observer, kinematics = _observer_fixture([])
+    X_WE = kinematics.transform(Q0)
+    p_flange = X_WE.translation()
+    p_inside = p_flange - 0.02 * X_WE.rotation().col(2)
+    obstacles = [
+        SphereObstacle(name="far", center=(p_flange + [0.0, 0.0, 1.0]).tolist(), radius=0.05),
+        SphereObstacle(name="in_wrist", center=p_inside.tolist(), radius=0.01),
+    ]
+    diagram, plant, observer, kinematics = _observer_fixture(obstacles)
+    context = diagram.CreateDefaultContext()
+    plant.SetPositions(plant.GetMyMutableContextFromRoot(context), Q0)
+    observer_context = observer.GetMyContextFromRoot(context)
+    cost = observer.GetOutputPort("collision_cost").Eval(observer_context)[0]
+    centers = np.array([o.center for o in obstacles])
+    assert cost == pytest.approx(laws.collision_cost(p_flange, centers, 5.0, 50.0))
+    ee = observer.GetOutputPort("end_effector_clearance").Eval(observer_context)
+    assert ee == pytest.approx([1.0 - 0.05, 0.02 - 0.01])
+    arm = observer.GetOutputPort("arm_clearance").Eval(observer_context)[0]
+    # That centre is 2 cm deep in the wrist's collision cylinder.
+    assert arm == pytest.approx(-0.02 - 0.01, abs=1e-9)
+
+
+def test_observer_without_obstacles():
+    diagram, plant, observer, _ = _observer_fixture([])
+    context = diagram.CreateDefaultContext()
+    observer_context = observer.GetMyContextFromRoot(context)
+    assert observer.GetOutputPort("collision_cost").Eval(observer_context)[0] == 0.0
+    assert observer.GetOutputPort("arm_clearance").Eval(observer_context)[0] == np.inf
+
+
+def test_observer_clearance_is_distance_to_the_arm():
+    diagram, plant, observer, kinematics = _observer_fixture([])
+    # A sphere 0.3 m straight above the flange, beyond the last link.
+    X_WE = kinematics.transform(Q0)
+    center = X_WE.translation() + X_WE.rotation().col(2) * 0.3
+    diagram, plant, observer, kinematics = _observer_fixture(
+        [SphereObstacle(center=center.tolist(), radius=0.1)]
+    )
+    context = diagram.CreateDefaultContext()
+    plant.SetPositions(plant.GetMyMutableContextFromRoot(context), Q0)
+    observer_context = observer.GetMyContextFromRoot(context)
+    arm = observer.GetOutputPort("arm_clearance").Eval(observer_context)[0]
+    ee = observer.GetOutputPort("end_effector_clearance").Eval(observer_context)[0]
+    assert ee == pytest.approx(0.2)
+    # The arm's geometry ends at the flange: its clearance is at most the
+    # flange's, and positive.
+    assert 0.0 < arm <= ee + 1e-9
