@@ -49,7 +49,7 @@ def _title(result: EpisodeResult) -> str:
         status = f"not converged (final RMS {result.final_rms_error:.2g})"
     parts = [f"{scenario.name}", f"{scenario.plant.mode} plant", status, f"ANTC {result.antc:.4g}"]
     if result.collided:
-        parts.append("COLLISION")
+        parts.append(f"COLLISION (min clearance {100.0 * result.min_clearance:.1f} cm)")
     return "  |  ".join(parts)
 
 
@@ -116,27 +116,40 @@ def _sphere_surface(center, radius: float, resolution: int = 24):
 
 
 def _plot_path_3d(ax, result: EpisodeResult, positions: np.ndarray) -> None:
+    # Draw in the order given (obstacles, target, path, markers) rather than
+    # by depth, so the end-effector path stays visible over the target path.
+    ax.computed_zorder = False
     target = np.asarray(result.desired_pose, dtype=float)[:, :3]
     extents = [positions]
-    ax.plot(*positions.T, color="tab:blue", lw=1.6, label="end effector")
-    ax.scatter(*positions[0], color="tab:blue", marker="o", s=40, label="start")
-    ax.scatter(*positions[-1], color="tab:blue", marker="x", s=40, label="end")
-    if target.size:
-        extents.append(target)
-        if np.ptp(target, axis=0).max() < 1e-9:
-            ax.scatter(*target[0], color="tab:green", marker="*", s=160, label="target")
-        else:
-            ax.plot(*target.T, color="tab:green", lw=1.2, ls="--", label="target path")
-            ax.scatter(*target[0], color="tab:green", marker="*", s=100, label="target at t=0")
     for obstacle in result.scenario.obstacles:
         center = np.asarray(obstacle.center, dtype=float)
         radius = float(obstacle.radius)
         ax.plot_surface(
-            *_sphere_surface(center, radius), color="tab:red", alpha=0.25, linewidth=0.0
+            *_sphere_surface(center, radius),
+            color="tab:red",
+            alpha=0.25,
+            linewidth=0.0,
+            zorder=1,
         )
         # A proxy artist, as surfaces do not appear in legends.
         ax.plot([], [], color="tab:red", alpha=0.5, lw=6, label=f"obstacle '{obstacle.name}'")
         extents.append(np.array([center - radius, center + radius]))
+    fixed_target = bool(target.size) and bool(np.ptp(target, axis=0).max() < 1e-9)
+    if target.size and not fixed_target:
+        extents.append(target)
+        ax.plot(*target.T, color="tab:green", lw=3.0, alpha=0.45, zorder=2, label="target path")
+    ax.plot(*positions.T, color="tab:blue", lw=1.4, zorder=3, label="end effector")
+    ax.scatter(*positions[0], color="tab:blue", marker="o", s=40, zorder=4, label="start")
+    ax.scatter(*positions[-1], color="tab:blue", marker="x", s=40, zorder=4, label="end")
+    if fixed_target:
+        extents.append(target[:1])
+        ax.scatter(
+            *target[0], color="tab:green", marker="*", s=160, zorder=5, label="target"
+        )
+    elif target.size:
+        ax.scatter(
+            *target[0], color="tab:green", marker="*", s=100, zorder=5, label="target at t = 0"
+        )
     points = np.vstack(extents)
     low, high = points.min(axis=0), points.max(axis=0)
     middle = 0.5 * (low + high)
@@ -144,7 +157,7 @@ def _plot_path_3d(ax, result: EpisodeResult, positions: np.ndarray) -> None:
     ax.set_xlim(middle[0] - half, middle[0] + half)
     ax.set_ylim(middle[1] - half, middle[1] + half)
     ax.set_zlim(middle[2] - half, middle[2] + half)
-    ax.set_box_aspect((1.0, 1.0, 1.0))
+    ax.set_box_aspect((1.0, 1.0, 1.0), zoom=1.1)
     ax.set_xlabel("x (m)", fontsize=8)
     ax.set_ylabel("y (m)", fontsize=8)
     ax.set_zlabel("z (m)", fontsize=8)

@@ -1,0 +1,36 @@
+import numpy as np
+import pytest
+
+from hjb_drake import metrics
+
+
+def test_convergence_index_needs_to_stay_below():
+    e = np.zeros((6, 6))
+    e[:, 0] = [1.0, 1e-4, 1.0, 1e-4, 1e-4, 1e-4]  # dips, comes back, settles
+    rms = metrics.rms_error(e)
+    assert np.allclose(rms, np.abs(e[:, 0]) / np.sqrt(6))
+    assert metrics.convergence_index(e, 1e-3) == 3
+    e[-1, 0] = 1.0
+    assert metrics.convergence_index(e, 1e-3) is None
+
+
+def test_trajectory_cost_by_hand():
+    T = 0.5
+    e = np.array([[1.0, 0, 0, 0, 0, 0], [0.5, 0, 0, 0, 0, 0], [0.0, 0, 0, 0, 0, 0]])
+    u = np.array([[2.0, 0.0], [1.0, 0.0], [0.0, 0.0]])
+    # u̇ between consecutive commands: 0, -2, -2 (row 0 has no predecessor).
+    expected = np.mean([1 + 4 + 0, 0.25 + 1 + 4, 0 + 0 + 4])
+    assert metrics.trajectory_cost(e, u, T) == pytest.approx(expected)
+    # From rest, the first command counts as a jump of u_0 / T = 4.
+    from_rest = np.mean([1 + 4 + 16, 0.25 + 1 + 4, 0 + 0 + 4])
+    assert metrics.trajectory_cost(e, u, T, from_rest=True) == pytest.approx(from_rest)
+    # N steps only (regulation: until convergence).
+    assert metrics.trajectory_cost(e, u, T, 2) == pytest.approx(np.mean([5, 5.25]))
+    assert metrics.antc([1.0, 2.0, 6.0]) == pytest.approx(3.0)
+
+
+def test_peak_ratio_and_sign_flips():
+    u = np.array([[1.0, -0.5], [-1.0, 0.5], [1.0, 1e-9]])
+    assert metrics.peak_velocity_ratio(u, [2.0, 0.25]) == pytest.approx(2.0)
+    # Joint 0 flips twice; joint 1 flips once, then falls below tolerance.
+    assert metrics.sign_flips(u, tail_steps=3) == 3
