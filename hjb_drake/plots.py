@@ -157,7 +157,7 @@ def _plot_path_3d(ax, result: EpisodeResult, positions: np.ndarray) -> None:
     ax.set_xlim(middle[0] - half, middle[0] + half)
     ax.set_ylim(middle[1] - half, middle[1] + half)
     ax.set_zlim(middle[2] - half, middle[2] + half)
-    ax.set_box_aspect((1.0, 1.0, 1.0), zoom=1.1)
+    ax.set_box_aspect((1.0, 1.0, 1.0))
     ax.set_xlabel("x (m)", fontsize=8)
     ax.set_ylabel("y (m)", fontsize=8)
     ax.set_zlabel("z (m)", fontsize=8)
