@@ -64,8 +64,10 @@ def main() -> int:
         "flips of the command over the last second (chatter), fraction of steps",
         "saturated at the velocity limits.",
         "",
-        "| scenario | plant | gains | conv. (s) | final RMS | ANTC | arm clr (cm) |"
-        " EE clr (cm) | track err (mm) | flips | sat. |",
+        (
+            "| scenario | plant | gains | conv. (s) | final RMS | ANTC | arm clr (cm) |"
+            " EE clr (cm) | track err (mm) | flips | sat. |"
+        ),
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name in ["regulation", "regulation_obstacle", "tracking_circle"]:

@@ -14,7 +14,6 @@ import argparse
 import logging
 import sys
 from pathlib import Path
-from typing import Optional
 
 from pydrake.geometry import Meshcat
 
@@ -34,7 +33,7 @@ DEFAULT_SCENARIO = "diagrams/scenarios.yaml:regulation"
 OBSTACLE_SCENARIO = "regulation_obstacle"
 
 
-def parse_args(argv: Optional[list[str]]) -> argparse.Namespace:
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument(
         "--scenario",
@@ -103,7 +102,7 @@ def make_meshcat(live: bool) -> Meshcat:
         logger.setLevel(level)
 
 
-def main(argv: Optional[list[str]] = None) -> int:
+def main(argv: list[str] | None = None) -> int:
     """Runs the example; returns the exit code."""
     args = parse_args(argv)
     try:

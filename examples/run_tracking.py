@@ -14,7 +14,6 @@ import argparse
 import logging
 import sys
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 from pydrake.geometry import Meshcat
@@ -36,7 +35,7 @@ DEFAULT_SCENARIO = "diagrams/scenarios.yaml:tracking_circle"
 STEADY_STATE_START = 3.0
 
 
-def parse_args(argv: Optional[list[str]]) -> argparse.Namespace:
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument(
         "--scenario",
@@ -110,7 +109,7 @@ def steady_state_error(result: EpisodeResult, start: float = STEADY_STATE_START)
     )
 
 
-def main(argv: Optional[list[str]] = None) -> int:
+def main(argv: list[str] | None = None) -> int:
     """Runs the example; returns the exit code."""
     args = parse_args(argv)
     try:

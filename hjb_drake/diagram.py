@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional, Union
+from typing import Union
 
 import numpy as np
 from pydrake.geometry import Meshcat
@@ -12,7 +12,13 @@ from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from hjb_drake.gains import resolve_gains
 from hjb_drake.kinematics import ArmKinematics
-from hjb_drake.scenario import CircularTarget, FixedTarget, Scenario, orientation_wxyz, pose_vector
+from hjb_drake.scenario import (
+    CircularTarget,
+    FixedTarget,
+    Scenario,
+    orientation_wxyz,
+    pose_vector,
+)
 from hjb_drake.station import Ur10Station, add_ur10_station, arm_kinematics
 from hjb_drake.systems import (
     CircularTrajectorySource,
@@ -24,7 +30,7 @@ from hjb_drake.systems import (
 TargetSource = Union[FixedPoseSource, CircularTrajectorySource]
 
 
-def make_target_source(target: Union[FixedTarget, CircularTarget]) -> TargetSource:
+def make_target_source(target: FixedTarget | CircularTarget) -> TargetSource:
     """Returns the target source system a scenario's target describes."""
     if isinstance(target, FixedTarget):
         return FixedPoseSource(pose_vector(target.pose, "target.pose"))
@@ -55,7 +61,7 @@ class HjbDiagram:
 def build_diagram(
     scenario: Scenario,
     *,
-    meshcat: Optional[Meshcat] = None,
+    meshcat: Meshcat | None = None,
     meldis: bool = False,
 ) -> HjbDiagram:
     """Builds the HJB diagram of a scenario.
@@ -139,7 +145,7 @@ def build_diagram(
         loggers[signal] = logger
 
     if meshcat is not None or meldis:
-        from hjb_drake.viz import add_visualization  # noqa: PLC0415 (optional)
+        from hjb_drake.viz import add_visualization
 
         add_visualization(builder, station.scene_graph, meshcat=meshcat, meldis=meldis)
 

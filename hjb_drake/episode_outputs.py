@@ -10,7 +10,12 @@ from pydrake.geometry import Meshcat
 from hjb_drake.plots import end_effector_positions, plot_episode
 from hjb_drake.scenario import dump_scenario
 from hjb_drake.simulate import EpisodeResult
-from hjb_drake.viz import draw_end_effector_path, draw_target, write_html_replay
+from hjb_drake.viz import (
+    draw_end_effector_path,
+    draw_target,
+    frame_camera,
+    write_html_replay,
+)
 
 
 def write_episode_outputs(result: EpisodeResult, meshcat: Meshcat, output_dir) -> dict[str, Path]:
@@ -33,6 +38,7 @@ def write_episode_outputs(result: EpisodeResult, meshcat: Meshcat, output_dir) -
     positions = end_effector_positions(result)
     draw_target(meshcat, result.desired_pose[:, :3])
     draw_end_effector_path(meshcat, positions)
+    frame_camera(meshcat, positions)
     scenario_path = output_dir / f"{name}.scenario.yaml"
     scenario_path.write_text(dump_scenario(result.scenario))
     return {

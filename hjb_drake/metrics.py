@@ -15,8 +15,6 @@ error falls below the threshold for good (regulation), or all steps
 
 from __future__ import annotations
 
-from typing import Optional
-
 import numpy as np
 
 
@@ -26,7 +24,7 @@ def rms_error(e: np.ndarray) -> np.ndarray:
     return np.sqrt(np.mean(e * e, axis=1))
 
 
-def convergence_index(e: np.ndarray, threshold: float = 1e-3) -> Optional[int]:
+def convergence_index(e: np.ndarray, threshold: float = 1e-3) -> int | None:
     """Returns the first step from which the RMS error stays below
     `threshold` to the end, or None if it never does."""
     below = rms_error(e) < threshold
@@ -46,7 +44,7 @@ def command_rate(u: np.ndarray, period: float, *, from_rest: bool = False) -> np
 
 
 def trajectory_cost(
-    e, u, period: float, num_steps: Optional[int] = None, *, from_rest: bool = False
+    e, u, period: float, num_steps: int | None = None, *, from_rest: bool = False
 ) -> float:
     """Returns the paper's normalized trajectory cost C_i over the first
     `num_steps` control steps (all when None)."""

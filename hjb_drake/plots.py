@@ -7,7 +7,6 @@ display and leaves matplotlib's global backend alone.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -214,7 +213,7 @@ def _plot_clearance(ax, result: EpisodeResult) -> None:
 
 
 def make_episode_figure(
-    result: EpisodeResult, positions: Optional[np.ndarray] = None
+    result: EpisodeResult, positions: np.ndarray | None = None
 ) -> Figure:
     """Builds the episode figure (see ``plot_episode``) without saving it.
 
@@ -249,7 +248,7 @@ def make_episode_figure(
 
 
 def plot_episode(
-    result: EpisodeResult, path, *, positions: Optional[np.ndarray] = None
+    result: EpisodeResult, path, *, positions: np.ndarray | None = None
 ) -> Path:
     """Writes a PNG summarizing one episode.
 

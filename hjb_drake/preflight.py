@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 
@@ -30,7 +29,7 @@ class Preflight:
     # Start joint positions (n,).
     q0: np.ndarray
     # The start IK solution, when the start was given as a pose.
-    start_ik: Optional[IkSolution]
+    start_ik: IkSolution | None
     # The worst IK solution over the target's sampled poses.
     target_ik: IkSolution
     # Whether every sampled target pose is within the scenario's tolerance.
@@ -50,7 +49,7 @@ def target_samples(scenario: Scenario) -> np.ndarray:
     return np.array([source.pose(t) for t in times])
 
 
-def run_preflight(scenario: Scenario, kinematics: Optional[ArmKinematics] = None) -> Preflight:
+def run_preflight(scenario: Scenario, kinematics: ArmKinematics | None = None) -> Preflight:
     """Solves the start and checks reachability.
 
     Raises:

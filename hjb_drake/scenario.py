@@ -26,7 +26,7 @@ import math
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional, Union
+from typing import Union
 
 import numpy as np
 import yaml
@@ -53,9 +53,9 @@ class PoseConfig:
     position: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Orientation as a quaternion in (x, y, z, w) order: the ROS order, and how
     # the paper's numbers read. Give exactly one of this and rpy_deg.
-    quaternion_xyzw: Optional[list[float]] = None
+    quaternion_xyzw: list[float] | None = None
     # Orientation as Drake roll-pitch-yaw (fixed axes X, Y, Z), degrees.
-    rpy_deg: Optional[list[float]] = None
+    rpy_deg: list[float] | None = None
 
 
 @dataclass
@@ -81,17 +81,17 @@ class CircularTarget:
     # Phase at t = 0, radians, measured from the plane's first axis.
     phase: float = 0.0
     # The fixed orientation of the target: one of these two.
-    quaternion_xyzw: Optional[list[float]] = None
-    rpy_deg: Optional[list[float]] = None
+    quaternion_xyzw: list[float] | None = None
+    rpy_deg: list[float] | None = None
 
 
 @dataclass
 class StartConfig:
     # Start joint positions, rad. When absent, they are solved from `pose`
     # with Drake's InverseKinematics from `ik_seed`.
-    joint_positions: Optional[list[float]] = None
+    joint_positions: list[float] | None = None
     # Start pose of the end effector.
-    pose: Optional[PoseConfig] = None
+    pose: PoseConfig | None = None
     # Seed of the start IK; it picks the branch (shoulder, elbow, wrist).
     ik_seed: list[float] = field(
         default_factory=lambda: [0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0]
@@ -125,8 +125,8 @@ class HjbControllerConfig:
     # "paper" or "paper_obstacle".
     gains: str = "default"
     # Explicit diag(Q) (6) and diag(R) (6); each overrides the preset's.
-    q_diag: Optional[list[float]] = None
-    r_diag: Optional[list[float]] = None
+    q_diag: list[float] | None = None
+    r_diag: list[float] | None = None
     # Sampled-data guard: the feedback is scaled so that one control period
     # removes at most this fraction of any error mode (see
     # hjb_drake.laws.sampled_data_scale); 0 turns it off (the paper's law as
@@ -167,7 +167,7 @@ class Scenario:
     plant: PlantConfig = field(default_factory=PlantConfig)
     controller: HjbControllerConfig = field(default_factory=HjbControllerConfig)
     start: StartConfig = field(default_factory=StartConfig)
-    target: Union[FixedTarget, CircularTarget] = field(default_factory=FixedTarget)
+    target: FixedTarget | CircularTarget = field(default_factory=FixedTarget)
     obstacles: list[SphereObstacle] = field(default_factory=list)
     collision_cost: CollisionCostConfig = field(default_factory=CollisionCostConfig)
     # Tool offset from the tool0 flange to the controlled point, in tool0, m.
@@ -247,7 +247,7 @@ def _check_fields(value, annotation, path: str) -> None:
                 _check_fields(item, item_type, f"{path}[{i}]")
 
 
-def load_scenario(path, name: Optional[str] = None) -> Scenario:
+def load_scenario(path, name: str | None = None) -> Scenario:
     """Loads and validates a scenario.
 
     Args:
@@ -368,7 +368,7 @@ def validate_scenario(scenario: Scenario) -> None:
 
     controller = scenario.controller
     _check_positive(controller.period, "controller.period")
-    from hjb_drake.gains import GAIN_PRESETS  # noqa: PLC0415 (avoid a cycle)
+    from hjb_drake.gains import GAIN_PRESETS
 
     if controller.gains not in GAIN_PRESETS:
         raise ScenarioError(

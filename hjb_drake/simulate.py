@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 from pydrake.geometry import Meshcat
@@ -110,9 +109,9 @@ def _log(hjb: HjbDiagram, context, signal: str) -> tuple[np.ndarray, np.ndarray]
 def run_scenario(
     scenario: Scenario,
     *,
-    meshcat: Optional[Meshcat] = None,
+    meshcat: Meshcat | None = None,
     meldis: bool = False,
-    preflight: Optional[Preflight] = None,
+    preflight: Preflight | None = None,
 ) -> EpisodeResult:
     """Simulates a scenario and scores it.
 
@@ -149,8 +148,8 @@ def _collect(hjb: HjbDiagram, context, scenario: Scenario, preflight: Preflight)
     # station's and observer's rows hold the signals at t_k. Align every row
     # with the step computed at t_k.
     num_steps = times.size - 1
-    step = lambda signal: logs[signal][1 : num_steps + 1]  # noqa: E731
-    at = lambda signal: logs[signal][:num_steps]  # noqa: E731
+    step = lambda signal: logs[signal][1 : num_steps + 1]
+    at = lambda signal: logs[signal][:num_steps]
     n = hjb.kinematics.num_positions
     u = step("velocity_command")
     e = step("pose_error")
@@ -166,7 +165,7 @@ def _collect(hjb: HjbDiagram, context, scenario: Scenario, preflight: Preflight)
     tracking = isinstance(scenario.target, CircularTarget)
     num_cost_steps = None if (tracking or not converged) else max(index, 1)
     limits = hjb.kinematics.velocity_limits()
-    tail = min(num_steps, int(round(1.0 / period)))
+    tail = min(num_steps, round(1.0 / period))
     return EpisodeResult(
         scenario=scenario,
         times=times[:num_steps],

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 from pydrake.geometry import (
@@ -26,7 +25,7 @@ def add_visualization(
     builder: DiagramBuilder,
     scene_graph: SceneGraph,
     *,
-    meshcat: Optional[Meshcat] = None,
+    meshcat: Meshcat | None = None,
     meldis: bool = False,
     publish_period: float = 1.0 / 32.0,
 ) -> None:
@@ -40,8 +39,8 @@ def add_visualization(
             MeshcatVisualizerParams(publish_period=publish_period),
         )
     if meldis:
-        from pydrake.geometry import DrakeVisualizerParams  # noqa: PLC0415
-        from pydrake.lcm import DrakeLcm  # noqa: PLC0415
+        from pydrake.geometry import DrakeVisualizerParams
+        from pydrake.lcm import DrakeLcm
 
         DrakeVisualizer.AddToBuilder(
             builder,
@@ -73,3 +72,11 @@ def write_html_replay(meshcat: Meshcat, path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(meshcat.StaticHtml())
     return path
+
+
+def frame_camera(meshcat: Meshcat, points, *, offset=(0.9, -1.3, 0.8)) -> None:
+    """Points Meshcat's camera at the middle of the arm's base and `points`
+    (e.g. the end-effector path), from `offset` away."""
+    points = np.vstack([np.zeros((1, 3)), np.asarray(points, dtype=float).reshape(-1, 3)])
+    center = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    meshcat.SetCameraPose(center + np.asarray(offset, dtype=float), center)

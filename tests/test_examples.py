@@ -39,7 +39,7 @@ class _LinkCollector(HTMLParser):
 
 def _embedded_payloads(html: str) -> list[bytes]:
     """Decodes the data: URLs Drake's StaticHtml fetches its scene from."""
-    literals = [m[1] for m in re.findall(r'fetch\(\s*(["\'])(.*?)\1', html, flags=re.S)]
+    literals = [m[1] for m in re.findall(r'fetch\(\s*(["\'])(.*?)\1', html, flags=re.DOTALL)]
     assert literals, "no fetch(...) of the embedded scene"
     external = [url[:60] for url in literals if not url.startswith("data:")]
     assert not external, f"the page fetches from outside itself: {external}"

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from pydrake.geometry import SceneGraph
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
@@ -228,7 +227,7 @@ def test_observer_cost_and_clearances():
 
 
 def test_observer_without_obstacles():
-    diagram, plant, observer, _ = _observer_fixture([])
+    diagram, _, observer, _ = _observer_fixture([])
     context = diagram.CreateDefaultContext()
     observer_context = observer.GetMyContextFromRoot(context)
     assert observer.GetOutputPort("collision_cost").Eval(observer_context)[0] == 0.0
