@@ -38,7 +38,9 @@ def _row(name, mode, label, result) -> str:
     )
     convergence = f"{result.convergence_time:.2f}" if result.converged else "no"
     clearance = (
-        f"{100 * result.min_clearance:.1f}" if np.isfinite(result.min_clearance) else "–"
+        f"{100 * result.min_clearance:.1f}"
+        if np.isfinite(result.min_clearance)
+        else "–"
     )
     ee_clearance = (
         f"{100 * np.min(result.end_effector_clearance):.1f}"

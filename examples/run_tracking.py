@@ -101,7 +101,9 @@ def steady_state_error(result: EpisodeResult, start: float = STEADY_STATE_START)
     """Describes the position error norm from `start` on, in mm."""
     mask = result.times >= start
     if not np.any(mask):
-        return f"steady-state position error (t >= {start:g} s): n/a, the run is shorter"
+        return (
+            f"steady-state position error (t >= {start:g} s): n/a, the run is shorter"
+        )
     norms = 1000.0 * np.linalg.norm(result.e[mask, :3], axis=1)
     return (
         f"steady-state position error (t >= {start:g} s): "

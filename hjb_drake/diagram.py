@@ -39,7 +39,9 @@ def make_target_source(target: FixedTarget | CircularTarget) -> TargetSource:
         radius=target.radius,
         angular_speed=target.angular_speed,
         normal=target.normal,
-        quaternion_wxyz=orientation_wxyz(target.quaternion_xyzw, target.rpy_deg, "target"),
+        quaternion_wxyz=orientation_wxyz(
+            target.quaternion_xyzw, target.rpy_deg, "target"
+        ),
         phase=target.phase,
     )
 
@@ -84,7 +86,9 @@ def build_diagram(
     kinematics = arm_kinematics(station, scenario.tool_offset)
 
     Q, R = resolve_gains(
-        scenario.controller.gains, scenario.controller.q_diag, scenario.controller.r_diag
+        scenario.controller.gains,
+        scenario.controller.q_diag,
+        scenario.controller.r_diag,
     )
     controller = builder.AddNamedSystem(
         "ur10.controller",
@@ -113,16 +117,21 @@ def build_diagram(
     )
 
     builder.Connect(station.estimated_state, controller.GetInputPort("estimated_state"))
-    builder.Connect(target.GetOutputPort("desired_pose"), controller.GetInputPort("desired_pose"))
+    builder.Connect(
+        target.GetOutputPort("desired_pose"), controller.GetInputPort("desired_pose")
+    )
     builder.Connect(
         target.GetOutputPort("desired_twist"), controller.GetInputPort("desired_twist")
     )
     builder.Connect(station.estimated_state, observer.GetInputPort("estimated_state"))
     builder.Connect(station.query_object, observer.GetInputPort("query_object"))
     builder.Connect(
-        observer.GetOutputPort("collision_cost"), controller.GetInputPort("collision_cost")
+        observer.GetOutputPort("collision_cost"),
+        controller.GetInputPort("collision_cost"),
     )
-    builder.Connect(controller.GetOutputPort("velocity_command"), station.velocity_command)
+    builder.Connect(
+        controller.GetOutputPort("velocity_command"), station.velocity_command
+    )
 
     logged = {
         "velocity_command": controller.GetOutputPort("velocity_command"),
@@ -137,7 +146,9 @@ def build_diagram(
         "arm_clearance": observer.GetOutputPort("arm_clearance"),
     }
     if observer.num_obstacles:
-        logged["end_effector_clearance"] = observer.GetOutputPort("end_effector_clearance")
+        logged["end_effector_clearance"] = observer.GetOutputPort(
+            "end_effector_clearance"
+        )
     loggers = {}
     for signal, port in logged.items():
         logger = LogVectorOutput(port, builder, publish_period=period)

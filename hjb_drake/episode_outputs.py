@@ -18,7 +18,9 @@ from hjb_drake.viz import (
 )
 
 
-def write_episode_outputs(result: EpisodeResult, meshcat: Meshcat, output_dir) -> dict[str, Path]:
+def write_episode_outputs(
+    result: EpisodeResult, meshcat: Meshcat, output_dir
+) -> dict[str, Path]:
     """Draws the target and the end-effector path in `meshcat`, then writes
     ``<name>.html`` (the replay), ``<name>.png`` (the plots) and
     ``<name>.scenario.yaml`` (the scenario as run) into `output_dir`.

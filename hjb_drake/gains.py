@@ -22,7 +22,9 @@ GAIN_PRESETS: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
 }
 
 
-def resolve_gains(preset: str, q_diag=None, r_diag=None) -> tuple[np.ndarray, np.ndarray]:
+def resolve_gains(
+    preset: str, q_diag=None, r_diag=None
+) -> tuple[np.ndarray, np.ndarray]:
     """Returns (diag Q, diag R): the preset's, each overridden when given."""
     try:
         Q, R = GAIN_PRESETS[preset]

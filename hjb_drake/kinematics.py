@@ -65,7 +65,9 @@ class ArmKinematics:
     def transform(self, q) -> RigidTransform:
         """Returns X_WE at q."""
         self._set(q)
-        X_WT = self._plant.CalcRelativeTransform(self._context, self._frame_W, self._frame_T)
+        X_WT = self._plant.CalcRelativeTransform(
+            self._context, self._frame_W, self._frame_T
+        )
         return X_WT @ self._X_TE
 
     def pose(self, q) -> np.ndarray:
@@ -80,7 +82,9 @@ class ArmKinematics:
     def pose_and_jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
         """Returns (X, J) at q with one position update."""
         self._set(q)
-        X_WT = self._plant.CalcRelativeTransform(self._context, self._frame_W, self._frame_T)
+        X_WT = self._plant.CalcRelativeTransform(
+            self._context, self._frame_W, self._frame_T
+        )
         X = pose_from_rigid_transform(X_WT @ self._X_TE)
         return X, self._jacobian_at_set_positions()
 

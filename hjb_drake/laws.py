@@ -59,7 +59,9 @@ def collision_cost(p, centers, w, k) -> float:
     centers = np.asarray(centers, dtype=float).reshape(-1, 3)
     if centers.shape[0] == 0:
         return 0.0
-    distances = np.linalg.norm(centers - np.asarray(p, dtype=float).reshape(1, 3), axis=1)
+    distances = np.linalg.norm(
+        centers - np.asarray(p, dtype=float).reshape(1, 3), axis=1
+    )
     w = np.broadcast_to(np.asarray(w, dtype=float), distances.shape)
     k = np.broadcast_to(np.asarray(k, dtype=float), distances.shape)
     return float(np.sum(w * np.exp(-k * distances)))
@@ -114,7 +116,9 @@ def damped_pseudoinverse(
     if sigma_min >= singular_value_threshold:
         damping_squared = 0.0
     else:
-        damping_squared = (1.0 - (sigma_min / singular_value_threshold) ** 2) * max_damping**2
+        damping_squared = (
+            1.0 - (sigma_min / singular_value_threshold) ** 2
+        ) * max_damping**2
     with np.errstate(divide="ignore", invalid="ignore"):
         inverse_s = np.where(s > 0.0, s / (s * s + damping_squared), 0.0)
     return (Vt.T * inverse_s) @ U.T
@@ -137,7 +141,9 @@ def hjb_tracking_velocity(
     ``e_t = X ⊖ X_r(t)`` (the paper prints X - Ẋ_r, a typo), ``Ẋ_r`` the
     target twist [v ; ω] in W, and J⁺ the damped pseudo-inverse.
     """
-    feedback = hjb_regulation_velocity(J, e, Q, R, 0.0, feedback_threshold=feedback_threshold)
+    feedback = hjb_regulation_velocity(
+        J, e, Q, R, 0.0, feedback_threshold=feedback_threshold
+    )
     J_pinv = damped_pseudoinverse(
         J, singular_value_threshold=singular_value_threshold, max_damping=max_damping
     )
@@ -175,7 +181,9 @@ def sampled_data_scale(J, e, Q, R, period, step_fraction, collision_cost=0.0) ->
     gradient_norm = float(np.linalg.norm(J.T @ e))
     if gradient_norm <= 0.0:
         return 1.0
-    magnitude = np.sqrt(max(float(e @ (np.asarray(Q, dtype=float) * e)) + collision_cost, 0.0))
+    magnitude = np.sqrt(
+        max(float(e @ (np.asarray(Q, dtype=float) * e)) + collision_cost, 0.0)
+    )
     weighted = J * (np.asarray(R, dtype=float) ** -0.25)
     lambda_max = float(np.linalg.norm(weighted, 2)) ** 2
     loop_gain = period * magnitude * lambda_max / gradient_norm
@@ -273,7 +281,9 @@ def hjb_command(
     velocity = feedback
     if xdot_r is not None and np.any(np.asarray(xdot_r) != 0.0):
         J_pinv = damped_pseudoinverse(
-            J, singular_value_threshold=singular_value_threshold, max_damping=max_damping
+            J,
+            singular_value_threshold=singular_value_threshold,
+            max_damping=max_damping,
         )
         velocity = feedback + J_pinv @ np.asarray(xdot_r, dtype=float)
     velocity, scale = saturate_velocity(velocity, velocity_limits)

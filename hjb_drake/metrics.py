@@ -34,7 +34,9 @@ def convergence_index(e: np.ndarray, threshold: float = 1e-3) -> int | None:
     return 0 if above.size == 0 else int(above[-1] + 1)
 
 
-def command_rate(u: np.ndarray, period: float, *, from_rest: bool = False) -> np.ndarray:
+def command_rate(
+    u: np.ndarray, period: float, *, from_rest: bool = False
+) -> np.ndarray:
     """Finite difference of consecutive commands over the control period.
     Row 0 is zero, or u_0 / T with ``from_rest`` (the arm starts at rest)."""
     u = np.asarray(u, dtype=float)
@@ -53,7 +55,9 @@ def trajectory_cost(
     n = e.shape[0] if num_steps is None else max(int(num_steps), 1)
     udot = command_rate(u, period, from_rest=from_rest)[:n]
     e, u = e[:n], u[:n]
-    per_step = np.sum(e * e, axis=1) + np.sum(u * u, axis=1) + np.sum(udot * udot, axis=1)
+    per_step = (
+        np.sum(e * e, axis=1) + np.sum(u * u, axis=1) + np.sum(udot * udot, axis=1)
+    )
     return float(np.mean(per_step))
 
 

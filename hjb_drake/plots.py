@@ -18,7 +18,14 @@ from hjb_drake.station import make_kinematics_plant
 FIGURE_SIZE = (14.0, 9.0)
 DPI = 110
 _AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")
-_JOINT_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
+_JOINT_COLORS = (
+    "tab:blue",
+    "tab:orange",
+    "tab:green",
+    "tab:red",
+    "tab:purple",
+    "tab:brown",
+)
 
 
 def _kinematics(result: EpisodeResult) -> ArmKinematics:
@@ -46,7 +53,12 @@ def _title(result: EpisodeResult) -> str:
         status = f"converged at t = {result.convergence_time:.2f} s"
     else:
         status = f"not converged (final RMS {result.final_rms_error:.2g})"
-    parts = [f"{scenario.name}", f"{scenario.plant.mode} plant", status, f"ANTC {result.antc:.4g}"]
+    parts = [
+        f"{scenario.name}",
+        f"{scenario.plant.mode} plant",
+        status,
+        f"ANTC {result.antc:.4g}",
+    ]
     if result.collided:
         parts.append(f"COLLISION (min clearance {100.0 * result.min_clearance:.1f} cm)")
     return "  |  ".join(parts)
@@ -84,7 +96,9 @@ def _plot_joint_velocities(ax, result: EpisodeResult, limits: np.ndarray) -> Non
         ax.plot(t, result.u[:, i], color=color, lw=1.1, label=f"$u_{i + 1}$")
     # Joints sharing a limit share one pair of dashed lines.
     for limit in np.unique(np.round(limits, 6)):
-        joints = [str(i + 1) for i in range(limits.size) if abs(limits[i] - limit) < 1e-6]
+        joints = [
+            str(i + 1) for i in range(limits.size) if abs(limits[i] - limit) < 1e-6
+        ]
         for sign in (1.0, -1.0):
             ax.axhline(sign * limit, color="0.35", ls="--", lw=0.9)
         ax.annotate(
@@ -131,15 +145,33 @@ def _plot_path_3d(ax, result: EpisodeResult, positions: np.ndarray) -> None:
             zorder=1,
         )
         # A proxy artist, as surfaces do not appear in legends.
-        ax.plot([], [], color="tab:red", alpha=0.5, lw=6, label=f"obstacle '{obstacle.name}'")
+        ax.plot(
+            [],
+            [],
+            color="tab:red",
+            alpha=0.5,
+            lw=6,
+            label=f"obstacle '{obstacle.name}'",
+        )
         extents.append(np.array([center - radius, center + radius]))
     fixed_target = bool(target.size) and bool(np.ptp(target, axis=0).max() < 1e-9)
     if target.size and not fixed_target:
         extents.append(target)
-        ax.plot(*target.T, color="tab:green", lw=3.0, alpha=0.45, zorder=2, label="target path")
+        ax.plot(
+            *target.T,
+            color="tab:green",
+            lw=3.0,
+            alpha=0.45,
+            zorder=2,
+            label="target path",
+        )
     ax.plot(*positions.T, color="tab:blue", lw=1.4, zorder=3, label="end effector")
-    ax.scatter(*positions[0], color="tab:blue", marker="o", s=40, zorder=4, label="start")
-    ax.scatter(*positions[-1], color="tab:blue", marker="x", s=40, zorder=4, label="end")
+    ax.scatter(
+        *positions[0], color="tab:blue", marker="o", s=40, zorder=4, label="start"
+    )
+    ax.scatter(
+        *positions[-1], color="tab:blue", marker="x", s=40, zorder=4, label="end"
+    )
     if fixed_target:
         extents.append(target[:1])
         ax.scatter(
@@ -147,7 +179,12 @@ def _plot_path_3d(ax, result: EpisodeResult, positions: np.ndarray) -> None:
         )
     elif target.size:
         ax.scatter(
-            *target[0], color="tab:green", marker="*", s=100, zorder=5, label="target at t = 0"
+            *target[0],
+            color="tab:green",
+            marker="*",
+            s=100,
+            zorder=5,
+            label="target at t = 0",
         )
     points = np.vstack(extents)
     low, high = points.min(axis=0), points.max(axis=0)
@@ -170,7 +207,9 @@ def _plot_rms_error(ax, result: EpisodeResult) -> None:
     rms = np.maximum(result.rms_error, 1e-12)
     threshold = result.scenario.convergence_threshold
     ax.semilogy(t, rms, color="k", lw=1.4, label="RMS error")
-    ax.axhline(threshold, color="tab:red", ls="--", lw=1.0, label=f"threshold {threshold:g}")
+    ax.axhline(
+        threshold, color="tab:red", ls="--", lw=1.0, label=f"threshold {threshold:g}"
+    )
     if result.converged:
         ax.axvline(result.convergence_time, color="tab:green", ls=":", lw=1.4)
         ax.annotate(

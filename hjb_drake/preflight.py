@@ -49,7 +49,9 @@ def target_samples(scenario: Scenario) -> np.ndarray:
     return np.array([source.pose(t) for t in times])
 
 
-def run_preflight(scenario: Scenario, kinematics: ArmKinematics | None = None) -> Preflight:
+def run_preflight(
+    scenario: Scenario, kinematics: ArmKinematics | None = None
+) -> Preflight:
     """Solves the start and checks reachability.
 
     Raises:
@@ -113,4 +115,10 @@ def run_preflight(scenario: Scenario, kinematics: ArmKinematics | None = None) -
             )
         warnings.warn(message, stacklevel=2)
         messages.append(message)
-    return Preflight(q0=q0, start_ik=start_ik, target_ik=worst, reachable=reachable, messages=messages)
+    return Preflight(
+        q0=q0,
+        start_ik=start_ik,
+        target_ik=worst,
+        reachable=reachable,
+        messages=messages,
+    )

@@ -20,9 +20,9 @@ wrong length, a bad quaternion) is a ``ScenarioError`` naming the file and the
 field.
 """
 
-
 import dataclasses
 import math
+import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -210,7 +210,7 @@ _RawLoader.add_multi_constructor("!", _construct_tagged)
 
 
 def _unwrap_optional(annotation):
-    if typing.get_origin(annotation) is Union:
+    if typing.get_origin(annotation) in (Union, types.UnionType):
         args = [a for a in typing.get_args(annotation) if a is not type(None)]
         return args
     return [annotation]
@@ -227,7 +227,9 @@ def _check_fields(value, annotation, path: str) -> None:
             matching = [c for c in classes if c.__name__ == value.tag]
             if not matching:
                 names = ", ".join(f"!{c.__name__}" for c in classes)
-                raise ScenarioError(f"{path}: unknown type !{value.tag} (expected one of {names})")
+                raise ScenarioError(
+                    f"{path}: unknown type !{value.tag} (expected one of {names})"
+                )
             schema = matching[0]
         else:
             schema = classes[0]
@@ -272,7 +274,9 @@ def load_scenario(path, name: str | None = None) -> Scenario:
     if name is not None:
         if not isinstance(raw, dict) or name not in raw:
             available = ", ".join(k for k in (raw or {}) if not str(k).startswith("_"))
-            raise ScenarioError(f"{filename}: no scenario named {name!r} (has: {available})")
+            raise ScenarioError(
+                f"{filename}: no scenario named {name!r} (has: {available})"
+            )
         raw = raw[name]
     where = f"{filename}:{name}" if name else str(filename)
     try:
@@ -384,7 +388,9 @@ def validate_scenario(scenario: Scenario) -> None:
             f"controller.step_fraction: must be in [0, 1], got {controller.step_fraction}"
         )
     _check_positive(controller.feedback_threshold, "controller.feedback_threshold")
-    _check_positive(controller.singular_value_threshold, "controller.singular_value_threshold")
+    _check_positive(
+        controller.singular_value_threshold, "controller.singular_value_threshold"
+    )
     _check_positive(controller.max_damping, "controller.max_damping")
     if plant.mode == "dynamic":
         steps = controller.period / plant.time_step

@@ -92,7 +92,11 @@ class EpisodeResult:
                 f"minimum clearance (whole arm): {self.min_clearance * 100:.2f} cm"
                 + ("  COLLISION" if self.collided else "")
             )
-            ee = np.min(self.end_effector_clearance) if self.end_effector_clearance.size else np.inf
+            ee = (
+                np.min(self.end_effector_clearance)
+                if self.end_effector_clearance.size
+                else np.inf
+            )
             lines.append(f"minimum clearance (end effector): {ee * 100:.2f} cm")
         else:
             lines.append("minimum clearance: no obstacles")
@@ -139,7 +143,9 @@ def run_scenario(
     return _collect(hjb, context, scenario, preflight)
 
 
-def _collect(hjb: HjbDiagram, context, scenario: Scenario, preflight: Preflight) -> EpisodeResult:
+def _collect(
+    hjb: HjbDiagram, context, scenario: Scenario, preflight: Preflight
+) -> EpisodeResult:
     period = scenario.controller.period
     times, u = _log(hjb, context, "velocity_command")
     logs = {signal: _log(hjb, context, signal)[1] for signal in hjb.loggers}

@@ -95,7 +95,9 @@ class Ur10Station:
         if self.mode == "dynamic":
             plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
             self.plant.SetPositions(plant_context, self.model_instance, q0)
-            self.plant.SetVelocities(plant_context, self.model_instance, np.zeros(q0.size))
+            self.plant.SetVelocities(
+                plant_context, self.model_instance, np.zeros(q0.size)
+            )
 
 
 def add_ur10_station(
@@ -113,8 +115,12 @@ def add_ur10_station(
     raise ValueError(f"unknown plant mode {config.mode!r}")
 
 
-def _add_dynamic(builder, config: PlantConfig, obstacles, control_period) -> Ur10Station:
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=config.time_step)
+def _add_dynamic(
+    builder, config: PlantConfig, obstacles, control_period
+) -> Ur10Station:
+    plant, scene_graph = AddMultibodyPlantSceneGraph(
+        builder, time_step=config.time_step
+    )
     plant.set_name("ur10.plant")
     scene_graph.set_name("scene_graph")
     instance = add_ur10_model(plant)
@@ -125,7 +131,9 @@ def _add_dynamic(builder, config: PlantConfig, obstacles, control_period) -> Ur1
         for index in plant.GetJointActuatorIndices()
         if plant.get_joint_actuator(index).model_instance() == instance
     ]
-    for actuator, kp, kd in zip(actuators, config.servo_kp, config.servo_kd, strict=True):
+    for actuator, kp, kd in zip(
+        actuators, config.servo_kp, config.servo_kd, strict=True
+    ):
         actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
     plant.Finalize()
 
@@ -134,7 +142,10 @@ def _add_dynamic(builder, config: PlantConfig, obstacles, control_period) -> Ur1
         JointVelocityIntegrator(
             plant.num_positions(instance),
             control_period,
-            position_limits=(plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()),
+            position_limits=(
+                plant.GetPositionLowerLimits(),
+                plant.GetPositionUpperLimits(),
+            ),
         ),
     )
     builder.Connect(
@@ -143,7 +154,9 @@ def _add_dynamic(builder, config: PlantConfig, obstacles, control_period) -> Ur1
     if config.gravity_compensation:
         gravity = builder.AddNamedSystem(
             "ur10.gravity_compensation",
-            InverseDynamics(plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation),
+            InverseDynamics(
+                plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation
+            ),
         )
         builder.Connect(
             plant.get_state_output_port(instance),
@@ -155,9 +168,12 @@ def _add_dynamic(builder, config: PlantConfig, obstacles, control_period) -> Ur1
         )
     else:
         zero = builder.AddNamedSystem(
-            "ur10.zero_feedforward", ConstantVectorSource(np.zeros(plant.num_actuators()))
+            "ur10.zero_feedforward",
+            ConstantVectorSource(np.zeros(plant.num_actuators())),
         )
-        builder.Connect(zero.get_output_port(), plant.get_actuation_input_port(instance))
+        builder.Connect(
+            zero.get_output_port(), plant.get_actuation_input_port(instance)
+        )
     return Ur10Station(
         mode="dynamic",
         plant=plant,
@@ -184,15 +200,20 @@ def _add_kinematic(builder, obstacles, control_period) -> Ur10Station:
         JointVelocityIntegrator(
             plant.num_positions(),
             control_period,
-            position_limits=(plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()),
+            position_limits=(
+                plant.GetPositionLowerLimits(),
+                plant.GetPositionUpperLimits(),
+            ),
         ),
     )
     to_pose = builder.AddNamedSystem(
-        "ur10.geometry_pose", MultibodyPositionToGeometryPose(plant, input_multibody_state=True)
+        "ur10.geometry_pose",
+        MultibodyPositionToGeometryPose(plant, input_multibody_state=True),
     )
     builder.Connect(arm.get_output_port(), to_pose.get_input_port())
     builder.Connect(
-        to_pose.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id())
+        to_pose.get_output_port(),
+        scene_graph.get_source_pose_port(plant.get_source_id()),
     )
     return Ur10Station(
         mode="kinematic",

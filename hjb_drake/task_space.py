@@ -124,7 +124,9 @@ def pose_error(X, X_r) -> np.ndarray:
     q = X[3:] / np.linalg.norm(X[3:])
     q_r = X_r[3:] / np.linalg.norm(X_r[3:])
     q_r_inverse = q_r * np.array([1.0, -1.0, -1.0, -1.0])
-    return np.concatenate([X[:3] - X_r[:3], rotation_vector(_quaternion_product(q, q_r_inverse))])
+    return np.concatenate(
+        [X[:3] - X_r[:3], rotation_vector(_quaternion_product(q, q_r_inverse))]
+    )
 
 
 def rms(e) -> float:

@@ -62,7 +62,9 @@ def draw_target(meshcat: Meshcat, target_positions: np.ndarray) -> None:
 
 def draw_end_effector_path(meshcat: Meshcat, positions: np.ndarray) -> None:
     """Draws the end effector's path as a line."""
-    meshcat.SetLine("hjb/end_effector_path", np.asarray(positions, float).T, 2.0, PATH_RGBA)
+    meshcat.SetLine(
+        "hjb/end_effector_path", np.asarray(positions, float).T, 2.0, PATH_RGBA
+    )
 
 
 def write_html_replay(meshcat: Meshcat, path) -> Path:
@@ -77,6 +79,8 @@ def write_html_replay(meshcat: Meshcat, path) -> Path:
 def frame_camera(meshcat: Meshcat, points, *, offset=(0.9, -1.3, 0.8)) -> None:
     """Points Meshcat's camera at the middle of the arm's base and `points`
     (e.g. the end-effector path), from `offset` away."""
-    points = np.vstack([np.zeros((1, 3)), np.asarray(points, dtype=float).reshape(-1, 3)])
+    points = np.vstack(
+        [np.zeros((1, 3)), np.asarray(points, dtype=float).reshape(-1, 3)]
+    )
     center = 0.5 * (points.min(axis=0) + points.max(axis=0))
     meshcat.SetCameraPose(center + np.asarray(offset, dtype=float), center)

@@ -25,8 +25,15 @@ def _scenario(scenarios_file, name, mode, **overrides):
 
 def test_diagram_names_and_graph(scenarios_file):
     hjb = build_diagram(load_scenario(scenarios_file, "regulation_obstacle"))
-    for name in ["ur10.plant", "ur10.controller", "ur10.servo_reference", "target",
-                 "collision_observer", "scene_graph", "log.velocity_command"]:
+    for name in [
+        "ur10.plant",
+        "ur10.controller",
+        "ur10.servo_reference",
+        "target",
+        "collision_observer",
+        "scene_graph",
+        "log.velocity_command",
+    ]:
         assert hjb.diagram.HasSubsystemNamed(name), name
     assert "ur10.controller" in hjb.diagram.GetGraphvizString()
     kinematic = _scenario(scenarios_file, "regulation", "kinematic")
@@ -51,7 +58,9 @@ def test_regulation_converges_within_5_s(scenarios_file, mode):
 
 @pytest.mark.parametrize("mode", MODES)
 def test_tracking_circle_steady_state_error_below_5_mm(scenarios_file, mode):
-    result = run_scenario(_scenario(scenarios_file, "tracking_circle", mode, duration=5.0))
+    result = run_scenario(
+        _scenario(scenarios_file, "tracking_circle", mode, duration=5.0)
+    )
     steady = result.times >= 3.0
     position_error = np.linalg.norm(result.e[steady, :3], axis=1)
     assert position_error.max() < 5e-3
@@ -100,8 +109,12 @@ def test_nan_desired_pose_in_a_running_diagram(scenarios_file, mode):
     nan_pose = builder.AddSystem(ConstantVectorSource(np.full(7, np.nan)))
     builder.Connect(nan_pose.get_output_port(), controller.GetInputPort("desired_pose"))
     builder.Connect(station.estimated_state, controller.GetInputPort("estimated_state"))
-    builder.Connect(controller.GetOutputPort("velocity_command"), station.velocity_command)
-    u_log = LogVectorOutput(controller.GetOutputPort("velocity_command"), builder, 0.008)
+    builder.Connect(
+        controller.GetOutputPort("velocity_command"), station.velocity_command
+    )
+    u_log = LogVectorOutput(
+        controller.GetOutputPort("velocity_command"), builder, 0.008
+    )
     fault_log = LogVectorOutput(controller.GetOutputPort("fault"), builder, 0.008)
     diagram = builder.Build()
     simulator = Simulator(diagram)
@@ -112,7 +125,9 @@ def test_nan_desired_pose_in_a_running_diagram(scenarios_file, mode):
     u = u_log.FindLog(context).data()
     assert np.all(np.isfinite(u)) and np.all(u == 0.0)
     assert np.all(fault_log.FindLog(context).data()[0, 1:] == 1.0)
-    q = station.estimated_state.Eval(station.plant.GetMyContextFromRoot(context)
-                                     if mode == "dynamic" else
-                                     station.integrator.GetMyContextFromRoot(context))[:6]
+    q = station.estimated_state.Eval(
+        station.plant.GetMyContextFromRoot(context)
+        if mode == "dynamic"
+        else station.integrator.GetMyContextFromRoot(context)
+    )[:6]
     assert np.allclose(q, q0, atol=2e-3)

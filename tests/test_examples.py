@@ -18,7 +18,9 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 def _import_example(name: str):
-    spec = importlib.util.spec_from_file_location(f"example_{name}", EXAMPLES / f"{name}.py")
+    spec = importlib.util.spec_from_file_location(
+        f"example_{name}", EXAMPLES / f"{name}.py"
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -39,7 +41,9 @@ class _LinkCollector(HTMLParser):
 
 def _embedded_payloads(html: str) -> list[bytes]:
     """Decodes the data: URLs Drake's StaticHtml fetches its scene from."""
-    literals = [m[1] for m in re.findall(r'fetch\(\s*(["\'])(.*?)\1', html, flags=re.DOTALL)]
+    literals = [
+        m[1] for m in re.findall(r'fetch\(\s*(["\'])(.*?)\1', html, flags=re.DOTALL)
+    ]
     assert literals, "no fetch(...) of the embedded scene"
     external = [url[:60] for url in literals if not url.startswith("data:")]
     assert not external, f"the page fetches from outside itself: {external}"
@@ -89,7 +93,12 @@ def test_run_regulation_writes_replay_and_plot(tmp_path, capsys):
 def test_bad_scenario_name_exits_2(tmp_path, capsys):
     example = _import_example("run_regulation")
     code = example.main(
-        ["--scenario", "diagrams/scenarios.yaml:no_such_scenario", "--output-dir", str(tmp_path)]
+        [
+            "--scenario",
+            "diagrams/scenarios.yaml:no_such_scenario",
+            "--output-dir",
+            str(tmp_path),
+        ]
     )
     captured = capsys.readouterr()
     assert code == 2

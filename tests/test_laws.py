@@ -30,7 +30,9 @@ def test_regulation_satisfies_hjb_equation(kinematics, q, e, Q, R, cost):
 
 @PROPERTY
 @given(q=joint_angles, e=errors, Q=weights, R=weights, twist=errors)
-def test_tracking_adds_feedforward_that_moves_with_the_target(kinematics, q, e, Q, R, twist):
+def test_tracking_adds_feedforward_that_moves_with_the_target(
+    kinematics, q, e, Q, R, twist
+):
     J = kinematics.jacobian(q)
     assume(np.linalg.svd(J, compute_uv=False)[-1] > 0.1)
     assume(np.linalg.norm(J.T @ e) > 1e-6)
@@ -125,11 +127,16 @@ def test_sampled_data_guard_bounds_the_loop_gain(kinematics, q, e, scale_q):
     J = kinematics.jacobian(q)
     assume(np.linalg.norm(J.T @ e) > 1e-6)
     Q, R, period = np.full(6, scale_q), np.full(6, 0.5), 0.008
-    command = laws.hjb_command(J, e, Q, R, np.full(6, 1e9), period=period, step_fraction=0.9)
+    command = laws.hjb_command(
+        J, e, Q, R, np.full(6, 1e9), period=period, step_fraction=0.9
+    )
     # After the guard, the one-period error map has no mode decremented by
     # more than 0.9: I - T J u-map has eigenvalues in [0.1, 1].
     gain = np.sqrt(e @ (Q * e)) / np.linalg.norm(J.T @ e) * command.feedback_scale
-    M = np.eye(6) - period * gain * (J / np.sqrt(np.sqrt(R))) @ (J / np.sqrt(np.sqrt(R))).T
+    M = (
+        np.eye(6)
+        - period * gain * (J / np.sqrt(np.sqrt(R))) @ (J / np.sqrt(np.sqrt(R))).T
+    )
     eigenvalues = np.linalg.eigvalsh(M)
     assert eigenvalues.min() >= 0.1 - 1e-9
     assert eigenvalues.max() <= 1.0 + 1e-9

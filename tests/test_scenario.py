@@ -16,7 +16,12 @@ from hjb_drake.scenario import (
     load_scenario_text,
 )
 
-NAMES = ["regulation", "regulation_obstacle", "regulation_obstacle_paper_target", "tracking_circle"]
+NAMES = [
+    "regulation",
+    "regulation_obstacle",
+    "regulation_obstacle_paper_target",
+    "tracking_circle",
+]
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -114,7 +119,9 @@ def test_missing_file_and_name(tmp_path, scenarios_file):
 
 def test_zero_quaternion_is_an_error(tmp_path):
     path = _write(tmp_path, BASE.replace("[0, 1, 0, 0]", "[0, 0, 0, 0]"))
-    with pytest.raises(ScenarioError, match="target.pose.quaternion_xyzw has zero norm"):
+    with pytest.raises(
+        ScenarioError, match="target.pose.quaternion_xyzw has zero norm"
+    ):
         load_scenario(path, "case")
 
 
@@ -126,8 +133,16 @@ def test_unnormalized_quaternion_warns_and_normalizes(tmp_path):
 
 
 def test_both_orientations_is_an_error(tmp_path):
-    path = _write(tmp_path, BASE.replace("quaternion_xyzw: [0, 1, 0, 0]", "quaternion_xyzw: [0, 1, 0, 0], rpy_deg: [0, 0, 0]"))
-    with pytest.raises(ScenarioError, match="exactly one of quaternion_xyzw and rpy_deg"):
+    path = _write(
+        tmp_path,
+        BASE.replace(
+            "quaternion_xyzw: [0, 1, 0, 0]",
+            "quaternion_xyzw: [0, 1, 0, 0], rpy_deg: [0, 0, 0]",
+        ),
+    )
+    with pytest.raises(
+        ScenarioError, match="exactly one of quaternion_xyzw and rpy_deg"
+    ):
         load_scenario(path, "case")
 
 

@@ -30,7 +30,9 @@ def _discrete_update(system, context) -> None:
 
 def _controller_context(controller, q, X_r, twist=None, cost=None):
     context = controller.CreateDefaultContext()
-    controller.GetInputPort("estimated_state").FixValue(context, np.concatenate([q, np.zeros(6)]))
+    controller.GetInputPort("estimated_state").FixValue(
+        context, np.concatenate([q, np.zeros(6)])
+    )
     controller.GetInputPort("desired_pose").FixValue(context, X_r)
     if twist is not None:
         controller.GetInputPort("desired_twist").FixValue(context, twist)
@@ -41,11 +43,20 @@ def _controller_context(controller, q, X_r, twist=None, cost=None):
 
 def test_controller_ports_and_no_feedthrough(kinematics):
     controller = HjbController(kinematics, Q, R)
-    inputs = [controller.get_input_port(i).get_name() for i in range(controller.num_input_ports())]
-    outputs = [
-        controller.get_output_port(i).get_name() for i in range(controller.num_output_ports())
+    inputs = [
+        controller.get_input_port(i).get_name()
+        for i in range(controller.num_input_ports())
     ]
-    assert inputs == ["estimated_state", "desired_pose", "desired_twist", "collision_cost"]
+    outputs = [
+        controller.get_output_port(i).get_name()
+        for i in range(controller.num_output_ports())
+    ]
+    assert inputs == [
+        "estimated_state",
+        "desired_pose",
+        "desired_twist",
+        "collision_cost",
+    ]
     assert outputs == [
         "velocity_command",
         "pose_error",
@@ -118,7 +129,9 @@ def test_controller_nan_state_gives_zero_and_fault(kinematics):
     q[3] = np.nan
     context = _controller_context(controller, q, kinematics.pose(Q0))
     _discrete_update(controller, context)
-    assert np.array_equal(controller.GetOutputPort("velocity_command").Eval(context), np.zeros(6))
+    assert np.array_equal(
+        controller.GetOutputPort("velocity_command").Eval(context), np.zeros(6)
+    )
     assert controller.GetOutputPort("fault").Eval(context)[0] == 1.0
 
 
@@ -196,8 +209,12 @@ def _observer_fixture(obstacles):
             k=50.0,
         )
     )
-    builder.Connect(plant.get_state_output_port(), observer.GetInputPort("estimated_state"))
-    builder.Connect(scene_graph.get_query_output_port(), observer.GetInputPort("query_object"))
+    builder.Connect(
+        plant.get_state_output_port(), observer.GetInputPort("estimated_state")
+    )
+    builder.Connect(
+        scene_graph.get_query_output_port(), observer.GetInputPort("query_object")
+    )
     diagram = builder.Build()
     return diagram, plant, observer, kinematics
 
@@ -209,7 +226,9 @@ def test_observer_cost_and_clearances():
     p_flange = X_WE.translation()
     p_inside = p_flange - 0.02 * X_WE.rotation().col(2)
     obstacles = [
-        SphereObstacle(name="far", center=(p_flange + [0.0, 0.0, 1.0]).tolist(), radius=0.05),
+        SphereObstacle(
+            name="far", center=(p_flange + [0.0, 0.0, 1.0]).tolist(), radius=0.05
+        ),
         SphereObstacle(name="in_wrist", center=p_inside.tolist(), radius=0.01),
     ]
     diagram, plant, observer, kinematics = _observer_fixture(obstacles)

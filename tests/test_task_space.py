@@ -17,7 +17,9 @@ from hjb_drake.task_space import (
 
 
 def _random_transform(rng) -> RigidTransform:
-    return RigidTransform(RollPitchYaw(rng.uniform(-np.pi, np.pi, 3)), rng.normal(size=3))
+    return RigidTransform(
+        RollPitchYaw(rng.uniform(-np.pi, np.pi, 3)), rng.normal(size=3)
+    )
 
 
 def test_pose_round_trip():
@@ -64,7 +66,9 @@ def test_pose_error_matches_drake_rotation():
 
 
 def test_pose_error_is_zero_at_target_and_sign_invariant():
-    X = pose_from_rigid_transform(RigidTransform(RollPitchYaw(0.3, -0.2, 1.0), [1, 2, 3]))
+    X = pose_from_rigid_transform(
+        RigidTransform(RollPitchYaw(0.3, -0.2, 1.0), [1, 2, 3])
+    )
     assert np.allclose(pose_error(X, X), 0.0)
     flipped = X.copy()
     flipped[3:] *= -1.0
@@ -77,5 +81,7 @@ def test_rotation_vector_small_angles():
     assert np.allclose(rotation_vector(q), [angle, 0, 0], rtol=1e-6, atol=0)
     R = RotationMatrix.MakeZRotation(np.pi - 1e-6)
     quaternion = R.ToQuaternion()
-    rv = rotation_vector([quaternion.w(), quaternion.x(), quaternion.y(), quaternion.z()])
+    rv = rotation_vector(
+        [quaternion.w(), quaternion.x(), quaternion.y(), quaternion.z()]
+    )
     assert np.isclose(np.linalg.norm(rv), np.pi - 1e-6)

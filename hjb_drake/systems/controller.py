@@ -83,7 +83,9 @@ class HjbController(LeafSystem):
         self._R = np.asarray(R, dtype=float).reshape(n)
         self._period = float(period)
         self._velocity_limits = np.asarray(
-            kinematics.velocity_limits() if velocity_limits is None else velocity_limits,
+            kinematics.velocity_limits()
+            if velocity_limits is None
+            else velocity_limits,
             dtype=float,
         ).reshape(n)
         self._law_options = dict(
@@ -145,7 +147,9 @@ class HjbController(LeafSystem):
             and quaternion_norm > 1e-9
         )
         if not valid:
-            self._write(discrete_state, np.zeros(self._n), np.zeros(6), 0.0, 0.0, 0.0, 1.0)
+            self._write(
+                discrete_state, np.zeros(self._n), np.zeros(6), 0.0, 0.0, 0.0, 1.0
+            )
             return
         X, J = self._kinematics.pose_and_jacobian(q)
         e = pose_error(X, X_r)
@@ -177,5 +181,7 @@ class HjbController(LeafSystem):
         discrete_state.get_mutable_vector(self._e_index).SetFromVector(e)
         discrete_state.get_mutable_vector(self._value_index).SetAtIndex(0, value)
         discrete_state.get_mutable_vector(self._residual_index).SetAtIndex(0, residual)
-        discrete_state.get_mutable_vector(self._saturated_index).SetAtIndex(0, saturated)
+        discrete_state.get_mutable_vector(self._saturated_index).SetAtIndex(
+            0, saturated
+        )
         discrete_state.get_mutable_vector(self._fault_index).SetAtIndex(0, fault)

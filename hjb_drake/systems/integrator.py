@@ -44,7 +44,11 @@ class JointVelocityIntegrator(LeafSystem):
     """
 
     def __init__(
-        self, num_positions: int, period: float, initial_positions=None, position_limits=None
+        self,
+        num_positions: int,
+        period: float,
+        initial_positions=None,
+        position_limits=None,
     ):
         super().__init__()
         n = int(num_positions)
@@ -55,7 +59,11 @@ class JointVelocityIntegrator(LeafSystem):
         else:
             self._lower = np.asarray(position_limits[0], dtype=float).reshape(n)
             self._upper = np.asarray(position_limits[1], dtype=float).reshape(n)
-        q0 = np.zeros(n) if initial_positions is None else np.asarray(initial_positions, float)
+        q0 = (
+            np.zeros(n)
+            if initial_positions is None
+            else np.asarray(initial_positions, float)
+        )
         self._command_port = self.DeclareVectorInputPort("velocity_command", n)
         self._state_index = self.DeclareDiscreteState(np.concatenate([q0, [0.0]]))
         self.DeclarePeriodicDiscreteUpdateEvent(
@@ -66,7 +74,8 @@ class JointVelocityIntegrator(LeafSystem):
     def set_initial_positions(self, context, q0) -> None:
         """Sets q(0) = q0 in this system's context."""
         context.SetDiscreteState(
-            self._state_index, np.concatenate([np.asarray(q0, float), [context.get_time()]])
+            self._state_index,
+            np.concatenate([np.asarray(q0, float), [context.get_time()]]),
         )
 
     def _positions(self, context) -> np.ndarray:

@@ -85,14 +85,18 @@ class CircularTrajectorySource(LeafSystem):
         phase: φ0, radians.
     """
 
-    def __init__(self, center, radius, angular_speed, normal, quaternion_wxyz, phase=0.0):
+    def __init__(
+        self, center, radius, angular_speed, normal, quaternion_wxyz, phase=0.0
+    ):
         super().__init__()
         self._center = np.asarray(center, dtype=float).reshape(3)
         self._radius = float(radius)
         self._omega = float(angular_speed)
         self._phase = float(phase)
         self._a, self._b = plane_basis(normal)
-        self._quaternion = normalized_quaternion(quaternion_wxyz, name="circle orientation")
+        self._quaternion = normalized_quaternion(
+            quaternion_wxyz, name="circle orientation"
+        )
         self.DeclareVectorOutputPort(
             "desired_pose", BasicVector(7), self._calc_pose, {self.time_ticket()}
         )
@@ -102,11 +106,17 @@ class CircularTrajectorySource(LeafSystem):
 
     def position(self, t: float) -> np.ndarray:
         phi = self._phase + self._omega * t
-        return self._center + self._radius * (np.cos(phi) * self._a + np.sin(phi) * self._b)
+        return self._center + self._radius * (
+            np.cos(phi) * self._a + np.sin(phi) * self._b
+        )
 
     def velocity(self, t: float) -> np.ndarray:
         phi = self._phase + self._omega * t
-        return self._radius * self._omega * (-np.sin(phi) * self._a + np.cos(phi) * self._b)
+        return (
+            self._radius
+            * self._omega
+            * (-np.sin(phi) * self._a + np.cos(phi) * self._b)
+        )
 
     def pose(self, t: float) -> np.ndarray:
         return np.concatenate([self.position(t), self._quaternion])
@@ -115,4 +125,6 @@ class CircularTrajectorySource(LeafSystem):
         output.SetFromVector(self.pose(context.get_time()))
 
     def _calc_twist(self, context, output) -> None:
-        output.SetFromVector(np.concatenate([self.velocity(context.get_time()), np.zeros(3)]))
+        output.SetFromVector(
+            np.concatenate([self.velocity(context.get_time()), np.zeros(3)])
+        )
