@@ -51,6 +51,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="show the run live in Meshcat and wait for Enter at the end",
     )
     parser.add_argument(
+        "--meldis",
+        action="store_true",
+        help="also publish to Meldis over LCM "
+        "(run `python -m pydrake.visualization.meldis -w` first)",
+    )
+    parser.add_argument(
         "--output-dir", type=Path, default=Path("outputs"), help="default: ./outputs"
     )
     parser.add_argument("--duration", type=float, help="override the simulated time, s")
@@ -119,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
         meshcat = make_meshcat(args.meshcat)
         if args.meshcat:
             print(f"Meshcat: {meshcat.web_url()}", flush=True)
-        result = run_scenario(scenario, meshcat=meshcat)
+        result = run_scenario(scenario, meshcat=meshcat, meldis=args.meldis)
     except (ScenarioError, UnreachableTargetError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
