@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from hjb_drake import laws
@@ -24,8 +25,9 @@ Q0 = np.array([0.1, -1.2, 1.4, -1.7, -1.5, 0.3])
 
 
 def _discrete_update(system, context) -> None:
-    """Applies the periodic discrete update once, in place."""
-    context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
+    """Runs the controller's periodic update at t = 0 once, in `context`."""
+    simulator = Simulator(system, context)
+    simulator.AdvanceTo(1e-6)
 
 
 def _controller_context(controller, q, X_r, twist=None, cost=None):
@@ -64,6 +66,7 @@ def test_controller_ports_and_no_feedthrough(kinematics):
         "hjb_residual",
         "saturated",
         "fault",
+        "compute_time",
     ]
     assert not controller.HasAnyDirectFeedthrough()
     assert controller.period == pytest.approx(0.008)

@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
 
 from hjb_drake import laws
 from hjb_drake.kinematics import ArmKinematics
-from hjb_drake.task_space import pose_error
+from hjb_drake.systems.velocity_controller import (
+    ControllerInput,
+    ControllerOutput,
+    JointVelocityController,
+)
 
 
-class HjbController(LeafSystem):
+class HjbController(JointVelocityController):
     """The paper's closed-form HJB joint-velocity law, sampled at a fixed rate.
 
     Every ``period`` seconds it reads its inputs, computes
@@ -34,8 +37,9 @@ class HjbController(LeafSystem):
         - hjb_residual
         - saturated
         - fault
+        - compute_time
 
-    Ports:
+    Ports (see ``JointVelocityController``):
         estimated_state (2n): [q ; v] of the arm.
         desired_pose (7): X_r = [p ; q_wxyz] in W; the quaternion is
             normalized; a zero or non-finite one is a fault.
@@ -48,6 +52,7 @@ class HjbController(LeafSystem):
             feedback sent; 0 unless the command was saturated or guarded.
         saturated (1): 1 when the command was scaled to the limits.
         fault (1): 1 when an input was non-finite (the command is then zero).
+        compute_time (1): wall-clock seconds of the law at the last update.
 
     Args:
         kinematics: pose and Jacobian of the end effector.
@@ -75,51 +80,17 @@ class HjbController(LeafSystem):
         max_damping: float = laws.DEFAULT_MAX_DAMPING,
         step_fraction: float | None = laws.DEFAULT_STEP_FRACTION,
     ):
-        super().__init__()
+        super().__init__(kinematics, period=period, velocity_limits=velocity_limits)
         n = kinematics.num_positions
-        self._kinematics = kinematics
-        self._n = n
         self._Q = np.asarray(Q, dtype=float).reshape(6)
         self._R = np.asarray(R, dtype=float).reshape(n)
-        self._period = float(period)
-        self._velocity_limits = np.asarray(
-            kinematics.velocity_limits()
-            if velocity_limits is None
-            else velocity_limits,
-            dtype=float,
-        ).reshape(n)
         self._law_options = dict(
-            period=self._period,
+            period=self.period,
             step_fraction=step_fraction,
             feedback_threshold=feedback_threshold,
             singular_value_threshold=singular_value_threshold,
             max_damping=max_damping,
         )
-
-        self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
-        self._pose_port = self.DeclareVectorInputPort("desired_pose", 7)
-        self._twist_port = self.DeclareVectorInputPort("desired_twist", 6)
-        self._cost_port = self.DeclareVectorInputPort("collision_cost", 1)
-
-        self._u_index = self.DeclareDiscreteState(n)
-        self._e_index = self.DeclareDiscreteState(6)
-        self._value_index = self.DeclareDiscreteState(1)
-        self._residual_index = self.DeclareDiscreteState(1)
-        self._saturated_index = self.DeclareDiscreteState(1)
-        self._fault_index = self.DeclareDiscreteState(1)
-        self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=self._period, offset_sec=0.0, update=self._update
-        )
-        self.DeclareStateOutputPort("velocity_command", self._u_index)
-        self.DeclareStateOutputPort("pose_error", self._e_index)
-        self.DeclareStateOutputPort("value", self._value_index)
-        self.DeclareStateOutputPort("hjb_residual", self._residual_index)
-        self.DeclareStateOutputPort("saturated", self._saturated_index)
-        self.DeclareStateOutputPort("fault", self._fault_index)
-
-    @property
-    def period(self) -> float:
-        return self._period
 
     @property
     def Q(self) -> np.ndarray:
@@ -129,59 +100,22 @@ class HjbController(LeafSystem):
     def R(self) -> np.ndarray:
         return self._R.copy()
 
-    def _read_optional(self, port, context, size: int) -> np.ndarray:
-        return port.Eval(context) if port.HasValue(context) else np.zeros(size)
-
-    def _update(self, context, discrete_state) -> None:
-        x = self._state_port.Eval(context)
-        X_r = np.array(self._pose_port.Eval(context), dtype=float)
-        twist = self._read_optional(self._twist_port, context, 6)
-        cost = float(self._read_optional(self._cost_port, context, 1)[0])
-        q = x[: self._n]
-        quaternion_norm = np.linalg.norm(X_r[3:])
-        valid = (
-            np.all(np.isfinite(q))
-            and np.all(np.isfinite(X_r))
-            and np.all(np.isfinite(twist))
-            and np.isfinite(cost)
-            and quaternion_norm > 1e-9
-        )
-        if not valid:
-            self._write(
-                discrete_state, np.zeros(self._n), np.zeros(6), 0.0, 0.0, 0.0, 1.0
-            )
-            return
-        X, J = self._kinematics.pose_and_jacobian(q)
-        e = pose_error(X, X_r)
+    def compute(self, step: ControllerInput, memory) -> ControllerOutput:
         command = laws.hjb_command(
-            J,
-            e,
+            step.J,
+            step.e,
             self._Q,
             self._R,
             self._velocity_limits,
-            collision_cost=cost,
-            xdot_r=twist,
+            collision_cost=step.collision_cost,
+            xdot_r=step.twist,
             **self._law_options,
         )
         if command.fault:
-            self._write(discrete_state, np.zeros(self._n), e, 0.0, 0.0, 0.0, 1.0)
-            return
-        self._write(
-            discrete_state,
-            command.velocity,
-            e,
-            command.value,
-            command.residual,
-            float(command.saturated),
-            0.0,
+            return ControllerOutput(velocity=np.full(self._n, np.nan))
+        return ControllerOutput(
+            velocity=command.velocity,
+            value=command.value,
+            residual=command.residual,
+            saturated=command.saturated,
         )
-
-    def _write(self, discrete_state, u, e, value, residual, saturated, fault) -> None:
-        discrete_state.get_mutable_vector(self._u_index).SetFromVector(u)
-        discrete_state.get_mutable_vector(self._e_index).SetFromVector(e)
-        discrete_state.get_mutable_vector(self._value_index).SetAtIndex(0, value)
-        discrete_state.get_mutable_vector(self._residual_index).SetAtIndex(0, residual)
-        discrete_state.get_mutable_vector(self._saturated_index).SetAtIndex(
-            0, saturated
-        )
-        discrete_state.get_mutable_vector(self._fault_index).SetAtIndex(0, fault)

@@ -66,7 +66,11 @@ class JointVelocityIntegrator(LeafSystem):
         )
         self._command_port = self.DeclareVectorInputPort("velocity_command", n)
         self._state_index = self.DeclareDiscreteState(np.concatenate([q0, [0.0]]))
-        self.DeclarePeriodicDiscreteUpdateEvent(
+        # An unrestricted update, like the controllers': Drake applies all
+        # unrestricted updates of one instant from the same pre-update
+        # context (and before any discrete update), so this one integrates
+        # the command held over the period that just ended.
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
             period_sec=period, offset_sec=0.0, update=self._update
         )
         self.DeclareVectorOutputPort("state", BasicVector(2 * n), self._calc_state)
@@ -84,9 +88,9 @@ class JointVelocityIntegrator(LeafSystem):
         q = held[: self._n] + (context.get_time() - held[self._n]) * u
         return np.clip(q, self._lower, self._upper)
 
-    def _update(self, context, discrete_state) -> None:
+    def _update(self, context, state) -> None:
         q = self._positions(context)
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(
+        state.get_mutable_discrete_state(self._state_index).SetFromVector(
             np.concatenate([q, [context.get_time()]])
         )
 

@@ -1,0 +1,209 @@
+"""The shape every joint-velocity controller in hjb_drake shares.
+
+``JointVelocityController`` declares the ports, the fixed-rate zero-order hold
+and the guards once; a controller (the HJB law or a baseline) supplies only
+``compute``: the command for one tick from the measured state and the target,
+and the memory it carries to the next tick (a plan, critic weights, ...).
+
+The memory lives in the context (an abstract state), never in the system, so
+one diagram can run many episodes, one context each.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from hjb_drake import laws
+from hjb_drake.kinematics import ArmKinematics
+from hjb_drake.task_space import pose_error
+
+
+@dataclass(frozen=True)
+class ControllerInput:
+    """What a controller sees at one tick."""
+
+    # Time of the tick, s.
+    t: float
+    # Measured joint positions and velocities (n,).
+    q: np.ndarray
+    v: np.ndarray
+    # End-effector pose X (7,) and Jacobian J_WE (6, n) at q.
+    X: np.ndarray
+    J: np.ndarray
+    # Target pose X_r (7, unit quaternion) and twist Ẋ_r = [v ; ω] (6,).
+    X_r: np.ndarray
+    twist: np.ndarray
+    # Pose error e = X ⊖ X_r (6,).
+    e: np.ndarray
+    # The paper's collision cost C_o from the observer.
+    collision_cost: float
+
+
+@dataclass(frozen=True)
+class ControllerOutput:
+    """What a controller returns for one tick."""
+
+    # The joint-velocity command before the common saturation (n,).
+    velocity: np.ndarray
+    # The memory to carry to the next tick (None when it carries none).
+    memory: Any = None
+    # The controller's value / Lyapunov function at this tick.
+    value: float = float("nan")
+    # Its HJB residual, where it has one (NaN otherwise).
+    residual: float = float("nan")
+    # Whether the controller already scaled `velocity` to the limits itself.
+    saturated: bool = False
+
+
+class JointVelocityController(LeafSystem):
+    """Base of the controllers: ports, a zero-order hold at ``period``, the
+    non-finite-input guard and the velocity saturation.
+
+    Every ``period`` seconds it reads its inputs, calls ``compute`` and holds
+    the result; every output is discrete state, so there is no direct
+    feedthrough and no algebraic loop.
+
+    Ports:
+        estimated_state (2n): [q ; v] of the arm.
+        desired_pose (7): X_r = [p ; q_wxyz] in W; the quaternion is
+            normalized; a zero or non-finite one is a fault.
+        desired_twist (6): Ẋ_r = [v ; ω] in W; zero when unconnected.
+        collision_cost (1): C_o; zero when unconnected.
+        velocity_command (n): the saturated joint-velocity command, rad/s.
+        pose_error (6): e = X ⊖ X_r at the last update.
+        value (1): the controller's value function at the last update.
+        hjb_residual (1): its HJB residual (NaN for non-HJB controllers).
+        saturated (1): 1 when the command was scaled to the limits.
+        fault (1): 1 when an input (or the computed command) was non-finite;
+            the command is then zero.
+        compute_time (1): wall-clock seconds ``compute`` took at the last
+            update (a measurement, not part of the dynamics).
+
+    Args:
+        kinematics: pose and Jacobian of the end effector.
+        period: control period, s.
+        velocity_limits: joint-velocity limits (n,), the plant's by default.
+        initial_memory: the memory ``compute`` gets at the first tick.
+    """
+
+    def __init__(
+        self,
+        kinematics: ArmKinematics,
+        *,
+        period: float = 0.008,
+        velocity_limits=None,
+        initial_memory: Any = None,
+    ):
+        super().__init__()
+        n = kinematics.num_positions
+        self._kinematics = kinematics
+        self._n = n
+        self._period = float(period)
+        self._velocity_limits = np.asarray(
+            kinematics.velocity_limits() if velocity_limits is None else velocity_limits,
+            dtype=float,
+        ).reshape(n)
+
+        self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
+        self._pose_port = self.DeclareVectorInputPort("desired_pose", 7)
+        self._twist_port = self.DeclareVectorInputPort("desired_twist", 6)
+        self._cost_port = self.DeclareVectorInputPort("collision_cost", 1)
+
+        self._u_index = self.DeclareDiscreteState(n)
+        self._e_index = self.DeclareDiscreteState(6)
+        self._value_index = self.DeclareDiscreteState(1)
+        self._residual_index = self.DeclareDiscreteState(1)
+        self._saturated_index = self.DeclareDiscreteState(1)
+        self._fault_index = self.DeclareDiscreteState(1)
+        self._time_index = self.DeclareDiscreteState(1)
+        self._memory_index = self.DeclareAbstractState(AbstractValue.Make(initial_memory))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            period_sec=self._period, offset_sec=0.0, update=self._update
+        )
+        self.DeclareStateOutputPort("velocity_command", self._u_index)
+        self.DeclareStateOutputPort("pose_error", self._e_index)
+        self.DeclareStateOutputPort("value", self._value_index)
+        self.DeclareStateOutputPort("hjb_residual", self._residual_index)
+        self.DeclareStateOutputPort("saturated", self._saturated_index)
+        self.DeclareStateOutputPort("fault", self._fault_index)
+        self.DeclareStateOutputPort("compute_time", self._time_index)
+
+    @property
+    def period(self) -> float:
+        return self._period
+
+    @property
+    def kinematics(self) -> ArmKinematics:
+        return self._kinematics
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        return self._velocity_limits.copy()
+
+    def compute(self, step: ControllerInput, memory: Any) -> ControllerOutput:
+        """The controller's law for one tick (subclasses implement it)."""
+        raise NotImplementedError
+
+    def _read_optional(self, port, context, size: int) -> np.ndarray:
+        return np.array(port.Eval(context)) if port.HasValue(context) else np.zeros(size)
+
+    def _update(self, context, state) -> None:
+        x = self._state_port.Eval(context)
+        X_r = np.array(self._pose_port.Eval(context), dtype=float)
+        twist = self._read_optional(self._twist_port, context, 6)
+        cost = float(self._read_optional(self._cost_port, context, 1)[0])
+        q, v = np.array(x[: self._n]), np.array(x[self._n :])
+        quaternion_norm = float(np.linalg.norm(X_r[3:]))
+        valid = (
+            np.all(np.isfinite(x))
+            and np.all(np.isfinite(X_r))
+            and np.all(np.isfinite(twist))
+            and np.isfinite(cost)
+            and quaternion_norm > 1e-9
+        )
+        if not valid:
+            self._write(state, np.zeros(self._n), np.zeros(6), 0.0, 0.0, 0.0, 1.0, 0.0)
+            return
+        X_r[3:] /= quaternion_norm
+        X, J = self._kinematics.pose_and_jacobian(q)
+        e = pose_error(X, X_r)
+        memory = context.get_abstract_state(self._memory_index).get_value()
+        step = ControllerInput(
+            t=context.get_time(), q=q, v=v, X=X, J=J, X_r=X_r, twist=twist, e=e,
+            collision_cost=cost,
+        )
+        start = time.perf_counter()
+        result = self.compute(step, memory)
+        elapsed = time.perf_counter() - start
+        u = np.asarray(result.velocity, dtype=float).reshape(self._n)
+        if not np.all(np.isfinite(u)):
+            self._write(state, np.zeros(self._n), e, 0.0, 0.0, 0.0, 1.0, elapsed)
+            return
+        u, scale = laws.saturate_velocity(u, self._velocity_limits)
+        state.get_mutable_abstract_state(self._memory_index).set_value(result.memory)
+        self._write(
+            state,
+            u,
+            e,
+            result.value,
+            result.residual,
+            float(scale < 1.0 or result.saturated),
+            0.0,
+            elapsed,
+        )
+
+    def _write(self, state, u, e, value, residual, saturated, fault, elapsed) -> None:
+        discrete = state.get_mutable_discrete_state()
+        discrete.get_mutable_vector(self._u_index).SetFromVector(u)
+        discrete.get_mutable_vector(self._e_index).SetFromVector(e)
+        discrete.get_mutable_vector(self._value_index).SetAtIndex(0, value)
+        discrete.get_mutable_vector(self._residual_index).SetAtIndex(0, residual)
+        discrete.get_mutable_vector(self._saturated_index).SetAtIndex(0, saturated)
+        discrete.get_mutable_vector(self._fault_index).SetAtIndex(0, fault)
+        discrete.get_mutable_vector(self._time_index).SetAtIndex(0, elapsed)
