@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Union
 
@@ -10,12 +11,15 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
+from hjb_drake.arm_spheres import ArmSpheres
 from hjb_drake.gains import resolve_gains
 from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.scenario import (
     CircularTarget,
     FixedTarget,
+    HjbControllerConfig,
     Scenario,
+    SphereObstacle,
     orientation_wxyz,
     pose_vector,
 )
@@ -26,6 +30,7 @@ from hjb_drake.systems import (
     FixedPoseSource,
     HjbController,
 )
+from hjb_drake.systems.velocity_controller import JointVelocityController
 
 TargetSource = Union[FixedPoseSource, CircularTrajectorySource]
 
@@ -46,6 +51,28 @@ def make_target_source(target: FixedTarget | CircularTarget) -> TargetSource:
     )
 
 
+# Builds a controller from the end-effector kinematics, the obstacles and the
+# arm's collision spheres.
+ControllerFactory = Callable[
+    [ArmKinematics, list[SphereObstacle], ArmSpheres], JointVelocityController
+]
+
+
+def make_hjb_controller(config: HjbControllerConfig, kinematics: ArmKinematics) -> HjbController:
+    """Returns the HJB controller a scenario's ``controller`` entry describes."""
+    Q, R = resolve_gains(config.gains, config.q_diag, config.r_diag)
+    return HjbController(
+        kinematics,
+        Q,
+        R,
+        period=config.period,
+        feedback_threshold=config.feedback_threshold,
+        singular_value_threshold=config.singular_value_threshold,
+        max_damping=config.max_damping,
+        step_fraction=config.step_fraction or None,
+    )
+
+
 @dataclass
 class HjbDiagram:
     """The built diagram and handles to its named parts."""
@@ -53,7 +80,7 @@ class HjbDiagram:
     diagram: Diagram
     station: Ur10Station
     kinematics: ArmKinematics
-    controller: HjbController
+    controller: JointVelocityController
     target: TargetSource
     observer: CollisionCostObserver
     # Loggers at the control period, by signal name.
@@ -65,6 +92,7 @@ def build_diagram(
     *,
     meshcat: Meshcat | None = None,
     meldis: bool = False,
+    controller_factory: ControllerFactory | None = None,
 ) -> HjbDiagram:
     """Builds the HJB diagram of a scenario.
 
@@ -77,6 +105,9 @@ def build_diagram(
         meshcat: when given, a MeshcatVisualizer draws the scene there.
         meldis: when true, a DrakeVisualizer publishes the scene over LCM
             (run ``python -m pydrake.visualization.meldis -w`` to see it).
+        controller_factory: when given, builds the controller instead of the
+            scenario's ``controller`` entry, from the end-effector kinematics,
+            the scenario's obstacles and the arm's collision spheres.
     """
     builder = DiagramBuilder()
     period = scenario.controller.period
@@ -85,24 +116,12 @@ def build_diagram(
     )
     kinematics = arm_kinematics(station, scenario.tool_offset)
 
-    Q, R = resolve_gains(
-        scenario.controller.gains,
-        scenario.controller.q_diag,
-        scenario.controller.r_diag,
-    )
-    controller = builder.AddNamedSystem(
-        "ur10.controller",
-        HjbController(
-            kinematics,
-            Q,
-            R,
-            period=period,
-            feedback_threshold=scenario.controller.feedback_threshold,
-            singular_value_threshold=scenario.controller.singular_value_threshold,
-            max_damping=scenario.controller.max_damping,
-            step_fraction=scenario.controller.step_fraction or None,
-        ),
-    )
+    if controller_factory is None:
+        controller_system = make_hjb_controller(scenario.controller, kinematics)
+    else:
+        spheres = ArmSpheres(station.plant, station.scene_graph)
+        controller_system = controller_factory(kinematics, scenario.obstacles, spheres)
+    controller = builder.AddNamedSystem("ur10.controller", controller_system)
     target = builder.AddNamedSystem("target", make_target_source(scenario.target))
     obstacles = scenario.obstacles
     observer = builder.AddNamedSystem(
@@ -140,6 +159,7 @@ def build_diagram(
         "hjb_residual": controller.GetOutputPort("hjb_residual"),
         "saturated": controller.GetOutputPort("saturated"),
         "fault": controller.GetOutputPort("fault"),
+        "compute_time": controller.GetOutputPort("compute_time"),
         "estimated_state": station.estimated_state,
         "desired_pose": target.GetOutputPort("desired_pose"),
         "collision_cost": observer.GetOutputPort("collision_cost"),

@@ -9,7 +9,7 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
 from hjb_drake import metrics
-from hjb_drake.diagram import HjbDiagram, build_diagram
+from hjb_drake.diagram import ControllerFactory, HjbDiagram, build_diagram
 from hjb_drake.preflight import Preflight, run_preflight
 from hjb_drake.scenario import CircularTarget, Scenario
 
@@ -45,6 +45,8 @@ class EpisodeResult:
     hjb_residual: np.ndarray
     saturated: np.ndarray
     fault: np.ndarray
+    # Wall-clock seconds the controller's law took at each step (N,).
+    compute_time: np.ndarray
     # Whether the RMS error ended below the threshold and stayed there.
     converged: bool
     # First time from which the RMS error stays below the threshold (nan if
@@ -116,6 +118,7 @@ def run_scenario(
     meshcat: Meshcat | None = None,
     meldis: bool = False,
     preflight: Preflight | None = None,
+    controller_factory: ControllerFactory | None = None,
 ) -> EpisodeResult:
     """Simulates a scenario and scores it.
 
@@ -127,7 +130,9 @@ def run_scenario(
     """
     if preflight is None:
         preflight = run_preflight(scenario)
-    hjb = build_diagram(scenario, meshcat=meshcat, meldis=meldis)
+    hjb = build_diagram(
+        scenario, meshcat=meshcat, meldis=meldis, controller_factory=controller_factory
+    )
     simulator = Simulator(hjb.diagram)
     context = simulator.get_mutable_context()
     hjb.station.set_initial_positions(hjb.diagram, context, preflight.q0)
@@ -186,6 +191,7 @@ def _collect(
         hjb_residual=step("hjb_residual")[:, 0],
         saturated=step("saturated")[:, 0],
         fault=step("fault")[:, 0],
+        compute_time=step("compute_time")[:, 0],
         converged=converged,
         convergence_time=float(times[index]) if converged else float("nan"),
         antc=metrics.trajectory_cost(e, u, period, num_cost_steps),

@@ -50,6 +50,8 @@ def test_regulation_converges_within_5_s(scenarios_file, mode):
     assert result.final_sign_flips == 0
     assert not np.any(result.fault)
     assert result.peak_velocity_ratio <= 1.0 + 1e-12
+    # It starts 0.5 m away: the first commands hit the limits and say so.
+    assert result.saturated[0] == 1.0 and np.isclose(result.peak_velocity_ratio, 1.0)
     assert np.isfinite(result.antc) and result.antc > 0
     # One row per control step.
     assert np.allclose(np.diff(result.times), 0.008)
