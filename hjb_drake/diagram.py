@@ -9,7 +9,14 @@ from typing import Union
 import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+from pydrake.common import RandomDistribution
+from pydrake.systems.primitives import (
+    Adder,
+    LogVectorOutput,
+    MatrixGain,
+    RandomSource,
+    VectorLogSink,
+)
 
 from hjb_drake.arm_spheres import ArmSpheres
 from hjb_drake.gains import resolve_gains
@@ -71,6 +78,24 @@ def make_hjb_controller(config: HjbControllerConfig, kinematics: ArmKinematics) 
         max_damping=config.max_damping,
         step_fraction=config.step_fraction or None,
     )
+
+
+def _add_measurement_noise(builder, station: Ur10Station, std: float, period: float):
+    """Adds Gaussian noise of `std` to the measured joint positions; returns
+    the noisy state port. Seeded through the diagram's random context."""
+    n = station.plant.num_positions()
+    noise = builder.AddNamedSystem(
+        "ur10.measurement_noise",
+        RandomSource(RandomDistribution.kGaussian, n, sampling_interval_sec=period),
+    )
+    scale = builder.AddNamedSystem(
+        "ur10.measurement_noise_gain", MatrixGain(np.vstack([std * np.eye(n), np.zeros((n, n))]))
+    )
+    adder = builder.AddNamedSystem("ur10.measured_state", Adder(2, 2 * n))
+    builder.Connect(noise.get_output_port(), scale.get_input_port())
+    builder.Connect(scale.get_output_port(), adder.get_input_port(0))
+    builder.Connect(station.estimated_state, adder.get_input_port(1))
+    return adder.get_output_port()
 
 
 @dataclass
@@ -135,7 +160,11 @@ def build_diagram(
         ),
     )
 
-    builder.Connect(station.estimated_state, controller.GetInputPort("estimated_state"))
+    measured_state = station.estimated_state
+    noise_std = scenario.plant.measurement_noise_std
+    if noise_std > 0.0:
+        measured_state = _add_measurement_noise(builder, station, noise_std, period)
+    builder.Connect(measured_state, controller.GetInputPort("estimated_state"))
     builder.Connect(
         target.GetOutputPort("desired_pose"), controller.GetInputPort("desired_pose")
     )

@@ -115,6 +115,10 @@ class PlantConfig:
     )
     # Gravity compensation feed-forward in the servo (the UR's does this).
     gravity_compensation: bool = True
+    # Standard deviation of Gaussian joint-position measurement noise seen
+    # by the controller (rad), sampled at the control period from
+    # `random_seed`; 0 for none. The observer and the logs see the truth.
+    measurement_noise_std: float = 0.0
 
 
 @dataclass
@@ -369,6 +373,8 @@ def validate_scenario(scenario: Scenario) -> None:
     _check_positive(plant.time_step, "plant.time_step")
     _check_vector(plant.servo_kp, 6, "plant.servo_kp", positive=True)
     _check_vector(plant.servo_kd, 6, "plant.servo_kd", positive=True)
+    if not (math.isfinite(plant.measurement_noise_std) and plant.measurement_noise_std >= 0):
+        raise ScenarioError("plant.measurement_noise_std: must be >= 0")
 
     controller = scenario.controller
     _check_positive(controller.period, "controller.period")

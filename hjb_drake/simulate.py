@@ -6,7 +6,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.geometry import Meshcat
+from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import EventStatus
 
 from hjb_drake import metrics
 from hjb_drake.diagram import ControllerFactory, HjbDiagram, build_diagram
@@ -119,6 +121,7 @@ def run_scenario(
     meldis: bool = False,
     preflight: Preflight | None = None,
     controller_factory: ControllerFactory | None = None,
+    stop_when_settled: float | None = None,
 ) -> EpisodeResult:
     """Simulates a scenario and scores it.
 
@@ -135,7 +138,13 @@ def run_scenario(
     )
     simulator = Simulator(hjb.diagram)
     context = simulator.get_mutable_context()
+    if scenario.plant.measurement_noise_std > 0.0:
+        # (Before the initial positions: it resets every other state to its
+        # default.)
+        hjb.diagram.SetRandomContext(context, RandomGenerator(scenario.random_seed))
     hjb.station.set_initial_positions(hjb.diagram, context, preflight.q0)
+    if stop_when_settled is not None:
+        simulator.set_monitor(_settled_monitor(hjb, scenario, stop_when_settled))
     if meshcat is not None:
         meshcat.StartRecording(set_visualizations_while_recording=False)
     simulator.Initialize()
@@ -146,6 +155,28 @@ def run_scenario(
         meshcat.StopRecording()
         meshcat.PublishRecording()
     return _collect(hjb, context, scenario, preflight)
+
+
+def _settled_monitor(hjb: HjbDiagram, scenario: Scenario, settle_time: float):
+    """A Simulator monitor ending the run once the controller's RMS pose
+    error has stayed below the convergence threshold for `settle_time`."""
+    port = hjb.controller.GetOutputPort("pose_error")
+    threshold = scenario.convergence_threshold
+    below_since = [None]
+
+    def monitor(root_context):
+        context = hjb.controller.GetMyContextFromRoot(root_context)
+        e = port.Eval(context)
+        t = root_context.get_time()
+        if t < hjb.controller.period or metrics.rms_error(e[None, :])[0] >= threshold:
+            below_since[0] = None
+        elif below_since[0] is None:
+            below_since[0] = t
+        elif t - below_since[0] >= settle_time:
+            return EventStatus.ReachedTermination(hjb.controller, "settled")
+        return EventStatus.Succeeded()
+
+    return monitor
 
 
 def _collect(

@@ -1,0 +1,193 @@
+"""One benchmark episode: a task, a method and a trial, as a scenario run."""
+
+from __future__ import annotations
+
+import copy
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from hjb_drake.diagram import ControllerFactory
+from hjb_drake.preflight import Preflight
+from hjb_drake.scenario import (
+    CircularTarget,
+    FixedTarget,
+    PoseConfig,
+    Scenario,
+    SphereObstacle,
+    StartConfig,
+)
+from hjb_drake.simulate import EpisodeResult, run_scenario
+from hjb_drake.benchmark.tasks import CASES, RegulationTask, TrackingTask
+from hjb_drake.task_space import pose_error
+
+
+@dataclass(frozen=True)
+class Method:
+    """A controller under test: a name, its config and how to build it."""
+
+    name: str
+    # The config dataclass (HjbControllerConfig or a baseline's); it has a
+    # `gain` the calibration scales.
+    config: Any
+    # Builds the controller from the config (None: the scenario's HJB).
+    factory: Any = None
+
+    def with_gain(self, gain: float) -> Method:
+        config = copy.deepcopy(self.config)
+        config.gain = float(gain)
+        return Method(self.name, config, self.factory)
+
+    def controller_factory(self) -> ControllerFactory | None:
+        if self.factory is None:
+            return None
+        config = self.config
+        return lambda kinematics, obstacles, spheres: self.factory(
+            config, kinematics, obstacles, spheres
+        )
+
+
+@dataclass(frozen=True)
+class Protocol:
+    # Simulated time of a regulation episode (it stops early once settled).
+    regulation_duration: float = 8.0
+    # A regulation run ends once the RMS error stayed below 1e-3 this long.
+    settle_time: float = 0.5
+    # Simulated time of a tracking episode.
+    tracking_duration: float = 6.0
+    # Trials per task, differing by their seed.
+    num_trials: int = 10
+    # Joint-position measurement noise (rad) and start perturbation (rad).
+    measurement_noise_std: float = 1e-4
+    start_perturbation_std: float = 0.02
+    # Seed of the trials.
+    seed: int = 7
+
+
+def _trial_rng(protocol: Protocol, case: str, task_index: int, trial: int):
+    return np.random.default_rng([protocol.seed, CASES.index(case), task_index, trial])
+
+
+def episode_scenario(
+    case: str, task, task_index: int, trial: int, protocol: Protocol, config
+) -> Scenario:
+    """The scenario of one episode (kinematic plant, noise and perturbation
+    from the trial's seed)."""
+    rng = _trial_rng(protocol, case, task_index, trial)
+    q0 = np.asarray(task.start_q) + rng.normal(0.0, protocol.start_perturbation_std, 6)
+    scenario = Scenario(name=f"{case}/{task.task_id}/trial{trial}")
+    scenario.plant.mode = "kinematic"
+    scenario.plant.measurement_noise_std = protocol.measurement_noise_std
+    scenario.random_seed = int(rng.integers(2**31 - 1))
+    scenario.start = StartConfig(joint_positions=q0.tolist())
+    if hasattr(config, "step_fraction"):  # the HJB config itself
+        scenario.controller = copy.deepcopy(config)
+    if isinstance(task, RegulationTask):
+        X = np.asarray(task.target_pose)
+        xyzw = [X[4], X[5], X[6], X[3]]
+        scenario.target = FixedTarget(pose=PoseConfig(position=X[:3].tolist(), quaternion_xyzw=xyzw))
+        if task.obstacle_center:
+            scenario.obstacles = [
+                SphereObstacle(name="midway", center=task.obstacle_center, radius=task.obstacle_radius)
+            ]
+        scenario.duration = protocol.regulation_duration
+    else:
+        w, x, y, z = task.quaternion_wxyz
+        scenario.target = CircularTarget(
+            center=task.center,
+            radius=task.radius,
+            angular_speed=task.angular_speed,
+            normal=task.normal,
+            quaternion_xyzw=[x, y, z, w],
+        )
+        scenario.duration = protocol.tracking_duration
+    return scenario
+
+
+@dataclass
+class EpisodeSummary:
+    method: str
+    case: str
+    task_id: str
+    trial: int
+    converged: bool
+    convergence_time: float
+    antc: float
+    min_clearance: float
+    collided: bool
+    end_effector_collided: bool
+    peak_velocity_ratio: float
+    mean_compute_time: float
+    first_compute_time: float
+    final_rms_error: float
+    # Max position error after 3 s (tracking), m.
+    tracking_error: float
+
+
+def summarize(method: str, case: str, task, trial: int, result: EpisodeResult) -> EpisodeSummary:
+    steady = result.times >= 3.0
+    tracking_error = (
+        float(np.max(np.linalg.norm(result.e[steady, :3], axis=1)))
+        if case.startswith("tracking") and np.any(steady)
+        else float("nan")
+    )
+    ee = result.end_effector_clearance
+    compute = result.compute_time
+    return EpisodeSummary(
+        method=method,
+        case=case,
+        task_id=task.task_id,
+        trial=trial,
+        converged=result.converged,
+        convergence_time=result.convergence_time,
+        antc=result.antc,
+        min_clearance=result.min_clearance,
+        collided=result.collided or bool(ee.size and np.min(ee) < 0.0),
+        end_effector_collided=bool(ee.size and np.min(ee) < 0.0),
+        peak_velocity_ratio=result.peak_velocity_ratio,
+        mean_compute_time=float(np.mean(compute[1:])) if compute.size > 1 else float("nan"),
+        first_compute_time=float(compute[0]) if compute.size else float("nan"),
+        final_rms_error=result.final_rms_error,
+        tracking_error=tracking_error,
+    )
+
+
+def run_episode(
+    method: Method, case: str, task, task_index: int, trial: int, protocol: Protocol
+) -> EpisodeSummary:
+    """Runs one episode and summarizes it."""
+    scenario = episode_scenario(case, task, task_index, trial, protocol, method.config)
+    preflight = Preflight(
+        q0=np.asarray(scenario.start.joint_positions),
+        start_ik=None,
+        target_ik=None,
+        reachable=True,
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = run_scenario(
+            scenario,
+            preflight=preflight,
+            controller_factory=method.controller_factory(),
+            stop_when_settled=protocol.settle_time if isinstance(task, RegulationTask) else None,
+        )
+    return summarize(method.name, case, task, trial, result)
+
+
+def target_residual(task: RegulationTask, kinematics) -> float:
+    """How far a regulation task's target is from anything its own sampled
+    configuration reaches (0 by construction)."""
+    return float(np.linalg.norm(pose_error(kinematics.pose(task.start_q), task.target_pose)))
+
+
+__all__ = [
+    "EpisodeSummary",
+    "Method",
+    "Protocol",
+    "TrackingTask",
+    "episode_scenario",
+    "run_episode",
+    "summarize",
+]
