@@ -70,7 +70,7 @@ def make_hjb_controller(config: HjbControllerConfig, kinematics: ArmKinematics) 
     Q, R = resolve_gains(config.gains, config.q_diag, config.r_diag)
     return HjbController(
         kinematics,
-        Q,
+        Q * config.gain**2,
         R,
         period=config.period,
         feedback_threshold=config.feedback_threshold,

@@ -131,6 +131,9 @@ class HjbControllerConfig:
     # Explicit diag(Q) (6) and diag(R) (6); each overrides the preset's.
     q_diag: list[float] | None = None
     r_diag: list[float] | None = None
+    # Speed scale: Q is multiplied by gain², so the feedback speed
+    # sqrt(eᵀQe/R) by gain (the benchmark's calibration sets it).
+    gain: float = 1.0
     # Sampled-data guard: the feedback is scaled so that one control period
     # removes at most this fraction of any error mode (see
     # hjb_drake.laws.sampled_data_scale); 0 turns it off (the paper's law as
@@ -378,6 +381,7 @@ def validate_scenario(scenario: Scenario) -> None:
 
     controller = scenario.controller
     _check_positive(controller.period, "controller.period")
+    _check_positive(controller.gain, "controller.gain")
     from hjb_drake.gains import GAIN_PRESETS
 
     if controller.gains not in GAIN_PRESETS:

@@ -1,0 +1,32 @@
+"""The methods of the comparison, by name: the HJB law and the baselines."""
+
+from __future__ import annotations
+
+import importlib
+
+from hjb_drake.benchmark.episodes import Method
+from hjb_drake.scenario import HjbControllerConfig
+
+# Table I's order, then the peer a Drake user would reach for.
+METHOD_NAMES = ("rrt_kdl", "svf_clik", "stomp", "rnn", "adp", "hjb", "drake_diffik")
+
+_BASELINE_CONFIGS = {
+    "rrt_kdl": "RrtKdlConfig",
+    "svf_clik": "SvfClikConfig",
+    "stomp": "StompConfig",
+    "rnn": "RnnConfig",
+    "adp": "AdpConfig",
+    "drake_diffik": "DrakeDiffIkConfig",
+}
+
+
+def make_method(name: str, **config_fields) -> Method:
+    """Returns the method `name` with its default config (fields overridden
+    by `config_fields`)."""
+    if name == "hjb":
+        return Method("hjb", HjbControllerConfig(**config_fields))
+    if name not in _BASELINE_CONFIGS:
+        raise ValueError(f"unknown method {name!r} (known: {', '.join(METHOD_NAMES)})")
+    module = importlib.import_module(f"hjb_drake.baselines.{name}")
+    config = getattr(module, _BASELINE_CONFIGS[name])(**config_fields)
+    return Method(name, config, module.make_controller)

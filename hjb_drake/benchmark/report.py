@@ -1,0 +1,206 @@
+"""Tables and the chart of a protocol run, beside the paper's Table I."""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from hjb_drake.benchmark.calibration import CalibrationResult
+from hjb_drake.benchmark.episodes import EpisodeSummary
+from hjb_drake.benchmark.tasks import CASES
+
+PAPER_TABLE = Path(__file__).with_name("paper_table1.yaml")
+CASE_LABELS = {
+    "regulation": "Case I, no obstacle",
+    "regulation_obstacle": "Case I, obstacle",
+    "tracking_slow": "Case II, ω < 1 rad/s",
+    "tracking_fast": "Case II, ω > 1 rad/s",
+}
+
+
+def load_paper_table() -> dict:
+    return yaml.safe_load(PAPER_TABLE.read_text())
+
+
+@dataclass
+class CellStats:
+    method: str
+    case: str
+    episodes: int
+    antc_mean: float
+    antc_std: float
+    convergence_rate: float
+    collision_rate: float
+    end_effector_collision_rate: float
+    min_clearance: float
+    median_clearance: float
+    median_convergence_time: float
+    mean_compute_time_us: float
+    first_compute_time_ms: float
+    peak_velocity_ratio: float
+    tracking_error_mm: float
+
+
+def cell_stats(summaries: list[EpisodeSummary], method: str, case: str) -> CellStats | None:
+    rows = [s for s in summaries if s.method == method and s.case == case]
+    if not rows:
+        return None
+    trials = sorted({s.trial for s in rows})
+    # ANTC of a trial = mean C_i over its tasks; the table gives the mean and
+    # the standard deviation of that over the trials.
+    per_trial = [np.mean([s.antc for s in rows if s.trial == t]) for t in trials]
+    clearance = np.array([s.min_clearance for s in rows])
+    finite_clearance = clearance[np.isfinite(clearance)]
+    times = np.array([s.convergence_time for s in rows])
+    return CellStats(
+        method=method,
+        case=case,
+        episodes=len(rows),
+        antc_mean=float(np.mean(per_trial)),
+        antc_std=float(np.std(per_trial, ddof=1)) if len(per_trial) > 1 else 0.0,
+        convergence_rate=float(np.mean([s.converged for s in rows])),
+        collision_rate=float(np.mean([s.collided for s in rows])),
+        end_effector_collision_rate=float(np.mean([s.end_effector_collided for s in rows])),
+        min_clearance=float(finite_clearance.min()) if finite_clearance.size else float("inf"),
+        median_clearance=float(np.median(finite_clearance)) if finite_clearance.size else float("inf"),
+        median_convergence_time=float(np.median(np.where(np.isfinite(times), times, np.inf))),
+        mean_compute_time_us=1e6 * float(np.nanmean([s.mean_compute_time for s in rows])),
+        first_compute_time_ms=1e3 * float(np.nanmean([s.first_compute_time for s in rows])),
+        peak_velocity_ratio=float(np.max([s.peak_velocity_ratio for s in rows])),
+        tracking_error_mm=1e3 * float(np.nanmean([s.tracking_error for s in rows]))
+        if case.startswith("tracking")
+        else float("nan"),
+    )
+
+
+def _fmt(x: float, digits: int = 3) -> str:
+    if not np.isfinite(x):
+        return "–" if np.isnan(x) else "∞"
+    return f"{x:.{digits}g}"
+
+
+def write_report(
+    summaries: list[EpisodeSummary],
+    methods: list[str],
+    calibration: list[CalibrationResult],
+    output_dir,
+    *,
+    title: str,
+    notes: list[str],
+) -> dict[str, Path]:
+    """Writes table1.md, table1.csv, episodes.csv and table1.png."""
+    output_dir = Path(output_dir)
+    output_dir.mkdir(parents=True, exist_ok=True)
+    paper = load_paper_table()
+    stats = {
+        (m, c): cell_stats(summaries, m, c) for m in methods for c in CASES
+    }
+    stats = {k: v for k, v in stats.items() if v is not None}
+    cases = [c for c in CASES if any(k[1] == c for k in stats)]
+
+    lines = [f"# {title}", ""]
+    lines += notes + [""]
+    lines.append("## ANTC (ours, mean ± std over trials) beside the paper's Table I")
+    lines.append("")
+    header = "| method | " + " | ".join(f"{CASE_LABELS[c]}: ours | paper" for c in cases) + " |"
+    lines.append(header)
+    lines.append("|---|" + "---|---|" * len(cases))
+    for m in methods:
+        cells = []
+        for c in cases:
+            s = stats.get((m, c))
+            ours = f"{_fmt(s.antc_mean, 4)} ± {_fmt(s.antc_std, 2)}" if s else "–"
+            entry = paper["methods"].get(m)
+            if entry:
+                i = paper["cases"].index(c)
+                theirs = f"{entry['mean'][i]:g} ± {entry['spread'][i]:g}"
+            else:
+                theirs = "(not in the paper)"
+            cells += [ours, theirs]
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    lines.append("")
+    lines.append("## Per method and case")
+    lines.append("")
+    lines.append(
+        "| method | case | episodes | converged | collisions (arm / EE) | min clearance (cm) |"
+        " median clearance (cm) | median conv. time (s) | compute / step (µs) |"
+        " first tick (ms) | peak |u|/limit | tracking err. (mm) |"
+    )
+    lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for m in methods:
+        for c in cases:
+            s = stats.get((m, c))
+            if s is None:
+                continue
+            lines.append(
+                f"| {m} | {c} | {s.episodes} | {100 * s.convergence_rate:.0f} % | "
+                f"{100 * s.collision_rate:.0f} % / {100 * s.end_effector_collision_rate:.0f} % | "
+                f"{_fmt(100 * s.min_clearance)} | {_fmt(100 * s.median_clearance)} | "
+                f"{_fmt(s.median_convergence_time)} | {_fmt(s.mean_compute_time_us)} | "
+                f"{_fmt(s.first_compute_time_ms)} | {s.peak_velocity_ratio:.2f} | "
+                f"{_fmt(s.tracking_error_mm)} |"
+            )
+    lines.append("")
+    lines.append("## Calibrated gains")
+    lines.append("")
+    lines.append("| method | gain | median conv. time (s) | target (s) | converged (calibration set) |")
+    lines.append("|---|---|---|---|---|")
+    for r in calibration:
+        lines.append(
+            f"| {r.method} | {r.gain:.4g} | {_fmt(r.median_time)} | {r.target_time:.3g} | "
+            f"{100 * r.converged_fraction:.0f} % |"
+        )
+    md = output_dir / "table1.md"
+    md.write_text("\n".join(lines) + "\n")
+
+    csv_path = output_dir / "table1.csv"
+    with csv_path.open("w", newline="") as f:
+        fields = list(CellStats.__dataclass_fields__) + ["paper_antc_mean", "paper_antc_spread"]
+        writer = csv.DictWriter(f, fieldnames=fields)
+        writer.writeheader()
+        for (m, c), s in stats.items():
+            row = asdict(s)
+            entry = paper["methods"].get(m)
+            i = paper["cases"].index(c)
+            row["paper_antc_mean"] = entry["mean"][i] if entry else ""
+            row["paper_antc_spread"] = entry["spread"][i] if entry else ""
+            writer.writerow(row)
+    episodes_path = output_dir / "episodes.csv"
+    with episodes_path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(EpisodeSummary.__dataclass_fields__))
+        writer.writeheader()
+        for s in summaries:
+            writer.writerow(asdict(s))
+    png = output_dir / "table1.png"
+    _bar_chart(stats, methods, cases, paper, png)
+    return {"md": md, "csv": csv_path, "episodes": episodes_path, "png": png}
+
+
+def _bar_chart(stats, methods, cases, paper, path: Path) -> None:
+    from matplotlib.figure import Figure  # noqa: PLC0415
+
+    figure = Figure(figsize=(4.2 * len(cases), 4.6), dpi=110)
+    for k, case in enumerate(cases):
+        axes = figure.add_subplot(1, len(cases), k + 1)
+        x = np.arange(len(methods))
+        ours = [stats[(m, case)].antc_mean if (m, case) in stats else np.nan for m in methods]
+        ours_std = [stats[(m, case)].antc_std if (m, case) in stats else 0 for m in methods]
+        i = paper["cases"].index(case)
+        theirs = [paper["methods"][m]["mean"][i] if m in paper["methods"] else np.nan for m in methods]
+        theirs_std = [paper["methods"][m]["spread"][i] if m in paper["methods"] else 0 for m in methods]
+        axes.bar(x - 0.2, ours, 0.4, yerr=ours_std, capsize=3, label="ours", color="tab:blue")
+        axes.bar(x + 0.2, theirs, 0.4, yerr=theirs_std, capsize=3, label="paper", color="tab:gray")
+        axes.set_xticks(x)
+        axes.set_xticklabels(methods, rotation=45, ha="right")
+        axes.set_yscale("log")
+        axes.set_title(CASE_LABELS[case])
+        axes.set_ylabel("ANTC")
+        axes.grid(True, axis="y", alpha=0.3)
+        if k == 0:
+            axes.legend()
+    figure.tight_layout()
+    figure.savefig(path)
