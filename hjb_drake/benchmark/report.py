@@ -45,6 +45,12 @@ class CellStats:
     tracking_error_mm: float
 
 
+def _nanmean(values) -> float:
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    return float(np.mean(values)) if values.size else float("nan")
+
+
 def cell_stats(summaries: list[EpisodeSummary], method: str, case: str) -> CellStats | None:
     rows = [s for s in summaries if s.method == method and s.case == case]
     if not rows:
@@ -68,10 +74,10 @@ def cell_stats(summaries: list[EpisodeSummary], method: str, case: str) -> CellS
         min_clearance=float(finite_clearance.min()) if finite_clearance.size else float("inf"),
         median_clearance=float(np.median(finite_clearance)) if finite_clearance.size else float("inf"),
         median_convergence_time=float(np.median(np.where(np.isfinite(times), times, np.inf))),
-        mean_compute_time_us=1e6 * float(np.nanmean([s.mean_compute_time for s in rows])),
-        first_compute_time_ms=1e3 * float(np.nanmean([s.first_compute_time for s in rows])),
+        mean_compute_time_us=1e6 * _nanmean([s.mean_compute_time for s in rows]),
+        first_compute_time_ms=1e3 * _nanmean([s.first_compute_time for s in rows]),
         peak_velocity_ratio=float(np.max([s.peak_velocity_ratio for s in rows])),
-        tracking_error_mm=1e3 * float(np.nanmean([s.tracking_error for s in rows]))
+        tracking_error_mm=1e3 * _nanmean([s.tracking_error for s in rows])
         if case.startswith("tracking")
         else float("nan"),
     )

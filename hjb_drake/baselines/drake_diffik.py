@@ -1,0 +1,202 @@
+"""Drake's differential IK as a baseline: the peer a Drake user reaches for.
+
+Not one of the paper's baselines. Each tick the desired end-effector spatial
+velocity ``V = -K e + Ẋ_r`` (our [v ; ω] order; e = X ⊖ X_r) is handed to
+``pydrake.multibody.inverse_kinematics.DoDifferentialInverseKinematics``,
+which solves the QP::
+
+    min  -100 α + |P (v_next - ...)|²   s.t.  J v_next = α V,  0 <= α <= 1,
+         joint position, velocity and acceleration limits,
+
+i.e. it keeps the direction of V and shrinks it until every limit holds. On a
+6-DOF arm with a 6-D task the null-space term P is empty, so the nominal
+posture and the joint-centering gain play no role and are not set.
+
+Drake also offers ``DifferentialInverseKinematicsSystem`` (pydrake 1.51.1 has
+it, with ``CollisionConstraint``, ``CartesianVelocityLimitConstraint``, ... as
+recipe ingredients). Its collision constraint needs a ``CollisionChecker``
+(a ``RobotDiagram`` with its own SceneGraph); it is not used here.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.multibody.inverse_kinematics import (
+    DifferentialInverseKinematicsParameters,
+    DifferentialInverseKinematicsStatus,
+    DoDifferentialInverseKinematics,
+)
+
+from hjb_drake.arm_spheres import ArmSpheres
+from hjb_drake.kinematics import ArmKinematics
+from hjb_drake.scenario import SphereObstacle
+from hjb_drake.systems.velocity_controller import (
+    ControllerInput,
+    ControllerOutput,
+    JointVelocityController,
+)
+
+
+@dataclass
+class DrakeDiffIkConfig:
+    """Parameters of the Drake differential-IK baseline."""
+
+    # Control period, s; also DiffIK's time step.
+    period: float = 0.008
+    # Scales the feedback gains: V = -gain K e + Ẋ_r, so the error decays
+    # gain times faster (until a limit scales V down).
+    gain: float = 1.0
+    # Feedback gain K at gain 1 on the position error, 1/s.
+    position_gain: float = 3.0
+    # Feedback gain K at gain 1 on the orientation error, 1/s.
+    orientation_gain: float = 3.0
+    # Symmetric joint acceleration limits, rad/s² (one per joint, or one for
+    # all); empty: none. The UR10 has none of its own; 10 rad/s² is the
+    # conservative value the UR MoveIt configuration uses.
+    acceleration_limits: list[float] = field(default_factory=lambda: [10.0])
+    # Whether DiffIK also keeps the joints inside the plant's position limits.
+    use_position_limits: bool = True
+    # DiffIK reports kStuck when its scaling α falls below this.
+    stuck_scaling: float = 0.01
+    # Name of the plant frame the end effector is attached to (the
+    # kinematics' tool offset is accounted for).
+    end_effector_frame: str = "tool0"
+
+
+@dataclass(frozen=True)
+class DiffIkMemory:
+    """Counts of the ticks at which DiffIK did not find a full solution."""
+
+    # Ticks with status kStuck (α below stuck_scaling): zero was commanded.
+    stuck: int = 0
+    # Ticks with status kNoSolutionFound: zero was commanded.
+    no_solution: int = 0
+
+
+def desired_spatial_velocity(e, twist, position_gain: float, orientation_gain: float):
+    """Returns the desired end-effector spatial velocity in Drake's order.
+
+    ``V = -K e + Ẋ_r`` in our [v ; ω] order, returned as [ω ; v].
+
+    Args:
+        e: pose error X ⊖ X_r (6,), [position ; rotation vector].
+        twist: target twist Ẋ_r = [v ; ω] (6,).
+        position_gain, orientation_gain: K on the two halves, 1/s.
+    """
+    e = np.asarray(e, dtype=float).reshape(6)
+    twist = np.asarray(twist, dtype=float).reshape(6)
+    v = -position_gain * e[:3] + twist[:3]
+    w = -orientation_gain * e[3:] + twist[3:]
+    return np.concatenate([w, v])
+
+
+def shift_spatial_velocity(V_WE, p_TE_W) -> np.ndarray:
+    """Returns the spatial velocity [ω ; v] of a point T given that of E,
+    with ``p_TE_W`` the vector from T to E in W: ``v_T = v_E - ω × p_TE``."""
+    V_WE = np.asarray(V_WE, dtype=float).reshape(6)
+    w, v = V_WE[:3], V_WE[3:]
+    return np.concatenate([w, v - np.cross(w, np.asarray(p_TE_W, dtype=float))])
+
+
+def make_parameters(
+    config: DrakeDiffIkConfig, kinematics: ArmKinematics
+) -> DifferentialInverseKinematicsParameters:
+    """Returns DiffIK's parameters: time step = period, the plant's position
+    limits (optional), the controller's velocity limits, the acceleration
+    limits of the config."""
+    n = kinematics.num_positions
+    parameters = DifferentialInverseKinematicsParameters(n, n)
+    parameters.set_time_step(config.period)
+    if config.use_position_limits:
+        parameters.set_joint_position_limits(kinematics.position_limits())
+    limits = kinematics.velocity_limits()
+    parameters.set_joint_velocity_limits((-limits, limits))
+    if len(config.acceleration_limits) > 0:
+        a = np.broadcast_to(np.asarray(config.acceleration_limits, dtype=float), (n,))
+        parameters.set_joint_acceleration_limits((-a.copy(), a.copy()))
+    parameters.set_maximum_scaling_to_report_stuck(config.stuck_scaling)
+    return parameters
+
+
+class DrakeDiffIkController(JointVelocityController):
+    """Drake's ``DoDifferentialInverseKinematics`` fed ``V = -K e + Ẋ_r``.
+
+    Every tick: V in [ω ; v] order is shifted from the controlled point E to
+    the origin of ``end_effector_frame`` (E may carry a tool offset), and
+    Drake's (plant, context, V_WE, frame, parameters) overload solves for the
+    joint velocity with a private plant context set to the measured [q ; v]
+    (fully overwritten every call). When the status is not kSolutionFound
+    (kStuck or kNoSolutionFound) the command is zero and the tick is counted
+    in the memory (``DiffIkMemory``).
+
+    Ports (inherited from ``JointVelocityController``):
+        estimated_state, desired_pose, desired_twist, collision_cost (unused)
+        in; velocity_command, pose_error, value and hjb_residual (NaN: DiffIK
+        has no value function), saturated, fault, compute_time out.
+
+    Redundancy caveat and obstacles: plain DiffIK has no obstacle term. The
+    6-D pose task leaves no null space on the 6-DOF arm, and the equality
+    ``J v = α V`` admits only slowing down along V, never going around: this
+    baseline ignores the obstacles (the observer still measures clearance).
+
+    Args:
+        kinematics: end-effector pose and Jacobian (its plant is used).
+        config: the parameters.
+    """
+
+    def __init__(self, kinematics: ArmKinematics, config: DrakeDiffIkConfig):
+        super().__init__(kinematics, period=config.period, initial_memory=DiffIkMemory())
+        self._config = config
+        self._plant = kinematics.plant
+        self._context = self._plant.CreateDefaultContext()
+        self._frame = self._plant.GetFrameByName(config.end_effector_frame)
+        self._parameters = make_parameters(config, kinematics)
+        self._position_gain = config.gain * config.position_gain
+        self._orientation_gain = config.gain * config.orientation_gain
+
+    @property
+    def parameters(self) -> DifferentialInverseKinematicsParameters:
+        return self._parameters
+
+    def solve(self, q, v, X, e, twist):
+        """Returns Drake's DiffIK result for one state.
+
+        Args:
+            q, v: measured joint positions and velocities (n,).
+            X: end-effector pose (7,) at q.
+            e: pose error (6,).
+            twist: target twist Ẋ_r = [v ; ω] (6,).
+        """
+        plant, context = self._plant, self._context
+        plant.SetPositions(context, np.asarray(q, dtype=float))
+        plant.SetVelocities(context, np.asarray(v, dtype=float))
+        V_WE = desired_spatial_velocity(e, twist, self._position_gain, self._orientation_gain)
+        p_WT = self._frame.CalcPoseInWorld(context).translation()
+        V_WT = shift_spatial_velocity(V_WE, np.asarray(X, dtype=float)[:3] - p_WT)
+        return DoDifferentialInverseKinematics(
+            plant, context, V_WT, self._frame, self._parameters
+        )
+
+    def compute(self, step: ControllerInput, memory: DiffIkMemory) -> ControllerOutput:
+        result = self.solve(step.q, step.v, step.X, step.e, step.twist)
+        status = result.status
+        if status == DifferentialInverseKinematicsStatus.kSolutionFound:
+            return ControllerOutput(
+                velocity=np.asarray(result.joint_velocities, dtype=float), memory=memory
+            )
+        stuck = status == DifferentialInverseKinematicsStatus.kStuck
+        memory = DiffIkMemory(
+            stuck=memory.stuck + int(stuck),
+            no_solution=memory.no_solution + int(not stuck),
+        )
+        return ControllerOutput(velocity=np.zeros(self._n), memory=memory)
+
+
+def make_controller(
+    config: DrakeDiffIkConfig,
+    kinematics: ArmKinematics,
+    obstacles: list[SphereObstacle],
+    spheres: ArmSpheres,
+) -> DrakeDiffIkController:
+    """Returns the DiffIK baseline; it ignores `obstacles` and `spheres`."""
+    return DrakeDiffIkController(kinematics, config)

@@ -1,0 +1,105 @@
+"""The Table I protocol: task sets, episodes, calibration and the report."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from hjb_drake.arm_spheres import make_arm_spheres
+from hjb_drake.benchmark.calibration import calibrate_gain
+from hjb_drake.benchmark.episodes import Method, Protocol, run_episode
+from hjb_drake.benchmark.report import write_report
+from hjb_drake.benchmark.tasks import SamplingConfig, TaskSet, generate_task_set
+from hjb_drake.scenario import HjbControllerConfig
+from hjb_drake.task_space import pose_error
+
+SMALL = SamplingConfig(seed=11, num_targets=3, num_starts=2, num_circles=4)
+
+
+@pytest.fixture(scope="module")
+def spheres():
+    return make_arm_spheres()
+
+
+@pytest.fixture(scope="module")
+def task_set(kinematics, spheres):
+    return generate_task_set(kinematics, spheres, SMALL)
+
+
+def test_task_set_is_reproducible_and_round_trips(kinematics, spheres, task_set, tmp_path):
+    again = generate_task_set(kinematics, spheres, SMALL)
+    assert dataclasses.asdict(again) == dataclasses.asdict(task_set)
+    loaded = TaskSet.load(task_set.save(tmp_path / "tasks.json"))
+    assert dataclasses.asdict(loaded) == dataclasses.asdict(task_set)
+    other = generate_task_set(kinematics, spheres, dataclasses.replace(SMALL, seed=12))
+    assert other.regulation[0].target_pose != task_set.regulation[0].target_pose
+
+
+def test_regulation_tasks_respect_the_sampling_rules(kinematics, spheres, task_set):
+    assert len(task_set.regulation) == SMALL.num_targets * SMALL.num_starts
+    lower, upper = kinematics.position_limits()
+    for plain, obstacle in zip(task_set.regulation, task_set.regulation_obstacle, strict=True):
+        q = np.asarray(plain.start_q)
+        assert np.all(q >= lower) and np.all(q <= upper)
+        sigma = np.linalg.svd(kinematics.jacobian(q), compute_uv=False)[-1]
+        assert sigma >= SMALL.min_singular_value
+        p_start = kinematics.pose(q)[:3]
+        p_target = np.asarray(plain.target_pose[:3])
+        assert np.linalg.norm(p_start - p_target) >= SMALL.min_distance
+        # The obstacle sits midway and clears the arm at the start.
+        assert np.allclose(obstacle.obstacle_center, 0.5 * (p_start + p_target))
+        clearance = spheres.clearances(q, [obstacle.obstacle_center], [obstacle.obstacle_radius])
+        assert clearance.min() >= 0.02
+        assert not plain.obstacle_center
+
+
+def test_circles_are_reachable_all_around(kinematics, task_set):
+    circles = task_set.tracking_slow + task_set.tracking_fast
+    assert len(circles) == SMALL.num_circles
+    assert all(c.angular_speed < 1.0 for c in task_set.tracking_slow)
+    assert all(c.angular_speed > 1.0 for c in task_set.tracking_fast)
+    for circle in circles:
+        # The start is the centre, at the circle's orientation.
+        X = kinematics.pose(circle.start_q)
+        target = np.concatenate([circle.center, circle.quaternion_wxyz])
+        assert np.linalg.norm(pose_error(X, target)) < 1e-9
+
+
+def test_episodes_are_deterministic_and_trials_differ(task_set):
+    method = Method("hjb", HjbControllerConfig())
+    protocol = Protocol(regulation_duration=3.0, num_trials=2)
+    task = task_set.regulation[0]
+    first = run_episode(method, "regulation", task, 0, 0, protocol)
+    again = run_episode(method, "regulation", task, 0, 0, protocol)
+    other = run_episode(method, "regulation", task, 0, 1, protocol)
+    wall_clock = {"mean_compute_time", "first_compute_time"}
+    for key, value in dataclasses.asdict(first).items():
+        if key not in wall_clock:
+            np.testing.assert_equal(value, getattr(again, key), err_msg=key)
+    assert first.antc != other.antc
+
+
+def test_calibration_of_a_method_that_does_not_respond(task_set):
+    # The HJB law's speed at 125 Hz is bounded by its sampled-data guard and
+    # the velocity limits, not by Q: the calibration notices and stops.
+    method = Method("hjb", HjbControllerConfig())
+    protocol = Protocol(regulation_duration=6.0)
+    result = calibrate_gain(method, task_set.regulation[:2], protocol, target_time=0.5)
+    assert len(result.history) <= 4
+    assert result.relative_error > 0.1
+
+
+def test_report_has_every_row(task_set, tmp_path):
+    method = Method("hjb", HjbControllerConfig())
+    protocol = Protocol(regulation_duration=3.0, tracking_duration=2.0, num_trials=2)
+    summaries = [
+        run_episode(method, case, task_set.case(case)[0], 0, trial, protocol)
+        for case in ["regulation", "regulation_obstacle", "tracking_slow", "tracking_fast"]
+        for trial in range(2)
+    ]
+    paths = write_report(summaries, ["hjb"], [], tmp_path, title="t", notes=[])
+    text = paths["md"].read_text()
+    assert "| hjb |" in text and "225 ± 1.5" in text
+    rows = paths["csv"].read_text().splitlines()
+    assert len(rows) == 1 + 4
+    assert paths["png"].read_bytes()[:4] == b"\x89PNG"
