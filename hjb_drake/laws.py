@@ -30,6 +30,7 @@ increase). What the paper leaves out, and this module adds:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,7 +75,7 @@ def _feedback_velocity(J, e, Q, R, magnitude_squared, feedback_threshold):
     e = np.asarray(e, dtype=float)
     R = np.asarray(R, dtype=float)
     gradient = J.T @ e
-    norm = float(np.linalg.norm(gradient))
+    norm = math.sqrt(float(gradient @ gradient))
     if not norm > feedback_threshold:
         return np.zeros(J.shape[1])
     return -(gradient / (norm * np.sqrt(R))) * np.sqrt(max(magnitude_squared, 0.0))
@@ -178,14 +179,14 @@ def sampled_data_scale(J, e, Q, R, period, step_fraction, collision_cost=0.0) ->
     """
     J = np.asarray(J, dtype=float)
     e = np.asarray(e, dtype=float)
-    gradient_norm = float(np.linalg.norm(J.T @ e))
+    gradient = J.T @ e
+    gradient_norm = math.sqrt(float(gradient @ gradient))
     if gradient_norm <= 0.0:
         return 1.0
-    magnitude = np.sqrt(
-        max(float(e @ (np.asarray(Q, dtype=float) * e)) + collision_cost, 0.0)
-    )
+    magnitude = math.sqrt(max(float(e @ (np.asarray(Q, dtype=float) * e)) + collision_cost, 0.0))
     weighted = J * (np.asarray(R, dtype=float) ** -0.25)
-    lambda_max = float(np.linalg.norm(weighted, 2)) ** 2
+    # λ_max of J R^{-1/2} Jᵀ: the largest eigenvalue of a 6×6 symmetric matrix.
+    lambda_max = float(np.linalg.eigvalsh(weighted @ weighted.T)[-1])
     loop_gain = period * magnitude * lambda_max / gradient_norm
     if not loop_gain > step_fraction:
         return 1.0
@@ -263,11 +264,12 @@ def hjb_command(
     ``step_fraction=None``). The sum is scaled to the joint-velocity limits.
     Any non-finite input gives a zero command with ``fault=True``.
     """
-    n = np.asarray(J).shape[1]
-    inputs = [J, e, Q, R, velocity_limits, collision_cost]
+    J = np.asarray(J, dtype=float)
+    n = J.shape[1]
+    parts = [J.ravel(), e, Q, R, velocity_limits, [collision_cost]]
     if xdot_r is not None:
-        inputs.append(xdot_r)
-    if not all(np.all(np.isfinite(np.asarray(x, dtype=float))) for x in inputs):
+        parts.append(xdot_r)
+    if not np.isfinite(np.concatenate([np.ravel(np.asarray(x, dtype=float)) for x in parts])).all():
         return HjbCommand(np.zeros(n), np.zeros(n), 1.0, 1.0, True, np.nan, np.nan)
     feedback = hjb_regulation_velocity(
         J, e, Q, R, collision_cost, feedback_threshold=feedback_threshold
