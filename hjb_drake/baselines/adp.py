@@ -39,6 +39,7 @@ Without obstacles Φ = ∇_eφ J and this is the textbook form. Because
 ``Ŵᵀσ = -2uᵀRu`` for the greedy policy, ``δ = eᵀQe + C_o - uᵀRu``.
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -66,7 +67,8 @@ class AdpConfig:
     period: float = 0.008
     # Speed scale: Q = gain² diag(q_diag) and the initial critic scales with
     # gain, so the closed loop (rate about σ(J) sqrt(Q/R)) runs gain times
-    # faster.
+    # faster. The sampled loop (125 Hz) stays clean up to about gain 3; at
+    # gain 4 the fast modes overshoot every tick and the command chatters.
     gain: float = 1.0
     # diag(Q) of the running cost at gain 1: position (1/m²) then orientation.
     q_diag: list[float] = field(default_factory=lambda: [100.0] * 3 + [10.0] * 3)
@@ -189,7 +191,9 @@ def critic_policy(weights, feature_gradient, R) -> np.ndarray:
         R: diag(R) (n,).
     """
     Phi = np.asarray(feature_gradient, dtype=float)
-    return -0.5 * (Phi.T @ np.asarray(weights, dtype=float)) / np.asarray(R, dtype=float)
+    return (
+        -0.5 * (Phi.T @ np.asarray(weights, dtype=float)) / np.asarray(R, dtype=float)
+    )
 
 
 def critic_weight_rate(
@@ -227,7 +231,9 @@ def critic_weight_rate(
     lyapunov_active = bool(e @ (J @ u) >= 0.0)
     if lyapunov_active:
         rate = rate + 0.5 * learning_rate * (Phi @ ((J.T @ e) / R))
-    return CriticRate(rate=rate, delta=delta, lyapunov_active=lyapunov_active, velocity=u)
+    return CriticRate(
+        rate=rate, delta=delta, lyapunov_active=lyapunov_active, velocity=u
+    )
 
 
 def integrate_critic(
@@ -276,11 +282,16 @@ def integrate_critic(
     return W, lyapunov_active
 
 
-def initial_weights(p0: float, num_obstacles: int, obstacle_weight: float) -> np.ndarray:
+def initial_weights(
+    p0: float, num_obstacles: int, obstacle_weight: float
+) -> np.ndarray:
     """Returns the admissible start: ``V̂ = ½ p₀ eᵀe`` plus the obstacle
     features with weight ``obstacle_weight`` each."""
     return np.concatenate(
-        [quadratic_weights(p0 * np.eye(6)), np.full(num_obstacles, float(obstacle_weight))]
+        [
+            quadratic_weights(p0 * np.eye(6)),
+            np.full(num_obstacles, float(obstacle_weight)),
+        ]
     )
 
 
@@ -305,7 +316,9 @@ class AdpController(JointVelocityController):
     same value, so the command is the descent direction of
     "pose value + obstacle value" and the obstacle term can bend the path at
     the cost of a temporary pose error; the features scale with ‖e‖², so the
-    goal is still the equilibrium. There is no hard clearance guarantee.
+    goal stays an equilibrium. As with any potential field, the repulsion can
+    balance the attraction short of a goal that lies close to an obstacle (a
+    slow or stuck region), and there is no hard clearance guarantee.
 
     Args:
         kinematics: end-effector pose and Jacobian.
@@ -318,7 +331,7 @@ class AdpController(JointVelocityController):
         self,
         kinematics: ArmKinematics,
         config: AdpConfig,
-        obstacles: list[SphereObstacle] = (),
+        obstacles: Sequence[SphereObstacle] = (),
         spheres: ArmSpheres | None = None,
     ):
         obstacles = list(obstacles)
@@ -326,7 +339,9 @@ class AdpController(JointVelocityController):
             raise ValueError("AdpController needs the arm spheres to use obstacles")
         gain = float(config.gain)
         weights = initial_weights(
-            gain * config.initial_p, len(obstacles), gain * config.obstacle_initial_weight
+            gain * config.initial_p,
+            len(obstacles),
+            gain * config.obstacle_initial_weight,
         )
         super().__init__(
             kinematics, period=config.period, initial_memory=AdpMemory(weights=weights)
@@ -369,7 +384,13 @@ class AdpController(JointVelocityController):
         W = memory.weights
         phi, Phi = self.features(step.q, step.e, step.J)
         now = critic_weight_rate(
-            W, Phi, step.J, step.e, self._Q, self._R, step.collision_cost,
+            W,
+            Phi,
+            step.J,
+            step.e,
+            self._Q,
+            self._R,
+            step.collision_cost,
             config.learning_rate,
         )
         velocity = now.velocity
@@ -381,9 +402,17 @@ class AdpController(JointVelocityController):
             )
             velocity = velocity + J_pinv @ step.twist
         W_next, lyapunov_active = integrate_critic(
-            W, Phi, step.J, step.e, self._Q, self._R, step.collision_cost,
-            config.learning_rate, self.period,
-            substep_fraction=config.substep_fraction, max_substeps=config.max_substeps,
+            W,
+            Phi,
+            step.J,
+            step.e,
+            self._Q,
+            self._R,
+            step.collision_cost,
+            config.learning_rate,
+            self.period,
+            substep_fraction=config.substep_fraction,
+            max_substeps=config.max_substeps,
         )
         if not np.all(np.isfinite(W_next)):
             W_next = W

@@ -52,12 +52,28 @@ class DrakeDiffIkConfig:
     orientation_gain: float = 3.0
     # Symmetric joint acceleration limits, rad/s² (one per joint, or one for
     # all); empty: none. The UR10 has none of its own; 10 rad/s² is the
-    # conservative value the UR MoveIt configuration uses.
+    # conservative value the UR MoveIt configuration uses. With them, a V
+    # that turns faster than they allow leaves no v_next with J v_next = αV
+    # (kNoSolutionFound: none at gain 1, 1-2 ticks per episode at gain 2).
     acceleration_limits: list[float] = field(default_factory=lambda: [10.0])
     # Whether DiffIK also keeps the joints inside the plant's position limits.
     use_position_limits: bool = True
     # DiffIK reports kStuck when its scaling α falls below this.
     stuck_scaling: float = 0.01
+    # On kStuck, command DiffIK's own (feasible, scaled-down) solution instead
+    # of zero (on by default, as a user of DiffIK would). With acceleration
+    # limits, zero has a cost: from rest, a V so large that α < stuck_scaling
+    # (a large initial error, or gain >= 4 on `regulation`) stays stuck for
+    # ever, since a zero command keeps v_current at zero. Off: any status but
+    # kSolutionFound commands zero.
+    command_stuck_solution: bool = True
+    # The v_current DiffIK's acceleration limits act on, (v_next - v_current)
+    # / dt: "command", the previous tick's command (so they bound the
+    # command's rate), or "measured", the estimated state's v. The two agree
+    # on the kinematic plant; on the dynamic one the servo's lagging v is off
+    # the ray J v = αV, and "measured" gives kNoSolutionFound (then a zero
+    # command, a velocity jump) on about 4 % of the ticks of `regulation`.
+    velocity_reference: str = "command"
     # Name of the plant frame the end effector is attached to (the
     # kinematics' tool offset is accounted for).
     end_effector_frame: str = "tool0"
@@ -65,9 +81,12 @@ class DrakeDiffIkConfig:
 
 @dataclass(frozen=True)
 class DiffIkMemory:
-    """Counts of the ticks at which DiffIK did not find a full solution."""
+    """What DiffIK carries between ticks: the last command and counts of the
+    ticks at which it did not find a full solution."""
 
-    # Ticks with status kStuck (α below stuck_scaling): zero was commanded.
+    # The command of the previous tick (n,); None before the first (at rest).
+    previous_velocity: np.ndarray | None = None
+    # Ticks with status kStuck (α below stuck_scaling).
     stuck: int = 0
     # Ticks with status kNoSolutionFound: zero was commanded.
     no_solution: int = 0
@@ -102,8 +121,8 @@ def make_parameters(
     config: DrakeDiffIkConfig, kinematics: ArmKinematics
 ) -> DifferentialInverseKinematicsParameters:
     """Returns DiffIK's parameters: time step = period, the plant's position
-    limits (optional), the controller's velocity limits, the acceleration
-    limits of the config."""
+    limits (optional), the plant's velocity limits and the config's
+    acceleration limits."""
     n = kinematics.num_positions
     parameters = DifferentialInverseKinematicsParameters(n, n)
     parameters.set_time_step(config.period)
@@ -124,10 +143,14 @@ class DrakeDiffIkController(JointVelocityController):
     Every tick: V in [ω ; v] order is shifted from the controlled point E to
     the origin of ``end_effector_frame`` (E may carry a tool offset), and
     Drake's (plant, context, V_WE, frame, parameters) overload solves for the
-    joint velocity with a private plant context set to the measured [q ; v]
-    (fully overwritten every call). When the status is not kSolutionFound
-    (kStuck or kNoSolutionFound) the command is zero and the tick is counted
-    in the memory (``DiffIkMemory``).
+    joint velocity with a private plant context (fully overwritten every
+    call) holding the measured q and, as v, the previous command (or the
+    measured v, see ``velocity_reference``). When the status is not
+    kSolutionFound (kStuck or kNoSolutionFound) the command is zero (on kStuck
+    optionally DiffIK's scaled-down solution, see ``command_stuck_solution``)
+    and the tick is counted in the memory (``DiffIkMemory``), which also
+    carries the previous command. A zero command after kNoSolutionFound is a
+    velocity jump the acceleration limits do not see.
 
     Ports (inherited from ``JointVelocityController``):
         estimated_state, desired_pose, desired_twist, collision_cost (unused)
@@ -145,12 +168,20 @@ class DrakeDiffIkController(JointVelocityController):
     """
 
     def __init__(self, kinematics: ArmKinematics, config: DrakeDiffIkConfig):
-        super().__init__(kinematics, period=config.period, initial_memory=DiffIkMemory())
+        super().__init__(
+            kinematics, period=config.period, initial_memory=DiffIkMemory()
+        )
         self._config = config
         self._plant = kinematics.plant
         self._context = self._plant.CreateDefaultContext()
         self._frame = self._plant.GetFrameByName(config.end_effector_frame)
         self._parameters = make_parameters(config, kinematics)
+        if config.velocity_reference not in ("command", "measured"):
+            raise ValueError(
+                f"velocity_reference must be 'command' or 'measured', got "
+                f"{config.velocity_reference!r}"
+            )
+        self._measured_reference = config.velocity_reference == "measured"
         self._position_gain = config.gain * config.position_gain
         self._orientation_gain = config.gain * config.orientation_gain
 
@@ -162,7 +193,8 @@ class DrakeDiffIkController(JointVelocityController):
         """Returns Drake's DiffIK result for one state.
 
         Args:
-            q, v: measured joint positions and velocities (n,).
+            q: measured joint positions (n,).
+            v: the current joint velocities DiffIK starts from (n,).
             X: end-effector pose (7,) at q.
             e: pose error (6,).
             twist: target twist Ẋ_r = [v ; ω] (6,).
@@ -170,7 +202,9 @@ class DrakeDiffIkController(JointVelocityController):
         plant, context = self._plant, self._context
         plant.SetPositions(context, np.asarray(q, dtype=float))
         plant.SetVelocities(context, np.asarray(v, dtype=float))
-        V_WE = desired_spatial_velocity(e, twist, self._position_gain, self._orientation_gain)
+        V_WE = desired_spatial_velocity(
+            e, twist, self._position_gain, self._orientation_gain
+        )
         p_WT = self._frame.CalcPoseInWorld(context).translation()
         V_WT = shift_spatial_velocity(V_WE, np.asarray(X, dtype=float)[:3] - p_WT)
         return DoDifferentialInverseKinematics(
@@ -178,18 +212,24 @@ class DrakeDiffIkController(JointVelocityController):
         )
 
     def compute(self, step: ControllerInput, memory: DiffIkMemory) -> ControllerOutput:
-        result = self.solve(step.q, step.v, step.X, step.e, step.twist)
+        if self._measured_reference or memory.previous_velocity is None:
+            v_current = step.v if self._measured_reference else np.zeros(self._n)
+        else:
+            v_current = memory.previous_velocity
+        result = self.solve(step.q, v_current, step.X, step.e, step.twist)
         status = result.status
-        if status == DifferentialInverseKinematicsStatus.kSolutionFound:
-            return ControllerOutput(
-                velocity=np.asarray(result.joint_velocities, dtype=float), memory=memory
-            )
         stuck = status == DifferentialInverseKinematicsStatus.kStuck
+        found = status == DifferentialInverseKinematicsStatus.kSolutionFound
+        if found or (stuck and self._config.command_stuck_solution):
+            velocity = np.asarray(result.joint_velocities, dtype=float)
+        else:
+            velocity = np.zeros(self._n)
         memory = DiffIkMemory(
+            previous_velocity=velocity,
             stuck=memory.stuck + int(stuck),
-            no_solution=memory.no_solution + int(not stuck),
+            no_solution=memory.no_solution + int(not (found or stuck)),
         )
-        return ControllerOutput(velocity=np.zeros(self._n), memory=memory)
+        return ControllerOutput(velocity=velocity, memory=memory)
 
 
 def make_controller(

@@ -51,7 +51,9 @@ class ClearancePairs:
     def keys(self) -> list[tuple[int, int]]:
         """The (sphere, obstacle) index of each pair, to match pairs across
         ticks."""
-        return [(int(b), int(o)) for b, o in zip(self.sphere, self.obstacle, strict=True)]
+        return [
+            (int(b), int(o)) for b, o in zip(self.sphere, self.obstacle, strict=True)
+        ]
 
 
 def obstacle_arrays(obstacles: Sequence) -> tuple[np.ndarray, np.ndarray]:

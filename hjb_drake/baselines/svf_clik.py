@@ -114,7 +114,9 @@ def escape_speed(
     return np.clip(np.where(d > 0.0, rate, max_speed), 0.0, max_speed)
 
 
-def priority_weight(d, influence_distance: float, priority_distance: float) -> np.ndarray:
+def priority_weight(
+    d, influence_distance: float, priority_distance: float
+) -> np.ndarray:
     """Returns the obstacle task's weight λ in [0, 1] for each clearance:
     0 at d >= d₀, 1 at d <= ``priority_distance``, a smoothstep between."""
     d = np.asarray(d, dtype=float)
@@ -206,7 +208,9 @@ def svf_clik_velocity(
     )
     weight = priority_weight(d, config.influence_distance, config.priority_distance)
     rates = rate_0 + weight * np.maximum(0.0, wanted - rate_0)
-    return task_priority_velocity(J, task_velocity, A, rates, nu, sigma0, config.rank_tolerance)
+    return task_priority_velocity(
+        J, task_velocity, A, rates, nu, sigma0, config.rank_tolerance
+    )
 
 
 class SvfClikController(JointVelocityController):
