@@ -19,6 +19,7 @@ from pydrake.systems.primitives import (
 )
 
 from hjb_drake.arm_spheres import ArmSpheres
+from hjb_drake.baselines import make_baseline_controller
 from hjb_drake.gains import resolve_gains
 from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.scenario import (
@@ -132,7 +133,8 @@ def build_diagram(
             (run ``python -m pydrake.visualization.meldis -w`` to see it).
         controller_factory: when given, builds the controller instead of the
             scenario's ``controller`` entry, from the end-effector kinematics,
-            the scenario's obstacles and the arm's collision spheres.
+            the scenario's obstacles and the arm's collision spheres. (A
+            baseline named in the scenario is built the same way.)
     """
     builder = DiagramBuilder()
     period = scenario.controller.period
@@ -141,9 +143,15 @@ def build_diagram(
     )
     kinematics = arm_kinematics(station, scenario.tool_offset)
 
-    if controller_factory is None:
+    if controller_factory is None and isinstance(scenario.controller, HjbControllerConfig):
         controller_system = make_hjb_controller(scenario.controller, kinematics)
     else:
+        if controller_factory is None:
+            config = scenario.controller
+
+            def controller_factory(kinematics, obstacles, spheres):
+                return make_baseline_controller(config, kinematics, obstacles, spheres)
+
         spheres = ArmSpheres(station.plant, station.scene_graph)
         controller_system = controller_factory(kinematics, scenario.obstacles, spheres)
     controller = builder.AddNamedSystem("ur10.controller", controller_system)

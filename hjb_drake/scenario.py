@@ -33,6 +33,14 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.math import RollPitchYaw, RotationMatrix
 
+from hjb_drake.baselines.configs import (
+    AdpConfig,
+    DrakeDiffIkConfig,
+    RnnConfig,
+    RrtKdlConfig,
+    StompConfig,
+    SvfClikConfig,
+)
 from hjb_drake.task_space import (
     InvalidQuaternionError,
     normalized_quaternion,
@@ -172,7 +180,18 @@ class Scenario:
     # One line saying what this scenario is.
     description: str = ""
     plant: PlantConfig = field(default_factory=PlantConfig)
-    controller: HjbControllerConfig = field(default_factory=HjbControllerConfig)
+    # The HJB controller (untagged, the default) or a baseline, by tag:
+    # !RrtKdlConfig, !SvfClikConfig, !StompConfig, !RnnConfig, !AdpConfig,
+    # !DrakeDiffIkConfig (fields in hjb_drake/baselines/configs.py).
+    controller: (
+        HjbControllerConfig
+        | RrtKdlConfig
+        | SvfClikConfig
+        | StompConfig
+        | RnnConfig
+        | AdpConfig
+        | DrakeDiffIkConfig
+    ) = field(default_factory=HjbControllerConfig)
     start: StartConfig = field(default_factory=StartConfig)
     target: FixedTarget | CircularTarget = field(default_factory=FixedTarget)
     obstacles: list[SphereObstacle] = field(default_factory=list)
@@ -382,26 +401,8 @@ def validate_scenario(scenario: Scenario) -> None:
     controller = scenario.controller
     _check_positive(controller.period, "controller.period")
     _check_positive(controller.gain, "controller.gain")
-    from hjb_drake.gains import GAIN_PRESETS
-
-    if controller.gains not in GAIN_PRESETS:
-        raise ScenarioError(
-            f"controller.gains: unknown preset {controller.gains!r} "
-            f"(known: {', '.join(GAIN_PRESETS)})"
-        )
-    if controller.q_diag is not None:
-        _check_vector(controller.q_diag, 6, "controller.q_diag", positive=True)
-    if controller.r_diag is not None:
-        _check_vector(controller.r_diag, 6, "controller.r_diag", positive=True)
-    if not (0.0 <= controller.step_fraction <= 1.0):
-        raise ScenarioError(
-            f"controller.step_fraction: must be in [0, 1], got {controller.step_fraction}"
-        )
-    _check_positive(controller.feedback_threshold, "controller.feedback_threshold")
-    _check_positive(
-        controller.singular_value_threshold, "controller.singular_value_threshold"
-    )
-    _check_positive(controller.max_damping, "controller.max_damping")
+    if isinstance(controller, HjbControllerConfig):
+        _validate_hjb_controller(controller)
     if plant.mode == "dynamic":
         steps = controller.period / plant.time_step
         if abs(steps - round(steps)) > 1e-9:
@@ -442,3 +443,26 @@ def validate_scenario(scenario: Scenario) -> None:
     _check_positive(scenario.duration, "duration")
     _check_positive(scenario.convergence_threshold, "convergence_threshold")
     _check_positive(scenario.reachability_tolerance, "reachability_tolerance")
+
+
+def _validate_hjb_controller(controller: HjbControllerConfig) -> None:
+    from hjb_drake.gains import GAIN_PRESETS
+
+    if controller.gains not in GAIN_PRESETS:
+        raise ScenarioError(
+            f"controller.gains: unknown preset {controller.gains!r} "
+            f"(known: {', '.join(GAIN_PRESETS)})"
+        )
+    if controller.q_diag is not None:
+        _check_vector(controller.q_diag, 6, "controller.q_diag", positive=True)
+    if controller.r_diag is not None:
+        _check_vector(controller.r_diag, 6, "controller.r_diag", positive=True)
+    if not (0.0 <= controller.step_fraction <= 1.0):
+        raise ScenarioError(
+            f"controller.step_fraction: must be in [0, 1], got {controller.step_fraction}"
+        )
+    _check_positive(controller.feedback_threshold, "controller.feedback_threshold")
+    _check_positive(
+        controller.singular_value_threshold, "controller.singular_value_threshold"
+    )
+    _check_positive(controller.max_damping, "controller.max_damping")

@@ -40,12 +40,13 @@ Without obstacles Φ = ∇_eφ J and this is the textbook form. Because
 """
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from hjb_drake import laws
 from hjb_drake.arm_spheres import ArmSpheres, SphereSet
+from hjb_drake.baselines.configs import AdpConfig
 from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.scenario import SphereObstacle
 from hjb_drake.systems.velocity_controller import (
@@ -57,39 +58,6 @@ from hjb_drake.systems.velocity_controller import (
 # Index pairs (i, j), i <= j, of the 21 quadratic monomials of a 6-vector.
 _ROWS, _COLS = np.triu_indices(6)
 NUM_QUADRATIC_FEATURES = _ROWS.size
-
-
-@dataclass
-class AdpConfig:
-    """Parameters of the adaptive-critic baseline."""
-
-    # Control period, s.
-    period: float = 0.008
-    # Speed scale: Q = gain² diag(q_diag) and the initial critic scales with
-    # gain, so the closed loop (rate about σ(J) sqrt(Q/R)) runs gain times
-    # faster. The sampled loop (125 Hz) stays clean up to about gain 3; at
-    # gain 4 the fast modes overshoot every tick and the command chatters.
-    gain: float = 1.0
-    # diag(Q) of the running cost at gain 1: position (1/m²) then orientation.
-    q_diag: list[float] = field(default_factory=lambda: [100.0] * 3 + [10.0] * 3)
-    # diag(R) of the running cost, per joint (s²/rad²).
-    r_diag: list[float] = field(default_factory=lambda: [0.5] * 3 + [1.0] * 3)
-    # The initial critic is V̂ = ½ p₀ eᵀe with p₀ = gain * initial_p: an
-    # admissible (positive definite, stabilizing) start.
-    initial_p: float = 20.0
-    # Critic learning rate α, 1/s.
-    learning_rate: float = 10.0
-    # Largest α·h·(stiffness) allowed per Euler substep of the weight update.
-    substep_fraction: float = 0.25
-    # At most this many substeps per tick.
-    max_substeps: int = 50
-    # Obstacle features ψ_o = ‖e‖² exp(-k d_o): fall-off k, 1/m.
-    obstacle_k: float = 50.0
-    # Initial weight of every obstacle feature at gain 1 (scaled by gain).
-    obstacle_initial_weight: float = 20.0
-    # Damped pseudo-inverse of the tracking feed-forward J⁺Ẋ_r.
-    singular_value_threshold: float = laws.DEFAULT_SINGULAR_VALUE_THRESHOLD
-    max_damping: float = laws.DEFAULT_MAX_DAMPING
 
 
 @dataclass(frozen=True)

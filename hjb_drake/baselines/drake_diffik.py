@@ -18,7 +18,7 @@ recipe ingredients). Its collision constraint needs a ``CollisionChecker``
 (a ``RobotDiagram`` with its own SceneGraph); it is not used here.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.multibody.inverse_kinematics import (
@@ -28,6 +28,7 @@ from pydrake.multibody.inverse_kinematics import (
 )
 
 from hjb_drake.arm_spheres import ArmSpheres
+from hjb_drake.baselines.configs import DrakeDiffIkConfig
 from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.scenario import SphereObstacle
 from hjb_drake.systems.velocity_controller import (
@@ -35,48 +36,6 @@ from hjb_drake.systems.velocity_controller import (
     ControllerOutput,
     JointVelocityController,
 )
-
-
-@dataclass
-class DrakeDiffIkConfig:
-    """Parameters of the Drake differential-IK baseline."""
-
-    # Control period, s; also DiffIK's time step.
-    period: float = 0.008
-    # Scales the feedback gains: V = -gain K e + Ẋ_r, so the error decays
-    # gain times faster (until a limit scales V down).
-    gain: float = 1.0
-    # Feedback gain K at gain 1 on the position error, 1/s.
-    position_gain: float = 3.0
-    # Feedback gain K at gain 1 on the orientation error, 1/s.
-    orientation_gain: float = 3.0
-    # Symmetric joint acceleration limits, rad/s² (one per joint, or one for
-    # all); empty: none. The UR10 has none of its own; 10 rad/s² is the
-    # conservative value the UR MoveIt configuration uses. With them, a V
-    # that turns faster than they allow leaves no v_next with J v_next = αV
-    # (kNoSolutionFound: none at gain 1, 1-2 ticks per episode at gain 2).
-    acceleration_limits: list[float] = field(default_factory=lambda: [10.0])
-    # Whether DiffIK also keeps the joints inside the plant's position limits.
-    use_position_limits: bool = True
-    # DiffIK reports kStuck when its scaling α falls below this.
-    stuck_scaling: float = 0.01
-    # On kStuck, command DiffIK's own (feasible, scaled-down) solution instead
-    # of zero (on by default, as a user of DiffIK would). With acceleration
-    # limits, zero has a cost: from rest, a V so large that α < stuck_scaling
-    # (a large initial error, or gain >= 4 on `regulation`) stays stuck for
-    # ever, since a zero command keeps v_current at zero. Off: any status but
-    # kSolutionFound commands zero.
-    command_stuck_solution: bool = True
-    # The v_current DiffIK's acceleration limits act on, (v_next - v_current)
-    # / dt: "command", the previous tick's command (so they bound the
-    # command's rate), or "measured", the estimated state's v. The two agree
-    # on the kinematic plant; on the dynamic one the servo's lagging v is off
-    # the ray J v = αV, and "measured" gives kNoSolutionFound (then a zero
-    # command, a velocity jump) on about 4 % of the ticks of `regulation`.
-    velocity_reference: str = "command"
-    # Name of the plant frame the end effector is attached to (the
-    # kinematics' tool offset is accounted for).
-    end_effector_frame: str = "tool0"
 
 
 @dataclass(frozen=True)

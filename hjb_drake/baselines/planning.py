@@ -19,6 +19,7 @@ kinematics, for checking or costing many configurations at once),
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -44,6 +45,9 @@ from hjb_drake.task_space import pose_error
 KDL_MAX_ITERATIONS = 100
 KDL_EPSILON = 1e-6
 KDL_SINGULAR_VALUE_CUTOFF = 1e-5
+# Up to this many configurations, SphereChain asks the plant for the body
+# poses; beyond, its vectorized chain is faster.
+_FEW_CONFIGURATIONS = 4
 
 
 # --------------------------------------------------------------------------
@@ -221,7 +225,10 @@ class SphereChain:
         spheres: ArmSpheres,
         obstacles: list[SphereObstacle] | None = None,
     ):
+        # A private scratch context, fully overwritten on every use.
         context = plant.CreateDefaultContext()
+        self._plant = plant
+        self._context = context
         n = plant.num_positions()
         self._n = n
         self._radii = spheres.radii
@@ -263,7 +270,10 @@ class SphereChain:
                 joint.child_body().index(),
                 joint.frame_on_parent().GetFixedPoseInBodyFrame().GetAsMatrix4(),
                 np.asarray(joint.revolute_axis(), dtype=float),
-                joint.frame_on_child().GetFixedPoseInBodyFrame().inverse().GetAsMatrix4(),
+                joint.frame_on_child()
+                .GetFixedPoseInBodyFrame()
+                .inverse()
+                .GetAsMatrix4(),
             )
             for joint in ordered
         ]
@@ -297,7 +307,9 @@ class SphereChain:
             self._sphere_bodies.append(body)
             self._sphere_points[b] = X[:3, :3].T @ (sphere_set.centers[b] - X[:3, 3])
         # Spheres grouped by body: (body, sphere indices, body-frame points).
-        bodies = [body for body in dict.fromkeys(self._sphere_bodies) if body is not None]
+        bodies = [
+            body for body in dict.fromkeys(self._sphere_bodies) if body is not None
+        ]
         self._groups = []
         for body in bodies:
             indices = np.array(
@@ -309,7 +321,12 @@ class SphereChain:
             [self._fixed_centers[b] for b in self._fixed_indices]
         ).reshape(-1, 3)
         for q_check in (q_ref, -0.7 * q_ref + 0.5):
-            error = np.abs(self.centers(q_check[None, :])[0] - spheres.centers(q_check))
+            expected = spheres.centers(q_check)
+            batch = np.repeat(q_check[None, :], _FEW_CONFIGURATIONS + 1, axis=0)
+            error = np.maximum(
+                np.abs(self.centers(q_check)[0] - expected),
+                np.abs(self.centers(batch)[0] - expected),
+            )
             if error.max() > 1e-9:
                 raise ValueError(
                     f"SphereChain does not reproduce ArmSpheres ({error.max():.3g} m)"
@@ -326,7 +343,8 @@ class SphereChain:
     def _body_poses(self, Q: np.ndarray) -> dict[Any, np.ndarray]:
         batch = Q.shape[0]
         poses = {
-            body: np.broadcast_to(X, (batch, 4, 4)) for body, X in self._fixed_poses.items()
+            body: np.broadcast_to(X, (batch, 4, 4))
+            for body, X in self._fixed_poses.items()
         }
         for index, parent, child, X_PF, axis, X_MC in self._joints:
             R = np.zeros((batch, 4, 4))
@@ -338,12 +356,29 @@ class SphereChain:
     def centers(self, Q) -> np.ndarray:
         """Sphere centres in W (B, m, 3) for configurations Q (B, n)."""
         Q = np.asarray(Q, dtype=float).reshape(-1, self._n)
+        if Q.shape[0] <= _FEW_CONFIGURATIONS:
+            return np.array([self._centers_by_plant(q) for q in Q])
         poses = self._body_poses(Q)
         centers = np.empty((Q.shape[0], self._radii.size, 3))
         centers[:, self._fixed_indices] = self._fixed_points
         for body, indices, points in self._groups:
             X = poses[body]
-            centers[:, indices] = np.swapaxes(X[:, :3, :3] @ points, 1, 2) + X[:, None, :3, 3]
+            centers[:, indices] = (
+                np.swapaxes(X[:, :3, :3] @ points, 1, 2) + X[:, None, :3, 3]
+            )
+        return centers
+
+    def _centers_by_plant(self, q: np.ndarray) -> np.ndarray:
+        """One configuration's centres from the plant's body poses (faster
+        than the vectorized chain for a single configuration)."""
+        self._plant.SetPositions(self._context, q)
+        centers = np.empty((self._radii.size, 3))
+        centers[self._fixed_indices] = self._fixed_points
+        for body, indices, points in self._groups:
+            X = self._plant.EvalBodyPoseInWorld(
+                self._context, self._plant.get_body(body)
+            ).GetAsMatrix34()
+            centers[indices] = (X[:, :3] @ points + X[:, 3:]).T
         return centers
 
     def sphere_clearances(self, Q) -> np.ndarray:
@@ -404,10 +439,14 @@ class TimedPath:
         if self.positions.shape[0] == 1:
             q = np.repeat(self.positions, t.size, axis=0)
             return q[0] if scalar else q
-        j = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, self.times.size - 2)
+        j = np.clip(
+            np.searchsorted(self.times, t, side="right") - 1, 0, self.times.size - 2
+        )
         dt = self.times[j + 1] - self.times[j]
         tau = t - self.times[j]
-        accel = np.where(dt > 0, (self.speeds[j + 1] - self.speeds[j]) / np.where(dt > 0, dt, 1), 0)
+        accel = np.where(
+            dt > 0, (self.speeds[j + 1] - self.speeds[j]) / np.where(dt > 0, dt, 1), 0
+        )
         s = self.speeds[j] * tau + 0.5 * accel * tau * tau
         delta = self.positions[j + 1] - self.positions[j]
         length = np.linalg.norm(delta, axis=1)
@@ -422,7 +461,7 @@ def densify_path(waypoints, max_step: float) -> np.ndarray:
     the polyline itself is unchanged."""
     waypoints = np.asarray(waypoints, dtype=float)
     points = [waypoints[0]]
-    for a, b in zip(waypoints[:-1], waypoints[1:], strict=True):
+    for a, b in itertools.pairwise(waypoints):
         length = float(np.linalg.norm(b - a))
         if length == 0.0:
             continue
@@ -438,6 +477,7 @@ def time_parameterize(
     acceleration_limits,
     *,
     max_step: float = 0.01,
+    period: float | None = None,
 ) -> TimedPath:
     """Times a joint polyline within joint velocity and acceleration limits.
 
@@ -445,7 +485,9 @@ def time_parameterize(
     path speed ṡ at each vertex is capped by the velocity limits of the
     adjacent pieces (ṡ |d_i| <= v_i, d the unit direction), by the corner
     (the direction change Δd over a piece of length h needs ṡ² |Δd_i| / h <=
-    a_i) and by zero at both ends; a forward and a backward pass then apply
+    a_i, and, with a control ``period`` T, ṡ |Δd_i| / T <= a_i: a follower
+    sampling at T sees the corner as a velocity step within one period) and
+    by zero at both ends; a forward and a backward pass then apply
     the tangential acceleration limit (ṡ_{j+1}² <= ṡ_j² + 2 a_s h with a_s =
     min_i a_i / |d_i|), and each piece takes 2h / (ṡ_j + ṡ_{j+1}).
 
@@ -454,6 +496,8 @@ def time_parameterize(
         velocity_limits: (n,) rad/s, positive.
         acceleration_limits: (n,) rad/s², positive.
         max_step: the longest piece, rad.
+        period: the follower's sampling period, s (None: no corner term for
+            it).
 
     Returns:
         The TimedPath (a single vertex, duration 0, when the path has no
@@ -476,7 +520,15 @@ def time_parameterize(
     h = 0.5 * (lengths[1:] + lengths[:-1])
     with np.errstate(divide="ignore"):
         corner_cap = np.min(np.sqrt(a * h[:, None] / turn), axis=1)
+        if period is not None:
+            corner_cap = np.minimum(corner_cap, np.min(a * period / turn, axis=1))
     cap[1:-1] = np.minimum(np.minimum(speed_cap[1:], speed_cap[:-1]), corner_cap)
+    return _profile(points, lengths, cap, accel_cap)
+
+
+def _profile(points, lengths, cap, accel_cap) -> TimedPath:
+    """The forward-backward pass: the fastest vertex speeds under the caps
+    and the tangential acceleration limit, and the times they give."""
     speeds = cap.copy()
     for j in range(lengths.size):
         speeds[j + 1] = min(
@@ -503,7 +555,9 @@ def path_following_velocity(
     difference velocity over the next period plus a joint-space feedback."""
     q_now = path.sample(tau)
     q_next = path.sample(tau + period)
-    return (q_next - q_now) / period + feedback_gain * (q_now - np.asarray(q, dtype=float))
+    return (q_next - q_now) / period + feedback_gain * (
+        q_now - np.asarray(q, dtype=float)
+    )
 
 
 def task_space_feedback_velocity(J, e, gain: float) -> np.ndarray:
@@ -618,7 +672,9 @@ class PlannedMotionController(JointVelocityController):
         self._spheres = spheres
         self._chain = SphereChain(kinematics.plant, spheres, self._obstacles)
         self._gain = float(gain)
-        self._path_velocity_limits = min(1.0, gain * velocity_fraction) * self.velocity_limits
+        self._path_velocity_limits = (
+            min(1.0, gain * velocity_fraction) * self.velocity_limits
+        )
         self._path_acceleration_limits = np.full(
             self._n, gain * gain * float(acceleration)
         )
@@ -647,7 +703,9 @@ class PlannedMotionController(JointVelocityController):
     def path_acceleration_limits(self) -> np.ndarray:
         return self._path_acceleration_limits.copy()
 
-    def plan_path(self, q_start: np.ndarray, q_goal: np.ndarray) -> tuple[np.ndarray, str, dict]:
+    def plan_path(
+        self, q_start: np.ndarray, q_goal: np.ndarray
+    ) -> tuple[np.ndarray, str, dict]:
         """The subclass's planner: joint waypoints (M, n) from q_start to
         q_goal, a status string and a dict of details."""
         raise NotImplementedError
@@ -675,6 +733,7 @@ class PlannedMotionController(JointVelocityController):
             self._path_velocity_limits,
             self._path_acceleration_limits,
             max_step=self._path_step,
+            period=self.period,
         )
         return MotionPlan(
             X_r=X_r,
@@ -691,9 +750,12 @@ class PlannedMotionController(JointVelocityController):
     def compute(self, step: ControllerInput, memory) -> ControllerOutput:
         if np.any(step.twist != 0.0):
             u = tracking_velocity(step.J, step.e, step.twist, self._tracking_gain)
-            return ControllerOutput(velocity=u, memory=None, value=0.5 * float(step.e @ step.e))
+            return ControllerOutput(
+                velocity=u, memory=None, value=0.5 * float(step.e @ step.e)
+            )
         if memory is None or (
-            np.linalg.norm(pose_error(step.X_r, memory.plan.X_r)) > self._replan_tolerance
+            np.linalg.norm(pose_error(step.X_r, memory.plan.X_r))
+            > self._replan_tolerance
         ):
             memory = FollowerMemory(self.plan_motion(step.q, step.X_r), step.t)
         plan = memory.plan
@@ -704,4 +766,6 @@ class PlannedMotionController(JointVelocityController):
             )
         else:
             u = task_space_feedback_velocity(step.J, step.e, self._feedback_gain)
-        return ControllerOutput(velocity=u, memory=memory, value=0.5 * float(step.e @ step.e))
+        return ControllerOutput(
+            velocity=u, memory=memory, value=0.5 * float(step.e @ step.e)
+        )

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hjb_drake.arm_spheres import ArmSpheres
+from hjb_drake.baselines.configs import RnnConfig
 from hjb_drake.baselines.obstacle_terms import closest_pairs, obstacle_arrays
 from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.systems.velocity_controller import (
@@ -31,45 +32,6 @@ from hjb_drake.systems.velocity_controller import (
 
 # solve_qp_rnn tests for equilibrium every this many substeps.
 _CHECK_EVERY = 4
-
-
-@dataclass
-class RnnConfig:
-    # Control period, s; the network integrates over one period per tick.
-    period: float = 0.008
-    # Scales the convergence rate: K = gain · feedback_rate (larger = faster,
-    # proportionally, until the joint-velocity limits bind).
-    gain: float = 1.0
-    # Pose feedback rate at gain 1, 1/s.
-    feedback_rate: float = 2.5
-    # Weight w of the pose task's least-squares cost against ½uᵀu: heavy, so
-    # the pose task is met (damping ~ 1/sqrt(w)) unless an obstacle bends it.
-    task_weight: float = 1e4
-    # Obstacle pairs with clearance below this get a constraint, m.
-    influence_distance: float = 0.15
-    # Safety clearance d_s the constraints keep, m.
-    safety_distance: float = 0.02
-    # Obstacle gain k_o, 1/s: ḋ_j >= −k_o (d_j − d_s).
-    obstacle_gain: float = 5.0
-    # The escape rate asked for when d_j < d_s is capped at this, m/s.
-    max_escape_speed: float = 0.1
-    # Joint-limit gain k_l, 1/s, of the joint box.
-    limit_gain: float = 5.0
-    # Closest pairs kept per obstacle, and the least distance between the
-    # centres of two spheres kept for one obstacle, m.
-    max_pairs_per_obstacle: int = 3
-    min_pair_separation: float = 0.1
-    # Euler substeps of the network per tick (an upper bound: it stops once
-    # it is at equilibrium to `network_tolerance`). Measured: warm-started on
-    # regulation_obstacle it settles in <= ~200 substeps at gain 1 (< 1000
-    # at gain 3); cold, with an obstacle row and joint bounds active at
-    # once, in up to ~2600.
-    substeps: int = 3000
-    # Network time constant ε, s; the Euler step is h = period / substeps
-    # (the normalized network is stable for h/ε <= 1; larger is capped).
-    time_constant: float = 0.008 / 3000
-    # Equilibrium tolerance of the network (its normalized KKT residual).
-    network_tolerance: float = 1e-9
 
 
 @dataclass(frozen=True)

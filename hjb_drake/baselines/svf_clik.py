@@ -16,11 +16,10 @@ No ``from __future__ import annotations`` here: pydrake's YAML loader reads
 the config's field types at run time.
 """
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from hjb_drake.arm_spheres import ArmSpheres
+from hjb_drake.baselines.configs import SvfClikConfig
 from hjb_drake.baselines.obstacle_terms import closest_pairs, obstacle_arrays
 from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.systems.velocity_controller import (
@@ -28,39 +27,6 @@ from hjb_drake.systems.velocity_controller import (
     ControllerOutput,
     JointVelocityController,
 )
-
-
-@dataclass
-class SvfClikConfig:
-    # Control period, s.
-    period: float = 0.008
-    # Scales the convergence rate: K = gain · feedback_rate (larger = faster,
-    # proportionally, until the joint-velocity limits bind).
-    gain: float = 1.0
-    # Pose feedback rate at gain 1, 1/s: the error decays as exp(−K t).
-    feedback_rate: float = 2.5
-    # Shape parameter ν of the singular value filter (public code: 5..10).
-    filter_shape: float = 10.0
-    # Filtered value h(0) = σ₀ of a zero singular value; bounds ‖J#‖ by
-    # about 1/σ₀ (public code: 1e-3..5e-3).
-    min_singular_value: float = 5e-3
-    # Influence distance d₀: obstacle pairs closer than this are active, m.
-    influence_distance: float = 0.15
-    # Below this clearance the obstacle task has full priority; between it
-    # and d₀ it blends in smoothly (so the command is continuous), m.
-    priority_distance: float = 0.1
-    # Escape gain k_o, m/s: ḋ* = k_o (1/ρ − 1)/ρ² with ρ = d/d₀, the
-    # gradient of the potential ½(1/ρ − 1)².
-    escape_gain: float = 0.05
-    # Cap of the escape rate ḋ*, m/s (it grows without bound as d → 0).
-    max_escape_speed: float = 0.5
-    # Closest pairs kept per obstacle, and the least distance between the
-    # centres of two spheres kept for one obstacle, m.
-    max_pairs_per_obstacle: int = 2
-    min_pair_separation: float = 0.1
-    # Singular values of the obstacle rows below this count as zero when the
-    # null space of the obstacle task is taken (unfiltered), m/rad.
-    rank_tolerance: float = 1e-6
 
 
 def filtered_singular_values(s, nu: float, sigma0: float) -> np.ndarray:

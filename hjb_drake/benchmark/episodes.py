@@ -9,7 +9,6 @@ from typing import Any
 
 import numpy as np
 
-from hjb_drake.diagram import ControllerFactory
 from hjb_drake.preflight import Preflight
 from hjb_drake.scenario import (
     CircularTarget,
@@ -26,33 +25,23 @@ from hjb_drake.task_space import pose_error
 
 @dataclass(frozen=True)
 class Method:
-    """A controller under test: a name, its config and how to build it."""
+    """A controller under test: a name and its scenario `controller` entry
+    (HjbControllerConfig or a baseline's config), whose `gain` the
+    calibration scales."""
 
     name: str
-    # The config dataclass (HjbControllerConfig or a baseline's); it has a
-    # `gain` the calibration scales.
     config: Any
-    # Builds the controller from the config (None: the scenario's HJB).
-    factory: Any = None
 
     def with_gain(self, gain: float) -> Method:
         config = copy.deepcopy(self.config)
         config.gain = float(gain)
-        return Method(self.name, config, self.factory)
-
-    def controller_factory(self) -> ControllerFactory | None:
-        if self.factory is None:
-            return None
-        config = self.config
-        return lambda kinematics, obstacles, spheres: self.factory(
-            config, kinematics, obstacles, spheres
-        )
+        return Method(self.name, config)
 
 
 @dataclass(frozen=True)
 class Protocol:
     # Simulated time of a regulation episode (it stops early once settled).
-    regulation_duration: float = 8.0
+    regulation_duration: float = 10.0
     # A regulation run ends once the RMS error stayed below 1e-3 this long.
     settle_time: float = 0.5
     # Simulated time of a tracking episode.
@@ -82,8 +71,7 @@ def episode_scenario(
     scenario.plant.measurement_noise_std = protocol.measurement_noise_std
     scenario.random_seed = int(rng.integers(2**31 - 1))
     scenario.start = StartConfig(joint_positions=q0.tolist())
-    if hasattr(config, "step_fraction"):  # the HJB config itself
-        scenario.controller = copy.deepcopy(config)
+    scenario.controller = copy.deepcopy(config)
     if isinstance(task, RegulationTask):
         X = np.asarray(task.target_pose)
         xyzw = [X[4], X[5], X[6], X[3]]
@@ -170,7 +158,6 @@ def run_episode(
         result = run_scenario(
             scenario,
             preflight=preflight,
-            controller_factory=method.controller_factory(),
             stop_when_settled=protocol.settle_time if isinstance(task, RegulationTask) else None,
         )
     return summarize(method.name, case, task, trial, result)

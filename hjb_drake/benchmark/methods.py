@@ -2,22 +2,12 @@
 
 from __future__ import annotations
 
-import importlib
-
+from hjb_drake.baselines import BASELINE_CONFIGS
 from hjb_drake.benchmark.episodes import Method
 from hjb_drake.scenario import HjbControllerConfig
 
 # Table I's order, then the peer a Drake user would reach for.
 METHOD_NAMES = ("rrt_kdl", "svf_clik", "stomp", "rnn", "adp", "hjb", "drake_diffik")
-
-_BASELINE_CONFIGS = {
-    "rrt_kdl": "RrtKdlConfig",
-    "svf_clik": "SvfClikConfig",
-    "stomp": "StompConfig",
-    "rnn": "RnnConfig",
-    "adp": "AdpConfig",
-    "drake_diffik": "DrakeDiffIkConfig",
-}
 
 
 def make_method(name: str, **config_fields) -> Method:
@@ -25,8 +15,6 @@ def make_method(name: str, **config_fields) -> Method:
     by `config_fields`)."""
     if name == "hjb":
         return Method("hjb", HjbControllerConfig(**config_fields))
-    if name not in _BASELINE_CONFIGS:
+    if name not in BASELINE_CONFIGS:
         raise ValueError(f"unknown method {name!r} (known: {', '.join(METHOD_NAMES)})")
-    module = importlib.import_module(f"hjb_drake.baselines.{name}")
-    config = getattr(module, _BASELINE_CONFIGS[name])(**config_fields)
-    return Method(name, config, module.make_controller)
+    return Method(name, BASELINE_CONFIGS[name](**config_fields))

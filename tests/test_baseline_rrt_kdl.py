@@ -1,0 +1,202 @@
+"""The RRT + KDL baseline: KDL-style IK, OMPL RRT-Connect, the follower."""
+
+import numpy as np
+import pytest
+
+from hjb_drake.arm_spheres import make_arm_spheres
+from hjb_drake.baselines.planning import (
+    SphereChain,
+    densify_path,
+    kdl_newton_raphson_ik,
+    solve_goal_configuration,
+    time_parameterize,
+    truncated_pseudoinverse,
+)
+from hjb_drake.baselines.rrt_kdl import RrtKdlConfig, make_controller
+from hjb_drake.diagram import build_diagram
+from hjb_drake.preflight import run_preflight
+from hjb_drake.scenario import SphereObstacle, load_scenario, pose_vector
+from hjb_drake.simulate import run_scenario
+from hjb_drake.task_space import pose_error
+
+# regulation_obstacle with its obstacle moved to where the straight joint
+# line from start to goal passes through it, while start and goal keep more
+# than 4 cm of clearance.
+BLOCKING_OBSTACLE = SphereObstacle(
+    name="blocking", center=[-0.175, -0.2, 0.175], radius=0.05
+)
+
+
+@pytest.fixture(scope="module")
+def spheres():
+    return make_arm_spheres()
+
+
+def _scenario(scenarios_file, name, duration=None):
+    scenario = load_scenario(scenarios_file, name)
+    scenario.plant.mode = "kinematic"
+    if duration is not None:
+        scenario.duration = duration
+    return scenario
+
+
+def _run(scenario, config=None):
+    config = config or RrtKdlConfig()
+    return run_scenario(
+        scenario,
+        controller_factory=lambda k, o, s: make_controller(config, k, o, s),
+    )
+
+
+def _scene_graph_clearance(scenario):
+    """q -> the observer's SceneGraph whole-arm clearance at q."""
+    hjb = build_diagram(scenario)
+    context = hjb.diagram.CreateDefaultContext()
+    observer_context = hjb.observer.GetMyContextFromRoot(context)
+    port = hjb.observer.GetOutputPort("arm_clearance")
+
+    def clearance(q):
+        hjb.station.set_initial_positions(hjb.diagram, context, q)
+        return float(port.Eval(observer_context)[0])
+
+    return clearance
+
+
+def test_converges_on_regulation(scenarios_file):
+    result = _run(_scenario(scenarios_file, "regulation"))
+    assert result.converged
+    assert result.convergence_time < 5.0
+    assert result.final_sign_flips == 0
+    assert np.max(np.abs(result.u[-10:])) < 1e-6
+    assert not np.any(result.fault)
+
+
+def test_tracks_slow_circle(scenarios_file):
+    scenario = _scenario(scenarios_file, "tracking_circle", duration=4.0)
+    scenario.target.angular_speed = 0.5
+    result = _run(scenario)
+    position_error = np.linalg.norm(result.e[:, :3], axis=1)
+    assert np.max(position_error[result.times >= 3.0]) < 5e-3
+
+
+def test_regulation_obstacle_reports_clearance(scenarios_file):
+    # The goal configuration itself touches the obstacle (-5.2 mm by
+    # SceneGraph, -4.6 mm by the spheres), so the plan is kept no deeper than
+    # the goal near it; the straight line would go 3 cm deep.
+    result = _run(_scenario(scenarios_file, "regulation_obstacle"))
+    assert np.isfinite(result.min_clearance)
+    assert result.min_clearance > -0.012
+    assert result.converged
+
+
+def test_plan_is_collision_free_where_the_straight_line_collides(
+    scenarios_file, kinematics, spheres
+):
+    scenario = _scenario(scenarios_file, "regulation_obstacle")
+    scenario.obstacles = [BLOCKING_OBSTACLE]
+    q0 = run_preflight(scenario, kinematics).q0
+    X_r = pose_vector(scenario.target.pose, "target")
+    config = RrtKdlConfig()
+    controller = make_controller(config, kinematics, scenario.obstacles, spheres)
+    plan = controller.plan_motion(q0, X_r)
+    assert plan.ik.converged and plan.status.startswith("Exact")
+    np.testing.assert_allclose(plan.path.start, q0)
+    np.testing.assert_allclose(plan.path.end, plan.q_goal)
+
+    scene_graph_clearance = _scene_graph_clearance(scenario)
+    chain = SphereChain(kinematics.plant, spheres, scenario.obstacles)
+    straight = densify_path(np.array([q0, plan.q_goal]), 0.01)
+    assert chain.min_clearance(straight).min() < -0.02
+    assert min(scene_graph_clearance(q) for q in straight) < -0.02
+
+    times = np.arange(0.0, plan.path.duration + 0.002, 0.002)
+    planned = plan.path.sample(times)
+    sphere_clearance = np.array(
+        [
+            spheres.clearances(q, [BLOCKING_OBSTACLE.center], [0.05]).min()
+            for q in planned
+        ]
+    )
+    # Checked every 5 mrad along each edge with a 2 cm margin.
+    assert sphere_clearance.min() > config.clearance_margin - 0.005
+    assert min(scene_graph_clearance(q) for q in planned) > 0.005
+
+    # Timed within the (gain-scaled) velocity limits.
+    velocities = np.diff(planned, axis=0) / 0.002
+    assert np.all(np.abs(velocities) <= controller.path_velocity_limits * 1.001)
+
+
+def test_kdl_ik_reaches_a_reachable_pose_and_reports_an_unreachable_one(kinematics):
+    q_true = np.array([0.4, -1.2, 1.5, -1.0, -1.4, 0.3])
+    X_r = kinematics.pose(q_true)
+    seed = q_true + np.array([0.2, -0.15, 0.2, 0.1, -0.2, 0.15])
+    result = kdl_newton_raphson_ik(kinematics.pose_and_jacobian, X_r, seed)
+    assert result.converged and result.iterations < 100
+    assert np.all(np.abs(result.twist_error) < 1e-6)
+    assert np.all(np.abs(pose_error(kinematics.pose(result.q), X_r)) < 1e-6)
+
+    unreachable = X_r.copy()
+    unreachable[:3] = [2.5, 0.0, 0.5]  # the UR10 reaches 1.3 m
+    failed = kdl_newton_raphson_ik(kinematics.pose_and_jacobian, unreachable, seed)
+    assert not failed.converged and failed.iterations == 100
+    assert not solve_goal_configuration(kinematics, unreachable, seed).converged
+
+
+def test_goal_configuration_is_inside_the_limits_and_near_the_start(kinematics):
+    q0 = np.array([0.4, -1.2, 1.5, -1.0, -1.4, 0.3])
+    q_far = q0 + np.array([0.0, 0.0, 0.0, 0.0, 0.0, 4 * np.pi])  # same pose
+    result = solve_goal_configuration(kinematics, kinematics.pose(q_far), q0)
+    assert result.converged
+    lower, upper = kinematics.position_limits()
+    assert np.all(result.q >= lower) and np.all(result.q <= upper)
+    np.testing.assert_allclose(result.q, q0, atol=1e-5)
+
+
+def test_truncated_pseudoinverse_drops_small_singular_values():
+    J = np.diag([2.0, 1.0, 1e-6, 0.5, 0.5, 0.5])
+    np.testing.assert_allclose(
+        np.diag(truncated_pseudoinverse(J)), [0.5, 1.0, 0.0, 2.0, 2.0, 2.0]
+    )
+
+
+def test_sphere_chain_matches_arm_spheres(kinematics, spheres):
+    chain = SphereChain(kinematics.plant, spheres, [BLOCKING_OBSTACLE])
+    rng = np.random.default_rng(3)
+    Q = rng.uniform(-3.0, 3.0, (10, 6))
+    expected = np.array([spheres.centers(q) for q in Q])
+    np.testing.assert_allclose(chain.centers(Q), expected, atol=1e-12)
+    np.testing.assert_allclose(chain.centers(Q[:1]), expected[:1], atol=1e-12)
+    clearances = np.array(
+        [spheres.clearances(q, [BLOCKING_OBSTACLE.center], [0.05])[:, 0] for q in Q]
+    )
+    np.testing.assert_allclose(chain.sphere_clearances(Q), clearances, atol=1e-12)
+
+
+def test_time_law_respects_limits_and_rests_at_both_ends():
+    waypoints = np.array([[0.0, 0.0], [1.0, 0.2], [1.2, 1.0]])
+    v, a = np.array([0.5, 0.8]), np.array([1.0, 2.0])
+    path = time_parameterize(waypoints, v, a, max_step=0.01)
+    np.testing.assert_allclose(path.sample(0.0), waypoints[0])
+    np.testing.assert_allclose(path.sample(path.duration), waypoints[-1])
+    assert path.speeds[0] == 0.0 and path.speeds[-1] == 0.0
+    t = np.arange(0.0, path.duration, 1e-3)
+    velocity = np.diff(path.sample(t), axis=0) / 1e-3
+    assert np.all(np.abs(velocity) <= v * 1.001)
+    # Half the gain-1 limits (gain 0.5) takes twice as long.
+    slow = time_parameterize(waypoints, 0.5 * v, 0.25 * a, max_step=0.01)
+    assert slow.duration == pytest.approx(2.0 * path.duration, rel=1e-9)
+
+
+def test_planning_is_deterministic_for_a_seed(scenarios_file, kinematics, spheres):
+    scenario = _scenario(scenarios_file, "regulation_obstacle")
+    scenario.obstacles = [BLOCKING_OBSTACLE]
+    q0 = run_preflight(scenario, kinematics).q0
+    X_r = pose_vector(scenario.target.pose, "target")
+    plans = [
+        make_controller(
+            RrtKdlConfig(seed=7), kinematics, scenario.obstacles, spheres
+        ).plan_motion(q0, X_r)
+        for _ in range(2)
+    ]
+    np.testing.assert_array_equal(plans[0].waypoints, plans[1].waypoints)
+    np.testing.assert_array_equal(plans[0].path.times, plans[1].path.times)
