@@ -81,7 +81,9 @@ def main(argv=None) -> int:
     calibration = []
     calibrated = []
     for method in methods:
-        result = calibrate_gain(method, calibration_tasks, protocol, target)
+        result = calibrate_gain(
+            method, calibration_tasks, protocol, target, max_evaluations=4 if smoke else 10
+        )
         calibration.append(result)
         calibrated.append(method.with_gain(result.gain))
         print(

@@ -45,6 +45,9 @@ class SamplingConfig:
     # End effector at least this far from the base's z axis, and above z_min.
     min_radial_distance: float = 0.3
     z_min: float = 0.05
+    # Largest rotation between start and target, rad: near π the rotation-
+    # vector error flips direction and no local method has a direction.
+    max_rotation: float = 2.0
     # Obstacle radius, m (placed midway on the start-target line).
     obstacle_radius: float = 0.05
     # Circles: radius range (m) and angular speed ranges (rad/s).
@@ -152,6 +155,8 @@ def sample_regulation(kinematics, spheres, config: SamplingConfig):
             ):
                 continue
             if np.linalg.norm(X_start[:3] - X_target[:3]) < config.min_distance:
+                continue
+            if np.linalg.norm(pose_error(X_start, X_target)[3:]) > config.max_rotation:
                 continue
             midway = 0.5 * (X_start[:3] + X_target[:3])
             # The obstacle must not touch the arm at the start or the goal.
