@@ -17,7 +17,7 @@ import json
 import os
 import sys
 import time
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from pathlib import Path
 
 from hjb_drake.arm_spheres import make_arm_spheres
@@ -26,7 +26,7 @@ from hjb_drake.benchmark.episodes import Protocol
 from hjb_drake.benchmark.methods import METHOD_NAMES, make_method
 from hjb_drake.benchmark.report import write_report
 from hjb_drake.benchmark.runner import make_jobs, run_jobs
-from hjb_drake.benchmark.tasks import CASES, SamplingConfig, TaskSet, generate_task_set
+from hjb_drake.benchmark.tasks import CASES, SamplingConfig, generate_task_set
 from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.station import make_kinematics_plant
 
@@ -35,17 +35,24 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 
 def parse_args(argv):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--smoke", action="store_true", help="2 tasks per case, 2 trials")
+    parser.add_argument(
+        "--smoke", action="store_true", help="2 tasks per case, 2 trials"
+    )
     parser.add_argument("--methods", default=",".join(METHOD_NAMES))
-    parser.add_argument("--trials", type=int, help="trials per task (default 10; smoke 2)")
+    parser.add_argument(
+        "--trials", type=int, help="trials per task (default 10; smoke 2)"
+    )
     parser.add_argument("--max-tasks", type=int, help="tasks per case (default all)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--calibration-tasks", type=int, help="default 8; smoke 2")
     parser.add_argument(
-        "--target-time", type=float,
+        "--target-time",
+        type=float,
         help="median convergence time to calibrate to (default: the HJB law's at gain 1)",
     )
-    parser.add_argument("--output-dir", type=Path, help="default docs/results (smoke: outputs/)")
+    parser.add_argument(
+        "--output-dir", type=Path, help="default docs/results (smoke: outputs/)"
+    )
     parser.add_argument("--seed", type=int, default=SamplingConfig().seed)
     return parser.parse_args(argv)
 
@@ -64,12 +71,16 @@ def main(argv=None) -> int:
     names = [n.strip() for n in args.methods.split(",") if n.strip()]
 
     kinematics = ArmKinematics(make_kinematics_plant())
-    task_set = generate_task_set(kinematics, make_arm_spheres(), SamplingConfig(seed=args.seed))
+    task_set = generate_task_set(
+        kinematics, make_arm_spheres(), SamplingConfig(seed=args.seed)
+    )
     task_set.save(output_dir / "tasks.json")
     # The calibration set: regulation tasks not used for scoring would be
     # ideal, but the paper calibrates on its own tasks; we take a spread-out
     # subset of the regulation set (one start per target).
-    calibration_tasks = task_set.regulation[:: max(1, len(task_set.regulation) // calibration_count)]
+    calibration_tasks = task_set.regulation[
+        :: max(1, len(task_set.regulation) // calibration_count)
+    ]
     calibration_tasks = calibration_tasks[:calibration_count]
 
     methods = [make_method(name) for name in names]
@@ -77,12 +88,18 @@ def main(argv=None) -> int:
     if target is None:
         reference = make_method("hjb")
         target, _ = median_convergence_time(reference, calibration_tasks, protocol)
-        print(f"calibration target: the HJB law's median convergence time, {target:.2f} s")
+        print(
+            f"calibration target: the HJB law's median convergence time, {target:.2f} s"
+        )
     calibration = []
     calibrated = []
     for method in methods:
         result = calibrate_gain(
-            method, calibration_tasks, protocol, target, max_evaluations=4 if smoke else 10
+            method,
+            calibration_tasks,
+            protocol,
+            target,
+            max_evaluations=4 if smoke else 10,
         )
         calibration.append(result)
         calibrated.append(method.with_gain(result.gain))
@@ -104,8 +121,12 @@ def main(argv=None) -> int:
         f"{target:.2f} s (median convergence time on {len(calibration_tasks)} regulation tasks).",
     ]
     paths = write_report(
-        summaries, names, calibration, output_dir,
-        title="Table I, reproduced" + (" (smoke run)" if smoke else ""), notes=notes,
+        summaries,
+        names,
+        calibration,
+        output_dir,
+        title="Table I, reproduced" + (" (smoke run)" if smoke else ""),
+        notes=notes,
     )
     (output_dir / "calibration.json").write_text(
         json.dumps([asdict(r) for r in calibration], indent=1)

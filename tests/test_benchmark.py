@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hjb_drake.arm_spheres import make_arm_spheres
-from hjb_drake.benchmark.calibration import calibrate_gain
+from hjb_drake.benchmark.calibration import calibrate_gain, median_convergence_time
 from hjb_drake.benchmark.episodes import Method, Protocol, run_episode
 from hjb_drake.benchmark.report import write_report
 from hjb_drake.benchmark.tasks import SamplingConfig, TaskSet, generate_task_set
@@ -26,7 +26,9 @@ def task_set(kinematics, spheres):
     return generate_task_set(kinematics, spheres, SMALL)
 
 
-def test_task_set_is_reproducible_and_round_trips(kinematics, spheres, task_set, tmp_path):
+def test_task_set_is_reproducible_and_round_trips(
+    kinematics, spheres, task_set, tmp_path
+):
     again = generate_task_set(kinematics, spheres, SMALL)
     assert dataclasses.asdict(again) == dataclasses.asdict(task_set)
     loaded = TaskSet.load(task_set.save(tmp_path / "tasks.json"))
@@ -38,7 +40,9 @@ def test_task_set_is_reproducible_and_round_trips(kinematics, spheres, task_set,
 def test_regulation_tasks_respect_the_sampling_rules(kinematics, spheres, task_set):
     assert len(task_set.regulation) == SMALL.num_targets * SMALL.num_starts
     lower, upper = kinematics.position_limits()
-    for plain, obstacle in zip(task_set.regulation, task_set.regulation_obstacle, strict=True):
+    for plain, obstacle in zip(
+        task_set.regulation, task_set.regulation_obstacle, strict=True
+    ):
         q = np.asarray(plain.start_q)
         assert np.all(q >= lower) and np.all(q <= upper)
         sigma = np.linalg.svd(kinematics.jacobian(q), compute_uv=False)[-1]
@@ -48,7 +52,9 @@ def test_regulation_tasks_respect_the_sampling_rules(kinematics, spheres, task_s
         assert np.linalg.norm(p_start - p_target) >= SMALL.min_distance
         # The obstacle sits midway and clears the arm at the start.
         assert np.allclose(obstacle.obstacle_center, 0.5 * (p_start + p_target))
-        clearance = spheres.clearances(q, [obstacle.obstacle_center], [obstacle.obstacle_radius])
+        clearance = spheres.clearances(
+            q, [obstacle.obstacle_center], [obstacle.obstacle_radius]
+        )
         assert clearance.min() >= 0.02
         assert not plain.obstacle_center
 
@@ -94,7 +100,12 @@ def test_report_has_every_row(task_set, tmp_path):
     protocol = Protocol(regulation_duration=3.0, tracking_duration=2.0, num_trials=2)
     summaries = [
         run_episode(method, case, task_set.case(case)[0], 0, trial, protocol)
-        for case in ["regulation", "regulation_obstacle", "tracking_slow", "tracking_fast"]
+        for case in [
+            "regulation",
+            "regulation_obstacle",
+            "tracking_slow",
+            "tracking_fast",
+        ]
         for trial in range(2)
     ]
     paths = write_report(summaries, ["hjb"], [], tmp_path, title="t", notes=[])
@@ -103,3 +114,52 @@ def test_report_has_every_row(task_set, tmp_path):
     rows = paths["csv"].read_text().splitlines()
     assert len(rows) == 1 + 4
     assert paths["png"].read_bytes()[:4] == b"\x89PNG"
+
+
+def test_calibration_reaches_the_target_time(task_set):
+    from hjb_drake.benchmark.methods import make_method
+
+    protocol = Protocol(regulation_duration=8.0)
+    tasks = task_set.regulation[:3]
+    method = make_method("svf_clik")
+    at_one, _ = median_convergence_time(method, tasks, protocol)
+    target = 0.7 * at_one
+    result = calibrate_gain(method, tasks, protocol, target_time=target)
+    assert result.relative_error <= 0.10
+    # Faster needs a larger gain.
+    assert result.gain > 1.0
+    again, _ = median_convergence_time(method.with_gain(result.gain), tasks, protocol)
+    assert abs(again - target) <= 0.10 * target
+
+
+def test_smoke_benchmark_has_every_row_with_finite_numbers(tmp_path):
+    import csv
+    import importlib.util
+    from pathlib import Path
+
+    from hjb_drake.benchmark.methods import METHOD_NAMES
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "run_table_benchmark.py"
+    spec = importlib.util.spec_from_file_location("run_table_benchmark", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    code = module.main(
+        ["--smoke", "--max-tasks", "1", "--trials", "2", "--output-dir", str(tmp_path)]
+    )
+    assert code == 0
+    rows = list(csv.DictReader((tmp_path / "table1.csv").open()))
+    assert {(r["method"], r["case"]) for r in rows} == {
+        (m, c)
+        for m in METHOD_NAMES
+        for c in ["regulation", "regulation_obstacle", "tracking_slow", "tracking_fast"]
+    }
+    for row in rows:
+        assert np.isfinite(float(row["antc_mean"])), row
+        assert np.isfinite(float(row["antc_std"])), row
+        assert np.isfinite(float(row["mean_compute_time_us"])), row
+    table = (tmp_path / "table1.md").read_text()
+    for method in METHOD_NAMES:
+        assert f"| {method} |" in table
+    assert (tmp_path / "table1.png").exists() and (
+        tmp_path / "calibration.json"
+    ).exists()

@@ -175,3 +175,16 @@ def test_reachable_scenarios_pass_preflight(scenarios_file, kinematics):
         assert preflight.start_ik.residual < 1e-6
         lower, upper = kinematics.position_limits()
         assert np.all(preflight.q0 >= lower) and np.all(preflight.q0 <= upper)
+
+
+def test_a_baseline_is_selected_by_tag(tmp_path):
+    path = _write(tmp_path, BASE + "  controller: !SvfClikConfig {gain: 1.5}\n")
+    scenario = load_scenario(path, "case")
+    assert type(scenario.controller).__name__ == "SvfClikConfig"
+    assert scenario.controller.gain == 1.5
+    path = _write(tmp_path, BASE + "  controller: !SvfClikConfig {gian: 1.5}\n")
+    with pytest.raises(ScenarioError, match=r"controller\.gian: unknown field"):
+        load_scenario(path, "case")
+    path = _write(tmp_path, BASE + "  controller: !Pid {kp: 1}\n")
+    with pytest.raises(ScenarioError, match="unknown type !Pid"):
+        load_scenario(path, "case")

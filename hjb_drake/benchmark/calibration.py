@@ -64,9 +64,13 @@ def calibrate_gain(
     low = high = None  # gains known to be too slow / too fast
     best = None
     for _ in range(max_evaluations):
-        median, fraction = median_convergence_time(method.with_gain(gain), tasks, protocol)
+        median, fraction = median_convergence_time(
+            method.with_gain(gain), tasks, protocol
+        )
         history.append((gain, median))
-        error = abs(median - target_time) / target_time if np.isfinite(median) else np.inf
+        error = (
+            abs(median - target_time) / target_time if np.isfinite(median) else np.inf
+        )
         if best is None or error < best[2]:
             best = (gain, median, error, fraction)
         if error <= tolerance:
@@ -82,7 +86,9 @@ def calibrate_gain(
         else:
             gain = gain * 2.0
         gain = float(np.clip(gain, *gain_range))
-        if len(history) >= 3 and all(abs(m - history[-1][1]) < 1e-9 for _, m in history[-3:]):
+        if len(history) >= 3 and all(
+            abs(m - history[-1][1]) < 1e-9 for _, m in history[-3:]
+        ):
             break  # the median does not respond to the gain
     gain, median, _, fraction = best
     return CalibrationResult(method.name, gain, median, target_time, fraction, history)

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from hjb_drake.benchmark.tasks import CASES, RegulationTask, TrackingTask
 from hjb_drake.preflight import Preflight
 from hjb_drake.scenario import (
     CircularTarget,
@@ -19,8 +20,6 @@ from hjb_drake.scenario import (
     StartConfig,
 )
 from hjb_drake.simulate import EpisodeResult, run_scenario
-from hjb_drake.benchmark.tasks import CASES, RegulationTask, TrackingTask
-from hjb_drake.task_space import pose_error
 
 
 @dataclass(frozen=True)
@@ -75,10 +74,16 @@ def episode_scenario(
     if isinstance(task, RegulationTask):
         X = np.asarray(task.target_pose)
         xyzw = [X[4], X[5], X[6], X[3]]
-        scenario.target = FixedTarget(pose=PoseConfig(position=X[:3].tolist(), quaternion_xyzw=xyzw))
+        scenario.target = FixedTarget(
+            pose=PoseConfig(position=X[:3].tolist(), quaternion_xyzw=xyzw)
+        )
         if task.obstacle_center:
             scenario.obstacles = [
-                SphereObstacle(name="midway", center=task.obstacle_center, radius=task.obstacle_radius)
+                SphereObstacle(
+                    name="midway",
+                    center=task.obstacle_center,
+                    radius=task.obstacle_radius,
+                )
             ]
         scenario.duration = protocol.regulation_duration
     else:
@@ -114,7 +119,9 @@ class EpisodeSummary:
     tracking_error: float
 
 
-def summarize(method: str, case: str, task, trial: int, result: EpisodeResult) -> EpisodeSummary:
+def summarize(
+    method: str, case: str, task, trial: int, result: EpisodeResult
+) -> EpisodeSummary:
     steady = result.times >= 3.0
     tracking_error = (
         float(np.max(np.linalg.norm(result.e[steady, :3], axis=1)))
@@ -135,7 +142,9 @@ def summarize(method: str, case: str, task, trial: int, result: EpisodeResult) -
         collided=result.collided or bool(ee.size and np.min(ee) < 0.0),
         end_effector_collided=bool(ee.size and np.min(ee) < 0.0),
         peak_velocity_ratio=result.peak_velocity_ratio,
-        mean_compute_time=float(np.mean(compute[1:])) if compute.size > 1 else float("nan"),
+        mean_compute_time=float(np.mean(compute[1:]))
+        if compute.size > 1
+        else float("nan"),
         first_compute_time=float(compute[0]) if compute.size else float("nan"),
         final_rms_error=result.final_rms_error,
         tracking_error=tracking_error,
@@ -158,15 +167,11 @@ def run_episode(
         result = run_scenario(
             scenario,
             preflight=preflight,
-            stop_when_settled=protocol.settle_time if isinstance(task, RegulationTask) else None,
+            stop_when_settled=protocol.settle_time
+            if isinstance(task, RegulationTask)
+            else None,
         )
     return summarize(method.name, case, task, trial, result)
-
-
-def target_residual(task: RegulationTask, kinematics) -> float:
-    """How far a regulation task's target is from anything its own sampled
-    configuration reaches (0 by construction)."""
-    return float(np.linalg.norm(pose_error(kinematics.pose(task.start_q), task.target_pose)))
 
 
 __all__ = [

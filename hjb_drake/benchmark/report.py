@@ -51,7 +51,9 @@ def _nanmean(values) -> float:
     return float(np.mean(values)) if values.size else float("nan")
 
 
-def cell_stats(summaries: list[EpisodeSummary], method: str, case: str) -> CellStats | None:
+def cell_stats(
+    summaries: list[EpisodeSummary], method: str, case: str
+) -> CellStats | None:
     rows = [s for s in summaries if s.method == method and s.case == case]
     if not rows:
         return None
@@ -70,10 +72,18 @@ def cell_stats(summaries: list[EpisodeSummary], method: str, case: str) -> CellS
         antc_std=float(np.std(per_trial, ddof=1)) if len(per_trial) > 1 else 0.0,
         convergence_rate=float(np.mean([s.converged for s in rows])),
         collision_rate=float(np.mean([s.collided for s in rows])),
-        end_effector_collision_rate=float(np.mean([s.end_effector_collided for s in rows])),
-        min_clearance=float(finite_clearance.min()) if finite_clearance.size else float("inf"),
-        median_clearance=float(np.median(finite_clearance)) if finite_clearance.size else float("inf"),
-        median_convergence_time=float(np.median(np.where(np.isfinite(times), times, np.inf))),
+        end_effector_collision_rate=float(
+            np.mean([s.end_effector_collided for s in rows])
+        ),
+        min_clearance=float(finite_clearance.min())
+        if finite_clearance.size
+        else float("inf"),
+        median_clearance=float(np.median(finite_clearance))
+        if finite_clearance.size
+        else float("inf"),
+        median_convergence_time=float(
+            np.median(np.where(np.isfinite(times), times, np.inf))
+        ),
         mean_compute_time_us=1e6 * _nanmean([s.mean_compute_time for s in rows]),
         first_compute_time_ms=1e3 * _nanmean([s.first_compute_time for s in rows]),
         peak_velocity_ratio=float(np.max([s.peak_velocity_ratio for s in rows])),
@@ -102,9 +112,7 @@ def write_report(
     output_dir = Path(output_dir)
     output_dir.mkdir(parents=True, exist_ok=True)
     paper = load_paper_table()
-    stats = {
-        (m, c): cell_stats(summaries, m, c) for m in methods for c in CASES
-    }
+    stats = {(m, c): cell_stats(summaries, m, c) for m in methods for c in CASES}
     stats = {k: v for k, v in stats.items() if v is not None}
     cases = [c for c in CASES if any(k[1] == c for k in stats)]
 
@@ -112,7 +120,11 @@ def write_report(
     lines += notes + [""]
     lines.append("## ANTC (ours, mean ± std over trials) beside the paper's Table I")
     lines.append("")
-    header = "| method | " + " | ".join(f"{CASE_LABELS[c]}: ours | paper" for c in cases) + " |"
+    header = (
+        "| method | "
+        + " | ".join(f"{CASE_LABELS[c]}: ours | paper" for c in cases)
+        + " |"
+    )
     lines.append(header)
     lines.append("|---|" + "---|---|" * len(cases))
     for m in methods:
@@ -153,7 +165,9 @@ def write_report(
     lines.append("")
     lines.append("## Calibrated gains")
     lines.append("")
-    lines.append("| method | gain | median conv. time (s) | target (s) | converged (calibration set) |")
+    lines.append(
+        "| method | gain | median conv. time (s) | target (s) | converged (calibration set) |"
+    )
     lines.append("|---|---|---|---|---|")
     for r in calibration:
         lines.append(
@@ -165,7 +179,10 @@ def write_report(
 
     csv_path = output_dir / "table1.csv"
     with csv_path.open("w", newline="") as f:
-        fields = list(CellStats.__dataclass_fields__) + ["paper_antc_mean", "paper_antc_spread"]
+        fields = list(CellStats.__dataclass_fields__) + [
+            "paper_antc_mean",
+            "paper_antc_spread",
+        ]
         writer = csv.DictWriter(f, fieldnames=fields)
         writer.writeheader()
         for (m, c), s in stats.items():
@@ -187,19 +204,40 @@ def write_report(
 
 
 def _bar_chart(stats, methods, cases, paper, path: Path) -> None:
-    from matplotlib.figure import Figure  # noqa: PLC0415
+    from matplotlib.figure import Figure
 
     figure = Figure(figsize=(4.2 * len(cases), 4.6), dpi=110)
     for k, case in enumerate(cases):
         axes = figure.add_subplot(1, len(cases), k + 1)
         x = np.arange(len(methods))
-        ours = [stats[(m, case)].antc_mean if (m, case) in stats else np.nan for m in methods]
-        ours_std = [stats[(m, case)].antc_std if (m, case) in stats else 0 for m in methods]
+        ours = [
+            stats[(m, case)].antc_mean if (m, case) in stats else np.nan
+            for m in methods
+        ]
+        ours_std = [
+            stats[(m, case)].antc_std if (m, case) in stats else 0 for m in methods
+        ]
         i = paper["cases"].index(case)
-        theirs = [paper["methods"][m]["mean"][i] if m in paper["methods"] else np.nan for m in methods]
-        theirs_std = [paper["methods"][m]["spread"][i] if m in paper["methods"] else 0 for m in methods]
-        axes.bar(x - 0.2, ours, 0.4, yerr=ours_std, capsize=3, label="ours", color="tab:blue")
-        axes.bar(x + 0.2, theirs, 0.4, yerr=theirs_std, capsize=3, label="paper", color="tab:gray")
+        theirs = [
+            paper["methods"][m]["mean"][i] if m in paper["methods"] else np.nan
+            for m in methods
+        ]
+        theirs_std = [
+            paper["methods"][m]["spread"][i] if m in paper["methods"] else 0
+            for m in methods
+        ]
+        axes.bar(
+            x - 0.2, ours, 0.4, yerr=ours_std, capsize=3, label="ours", color="tab:blue"
+        )
+        axes.bar(
+            x + 0.2,
+            theirs,
+            0.4,
+            yerr=theirs_std,
+            capsize=3,
+            label="paper",
+            color="tab:gray",
+        )
         axes.set_xticks(x)
         axes.set_xticklabels(methods, rotation=45, ha="right")
         axes.set_yscale("log")

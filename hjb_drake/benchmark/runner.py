@@ -31,7 +31,9 @@ def _init_worker(methods: list[Method], task_set: TaskSet, protocol: Protocol) -
 def _run_job(job: Job) -> dict:
     method = _WORKER["methods"][job.method_index]
     task = _WORKER["task_set"].case(job.case)[job.task_index]
-    summary = run_episode(method, job.case, task, job.task_index, job.trial, _WORKER["protocol"])
+    summary = run_episode(
+        method, job.case, task, job.task_index, job.trial, _WORKER["protocol"]
+    )
     return asdict(summary)
 
 
@@ -69,7 +71,7 @@ def run_jobs(
     results: list[dict | None] = [None] * len(jobs)
     bar = None
     if progress:
-        from tqdm import tqdm  # noqa: PLC0415
+        from tqdm import tqdm
 
         bar = tqdm(total=len(jobs), unit="episode", smoothing=0.05)
     if workers == 1:

@@ -97,12 +97,18 @@ class TaskSet:
     @staticmethod
     def load(path) -> TaskSet:
         data = json.loads(Path(path).read_text())
-        sampling = SamplingConfig(**{k: tuple(v) if isinstance(v, list) else v
-                                     for k, v in data["sampling"].items()})
+        sampling = SamplingConfig(
+            **{
+                k: tuple(v) if isinstance(v, list) else v
+                for k, v in data["sampling"].items()
+            }
+        )
         return TaskSet(
             sampling=sampling,
             regulation=[RegulationTask(**t) for t in data["regulation"]],
-            regulation_obstacle=[RegulationTask(**t) for t in data["regulation_obstacle"]],
+            regulation_obstacle=[
+                RegulationTask(**t) for t in data["regulation_obstacle"]
+            ],
             tracking_slow=[TrackingTask(**t) for t in data["tracking_slow"]],
             tracking_fast=[TrackingTask(**t) for t in data["tracking_fast"]],
         )
@@ -170,7 +176,10 @@ def sample_regulation(kinematics, spheres, config: SamplingConfig):
             plain.append(RegulationTask(task_id, q_start.tolist(), X_target.tolist()))
             with_obstacle.append(
                 RegulationTask(
-                    task_id, q_start.tolist(), X_target.tolist(), midway.tolist(),
+                    task_id,
+                    q_start.tolist(),
+                    X_target.tolist(),
+                    midway.tolist(),
                     config.obstacle_radius,
                 )
             )
@@ -179,7 +188,7 @@ def sample_regulation(kinematics, spheres, config: SamplingConfig):
 
 
 def _circle_point(center, radius, normal, phi):
-    from hjb_drake.systems.targets import plane_basis  # noqa: PLC0415
+    from hjb_drake.systems.targets import plane_basis
 
     a, b = plane_basis(normal)
     return np.asarray(center) + radius * (np.cos(phi) * a + np.sin(phi) * b)
@@ -219,8 +228,13 @@ def sample_circles(kinematics, spheres, config: SamplingConfig):
         fast_case = i >= half
         speed = rng.uniform(*(config.fast_speed if fast_case else config.slow_speed))
         task = TrackingTask(
-            f"c{i:02d}", q_center.tolist(), X_center[:3].tolist(), float(radius),
-            float(speed), normal.tolist(), X_center[3:].tolist(),
+            f"c{i:02d}",
+            q_center.tolist(),
+            X_center[:3].tolist(),
+            float(radius),
+            float(speed),
+            normal.tolist(),
+            X_center[3:].tolist(),
         )
         (fast if fast_case else slow).append(task)
     return slow, fast
@@ -234,9 +248,3 @@ def generate_task_set(
     plain, with_obstacle = sample_regulation(kinematics, spheres, config)
     slow, fast = sample_circles(kinematics, spheres, config)
     return TaskSet(config, plain, with_obstacle, slow, fast)
-
-
-def check_task(kinematics: ArmKinematics, task: RegulationTask) -> float:
-    """Returns the pose residual of a regulation task's target from its own
-    sampled configuration (0 by construction; a guard against edits)."""
-    return float(np.linalg.norm(pose_error(kinematics.pose(task.start_q), task.target_pose)))
