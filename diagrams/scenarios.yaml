@@ -89,3 +89,18 @@ tracking_circle:
     phase: 0.0
     rpy_deg: [180.0, 0.0, 0.0]
   duration: 6.0
+
+# Case I with the obstacle, goal moved so the goal pose itself is clear of
+# the sphere: in regulation_obstacle every IK branch of the goal leaves the
+# arm's collision spheres at most 0.35 cm from it (the wrist rests inside
+# it), so no controller can both converge and stay clear there. Here the
+# target is [0, -0.3, 0.45] m (12 cm from regulation_obstacle's).
+regulation_obstacle_clear_goal:
+  <<: *regulation_obstacle
+  name: regulation_obstacle_clear_goal
+  description: Case I with the paper's obstacle, a goal clear of it
+  target: !FixedTarget
+    pose:
+      position: [0.0, -0.3, 0.45]
+      quaternion_xyzw: [-0.053, 0.034, 0.704, 0.707]
+  duration: 6.0

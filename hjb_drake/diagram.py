@@ -38,6 +38,7 @@ from hjb_drake.systems import (
     FixedPoseSource,
     HjbController,
 )
+from hjb_drake.systems.avoid_controller import HjbAvoidController
 from hjb_drake.systems.velocity_controller import JointVelocityController
 
 TargetSource = Union[FixedPoseSource, CircularTrajectorySource]
@@ -99,6 +100,27 @@ def _add_measurement_noise(builder, station: Ur10Station, std: float, period: fl
     return adder.get_output_port()
 
 
+def make_hjb_avoid_from_config(
+    config: HjbControllerConfig, scenario: Scenario, kinematics: ArmKinematics, spheres
+) -> HjbAvoidController:
+    """Returns the obstacle-aware HJB controller (``law: hjb_avoid``)."""
+    Q, R = resolve_gains(config.gains, config.q_diag, config.r_diag)
+    return HjbAvoidController(
+        kinematics,
+        Q * config.gain**2,
+        R,
+        scenario.obstacles,
+        spheres,
+        w=scenario.collision_cost.w,
+        k=scenario.collision_cost.k,
+        influence_distance=config.influence_distance,
+        joint_limit_margin=config.joint_limit_margin,
+        period=config.period,
+        step_fraction=config.step_fraction or None,
+        escape=config.escape,
+    )
+
+
 @dataclass
 class HjbDiagram:
     """The built diagram and handles to its named parts."""
@@ -143,8 +165,15 @@ def build_diagram(
     )
     kinematics = arm_kinematics(station, scenario.tool_offset)
 
-    if controller_factory is None and isinstance(scenario.controller, HjbControllerConfig):
-        controller_system = make_hjb_controller(scenario.controller, kinematics)
+    config = scenario.controller
+    if controller_factory is None and isinstance(config, HjbControllerConfig):
+        if config.law == "hjb_avoid":
+            spheres = ArmSpheres(station.plant, station.scene_graph)
+            controller_system = make_hjb_avoid_from_config(
+                config, scenario, kinematics, spheres
+            )
+        else:
+            controller_system = make_hjb_controller(config, kinematics)
     else:
         if controller_factory is None:
             config = scenario.controller

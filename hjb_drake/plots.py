@@ -310,3 +310,57 @@ def plot_episode(
     fig = make_episode_figure(result, positions)
     fig.savefig(path, format="png", dpi=DPI)
     return path
+
+
+def plot_law_comparison(results: dict, path) -> Path:
+    """Writes a PNG comparing episodes of one scenario under different laws:
+    the 3-D end-effector paths with the target and obstacles, the whole-arm
+    clearance and the RMS error against time.
+
+    Args:
+        results: label -> EpisodeResult (same scenario, e.g. "paper" and
+            "hjb_avoid").
+        path: the PNG to write.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure = Figure(figsize=(15, 5), dpi=110)
+    axes_path = figure.add_subplot(1, 3, 1, projection="3d")
+    axes_clearance = figure.add_subplot(1, 3, 2)
+    axes_error = figure.add_subplot(1, 3, 3)
+    first = next(iter(results.values()))
+    for label, result in results.items():
+        p = end_effector_positions(result)
+        axes_path.plot(p[:, 0], p[:, 1], p[:, 2], label=label)
+        axes_clearance.plot(result.times, 100 * result.clearance, label=label)
+        axes_error.semilogy(result.times, np.maximum(result.rms_error, 1e-12), label=label)
+    target = first.desired_pose[0, :3]
+    axes_path.scatter(*target, marker="*", s=120, color="tab:green", label="target")
+    for obstacle in first.scenario.obstacles:
+        u, v = np.mgrid[0 : 2 * np.pi : 24j, 0 : np.pi : 12j]
+        c, r = np.asarray(obstacle.center), obstacle.radius
+        axes_path.plot_surface(
+            c[0] + r * np.cos(u) * np.sin(v),
+            c[1] + r * np.sin(u) * np.sin(v),
+            c[2] + r * np.cos(v),
+            color="tab:red",
+            alpha=0.3,
+        )
+    axes_path.set_title("end-effector paths in W")
+    axes_path.set_xlabel("x (m)")
+    axes_path.set_ylabel("y (m)")
+    axes_path.set_zlabel("z (m)")
+    axes_path.legend(loc="upper left", fontsize=8)
+    axes_clearance.axhline(0.0, color="tab:red", linewidth=1)
+    axes_clearance.set_title("whole-arm clearance to the obstacle (signed)")
+    axes_clearance.set_xlabel("time (s)")
+    axes_clearance.set_ylabel("clearance (cm)")
+    axes_clearance.legend()
+    axes_error.axhline(first.scenario.convergence_threshold, color="gray", linestyle="--")
+    axes_error.set_title("RMS pose error")
+    axes_error.set_xlabel("time (s)")
+    axes_error.legend()
+    figure.suptitle(f"{first.scenario.name}: the paper's law against hjb_avoid")
+    figure.tight_layout()
+    figure.savefig(path)
+    return path

@@ -133,6 +133,18 @@ class PlantConfig:
 class HjbControllerConfig:
     # Control period, seconds (125 Hz is the UR10 real-time interface).
     period: float = 0.008
+    # The law: "paper" (eq. 16/17: C_o changes only the speed) or
+    # "hjb_avoid" (the same closed-form magnitude, the direction from the
+    # gradient of ½eᵀQe + a whole-arm collision cost + a joint-limit cost,
+    # with local-minimum escape; see hjb_drake/avoidance.py). hjb_avoid uses
+    # collision_cost.w and .k on the clearance of every arm sphere.
+    law: str = "paper"
+    # hjb_avoid: clearance beyond which the collision cost is exactly zero, m.
+    influence_distance: float = 0.1
+    # hjb_avoid: distance to a joint limit where its cost starts, rad.
+    joint_limit_margin: float = 0.2
+    # hjb_avoid: escape local minima tangentially (else stall and say so).
+    escape: bool = True
     # Named gain preset (see hjb_drake.gains.GAIN_PRESETS): "default",
     # "paper" or "paper_obstacle".
     gains: str = "default"
@@ -445,7 +457,14 @@ def validate_scenario(scenario: Scenario) -> None:
     _check_positive(scenario.reachability_tolerance, "reachability_tolerance")
 
 
+HJB_LAWS = ("paper", "hjb_avoid")
+
+
 def _validate_hjb_controller(controller: HjbControllerConfig) -> None:
+    if controller.law not in HJB_LAWS:
+        raise ScenarioError(f"controller.law: {controller.law!r} is not one of {HJB_LAWS}")
+    _check_positive(controller.influence_distance, "controller.influence_distance")
+    _check_positive(controller.joint_limit_margin, "controller.joint_limit_margin")
     from hjb_drake.gains import GAIN_PRESETS
 
     if controller.gains not in GAIN_PRESETS:

@@ -133,3 +133,20 @@ def test_nan_desired_pose_in_a_running_diagram(scenarios_file, mode):
         else station.integrator.GetMyContextFromRoot(context)
     )[:6]
     assert np.allclose(q, q0, atol=2e-3)
+
+
+def test_hjb_avoid_keeps_the_arm_out_where_the_paper_law_goes_in(scenarios_file):
+    """The example's scenario: the paper's law drives the wrist into the
+    sphere; law hjb_avoid (same ports, selected in the scenario) does not,
+    and still converges. (Both start touching it: −0.09 cm at t = 0.)"""
+    paper = _scenario(scenarios_file, "regulation_obstacle_clear_goal", "kinematic")
+    avoid = _scenario(scenarios_file, "regulation_obstacle_clear_goal", "kinematic")
+    avoid.controller.law = "hjb_avoid"
+    hjb = build_diagram(avoid)
+    assert hjb.controller.get_name() == "ur10.controller"
+    assert type(hjb.controller).__name__ == "HjbAvoidController"
+    results = {"paper": run_scenario(paper), "avoid": run_scenario(avoid)}
+    after = {k: r.clearance[r.times >= 0.3].min() for k, r in results.items()}
+    assert after["paper"] < 0.0
+    assert after["avoid"] >= 0.01
+    assert results["avoid"].converged and results["avoid"].convergence_time < 5.0

@@ -1,0 +1,82 @@
+"""Runs an obstacle scenario with the paper's law and with hjb_avoid.
+
+    python examples/run_avoidance.py                       # regulation_obstacle_clear_goal
+    python examples/run_avoidance.py --scenario diagrams/scenarios.yaml:regulation_obstacle
+
+Writes ``<output-dir>/<name>_avoidance.html`` (the hjb_avoid run as an offline
+Meshcat replay, with both end-effector paths drawn: the paper's law in red)
+and ``<name>_avoidance.png`` (both paths, clearances and errors), and prints
+both summaries.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import logging
+import sys
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Meshcat, Rgba
+
+from hjb_drake.ik import UnreachableTargetError
+from hjb_drake.plots import end_effector_positions, plot_law_comparison
+from hjb_drake.scenario import PLANT_MODES, ScenarioError, load_scenario
+from hjb_drake.simulate import run_scenario
+from hjb_drake.viz import draw_end_effector_path, draw_target, frame_camera, write_html_replay
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_SCENARIO = "diagrams/scenarios.yaml:regulation_obstacle_clear_goal"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scenario", default=DEFAULT_SCENARIO, metavar="FILE[:NAME]")
+    parser.add_argument("--plant", choices=PLANT_MODES, help="override the plant mode")
+    parser.add_argument("--output-dir", type=Path, default=Path("outputs"))
+    args = parser.parse_args(argv)
+    filename, _, name = args.scenario.rpartition(":")
+    path = Path(filename)
+    if not path.exists() and (REPO_ROOT / path).exists():
+        path = REPO_ROOT / path
+    try:
+        scenario = load_scenario(path, name or None)
+        if not scenario.obstacles:
+            raise ScenarioError(f"{args.scenario}: has no obstacles to avoid")
+        if args.plant:
+            scenario.plant.mode = args.plant
+        results = {}
+        logging.getLogger("drake").setLevel(logging.WARNING)
+        meshcat = Meshcat()
+        for law in ["paper", "hjb_avoid"]:
+            variant = copy.deepcopy(scenario)
+            variant.controller.law = law
+            results[law] = run_scenario(
+                variant, meshcat=meshcat if law == "hjb_avoid" else None
+            )
+    except (ScenarioError, UnreachableTargetError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    paths = {label: end_effector_positions(result) for label, result in results.items()}
+    draw_target(meshcat, results["hjb_avoid"].desired_pose[:, :3])
+    draw_end_effector_path(meshcat, paths["hjb_avoid"])
+    meshcat.SetLine(
+        "hjb/paper_law_path", paths["paper"].T, 2.0, Rgba(0.85, 0.1, 0.1, 1.0)
+    )
+    frame_camera(meshcat, np.vstack(list(paths.values())))
+    output = args.output_dir
+    html = write_html_replay(meshcat, output / f"{scenario.name}_avoidance.html")
+    png = plot_law_comparison(results, output / f"{scenario.name}_avoidance.png")
+    for law, result in results.items():
+        after = result.clearance[result.times >= 0.3]
+        print(f"--- law: {law}")
+        print(result.summary())
+        print(f"minimum clearance after 0.3 s (whole arm): {100 * np.min(after):.2f} cm")
+    print(f"wrote html: {html}")
+    print(f"wrote png: {png}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

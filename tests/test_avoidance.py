@@ -1,0 +1,630 @@
+"""The obstacle-aware HJB law (``hjb_drake.avoidance``) and its controller.
+
+Unit tests of the law on seeded random configurations, then diagram
+simulations on the kinematic plant. Clearances in the diagram tests are the
+observer's (exact geometry) for static obstacles, and the arm spheres'
+(``ArmSpheres``) for the moving obstacle, which SceneGraph does not see.
+"""
+
+import functools
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from hjb_drake import metrics
+from hjb_drake.arm_spheres import make_arm_spheres
+from hjb_drake.avoidance import (
+    STATUS_STALLED,
+    AvoidanceConfig,
+    BoxObstacle,
+    CylinderObstacle,
+    EscapeMemory,
+    MovingSphereObstacle,
+    collision_cost,
+    collision_cost_and_gradient,
+    compact_support_cost,
+    escape_direction,
+    hjb_avoid_velocity,
+    joint_limit_cost_and_gradient,
+    local_minimum_indicators,
+    obstacle_feedforward,
+    signed_distance_to_obstacle,
+)
+from hjb_drake.diagram import build_diagram
+from hjb_drake.preflight import run_preflight
+from hjb_drake.scenario import (
+    FixedTarget,
+    PoseConfig,
+    SphereObstacle,
+    StartConfig,
+    load_scenario,
+)
+from hjb_drake.simulate import run_scenario
+from hjb_drake.systems.avoid_controller import (
+    HjbAvoidController,
+    make_hjb_avoid_controller,
+)
+from hjb_drake.task_space import pose_error
+
+Q = np.array([100.0] * 3 + [10.0] * 3)
+R = np.array([0.5] * 3 + [1.0] * 3)
+PERIOD = 0.008
+
+
+@pytest.fixture(scope="module")
+def spheres():
+    return make_arm_spheres()
+
+
+def _configurations(seed: int, count: int) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    result = []
+    for _ in range(count):
+        q = rng.uniform(-np.pi, np.pi, 6)
+        q[2] = rng.choice([-1.0, 1.0]) * rng.uniform(0.3, 2.8)
+        result.append(q)
+    return result
+
+
+def _problem(kinematics, spheres, q, rng, *, shapes=("sphere",)):
+    """A random pose error and obstacles near the arm at q (several pairs
+    inside the influence distance)."""
+    X, J = kinematics.pose_and_jacobian(q)
+    q_goal = q + rng.normal(0.0, 0.3, 6)
+    e = pose_error(X, kinematics.pose(q_goal))
+    at = spheres.at(q)
+    obstacles = []
+    movable = np.flatnonzero(np.linalg.norm(at.jacobians, axis=(1, 2)) > 1e-3)
+    for shape in shapes:
+        b = rng.choice(movable)
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        gap = at.radii[b] + rng.uniform(0.01, 0.06)
+        if shape == "sphere":
+            obstacles.append(
+                SphereObstacle(
+                    center=(at.centers[b] + (gap + 0.04) * direction).tolist(),
+                    radius=0.04,
+                )
+            )
+        elif shape == "box":
+            half = np.array([0.05, 0.08, 0.03])
+            obstacles.append(
+                BoxObstacle(
+                    center=at.centers[b] + (gap + 0.05) * direction, half_size=half
+                )
+            )
+        else:
+            obstacles.append(
+                CylinderObstacle(
+                    center=at.centers[b] + (gap + 0.04) * direction,
+                    radius=0.04,
+                    half_length=0.1,
+                )
+            )
+    return X, J, e, at, obstacles
+
+
+def _command(kinematics, q, J, e, at, obstacles, **kwargs):
+    return hjb_avoid_velocity(
+        J,
+        e,
+        Q,
+        R,
+        q=q,
+        centers=at.centers,
+        radii=at.radii,
+        jacobians=at.jacobians,
+        obstacles=obstacles,
+        position_limits=kinematics.position_limits(),
+        **kwargs,
+    )
+
+
+# ---------------------------------------------------------------------------
+# The cost, the distances and the law.
+
+
+def test_compact_support_cost_is_c1_finite_and_vanishes_beyond_d_inf():
+    w, k, D = 5.0, 50.0, 0.1
+    phi, dphi, _ = compact_support_cost(
+        np.array([-1.0, -1e-9, 0.0, 1e-9, D, 2 * D]), w, k, D
+    )
+    assert np.all(np.isfinite(phi)) and np.all(np.isfinite(dphi))
+    assert phi[2] == pytest.approx(w) and phi[1] == pytest.approx(w)
+    assert phi[4] == 0.0 and phi[5] == 0.0 and dphi[4] == 0.0
+    assert dphi[1] == pytest.approx(dphi[3], rel=1e-6)  # C¹ at 0
+    d = np.linspace(-0.05, 0.15, 401)
+    h = 1e-7
+    numeric = (
+        compact_support_cost(d + h, w, k, D)[0]
+        - compact_support_cost(d - h, w, k, D)[0]
+    ) / (2 * h)
+    np.testing.assert_allclose(
+        compact_support_cost(d, w, k, D)[1], numeric, rtol=1e-5, atol=1e-4
+    )
+    assert np.all(np.diff(compact_support_cost(d, w, k, D)[0]) <= 0.0)
+
+
+@pytest.mark.parametrize(
+    "obstacle, point, expected",
+    [
+        (SphereObstacle(center=[0, 0, 0], radius=0.1), [0.3, 0, 0], 0.2),
+        (SphereObstacle(center=[0, 0, 0], radius=0.1), [0.05, 0, 0], -0.05),
+        (BoxObstacle(center=[0, 0, 0], half_size=[0.1, 0.2, 0.3]), [0.4, 0, 0], 0.3),
+        (
+            BoxObstacle(center=[0, 0, 0], half_size=[0.1, 0.2, 0.3]),
+            [0.2, 0.3, 0],
+            math.hypot(0.1, 0.1),
+        ),
+        (BoxObstacle(center=[0, 0, 0], half_size=[0.1, 0.2, 0.3]), [0.05, 0, 0], -0.05),
+        (
+            CylinderObstacle(center=[0, 0, 0], radius=0.1, half_length=0.2),
+            [0, 0.3, 0.1],
+            0.2,
+        ),
+        (
+            CylinderObstacle(center=[0, 0, 0], radius=0.1, half_length=0.2),
+            [0, 0, 0.5],
+            0.3,
+        ),
+        (
+            CylinderObstacle(center=[0, 0, 0], radius=0.1, half_length=0.2),
+            [0.2, 0, 0.3],
+            math.hypot(0.1, 0.1),
+        ),
+        (
+            CylinderObstacle(center=[0, 0, 0], radius=0.1, half_length=0.2),
+            [0.05, 0, 0.0],
+            -0.05,
+        ),
+    ],
+)
+def test_signed_distances(obstacle, point, expected):
+    d, normal = signed_distance_to_obstacle(np.array([point]), obstacle)
+    assert d[0] == pytest.approx(expected, abs=1e-12)
+    assert np.linalg.norm(normal[0]) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("shape", ["sphere", "box", "cylinder"])
+def test_signed_distance_normals_are_gradients(shape):
+    rng = np.random.default_rng(3)
+    rotation = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    obstacle = {
+        "sphere": SphereObstacle(center=[0.1, -0.2, 0.3], radius=0.15),
+        "box": BoxObstacle(
+            center=[0.1, -0.2, 0.3], half_size=[0.1, 0.15, 0.2], rotation=rotation
+        ),
+        "cylinder": CylinderObstacle(
+            center=[0.1, -0.2, 0.3], radius=0.12, half_length=0.2, rotation=rotation
+        ),
+    }[shape]
+    points = np.array([0.1, -0.2, 0.3]) + rng.uniform(-0.5, 0.5, (200, 3))
+    _d, normals = signed_distance_to_obstacle(points, obstacle)
+    h = 1e-6
+    numeric = np.column_stack(
+        [
+            (
+                signed_distance_to_obstacle(points + h * axis, obstacle)[0]
+                - signed_distance_to_obstacle(points - h * axis, obstacle)[0]
+            )
+            / (2 * h)
+            for axis in np.eye(3)
+        ]
+    )
+    # Away from the medial surfaces (where the gradient jumps), they agree.
+    agree = np.linalg.norm(numeric - normals, axis=1) < 1e-5
+    assert np.mean(agree) > 0.97
+
+
+def test_moving_obstacle_is_where_its_velocity_takes_it():
+    obstacle = MovingSphereObstacle(center=[0, 0, 0], radius=0.1, velocity=[1.0, 0, 0])
+    d0, _ = signed_distance_to_obstacle(np.array([[0.5, 0, 0]]), obstacle, t=0.0)
+    d1, _ = signed_distance_to_obstacle(np.array([[0.5, 0, 0]]), obstacle, t=0.2)
+    assert d0[0] == pytest.approx(0.4) and d1[0] == pytest.approx(0.2)
+
+
+def test_hjb_equation_holds_exactly_before_guard_and_saturation(kinematics, spheres):
+    """(a) uᵀRu = eᵀQe + C to 1e-9 relative, with obstacles in range."""
+    rng = np.random.default_rng(0)
+    checked = 0
+    for q in _configurations(1, 25):
+        _X, J, e, at, obstacles = _problem(
+            kinematics, spheres, q, rng, shapes=("sphere", "box", "cylinder")
+        )
+        command = _command(
+            kinematics,
+            q,
+            J,
+            e,
+            at,
+            obstacles,
+            config=AvoidanceConfig(obstacle_feedforward=False),
+        )
+        u = command.feedback_unguarded
+        target = float(e @ (Q * e)) + command.cost
+        assert command.cost > 0.0
+        assert float(u @ (R * u)) == pytest.approx(target, rel=1e-9)
+        assert command.residual == pytest.approx(0.0, abs=1e-9)
+        np.testing.assert_array_equal(command.velocity, u)  # no guard, no ff
+        checked += 1
+    assert checked == 25
+
+
+def test_potential_does_not_increase(kinematics, spheres):
+    """(b) ∇Pᵀu ≤ 0, unguarded and with the sampled-data guard."""
+    rng = np.random.default_rng(1)
+    for q in _configurations(2, 25):
+        _X, J, e, at, obstacles = _problem(
+            kinematics, spheres, q, rng, shapes=("sphere", "box")
+        )
+        for period in (None, PERIOD):
+            command = _command(kinematics, q, J, e, at, obstacles, period=period)
+            rate = float(command.gradient @ command.velocity)
+            scale = np.linalg.norm(command.gradient) * np.linalg.norm(command.velocity)
+            assert rate <= 1e-12 * scale
+            if period is not None:
+                assert 0.0 < command.guard_scale <= 1.0 + 1e-12
+
+
+@pytest.mark.parametrize("shape", ["sphere", "box", "cylinder"])
+def test_collision_gradient_matches_finite_differences(kinematics, spheres, shape):
+    """(c) ∇C through the sphere centres' Jacobians, against central finite
+    differences of C(q) through ArmSpheres.centers."""
+    rng = np.random.default_rng(5)
+    options = {"w": 5.0, "k": 50.0, "influence_distance": 0.1}
+    radii = spheres.radii
+    for q in _configurations(6, 8):
+        _, _, _, at, obstacles = _problem(kinematics, spheres, q, rng, shapes=(shape,))
+        terms = collision_cost_and_gradient(
+            at.centers, at.radii, at.jacobians, obstacles, **options
+        )
+        assert terms.cost > 0.0
+        h = 1e-6
+        numeric = np.array(
+            [
+                (
+                    collision_cost(
+                        spheres.centers(q + h * dq), radii, obstacles, **options
+                    )
+                    - collision_cost(
+                        spheres.centers(q - h * dq), radii, obstacles, **options
+                    )
+                )
+                / (2 * h)
+                for dq in np.eye(6)
+            ]
+        )
+        np.testing.assert_allclose(
+            terms.gradient,
+            numeric,
+            rtol=1e-5,
+            atol=1e-6 * max(1.0, np.abs(numeric).max()),
+        )
+
+
+def test_joint_limit_gradient_matches_finite_differences(kinematics):
+    lower, upper = kinematics.position_limits()
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        q = rng.uniform(lower + 0.3, upper - 0.3)
+        near = rng.choice(6, size=2, replace=False)
+        q[near[0]] = lower[near[0]] + rng.uniform(
+            -0.05, 0.19
+        )  # inside the margin, or past it
+        q[near[1]] = upper[near[1]] - rng.uniform(0.01, 0.19)
+        options = {"w": 5.0, "k": 10.0, "margin": 0.2}
+        cost, gradient, _ = joint_limit_cost_and_gradient(q, lower, upper, **options)
+        assert cost > 0.0
+        h = 1e-7
+        numeric = np.array(
+            [
+                (
+                    joint_limit_cost_and_gradient(q + h * dq, lower, upper, **options)[
+                        0
+                    ]
+                    - joint_limit_cost_and_gradient(
+                        q - h * dq, lower, upper, **options
+                    )[0]
+                )
+                / (2 * h)
+                for dq in np.eye(6)
+            ]
+        )
+        np.testing.assert_allclose(gradient, numeric, rtol=1e-6, atol=1e-6)
+        assert (
+            gradient[near[0]] < 0.0 and gradient[near[1]] > 0.0
+        )  # descent pushes inward
+
+
+def test_far_obstacles_give_the_plain_weighted_gradient_law(kinematics, spheres):
+    """(d) With every clearance beyond d_inf, C = 0 and the law is
+    u = −R^{-1} JᵀQe / ‖R^{-1/2}JᵀQe‖ · sqrt(eᵀQe)."""
+    rng = np.random.default_rng(8)
+    far = [
+        SphereObstacle(center=[3.0, 3.0, 3.0], radius=0.2),
+        BoxObstacle(center=[-3, 0, 0], half_size=[0.1] * 3),
+    ]
+    for q in _configurations(9, 15):
+        lower, upper = kinematics.position_limits()
+        q = np.clip(q, lower + 0.5, upper - 0.5)
+        X, J = kinematics.pose_and_jacobian(q)
+        e = pose_error(X, kinematics.pose(q + rng.normal(0.0, 0.2, 6)))
+        at = spheres.at(q)
+        command = _command(kinematics, q, J, e, at, far)
+        assert command.cost == 0.0 and not np.any(command.cost_gradient)
+        g = J.T @ (Q * e)
+        expected = (
+            -(g / R) / np.linalg.norm(g / np.sqrt(R)) * math.sqrt(float(e @ (Q * e)))
+        )
+        np.testing.assert_allclose(
+            command.feedback_unguarded, expected, rtol=1e-12, atol=1e-14
+        )
+        np.testing.assert_array_equal(command.feedforward, np.zeros(6))
+
+
+def test_no_nan_at_the_goal_or_touching_an_obstacle(kinematics, spheres):
+    """(e) e = 0 and C = 0 give exactly zero; an arm sphere exactly touching
+    an obstacle (d = 0), or an obstacle centred on an arm sphere, gives a
+    finite command pushing out."""
+    q = np.array([0.3, -1.2, 1.4, -1.0, -1.5, 0.2])
+    X, J = kinematics.pose_and_jacobian(q)
+    at = spheres.at(q)
+    for period in (None, PERIOD):
+        command = _command(kinematics, q, J, np.zeros(6), at, [], period=period)
+        np.testing.assert_array_equal(command.velocity, np.zeros(6))
+        assert command.value == 0.0 and command.residual == 0.0
+    b = int(np.argmax(np.linalg.norm(at.jacobians, axis=(1, 2))))
+    n = np.array([0.0, 0.6, 0.8])
+    touching = SphereObstacle(
+        center=(at.centers[b] + (at.radii[b] + 0.05) * n).tolist(), radius=0.05
+    )
+    centred = SphereObstacle(center=at.centers[b].tolist(), radius=0.05)
+    for obstacle in (touching, centred):
+        for e in (np.zeros(6), pose_error(X, kinematics.pose(q + 0.1))):
+            command = _command(kinematics, q, J, e, at, [obstacle], period=PERIOD)
+            assert np.all(np.isfinite(command.velocity)) and np.any(
+                command.velocity != 0.0
+            )
+            assert math.isfinite(command.value) and math.isfinite(command.residual)
+    terms = collision_cost_and_gradient(
+        at.centers,
+        at.radii,
+        at.jacobians,
+        [touching],
+        w=5.0,
+        k=50.0,
+        influence_distance=0.1,
+    )
+    assert terms.clearances[b, 0] == pytest.approx(0.0, abs=1e-12)
+    command = _command(kinematics, q, J, np.zeros(6), at, [touching])
+    assert float(command.cost_gradient @ command.velocity) < 0.0
+
+
+def test_escape_direction_is_tangential_and_keeps_its_side():
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        g_cost = rng.normal(size=6)
+        g_goal = -2.0 * g_cost + 0.3 * rng.normal(size=6)
+        side = escape_direction(g_goal, g_cost)
+        assert abs(side @ g_cost) < 1e-9 * np.linalg.norm(g_cost)
+        assert np.linalg.norm(side) == pytest.approx(1.0)
+        assert side @ g_goal < 0.0  # lowers the goal cost
+        # The goal gradient's tangential part flips: the side is kept.
+        normal = g_cost / np.linalg.norm(g_cost)
+        tangent = g_goal - (g_goal @ normal) * normal
+        flipped = g_goal - 2.0 * tangent
+        assert escape_direction(flipped, g_cost, side) @ side > 0.99
+        # At an exact stationary point (no tangential part) it still has one.
+        exact = escape_direction(-g_cost, g_cost, side)
+        assert exact @ side == pytest.approx(1.0)
+        assert np.linalg.norm(escape_direction(-g_cost, g_cost)) == pytest.approx(1.0)
+    kappa, rho = local_minimum_indicators(-g_cost, g_cost)
+    assert kappa == pytest.approx(1.0) and rho == pytest.approx(0.0, abs=1e-12)
+
+
+def test_feedforward_cancels_the_approach():
+    rows = np.array([[0.3, -0.2, 0.5, 0.1, 0.0, 0.05]])
+    rates = np.array([-0.4])  # closing at 0.4 m/s
+    u = obstacle_feedforward(rows, [0.02], rates, R, 0.1, damping=1e-6)
+    assert rows[0] @ u == pytest.approx(0.4, rel=1e-6)
+    # It is along R^{-1}∇d, and zero for a receding obstacle or one far away.
+    np.testing.assert_allclose(
+        u / np.linalg.norm(u), (rows[0] / R) / np.linalg.norm(rows[0] / R)
+    )
+    assert not np.any(obstacle_feedforward(rows, [0.02], -rates, R, 0.1))
+    assert not np.any(obstacle_feedforward(rows, [0.5], rates, R, 0.1, lookahead=0.1))
+    assert np.any(obstacle_feedforward(rows, [0.12], rates, R, 0.1, lookahead=0.1))
+
+
+def test_controller_ports(kinematics, spheres):
+    controller = HjbAvoidController(kinematics, Q, R, [], spheres)
+    context = controller.CreateDefaultContext()
+    status = controller.GetOutputPort("avoidance_status").Eval(context)
+    assert status[0] == 0.0 and controller.escape_memory(context).status == 0
+    assert isinstance(controller.escape_memory(context), EscapeMemory)
+    assert controller.HasOutputPort("velocity_command")
+
+
+# ---------------------------------------------------------------------------
+# Diagram simulations (kinematic plant).
+
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "diagrams" / "scenarios.yaml"
+
+
+def _kinematic(scenario_name: str, **changes):
+    scenario = load_scenario(SCENARIOS, scenario_name)
+    scenario.plant.mode = "kinematic"
+    for key, value in changes.items():
+        setattr(scenario, key, value)
+    return scenario
+
+
+def _after(result, t0: float) -> float:
+    return float(np.min(result.clearance[result.times >= t0]))
+
+
+def test_regulation_obstacle_keeps_clear_and_rests_short_of_its_blocked_goal(spheres):
+    """(f) On ``regulation_obstacle`` the paper's law drives the wrist 4 cm
+    into the sphere. The start pose itself touches the sphere (−0.09 cm), so
+    the clearance is measured from t = 0.3 s. The goal pose is itself in
+    contact (its IK configuration puts the wrist into the sphere; measured:
+    in each of the 8 IK branches the arm spheres are less than 0.4 cm
+    clear), so no controller can converge there and stay 1 cm clear:
+    hjb_avoid stops short and comes to rest (its memory then reports a
+    stall, status 2)."""
+    scenario = _kinematic("regulation_obstacle")
+    preflight = run_preflight(scenario)
+    obstacle = scenario.obstacles[0]
+    goal_clearance = spheres.clearances(
+        preflight.target_ik.q, [obstacle.center], [obstacle.radius]
+    )
+    assert np.min(goal_clearance) < 0.01
+
+    result = run_scenario(
+        scenario, preflight=preflight, controller_factory=make_hjb_avoid_controller
+    )
+    assert _after(result, 0.3) >= 0.01
+    assert not result.converged
+    assert result.final_sign_flips == 0
+    assert np.max(np.abs(result.u[-125:])) < 1e-3  # at rest
+    assert result.final_rms_error < 0.05
+
+
+def test_regulation_obstacle_with_a_clear_goal_converges_around_the_sphere():
+    """(f) The same start and sphere with the target moved 12 cm, to
+    [0, -0.3, 0.45] m, where the goal configuration is 11 cm clear of the
+    sphere: the paper's law collides, hjb_avoid goes round and converges
+    within the 5 s."""
+    scenario = _kinematic("regulation_obstacle")
+    scenario.target.pose.position = [0.0, -0.3, 0.45]
+    preflight = run_preflight(scenario)
+    result = run_scenario(
+        scenario, preflight=preflight, controller_factory=make_hjb_avoid_controller
+    )
+    assert result.converged and result.convergence_time < 5.0
+    assert _after(result, 0.3) >= 0.01
+    assert result.final_sign_flips == 0
+    paper = run_scenario(scenario, preflight=preflight)
+    assert paper.min_clearance < 0.0
+
+
+def test_regulation_without_obstacles_converges_within_5_s():
+    """(f) ``regulation``: nothing in range, the law is the weighted-gradient
+    HJB law."""
+    result = run_scenario(
+        _kinematic("regulation"), controller_factory=make_hjb_avoid_controller
+    )
+    assert result.converged and result.convergence_time < 5.0
+    assert result.final_sign_flips == 0
+    assert np.nanmax(np.abs(result.hjb_residual[result.saturated == 0])) < 1e-9
+
+
+def _simulate(scenario, factory):
+    """Runs a scenario; returns the errors, commands, times and the
+    controller's final escape memory (which run_scenario does not keep)."""
+    preflight = run_preflight(scenario)
+    hjb = build_diagram(scenario, controller_factory=factory)
+    simulator = Simulator(hjb.diagram)
+    context = simulator.get_mutable_context()
+    hjb.station.set_initial_positions(hjb.diagram, context, preflight.q0)
+    simulator.Initialize()
+    simulator.AdvanceTo(scenario.duration + 0.5 * scenario.controller.period)
+    log = lambda name: hjb.loggers[name].FindLog(context)
+    times = log("velocity_command").sample_times()
+    steps = times.size - 1
+    # Controller logs lag one row behind the station's (see simulate.py).
+    u = log("velocity_command").data().T[1 : steps + 1]
+    e = log("pose_error").data().T[1 : steps + 1]
+    clearance = log("arm_clearance").data().T[:steps, 0]
+    memory = hjb.controller.escape_memory(hjb.controller.GetMyContextFromRoot(context))
+    return times[:steps], e, u, clearance, memory
+
+
+def _local_minimum_scenario(kinematics):
+    """A regulation task with a 5 cm sphere midway on the straight line
+    between the start and goal positions (task t08s1 of the benchmark's
+    seed-2024 task set): the plain gradient stalls against it."""
+    q0 = [1.9945, -0.5819, -0.6409, -2.0522, 0.3476, 0.7787]
+    X_r = np.array([-0.3670, 0.6751, 0.7258, 0.5906, 0.3112, 0.7375, 0.1022])
+    midway = 0.5 * (kinematics.pose(q0)[:3] + X_r[:3])
+    scenario = _kinematic(
+        "regulation",
+        name="local_minimum",
+        start=StartConfig(joint_positions=q0),
+        target=FixedTarget(
+            pose=PoseConfig(
+                position=X_r[:3].tolist(), quaternion_xyzw=[*X_r[4:], X_r[3]]
+            )
+        ),
+        obstacles=[SphereObstacle(name="midway", center=midway.tolist(), radius=0.05)],
+    )
+    return scenario
+
+
+def test_local_minimum_is_detected_and_escaped(kinematics):
+    """(g) With escape, the stall is flagged, left sideways and the arm
+    converges with positive clearance."""
+    scenario = _local_minimum_scenario(kinematics)
+    scenario.duration = 9.0
+    times, e, _u, clearance, memory = _simulate(scenario, make_hjb_avoid_controller)
+    assert memory.escape_onsets >= 1 and memory.first_escape_time < 1.0
+    assert memory.status != STATUS_STALLED
+    index = metrics.convergence_index(e, scenario.convergence_threshold)
+    assert index is not None and times[index] < 9.0
+    assert np.min(clearance) > 0.005
+
+
+def test_local_minimum_without_escape_stalls_and_says_so(kinematics):
+    """(g) With escape off, the arm comes to rest at the local minimum (no
+    chattering: no sign flips of the command over the last second) and the
+    controller reports the stall."""
+    scenario = _local_minimum_scenario(kinematics)
+    scenario.duration = 6.0
+    factory = functools.partial(make_hjb_avoid_controller, escape=False)
+    _times, e, u, clearance, memory = _simulate(scenario, factory)
+    assert memory.status == STATUS_STALLED and memory.first_stall_time < 1.0
+    assert memory.escape_onsets == 0
+    assert metrics.convergence_index(e, scenario.convergence_threshold) is None
+    assert metrics.rms_error(e)[-1] > 0.1
+    assert metrics.sign_flips(u, tail_steps=round(1.0 / PERIOD)) == 0
+    assert np.min(clearance) > 0.005
+
+
+def test_moving_obstacle_feedforward_keeps_clearance(spheres):
+    """(h) The arm holds the ``regulation`` goal; a 5 cm sphere crosses at
+    1.5 m/s along +x, its path 3 cm below the flange, passing at t = 1 s.
+    The obstacle is known to the controller only (SceneGraph does not move
+    it), so clearances are the arm spheres' at the logged q and t. The law
+    with the obstacle's velocity (cost at c0 + v·t and the feed-forward)
+    stays at least 1 cm clear; the same law without the feed-forward (the
+    cost still follows the obstacle) gets closer."""
+    base = _kinematic("regulation")
+    q_goal = run_preflight(base).target_ik.q
+    scenario = _kinematic(
+        "regulation", start=StartConfig(joint_positions=q_goal.tolist()), duration=2.0
+    )
+    p = base.target.pose.position
+    velocity = np.array([1.5, 0.0, 0.0])
+    c0 = np.array(p) + [0.0, 0.0, -0.03] - velocity * 1.0
+    obstacle = MovingSphereObstacle(
+        center=c0.tolist(), radius=0.05, velocity=velocity.tolist()
+    )
+
+    def min_clearance(feedforward: bool) -> float:
+        factory = lambda kinematics, obstacles, arm: make_hjb_avoid_controller(
+            kinematics, [obstacle], arm, obstacle_feedforward=feedforward
+        )
+        result = run_scenario(scenario, controller_factory=factory)
+        return min(
+            float(np.min(spheres.clearances(q, [c0 + velocity * t], [obstacle.radius])))
+            for t, q in zip(result.times, result.q, strict=True)
+        )
+
+    with_feedforward, without = min_clearance(True), min_clearance(False)
+    assert with_feedforward >= 0.01
+    assert without < with_feedforward - 0.01
