@@ -24,7 +24,12 @@ from hjb_drake.ik import UnreachableTargetError
 from hjb_drake.plots import end_effector_positions, plot_law_comparison
 from hjb_drake.scenario import PLANT_MODES, ScenarioError, load_scenario
 from hjb_drake.simulate import run_scenario
-from hjb_drake.viz import draw_end_effector_path, draw_target, frame_camera, write_html_replay
+from hjb_drake.viz import (
+    draw_end_effector_path,
+    draw_target,
+    frame_camera,
+    write_html_replay,
+)
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SCENARIO = "diagrams/scenarios.yaml:regulation_obstacle_clear_goal"
@@ -72,7 +77,9 @@ def main(argv=None) -> int:
         after = result.clearance[result.times >= 0.3]
         print(f"--- law: {law}")
         print(result.summary())
-        print(f"minimum clearance after 0.3 s (whole arm): {100 * np.min(after):.2f} cm")
+        print(
+            f"minimum clearance after 0.3 s (whole arm): {100 * np.min(after):.2f} cm"
+        )
     print(f"wrote html: {html}")
     print(f"wrote png: {png}")
     return 0

@@ -7,9 +7,9 @@ from dataclasses import dataclass, field
 from typing import Union
 
 import numpy as np
+from pydrake.common import RandomDistribution
 from pydrake.geometry import Meshcat
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.common import RandomDistribution
 from pydrake.systems.primitives import (
     Adder,
     LogVectorOutput,
@@ -67,7 +67,9 @@ ControllerFactory = Callable[
 ]
 
 
-def make_hjb_controller(config: HjbControllerConfig, kinematics: ArmKinematics) -> HjbController:
+def make_hjb_controller(
+    config: HjbControllerConfig, kinematics: ArmKinematics
+) -> HjbController:
     """Returns the HJB controller a scenario's ``controller`` entry describes."""
     Q, R = resolve_gains(config.gains, config.q_diag, config.r_diag)
     return HjbController(
@@ -91,7 +93,8 @@ def _add_measurement_noise(builder, station: Ur10Station, std: float, period: fl
         RandomSource(RandomDistribution.kGaussian, n, sampling_interval_sec=period),
     )
     scale = builder.AddNamedSystem(
-        "ur10.measurement_noise_gain", MatrixGain(np.vstack([std * np.eye(n), np.zeros((n, n))]))
+        "ur10.measurement_noise_gain",
+        MatrixGain(np.vstack([std * np.eye(n), np.zeros((n, n))])),
     )
     adder = builder.AddNamedSystem("ur10.measured_state", Adder(2, 2 * n))
     builder.Connect(noise.get_output_port(), scale.get_input_port())

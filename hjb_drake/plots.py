@@ -333,7 +333,9 @@ def plot_law_comparison(results: dict, path) -> Path:
         p = end_effector_positions(result)
         axes_path.plot(p[:, 0], p[:, 1], p[:, 2], label=label)
         axes_clearance.plot(result.times, 100 * result.clearance, label=label)
-        axes_error.semilogy(result.times, np.maximum(result.rms_error, 1e-12), label=label)
+        axes_error.semilogy(
+            result.times, np.maximum(result.rms_error, 1e-12), label=label
+        )
     target = first.desired_pose[0, :3]
     axes_path.scatter(*target, marker="*", s=120, color="tab:green", label="target")
     for obstacle in first.scenario.obstacles:
@@ -356,7 +358,9 @@ def plot_law_comparison(results: dict, path) -> Path:
     axes_clearance.set_xlabel("time (s)")
     axes_clearance.set_ylabel("clearance (cm)")
     axes_clearance.legend()
-    axes_error.axhline(first.scenario.convergence_threshold, color="gray", linestyle="--")
+    axes_error.axhline(
+        first.scenario.convergence_threshold, color="gray", linestyle="--"
+    )
     axes_error.set_title("RMS pose error")
     axes_error.set_xlabel("time (s)")
     axes_error.legend()
