@@ -4,6 +4,7 @@ depend on the order or the number of workers."""
 
 from __future__ import annotations
 
+import gc
 import os
 from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor
