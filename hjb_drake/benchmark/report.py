@@ -14,6 +14,9 @@ from hjb_drake.benchmark.episodes import EpisodeSummary
 from hjb_drake.benchmark.tasks import CASES
 
 PAPER_TABLE = Path(__file__).with_name("paper_table1.yaml")
+# A C_i above this means the command chattered between the velocity limits
+# (a sign flip at 2 rad/s every 8 ms alone adds (4/0.008)² = 2.5e5 per joint).
+CHATTER_ANTC = 1e4
 CASE_LABELS = {
     "regulation": "Case I, no obstacle",
     "regulation_obstacle": "Case I, obstacle",
@@ -33,6 +36,12 @@ class CellStats:
     episodes: int
     antc_mean: float
     antc_std: float
+    # Median and 90th percentile of the episodes' C_i: the mean is carried
+    # by the few episodes that chatter at the velocity limits.
+    antc_median: float
+    antc_p90: float
+    # Episodes whose command flipped sign at the limits (C_i above 1e4).
+    chatter_rate: float
     convergence_rate: float
     collision_rate: float
     end_effector_collision_rate: float
@@ -70,6 +79,9 @@ def cell_stats(
         episodes=len(rows),
         antc_mean=float(np.mean(per_trial)),
         antc_std=float(np.std(per_trial, ddof=1)) if len(per_trial) > 1 else 0.0,
+        antc_median=float(np.median([s.antc for s in rows])),
+        antc_p90=float(np.percentile([s.antc for s in rows], 90)),
+        chatter_rate=float(np.mean([s.antc > CHATTER_ANTC for s in rows])),
         convergence_rate=float(np.mean([s.converged for s in rows])),
         collision_rate=float(np.mean([s.collided for s in rows])),
         end_effector_collision_rate=float(
@@ -144,18 +156,20 @@ def write_report(
     lines.append("## Per method and case")
     lines.append("")
     lines.append(
-        "| method | case | episodes | converged | collisions (arm / EE) | min clearance (cm) |"
-        " median clearance (cm) | median conv. time (s) | compute / step (µs) |"
-        " first tick (ms) | peak |u|/limit | tracking err. (mm) |"
+        "| method | case | episodes | ANTC median / p90 | chatter | converged |"
+        " collisions (arm / EE) | min clearance (cm) | median clearance (cm) |"
+        " median conv. time (s) | compute / step (µs) | first tick (ms) |"
+        " peak |u|/limit | tracking err. (mm) |"
     )
-    lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for m in methods:
         for c in cases:
             s = stats.get((m, c))
             if s is None:
                 continue
             lines.append(
-                f"| {m} | {c} | {s.episodes} | {100 * s.convergence_rate:.0f} % | "
+                f"| {m} | {c} | {s.episodes} | {_fmt(s.antc_median)} / {_fmt(s.antc_p90)} | "
+                f"{100 * s.chatter_rate:.0f} % | {100 * s.convergence_rate:.0f} % | "
                 f"{100 * s.collision_rate:.0f} % / {100 * s.end_effector_collision_rate:.0f} % | "
                 f"{_fmt(100 * s.min_clearance)} | {_fmt(100 * s.median_clearance)} | "
                 f"{_fmt(s.median_convergence_time)} | {_fmt(s.mean_compute_time_us)} | "
@@ -201,6 +215,29 @@ def write_report(
     png = output_dir / "table1.png"
     _bar_chart(stats, methods, cases, paper, png)
     return {"md": md, "csv": csv_path, "episodes": episodes_path, "png": png}
+
+
+def load_summaries(path) -> list[EpisodeSummary]:
+    """Reads the episodes.csv a run wrote."""
+    types = {
+        name: field.type for name, field in EpisodeSummary.__dataclass_fields__.items()
+    }
+    summaries = []
+    with Path(path).open() as f:
+        for row in csv.DictReader(f):
+            values = {}
+            for name, text in row.items():
+                kind = types[name]
+                if kind in ("bool", bool):
+                    values[name] = text == "True"
+                elif kind in ("int", int):
+                    values[name] = int(text)
+                elif kind in ("float", float):
+                    values[name] = float(text)
+                else:
+                    values[name] = text
+            summaries.append(EpisodeSummary(**values))
+    return summaries
 
 
 def _bar_chart(stats, methods, cases, paper, path: Path) -> None:
