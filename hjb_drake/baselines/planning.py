@@ -649,43 +649,42 @@ class PlannedMotionController(JointVelocityController):
 
     def __init__(
         self,
+        config,
         kinematics: ArmKinematics,
         obstacles: list[SphereObstacle],
         spheres: ArmSpheres,
-        *,
-        period: float,
-        gain: float,
-        velocity_fraction: float,
-        acceleration: float,
-        feedback_gain: float,
-        tracking_gain: float,
-        path_step: float,
-        seed: int,
-        ik_attempts: int,
-        ik_perturbation: float,
-        replan_tolerance: float,
     ):
-        super().__init__(kinematics, period=period, initial_memory=None)
+        """Args: `config` is a planner config (RrtKdlConfig or StompConfig:
+        period, gain, velocity_fraction, acceleration, feedback_gain,
+        tracking_gain, path_step, seed, ik_attempts, ik_perturbation,
+        replan_tolerance), then the kinematics, obstacles and arm spheres."""
+        super().__init__(kinematics, period=config.period, initial_memory=None)
+        gain = float(config.gain)
         if gain <= 0.0:
             raise ValueError(f"gain must be positive, got {gain}")
+        self._config = config
         self._obstacles = list(obstacles)
         self._spheres = spheres
         self._chain = SphereChain(kinematics.plant, spheres, self._obstacles)
-        self._gain = float(gain)
+        self._gain = gain
         self._path_velocity_limits = (
-            min(1.0, gain * velocity_fraction) * self.velocity_limits
+            min(1.0, gain * config.velocity_fraction) * self.velocity_limits
         )
         self._path_acceleration_limits = np.full(
-            self._n, gain * gain * float(acceleration)
+            self._n, gain * gain * float(config.acceleration)
         )
         stable = 0.5 / self.period
-        self._feedback_gain = min(gain * float(feedback_gain), stable)
-        self._tracking_gain = min(gain * float(tracking_gain), stable)
-        self._path_step = float(path_step)
-        self._seed = int(seed)
-        self._ik_attempts = int(ik_attempts)
-        self._ik_perturbation = float(ik_perturbation)
-        self._replan_tolerance = float(replan_tolerance)
+        self._feedback_gain = min(gain * float(config.feedback_gain), stable)
+        self._tracking_gain = min(gain * float(config.tracking_gain), stable)
+        self._path_step = float(config.path_step)
+        self._seed = int(config.seed)
+        self._ik_attempts = int(config.ik_attempts)
+        self._ik_perturbation = float(config.ik_perturbation)
+        self._replan_tolerance = float(config.replan_tolerance)
+
+    @property
+    def config(self):
+        return self._config
 
     @property
     def obstacles(self) -> list[SphereObstacle]:

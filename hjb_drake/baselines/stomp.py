@@ -250,27 +250,7 @@ class StompController(PlannedMotionController):
         obstacles: list[SphereObstacle],
         spheres: ArmSpheres,
     ):
-        super().__init__(
-            kinematics,
-            obstacles,
-            spheres,
-            period=config.period,
-            gain=config.gain,
-            velocity_fraction=config.velocity_fraction,
-            acceleration=config.acceleration,
-            feedback_gain=config.feedback_gain,
-            tracking_gain=config.tracking_gain,
-            path_step=config.path_step,
-            seed=config.seed,
-            ik_attempts=config.ik_attempts,
-            ik_perturbation=config.ik_perturbation,
-            replan_tolerance=config.replan_tolerance,
-        )
-        self._config = config
-
-    @property
-    def config(self) -> StompConfig:
-        return self._config
+        super().__init__(config, kinematics, obstacles, spheres)
 
     def state_costs(self, trajectories: np.ndarray) -> np.ndarray:
         """The weighted obstacle cost of each free waypoint (K, N-2)."""
