@@ -13,16 +13,16 @@ from __future__ import annotations
 
 import argparse
 import copy
-import logging
 import sys
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import Meshcat, Rgba
+from pydrake.geometry import Rgba
 
+from hjb_drake.cli import make_meshcat, scenario_from_args
 from hjb_drake.ik import UnreachableTargetError
 from hjb_drake.plots import end_effector_positions, plot_law_comparison
-from hjb_drake.scenario import PLANT_MODES, ScenarioError, load_scenario
+from hjb_drake.scenario import PLANT_MODES, ScenarioError
 from hjb_drake.simulate import run_scenario
 from hjb_drake.viz import (
     draw_end_effector_path,
@@ -31,7 +31,6 @@ from hjb_drake.viz import (
     write_html_replay,
 )
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SCENARIO = "diagrams/scenarios.yaml:regulation_obstacle_clear_goal"
 
 
@@ -41,19 +40,12 @@ def main(argv=None) -> int:
     parser.add_argument("--plant", choices=PLANT_MODES, help="override the plant mode")
     parser.add_argument("--output-dir", type=Path, default=Path("outputs"))
     args = parser.parse_args(argv)
-    filename, _, name = args.scenario.rpartition(":")
-    path = Path(filename)
-    if not path.exists() and (REPO_ROOT / path).exists():
-        path = REPO_ROOT / path
     try:
-        scenario = load_scenario(path, name or None)
+        scenario = scenario_from_args(args)
         if not scenario.obstacles:
             raise ScenarioError(f"{args.scenario}: has no obstacles to avoid")
-        if args.plant:
-            scenario.plant.mode = args.plant
         results = {}
-        logging.getLogger("drake").setLevel(logging.WARNING)
-        meshcat = Meshcat()
+        meshcat = make_meshcat()
         for law in ["paper", "hjb_avoid"]:
             variant = copy.deepcopy(scenario)
             variant.controller.law = law

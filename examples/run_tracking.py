@@ -1,106 +1,25 @@
-"""Runs a tracking scenario (the paper's Case II) and keeps its results.
+"""Runs a tracking scenario (the paper's Case II, a circle) and keeps its
+results.
 
-    python3 examples/run_tracking.py                   # diagrams/scenarios.yaml:tracking_circle
-    python3 examples/run_tracking.py --plant kinematic --meshcat
+    python examples/run_tracking.py                   # diagrams/scenarios.yaml:tracking_circle
+    python examples/run_tracking.py --plant kinematic --meshcat
 
-Writes ``<output-dir>/<name>.html`` (a Meshcat replay that opens offline),
-``<name>.png`` (the plots) and ``<name>.scenario.yaml`` (the scenario as run),
-and prints the steady-state position error from t = 3 s on.
+Writes ``<output-dir>/<name>.html``, ``<name>.png`` and
+``<name>.scenario.yaml`` and prints the summary and the steady-state position
+error after 3 s.
 """
 
 from __future__ import annotations
 
-import argparse
-import logging
 import sys
-from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import Meshcat
 
-from hjb_drake.episode_outputs import write_episode_outputs
-from hjb_drake.ik import UnreachableTargetError
-from hjb_drake.scenario import (
-    PLANT_MODES,
-    Scenario,
-    ScenarioError,
-    load_scenario,
-    validate_scenario,
-)
-from hjb_drake.simulate import EpisodeResult, run_scenario
+from hjb_drake.cli import episode_argument_parser, run_episode_example
+from hjb_drake.simulate import EpisodeResult
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SCENARIO = "diagrams/scenarios.yaml:tracking_circle"
-# The steady-state error is measured from this time on, s.
 STEADY_STATE_START = 3.0
-
-
-def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument(
-        "--scenario",
-        default=DEFAULT_SCENARIO,
-        metavar="FILE[:NAME]",
-        help=f"scenario file and name (default {DEFAULT_SCENARIO}); a relative FILE "
-        "missing from the working directory is looked up from the repository root",
-    )
-    parser.add_argument("--plant", choices=PLANT_MODES, help="override the plant mode")
-    parser.add_argument(
-        "--meshcat",
-        action="store_true",
-        help="show the run live in Meshcat and wait for Enter at the end",
-    )
-    parser.add_argument(
-        "--meldis",
-        action="store_true",
-        help="also publish to Meldis over LCM "
-        "(run `python -m pydrake.visualization.meldis -w` first)",
-    )
-    parser.add_argument(
-        "--output-dir", type=Path, default=Path("outputs"), help="default: ./outputs"
-    )
-    parser.add_argument("--duration", type=float, help="override the simulated time, s")
-    return parser.parse_args(argv)
-
-
-def resolve_scenario_file(filename: str) -> Path:
-    """Returns `filename`, or the same relative path under the repository root
-    when it does not exist from the working directory."""
-    path = Path(filename)
-    if not path.is_absolute() and not path.exists() and (REPO_ROOT / path).exists():
-        return REPO_ROOT / path
-    return path
-
-
-def load(args: argparse.Namespace) -> Scenario:
-    """Loads the scenario the flags name and applies their overrides."""
-    spec = args.scenario
-    filename, name = spec, None
-    if ":" in spec and not Path(spec).exists():
-        filename, name = spec.rsplit(":", 1)
-    scenario = load_scenario(resolve_scenario_file(filename), name or None)
-    if args.plant is not None:
-        scenario.plant.mode = args.plant
-    if args.duration is not None:
-        scenario.duration = args.duration
-    try:
-        validate_scenario(scenario)
-    except ScenarioError as exc:
-        raise ScenarioError(f"{spec} with the command-line overrides: {exc}") from None
-    return scenario
-
-
-def make_meshcat(live: bool) -> Meshcat:
-    """Creates a Meshcat; without `live`, silences its "listening" log line."""
-    if live:
-        return Meshcat()
-    logger = logging.getLogger("drake")
-    level = logger.level
-    logger.setLevel(logging.WARNING)
-    try:
-        return Meshcat()
-    finally:
-        logger.setLevel(level)
 
 
 def steady_state_error(result: EpisodeResult, start: float = STEADY_STATE_START) -> str:
@@ -119,24 +38,9 @@ def steady_state_error(result: EpisodeResult, start: float = STEADY_STATE_START)
 
 def main(argv: list[str] | None = None) -> int:
     """Runs the example; returns the exit code."""
-    args = parse_args(argv)
-    try:
-        scenario = load(args)
-        meshcat = make_meshcat(args.meshcat)
-        if args.meshcat:
-            print(f"Meshcat: {meshcat.web_url()}", flush=True)
-        result = run_scenario(scenario, meshcat=meshcat, meldis=args.meldis)
-    except (ScenarioError, UnreachableTargetError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    paths = write_episode_outputs(result, meshcat, args.output_dir)
-    print(result.summary())
-    print(steady_state_error(result))
-    for kind, path in paths.items():
-        print(f"wrote {kind}: {path}")
-    if args.meshcat and sys.stdin is not None and sys.stdin.isatty():
-        input(f"Meshcat at {meshcat.web_url()}: press Enter to exit. ")
-    return 0
+    parser = episode_argument_parser(__doc__.split("\n\n")[0], DEFAULT_SCENARIO)
+    args = parser.parse_args(argv)
+    return run_episode_example(args, report=lambda result: [steady_state_error(result)])
 
 
 if __name__ == "__main__":

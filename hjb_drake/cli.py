@@ -1,0 +1,128 @@
+"""What the example scripts share: their flags, loading the scenario they
+name, a quiet Meshcat, and running an episode and writing its outputs."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from pydrake.geometry import Meshcat
+
+from hjb_drake.episode_outputs import write_episode_outputs
+from hjb_drake.ik import UnreachableTargetError
+from hjb_drake.scenario import (
+    PLANT_MODES,
+    Scenario,
+    ScenarioError,
+    load_scenario,
+    validate_scenario,
+)
+from hjb_drake.simulate import EpisodeResult, run_scenario
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
+
+def episode_argument_parser(
+    description: str, default_scenario: str
+) -> argparse.ArgumentParser:
+    """The flags of an example that runs one scenario."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument(
+        "--scenario",
+        default=default_scenario,
+        metavar="FILE[:NAME]",
+        help=f"scenario file and name (default {default_scenario}); a relative FILE "
+        "missing from the working directory is looked up from the repository root",
+    )
+    parser.add_argument("--plant", choices=PLANT_MODES, help="override the plant mode")
+    parser.add_argument(
+        "--meshcat",
+        action="store_true",
+        help="show the run live in Meshcat and wait for Enter at the end",
+    )
+    parser.add_argument(
+        "--meldis",
+        action="store_true",
+        help="also publish to Meldis over LCM "
+        "(run `python -m pydrake.visualization.meldis -w` first)",
+    )
+    parser.add_argument(
+        "--output-dir", type=Path, default=Path("outputs"), help="default: ./outputs"
+    )
+    parser.add_argument("--duration", type=float, help="override the simulated time, s")
+    return parser
+
+
+def resolve_scenario_file(filename: str) -> Path:
+    """Returns `filename`, or the same relative path under the repository root
+    when it does not exist from the working directory."""
+    path = Path(filename)
+    if not path.is_absolute() and not path.exists() and (REPO_ROOT / path).exists():
+        return REPO_ROOT / path
+    return path
+
+
+def scenario_from_args(
+    args: argparse.Namespace, *, name: str | None = None
+) -> Scenario:
+    """Loads the scenario ``--scenario FILE[:NAME]`` names (`name`, when given,
+    replaces NAME) and applies ``--plant`` and ``--duration``."""
+    spec = args.scenario
+    filename, spec_name = spec, None
+    if ":" in spec and not Path(spec).exists():
+        filename, spec_name = spec.rsplit(":", 1)
+    scenario = load_scenario(resolve_scenario_file(filename), name or spec_name or None)
+    if getattr(args, "plant", None) is not None:
+        scenario.plant.mode = args.plant
+    if getattr(args, "duration", None) is not None:
+        scenario.duration = args.duration
+    try:
+        validate_scenario(scenario)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{spec} with the command-line overrides: {exc}") from None
+    return scenario
+
+
+def make_meshcat(live: bool = False) -> Meshcat:
+    """Creates a Meshcat; without `live`, silences its "listening" log line."""
+    if live:
+        return Meshcat()
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
+        return Meshcat()
+    finally:
+        logger.setLevel(level)
+
+
+def run_episode_example(
+    args: argparse.Namespace,
+    *,
+    name: str | None = None,
+    report: Callable[[EpisodeResult], list[str]] | None = None,
+) -> int:
+    """Runs the scenario the flags name, writes its replay, plot and scenario,
+    prints the summary (and `report`'s lines); returns the exit code (2 on a
+    bad scenario or an unreachable target, with the message on stderr)."""
+    try:
+        scenario = scenario_from_args(args, name=name)
+        meshcat = make_meshcat(args.meshcat)
+        if args.meshcat:
+            print(f"Meshcat: {meshcat.web_url()}", flush=True)
+        result = run_scenario(scenario, meshcat=meshcat, meldis=args.meldis)
+    except (ScenarioError, UnreachableTargetError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    paths = write_episode_outputs(result, meshcat, args.output_dir)
+    print(result.summary())
+    for line in report(result) if report else []:
+        print(line)
+    for kind, path in paths.items():
+        print(f"wrote {kind}: {path}")
+    if args.meshcat and sys.stdin is not None and sys.stdin.isatty():
+        input(f"Meshcat at {meshcat.web_url()}: press Enter to exit. ")
+    return 0
