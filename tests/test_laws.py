@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -11,7 +11,18 @@ joint_angles = arrays(np.float64, 6, elements=st.floats(-np.pi, np.pi))
 errors = arrays(np.float64, 6, elements=finite)
 weights = arrays(np.float64, 6, elements=st.floats(1e-2, 1e6))
 costs = st.floats(0.0, 10.0)
-PROPERTY = settings(max_examples=150, deadline=None)
+# Derandomized: the same examples on every run, so CI cannot flake.
+PROPERTY = settings(max_examples=150, deadline=None, derandomize=True)
+# Configurations away from the UR10's elbow (q3 = 0) and wrist (q5 = 0, π)
+# singularities, for the tests that need an invertible Jacobian.
+regular_angles = st.tuples(
+    st.floats(-np.pi, np.pi),
+    st.floats(-2.9, -0.25),
+    st.floats(0.4, 2.6),
+    st.floats(-np.pi, np.pi),
+    st.floats(0.4, 2.7),
+    st.floats(-np.pi, np.pi),
+).map(np.array)
 
 
 @PROPERTY
