@@ -12,7 +12,12 @@ errors = arrays(np.float64, 6, elements=finite)
 weights = arrays(np.float64, 6, elements=st.floats(1e-2, 1e6))
 costs = st.floats(0.0, 10.0)
 # Derandomized: the same examples on every run, so CI cannot flake.
-PROPERTY = settings(max_examples=150, deadline=None, derandomize=True)
+PROPERTY = settings(
+    max_examples=150,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.filter_too_much],
+)
 # Configurations away from the UR10's elbow (q3 = 0) and wrist (q5 = 0, π)
 # singularities, for the tests that need an invertible Jacobian.
 regular_angles = st.tuples(
@@ -40,19 +45,21 @@ def test_regulation_satisfies_hjb_equation(kinematics, q, e, Q, R, cost):
 
 
 @PROPERTY
-@given(q=joint_angles, e=errors, Q=weights, R=weights, twist=errors)
+@given(q=regular_angles, e=errors, Q=weights, R=weights, twist=errors)
 def test_tracking_adds_feedforward_that_moves_with_the_target(
     kinematics, q, e, Q, R, twist
 ):
     J = kinematics.jacobian(q)
+    # (Regular angles keep σ_min above 0.1 for about 80 % of the draws.)
     assume(np.linalg.svd(J, compute_uv=False)[-1] > 0.1)
-    assume(np.linalg.norm(J.T @ e) > 1e-6)
     u = laws.hjb_tracking_velocity(J, e, Q, R, twist)
     feedback = laws.hjb_regulation_velocity(J, e, Q, R)
-    # Away from singularities J⁺ is exact, so J (u - u_feedback) = Ẋ_r.
+    # Away from singularities J⁺ is exact, so J (u - u_feedback) = Ẋ_r,
+    # whatever the error (the feedback is zero at the goal).
     assert np.allclose(J @ (u - feedback), twist, atol=1e-9)
-    # The feedback part satisfies (10) with C_o = 0.
-    assert np.isclose(feedback @ (R * feedback), e @ (Q * e), rtol=1e-9)
+    # The feedback part satisfies (10) with C_o = 0 wherever it acts.
+    if np.linalg.norm(J.T @ e) > 1e-6:
+        assert np.isclose(feedback @ (R * feedback), e @ (Q * e), rtol=1e-9)
 
 
 @PROPERTY
