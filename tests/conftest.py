@@ -2,9 +2,9 @@
 
 from pathlib import Path
 
-import numpy as np
 import pytest
 
+from hjb_drake.arm_spheres import ArmSpheres, make_arm_spheres
 from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.station import make_kinematics_plant
 
@@ -22,8 +22,6 @@ def scenarios_file() -> Path:
     return SCENARIOS
 
 
-def random_configuration(rng: np.random.Generator) -> np.ndarray:
-    """A configuration away from the elbow's straight and folded singularities."""
-    q = rng.uniform(-np.pi, np.pi, 6)
-    q[2] = rng.choice([-1, 1]) * rng.uniform(0.3, 2.8)
-    return q
+@pytest.fixture(scope="session")
+def spheres() -> ArmSpheres:
+    return make_arm_spheres()

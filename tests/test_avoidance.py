@@ -15,7 +15,6 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from hjb_drake import metrics
-from hjb_drake.arm_spheres import make_arm_spheres
 from hjb_drake.avoidance import (
     STATUS_STALLED,
     AvoidanceConfig,
@@ -52,11 +51,6 @@ from hjb_drake.task_space import pose_error
 Q = np.array([100.0] * 3 + [10.0] * 3)
 R = np.array([0.5] * 3 + [1.0] * 3)
 PERIOD = 0.008
-
-
-@pytest.fixture(scope="module")
-def spheres():
-    return make_arm_spheres()
 
 
 def _configurations(seed: int, count: int) -> list[np.ndarray]:

@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from helpers import baseline_factory
+from helpers import kinematic_scenario as _scenario
 from pydrake.systems.analysis import Simulator
 
 from hjb_drake import laws
@@ -9,29 +11,17 @@ from hjb_drake.arm_spheres import make_arm_spheres
 from hjb_drake.baselines import adp
 from hjb_drake.diagram import build_diagram
 from hjb_drake.preflight import run_preflight
-from hjb_drake.scenario import load_scenario
 from hjb_drake.simulate import run_scenario
 from hjb_drake.task_space import pose_error
+
+
+def _factory(config=None):
+    return baseline_factory(adp.AdpConfig() if config is None else config)
+
 
 Q = np.array([100.0] * 3 + [10.0] * 3)
 R = np.array([0.5] * 3 + [1.0] * 3)
 Q0 = np.array([0.1, -1.2, 1.4, -1.7, -1.5, 0.3])
-
-
-def _factory(config: adp.AdpConfig):
-    return lambda kinematics, obstacles, spheres: adp.make_controller(
-        config, kinematics, obstacles, spheres
-    )
-
-
-def _scenario(scenarios_file, name, *, duration=None, angular_speed=None):
-    scenario = load_scenario(scenarios_file, name)
-    scenario.plant.mode = "kinematic"
-    if duration is not None:
-        scenario.duration = duration
-    if angular_speed is not None:
-        scenario.target.angular_speed = angular_speed
-    return scenario
 
 
 @pytest.fixture(scope="module")

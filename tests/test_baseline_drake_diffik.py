@@ -3,6 +3,8 @@ status handling and short kinematic episodes."""
 
 import numpy as np
 import pytest
+from helpers import baseline_factory
+from helpers import kinematic_scenario as _scenario
 from pydrake.multibody.inverse_kinematics import (
     DifferentialInverseKinematicsStatus,
     DoDifferentialInverseKinematics,
@@ -11,29 +13,19 @@ from pydrake.systems.analysis import Simulator
 
 from hjb_drake.baselines import drake_diffik
 from hjb_drake.kinematics import ArmKinematics
-from hjb_drake.scenario import load_scenario
 from hjb_drake.simulate import run_scenario
 from hjb_drake.systems.velocity_controller import ControllerInput
 from hjb_drake.task_space import pose_error
 
-Q0 = np.array([0.1, -1.2, 1.4, -1.7, -1.5, 0.3])
-TWIST = np.array([0.05, -0.02, 0.01, 0.0, 0.0, 0.1])  # [v ; ω]
 
-
-def _factory(config: drake_diffik.DrakeDiffIkConfig):
-    return lambda kinematics, obstacles, spheres: drake_diffik.make_controller(
-        config, kinematics, obstacles, spheres
+def _factory(config=None):
+    return baseline_factory(
+        drake_diffik.DrakeDiffIkConfig() if config is None else config
     )
 
 
-def _scenario(scenarios_file, name, *, duration=None, angular_speed=None):
-    scenario = load_scenario(scenarios_file, name)
-    scenario.plant.mode = "kinematic"
-    if duration is not None:
-        scenario.duration = duration
-    if angular_speed is not None:
-        scenario.target.angular_speed = angular_speed
-    return scenario
+Q0 = np.array([0.1, -1.2, 1.4, -1.7, -1.5, 0.3])
+TWIST = np.array([0.05, -0.02, 0.01, 0.0, 0.0, 0.1])  # [v ; ω]
 
 
 def _first_command(controller, q, v, X_r, twist):

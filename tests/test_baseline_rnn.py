@@ -2,10 +2,10 @@
 obstacle inequalities in one tick, and episodes."""
 
 import numpy as np
-import pytest
+from helpers import baseline_factory
+from helpers import kinematic_scenario as _scenario
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
 
-from hjb_drake.arm_spheres import make_arm_spheres
 from hjb_drake.baselines import rnn
 from hjb_drake.baselines.obstacle_terms import closest_pairs, obstacle_arrays
 from hjb_drake.baselines.rnn import (
@@ -14,30 +14,14 @@ from hjb_drake.baselines.rnn import (
     network_residual,
     solve_qp_rnn,
 )
-from hjb_drake.scenario import SphereObstacle, load_scenario
+from hjb_drake.scenario import SphereObstacle
 from hjb_drake.simulate import run_scenario
 from hjb_drake.systems.velocity_controller import ControllerInput
 from hjb_drake.task_space import pose_error
 
 
-def _scenario(scenarios_file, name, **overrides):
-    scenario = load_scenario(scenarios_file, name)
-    scenario.plant.mode = "kinematic"
-    for key, value in overrides.items():
-        setattr(scenario, key, value)
-    return scenario
-
-
 def _factory(config=None):
-    config = RnnConfig() if config is None else config
-    return lambda kinematics, obstacles, spheres: rnn.make_controller(
-        config, kinematics, obstacles, spheres
-    )
-
-
-@pytest.fixture(scope="module")
-def spheres():
-    return make_arm_spheres()
+    return baseline_factory(RnnConfig() if config is None else config)
 
 
 def _solve_with_drake(qp):

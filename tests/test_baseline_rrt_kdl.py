@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
+from helpers import kinematic_scenario as _scenario
 
-from hjb_drake.arm_spheres import make_arm_spheres
 from hjb_drake.baselines.planning import (
     SphereChain,
     densify_path,
@@ -15,7 +15,7 @@ from hjb_drake.baselines.planning import (
 from hjb_drake.baselines.rrt_kdl import RrtKdlConfig, make_controller
 from hjb_drake.diagram import build_diagram
 from hjb_drake.preflight import run_preflight
-from hjb_drake.scenario import SphereObstacle, load_scenario, pose_vector
+from hjb_drake.scenario import SphereObstacle, pose_vector
 from hjb_drake.simulate import run_scenario
 from hjb_drake.task_space import pose_error
 
@@ -25,19 +25,6 @@ from hjb_drake.task_space import pose_error
 BLOCKING_OBSTACLE = SphereObstacle(
     name="blocking", center=[-0.175, -0.2, 0.175], radius=0.05
 )
-
-
-@pytest.fixture(scope="module")
-def spheres():
-    return make_arm_spheres()
-
-
-def _scenario(scenarios_file, name, duration=None):
-    scenario = load_scenario(scenarios_file, name)
-    scenario.plant.mode = "kinematic"
-    if duration is not None:
-        scenario.duration = duration
-    return scenario
 
 
 def _run(scenario, config=None):

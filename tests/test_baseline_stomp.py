@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
+from helpers import kinematic_scenario as _scenario
 
-from hjb_drake.arm_spheres import make_arm_spheres
 from hjb_drake.baselines.planning import SphereChain, densify_path
 from hjb_drake.baselines.stomp import (
     StompConfig,
@@ -14,7 +14,7 @@ from hjb_drake.baselines.stomp import (
     stomp_optimize,
 )
 from hjb_drake.preflight import run_preflight
-from hjb_drake.scenario import SphereObstacle, load_scenario, pose_vector
+from hjb_drake.scenario import SphereObstacle, pose_vector
 from hjb_drake.simulate import run_scenario
 
 # regulation_obstacle with its obstacle moved to where the straight joint
@@ -23,19 +23,6 @@ from hjb_drake.simulate import run_scenario
 BLOCKING_OBSTACLE = SphereObstacle(
     name="blocking", center=[-0.175, -0.2, 0.175], radius=0.05
 )
-
-
-@pytest.fixture(scope="module")
-def spheres():
-    return make_arm_spheres()
-
-
-def _scenario(scenarios_file, name, duration=None):
-    scenario = load_scenario(scenarios_file, name)
-    scenario.plant.mode = "kinematic"
-    if duration is not None:
-        scenario.duration = duration
-    return scenario
 
 
 def _run(scenario, config=None):

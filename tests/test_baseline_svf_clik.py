@@ -2,8 +2,9 @@
 
 import numpy as np
 import pytest
+from helpers import baseline_factory
+from helpers import kinematic_scenario as _scenario
 
-from hjb_drake.baselines import svf_clik
 from hjb_drake.baselines.svf_clik import (
     SvfClikConfig,
     filtered_inverse,
@@ -11,25 +12,14 @@ from hjb_drake.baselines.svf_clik import (
     svf_clik_velocity,
     task_priority_velocity,
 )
-from hjb_drake.scenario import load_scenario
 from hjb_drake.simulate import run_scenario
-
-NU, SIGMA0 = 10.0, 5e-3
-
-
-def _scenario(scenarios_file, name, **overrides):
-    scenario = load_scenario(scenarios_file, name)
-    scenario.plant.mode = "kinematic"
-    for key, value in overrides.items():
-        setattr(scenario, key, value)
-    return scenario
 
 
 def _factory(config=None):
-    config = SvfClikConfig() if config is None else config
-    return lambda kinematics, obstacles, spheres: svf_clik.make_controller(
-        config, kinematics, obstacles, spheres
-    )
+    return baseline_factory(SvfClikConfig() if config is None else config)
+
+
+NU, SIGMA0 = 10.0, 5e-3
 
 
 @pytest.fixture(scope="module")

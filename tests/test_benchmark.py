@@ -5,7 +5,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hjb_drake.arm_spheres import make_arm_spheres
 from hjb_drake.benchmark.calibration import calibrate_gain, median_convergence_time
 from hjb_drake.benchmark.episodes import Method, Protocol, run_episode
 from hjb_drake.benchmark.report import write_report
@@ -14,11 +13,6 @@ from hjb_drake.scenario import HjbControllerConfig
 from hjb_drake.task_space import pose_error
 
 SMALL = SamplingConfig(seed=11, num_targets=3, num_starts=2, num_circles=4)
-
-
-@pytest.fixture(scope="module")
-def spheres():
-    return make_arm_spheres()
 
 
 @pytest.fixture(scope="module")

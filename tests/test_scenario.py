@@ -191,7 +191,9 @@ def test_a_baseline_is_selected_by_tag(tmp_path):
 
 
 def test_hjb_avoid_law_is_a_scenario_option(tmp_path):
-    path = _write(tmp_path, BASE + "  controller: {law: hjb_avoid, influence_distance: 0.12}\n")
+    path = _write(
+        tmp_path, BASE + "  controller: {law: hjb_avoid, influence_distance: 0.12}\n"
+    )
     scenario = load_scenario(path, "case")
     assert scenario.controller.law == "hjb_avoid"
     path = _write(tmp_path, BASE + "  controller: {law: magic}\n")
