@@ -2,12 +2,19 @@
 
     python examples/run_table_benchmark.py            # the full protocol
     python examples/run_table_benchmark.py --smoke    # a tiny version (< 2 min)
+    python examples/run_table_benchmark.py --resume   # go on with a stopped run
 
 Steps: generate (or load) the seeded task sets; calibrate every method's gain
 so all reach the same median convergence time on a calibration set; run every
-(method, case, task, trial) episode in parallel; write
+(method, case, task, trial) episode in parallel, trial by trial; write
 docs/results/table1.md, table1.csv, episodes.csv and table1.png (or the
 --output-dir), with the paper's values beside ours.
+
+Every finished episode is appended to episodes.partial.jsonl in the output
+directory. ``--resume`` reuses the output directory's calibration.json,
+episodes.csv and that checkpoint, and runs only what is missing;
+``--time-budget`` stops starting new trials after so many minutes and reports
+the trials finished so far (the table says how many).
 """
 
 from __future__ import annotations
@@ -21,10 +28,14 @@ from dataclasses import asdict
 from pathlib import Path
 
 from hjb_drake.arm_spheres import make_arm_spheres
-from hjb_drake.benchmark.calibration import calibrate_gain, median_convergence_time
+from hjb_drake.benchmark.calibration import (
+    calibrate_gain,
+    load_calibration,
+    median_convergence_time,
+)
 from hjb_drake.benchmark.episodes import Protocol
 from hjb_drake.benchmark.methods import METHOD_NAMES, make_method
-from hjb_drake.benchmark.report import write_report
+from hjb_drake.benchmark.report import load_summaries, write_report
 from hjb_drake.benchmark.runner import make_jobs, run_jobs
 from hjb_drake.benchmark.tasks import CASES, SamplingConfig, generate_task_set
 from hjb_drake.kinematics import ArmKinematics
@@ -54,7 +65,45 @@ def parse_args(argv):
         "--output-dir", type=Path, help="default docs/results (smoke: outputs/)"
     )
     parser.add_argument("--seed", type=int, default=SamplingConfig().seed)
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="reuse the output directory's calibration and finished episodes",
+    )
+    parser.add_argument(
+        "--time-budget",
+        type=float,
+        help="minutes after which no new trial starts (default: no limit)",
+    )
     return parser.parse_args(argv)
+
+
+def calibrate(methods, calibration_tasks, protocol, args, smoke):
+    """Calibrates every method's gain to one median convergence time (the
+    HJB law's at gain 1 unless --target-time)."""
+    target = args.target_time
+    if target is None:
+        reference = make_method("hjb")
+        target, _ = median_convergence_time(reference, calibration_tasks, protocol)
+        print(
+            f"calibration target: the HJB law's median convergence time, {target:.2f} s"
+        )
+    calibration = []
+    for method in methods:
+        result = calibrate_gain(
+            method,
+            calibration_tasks,
+            protocol,
+            target,
+            max_evaluations=4 if smoke else 10,
+        )
+        calibration.append(result)
+        print(
+            f"  {method.name:13s} gain {result.gain:8.4g}  median {result.median_time:6.2f} s"
+            f"  ({len(result.history)} evaluations)",
+            flush=True,
+        )
+    return calibration
 
 
 def main(argv=None) -> int:
@@ -84,41 +133,70 @@ def main(argv=None) -> int:
     calibration_tasks = calibration_tasks[:calibration_count]
 
     methods = [make_method(name) for name in names]
-    target = args.target_time
-    if target is None:
-        reference = make_method("hjb")
-        target, _ = median_convergence_time(reference, calibration_tasks, protocol)
-        print(
-            f"calibration target: the HJB law's median convergence time, {target:.2f} s"
+    calibration_path = output_dir / "calibration.json"
+    if args.resume and calibration_path.exists():
+        calibration = load_calibration(calibration_path, names)
+        target = calibration[0].target_time
+        print(f"resuming: gains from {calibration_path}")
+    else:
+        calibration = calibrate(methods, calibration_tasks, protocol, args, smoke)
+        target = calibration[0].target_time
+        calibration_path.write_text(
+            json.dumps([asdict(r) for r in calibration], indent=1)
         )
-    calibration = []
-    calibrated = []
-    for method in methods:
-        result = calibrate_gain(
-            method,
-            calibration_tasks,
-            protocol,
-            target,
-            max_evaluations=4 if smoke else 10,
-        )
-        calibration.append(result)
-        calibrated.append(method.with_gain(result.gain))
+    calibrated = [
+        method.with_gain(result.gain) for method, result in zip(methods, calibration)
+    ]
+
+    checkpoint = output_dir / "episodes.partial.jsonl"
+    previous = []
+    if args.resume and (output_dir / "episodes.csv").exists():
+        previous = load_summaries(output_dir / "episodes.csv")
+    elif not args.resume:
+        checkpoint.unlink(missing_ok=True)
+    summaries = []
+    for trial in range(trials):
+        minutes = (time.perf_counter() - start) / 60.0
+        if args.time_budget is not None and minutes >= args.time_budget:
+            print(f"time budget reached after {trial} trials ({minutes:.1f} min)")
+            break
+        jobs = [
+            job
+            for job in make_jobs(
+                calibrated, task_set, protocol, CASES, max_tasks=max_tasks
+            )
+            if job.trial == trial
+        ]
         print(
-            f"  {method.name:13s} gain {result.gain:8.4g}  median {result.median_time:6.2f} s"
-            f"  ({len(result.history)} evaluations)",
+            f"trial {trial + 1}/{trials}: {len(jobs)} episodes on {args.workers} workers",
             flush=True,
         )
-
-    jobs = make_jobs(calibrated, task_set, protocol, CASES, max_tasks=max_tasks)
-    print(f"running {len(jobs)} episodes on {args.workers} workers", flush=True)
-    summaries = run_jobs(calibrated, task_set, protocol, jobs, workers=args.workers)
+        summaries += run_jobs(
+            calibrated,
+            task_set,
+            protocol,
+            jobs,
+            workers=args.workers,
+            checkpoint=checkpoint,
+            previous=previous,
+        )
+    trials_done = len({s.trial for s in summaries})
     elapsed = time.perf_counter() - start
+    resumed = (
+        f" (resumed: {len(previous)} episodes from an earlier run)" if previous else ""
+    )
+    command = "python examples/run_table_benchmark.py" + (" --smoke" if smoke else "")
     notes = [
-        f"Generated by `python examples/run_table_benchmark.py{' --smoke' if smoke else ''}` "
-        f"in {elapsed / 60:.1f} min on {args.workers} workers ({len(jobs)} episodes).",
-        f"Protocol: {json.dumps(asdict(protocol))}; tasks: `tasks.json` (seed {args.seed}); "
-        f"{trials} trials per task; kinematic plant at 125 Hz; calibration target "
-        f"{target:.2f} s (median convergence time on {len(calibration_tasks)} regulation tasks).",
+        (
+            f"Generated by `{command}` in {elapsed / 60:.1f} min on {args.workers} "
+            f"workers ({len(summaries)} episodes){resumed}."
+        ),
+        (
+            f"Protocol: {json.dumps(asdict(protocol))}; tasks: `tasks.json` (seed "
+            f"{args.seed}); {trials_done} of {trials} trials per task; kinematic "
+            f"plant at 125 Hz; calibration target {target:.2f} s (median "
+            f"convergence time on {len(calibration_tasks)} regulation tasks)."
+        ),
     ]
     paths = write_report(
         summaries,
@@ -128,9 +206,8 @@ def main(argv=None) -> int:
         title="Table I, reproduced" + (" (smoke run)" if smoke else ""),
         notes=notes,
     )
-    (output_dir / "calibration.json").write_text(
-        json.dumps([asdict(r) for r in calibration], indent=1)
-    )
+    if trials_done == trials:
+        checkpoint.unlink(missing_ok=True)
     for kind, path in paths.items():
         print(f"wrote {kind}: {path}")
     print(f"total {elapsed:.0f} s")

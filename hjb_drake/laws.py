@@ -183,11 +183,26 @@ def sampled_data_scale(J, e, Q, R, period, step_fraction, collision_cost=0.0) ->
     gradient_norm = math.sqrt(float(gradient @ gradient))
     if gradient_norm <= 0.0:
         return 1.0
-    magnitude = math.sqrt(max(float(e @ (np.asarray(Q, dtype=float) * e)) + collision_cost, 0.0))
-    weighted = J * (np.asarray(R, dtype=float) ** -0.25)
+    magnitude_squared = max(
+        float(e @ (np.asarray(Q, dtype=float) * e)) + collision_cost, 0.0
+    )
+    return _sampled_data_scale(
+        J,
+        np.asarray(R, dtype=float),
+        gradient_norm,
+        magnitude_squared,
+        period,
+        step_fraction,
+    )
+
+
+def _sampled_data_scale(
+    J, R, gradient_norm, magnitude_squared, period, step_fraction
+) -> float:
+    weighted = J * (R**-0.25)
     # λ_max of J R^{-1/2} Jᵀ: the largest eigenvalue of a 6×6 symmetric matrix.
     lambda_max = float(np.linalg.eigvalsh(weighted @ weighted.T)[-1])
-    loop_gain = period * magnitude * lambda_max / gradient_norm
+    loop_gain = period * math.sqrt(magnitude_squared) * lambda_max / gradient_norm
     if not loop_gain > step_fraction:
         return 1.0
     return step_fraction / loop_gain
@@ -265,39 +280,60 @@ def hjb_command(
     Any non-finite input gives a zero command with ``fault=True``.
     """
     J = np.asarray(J, dtype=float)
+    e = np.asarray(e, dtype=float)
+    Q = np.asarray(Q, dtype=float)
+    R = np.asarray(R, dtype=float)
+    limits = np.asarray(velocity_limits, dtype=float)
+    C_o = float(collision_cost)
+    twist = None if xdot_r is None else np.asarray(xdot_r, dtype=float)
     n = J.shape[1]
-    parts = [J.ravel(), e, Q, R, velocity_limits, [collision_cost]]
-    if xdot_r is not None:
-        parts.append(xdot_r)
-    if not np.isfinite(np.concatenate([np.ravel(np.asarray(x, dtype=float)) for x in parts])).all():
-        return HjbCommand(np.zeros(n), np.zeros(n), 1.0, 1.0, True, np.nan, np.nan)
-    feedback = hjb_regulation_velocity(
-        J, e, Q, R, collision_cost, feedback_threshold=feedback_threshold
-    )
+    faulted = HjbCommand(np.zeros(n), np.zeros(n), 1.0, 1.0, True, math.nan, math.nan)
+    parts = (J.ravel(), e.ravel(), Q.ravel(), R.ravel(), limits.ravel())
+    if twist is not None:
+        parts += (twist.ravel(),)
+    if not (math.isfinite(C_o) and np.isfinite(np.concatenate(parts)).all()):
+        return faulted
+    # The quantities every part shares, computed once per step (this is the
+    # controller's hot path): Jᵀe, ‖Jᵀe‖ and eᵀQe + C_o.
+    gradient = J.T @ e
+    gradient_norm = math.sqrt(float(gradient @ gradient))
+    error_cost = float(e @ (Q * e))
+    magnitude_squared = max(error_cost + C_o, 0.0)
+    if gradient_norm > feedback_threshold:
+        magnitude = math.sqrt(magnitude_squared)
+        feedback = gradient * (-magnitude / gradient_norm) / np.sqrt(R)
+    else:
+        feedback = np.zeros(n)
     feedback_scale = 1.0
-    if period is not None and step_fraction is not None:
-        feedback_scale = sampled_data_scale(
-            J, e, Q, R, period, step_fraction, float(collision_cost)
+    if period is not None and step_fraction is not None and gradient_norm > 0.0:
+        feedback_scale = _sampled_data_scale(
+            J, R, gradient_norm, magnitude_squared, period, step_fraction
         )
         feedback = feedback * feedback_scale
     velocity = feedback
-    if xdot_r is not None and np.any(np.asarray(xdot_r) != 0.0):
+    if twist is not None and twist.any():
         J_pinv = damped_pseudoinverse(
             J,
             singular_value_threshold=singular_value_threshold,
             max_damping=max_damping,
         )
-        velocity = feedback + J_pinv @ np.asarray(xdot_r, dtype=float)
-    velocity, scale = saturate_velocity(velocity, velocity_limits)
+        velocity = feedback + J_pinv @ twist
+    velocity, scale = saturate_velocity(velocity, limits)
     feedback = feedback * scale
-    if not np.all(np.isfinite(velocity)):
-        return HjbCommand(np.zeros(n), np.zeros(n), 1.0, 1.0, True, np.nan, np.nan)
+    if not np.isfinite(velocity).all():
+        return faulted
+    if magnitude_squared > 0.0:
+        residual = (
+            float(feedback @ (R * feedback)) - magnitude_squared
+        ) / magnitude_squared
+    else:
+        residual = 0.0
     return HjbCommand(
         velocity=velocity,
         feedback=feedback,
         scale=scale,
         feedback_scale=feedback_scale,
         fault=False,
-        value=potential(e, Q, collision_cost),
-        residual=hjb_residual(feedback, e, Q, R, collision_cost),
+        value=0.5 * error_cost + C_o,
+        residual=residual,
     )

@@ -12,6 +12,7 @@ rotation part as ``R_r⁻¹ R``: the same rotation, expressed in the target fram
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
@@ -87,30 +88,38 @@ def rigid_transform_from_pose(X) -> RigidTransform:
     return RigidTransform(RotationMatrix(Quaternion(q)), X[:3])
 
 
-def _quaternion_product(a, b) -> np.ndarray:
+def _quaternion_product(a, b) -> tuple[float, float, float, float]:
     aw, ax, ay, az = a
     bw, bx, by, bz = b
-    return np.array(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ]
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
     )
+
+
+def _rotation_vector(w: float, x: float, y: float, z: float) -> list[float]:
+    if w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    s = math.sqrt(x * x + y * y + z * z)
+    if s < 1e-12:
+        return [2.0 * x, 2.0 * y, 2.0 * z]
+    factor = 2.0 * math.atan2(s, w) / s
+    return [x * factor, y * factor, z * factor]
 
 
 def rotation_vector(quaternion_wxyz) -> np.ndarray:
     """Returns the rotation vector (axis times angle in [0, π]) of a unit
     quaternion; exact and smooth at small angles."""
-    q = np.asarray(quaternion_wxyz, dtype=float)
-    if q[0] < 0.0:
-        q = -q
-    s = float(np.linalg.norm(q[1:]))
-    if s < 1e-12:
-        return 2.0 * q[1:]
-    angle = 2.0 * np.arctan2(s, q[0])
-    return q[1:] * (angle / s)
+    w, x, y, z = (float(c) for c in np.asarray(quaternion_wxyz, dtype=float))
+    return np.array(_rotation_vector(w, x, y, z))
+
+
+def _unit(q) -> tuple[float, float, float, float]:
+    w, x, y, z = (float(c) for c in q)
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    return w / norm, x / norm, y / norm, z / norm
 
 
 def pose_error(X, X_r) -> np.ndarray:
@@ -121,12 +130,14 @@ def pose_error(X, X_r) -> np.ndarray:
     """
     X = np.asarray(X, dtype=float)
     X_r = np.asarray(X_r, dtype=float)
-    q = X[3:] / np.linalg.norm(X[3:])
-    q_r = X_r[3:] / np.linalg.norm(X_r[3:])
-    q_r_inverse = q_r * np.array([1.0, -1.0, -1.0, -1.0])
-    return np.concatenate(
-        [X[:3] - X_r[:3], rotation_vector(_quaternion_product(q, q_r_inverse))]
-    )
+    # (Scalar arithmetic: this runs at every control step, and numpy's
+    # per-call overhead on 4-vectors costs more than the arithmetic.)
+    rw, rx, ry, rz = _unit(X_r[3:])
+    relative = _quaternion_product(_unit(X[3:]), (rw, -rx, -ry, -rz))
+    e = np.empty(6)
+    e[:3] = X[:3] - X_r[:3]
+    e[3:] = _rotation_vector(*relative)
+    return e
 
 
 def rms(e) -> float:

@@ -1,6 +1,7 @@
 """The Table I protocol: task sets, episodes, calibration and the report."""
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -157,3 +158,59 @@ def test_smoke_benchmark_has_every_row_with_finite_numbers(tmp_path):
     assert (tmp_path / "table1.png").exists() and (
         tmp_path / "calibration.json"
     ).exists()
+
+
+def test_an_interrupted_run_resumes_from_its_checkpoint(task_set, tmp_path):
+    from hjb_drake.benchmark.runner import load_checkpoint, make_jobs, run_jobs
+
+    protocol = Protocol(num_trials=2, regulation_duration=1.0, tracking_duration=0.5)
+    methods = [Method("hjb", HjbControllerConfig())]
+    jobs = make_jobs(methods, task_set, protocol, ["regulation"], max_tasks=2)
+    # Trial by trial: an interrupted run leaves whole trials behind it.
+    assert [job.trial for job in jobs] == [0, 0, 1, 1]
+    checkpoint = tmp_path / "episodes.partial.jsonl"
+    first = run_jobs(
+        methods,
+        task_set,
+        protocol,
+        jobs[:2],
+        workers=1,
+        progress=False,
+        checkpoint=checkpoint,
+    )
+    assert len(load_checkpoint(checkpoint)) == 2
+    # (A last line cut short by a kill is ignored, not an error.)
+    # Mark the stored episodes so a rerun can be told from a read.
+    records = [json.loads(line) for line in checkpoint.read_text().splitlines()[:2]]
+    for record in records:
+        record["summary"]["antc"] = -1.0
+    marked = [json.dumps(record) for record in records] + ['{"key": "hjb/regul']
+    checkpoint.write_text("\n".join(marked) + "\n")
+    resumed = run_jobs(
+        methods,
+        task_set,
+        protocol,
+        jobs,
+        workers=1,
+        progress=False,
+        checkpoint=checkpoint,
+    )
+    assert [s.antc for s in resumed[:2]] == [-1.0, -1.0]
+    assert all(s.antc > 0.0 for s in resumed[2:])
+    assert [s.trial for s in resumed] == [0, 0, 1, 1]
+    assert len(load_checkpoint(checkpoint)) == 4
+    assert first[0].task_id == resumed[0].task_id
+
+
+def test_calibration_file_round_trips_and_names_a_missing_method(tmp_path):
+    from hjb_drake.benchmark.calibration import CalibrationResult, load_calibration
+
+    results = [
+        CalibrationResult("hjb", 1.0, 4.2, 4.25, 0.9, [(1.0, 4.2)]),
+        CalibrationResult("adp", 2.5, 4.3, 4.25, 0.8, [(1.0, 9.0), (2.5, 4.3)]),
+    ]
+    path = tmp_path / "calibration.json"
+    path.write_text(json.dumps([dataclasses.asdict(r) for r in results]))
+    assert load_calibration(path, ["adp", "hjb"]) == results[::-1]
+    with pytest.raises(ValueError, match=r"calibration\.json: no calibration for rnn"):
+        load_calibration(path, ["hjb", "rnn"])

@@ -11,7 +11,9 @@ the target and says so.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -92,3 +94,18 @@ def calibrate_gain(
             break  # the median does not respond to the gain
     gain, median, _, fraction = best
     return CalibrationResult(method.name, gain, median, target_time, fraction, history)
+
+
+def load_calibration(path, methods: list[str]) -> list[CalibrationResult]:
+    """Reads the calibration a run wrote (``calibration.json``), in the order
+    of `methods`; a method missing from it is an error naming the file."""
+    records = {r["method"]: r for r in json.loads(Path(path).read_text())}
+    missing = [name for name in methods if name not in records]
+    if missing:
+        raise ValueError(f"{path}: no calibration for {', '.join(missing)}")
+    results = []
+    for name in methods:
+        record = dict(records[name])
+        record["history"] = [tuple(h) for h in record.get("history", [])]
+        results.append(CalibrationResult(**record))
+    return results

@@ -1,14 +1,22 @@
 """Runs the protocol: every (method, case, task, trial) episode, in parallel
 over processes, each episode seeded by its own indices so the result does not
-depend on the order or the number of workers."""
+depend on the order or the number of workers.
+
+A long run keeps a checkpoint (one JSON line per finished episode): run again
+with the same checkpoint and only the missing episodes run, so an interrupted
+run loses at most the episodes in flight. Jobs go trial by trial, so an
+interrupted run leaves whole trials behind it.
+"""
 
 from __future__ import annotations
 
-import gc
+import contextlib
+import json
 import os
 from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 from hjb_drake.benchmark.episodes import EpisodeSummary, Method, Protocol, run_episode
 from hjb_drake.benchmark.tasks import CASES, TaskSet
@@ -46,15 +54,43 @@ def make_jobs(
     max_tasks: int | None = None,
 ) -> list[Job]:
     jobs = []
-    for m in range(len(methods)):
-        for case in cases:
-            count = len(task_set.case(case))
-            if max_tasks is not None:
-                count = min(count, max_tasks)
-            for task_index in range(count):
-                for trial in range(protocol.num_trials):
+    cases = list(cases)
+    for trial in range(protocol.num_trials):
+        for m in range(len(methods)):
+            for case in cases:
+                count = len(task_set.case(case))
+                if max_tasks is not None:
+                    count = min(count, max_tasks)
+                for task_index in range(count):
                     jobs.append(Job(m, case, task_index, trial))
     return jobs
+
+
+def episode_key(method: str, case: str, task_id: str, trial: int) -> str:
+    """The identity of an episode across runs (what a checkpoint stores)."""
+    return f"{method}/{case}/{task_id}/{trial}"
+
+
+def _job_key(methods: list[Method], task_set: TaskSet, job: Job) -> str:
+    task = task_set.case(job.case)[job.task_index]
+    return episode_key(
+        methods[job.method_index].name, job.case, task.task_id, job.trial
+    )
+
+
+def load_checkpoint(path: Path | None) -> dict[str, dict]:
+    """Returns the finished episodes of a checkpoint file by job key (an
+    unfinished last line, from a run killed while writing, is ignored)."""
+    if path is None or not Path(path).exists():
+        return {}
+    done = {}
+    for line in Path(path).read_text().splitlines():
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        done[record["key"]] = record["summary"]
+    return done
 
 
 def run_jobs(
@@ -65,33 +101,68 @@ def run_jobs(
     *,
     workers: int | None = None,
     progress: bool = True,
+    checkpoint: Path | None = None,
+    previous: Iterable[EpisodeSummary] = (),
 ) -> list[EpisodeSummary]:
     """Runs the jobs over `workers` processes (the machine's cores by
-    default) with a progress bar; returns the summaries in job order."""
-    workers = workers or os.cpu_count() or 1
-    results: list[dict | None] = [None] * len(jobs)
-    bar = None
-    if progress:
-        from tqdm import tqdm
+    default) with a progress bar; returns the summaries in job order.
 
-        bar = tqdm(total=len(jobs), unit="episode", smoothing=0.05)
-    if workers == 1:
-        _init_worker(methods, task_set, protocol)
-        for i, job in enumerate(jobs):
-            results[i] = _run_job(job)
+    With a `checkpoint` file, jobs it already holds are not run again and
+    every finished job is appended to it as it arrives. Episodes in
+    `previous` (an earlier run's summaries) count as done too."""
+    workers = workers or os.cpu_count() or 1
+    done = {
+        episode_key(s.method, s.case, s.task_id, s.trial): asdict(s) for s in previous
+    }
+    done.update(load_checkpoint(checkpoint))
+    results: list[dict | None] = [
+        done.get(_job_key(methods, task_set, job)) for job in jobs
+    ]
+    pending = [i for i, result in enumerate(results) if result is None]
+    with contextlib.ExitStack() as stack:
+        sink = None
+        if checkpoint is not None:
+            Path(checkpoint).parent.mkdir(parents=True, exist_ok=True)
+            sink = stack.enter_context(open(checkpoint, "a"))
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = stack.enter_context(
+                tqdm(
+                    total=len(jobs),
+                    initial=len(jobs) - len(pending),
+                    unit="episode",
+                    smoothing=0.05,
+                )
+            )
+
+        def finish(i: int, result: dict) -> None:
+            results[i] = result
+            if sink is not None:
+                record = {
+                    "key": _job_key(methods, task_set, jobs[i]),
+                    "summary": result,
+                }
+                sink.write(json.dumps(record) + "\n")
+                sink.flush()
             if bar:
                 bar.update()
-    else:
-        with ProcessPoolExecutor(
-            max_workers=workers,
-            initializer=_init_worker,
-            initargs=(methods, task_set, protocol),
-        ) as pool:
-            chunk = max(1, min(16, len(jobs) // (8 * workers) or 1))
-            for i, result in enumerate(pool.map(_run_job, jobs, chunksize=chunk)):
-                results[i] = result
-                if bar:
-                    bar.update()
-    if bar:
-        bar.close()
+
+        if workers == 1:
+            _init_worker(methods, task_set, protocol)
+            for i in pending:
+                finish(i, _run_job(jobs[i]))
+        elif pending:
+            pool = stack.enter_context(
+                ProcessPoolExecutor(
+                    max_workers=workers,
+                    initializer=_init_worker,
+                    initargs=(methods, task_set, protocol),
+                )
+            )
+            chunk = max(1, min(16, len(pending) // (8 * workers) or 1))
+            todo = [jobs[i] for i in pending]
+            for i, result in zip(pending, pool.map(_run_job, todo, chunksize=chunk)):
+                finish(i, result)
     return [EpisodeSummary(**r) for r in results]

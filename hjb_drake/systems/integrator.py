@@ -59,6 +59,9 @@ class JointVelocityIntegrator(LeafSystem):
         else:
             self._lower = np.asarray(position_limits[0], dtype=float).reshape(n)
             self._upper = np.asarray(position_limits[1], dtype=float).reshape(n)
+        self._limited = bool(
+            np.isfinite(self._lower).any() or np.isfinite(self._upper).any()
+        )
         q0 = (
             np.zeros(n)
             if initial_positions is None
@@ -82,20 +85,26 @@ class JointVelocityIntegrator(LeafSystem):
             np.concatenate([np.asarray(q0, float), [context.get_time()]]),
         )
 
-    def _positions(self, context) -> np.ndarray:
+    def _positions(self, context) -> tuple[np.ndarray, np.ndarray]:
+        """Returns (q(t), u) for the context's time."""
         held = context.get_discrete_state(self._state_index).get_value()
-        u = self._command_port.Eval(context)
+        u = np.array(self._command_port.Eval(context))
         q = held[: self._n] + (context.get_time() - held[self._n]) * u
-        return np.clip(q, self._lower, self._upper)
+        if self._limited:
+            np.clip(q, self._lower, self._upper, out=q)
+        return q, u
 
     def _update(self, context, state) -> None:
-        q = self._positions(context)
-        state.get_mutable_discrete_state(self._state_index).SetFromVector(
-            np.concatenate([q, [context.get_time()]])
-        )
+        q, _ = self._positions(context)
+        held = np.empty(self._n + 1)
+        held[: self._n] = q
+        held[self._n] = context.get_time()
+        state.get_mutable_discrete_state(self._state_index).SetFromVector(held)
 
     def _calc_state(self, context, output) -> None:
-        q = self._positions(context)
-        u = np.array(self._command_port.Eval(context))
-        u[((q <= self._lower) & (u < 0.0)) | ((q >= self._upper) & (u > 0.0))] = 0.0
-        output.SetFromVector(np.concatenate([q, u]))
+        q, u = self._positions(context)
+        if self._limited:
+            u[((q <= self._lower) & (u < 0.0)) | ((q >= self._upper) & (u > 0.0))] = 0.0
+        x = output.get_mutable_value()
+        x[: self._n] = q
+        x[self._n :] = u

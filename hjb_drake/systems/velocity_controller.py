@@ -11,6 +11,7 @@ one diagram can run many episodes, one context each.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -106,7 +107,9 @@ class JointVelocityController(LeafSystem):
         self._n = n
         self._period = float(period)
         self._velocity_limits = np.asarray(
-            kinematics.velocity_limits() if velocity_limits is None else velocity_limits,
+            kinematics.velocity_limits()
+            if velocity_limits is None
+            else velocity_limits,
             dtype=float,
         ).reshape(n)
 
@@ -122,7 +125,9 @@ class JointVelocityController(LeafSystem):
         self._saturated_index = self.DeclareDiscreteState(1)
         self._fault_index = self.DeclareDiscreteState(1)
         self._time_index = self.DeclareDiscreteState(1)
-        self._memory_index = self.DeclareAbstractState(AbstractValue.Make(initial_memory))
+        self._memory_index = self.DeclareAbstractState(
+            AbstractValue.Make(initial_memory)
+        )
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             period_sec=self._period, offset_sec=0.0, update=self._update
         )
@@ -151,20 +156,22 @@ class JointVelocityController(LeafSystem):
         raise NotImplementedError
 
     def _read_optional(self, port, context, size: int) -> np.ndarray:
-        return np.array(port.Eval(context)) if port.HasValue(context) else np.zeros(size)
+        return (
+            np.array(port.Eval(context)) if port.HasValue(context) else np.zeros(size)
+        )
 
     def _update(self, context, state) -> None:
-        x = self._state_port.Eval(context)
+        x = np.array(self._state_port.Eval(context), dtype=float)
         X_r = np.array(self._pose_port.Eval(context), dtype=float)
         twist = self._read_optional(self._twist_port, context, 6)
         cost = float(self._read_optional(self._cost_port, context, 1)[0])
-        q, v = np.array(x[: self._n]), np.array(x[self._n :])
-        quaternion_norm = float(np.linalg.norm(X_r[3:]))
+        q, v = x[: self._n], x[self._n :]
+        quaternion_norm = math.sqrt(float(X_r[3:] @ X_r[3:]))
         valid = (
-            np.all(np.isfinite(x))
-            and np.all(np.isfinite(X_r))
-            and np.all(np.isfinite(twist))
-            and np.isfinite(cost)
+            math.isfinite(cost)
+            and np.isfinite(x).all()
+            and np.isfinite(X_r).all()
+            and np.isfinite(twist).all()
             and quaternion_norm > 1e-9
         )
         if not valid:
@@ -175,14 +182,21 @@ class JointVelocityController(LeafSystem):
         e = pose_error(X, X_r)
         memory = context.get_abstract_state(self._memory_index).get_value()
         step = ControllerInput(
-            t=context.get_time(), q=q, v=v, X=X, J=J, X_r=X_r, twist=twist, e=e,
+            t=context.get_time(),
+            q=q,
+            v=v,
+            X=X,
+            J=J,
+            X_r=X_r,
+            twist=twist,
+            e=e,
             collision_cost=cost,
         )
         start = time.perf_counter()
         result = self.compute(step, memory)
         elapsed = time.perf_counter() - start
         u = np.asarray(result.velocity, dtype=float).reshape(self._n)
-        if not np.all(np.isfinite(u)):
+        if not np.isfinite(u).all():
             self._write(state, np.zeros(self._n), e, 0.0, 0.0, 0.0, 1.0, elapsed)
             return
         u, scale = laws.saturate_velocity(u, self._velocity_limits)
