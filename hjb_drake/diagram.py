@@ -22,6 +22,7 @@ from hjb_drake.arm_spheres import ArmSpheres
 from hjb_drake.baselines import make_baseline_controller
 from hjb_drake.gains import resolve_gains
 from hjb_drake.kinematics import ArmKinematics
+from hjb_drake.obstacles import law_obstacle
 from hjb_drake.scenario import (
     CircularTarget,
     FixedTarget,
@@ -31,7 +32,12 @@ from hjb_drake.scenario import (
     orientation_wxyz,
     pose_vector,
 )
-from hjb_drake.station import Ur10Station, add_ur10_station, arm_kinematics
+from hjb_drake.station import (
+    Ur10Station,
+    add_ur10_station,
+    arm_geometry_ids,
+    arm_kinematics,
+)
 from hjb_drake.systems import (
     CircularTrajectorySource,
     CollisionCostObserver,
@@ -112,7 +118,7 @@ def make_hjb_avoid_from_config(
         kinematics,
         Q * config.gain**2,
         R,
-        scenario.obstacles,
+        [law_obstacle(o) for o in scenario.obstacles],
         spheres,
         w=scenario.collision_cost.w,
         k=scenario.collision_cost.k,
@@ -188,15 +194,15 @@ def build_diagram(
         controller_system = controller_factory(kinematics, scenario.obstacles, spheres)
     controller = builder.AddNamedSystem("ur10.controller", controller_system)
     target = builder.AddNamedSystem("target", make_target_source(scenario.target))
-    obstacles = scenario.obstacles
     observer = builder.AddNamedSystem(
         "collision_observer",
         CollisionCostObserver(
             kinematics,
-            np.array([o.center for o in obstacles], dtype=float).reshape(-1, 3),
-            np.array([o.radius for o in obstacles], dtype=float),
+            scenario.obstacles,
             w=scenario.collision_cost.w,
             k=scenario.collision_cost.k,
+            obstacle_geometry_ids=station.obstacles.geometry_ids,
+            arm_geometry_ids=arm_geometry_ids(station.plant),
         ),
     )
 

@@ -169,13 +169,52 @@ class HjbControllerConfig:
 
 @dataclass
 class SphereObstacle:
+    """A sphere (untagged obstacle entries are spheres)."""
+
     # Name used in visualization and reports.
     name: str = "obstacle"
-    # Centre in W, metres: the paper's virtual collision point p_j.
+    # Centre in W at t = 0, metres: the paper's virtual collision point p_j.
     center: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Radius, metres (for clearance and visualization; the paper's C_o uses
     # the distance to the centre).
     radius: float = 0.05
+    # Constant velocity in W, m/s: the centre is center + velocity * t.
+    velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dataclass
+class BoxObstacle:
+    """A box (``!BoxObstacle``), its sides along its own frame's axes."""
+
+    name: str = "box"
+    # Centre in W at t = 0, metres.
+    center: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Full side lengths along the box frame's x, y, z, metres.
+    size: list[float] = field(default_factory=lambda: [0.1, 0.1, 0.1])
+    # Orientation of the box frame in W, roll-pitch-yaw, degrees.
+    rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Constant velocity in W, m/s.
+    velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dataclass
+class CylinderObstacle:
+    """A solid cylinder (``!CylinderObstacle``) along its frame's z axis."""
+
+    name: str = "cylinder"
+    # Centre in W at t = 0, metres.
+    center: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    radius: float = 0.05
+    # Full length along the axis, metres.
+    length: float = 0.2
+    # Orientation of the cylinder frame in W, roll-pitch-yaw, degrees.
+    rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Constant velocity in W, m/s.
+    velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+# Any obstacle a scenario may hold.
+Obstacle = SphereObstacle | BoxObstacle | CylinderObstacle
 
 
 @dataclass
@@ -206,7 +245,10 @@ class Scenario:
     ) = field(default_factory=HjbControllerConfig)
     start: StartConfig = field(default_factory=StartConfig)
     target: FixedTarget | CircularTarget = field(default_factory=FixedTarget)
-    obstacles: list[SphereObstacle] = field(default_factory=list)
+    # Spheres (untagged), !BoxObstacle or !CylinderObstacle entries.
+    obstacles: list[SphereObstacle | BoxObstacle | CylinderObstacle] = field(
+        default_factory=list
+    )
     collision_cost: CollisionCostConfig = field(default_factory=CollisionCostConfig)
     # Tool offset from the tool0 flange to the controlled point, in tool0, m.
     tool_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
@@ -407,7 +449,9 @@ def validate_scenario(scenario: Scenario) -> None:
     _check_positive(plant.time_step, "plant.time_step")
     _check_vector(plant.servo_kp, 6, "plant.servo_kp", positive=True)
     _check_vector(plant.servo_kd, 6, "plant.servo_kd", positive=True)
-    if not (math.isfinite(plant.measurement_noise_std) and plant.measurement_noise_std >= 0):
+    if not (
+        math.isfinite(plant.measurement_noise_std) and plant.measurement_noise_std >= 0
+    ):
         raise ScenarioError("plant.measurement_noise_std: must be >= 0")
 
     controller = scenario.controller
@@ -446,8 +490,18 @@ def validate_scenario(scenario: Scenario) -> None:
         orientation_wxyz(target.quaternion_xyzw, target.rpy_deg, "target")
 
     for i, obstacle in enumerate(scenario.obstacles):
-        _check_vector(obstacle.center, 3, f"obstacles[{i}].center")
-        _check_positive(obstacle.radius, f"obstacles[{i}].radius")
+        _validate_obstacle(obstacle, f"obstacles[{i}]")
+        moving = any(v != 0.0 for v in obstacle.velocity)
+        limited = not isinstance(
+            scenario.controller, HjbControllerConfig | DrakeDiffIkConfig
+        )
+        if limited and (moving or not isinstance(obstacle, SphereObstacle)):
+            kind = "a moving obstacle" if moving else f"a !{type(obstacle).__name__}"
+            raise ScenarioError(
+                f"obstacles[{i}]: {kind}, but the "
+                f"!{type(scenario.controller).__name__} baseline handles static "
+                "spheres only (the HJB laws and !DrakeDiffIkConfig take any)"
+            )
     if scenario.collision_cost.w < 0.0 or not math.isfinite(scenario.collision_cost.w):
         raise ScenarioError("collision_cost.w: must be >= 0")
     _check_positive(scenario.collision_cost.k, "collision_cost.k")
@@ -457,12 +511,27 @@ def validate_scenario(scenario: Scenario) -> None:
     _check_positive(scenario.reachability_tolerance, "reachability_tolerance")
 
 
+def _validate_obstacle(obstacle, path: str) -> None:
+    _check_vector(obstacle.center, 3, f"{path}.center")
+    _check_vector(obstacle.velocity, 3, f"{path}.velocity")
+    if isinstance(obstacle, BoxObstacle):
+        _check_vector(obstacle.size, 3, f"{path}.size", positive=True)
+    else:
+        _check_positive(obstacle.radius, f"{path}.radius")
+    if isinstance(obstacle, CylinderObstacle):
+        _check_positive(obstacle.length, f"{path}.length")
+    if not isinstance(obstacle, SphereObstacle):
+        _check_vector(obstacle.rpy_deg, 3, f"{path}.rpy_deg")
+
+
 HJB_LAWS = ("paper", "hjb_avoid")
 
 
 def _validate_hjb_controller(controller: HjbControllerConfig) -> None:
     if controller.law not in HJB_LAWS:
-        raise ScenarioError(f"controller.law: {controller.law!r} is not one of {HJB_LAWS}")
+        raise ScenarioError(
+            f"controller.law: {controller.law!r} is not one of {HJB_LAWS}"
+        )
     _check_positive(controller.influence_distance, "controller.influence_distance")
     _check_positive(controller.joint_limit_margin, "controller.joint_limit_margin")
     from hjb_drake.gains import GAIN_PRESETS

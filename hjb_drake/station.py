@@ -1,9 +1,10 @@
 """The UR10 station: plant, servo and scene, in either plant mode.
 
 Both modes load the same ``models/ur10.urdf`` (``package://hjb_drake_models``),
-weld its ``base`` frame to the world at identity and register the obstacles as
-illustration geometry (they are virtual, as in the paper: the arm is not
-stopped by them, and the clearance reports how close it came).
+weld its ``base`` frame to the world at identity, and add the obstacles as
+their own SceneGraph source (``ObstacleGeometry``: drawn, measured, moving;
+virtual, as in the paper: the arm is not stopped by them, and the clearance
+reports how close it came).
 
 - ``dynamic``: a discrete ``MultibodyPlant`` with gravity; each joint is a
   PD-controlled actuator (Drake's ``desired_state`` input) tracking the
@@ -16,27 +17,27 @@ stopped by them, and the clearance reports how close it came).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import SceneGraph, Sphere
-from pydrake.math import RigidTransform
+from pydrake.geometry import SceneGraph
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.multibody.tree import ModelInstanceIndex, PdControllerGains
+from pydrake.multibody.tree import BodyIndex, ModelInstanceIndex, PdControllerGains
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
 from pydrake.systems.primitives import ConstantVectorSource
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from hjb_drake.kinematics import ArmKinematics
-from hjb_drake.scenario import PlantConfig, SphereObstacle
+from hjb_drake.scenario import PlantConfig
 from hjb_drake.systems.integrator import JointVelocityIntegrator
+from hjb_drake.systems.obstacle_geometry import ObstacleGeometry
 
 MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 MODEL_URL = "package://hjb_drake_models/ur10.urdf"
-OBSTACLE_RGBA = (0.9, 0.25, 0.2, 0.55)
 
 
 def add_ur10_model(plant: MultibodyPlant) -> ModelInstanceIndex:
@@ -48,16 +49,29 @@ def add_ur10_model(plant: MultibodyPlant) -> ModelInstanceIndex:
     return instance
 
 
-def register_obstacles(plant: MultibodyPlant, obstacles: list[SphereObstacle]) -> None:
-    """Registers each obstacle as illustration-only geometry on the world."""
-    for i, obstacle in enumerate(obstacles):
-        plant.RegisterVisualGeometry(
-            plant.world_body(),
-            RigidTransform(np.asarray(obstacle.center, dtype=float)),
-            Sphere(obstacle.radius),
-            f"obstacle_{i}_{obstacle.name}",
-            np.asarray(OBSTACLE_RGBA),
+def add_obstacle_geometry(
+    builder: DiagramBuilder, scene_graph: SceneGraph, obstacles: Sequence
+) -> ObstacleGeometry:
+    """Adds the obstacles' geometry source (system ``obstacles``), wired to
+    SceneGraph; call it once every other geometry is registered."""
+    geometry = builder.AddNamedSystem(
+        "obstacles", ObstacleGeometry(scene_graph, obstacles)
+    )
+    builder.Connect(
+        geometry.get_output_port(), scene_graph.get_source_pose_port(geometry.source_id)
+    )
+    return geometry
+
+
+def arm_geometry_ids(plant: MultibodyPlant) -> list:
+    """The arm's proximity geometries (every collision geometry of the plant)."""
+    return [
+        geometry_id
+        for index in range(plant.num_bodies())
+        for geometry_id in plant.GetCollisionGeometriesForBody(
+            plant.get_body(BodyIndex(index))
         )
+    ]
 
 
 def make_kinematics_plant() -> MultibodyPlant:
@@ -85,6 +99,8 @@ class Ur10Station:
     estimated_state: OutputPort
     # SceneGraph's query object, for distance queries.
     query_object: OutputPort
+    # The obstacles' geometry source.
+    obstacles: ObstacleGeometry
 
     def set_initial_positions(self, diagram, root_context, q0) -> None:
         """Sets q(0) = q0 (and zero velocity) in a diagram context."""
@@ -103,7 +119,7 @@ class Ur10Station:
 def add_ur10_station(
     builder: DiagramBuilder,
     config: PlantConfig,
-    obstacles: list[SphereObstacle],
+    obstacles: Sequence,
     *,
     control_period: float,
 ) -> Ur10Station:
@@ -124,7 +140,6 @@ def _add_dynamic(
     plant.set_name("ur10.plant")
     scene_graph.set_name("scene_graph")
     instance = add_ur10_model(plant)
-    register_obstacles(plant, obstacles)
     # (Before Finalize, GetJointActuatorIndices(instance) is empty: filter.)
     actuators = [
         plant.get_mutable_joint_actuator(index)
@@ -136,6 +151,7 @@ def _add_dynamic(
     ):
         actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
     plant.Finalize()
+    obstacle_source = add_obstacle_geometry(builder, scene_graph, obstacles)
 
     reference = builder.AddNamedSystem(
         "ur10.servo_reference",
@@ -183,6 +199,7 @@ def _add_dynamic(
         velocity_command=reference.get_input_port(),
         estimated_state=plant.get_state_output_port(instance),
         query_object=scene_graph.get_query_output_port(),
+        obstacles=obstacle_source,
     )
 
 
@@ -192,8 +209,8 @@ def _add_kinematic(builder, obstacles, control_period) -> Ur10Station:
     plant.set_name("ur10.plant")
     plant.RegisterAsSourceForSceneGraph(scene_graph)
     instance = add_ur10_model(plant)
-    register_obstacles(plant, obstacles)
     plant.Finalize()
+    obstacle_source = add_obstacle_geometry(builder, scene_graph, obstacles)
 
     arm = builder.AddNamedSystem(
         "ur10.kinematic_arm",
@@ -224,6 +241,7 @@ def _add_kinematic(builder, obstacles, control_period) -> Ur10Station:
         velocity_command=arm.get_input_port(),
         estimated_state=arm.get_output_port(),
         query_object=scene_graph.get_query_output_port(),
+        obstacles=obstacle_source,
     )
 
 

@@ -9,7 +9,7 @@ from pydrake.systems.framework import DiagramBuilder
 from hjb_drake import laws
 from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.scenario import SphereObstacle
-from hjb_drake.station import add_ur10_model
+from hjb_drake.station import add_obstacle_geometry, add_ur10_model
 from hjb_drake.systems import (
     CircularTrajectorySource,
     CollisionCostObserver,
@@ -203,13 +203,14 @@ def _observer_fixture(obstacles):
     add_ur10_model(plant)
     plant.Finalize()
     kinematics = ArmKinematics(plant)
+    geometry = add_obstacle_geometry(builder, scene_graph, obstacles)
     observer = builder.AddSystem(
         CollisionCostObserver(
             kinematics,
-            np.array([o.center for o in obstacles]).reshape(-1, 3),
-            np.array([o.radius for o in obstacles]),
+            obstacles,
             w=5.0,
             k=50.0,
+            obstacle_geometry_ids=geometry.geometry_ids,
         )
     )
     builder.Connect(

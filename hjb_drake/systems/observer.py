@@ -2,26 +2,32 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.geometry import QueryObject
+from pydrake.geometry import GeometryId, QueryObject, Role
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from hjb_drake import obstacles as obstacle_geometry
 from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.laws import collision_cost
 
 
 class CollisionCostObserver(LeafSystem):
-    """Computes the paper's collision cost and the clearances to spherical
+    """Computes the paper's collision cost and the clearances to the
     obstacles.
 
     ``collision_cost`` is the paper's ``C_o = Σ_j w exp(-k ‖p_E - p_j‖)``
-    from the end-effector position p_E and the obstacle centres p_j: the
-    input of the controller. The clearances are what the cost does not see:
-    the end effector's distance to each obstacle's surface, and the whole
-    arm's minimum signed distance to any obstacle, from SceneGraph's
-    proximity geometry of the arm (``ComputeSignedDistanceToPoint`` at each
-    sphere centre, minus its radius: exact for spheres; negative inside).
+    from the end-effector position p_E and the obstacle centres p_j at the
+    current time (a moving obstacle's centre moves): the input of the
+    controller. The clearances are what the cost does not see: the end
+    effector's signed distance to each obstacle's surface (analytic, exact
+    for spheres, boxes and cylinders), and the whole arm's minimum signed
+    distance to any obstacle, from SceneGraph: the signed distance of every
+    (arm collision geometry, obstacle geometry) pair
+    (``ComputeSignedDistancePairClosestPoints``, which ignores the collision
+    filters that keep the obstacles virtual); negative inside.
 
     .. pydrake_system::
 
@@ -38,53 +44,62 @@ class CollisionCostObserver(LeafSystem):
         estimated_state (2n): [q ; v].
         query_object: SceneGraph's query object (for the arm's geometry).
         collision_cost (1): C_o.
-        end_effector_clearance (O): ‖p_E - p_j‖ - r_j for each obstacle.
+        end_effector_clearance (O): signed distance of p_E to each obstacle.
         arm_clearance (1): min over the arm's collision geometry and the
             obstacles of the signed distance; +inf with no obstacles.
 
     Args:
         kinematics: pose of the end effector.
-        centers: obstacle centres (O, 3).
-        radii: obstacle radii (O,).
+        obstacles: the scenario's obstacles (spheres, boxes, cylinders).
         w, k: the collision cost's weight and fall-off.
-        arm_geometry_ids: the proximity geometries counted as the arm (all
-            proximity geometries when None).
+        obstacle_geometry_ids: the obstacles' proximity geometries in
+            SceneGraph, one per obstacle (``ObstacleGeometry.geometry_ids``);
+            needed when there are obstacles.
+        arm_geometry_ids: the proximity geometries counted as the arm (every
+            proximity geometry that is not an obstacle's when None).
     """
 
     def __init__(
         self,
         kinematics: ArmKinematics,
-        centers,
-        radii,
+        obstacles: Sequence = (),
         *,
         w: float = 5.0,
         k: float = 50.0,
-        arm_geometry_ids=None,
+        obstacle_geometry_ids: Sequence[GeometryId] | None = None,
+        arm_geometry_ids: Sequence[GeometryId] | None = None,
     ):
         super().__init__()
         self._kinematics = kinematics
-        self._centers = np.asarray(centers, dtype=float).reshape(-1, 3)
-        self._radii = np.asarray(radii, dtype=float).reshape(-1)
-        if self._radii.shape[0] != self._centers.shape[0]:
-            raise ValueError("one radius per obstacle centre is needed")
+        self._obstacles = list(obstacles)
+        self._moving = any(obstacle_geometry.is_moving(o) for o in self._obstacles)
+        self._centers = obstacle_geometry.centers(self._obstacles)
+        if self._obstacles and obstacle_geometry_ids is None:
+            raise ValueError(
+                "CollisionCostObserver needs the obstacles' SceneGraph geometry "
+                "ids (see hjb_drake.station.add_obstacle_geometry)"
+            )
+        self._obstacle_ids = list(obstacle_geometry_ids or [])
+        if len(self._obstacle_ids) != len(self._obstacles):
+            raise ValueError("one geometry id per obstacle is needed")
+        self._arm_ids = None if arm_geometry_ids is None else list(arm_geometry_ids)
         self._w = float(w)
         self._k = float(k)
-        self._arm_ids = None if arm_geometry_ids is None else set(arm_geometry_ids)
         n = kinematics.num_positions
         self._n = n
         self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
         self._query_port = self.DeclareAbstractInputPort(
             "query_object", AbstractValue.Make(QueryObject())
         )
-        state_only = {self._state_port.ticket()}
+        state_and_time = {self._state_port.ticket(), self.time_ticket()}
         self.DeclareVectorOutputPort(
-            "collision_cost", BasicVector(1), self._calc_cost, state_only
+            "collision_cost", BasicVector(1), self._calc_cost, state_and_time
         )
         self.DeclareVectorOutputPort(
             "end_effector_clearance",
-            BasicVector(self._centers.shape[0]),
+            BasicVector(len(self._obstacles)),
             self._calc_end_effector_clearance,
-            state_only,
+            state_and_time,
         )
         self.DeclareVectorOutputPort(
             "arm_clearance", BasicVector(1), self._calc_arm_clearance
@@ -92,7 +107,12 @@ class CollisionCostObserver(LeafSystem):
 
     @property
     def num_obstacles(self) -> int:
-        return self._centers.shape[0]
+        return len(self._obstacles)
+
+    def _centers_at(self, context) -> np.ndarray:
+        if not self._moving:
+            return self._centers
+        return obstacle_geometry.centers(self._obstacles, context.get_time())
 
     def _end_effector_position(self, context) -> np.ndarray:
         q = self._state_port.Eval(context)[: self._n]
@@ -103,13 +123,28 @@ class CollisionCostObserver(LeafSystem):
             output.SetAtIndex(0, 0.0)
             return
         p = self._end_effector_position(context)
-        output.SetAtIndex(0, collision_cost(p, self._centers, self._w, self._k))
+        output.SetAtIndex(
+            0, collision_cost(p, self._centers_at(context), self._w, self._k)
+        )
 
     def _calc_end_effector_clearance(self, context, output) -> None:
         if self.num_obstacles == 0:
             return
         p = self._end_effector_position(context)
-        output.SetFromVector(np.linalg.norm(self._centers - p, axis=1) - self._radii)
+        output.SetFromVector(
+            obstacle_geometry.signed_distances(p, self._obstacles, context.get_time())
+        )
+
+    def _arm_geometry_ids(self, query_object) -> list[GeometryId]:
+        if self._arm_ids is None:
+            obstacle_ids = set(self._obstacle_ids)
+            inspector = query_object.inspector()
+            self._arm_ids = [
+                g
+                for g in inspector.GetAllGeometryIds(Role.kProximity)
+                if g not in obstacle_ids
+            ]
+        return self._arm_ids
 
     def _calc_arm_clearance(self, context, output) -> None:
         if self.num_obstacles == 0:
@@ -117,9 +152,10 @@ class CollisionCostObserver(LeafSystem):
             return
         query_object = self._query_port.Eval(context)
         clearance = np.inf
-        for center, radius in zip(self._centers, self._radii):
-            for result in query_object.ComputeSignedDistanceToPoint(center):
-                if self._arm_ids is not None and result.id_G not in self._arm_ids:
-                    continue
-                clearance = min(clearance, result.distance - radius)
+        for arm_id in self._arm_geometry_ids(query_object):
+            for obstacle_id in self._obstacle_ids:
+                pair = query_object.ComputeSignedDistancePairClosestPoints(
+                    arm_id, obstacle_id
+                )
+                clearance = min(clearance, pair.distance)
         output.SetAtIndex(0, clearance)
