@@ -9,10 +9,12 @@ from typing import Any
 
 import numpy as np
 
-from hjb_drake.benchmark.tasks import CASES, RegulationTask, TrackingTask
+from hjb_drake.benchmark.tasks import ALL_CASES, RegulationTask, TrackingTask
 from hjb_drake.preflight import Preflight
 from hjb_drake.scenario import (
+    BoxObstacle,
     CircularTarget,
+    CylinderObstacle,
     FixedTarget,
     PoseConfig,
     Scenario,
@@ -52,10 +54,54 @@ class Protocol:
     start_perturbation_std: float = 0.02
     # Seed of the trials.
     seed: int = 7
+    # regulation_obstacle_moving: the sphere crosses the start-goal line at
+    # its midpoint at this time, moving horizontally across it at this speed.
+    crossing_time: float = 1.5
+    crossing_speed: float = 0.2
 
 
 def _trial_rng(protocol: Protocol, case: str, task_index: int, trial: int):
-    return np.random.default_rng([protocol.seed, CASES.index(case), task_index, trial])
+    return np.random.default_rng(
+        [protocol.seed, ALL_CASES.index(case), task_index, trial]
+    )
+
+
+def midway_obstacle(case: str, task: RegulationTask, protocol: Protocol):
+    """The obstacle of a regulation_obstacle task in `case`: the task's
+    midway sphere; the cube or the upright cylinder inscribed in it; or the
+    sphere moving across the start-goal line, through the midpoint at
+    ``protocol.crossing_time`` (horizontal, perpendicular to the line)."""
+    center = np.asarray(task.obstacle_center, dtype=float)
+    r = float(task.obstacle_radius)
+    if case == "regulation_obstacle_box":
+        side = 2.0 * r / np.sqrt(3.0)
+        return BoxObstacle(name="midway", center=center.tolist(), size=[side] * 3)
+    if case == "regulation_obstacle_cylinder":
+        return CylinderObstacle(
+            name="midway",
+            center=center.tolist(),
+            radius=r / np.sqrt(2.0),
+            length=r * np.sqrt(2.0),
+        )
+    if case == "regulation_obstacle_moving":
+        line = center - np.asarray(_start_position(task), dtype=float)
+        across = np.cross(line, [0.0, 0.0, 1.0])
+        norm = np.linalg.norm(across)
+        across = np.array([1.0, 0.0, 0.0]) if norm < 1e-9 else across / norm
+        velocity = protocol.crossing_speed * across
+        return SphereObstacle(
+            name="crossing",
+            center=(center - velocity * protocol.crossing_time).tolist(),
+            radius=r,
+            velocity=velocity.tolist(),
+        )
+    return SphereObstacle(name="midway", center=center.tolist(), radius=r)
+
+
+def _start_position(task: RegulationTask) -> np.ndarray:
+    # The midway point is halfway from the start to the target position.
+    center = np.asarray(task.obstacle_center, dtype=float)
+    return 2.0 * center - np.asarray(task.target_pose[:3], dtype=float)
 
 
 def episode_scenario(
@@ -78,13 +124,7 @@ def episode_scenario(
             pose=PoseConfig(position=X[:3].tolist(), quaternion_xyzw=xyzw)
         )
         if task.obstacle_center:
-            scenario.obstacles = [
-                SphereObstacle(
-                    name="midway",
-                    center=task.obstacle_center,
-                    radius=task.obstacle_radius,
-                )
-            ]
+            scenario.obstacles = [midway_obstacle(case, task, protocol)]
         scenario.duration = protocol.regulation_duration
     else:
         w, x, y, z = task.quaternion_wxyz

@@ -206,15 +206,21 @@ def write_report(
             row["paper_antc_mean"] = entry["mean"][i] if entry else ""
             row["paper_antc_spread"] = entry["spread"][i] if entry else ""
             writer.writerow(row)
-    episodes_path = output_dir / "episodes.csv"
-    with episodes_path.open("w", newline="") as f:
+    episodes_path = write_episodes_csv(summaries, output_dir / "episodes.csv")
+    png = output_dir / "table1.png"
+    _bar_chart(stats, methods, cases, paper, png)
+    return {"md": md, "csv": csv_path, "episodes": episodes_path, "png": png}
+
+
+def write_episodes_csv(summaries, path) -> Path:
+    """Writes one row per episode (what ``load_summaries`` reads back)."""
+    path = Path(path)
+    with path.open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(EpisodeSummary.__dataclass_fields__))
         writer.writeheader()
         for s in summaries:
             writer.writerow(asdict(s))
-    png = output_dir / "table1.png"
-    _bar_chart(stats, methods, cases, paper, png)
-    return {"md": md, "csv": csv_path, "episodes": episodes_path, "png": png}
+    return path
 
 
 def load_summaries(path) -> list[EpisodeSummary]:

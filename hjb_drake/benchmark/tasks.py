@@ -29,6 +29,16 @@ from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.task_space import pose_error
 
 CASES = ("regulation", "regulation_obstacle", "tracking_slow", "tracking_fast")
+# The obstacle-avoidance benchmark's variants of regulation_obstacle: the same
+# tasks with the midway sphere replaced by the cube or the upright cylinder
+# inscribed in it (so the start and goal keep their clearance), or by the
+# sphere crossing the start-goal line (see episodes.episode_scenario).
+OBSTACLE_VARIANTS = (
+    "regulation_obstacle_box",
+    "regulation_obstacle_cylinder",
+    "regulation_obstacle_moving",
+)
+ALL_CASES = CASES + OBSTACLE_VARIANTS
 
 
 @dataclass
@@ -86,6 +96,10 @@ class TaskSet:
     tracking_fast: list[TrackingTask]
 
     def case(self, name: str):
+        if name in OBSTACLE_VARIANTS:
+            return self.regulation_obstacle
+        if name not in CASES:
+            raise ValueError(f"unknown case {name!r} (known: {', '.join(ALL_CASES)})")
         return getattr(self, name)
 
     def save(self, path) -> Path:
