@@ -214,3 +214,32 @@ def test_calibration_file_round_trips_and_names_a_missing_method(tmp_path):
     assert load_calibration(path, ["adp", "hjb"]) == results[::-1]
     with pytest.raises(ValueError, match=r"calibration\.json: no calibration for rnn"):
         load_calibration(path, ["hjb", "rnn"])
+
+
+def test_obstacle_variants_fit_in_the_midway_sphere_or_cross_the_midpoint(task_set):
+    from hjb_drake import obstacles
+    from hjb_drake.benchmark.episodes import midway_obstacle
+    from hjb_drake.scenario import BoxObstacle, CylinderObstacle
+
+    protocol = Protocol()
+    task = task_set.regulation_obstacle[0]
+    center = np.asarray(task.obstacle_center)
+    r = task.obstacle_radius
+    box = midway_obstacle("regulation_obstacle_box", task, protocol)
+    assert isinstance(box, BoxObstacle)
+    # The cube's corners lie on the sphere: start and goal keep their clearance.
+    assert np.linalg.norm(np.asarray(box.size) / 2) == pytest.approx(r)
+    cylinder = midway_obstacle("regulation_obstacle_cylinder", task, protocol)
+    assert isinstance(cylinder, CylinderObstacle)
+    assert np.hypot(cylinder.radius, cylinder.length / 2) == pytest.approx(r)
+    moving = midway_obstacle("regulation_obstacle_moving", task, protocol)
+    assert obstacles.center(moving, protocol.crossing_time) == pytest.approx(center)
+    start = np.asarray(task.target_pose[:3]) - 2 * (
+        np.asarray(task.target_pose[:3]) - center
+    )
+    v = np.asarray(moving.velocity)
+    assert np.linalg.norm(v) == pytest.approx(protocol.crossing_speed)
+    assert abs(v @ (center - start)) < 1e-9 and abs(v[2]) < 1e-12
+    assert task_set.case("regulation_obstacle_box") is task_set.regulation_obstacle
+    with pytest.raises(ValueError, match="unknown case"):
+        task_set.case("regulation_obstacles")
