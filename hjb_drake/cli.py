@@ -1,14 +1,17 @@
-"""What the example scripts share: their flags, loading the scenario they
-name, a quiet Meshcat, and running an episode and writing its outputs."""
+"""What the example scripts and the ``hjb-drake`` command share: their flags,
+loading the scenario they name, a quiet Meshcat, and running an episode and
+writing its outputs."""
 
 from __future__ import annotations
 
 import argparse
 import logging
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 
+import yaml
 from pydrake.geometry import Meshcat
 
 from hjb_drake.episode_outputs import write_episode_outputs
@@ -20,6 +23,7 @@ from hjb_drake.scenario import (
     load_scenario,
     validate_scenario,
 )
+from hjb_drake.scenario_overrides import apply_overrides
 from hjb_drake.simulate import EpisodeResult, run_scenario
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -53,7 +57,21 @@ def episode_argument_parser(
         "--output-dir", type=Path, default=Path("outputs"), help="default: ./outputs"
     )
     parser.add_argument("--duration", type=float, help="override the simulated time, s")
+    add_set_argument(parser)
     return parser
+
+
+def add_set_argument(parser: argparse.ArgumentParser) -> None:
+    """Adds the repeatable ``--set KEY=VALUE`` scenario override."""
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario field, checked by Drake's YAML loader "
+        "(repeatable; e.g. --set duration=2 --set controller.gain=0.5 "
+        "--set target.pose.position=[-0.5,0.4,0.3])",
+    )
 
 
 def resolve_scenario_file(filename: str) -> Path:
@@ -69,12 +87,14 @@ def scenario_from_args(
     args: argparse.Namespace, *, name: str | None = None
 ) -> Scenario:
     """Loads the scenario ``--scenario FILE[:NAME]`` names (`name`, when given,
-    replaces NAME) and applies ``--plant`` and ``--duration``."""
+    replaces NAME) and applies ``--set`` (when the parser has it, see
+    `hjb_drake.scenario_overrides`), ``--plant`` and ``--duration``."""
     spec = args.scenario
     filename, spec_name = spec, None
     if ":" in spec and not Path(spec).exists():
         filename, spec_name = spec.rsplit(":", 1)
     scenario = load_scenario(resolve_scenario_file(filename), name or spec_name or None)
+    scenario = apply_overrides(scenario, getattr(args, "set", None) or [])
     if getattr(args, "plant", None) is not None:
         scenario.plant.mode = args.plant
     if getattr(args, "duration", None) is not None:
@@ -107,7 +127,12 @@ def run_episode_example(
 ) -> int:
     """Runs the scenario the flags name, writes its replay, plot and scenario,
     prints the summary (and `report`'s lines); returns the exit code (2 on a
-    bad scenario or an unreachable target, with the message on stderr)."""
+    bad scenario or an unreachable target, with the message on stderr).
+
+    Optional flags read when the parser has them: ``--html`` and ``--plot``
+    (paths replacing ``<output-dir>/<name>.html`` / ``.png``) and ``--wait``
+    (with ``--meshcat``, keep serving until Ctrl-C instead of waiting for
+    Enter)."""
     try:
         scenario = scenario_from_args(args, name=name)
         meshcat = make_meshcat(args.meshcat)
@@ -117,12 +142,46 @@ def run_episode_example(
     except (ScenarioError, UnreachableTargetError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    paths = write_episode_outputs(result, meshcat, args.output_dir)
+    paths = write_episode_outputs(
+        result,
+        meshcat,
+        args.output_dir,
+        html_path=getattr(args, "html", None),
+        png_path=getattr(args, "plot", None),
+    )
     print(result.summary())
     for line in report(result) if report else []:
         print(line)
     for kind, path in paths.items():
         print(f"wrote {kind}: {path}")
-    if args.meshcat and sys.stdin is not None and sys.stdin.isatty():
+    if args.meshcat and getattr(args, "wait", False):
+        serve_until_interrupted(meshcat)
+    elif args.meshcat and sys.stdin is not None and sys.stdin.isatty():
         input(f"Meshcat at {meshcat.web_url()}: press Enter to exit. ")
     return 0
+
+
+def serve_until_interrupted(meshcat: Meshcat) -> None:
+    """Keeps the process (and so `meshcat`'s server) alive until Ctrl-C."""
+    print(f"Meshcat at {meshcat.web_url()}: press Ctrl-C to exit.", flush=True)
+    try:
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        print()
+
+
+def scenario_names(filename) -> list[str]:
+    """The scenarios of a scenario file: its top-level keys, in file order,
+    except those starting with ``_`` (kept for YAML anchors)."""
+    path = resolve_scenario_file(str(filename))
+    try:
+        root = yaml.compose(path.read_text())
+    except OSError:
+        raise ScenarioError(f"{path}: no such scenario file") from None
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{path}: not valid YAML: {exc}") from None
+    if not isinstance(root, yaml.MappingNode):
+        raise ScenarioError(f"{path}: not a mapping of named scenarios")
+    names = [key.value for key, _ in root.value]
+    return [name for name in names if not str(name).startswith("_")]

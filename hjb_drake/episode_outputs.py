@@ -19,7 +19,12 @@ from hjb_drake.viz import (
 
 
 def write_episode_outputs(
-    result: EpisodeResult, meshcat: Meshcat, output_dir
+    result: EpisodeResult,
+    meshcat: Meshcat,
+    output_dir,
+    *,
+    html_path=None,
+    png_path=None,
 ) -> dict[str, Path]:
     """Draws the target and the end-effector path in `meshcat`, then writes
     ``<name>.html`` (the replay), ``<name>.png`` (the plots) and
@@ -30,6 +35,8 @@ def write_episode_outputs(
         meshcat: the Meshcat the episode was recorded in (see
             ``run_scenario``), so the replay holds the recording.
         output_dir: a folder, created when missing.
+        html_path: where to write the replay instead of ``<name>.html``.
+        png_path: where to write the plots instead of ``<name>.png``.
 
     Returns:
         The paths written, under the keys "html", "png" and "scenario".
@@ -43,8 +50,11 @@ def write_episode_outputs(
     frame_camera(meshcat, positions)
     scenario_path = output_dir / f"{name}.scenario.yaml"
     scenario_path.write_text(dump_scenario(result.scenario))
+    html_path = Path(html_path) if html_path else output_dir / f"{name}.html"
+    png_path = Path(png_path) if png_path else output_dir / f"{name}.png"
+    png_path.parent.mkdir(parents=True, exist_ok=True)
     return {
-        "html": write_html_replay(meshcat, output_dir / f"{name}.html"),
-        "png": plot_episode(result, output_dir / f"{name}.png", positions=positions),
+        "html": write_html_replay(meshcat, html_path),
+        "png": plot_episode(result, png_path, positions=positions),
         "scenario": scenario_path,
     }
