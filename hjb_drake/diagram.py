@@ -9,6 +9,7 @@ from typing import Union
 import numpy as np
 from pydrake.common import RandomDistribution
 from pydrake.geometry import Meshcat
+from pydrake.lcm import DrakeLcmInterface
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
     Adder,
@@ -142,7 +143,7 @@ def build_diagram(
     scenario: Scenario,
     *,
     meshcat: Meshcat | None = None,
-    meldis: bool = False,
+    meldis: bool | str | DrakeLcmInterface = False,
     controller_factory: ControllerFactory | None = None,
 ) -> HjbDiagram:
     """Builds the HJB diagram of a scenario.
@@ -155,7 +156,9 @@ def build_diagram(
         scenario: a validated scenario.
         meshcat: when given, a MeshcatVisualizer draws the scene there.
         meldis: when true, a DrakeVisualizer publishes the scene over LCM
-            (run ``python -m pydrake.visualization.meldis -w`` to see it).
+            (run ``python -m pydrake.visualization.meldis -w`` to see it);
+            an LCM URL or a DrakeLcm publishes there instead (see
+            ``hjb_drake.viz.meldis_lcm``).
         controller_factory: when given, builds the controller instead of the
             scenario's ``controller`` entry, from the end-effector kinematics,
             the scenario's obstacles and the arm's collision spheres. (A

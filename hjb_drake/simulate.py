@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.geometry import Meshcat
+from pydrake.lcm import DrakeLcmInterface
 from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
@@ -118,7 +119,7 @@ def run_scenario(
     scenario: Scenario,
     *,
     meshcat: Meshcat | None = None,
-    meldis: bool = False,
+    meldis: bool | str | DrakeLcmInterface = False,
     preflight: Preflight | None = None,
     controller_factory: ControllerFactory | None = None,
     stop_when_settled: float | None = None,

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.geometry import (
     DrakeVisualizer,
+    DrakeVisualizerParams,
     Meshcat,
     MeshcatVisualizer,
     MeshcatVisualizerParams,
@@ -14,6 +15,7 @@ from pydrake.geometry import (
     SceneGraph,
     Sphere,
 )
+from pydrake.lcm import DrakeLcm, DrakeLcmInterface
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
 
@@ -21,16 +23,31 @@ TARGET_RGBA = Rgba(0.1, 0.7, 0.2, 0.8)
 PATH_RGBA = Rgba(0.1, 0.3, 0.9, 1.0)
 
 
+def meldis_lcm(meldis: bool | str | DrakeLcmInterface) -> DrakeLcmInterface | None:
+    """The LCM a ``meldis`` argument names: None for False, Drake's default
+    LCM (UDP multicast, what Meldis listens to) for True, ``DrakeLcm(url)``
+    for a URL string (e.g. ``"memq://"`` for an in-process queue), or the
+    LCM object itself."""
+    if meldis is False or meldis is None:
+        return None
+    if meldis is True:
+        return DrakeLcm()
+    if isinstance(meldis, str):
+        return DrakeLcm(meldis)
+    return meldis
+
+
 def add_visualization(
     builder: DiagramBuilder,
     scene_graph: SceneGraph,
     *,
     meshcat: Meshcat | None = None,
-    meldis: bool = False,
+    meldis: bool | str | DrakeLcmInterface = False,
     publish_period: float = 1.0 / 32.0,
 ) -> None:
     """Adds a MeshcatVisualizer (when `meshcat` is given) and a DrakeVisualizer
-    over LCM for Meldis (when `meldis` is true)."""
+    publishing the scene over LCM for Meldis (when `meldis` is true, an LCM
+    URL or an LCM object; see `meldis_lcm`)."""
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(
             builder,
@@ -38,14 +55,12 @@ def add_visualization(
             meshcat,
             MeshcatVisualizerParams(publish_period=publish_period),
         )
-    if meldis:
-        from pydrake.geometry import DrakeVisualizerParams
-        from pydrake.lcm import DrakeLcm
-
+    lcm = meldis_lcm(meldis)
+    if lcm is not None:
         DrakeVisualizer.AddToBuilder(
             builder,
             scene_graph,
-            lcm=DrakeLcm(),
+            lcm=lcm,
             params=DrakeVisualizerParams(publish_period=publish_period),
         )
 

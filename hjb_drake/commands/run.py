@@ -45,9 +45,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     )
     view.add_argument(
         "--meldis",
-        action="store_true",
-        help="publish to Meldis over LCM "
-        "(run `python -m pydrake.visualization.meldis -w` first)",
+        nargs="?",
+        const=True,
+        default=False,
+        metavar="LCM_URL",
+        help="publish to Meldis over LCM (run `python -m pydrake.visualization.meldis "
+        "-w` first); LCM_URL, when given, replaces Drake's default LCM",
     )
     parser.add_argument(
         "--wait",
