@@ -25,6 +25,7 @@ from hjb_drake.scenario import (
 )
 from hjb_drake.scenario_overrides import apply_overrides
 from hjb_drake.simulate import EpisodeResult, run_scenario
+from hjb_drake.viz import draw_scenario
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
@@ -138,7 +139,13 @@ def run_episode_example(
         meshcat = make_meshcat(args.meshcat)
         if args.meshcat:
             print(f"Meshcat: {meshcat.web_url()}", flush=True)
-        result = run_scenario(scenario, meshcat=meshcat, meldis=args.meldis)
+        draw_scenario(meshcat, scenario)
+        result = run_scenario(
+            scenario,
+            meshcat=meshcat,
+            meldis=args.meldis,
+            realtime_rate=1.0 if args.meshcat else None,
+        )
     except (ScenarioError, UnreachableTargetError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -154,7 +154,9 @@ def build_diagram(
 
     Args:
         scenario: a validated scenario.
-        meshcat: when given, a MeshcatVisualizer draws the scene there.
+        meshcat: when given, a MeshcatVisualizer draws the scene there and a
+            ``meshcat_overlay`` (``hjb_drake.viz.MeshcatOverlay``) the target
+            frame, the end-effector trail, the value and the clearance.
         meldis: when true, a DrakeVisualizer publishes the scene over LCM
             (run ``python -m pydrake.visualization.meldis -w`` to see it);
             an LCM URL or a DrakeLcm publishes there instead (see
@@ -248,9 +250,20 @@ def build_diagram(
         loggers[signal] = logger
 
     if meshcat is not None or meldis:
-        from hjb_drake.viz import add_visualization
+        from hjb_drake.viz import add_meshcat_overlay, add_visualization
 
         add_visualization(builder, station.scene_graph, meshcat=meshcat, meldis=meldis)
+        if meshcat is not None:
+            add_meshcat_overlay(
+                builder,
+                meshcat,
+                {
+                    "desired_pose": target.GetOutputPort("desired_pose"),
+                    "pose_error": controller.GetOutputPort("pose_error"),
+                    "value": controller.GetOutputPort("value"),
+                    "arm_clearance": observer.GetOutputPort("arm_clearance"),
+                },
+            )
 
     diagram = builder.Build()
     diagram.set_name(f"hjb_{scenario.name}")

@@ -123,6 +123,7 @@ def run_scenario(
     preflight: Preflight | None = None,
     controller_factory: ControllerFactory | None = None,
     stop_when_settled: float | None = None,
+    realtime_rate: float | None = None,
 ) -> EpisodeResult:
     """Simulates a scenario and scores it.
 
@@ -130,7 +131,10 @@ def run_scenario(
     scenario allows it), then runs Drake's Simulator with no real-time
     pacing for ``scenario.duration`` seconds. With a `meshcat`, the run is
     recorded; call ``meshcat.PublishRecording()`` (done here) and
-    ``hjb_drake.viz.write_html_replay`` to keep it.
+    ``hjb_drake.viz.write_html_replay`` to keep it. With a `realtime_rate`
+    (for a person watching, never in tests or batch runs), the simulator is
+    paced at that rate and the `meshcat` shows the run as it happens, not
+    only the recording afterwards.
     """
     if preflight is None:
         preflight = run_preflight(scenario)
@@ -146,8 +150,12 @@ def run_scenario(
     hjb.station.set_initial_positions(hjb.diagram, context, preflight.q0)
     if stop_when_settled is not None:
         simulator.set_monitor(_settled_monitor(hjb, scenario, stop_when_settled))
+    if realtime_rate is not None:
+        simulator.set_target_realtime_rate(realtime_rate)
     if meshcat is not None:
-        meshcat.StartRecording(set_visualizations_while_recording=False)
+        meshcat.StartRecording(
+            set_visualizations_while_recording=realtime_rate is not None
+        )
     simulator.Initialize()
     period = scenario.controller.period
     # Run to the last control instant plus a hair so it is logged.

@@ -1,11 +1,21 @@
-"""Visualization: Meshcat (live, or an offline HTML replay) and Meldis."""
+"""Visualization: Meshcat (live, or an offline HTML replay) and Meldis.
+
+Everything drawn by this module lives under the Meshcat path ``hjb/``: the
+target (``hjb/target``, its frame ``hjb/target_frame``, a circle's path
+``hjb/target_path``), the obstacles' influence spheres
+(``hjb/obstacle_influence/<name>``) and the end-effector path
+(``hjb/end_effector_path``). The arm and the obstacles themselves come from
+SceneGraph through the MeshcatVisualizer.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.geometry import (
+    Cylinder,
     DrakeVisualizer,
     DrakeVisualizerParams,
     Meshcat,
@@ -16,11 +26,25 @@ from pydrake.geometry import (
     Sphere,
 )
 from pydrake.lcm import DrakeLcm, DrakeLcmInterface
-from pydrake.math import RigidTransform
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
+
+from hjb_drake.scenario import HjbControllerConfig, Scenario
 
 TARGET_RGBA = Rgba(0.1, 0.7, 0.2, 0.8)
 PATH_RGBA = Rgba(0.1, 0.3, 0.9, 1.0)
+INFLUENCE_RGBA = Rgba(0.9, 0.3, 0.1, 0.15)
+# Length and radius of the target frame's axes, m.
+TRIAD_LENGTH = 0.1
+TRIAD_RADIUS = 0.004
+# The paper's collision cost w·exp(-k d) is drawn out to where it has fallen
+# to this fraction of w.
+COST_FRACTION_SHOWN = 0.01
+# The live sliders: their names and ranges.
+VALUE_SLIDER = "value ½eᵀQe + C_o (log10)"
+CLEARANCE_SLIDER = "arm clearance (cm)"
+VALUE_RANGE = (-8.0, 8.0)
+CLEARANCE_RANGE_CM = (-10.0, 100.0)
 
 
 def meldis_lcm(meldis: bool | str | DrakeLcmInterface) -> DrakeLcmInterface | None:
@@ -99,3 +123,145 @@ def frame_camera(meshcat: Meshcat, points, *, offset=(0.9, -1.3, 0.8)) -> None:
     )
     center = 0.5 * (points.min(axis=0) + points.max(axis=0))
     meshcat.SetCameraPose(center + np.asarray(offset, dtype=float), center)
+
+
+def _triad(meshcat: Meshcat, path: str, opacity: float = 1.0) -> None:
+    """Sets three cylinders at `path`: the x (red), y (green) and z (blue)
+    axes of a frame, TRIAD_LENGTH long."""
+    half = 0.5 * TRIAD_LENGTH
+    axes = {
+        "x": (RollPitchYaw(0.0, np.pi / 2, 0.0), [half, 0, 0], Rgba(1, 0, 0, opacity)),
+        "y": (RollPitchYaw(-np.pi / 2, 0.0, 0.0), [0, half, 0], Rgba(0, 1, 0, opacity)),
+        "z": (RollPitchYaw(0.0, 0.0, 0.0), [0, 0, half], Rgba(0, 0, 1, opacity)),
+    }
+    for name, (rpy, offset, rgba) in axes.items():
+        meshcat.SetObject(f"{path}/{name}", Cylinder(TRIAD_RADIUS, TRIAD_LENGTH), rgba)
+        meshcat.SetTransform(f"{path}/{name}", RigidTransform(rpy, offset))
+
+
+def pose_transform(pose) -> RigidTransform:
+    """The RigidTransform of a 7-vector pose [p ; q_wxyz]."""
+    pose = np.asarray(pose, dtype=float)
+    quaternion = pose[3:] / np.linalg.norm(pose[3:])
+    return RigidTransform(Quaternion(quaternion), pose[:3])
+
+
+def draw_target_frame(meshcat: Meshcat, pose, time_in_recording=None) -> None:
+    """Draws (the first time) and places the target frame, a triad, at the
+    7-vector `pose`; with `time_in_recording`, also into the recording."""
+    if not meshcat.HasPath("hjb/target_frame/x"):
+        _triad(meshcat, "hjb/target_frame")
+    meshcat.SetTransform("hjb/target_frame", pose_transform(pose), time_in_recording)
+
+
+def influence_radius(scenario: Scenario, obstacle) -> float:
+    """The radius, about the obstacle's centre, inside which the scenario's
+    collision cost is felt: for ``law: hjb_avoid``, the obstacle's radius
+    plus its ``influence_distance`` (the cost is exactly zero beyond); for
+    the paper's C_o = w exp(-k ‖p - p_j‖), the distance from the centre at
+    which it has fallen to COST_FRACTION_SHOWN of w."""
+    controller = scenario.controller
+    if isinstance(controller, HjbControllerConfig) and controller.law == "hjb_avoid":
+        return obstacle.radius + controller.influence_distance
+    return float(np.log(1.0 / COST_FRACTION_SHOWN) / scenario.collision_cost.k)
+
+
+def draw_obstacle_influence(meshcat: Meshcat, scenario: Scenario) -> None:
+    """Draws a translucent sphere around each obstacle out to its
+    `influence_radius` (the obstacles themselves are SceneGraph geometry)."""
+    meshcat.Delete("hjb/obstacle_influence")
+    for i, obstacle in enumerate(scenario.obstacles):
+        path = f"hjb/obstacle_influence/{i}_{obstacle.name}"
+        radius = max(influence_radius(scenario, obstacle), obstacle.radius)
+        meshcat.SetObject(path, Sphere(radius), INFLUENCE_RGBA)
+        meshcat.SetTransform(path, RigidTransform(np.asarray(obstacle.center, float)))
+
+
+def draw_scenario(meshcat: Meshcat, scenario: Scenario) -> None:
+    """Draws what a scenario fixes before it runs: the obstacles' influence
+    spheres and, for a fixed target, the target frame."""
+    draw_obstacle_influence(meshcat, scenario)
+    from hjb_drake.diagram import make_target_source
+
+    source = make_target_source(scenario.target)
+    pose = source.pose if isinstance(source.pose, np.ndarray) else source.pose(0.0)
+    draw_target_frame(meshcat, pose)
+
+
+class MeshcatOverlay(LeafSystem):
+    """Draws, while a diagram runs, what SceneGraph does not show: the target
+    frame (moving with the target, also into a Meshcat recording), the
+    end-effector trail so far, and the controller's value and the arm's
+    clearance on two Meshcat sliders (shown, not read back).
+
+    Input ports:
+        desired_pose (7): the target pose [p ; q_wxyz].
+        pose_error (6): the controller's e = X ⊖ X_r; the end effector's
+            position is p_r + e[:3].
+        value (1): the controller's value function.
+        arm_clearance (1): the arm's minimum distance to the obstacles, m.
+
+    Publishes every `publish_period` seconds; no outputs, no state of the
+    diagram (the trail is the visualizer's own memory, reset on each
+    initialization, like a MeshcatVisualizer's).
+    """
+
+    def __init__(self, meshcat: Meshcat, *, publish_period: float = 1.0 / 32.0):
+        super().__init__()
+        self._meshcat = meshcat
+        self._desired_pose_port = self.DeclareVectorInputPort("desired_pose", 7)
+        self._pose_error_port = self.DeclareVectorInputPort("pose_error", 6)
+        self._value_port = self.DeclareVectorInputPort("value", 1)
+        self._clearance_port = self.DeclareVectorInputPort("arm_clearance", 1)
+        self._trail: list[np.ndarray] = []
+        self.DeclareInitializationPublishEvent(self._initialize)
+        self.DeclarePeriodicPublishEvent(publish_period, 0.0, self._publish)
+
+    def _initialize(self, context) -> None:
+        self._trail = []
+        meshcat = self._meshcat
+        for name, (low, high), step in [
+            (VALUE_SLIDER, VALUE_RANGE, 0.01),
+            (CLEARANCE_SLIDER, CLEARANCE_RANGE_CM, 0.01),
+        ]:
+            if name not in meshcat.GetSliderNames():
+                meshcat.AddSlider(name, low, high, step, low)
+
+    def _publish(self, context) -> None:
+        meshcat = self._meshcat
+        time = context.get_time()
+        X_r = self._desired_pose_port.Eval(context)
+        draw_target_frame(meshcat, X_r, time_in_recording=time)
+        if time > 0.0:
+            # (The controller's outputs hold nothing before its first update.)
+            self._trail.append(X_r[:3] + self._pose_error_port.Eval(context)[:3])
+        if len(self._trail) >= 2:
+            meshcat.SetLine(
+                "hjb/end_effector_path", np.array(self._trail).T, 2.0, PATH_RGBA
+            )
+        value = float(self._value_port.Eval(context)[0])
+        if np.isfinite(value) and value > 0.0:
+            meshcat.SetSliderValue(
+                VALUE_SLIDER, float(np.clip(np.log10(value), *VALUE_RANGE))
+            )
+        clearance = 100.0 * float(self._clearance_port.Eval(context)[0])
+        meshcat.SetSliderValue(
+            CLEARANCE_SLIDER, float(np.clip(clearance, *CLEARANCE_RANGE_CM))
+        )
+
+
+def add_meshcat_overlay(
+    builder: DiagramBuilder,
+    meshcat: Meshcat,
+    ports: dict[str, OutputPort],
+    *,
+    publish_period: float = 1.0 / 32.0,
+) -> MeshcatOverlay:
+    """Adds a `MeshcatOverlay` named ``meshcat_overlay`` fed from `ports`
+    (by its input port names)."""
+    overlay = builder.AddNamedSystem(
+        "meshcat_overlay", MeshcatOverlay(meshcat, publish_period=publish_period)
+    )
+    for name, port in ports.items():
+        builder.Connect(port, overlay.GetInputPort(name))
+    return overlay

@@ -66,6 +66,7 @@ def _assert_offline_replay(path: Path) -> None:
     payload = b"".join(_embedded_payloads(html))
     assert b"set_animation" in payload, "no recording in the replay"
     assert b"hjb/target" in payload
+    assert b"hjb/target_frame" in payload
     assert b"hjb/end_effector_path" in payload
     assert b"http://" not in payload and b"https://" not in payload
 
