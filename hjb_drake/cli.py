@@ -5,6 +5,7 @@ writing its outputs."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 import sys
 import time
@@ -94,7 +95,17 @@ def scenario_from_args(
     filename, spec_name = spec, None
     if ":" in spec and not Path(spec).exists():
         filename, spec_name = spec.rsplit(":", 1)
-    scenario = load_scenario(resolve_scenario_file(filename), name or spec_name or None)
+    path = resolve_scenario_file(filename)
+    name = name or spec_name or None
+    if name is None and path.is_file():
+        names = scenario_names(path)
+        fields = {f.name for f in dataclasses.fields(Scenario)}
+        if len(names) > 1 and not set(names) <= fields:
+            raise ScenarioError(
+                f"{filename} holds several scenarios: name one as "
+                f"{filename}:NAME, NAME one of {', '.join(names)}"
+            )
+    scenario = load_scenario(path, name)
     scenario = apply_overrides(scenario, getattr(args, "set", None) or [])
     if getattr(args, "plant", None) is not None:
         scenario.plant.mode = args.plant

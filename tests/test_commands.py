@@ -89,6 +89,11 @@ def test_run_writes_outputs(tmp_path, capsys):
     assert resolved.duration == 0.5
     assert resolved.controller.gain == 0.5
     assert resolved.plant.mode == "kinematic"
+    # The resolved file is one scenario at its root: listed as such.
+    assert (
+        main(["list", str(tmp_path / "out" / "regulation_obstacle.scenario.yaml")]) == 0
+    )
+    assert capsys.readouterr().out.split()[0] == "regulation_obstacle"
 
 
 @pytest.mark.parametrize(
@@ -96,6 +101,7 @@ def test_run_writes_outputs(tmp_path, capsys):
     [
         (["no_such_file.yaml:regulation"], "no_such_file.yaml"),
         (["diagrams/scenarios.yaml:no_such_scenario"], "no_such_scenario"),
+        (["diagrams/scenarios.yaml"], "holds several scenarios"),
         (
             ["diagrams/scenarios.yaml:regulation", "--set", "controller.q_diagonal=1"],
             "controller.q_diagonal",

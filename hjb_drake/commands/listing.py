@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 
 from hjb_drake.cli import resolve_scenario_file, scenario_names
-from hjb_drake.scenario import ScenarioError, load_scenario
+from hjb_drake.scenario import Scenario, ScenarioError, load_scenario
 
 DEFAULT_FILE = "diagrams/scenarios.yaml"
 
@@ -16,8 +17,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "list",
         help="list a file's scenarios with their descriptions",
         description="Lists the scenarios of FILE (default diagrams/scenarios.yaml) "
-        "with each one's description; a scenario that does not load is listed "
-        "with its error and makes the exit code 2.",
+        "with each one's description (a file holding one scenario at its root, "
+        "like a resolved <name>.scenario.yaml, lists that one); a scenario that "
+        "does not load is listed with its error and makes the exit code 2.",
     )
     parser.add_argument("file", nargs="?", default=DEFAULT_FILE, metavar="FILE")
     parser.set_defaults(func=execute)
@@ -32,12 +34,18 @@ def execute(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    width = max((len(name) for name in names), default=0)
-    code = 0
+    if names and set(names) <= {f.name for f in dataclasses.fields(Scenario)}:
+        # The file is one scenario (e.g. a resolved <name>.scenario.yaml).
+        names = [None]
+    rows, code = [], 0
     for name in names:
         try:
-            description = load_scenario(path, name).description or "(no description)"
+            scenario = load_scenario(path, name)
+            rows.append((name or scenario.name, scenario.description or "-"))
         except ScenarioError as exc:
-            description, code = f"(does not load: {exc})", 2
+            rows.append((name or path.name, f"(does not load: {exc})"))
+            code = 2
+    width = max(len(name) for name, _ in rows) if rows else 0
+    for name, description in rows:
         print(f"{name:<{width}}  {description}")
     return code
