@@ -9,6 +9,7 @@ from typing import Union
 import numpy as np
 from pydrake.common import RandomDistribution
 from pydrake.geometry import Meshcat
+from pydrake.lcm import DrakeLcmInterface
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
     Adder,
@@ -150,7 +151,7 @@ def build_diagram(
     scenario: Scenario,
     *,
     meshcat: Meshcat | None = None,
-    meldis: bool = False,
+    meldis: bool | str | DrakeLcmInterface = False,
     controller_factory: ControllerFactory | None = None,
 ) -> HjbDiagram:
     """Builds the HJB diagram of a scenario.
@@ -161,9 +162,13 @@ def build_diagram(
 
     Args:
         scenario: a validated scenario.
-        meshcat: when given, a MeshcatVisualizer draws the scene there.
+        meshcat: when given, a MeshcatVisualizer draws the scene there and a
+            ``meshcat_overlay`` (``hjb_drake.viz.MeshcatOverlay``) the target
+            frame, the end-effector trail, the value and the clearance.
         meldis: when true, a DrakeVisualizer publishes the scene over LCM
-            (run ``python -m pydrake.visualization.meldis -w`` to see it).
+            (run ``python -m pydrake.visualization.meldis -w`` to see it);
+            an LCM URL or a DrakeLcm publishes there instead (see
+            ``hjb_drake.viz.meldis_lcm``).
         controller_factory: when given, builds the controller instead of the
             scenario's ``controller`` entry, from the end-effector kinematics,
             the scenario's obstacles and the arm's collision spheres. (A
@@ -253,9 +258,20 @@ def build_diagram(
         loggers[signal] = logger
 
     if meshcat is not None or meldis:
-        from hjb_drake.viz import add_visualization
+        from hjb_drake.viz import add_meshcat_overlay, add_visualization
 
         add_visualization(builder, station.scene_graph, meshcat=meshcat, meldis=meldis)
+        if meshcat is not None:
+            add_meshcat_overlay(
+                builder,
+                meshcat,
+                {
+                    "desired_pose": target.GetOutputPort("desired_pose"),
+                    "pose_error": controller.GetOutputPort("pose_error"),
+                    "value": controller.GetOutputPort("value"),
+                    "arm_clearance": observer.GetOutputPort("arm_clearance"),
+                },
+            )
 
     diagram = builder.Build()
     diagram.set_name(f"hjb_{scenario.name}")
