@@ -35,6 +35,7 @@ from pydrake.math import RollPitchYaw, RotationMatrix
 
 from hjb_drake.baselines.configs import (
     AdpConfig,
+    DrakeDiffIkCollisionConfig,
     DrakeDiffIkConfig,
     RnnConfig,
     RrtKdlConfig,
@@ -239,7 +240,8 @@ class Scenario:
     plant: PlantConfig = field(default_factory=PlantConfig)
     # The HJB controller (untagged, the default) or a baseline, by tag:
     # !RrtKdlConfig, !SvfClikConfig, !StompConfig, !RnnConfig, !AdpConfig,
-    # !DrakeDiffIkConfig (fields in hjb_drake/baselines/configs.py).
+    # !DrakeDiffIkConfig, !DrakeDiffIkCollisionConfig (fields in
+    # hjb_drake/baselines/configs.py).
     controller: (
         HjbControllerConfig
         | RrtKdlConfig
@@ -248,6 +250,7 @@ class Scenario:
         | RnnConfig
         | AdpConfig
         | DrakeDiffIkConfig
+        | DrakeDiffIkCollisionConfig
     ) = field(default_factory=HjbControllerConfig)
     start: StartConfig = field(default_factory=StartConfig)
     target: FixedTarget | CircularTarget = field(default_factory=FixedTarget)
@@ -499,14 +502,15 @@ def validate_scenario(scenario: Scenario) -> None:
         _validate_obstacle(obstacle, f"obstacles[{i}]")
         moving = any(v != 0.0 for v in obstacle.velocity)
         limited = not isinstance(
-            scenario.controller, HjbControllerConfig | DrakeDiffIkConfig
+            scenario.controller,
+            HjbControllerConfig | DrakeDiffIkConfig | DrakeDiffIkCollisionConfig,
         )
         if limited and (moving or not isinstance(obstacle, SphereObstacle)):
             kind = "a moving obstacle" if moving else f"a !{type(obstacle).__name__}"
             raise ScenarioError(
                 f"obstacles[{i}]: {kind}, but the "
                 f"!{type(scenario.controller).__name__} baseline handles static "
-                "spheres only (the HJB laws and !DrakeDiffIkConfig take any)"
+                "spheres only (the HJB laws and the DiffIK baselines take any)"
             )
     if scenario.collision_cost.w < 0.0 or not math.isfinite(scenario.collision_cost.w):
         raise ScenarioError("collision_cost.w: must be >= 0")

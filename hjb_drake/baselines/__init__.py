@@ -13,6 +13,7 @@ import importlib
 
 from hjb_drake.baselines.configs import (
     AdpConfig,
+    DrakeDiffIkCollisionConfig,
     DrakeDiffIkConfig,
     RnnConfig,
     RrtKdlConfig,
@@ -28,6 +29,7 @@ BASELINE_CONFIGS = {
     "rnn": RnnConfig,
     "adp": AdpConfig,
     "drake_diffik": DrakeDiffIkConfig,
+    "drake_diffik_collision": DrakeDiffIkCollisionConfig,
 }
 
 

@@ -256,3 +256,45 @@ class RnnConfig:
     time_constant: float = 0.008 / 3000
     # Equilibrium tolerance of the network (its normalized KKT residual).
     network_tolerance: float = 1e-9
+
+
+@dataclass
+class DrakeDiffIkCollisionConfig:
+    """Parameters of the Drake differential-IK-with-collision baseline
+    (``hjb_drake.baselines.drake_diffik_collision``)."""
+
+    # Control period, s.
+    period: float = 0.008
+    # Scales the feedback gains: V = -gain K e + Ẋ_r.
+    gain: float = 1.0
+    # Feedback gain K at gain 1 on the position error, 1/s.
+    position_gain: float = 3.0
+    # Feedback gain K at gain 1 on the orientation error, 1/s.
+    orientation_gain: float = 3.0
+    # Symmetric joint acceleration limits, rad/s² (one per joint, or one for
+    # all), applied as a clip of the command's change after Drake's solve
+    # (Drake's system has no acceleration ingredient); empty: none. 10 rad/s²
+    # as in drake_diffik, so the two differ only by the collision rows and
+    # the task being a cost rather than the equality J v = αV.
+    acceleration_limits: list[float] = field(default_factory=lambda: [10.0])
+    # ϕ_s: the clearance the collision rows keep, m.
+    safety_distance: float = 0.01
+    # Robot pairs (arm-obstacle and arm-arm) farther than this get no row, m.
+    influence_distance: float = 0.1
+    # The Δt Drake's collision row uses, s: ϕ̇ >= -(ϕ - ϕ_s) / horizon.
+    # 0: the control period (Drake's own use; see the module docstring).
+    collision_horizon: float = 0.1
+    # Weight G of Drake's least-squares task cost.
+    cartesian_qp_weight: float = 1.0
+    # JointVelocityLimitConstraint: the velocity limit toward a position
+    # limit is zero within min_margin of it and full beyond
+    # influence_margin, rad.
+    joint_limit_min_margin: float = 0.01
+    joint_limit_influence_margin: float = 0.1
+    # Name of the plant frame the end effector is attached to (the
+    # kinematics' tool offset is accounted for).
+    end_effector_frame: str = "tool0"
+    # Drake's QP (OSQP) prints "Polishing not needed ..." to the C stdout at
+    # most ticks; when set, file descriptor 1 is pointed at /dev/null around
+    # the solve (single-threaded use only: other output then is lost too).
+    silence_solver_output: bool = True

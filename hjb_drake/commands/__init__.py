@@ -40,4 +40,12 @@ def main(argv: list[str] | None = None) -> int:
     """Runs ``hjb-drake`` with `argv` (default: the process's arguments);
     returns the exit code (2 for a bad command line or scenario)."""
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
-    return args.func(args)
+    try:
+        return args.func(args)
+    except BrokenPipeError:
+        # The reader went away (``hjb-drake list | head``): not an error.
+        # Point stdout at devnull so the interpreter's final flush is quiet.
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
