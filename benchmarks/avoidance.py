@@ -1,5 +1,5 @@
-"""The obstacle problem, measured: the paper's law, hjb_avoid and Drake's
-DiffIK on the benchmark's midway-obstacle regulation tasks (Table I's set),
+"""The obstacle problem, measured: the paper's law, hjb_avoid, Drake's
+DiffIK and Drake's DiffIK with its collision constraint on the benchmark's midway-obstacle regulation tasks (Table I's set),
 beside the same tasks without the obstacle, with the sphere replaced by the
 cube or the cylinder inscribed in it, and with the sphere moving across the
 start-goal line.
@@ -56,6 +56,7 @@ def main(argv=None) -> int:
         Method("hjb (paper law)", HjbControllerConfig()),
         Method("hjb_avoid", HjbControllerConfig(law="hjb_avoid")),
         make_method("drake_diffik"),
+        make_method("drake_diffik_collision"),
     ]
     cases = [c.strip() for c in args.cases.split(",") if c.strip()]
     jobs = make_jobs(methods, task_set, protocol, cases, args.max_tasks)
