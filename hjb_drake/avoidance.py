@@ -743,40 +743,6 @@ class AvoidanceConfig:
     stall_persistence: int = 12
     # ‖ĝ‖ below this gives no feedback (no 0/0).
     feedback_threshold: float = DEFAULT_FEEDBACK_THRESHOLD
-    # The control-effort metric M of the HJB identity uᵀMu = eᵀQe + C (see
-    # ``control_metric``): "joint", M = R (the paper's); or "task",
-    # M = JᵀQJ/κ² + ε·R, κ = ``task_rate`` (1/s), ε = ``task_damping``.
-    metric: str = "joint"
-    task_rate: float = 1.5
-    task_damping: float = 0.01
-
-
-METRICS = ("joint", "task")
-
-
-def control_metric(J, Q, R, config: AvoidanceConfig) -> np.ndarray:
-    """Returns L, the lower Cholesky factor of the control-effort metric
-    M = LLᵀ in which the law's HJB identity ``uᵀMu = eᵀQe + C`` holds.
-
-    * ``joint``: M = diag(R), the paper's constant weight (L = diag(√R)).
-    * ``task``: M(q) = JᵀQJ/κ² + ε·diag(R). This is the HJB solution for a
-      configuration-dependent control weight that prices the end effector's
-      motion (JᵀQJ) rather than the joints'. With no obstacle term it gives
-      ``u = −κ J⁻¹e`` away from singularities (every task direction decays
-      at the rate κ, however badly J is conditioned: the joint metric's
-      normalized gradient decays along a weak direction of J only as fast
-      as √Q·σ_min), with ε bounding u near singularities. The descent
-      argument is unchanged: dP/dt = −sqrt(eᵀQe + C)·‖L⁻¹∇P‖ ≤ 0.
-    """
-    R = np.asarray(R, dtype=float)
-    if config.metric == "joint":
-        return np.diag(np.sqrt(R))
-    if config.metric != "task":
-        raise ValueError(f"unknown metric {config.metric!r} (known: {METRICS})")
-    J = np.asarray(J, dtype=float)
-    M = (J.T * np.asarray(Q, dtype=float)) @ J / config.task_rate**2
-    M = 0.5 * (M + M.T) + np.diag(config.task_damping * R)
-    return np.linalg.cholesky(M)
 
 
 @dataclass(frozen=True)
@@ -817,12 +783,11 @@ class AvoidCommand:
         return self.memory.status
 
 
-def _scaled_hessian(J, Q, L, extra_hessian) -> np.ndarray:
-    """Ĥ = L⁻¹(JᵀQJ + extra)L⁻ᵀ (R^{-1/2}(...)R^{-1/2} for the joint
-    metric), symmetrized."""
+def _scaled_hessian(J, Q, R, extra_hessian) -> np.ndarray:
+    """Ĥ = R^{-1/2}(JᵀQJ + extra)R^{-1/2}, symmetrized."""
+    scale = 1.0 / np.sqrt(R)
     H = (J.T * Q) @ J + extra_hessian
-    left = np.linalg.solve(L, H)
-    H_hat = np.linalg.solve(L, left.T).T
+    H_hat = scale[:, None] * H * scale[None, :]
     return 0.5 * (H_hat + H_hat.T)
 
 
@@ -998,11 +963,9 @@ def hjb_avoid_velocity(
     magnitude_squared = max(float(e @ (Q * e)) + cost, 0.0)
     magnitude = math.sqrt(magnitude_squared)
 
-    # Scaled coordinates of the metric M = LLᵀ: ĝ = L⁻¹g, z = Lᵀu, so
-    # uᵀMu = ‖z‖² (L = diag(√R) for the paper's joint metric).
-    L = control_metric(J, Q, R, config)
-    g_goal = np.linalg.solve(L, goal_gradient)
-    g_cost = np.linalg.solve(L, cost_gradient)
+    inverse_sqrt_R = 1.0 / np.sqrt(R)
+    g_goal = inverse_sqrt_R * goal_gradient
+    g_cost = inverse_sqrt_R * cost_gradient
     g_total = g_goal + g_cost
     kappa, rho = local_minimum_indicators(g_goal, g_cost, config.feedback_threshold)
     memory = _next_memory(
@@ -1024,8 +987,8 @@ def hjb_avoid_velocity(
 
     direction_norm = float(np.linalg.norm(direction))
     if direction_norm > config.feedback_threshold and magnitude > 0.0:
-        z = -(direction / direction_norm) * magnitude  # z = Lᵀu
-        feedback_unguarded = np.linalg.solve(L.T, z)
+        z = -(direction / direction_norm) * magnitude  # z = R^{1/2} u
+        feedback_unguarded = inverse_sqrt_R * z
     else:
         feedback_unguarded = np.zeros(n)
     feedback = feedback_unguarded
@@ -1036,7 +999,7 @@ def hjb_avoid_velocity(
         and direction_norm > config.feedback_threshold
         and magnitude > 0.0
     ):
-        H_hat = _scaled_hessian(J, Q, L, collision.hessian + limit_hessian)
+        H_hat = _scaled_hessian(J, Q, R, collision.hessian + limit_hessian)
         scales, V = sampled_data_filter(
             H_hat,
             period * magnitude / direction_norm,
@@ -1045,7 +1008,7 @@ def hjb_avoid_velocity(
         )
         if np.any(scales < 1.0):
             z = -(magnitude / direction_norm) * (V @ (scales * (V.T @ direction)))
-            feedback = np.linalg.solve(L.T, z)
+            feedback = inverse_sqrt_R * z
             guard_scale = float(np.linalg.norm(z)) / magnitude
 
     feedforward = np.zeros(n)
@@ -1059,7 +1022,7 @@ def hjb_avoid_velocity(
             config.feedforward_damping,
             config.feedforward_lookahead,
         )
-    achieved = float(np.sum((L.T @ feedback) ** 2))
+    achieved = float(feedback @ (R * feedback))
     residual = (
         (achieved - magnitude_squared) / magnitude_squared
         if magnitude_squared > 0

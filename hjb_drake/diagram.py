@@ -128,8 +128,6 @@ def make_hjb_avoid_from_config(
         period=config.period,
         step_fraction=config.step_fraction or None,
         escape=config.escape,
-        metric=config.metric,
-        task_rate=config.task_rate * config.gain,
     )
 
 

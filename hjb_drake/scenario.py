@@ -146,12 +146,6 @@ class HjbControllerConfig:
     joint_limit_margin: float = 0.2
     # hjb_avoid: escape local minima tangentially (else stall and say so).
     escape: bool = True
-    # hjb_avoid: the control-effort metric M of uᵀMu = eᵀQe + C: "joint"
-    # (M = R, the paper's) or "task" (M = JᵀQJ/κ² + εR: every task
-    # direction converges at the rate κ = task_rate × gain, 1/s; see
-    # hjb_drake.avoidance.control_metric).
-    metric: str = "joint"
-    task_rate: float = 1.5
     # Named gain preset (see hjb_drake.gains.GAIN_PRESETS): "default",
     # "paper" or "paper_obstacle".
     gains: str = "default"
@@ -544,13 +538,6 @@ def _validate_hjb_controller(controller: HjbControllerConfig) -> None:
         )
     _check_positive(controller.influence_distance, "controller.influence_distance")
     _check_positive(controller.joint_limit_margin, "controller.joint_limit_margin")
-    from hjb_drake.avoidance import METRICS
-
-    if controller.metric not in METRICS:
-        raise ScenarioError(
-            f"controller.metric: {controller.metric!r} is not one of {METRICS}"
-        )
-    _check_positive(controller.task_rate, "controller.task_rate")
     from hjb_drake.gains import GAIN_PRESETS
 
     if controller.gains not in GAIN_PRESETS:

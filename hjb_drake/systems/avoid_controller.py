@@ -218,12 +218,10 @@ class HjbAvoidController(JointVelocityController):
         velocity, scale = laws.saturate_velocity(
             command.velocity, self._velocity_limits
         )
-        # The feedback sent is command.feedback·scale, so its uᵀMu is scale²
-        # times the command's.
+        target = command.magnitude_squared
+        sent = command.feedback * scale
         residual = (
-            scale**2 * (1.0 + command.residual) - 1.0
-            if command.magnitude_squared > 0
-            else 0.0
+            (float(sent @ (self._R * sent)) - target) / target if target > 0 else 0.0
         )
         return ControllerOutput(
             velocity=velocity,
