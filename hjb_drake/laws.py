@@ -200,9 +200,15 @@ def _sampled_data_scale(
     J, R, gradient_norm, magnitude_squared, period, step_fraction
 ) -> float:
     weighted = J * (R**-0.25)
+    gain_per_lambda = period * math.sqrt(magnitude_squared) / gradient_norm
+    # λ_max of J R^{-1/2} Jᵀ is at most its trace ‖J R^{-1/4}‖_F²: when even
+    # that bound leaves the loop inside the margin, the guard is inactive and
+    # the eigenvalue problem is skipped (this runs at every control step).
+    if not gain_per_lambda * float(np.vdot(weighted, weighted)) > step_fraction:
+        return 1.0
     # λ_max of J R^{-1/2} Jᵀ: the largest eigenvalue of a 6×6 symmetric matrix.
     lambda_max = float(np.linalg.eigvalsh(weighted @ weighted.T)[-1])
-    loop_gain = period * math.sqrt(magnitude_squared) * lambda_max / gradient_norm
+    loop_gain = gain_per_lambda * lambda_max
     if not loop_gain > step_fraction:
         return 1.0
     return step_fraction / loop_gain

@@ -182,3 +182,24 @@ def test_potential_and_residual():
     u = np.array([np.sqrt(0.1), 0, 0, 0, 0, 0])
     assert np.isclose(laws.hjb_residual(u, e, Q, R), 0.0)
     assert np.isclose(laws.hjb_residual(0.5 * u, e, Q, R), -0.75)
+
+
+def test_sampled_data_scale_matches_the_eigenvalue_definition():
+    """The trace shortcut (skip the eigenvalue problem when even the trace
+    keeps the loop inside the margin) changes no result."""
+    rng = np.random.default_rng(4)
+    R = np.array([0.5, 0.5, 0.5, 1.0, 1.0, 1.0])
+    active = 0
+    for _ in range(300):
+        J = rng.normal(size=(6, 6)) * rng.uniform(0.05, 1.5)
+        e = rng.normal(size=6) * rng.uniform(1e-4, 0.5)
+        Q = np.full(6, 10.0 ** rng.uniform(0, 6))
+        weighted = J * R**-0.25
+        lambda_max = np.linalg.eigvalsh(weighted @ weighted.T)[-1]
+        loop_gain = 0.008 * np.sqrt(e @ (Q * e)) * lambda_max / np.linalg.norm(J.T @ e)
+        expected = 1.0 if loop_gain <= 0.9 else 0.9 / loop_gain
+        active += expected < 1.0
+        assert laws.sampled_data_scale(J, e, Q, R, 0.008, 0.9) == pytest.approx(
+            expected, rel=1e-12
+        )
+    assert 50 < active < 250  # both branches were exercised
