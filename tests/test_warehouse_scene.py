@@ -8,6 +8,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.station import add_ur10_model
+from hjb_drake.warehouse.config import ConveyorConfig
 from hjb_drake.warehouse.scene import (
     NOMINAL_POSITIONS,
     NOMINAL_TCP_POSITIONS,
@@ -113,3 +114,16 @@ def test_nominal_configuration_is_collision_free(scene):
 def test_unknown_scene_is_rejected():
     with pytest.raises(ValueError, match="unknown warehouse scene"):
         scene_file("kitchen")
+
+
+def test_conveyor_config_defaults_match_the_scene_belt():
+    plant, _, diagram, _ = _build("conveyor")
+    context = plant.GetMyContextFromRoot(diagram.CreateDefaultContext())
+    X_WB = plant.EvalBodyPoseInWorld(context, plant.GetBodyByName("conveyor"))
+    config = ConveyorConfig()
+    # The belt's link frame is the centre of its top surface, x downstream.
+    centre = np.asarray(config.start) + 0.5 * config.length * np.asarray(
+        config.direction
+    )
+    assert np.allclose(X_WB.translation(), centre, atol=1e-12)
+    assert np.allclose(X_WB.rotation().col(0), config.direction, atol=1e-12)
