@@ -36,7 +36,13 @@ from hjb_drake.benchmark.calibration import (
 from hjb_drake.benchmark.episodes import Protocol
 from hjb_drake.benchmark.methods import METHOD_NAMES, make_method
 from hjb_drake.benchmark.report import load_summaries, write_report
-from hjb_drake.benchmark.runner import make_jobs, run_jobs
+from hjb_drake.benchmark.runner import (
+    episode_key,
+    job_key,
+    load_checkpoint,
+    make_jobs,
+    run_jobs,
+)
 from hjb_drake.benchmark.tasks import CASES, SamplingConfig, generate_task_set
 from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.station import make_kinematics_plant
@@ -154,12 +160,11 @@ def main(argv=None) -> int:
         previous = load_summaries(output_dir / "episodes.csv")
     elif not args.resume:
         checkpoint.unlink(missing_ok=True)
+    done = {episode_key(s.method, s.case, s.task_id, s.trial) for s in previous} | set(
+        load_checkpoint(checkpoint)
+    )
     summaries = []
     for trial in range(trials):
-        minutes = (time.perf_counter() - start) / 60.0
-        if args.time_budget is not None and minutes >= args.time_budget:
-            print(f"time budget reached after {trial} trials ({minutes:.1f} min)")
-            break
         jobs = [
             job
             for job in make_jobs(
@@ -167,6 +172,14 @@ def main(argv=None) -> int:
             )
             if job.trial == trial
         ]
+        pending = [
+            job for job in jobs if job_key(calibrated, task_set, job) not in done
+        ]
+        minutes = (time.perf_counter() - start) / 60.0
+        if pending and args.time_budget is not None and minutes >= args.time_budget:
+            # Trials already finished (an earlier run's) are still reported.
+            print(f"time budget reached after {trial} trials ({minutes:.1f} min)")
+            break
         print(
             f"trial {trial + 1}/{trials}: {len(jobs)} episodes on {args.workers} workers",
             flush=True,

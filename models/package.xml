@@ -3,9 +3,11 @@
   <name>hjb_drake_models</name>
   <version>0.1.0</version>
   <description>
-    Robot models used by hjb_drake: a UR10 arm described in URDF from the
+    Models used by hjb_drake: a UR10 arm described in URDF from the
     published UR10 Denavit-Hartenberg parameters, with primitive collision
-    geometry, for loading via package://hjb_drake_models/ur10.urdf.
+    geometry (package://hjb_drake_models/ur10.urdf); a suction gripper for its
+    tool0; and the warehouse scenes (a cluttered table with a storage box, a
+    conveyor belt) as model directives over SDFormat objects in warehouse/.
   </description>
   <maintainer email="hjb_drake@example.com">hjb_drake developers</maintainer>
   <license>BSD-3-Clause</license>

@@ -71,7 +71,8 @@ def episode_key(method: str, case: str, task_id: str, trial: int) -> str:
     return f"{method}/{case}/{task_id}/{trial}"
 
 
-def _job_key(methods: list[Method], task_set: TaskSet, job: Job) -> str:
+def job_key(methods: list[Method], task_set: TaskSet, job: Job) -> str:
+    """The episode key of a job (see ``episode_key``)."""
     task = task_set.case(job.case)[job.task_index]
     return episode_key(
         methods[job.method_index].name, job.case, task.task_id, job.trial
@@ -116,7 +117,7 @@ def run_jobs(
     }
     done.update(load_checkpoint(checkpoint))
     results: list[dict | None] = [
-        done.get(_job_key(methods, task_set, job)) for job in jobs
+        done.get(job_key(methods, task_set, job)) for job in jobs
     ]
     pending = [i for i, result in enumerate(results) if result is None]
     with contextlib.ExitStack() as stack:
@@ -141,7 +142,7 @@ def run_jobs(
             results[i] = result
             if sink is not None:
                 record = {
-                    "key": _job_key(methods, task_set, jobs[i]),
+                    "key": job_key(methods, task_set, jobs[i]),
                     "summary": result,
                 }
                 sink.write(json.dumps(record) + "\n")
