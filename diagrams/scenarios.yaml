@@ -52,6 +52,12 @@ regulation_obstacle: &regulation_obstacle
       center: [-0.125, -0.175, 0.25]
       radius: 0.05
   collision_cost: {w: 5.0, k: 50.0}
+  # The paper's start already has the upper arm 0.5 mm inside the sphere
+  # (its collision-sphere cover; 0.9 mm with the exact geometry), and the
+  # IK configuration of the target the wrist_1 link 4.6 mm inside: preflight
+  # refuses both by default, so this case says it knows.
+  allow_start_in_collision: true
+  allow_target_in_collision: true
 
 # The paper's own obstacle-case target, which the UR10 cannot reach. Loading
 # works; running it is refused unless allow_unreachable_target is true, as

@@ -21,6 +21,7 @@ from pydrake.geometry import Rgba
 
 from hjb_drake.cli import make_meshcat, scenario_from_args
 from hjb_drake.ik import UnreachableTargetError
+from hjb_drake.preflight import PreflightError
 from hjb_drake.plots import end_effector_positions, plot_law_comparison
 from hjb_drake.scenario import PLANT_MODES, ScenarioError
 from hjb_drake.simulate import run_scenario
@@ -52,7 +53,7 @@ def main(argv=None) -> int:
             results[law] = run_scenario(
                 variant, meshcat=meshcat if law == "hjb_avoid" else None
             )
-    except (ScenarioError, UnreachableTargetError) as exc:
+    except (ScenarioError, UnreachableTargetError, PreflightError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     paths = {label: end_effector_positions(result) for label, result in results.items()}

@@ -68,6 +68,10 @@ class ArmSpheres:
     def radii(self) -> np.ndarray:
         return self._radii.copy()
 
+    def body_names(self) -> list[str]:
+        """The name of the body each sphere is fixed to."""
+        return [frame.body().name() for frame in self._frames]
+
     def centers(self, q) -> np.ndarray:
         """Sphere centres in W at q (m, 3)."""
         self._plant.SetPositions(self._context, np.asarray(q, dtype=float))

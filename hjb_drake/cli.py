@@ -17,6 +17,7 @@ from pydrake.geometry import Meshcat
 
 from hjb_drake.episode_outputs import write_episode_outputs
 from hjb_drake.ik import UnreachableTargetError
+from hjb_drake.preflight import PreflightError
 from hjb_drake.scenario import (
     PLANT_MODES,
     Scenario,
@@ -139,7 +140,8 @@ def run_episode_example(
 ) -> int:
     """Runs the scenario the flags name, writes its replay, plot and scenario,
     prints the summary (and `report`'s lines); returns the exit code (2 on a
-    bad scenario or an unreachable target, with the message on stderr).
+    bad scenario, an unreachable target or another preflight refusal, with
+    the message on stderr).
 
     Optional flags read when the parser has them: ``--html`` and ``--plot``
     (paths replacing ``<output-dir>/<name>.html`` / ``.png``) and ``--wait``
@@ -157,7 +159,7 @@ def run_episode_example(
             meldis=args.meldis,
             realtime_rate=1.0 if args.meshcat else None,
         )
-    except (ScenarioError, UnreachableTargetError) as exc:
+    except (ScenarioError, UnreachableTargetError, PreflightError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     paths = write_episode_outputs(

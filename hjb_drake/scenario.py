@@ -265,6 +265,15 @@ class Scenario:
     # Run anyway when the target is not reachable (the error becomes a
     # warning and the result records it).
     allow_unreachable_target: bool = False
+    # Run anyway when the target's IK configuration puts the end effector
+    # or the arm (its collision-sphere cover) inside a static obstacle; the
+    # error becomes a warning and the result records it.
+    allow_target_in_collision: bool = False
+    # The same for the start configuration.
+    allow_start_in_collision: bool = False
+    # Smallest singular value of the start Jacobian J_WE below which
+    # preflight warns that the start is (near) singular.
+    singularity_threshold: float = 0.02
     # Seed of any randomness in the run.
     random_seed: int = 0
 
@@ -299,12 +308,72 @@ def _unwrap_optional(annotation):
     return [annotation]
 
 
+def _optional(annotation) -> bool:
+    return typing.get_origin(annotation) in (Union, types.UnionType) and (
+        type(None) in typing.get_args(annotation)
+    )
+
+
+def _describe(value) -> str:
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, list):
+        return "a list"
+    return f"{type(value).__name__} {value!r}"
+
+
+def _check_scalar(value, candidates, path: str) -> None:
+    """Raises ScenarioError when a raw YAML `value` cannot be any of the
+    scalar or list types in `candidates` (what pydrake would reject with a
+    message naming no field)."""
+    kinds = []
+    for candidate in candidates:
+        origin = typing.get_origin(candidate)
+        if origin is list:
+            if isinstance(value, list):
+                return
+            kinds.append("a list")
+        elif dataclasses.is_dataclass(candidate):
+            kinds.append("a mapping")
+        elif candidate is float:
+            if isinstance(value, int | float) and not isinstance(value, bool):
+                return
+            if isinstance(value, str):
+                try:
+                    float(value)
+                    return
+                except ValueError:
+                    pass
+            kinds.append("a number")
+        elif candidate is int:
+            if isinstance(value, int) and not isinstance(value, bool):
+                return
+            kinds.append("an integer")
+        elif candidate is bool:
+            if isinstance(value, bool):
+                return
+            kinds.append("true or false")
+        elif candidate is str:
+            if not isinstance(value, dict | list):
+                return
+            kinds.append("a string")
+        else:
+            return  # a type this check does not know: leave it to pydrake
+    expected = " or ".join(dict.fromkeys(kinds))
+    raise ScenarioError(f"{path}: expected {expected}, got {_describe(value)}")
+
+
 def _check_fields(value, annotation, path: str) -> None:
-    """Raises ScenarioError naming the first unknown field under `path`."""
+    """Raises ScenarioError naming the first unknown field, or the first
+    value of the wrong type, under `path`."""
     candidates = _unwrap_optional(annotation)
     if value is None:
-        return
+        if _optional(annotation) or annotation is typing.Any:
+            return
+        raise ScenarioError(f"{path}: no value (give one, or leave the field out)")
     classes = [c for c in candidates if dataclasses.is_dataclass(c)]
+    if not (classes and isinstance(value, dict)):
+        _check_scalar(value, candidates, path)
     if classes and isinstance(value, dict):
         if isinstance(value, _TaggedMapping):
             matching = [c for c in classes if c.__name__ == value.tag]
@@ -513,6 +582,11 @@ def validate_scenario(scenario: Scenario) -> None:
     _check_positive(scenario.duration, "duration")
     _check_positive(scenario.convergence_threshold, "convergence_threshold")
     _check_positive(scenario.reachability_tolerance, "reachability_tolerance")
+    if not (
+        math.isfinite(scenario.singularity_threshold)
+        and scenario.singularity_threshold >= 0.0
+    ):
+        raise ScenarioError("singularity_threshold: must be >= 0")
 
 
 def _validate_obstacle(obstacle, path: str) -> None:

@@ -14,7 +14,8 @@ Simulates the scenario FILE[:NAME] names, prints its summary and writes
 and <name>.scenario.yaml (the scenario as run, overrides included). A
 relative FILE missing from the working directory is looked up from the
 repository root. Exit code 2, with a one-line message, for a bad file,
-field or --set, or an unreachable target."""
+field or --set, an unreachable target, a target or start in collision, or
+a start outside the joint limits."""
 
 EPILOG = """\
 examples:

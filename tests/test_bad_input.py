@@ -1,0 +1,252 @@
+"""Bad input, and what the user sees: a ScenarioError naming the file and
+field, a preflight refusal before anything is simulated, exit code 2 with a
+one-line message from ``hjb-drake run``, or, at run time, a zero command and
+the fault flag while the simulation goes on."""
+
+import textwrap
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from hjb_drake.commands import main
+from hjb_drake.ik import UnreachableTargetError
+from hjb_drake.preflight import (
+    PreflightError,
+    StartConfigurationError,
+    TargetInCollisionError,
+    run_preflight,
+)
+from hjb_drake.scenario import ScenarioError, SphereObstacle, load_scenario
+from hjb_drake.systems import HjbController
+
+START = [0, -1.57, 1.57, -1.57, -1.57, 0]
+BASE = f"""
+case:
+  plant: {{mode: kinematic}}
+  duration: 0.2
+  start: {{joint_positions: {START}}}
+  target: !FixedTarget
+    pose: {{position: [-0.5, 0.5, 0.2], quaternion_xyzw: [0, 1, 0, 0]}}
+"""
+
+
+def _write(tmp_path, text, name="scenario.yaml"):
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+@pytest.mark.parametrize(
+    "line, field, expected",
+    [
+        ("  duration: abc\n", "scenario.duration", "expected a number"),
+        ("  random_seed: 0.5\n", "scenario.random_seed", "expected an integer"),
+        ("  plant: kinematic\n", "scenario.plant", "expected a mapping"),
+        ("  controller: [1, 2]\n", "scenario.controller", "expected a mapping"),
+        ("  tool_offset: [a, 0, 0]\n", "scenario.tool_offset[0]", "a number"),
+        ("  tool_offset: 0.1\n", "scenario.tool_offset", "expected a list"),
+        ("  allow_unreachable_target: [yes]\n", "allow_unreachable_target", "true"),
+        ("  obstacles: {}\n", "scenario.obstacles", "expected a list, got a mapping"),
+        ("  obstacles: [3]\n", r"scenario.obstacles[0]", "expected a mapping"),
+        ("  obstacles: [ball]\n", r"scenario.obstacles[0]", "expected a mapping"),
+        ("  obstacles:\n", "scenario.obstacles", "no value"),
+        ("  obstacles: [{center: [0, 0, 0]}, 7]\n", "obstacles[1]", "mapping"),
+    ],
+)
+def test_wrong_types_name_file_and_field(tmp_path, line, field, expected):
+    path = _write(tmp_path, BASE + line)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path, "case")
+    message = str(info.value)
+    assert str(path) in message and field in message and expected in message
+
+
+def test_an_empty_obstacle_list_is_no_obstacles(tmp_path):
+    assert load_scenario(_write(tmp_path, BASE + "  obstacles: []\n"), "case")
+    assert not load_scenario(_write(tmp_path, BASE), "case").obstacles
+
+
+@pytest.mark.parametrize(
+    "line, field",
+    [
+        ("  controller: {r_diag: [1, 1, 1, 1, 1, 0]}\n", "controller.r_diag"),
+        ("  controller: {r_diag: [1, 1, 1, -1, 1, 1]}\n", "controller.r_diag"),
+        ("  controller: {q_diag: [0, 1, 1, 1, 1, 1]}\n", "controller.q_diag"),
+        ("  controller: {q_diag: [1, 1, 1, 1, 1, .nan]}\n", "controller.q_diag"),
+        ("  controller: {q_diag: [1, 1, 1, 1, 1, .inf]}\n", "controller.q_diag"),
+        ("  controller: {gain: 0}\n", "controller.gain"),
+        ("  singularity_threshold: -1\n", "singularity_threshold"),
+    ],
+)
+def test_gains_must_be_positive(tmp_path, line, field):
+    path = _write(tmp_path, BASE + line)
+    with pytest.raises(ScenarioError, match=field.replace(".", r"\.")) as info:
+        load_scenario(path, "case")
+    assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "quaternion", ["[.nan, 1, 0, 0]", "[0, .inf, 0, 0]", "[0, 0, 0, 0]"]
+)
+def test_bad_quaternion_names_the_field(tmp_path, quaternion):
+    path = _write(tmp_path, BASE.replace("[0, 1, 0, 0]", quaternion))
+    with pytest.raises(ScenarioError, match=r"target\.pose\.quaternion_xyzw"):
+        load_scenario(path, "case")
+
+
+def _scenario(tmp_path, extra=""):
+    return load_scenario(_write(tmp_path, BASE + extra), "case")
+
+
+def test_start_outside_the_joint_limits_is_refused(tmp_path, kinematics):
+    upper = kinematics.position_limits()[1]
+    start = list(START)
+    start[2] = float(upper[2]) + 0.1
+    scenario = _scenario(tmp_path)
+    scenario.start.joint_positions = start
+    with pytest.raises(StartConfigurationError, match="joint 3: .* not in"):
+        run_preflight(scenario, kinematics)
+
+
+def _ball_at(point, radius=0.05):
+    return SphereObstacle(name="ball", center=[float(x) for x in point], radius=radius)
+
+
+def test_start_in_collision_is_refused_unless_allowed(tmp_path, kinematics):
+    scenario = _scenario(tmp_path)
+    scenario.obstacles = [_ball_at(kinematics.pose(np.array(START, float))[:3])]
+    with pytest.raises(StartConfigurationError, match="start configuration is in coll"):
+        run_preflight(scenario, kinematics)
+    scenario.allow_start_in_collision = True
+    with pytest.warns(UserWarning, match="is .* mm inside obstacle 'ball'"):
+        preflight = run_preflight(scenario, kinematics)
+    assert any("in collision" in m for m in preflight.messages)
+
+
+def test_target_inside_an_obstacle_is_refused_unless_allowed(tmp_path, kinematics):
+    scenario = _scenario(tmp_path)
+    scenario.obstacles = [_ball_at([-0.5, 0.5, 0.2])]
+    with pytest.raises(TargetInCollisionError, match=r"is \d+\.\d mm inside obstacle"):
+        run_preflight(scenario, kinematics)
+    scenario.allow_target_in_collision = True
+    with pytest.warns(UserWarning, match="target pose"):
+        preflight = run_preflight(scenario, kinematics)
+    assert preflight.reachable
+    # A ball beside the arm's path, clear of start and goal, passes.
+    scenario.allow_target_in_collision = False
+    scenario.obstacles = [_ball_at([0.6, -0.6, 0.9])]
+    assert not run_preflight(scenario, kinematics).messages
+
+
+def test_singular_start_warns(tmp_path, kinematics):
+    scenario = _scenario(tmp_path)
+    # Elbow straight (q3 = 0): J loses rank.
+    scenario.start.joint_positions = [0.3, -1.2, 0.0, -1.6, -1.5, 0.2]
+    with pytest.warns(UserWarning, match="near a singularity: smallest singular"):
+        preflight = run_preflight(scenario, kinematics)
+    assert preflight.start_singular_value < 1e-6
+    # A regular start is quiet.
+    assert _scenario(tmp_path) and run_preflight(
+        _scenario(tmp_path), kinematics
+    ).start_singular_value > scenario.singularity_threshold
+
+
+def test_preflight_errors_are_value_errors():
+    for error in (StartConfigurationError, TargetInCollisionError):
+        assert issubclass(error, PreflightError) and issubclass(error, ValueError)
+    assert issubclass(UnreachableTargetError, ValueError)
+
+
+def _one_line_error(err: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, f"expected a one-line message, got: {err!r}"
+    assert lines[0].startswith("error: ")
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    "extra, named",
+    [
+        ("  obstacles: [{center: [-0.5, 0.5, 0.2]}]\n", "allow_target_in_collision"),
+        ("  start: {joint_positions: [0, -1.57, 9, -1.57, -1.57, 0]}\n", "joint 3"),
+        ("  obstacles: {}\n", "scenario.obstacles"),
+        ("  duration: soon\n", "scenario.duration"),
+        ("  controller: {r_diag: [1, 1, 1, 1, 1, 0]}\n", "controller.r_diag"),
+    ],
+    ids=["target_in_obstacle", "start_outside_limits", "obstacle_map", "type", "R"],
+)
+def test_run_exits_2_with_one_line(tmp_path, capsys, extra, named):
+    path = _write(tmp_path, BASE + extra)
+    out = tmp_path / "out"
+    assert main(["run", f"{path}:case", "--output-dir", str(out)]) == 2
+    message = _one_line_error(capsys.readouterr().err)
+    assert named in message
+    assert not out.exists()
+
+
+def test_run_of_an_unreachable_target_exits_2(tmp_path, capsys):
+    path = _write(tmp_path, BASE.replace("[-0.5, 0.5, 0.2]", "[2.0, 0.0, 0.5]"))
+    assert main(["run", f"{path}:case", "--output-dir", str(tmp_path / "o")]) == 2
+    assert "not reachable" in _one_line_error(capsys.readouterr().err)
+
+
+# ---------------------------------------------------------------------------
+# Non-finite input at run time: every input port of the HJB controller.
+
+Q0 = np.array([0.1, -1.2, 1.4, -1.7, -1.5, 0.3])
+
+
+def _good_inputs(kinematics):
+    return {
+        "estimated_state": np.concatenate([Q0, np.zeros(6)]),
+        "desired_pose": kinematics.pose(Q0 + 0.1),
+        "desired_twist": np.array([0.01, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        "collision_cost": np.array([0.1]),
+    }
+
+
+CORRUPTIONS = [
+    ("estimated_state", 2, np.nan),
+    ("estimated_state", 9, np.inf),
+    ("desired_pose", 0, np.nan),
+    ("desired_pose", 4, -np.inf),
+    ("desired_twist", 3, np.nan),
+    ("desired_twist", 0, np.inf),
+    ("collision_cost", 0, np.nan),
+    ("collision_cost", 0, np.inf),
+]
+
+
+@pytest.mark.parametrize(
+    "port, index, bad", CORRUPTIONS, ids=[f"{p}[{i}]={b}" for p, i, b in CORRUPTIONS]
+)
+def test_each_input_port_non_finite_gives_zero_and_fault_and_goes_on(
+    kinematics, port, index, bad
+):
+    controller = HjbController(
+        kinematics, np.full(6, 10.0), np.ones(6), period=0.008
+    )
+    context = controller.CreateDefaultContext()
+    inputs = _good_inputs(kinematics)
+    for name, value in inputs.items():
+        controller.GetInputPort(name).FixValue(context, value)
+    simulator = Simulator(controller, context)
+    command = controller.GetOutputPort("velocity_command")
+    fault = controller.GetOutputPort("fault")
+    simulator.AdvanceTo(0.02)
+    assert fault.Eval(context)[0] == 0.0 and np.any(command.Eval(context) != 0.0)
+    corrupted = inputs[port].copy()
+    corrupted[index] = bad
+    controller.GetInputPort(port).FixValue(context, corrupted)
+    simulator.AdvanceTo(0.05)
+    assert fault.Eval(context)[0] == 1.0
+    assert np.array_equal(command.Eval(context), np.zeros(6))
+    for name in ["pose_error", "value", "hjb_residual", "saturated"]:
+        assert np.all(np.isfinite(controller.GetOutputPort(name).Eval(context)))
+    # The simulation went on; with good input again the controller recovers.
+    controller.GetInputPort(port).FixValue(context, inputs[port])
+    simulator.AdvanceTo(0.08)
+    assert fault.Eval(context)[0] == 0.0
+    assert np.all(np.isfinite(command.Eval(context)))
+    assert np.any(command.Eval(context) != 0.0)
