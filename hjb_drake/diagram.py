@@ -26,6 +26,7 @@ from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.obstacles import law_obstacle
 from hjb_drake.scenario import (
     CircularTarget,
+    FaultConfig,
     FixedTarget,
     HjbControllerConfig,
     Scenario,
@@ -46,6 +47,13 @@ from hjb_drake.systems import (
     HjbController,
 )
 from hjb_drake.systems.avoid_controller import HjbAvoidController
+from hjb_drake.systems.faults import (
+    CommandDropout,
+    CommandJitter,
+    CommandLatency,
+    StaleTargetGuard,
+    TargetFault,
+)
 from hjb_drake.systems.velocity_controller import JointVelocityController
 
 TargetSource = Union[FixedPoseSource, CircularTrajectorySource]
@@ -131,6 +139,74 @@ def make_hjb_avoid_from_config(
     )
 
 
+def measurement_noise_std(scenario: Scenario) -> float:
+    """The joint-position noise the controller sees: plant's and fault's
+    standard deviations combined (their variances add)."""
+    return float(
+        np.hypot(scenario.plant.measurement_noise_std, scenario.faults.encoder_noise_std)
+    )
+
+
+def _add_random_source(builder, name: str, distribution, period: float):
+    return builder.AddNamedSystem(
+        name, RandomSource(distribution, 1, sampling_interval_sec=period)
+    )
+
+
+def _add_command_faults(
+    builder, faults: FaultConfig, command, n: int, period: float, target_stamp
+) -> tuple[object, dict]:
+    """Adds the command-path fault systems in the order controller → stale
+    target guard → jitter → dropout → latency; returns the port the plant
+    reads and the fault signals to log."""
+    signals = {}
+    if target_stamp is not None:
+        guard = builder.AddNamedSystem(
+            "ur10.stale_target_guard", StaleTargetGuard(n, faults.target_timeout)
+        )
+        builder.Connect(command, guard.GetInputPort("velocity_command"))
+        builder.Connect(target_stamp, guard.GetInputPort("target_stamp"))
+        command = guard.GetOutputPort("velocity_command")
+        signals["target_stale"] = guard.GetOutputPort("target_stale")
+    if faults.controller_jitter_std > 0.0:
+        jitter = builder.AddNamedSystem(
+            "faults.jitter", CommandJitter(n, period, faults.controller_jitter_std)
+        )
+        noise = _add_random_source(
+            builder, "faults.jitter_sample", RandomDistribution.kGaussian, period
+        )
+        builder.Connect(command, jitter.GetInputPort("velocity_command"))
+        builder.Connect(noise.get_output_port(), jitter.GetInputPort("jitter_sample"))
+        command = jitter.GetOutputPort("velocity_command")
+    if faults.command_dropout_probability > 0.0:
+        dropout = builder.AddNamedSystem(
+            "faults.dropout",
+            CommandDropout(
+                n,
+                period,
+                faults.command_dropout_probability,
+                hold=faults.dropout_holds_last_command,
+            ),
+        )
+        sample = _add_random_source(
+            builder, "faults.dropout_sample", RandomDistribution.kUniform, period
+        )
+        builder.Connect(command, dropout.GetInputPort("velocity_command"))
+        builder.Connect(
+            sample.get_output_port(), dropout.GetInputPort("dropout_sample")
+        )
+        command = dropout.GetOutputPort("velocity_command")
+        signals["command_dropped"] = dropout.GetOutputPort("dropped")
+    if faults.command_latency_steps > 0:
+        delay = builder.AddNamedSystem(
+            "faults.command_latency",
+            CommandLatency(n, period, faults.command_latency_steps),
+        )
+        builder.Connect(command, delay.get_input_port())
+        command = delay.get_output_port()
+    return command, signals
+
+
 @dataclass
 class HjbDiagram:
     """The built diagram and handles to its named parts."""
@@ -156,7 +232,12 @@ def build_diagram(
 
     Systems: ``ur10.*`` (the station), ``ur10.controller``, ``target``,
     ``collision_observer`` and the loggers ``log.<signal>``, all at the
-    control period.
+    control period. With ``scenario.faults`` on, also ``faults.target``
+    (stale or jumping target, between the target and the controller),
+    ``ur10.stale_target_guard`` (stops the arm on a stale target),
+    ``faults.jitter``, ``faults.dropout`` and ``faults.command_latency``
+    (between the controller and the plant, in that order) and their random
+    sources; encoder noise goes through ``ur10.measurement_noise``.
 
     Args:
         scenario: a validated scenario.
@@ -212,15 +293,33 @@ def build_diagram(
     )
 
     measured_state = station.estimated_state
-    noise_std = scenario.plant.measurement_noise_std
+    noise_std = measurement_noise_std(scenario)
     if noise_std > 0.0:
         measured_state = _add_measurement_noise(builder, station, noise_std, period)
     builder.Connect(measured_state, controller.GetInputPort("estimated_state"))
+    faults = scenario.faults
+    received = target
+    target_stamp = None
+    if faults.target_freeze_time is not None or faults.target_jump_time is not None:
+        received = builder.AddNamedSystem(
+            "faults.target",
+            TargetFault(
+                freeze_time=faults.target_freeze_time,
+                freeze_duration=faults.target_freeze_duration,
+                jump_time=faults.target_jump_time,
+                jump=faults.target_jump,
+            ),
+        )
+        for signal in ("desired_pose", "desired_twist"):
+            builder.Connect(target.GetOutputPort(signal), received.GetInputPort(signal))
+        if faults.target_freeze_time is not None:
+            target_stamp = received.GetOutputPort("target_stamp")
     builder.Connect(
-        target.GetOutputPort("desired_pose"), controller.GetInputPort("desired_pose")
+        received.GetOutputPort("desired_pose"), controller.GetInputPort("desired_pose")
     )
     builder.Connect(
-        target.GetOutputPort("desired_twist"), controller.GetInputPort("desired_twist")
+        received.GetOutputPort("desired_twist"),
+        controller.GetInputPort("desired_twist"),
     )
     builder.Connect(station.estimated_state, observer.GetInputPort("estimated_state"))
     builder.Connect(station.query_object, observer.GetInputPort("query_object"))
@@ -228,9 +327,15 @@ def build_diagram(
         observer.GetOutputPort("collision_cost"),
         controller.GetInputPort("collision_cost"),
     )
-    builder.Connect(
-        controller.GetOutputPort("velocity_command"), station.velocity_command
+    applied_command, fault_signals = _add_command_faults(
+        builder,
+        faults,
+        controller.GetOutputPort("velocity_command"),
+        station.plant.num_positions(),
+        period,
+        target_stamp,
     )
+    builder.Connect(applied_command, station.velocity_command)
 
     logged = {
         "velocity_command": controller.GetOutputPort("velocity_command"),
@@ -244,6 +349,7 @@ def build_diagram(
         "desired_pose": target.GetOutputPort("desired_pose"),
         "collision_cost": observer.GetOutputPort("collision_cost"),
         "arm_clearance": observer.GetOutputPort("arm_clearance"),
+        **fault_signals,
     }
     if observer.num_obstacles:
         logged["end_effector_clearance"] = observer.GetOutputPort(

@@ -226,6 +226,62 @@ class CollisionCostConfig:
 
 
 @dataclass
+class FaultConfig:
+    """Faults injected into the loop (all off by default; a diagram gets the
+    fault systems only when one is on). See hjb_drake/systems/faults.py."""
+
+    # Joint-position encoder noise, rad (std of a Gaussian per control
+    # period on what the controller measures). The same mechanism as
+    # plant.measurement_noise_std; when both are set their variances add.
+    encoder_noise_std: float = 0.0
+    # Command latency: k control periods between the controller's output
+    # and the plant.
+    command_latency_steps: int = 0
+    # Controller timing jitter, s: each tick's command arrives |N(0, σ²)|
+    # late (at most one period), the previous command held meanwhile; the
+    # plant gets the time average over the period (exact for the kinematic
+    # plant at the control instants, an approximation for the dynamic one).
+    controller_jitter_std: float = 0.0
+    # Probability that a tick's command is lost.
+    command_dropout_probability: float = 0.0
+    # A lost tick: the plant keeps the last command it received (true, as a
+    # UR controller keeps the last speedj) or gets zero (false).
+    dropout_holds_last_command: bool = True
+    # Stale target: from this time (s) the target stops updating for
+    # target_freeze_duration seconds (the controller sees the last pose and
+    # twist received); null for never.
+    target_freeze_time: float | None = None
+    target_freeze_duration: float = 0.0
+    # With a stale target, the arm is stopped (zero command) once the target
+    # is older than this, s (MoveIt Servo's incoming-command timeout is
+    # 0.1 s), and resumes when it is fresh again.
+    target_timeout: float = 0.1
+    # Target jump: from this time (s) the target position is offset by
+    # target_jump (m, in W); null for never.
+    target_jump_time: float | None = None
+    target_jump: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    def any(self) -> bool:
+        """Whether any fault is on."""
+        return bool(
+            self.encoder_noise_std > 0.0
+            or self.command_latency_steps > 0
+            or self.controller_jitter_std > 0.0
+            or self.command_dropout_probability > 0.0
+            or self.target_freeze_time is not None
+            or self.target_jump_time is not None
+        )
+
+    def random(self) -> bool:
+        """Whether a fault draws random numbers (needs a seeded context)."""
+        return bool(
+            self.encoder_noise_std > 0.0
+            or self.controller_jitter_std > 0.0
+            or self.command_dropout_probability > 0.0
+        )
+
+
+@dataclass
 class Scenario:
     # A short name, used for output files.
     name: str = "scenario"
@@ -276,6 +332,9 @@ class Scenario:
     singularity_threshold: float = 0.02
     # Seed of any randomness in the run.
     random_seed: int = 0
+    # Fault injection (encoder noise, latency, jitter, dropout, stale or
+    # jumping target); off by default.
+    faults: FaultConfig = field(default_factory=FaultConfig)
 
 
 # ---------------------------------------------------------------------------
@@ -582,6 +641,7 @@ def validate_scenario(scenario: Scenario) -> None:
     _check_positive(scenario.duration, "duration")
     _check_positive(scenario.convergence_threshold, "convergence_threshold")
     _check_positive(scenario.reachability_tolerance, "reachability_tolerance")
+    _validate_faults(scenario.faults)
     if not (
         math.isfinite(scenario.singularity_threshold)
         and scenario.singularity_threshold >= 0.0
@@ -632,3 +692,27 @@ def _validate_hjb_controller(controller: HjbControllerConfig) -> None:
         controller.singular_value_threshold, "controller.singular_value_threshold"
     )
     _check_positive(controller.max_damping, "controller.max_damping")
+
+
+def _validate_faults(faults: FaultConfig) -> None:
+    def non_negative(value, name):
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ScenarioError(f"faults.{name}: must be >= 0, got {value}")
+
+    non_negative(faults.encoder_noise_std, "encoder_noise_std")
+    non_negative(faults.controller_jitter_std, "controller_jitter_std")
+    if faults.command_latency_steps < 0:
+        raise ScenarioError(
+            f"faults.command_latency_steps: must be >= 0, got "
+            f"{faults.command_latency_steps}"
+        )
+    p = faults.command_dropout_probability
+    if not (0.0 <= p <= 1.0):
+        raise ScenarioError(f"faults.command_dropout_probability: not in [0, 1]: {p}")
+    if faults.target_freeze_time is not None:
+        non_negative(faults.target_freeze_time, "target_freeze_time")
+        non_negative(faults.target_freeze_duration, "target_freeze_duration")
+    _check_positive(faults.target_timeout, "faults.target_timeout")
+    if faults.target_jump_time is not None:
+        non_negative(faults.target_jump_time, "target_jump_time")
+    _check_vector(faults.target_jump, 3, "faults.target_jump")

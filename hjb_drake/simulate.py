@@ -68,6 +68,11 @@ class EpisodeResult:
     # Sign changes of the command over its last second (0 when settled).
     final_sign_flips: int
     notes: list[str] = field(default_factory=list)
+    # Fault signals (N,), present when the scenario injects those faults;
+    # row k is about the command of step k (held over [t_k, t_k+1)): 1 when
+    # the stale-target guard stopped it, 1 when it was lost.
+    target_stale: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    command_dropped: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def rms_error(self) -> np.ndarray:
@@ -143,7 +148,7 @@ def run_scenario(
     )
     simulator = Simulator(hjb.diagram)
     context = simulator.get_mutable_context()
-    if scenario.plant.measurement_noise_std > 0.0:
+    if scenario.plant.measurement_noise_std > 0.0 or scenario.faults.random():
         # (Before the initial positions: it resets every other state to its
         # default.)
         hjb.diagram.SetRandomContext(context, RandomGenerator(scenario.random_seed))
@@ -241,4 +246,10 @@ def _collect(
         reachable=preflight.reachable,
         final_sign_flips=metrics.sign_flips(u, tail_steps=tail),
         notes=list(preflight.messages),
+        target_stale=(
+            step("target_stale")[:, 0] if "target_stale" in logs else np.zeros(0)
+        ),
+        command_dropped=(
+            step("command_dropped")[:, 0] if "command_dropped" in logs else np.zeros(0)
+        ),
     )
