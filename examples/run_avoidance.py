@@ -21,8 +21,8 @@ from pydrake.geometry import Rgba
 
 from hjb_drake.cli import make_meshcat, scenario_from_args
 from hjb_drake.ik import UnreachableTargetError
-from hjb_drake.preflight import PreflightError
 from hjb_drake.plots import end_effector_positions, plot_law_comparison
+from hjb_drake.preflight import PreflightError
 from hjb_drake.scenario import PLANT_MODES, ScenarioError
 from hjb_drake.simulate import run_scenario
 from hjb_drake.viz import (

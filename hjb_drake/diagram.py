@@ -143,7 +143,9 @@ def measurement_noise_std(scenario: Scenario) -> float:
     """The joint-position noise the controller sees: plant's and fault's
     standard deviations combined (their variances add)."""
     return float(
-        np.hypot(scenario.plant.measurement_noise_std, scenario.faults.encoder_noise_std)
+        np.hypot(
+            scenario.plant.measurement_noise_std, scenario.faults.encoder_noise_std
+        )
     )
 
 

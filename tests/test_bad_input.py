@@ -147,9 +147,11 @@ def test_singular_start_warns(tmp_path, kinematics):
         preflight = run_preflight(scenario, kinematics)
     assert preflight.start_singular_value < 1e-6
     # A regular start is quiet.
-    assert _scenario(tmp_path) and run_preflight(
-        _scenario(tmp_path), kinematics
-    ).start_singular_value > scenario.singularity_threshold
+    assert (
+        _scenario(tmp_path)
+        and run_preflight(_scenario(tmp_path), kinematics).start_singular_value
+        > scenario.singularity_threshold
+    )
 
 
 def test_preflight_errors_are_value_errors():
@@ -224,9 +226,7 @@ CORRUPTIONS = [
 def test_each_input_port_non_finite_gives_zero_and_fault_and_goes_on(
     kinematics, port, index, bad
 ):
-    controller = HjbController(
-        kinematics, np.full(6, 10.0), np.ones(6), period=0.008
-    )
+    controller = HjbController(kinematics, np.full(6, 10.0), np.ones(6), period=0.008)
     context = controller.CreateDefaultContext()
     inputs = _good_inputs(kinematics)
     for name, value in inputs.items():

@@ -184,5 +184,7 @@ def test_target_jump_steps_the_error(scenarios_file):
     j = int(np.searchsorted(result.times, 1.0 - 1e-9))
     # e = p - p_r: the error drops by the jump at the jump's control step.
     step = result.e[j, :3] - result.e[j - 1, :3]
-    assert np.allclose(step, -jump + (result.e[j - 1, :3] - result.e[j - 2, :3]), atol=2e-3)
+    assert np.allclose(
+        step, -jump + (result.e[j - 1, :3] - result.e[j - 2, :3]), atol=2e-3
+    )
     assert np.linalg.norm(result.e[j, :3]) > 0.03

@@ -67,7 +67,9 @@ def _within(u, limits) -> bool:
 @given(
     q=joint_angles, e=errors, Q=weights, R=weights, cost=costs, twist=twists, lim=limits
 )
-def test_hjb_command_is_finite_and_within_limits(kinematics, q, e, Q, R, cost, twist, lim):
+def test_hjb_command_is_finite_and_within_limits(
+    kinematics, q, e, Q, R, cost, twist, lim
+):
     J = kinematics.jacobian(q)
     for period in (None, PERIOD):
         command = laws.hjb_command(
@@ -80,7 +82,9 @@ def test_hjb_command_is_finite_and_within_limits(kinematics, q, e, Q, R, cost, t
 
 @PROPERTY
 @given(q=near_singular, e=errors, Q=weights, R=weights, cost=costs, twist=twists)
-def test_hjb_command_stays_bounded_near_a_singularity(kinematics, q, e, Q, R, cost, twist):
+def test_hjb_command_stays_bounded_near_a_singularity(
+    kinematics, q, e, Q, R, cost, twist
+):
     J = kinematics.jacobian(q)
     # With limits out of the way: the feedback has ‖R^½ u‖ = sqrt(eᵀQe + C)
     # (the guard only shrinks it) and the damped J⁺ is bounded by
@@ -90,9 +94,7 @@ def test_hjb_command_stays_bounded_near_a_singularity(kinematics, q, e, Q, R, co
     )
     eps, lam = laws.DEFAULT_SINGULAR_VALUE_THRESHOLD, laws.DEFAULT_MAX_DAMPING
     pinv_bound = max(1 / eps, eps / lam**2, 1 / (2 * lam))
-    bound = np.sqrt((e @ (Q * e) + cost) / R.min()) + pinv_bound * np.linalg.norm(
-        twist
-    )
+    bound = np.sqrt((e @ (Q * e) + cost) / R.min()) + pinv_bound * np.linalg.norm(twist)
     assert np.all(np.isfinite(command.velocity))
     assert np.linalg.norm(command.velocity) <= bound * (1 + 1e-9) + 1e-12
 
@@ -154,7 +156,9 @@ def test_hjb_avoid_backs_off_a_limit_when_nothing_else_pulls(
     joint, distance, upper, q = where
     lower_limits, upper_limits = kinematics.position_limits()
     q = np.clip(q, 0.5 * lower_limits, 0.5 * upper_limits)
-    q[joint] = upper_limits[joint] - distance if upper else lower_limits[joint] + distance
+    q[joint] = (
+        upper_limits[joint] - distance if upper else lower_limits[joint] + distance
+    )
     command = _avoid(kinematics, spheres, q, np.zeros(6), Q, R, [])
     u = command.velocity
     outward = u[joint] if upper else -u[joint]
@@ -165,7 +169,7 @@ def test_hjb_avoid_backs_off_a_limit_when_nothing_else_pulls(
 def test_hjb_avoid_can_push_into_a_limit_when_the_goal_pulls(kinematics, spheres):
     # What the law does NOT guarantee: the joint-limit cost is one term of P,
     # so a large enough pose error pulls a joint on into its limit.
-    lower, upper = kinematics.position_limits()
+    upper = kinematics.position_limits()[1]
     q = np.array([0.3, -1.2, 1.4, -1.7, -1.5, 0.2])
     q[0] = upper[0] - 0.05
     J = kinematics.jacobian(q)
