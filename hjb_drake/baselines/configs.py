@@ -273,10 +273,11 @@ class DrakeDiffIkCollisionConfig:
     orientation_gain: float = 3.0
     # Symmetric joint acceleration limits, rad/s² (one per joint, or one for
     # all), applied as a clip of the command's change after Drake's solve
-    # (Drake's system has no acceleration ingredient); empty: none. 10 rad/s²
-    # as in drake_diffik, so the two differ only by the collision rows and
-    # the task being a cost rather than the equality J v = αV.
-    acceleration_limits: list[float] = field(default_factory=lambda: [10.0])
+    # (Drake's system has no acceleration ingredient); empty (the default):
+    # none. A clip breaks the collision constraint (the clipped command keeps
+    # moving into an obstacle the solve brakes for; measured: 30 % of the
+    # midway-sphere tasks collide at 10 rad/s²), so it is off.
+    acceleration_limits: list[float] = field(default_factory=list)
     # ϕ_s: the clearance the collision rows keep, m.
     safety_distance: float = 0.01
     # Robot pairs (arm-obstacle and arm-arm) farther than this get no row, m.

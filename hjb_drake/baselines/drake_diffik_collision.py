@@ -42,10 +42,12 @@ so the QP fails and Drake commands zero for ever. The default 0.1 s avoids
 both.
 
 Not modelled by Drake's system: joint acceleration limits (there is no such
-ingredient). ``acceleration_limits`` (10 rad/s², as in ``drake_diffik``)
-clips the change of the command after the solve, which can break the
-collision row for a tick (not seen in the measured episodes: the damper
-horizon keeps the approach slow enough to brake).
+ingredient). ``acceleration_limits`` (off by default) clips the change of
+the command after the solve, which breaks the collision rows: the clipped
+command keeps moving toward an obstacle the solve wanted to brake for.
+Measured on the benchmark's midway-sphere tasks with a 10 rad/s² clip (as
+in ``drake_diffik``): 30 % of the episodes put a link inside the sphere
+(task t00s0: −2.3 cm; without the clip +2.4 cm).
 
 When Drake's QP fails it logs a warning and returns zero velocity; such a
 tick (a zero command while V is not zero) is counted in the memory.
