@@ -37,9 +37,8 @@ from hjb_drake.benchmark.episodes import Protocol
 from hjb_drake.benchmark.methods import METHOD_NAMES, make_method
 from hjb_drake.benchmark.report import load_summaries, write_report
 from hjb_drake.benchmark.runner import (
-    episode_key,
+    finished_episodes,
     job_key,
-    load_checkpoint,
     make_jobs,
     run_jobs,
 )
@@ -160,9 +159,7 @@ def main(argv=None) -> int:
         previous = load_summaries(output_dir / "episodes.csv")
     elif not args.resume:
         checkpoint.unlink(missing_ok=True)
-    done = {episode_key(s.method, s.case, s.task_id, s.trial) for s in previous} | set(
-        load_checkpoint(checkpoint)
-    )
+    done = finished_episodes(checkpoint, previous)
     summaries = []
     ran = 0
     for trial in range(trials):

@@ -260,6 +260,11 @@ class HjbCommand:
         return self.scale < 1.0
 
 
+def _faulted_command(n: int) -> HjbCommand:
+    """The zero command a non-finite input or result gives."""
+    return HjbCommand(np.zeros(n), np.zeros(n), 1.0, 1.0, True, math.nan, math.nan)
+
+
 def hjb_command(
     J,
     e,
@@ -293,12 +298,11 @@ def hjb_command(
     C_o = float(collision_cost)
     twist = None if xdot_r is None else np.asarray(xdot_r, dtype=float)
     n = J.shape[1]
-    faulted = HjbCommand(np.zeros(n), np.zeros(n), 1.0, 1.0, True, math.nan, math.nan)
     parts = (J.ravel(), e.ravel(), Q.ravel(), R.ravel(), limits.ravel())
     if twist is not None:
         parts += (twist.ravel(),)
     if not (math.isfinite(C_o) and np.isfinite(np.concatenate(parts)).all()):
-        return faulted
+        return _faulted_command(n)
     # The quantities every part shares, computed once per step (this is the
     # controller's hot path): Jᵀe, ‖Jᵀe‖ and eᵀQe + C_o.
     gradient = J.T @ e
@@ -327,7 +331,7 @@ def hjb_command(
     velocity, scale = saturate_velocity(velocity, limits)
     feedback = feedback * scale
     if not np.isfinite(velocity).all():
-        return faulted
+        return _faulted_command(n)
     if magnitude_squared > 0.0:
         residual = (
             float(feedback @ (R * feedback)) - magnitude_squared

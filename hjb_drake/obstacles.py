@@ -87,23 +87,3 @@ def law_obstacle(obstacle):
         velocity=tuple(v),
         name=obstacle.name,
     )
-
-
-def signed_distances(point, obstacles: Sequence, t: float = 0.0) -> np.ndarray:
-    """The signed distance of one point to each obstacle's surface at time t
-    (O,), m; negative inside."""
-    point = np.asarray(point, dtype=float).reshape(1, 3)
-    return np.array(
-        [
-            float(
-                avoidance.signed_distance_to_obstacle(point, law_obstacle(o), t)[0][0]
-            )
-            for o in obstacles
-        ]
-    )
-
-
-def only_static_spheres(obstacles: Sequence) -> bool:
-    """Whether every obstacle is a sphere at rest (what the paper's
-    baselines were written for)."""
-    return all(isinstance(o, SphereObstacle) and not is_moving(o) for o in obstacles)

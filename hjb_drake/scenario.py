@@ -26,7 +26,7 @@ import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Union
+from typing import ClassVar, Union
 
 import numpy as np
 import yaml
@@ -132,6 +132,10 @@ class PlantConfig:
 
 @dataclass
 class HjbControllerConfig:
+    # Both HJB laws take obstacles of any shape, moving or not (a controller
+    # config without this attribute is one written for static spheres).
+    handles_any_obstacle: ClassVar[bool] = True
+
     # Control period, seconds (125 Hz is the UR10 real-time interface).
     period: float = 0.008
     # The law: "paper" (eq. 16/17: C_o changes only the speed) or
@@ -305,9 +309,7 @@ class Scenario:
     start: StartConfig = field(default_factory=StartConfig)
     target: FixedTarget | CircularTarget = field(default_factory=FixedTarget)
     # Spheres (untagged), !BoxObstacle or !CylinderObstacle entries.
-    obstacles: list[SphereObstacle | BoxObstacle | CylinderObstacle] = field(
-        default_factory=list
-    )
+    obstacles: list[Obstacle] = field(default_factory=list)
     collision_cost: CollisionCostConfig = field(default_factory=CollisionCostConfig)
     # Tool offset from the tool0 flange to the controlled point, in tool0, m.
     tool_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
@@ -623,10 +625,7 @@ def validate_scenario(scenario: Scenario) -> None:
     for i, obstacle in enumerate(scenario.obstacles):
         _validate_obstacle(obstacle, f"obstacles[{i}]")
         moving = any(v != 0.0 for v in obstacle.velocity)
-        limited = not isinstance(
-            scenario.controller,
-            HjbControllerConfig | DrakeDiffIkConfig | DrakeDiffIkCollisionConfig,
-        )
+        limited = not getattr(scenario.controller, "handles_any_obstacle", False)
         if limited and (moving or not isinstance(obstacle, SphereObstacle)):
             kind = "a moving obstacle" if moving else f"a !{type(obstacle).__name__}"
             raise ScenarioError(

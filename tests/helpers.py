@@ -1,8 +1,14 @@
 """Helpers the test files share (imported as `helpers`: pytest puts tests/
 on the path)."""
 
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.systems.framework import DiagramBuilder
+
 from hjb_drake.baselines import make_baseline_controller
+from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.scenario import Scenario, load_scenario
+from hjb_drake.station import add_obstacle_geometry, add_ur10_model
+from hjb_drake.systems import CollisionCostObserver
 
 
 def kinematic_scenario(
@@ -26,3 +32,31 @@ def baseline_factory(config):
     return lambda kinematics, obstacles, spheres: make_baseline_controller(
         config, kinematics, obstacles, spheres
     )
+
+
+def observer_diagram(obstacles):
+    """A UR10 plant, the obstacles' SceneGraph source and a
+    CollisionCostObserver (w = 5, k = 50) wired to both; returns (diagram,
+    plant, observer, kinematics)."""
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+    add_ur10_model(plant)
+    plant.Finalize()
+    kinematics = ArmKinematics(plant)
+    geometry = add_obstacle_geometry(builder, scene_graph, obstacles)
+    observer = builder.AddSystem(
+        CollisionCostObserver(
+            kinematics,
+            obstacles,
+            w=5.0,
+            k=50.0,
+            obstacle_geometry_ids=geometry.geometry_ids,
+        )
+    )
+    builder.Connect(
+        plant.get_state_output_port(), observer.GetInputPort("estimated_state")
+    )
+    builder.Connect(
+        scene_graph.get_query_output_port(), observer.GetInputPort("query_object")
+    )
+    return builder.Build(), plant, observer, kinematics

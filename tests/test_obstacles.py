@@ -3,12 +3,11 @@ the observer's clearances, and the obstacle-aware law in the diagram."""
 
 import numpy as np
 import pytest
-from helpers import kinematic_scenario
+from helpers import kinematic_scenario, observer_diagram
 from pydrake.math import RollPitchYaw
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-from pydrake.systems.framework import DiagramBuilder
 
 from hjb_drake import obstacles as obstacle_geometry
+from hjb_drake.baselines.configs import DrakeDiffIkCollisionConfig, DrakeDiffIkConfig
 from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.preflight import run_preflight
 from hjb_drake.scenario import (
@@ -23,8 +22,7 @@ from hjb_drake.scenario import (
     validate_scenario,
 )
 from hjb_drake.simulate import run_scenario
-from hjb_drake.station import add_obstacle_geometry, add_ur10_model
-from hjb_drake.systems import CollisionCostObserver
+from hjb_drake.station import make_kinematics_plant
 
 Q0 = np.array([0.1, -1.2, 1.4, -1.7, -1.5, 0.3])
 
@@ -86,27 +84,19 @@ def test_baselines_written_for_spheres_refuse_other_shapes(scenarios_file):
     scenario.obstacles = [SphereObstacle(velocity=[0.1, 0.0, 0.0])]
     with pytest.raises(ScenarioError, match="a moving obstacle"):
         validate_scenario(scenario)
+    # The controllers that take any obstacle say so on their config.
+    for config in (
+        HjbControllerConfig(),
+        DrakeDiffIkConfig(),
+        DrakeDiffIkCollisionConfig(),
+    ):
+        scenario.controller = config
+        validate_scenario(scenario)
 
 
 def _observer(obstacles):
-    builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
-    add_ur10_model(plant)
-    plant.Finalize()
-    kinematics = ArmKinematics(plant)
-    geometry = add_obstacle_geometry(builder, scene_graph, obstacles)
-    observer = builder.AddSystem(
-        CollisionCostObserver(
-            kinematics, obstacles, obstacle_geometry_ids=geometry.geometry_ids
-        )
-    )
-    builder.Connect(
-        plant.get_state_output_port(), observer.GetInputPort("estimated_state")
-    )
-    builder.Connect(
-        scene_graph.get_query_output_port(), observer.GetInputPort("query_object")
-    )
-    diagram = builder.Build()
+    """The shared observer diagram with the arm at Q0."""
+    diagram, plant, observer, kinematics = observer_diagram(obstacles)
     context = diagram.CreateDefaultContext()
     plant.SetPositions(plant.GetMyMutableContextFromRoot(context), Q0)
     return diagram, context, observer, kinematics.transform(Q0)
@@ -123,7 +113,7 @@ def _facing_the_flange(X_WE, gap, make):
 
 @pytest.mark.parametrize("gap", [0.2, 0.05])
 def test_observer_measures_boxes_and_cylinders_with_scene_graph(gap):
-    X_WE = ArmKinematics(_plant()).transform(Q0)
+    X_WE = ArmKinematics(make_kinematics_plant()).transform(Q0)
     box = _facing_the_flange(
         X_WE,
         gap,
@@ -149,16 +139,8 @@ def test_observer_measures_boxes_and_cylinders_with_scene_graph(gap):
         assert arm == pytest.approx(gap, abs=1e-4)
 
 
-def _plant():
-    builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlantSceneGraph(builder, 0.0)
-    add_ur10_model(plant)
-    plant.Finalize()
-    return plant
-
-
 def test_a_box_around_the_wrist_is_a_collision():
-    X_WE = ArmKinematics(_plant()).transform(Q0)
+    X_WE = ArmKinematics(make_kinematics_plant()).transform(Q0)
     box = BoxObstacle(center=X_WE.translation().tolist(), size=[0.3, 0.3, 0.3])
     _diagram, context, observer, _ = _observer([box])
     arm = observer.GetOutputPort("arm_clearance").Eval(
@@ -168,7 +150,7 @@ def test_a_box_around_the_wrist_is_a_collision():
 
 
 def test_a_moving_obstacle_moves_in_scene_graph():
-    X_WE = ArmKinematics(_plant()).transform(Q0)
+    X_WE = ArmKinematics(make_kinematics_plant()).transform(Q0)
     z = X_WE.rotation().col(2)
     # 0.5 m beyond the flange at t = 0, coming at 0.2 m/s along -z.
     ball = SphereObstacle(

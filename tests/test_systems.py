@@ -2,17 +2,13 @@
 
 import numpy as np
 import pytest
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from helpers import observer_diagram
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
 
 from hjb_drake import laws
-from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.scenario import SphereObstacle
-from hjb_drake.station import add_obstacle_geometry, add_ur10_model
 from hjb_drake.systems import (
     CircularTrajectorySource,
-    CollisionCostObserver,
     FixedPoseSource,
     HjbController,
     JointVelocityIntegrator,
@@ -197,35 +193,9 @@ def test_integrator_is_exact_for_held_commands():
     assert np.allclose(limited.get_output_port().Eval(context), [1.0, 0.0])
 
 
-def _observer_fixture(obstacles):
-    builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
-    add_ur10_model(plant)
-    plant.Finalize()
-    kinematics = ArmKinematics(plant)
-    geometry = add_obstacle_geometry(builder, scene_graph, obstacles)
-    observer = builder.AddSystem(
-        CollisionCostObserver(
-            kinematics,
-            obstacles,
-            w=5.0,
-            k=50.0,
-            obstacle_geometry_ids=geometry.geometry_ids,
-        )
-    )
-    builder.Connect(
-        plant.get_state_output_port(), observer.GetInputPort("estimated_state")
-    )
-    builder.Connect(
-        scene_graph.get_query_output_port(), observer.GetInputPort("query_object")
-    )
-    diagram = builder.Build()
-    return diagram, plant, observer, kinematics
-
-
 def test_observer_cost_and_clearances():
     # An obstacle far away, and one centred 2 cm inside the last link.
-    diagram, plant, observer, kinematics = _observer_fixture([])
+    diagram, plant, observer, kinematics = observer_diagram([])
     X_WE = kinematics.transform(Q0)
     p_flange = X_WE.translation()
     p_inside = p_flange - 0.02 * X_WE.rotation().col(2)
@@ -235,7 +205,7 @@ def test_observer_cost_and_clearances():
         ),
         SphereObstacle(name="in_wrist", center=p_inside.tolist(), radius=0.01),
     ]
-    diagram, plant, observer, kinematics = _observer_fixture(obstacles)
+    diagram, plant, observer, kinematics = observer_diagram(obstacles)
     context = diagram.CreateDefaultContext()
     plant.SetPositions(plant.GetMyMutableContextFromRoot(context), Q0)
     observer_context = observer.GetMyContextFromRoot(context)
@@ -250,7 +220,7 @@ def test_observer_cost_and_clearances():
 
 
 def test_observer_without_obstacles():
-    diagram, _, observer, _ = _observer_fixture([])
+    diagram, _, observer, _ = observer_diagram([])
     context = diagram.CreateDefaultContext()
     observer_context = observer.GetMyContextFromRoot(context)
     assert observer.GetOutputPort("collision_cost").Eval(observer_context)[0] == 0.0
@@ -258,11 +228,11 @@ def test_observer_without_obstacles():
 
 
 def test_observer_clearance_is_distance_to_the_arm():
-    diagram, plant, observer, kinematics = _observer_fixture([])
+    diagram, plant, observer, kinematics = observer_diagram([])
     # A sphere 0.3 m straight above the flange, beyond the last link.
     X_WE = kinematics.transform(Q0)
     center = X_WE.translation() + X_WE.rotation().col(2) * 0.3
-    diagram, plant, observer, kinematics = _observer_fixture(
+    diagram, plant, observer, kinematics = observer_diagram(
         [SphereObstacle(center=center.tolist(), radius=0.1)]
     )
     context = diagram.CreateDefaultContext()

@@ -7,6 +7,7 @@ pydrake.common.yaml reads the field types at run time.
 """
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 from hjb_drake import laws
 
@@ -148,6 +149,10 @@ class AdpConfig:
 class DrakeDiffIkConfig:
     """Parameters of the Drake differential-IK baseline."""
 
+    # Takes obstacles of any shape, moving or not (see
+    # hjb_drake.scenario.validate_scenario).
+    handles_any_obstacle: ClassVar[bool] = True
+
     # Control period, s; also DiffIK's time step.
     period: float = 0.008
     # Scales the feedback gains: V = -gain K e + Ẋ_r, so the error decays
@@ -262,6 +267,10 @@ class RnnConfig:
 class DrakeDiffIkCollisionConfig:
     """Parameters of the Drake differential-IK-with-collision baseline
     (``hjb_drake.baselines.drake_diffik_collision``)."""
+
+    # Takes obstacles of any shape, moving or not (see
+    # hjb_drake.scenario.validate_scenario).
+    handles_any_obstacle: ClassVar[bool] = True
 
     # Control period, s.
     period: float = 0.008

@@ -94,6 +94,18 @@ def load_checkpoint(path: Path | None) -> dict[str, dict]:
     return done
 
 
+def finished_episodes(
+    checkpoint: Path | None, previous: Iterable[EpisodeSummary] = ()
+) -> dict[str, dict]:
+    """The episodes already run, by key: an earlier run's summaries and a
+    checkpoint's records (the checkpoint wins where both have one)."""
+    done = {
+        episode_key(s.method, s.case, s.task_id, s.trial): asdict(s) for s in previous
+    }
+    done.update(load_checkpoint(checkpoint))
+    return done
+
+
 def run_jobs(
     methods: list[Method],
     task_set: TaskSet,
@@ -112,10 +124,7 @@ def run_jobs(
     every finished job is appended to it as it arrives. Episodes in
     `previous` (an earlier run's summaries) count as done too."""
     workers = workers or os.cpu_count() or 1
-    done = {
-        episode_key(s.method, s.case, s.task_id, s.trial): asdict(s) for s in previous
-    }
-    done.update(load_checkpoint(checkpoint))
+    done = finished_episodes(checkpoint, previous)
     results: list[dict | None] = [
         done.get(job_key(methods, task_set, job)) for job in jobs
     ]

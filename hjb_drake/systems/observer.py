@@ -7,9 +7,10 @@ from collections.abc import Sequence
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import GeometryId, QueryObject, Role
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from hjb_drake import obstacles as obstacle_geometry
+from hjb_drake.avoidance import signed_distance_to_obstacle
 from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.laws import collision_cost
 
@@ -72,6 +73,8 @@ class CollisionCostObserver(LeafSystem):
         super().__init__()
         self._kinematics = kinematics
         self._obstacles = list(obstacles)
+        # The law's analytic geometry of each obstacle, built once.
+        self._law_obstacles = [obstacle_geometry.law_obstacle(o) for o in obstacles]
         self._moving = any(obstacle_geometry.is_moving(o) for o in self._obstacles)
         self._centers = obstacle_geometry.centers(self._obstacles)
         if self._obstacles and obstacle_geometry_ids is None:
@@ -92,6 +95,15 @@ class CollisionCostObserver(LeafSystem):
             "query_object", AbstractValue.Make(QueryObject())
         )
         state_and_time = {self._state_port.ticket(), self.time_ticket()}
+        # p_E, once per state for both outputs that need it.
+        self._end_effector_cache = self.DeclareCacheEntry(
+            "end_effector_position",
+            ValueProducer(
+                allocate=AbstractValue.Make(np.zeros(3)).Clone,
+                calc=self._calc_end_effector_position,
+            ),
+            {self._state_port.ticket()},
+        )
         self.DeclareVectorOutputPort(
             "collision_cost", BasicVector(1), self._calc_cost, state_and_time
         )
@@ -114,9 +126,12 @@ class CollisionCostObserver(LeafSystem):
             return self._centers
         return obstacle_geometry.centers(self._obstacles, context.get_time())
 
-    def _end_effector_position(self, context) -> np.ndarray:
+    def _calc_end_effector_position(self, context, value) -> None:
         q = self._state_port.Eval(context)[: self._n]
-        return self._kinematics.transform(q).translation()
+        value.set_value(self._kinematics.transform(q).translation())
+
+    def _end_effector_position(self, context) -> np.ndarray:
+        return self._end_effector_cache.Eval(context)
 
     def _calc_cost(self, context, output) -> None:
         if self.num_obstacles == 0:
@@ -130,9 +145,10 @@ class CollisionCostObserver(LeafSystem):
     def _calc_end_effector_clearance(self, context, output) -> None:
         if self.num_obstacles == 0:
             return
-        p = self._end_effector_position(context)
+        p = self._end_effector_position(context).reshape(1, 3)
+        t = context.get_time()
         output.SetFromVector(
-            obstacle_geometry.signed_distances(p, self._obstacles, context.get_time())
+            [signed_distance_to_obstacle(p, o, t)[0][0] for o in self._law_obstacles]
         )
 
     def _arm_geometry_ids(self, query_object) -> list[GeometryId]:

@@ -72,6 +72,9 @@ class ObstacleGeometry(LeafSystem):
             scene_graph.AssignRole(self._source_id, geometry_id, illustration)
             self._frame_ids.append(frame_id)
             self._geometry_ids.append(geometry_id)
+        # Each frame moves by translation only: X_WO(t) = [R ; p0 + v·t].
+        self._start_poses = [obstacle_geometry.pose(o) for o in self._obstacles]
+        self._velocities = [obstacle_geometry.velocity(o) for o in self._obstacles]
         if self._geometry_ids:
             mine = GeometrySet(self._geometry_ids)
             others = GeometrySet(
@@ -109,5 +112,9 @@ class ObstacleGeometry(LeafSystem):
     def _calc_poses(self, context, output) -> None:
         poses = output.get_mutable_value()
         t = context.get_time()
-        for frame_id, obstacle in zip(self._frame_ids, self._obstacles, strict=True):
-            poses.set_value(frame_id, obstacle_geometry.pose(obstacle, t))
+        for frame_id, X_WO, v in zip(
+            self._frame_ids, self._start_poses, self._velocities, strict=True
+        ):
+            poses.set_value(
+                frame_id, RigidTransform(X_WO.rotation(), X_WO.translation() + v * t)
+            )
