@@ -474,6 +474,17 @@ def load_scenario(path, name: str | None = None) -> Scenario:
     Raises:
         ScenarioError: naming the file and field of the first problem.
     """
+    return load_typed(path, name, schema=Scenario, validate=validate_scenario)
+
+
+def load_typed(path, name, *, schema, validate, root: str = "scenario"):
+    """Loads a YAML file (or its entry `name`) as the dataclass `schema`,
+    checks every field's name and type first (naming the file and the dotted
+    field path of the first problem), then calls ``validate(result)``.
+
+    Raises:
+        ScenarioError: naming the file and field of the first problem.
+    """
     path_str = str(path)
     if name is None and ":" in path_str and not Path(path_str).exists():
         path_str, name = path_str.rsplit(":", 1)
@@ -493,22 +504,20 @@ def load_scenario(path, name: str | None = None) -> Scenario:
         raw = raw[name]
     where = f"{filename}:{name}" if name else str(filename)
     try:
-        _check_fields(raw, Scenario, "scenario")
+        _check_fields(raw, schema, root)
     except ScenarioError as exc:
         raise ScenarioError(f"{where}: {exc}") from None
     try:
-        scenario = yaml_load_typed(
-            schema=Scenario, filename=str(filename), child_name=name
-        )
+        loaded = yaml_load_typed(schema=schema, filename=str(filename), child_name=name)
     except Exception as exc:  # pydrake raises RuntimeError / TypeError / ...
         raise ScenarioError(f"{where}: {exc}") from exc
-    if name and scenario.name == "scenario":
-        scenario.name = name
+    if name and getattr(loaded, "name", None) == root:
+        loaded.name = name
     try:
-        validate_scenario(scenario)
+        validate(loaded)
     except ScenarioError as exc:
         raise ScenarioError(f"{where}: {exc}") from None
-    return scenario
+    return loaded
 
 
 def load_scenario_text(text: str) -> Scenario:
@@ -591,7 +600,7 @@ def validate_scenario(scenario: Scenario) -> None:
     _check_positive(controller.period, "controller.period")
     _check_positive(controller.gain, "controller.gain")
     if isinstance(controller, HjbControllerConfig):
-        _validate_hjb_controller(controller)
+        validate_controller(controller)
     if plant.mode == "dynamic":
         steps = controller.period / plant.time_step
         if abs(steps - round(steps)) > 1e-9:
@@ -664,7 +673,9 @@ def _validate_obstacle(obstacle, path: str) -> None:
 HJB_LAWS = ("paper", "hjb_avoid")
 
 
-def _validate_hjb_controller(controller: HjbControllerConfig) -> None:
+def validate_controller(controller: HjbControllerConfig) -> None:
+    """Raises ScenarioError naming the first invalid field of an HJB
+    controller entry."""
     if controller.law not in HJB_LAWS:
         raise ScenarioError(
             f"controller.law: {controller.law!r} is not one of {HJB_LAWS}"

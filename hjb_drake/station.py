@@ -17,7 +17,7 @@ reports how close it came).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -116,23 +116,35 @@ class Ur10Station:
             )
 
 
+# Adds models to the plant after the arm, before Finalize (a scene, a tool).
+AddModels = Callable[[MultibodyPlant], object]
+
+
 def add_ur10_station(
     builder: DiagramBuilder,
     config: PlantConfig,
     obstacles: Sequence,
     *,
     control_period: float,
+    add_models: AddModels | None = None,
 ) -> Ur10Station:
-    """Adds the UR10 station to `builder` (systems named ``ur10.*``)."""
+    """Adds the UR10 station to `builder` (systems named ``ur10.*``).
+
+    `add_models`, when given, is called with the plant once the arm is in
+    it, before ``Finalize``: to weld a scene and a tool (e.g.
+    ``hjb_drake.warehouse.scene.add_warehouse_scene``). Models it adds must
+    have no degrees of freedom (welded), so the plant's positions are the
+    arm's.
+    """
     if config.mode == "dynamic":
-        return _add_dynamic(builder, config, obstacles, control_period)
+        return _add_dynamic(builder, config, obstacles, control_period, add_models)
     if config.mode == "kinematic":
-        return _add_kinematic(builder, obstacles, control_period)
+        return _add_kinematic(builder, obstacles, control_period, add_models)
     raise ValueError(f"unknown plant mode {config.mode!r}")
 
 
 def _add_dynamic(
-    builder, config: PlantConfig, obstacles, control_period
+    builder, config: PlantConfig, obstacles, control_period, add_models
 ) -> Ur10Station:
     plant, scene_graph = AddMultibodyPlantSceneGraph(
         builder, time_step=config.time_step
@@ -140,6 +152,8 @@ def _add_dynamic(
     plant.set_name("ur10.plant")
     scene_graph.set_name("scene_graph")
     instance = add_ur10_model(plant)
+    if add_models is not None:
+        add_models(plant)
     # (Before Finalize, GetJointActuatorIndices(instance) is empty: filter.)
     actuators = [
         plant.get_mutable_joint_actuator(index)
@@ -203,12 +217,14 @@ def _add_dynamic(
     )
 
 
-def _add_kinematic(builder, obstacles, control_period) -> Ur10Station:
+def _add_kinematic(builder, obstacles, control_period, add_models) -> Ur10Station:
     scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
     plant = MultibodyPlant(time_step=0.0)
     plant.set_name("ur10.plant")
     plant.RegisterAsSourceForSceneGraph(scene_graph)
     instance = add_ur10_model(plant)
+    if add_models is not None:
+        add_models(plant)
     plant.Finalize()
     obstacle_source = add_obstacle_geometry(builder, scene_graph, obstacles)
 

@@ -178,6 +178,7 @@ class ConveyorTargetSource(LeafSystem):
         - desired_pose
         - desired_twist
         - item_pose
+        - item_twist
         - target_index
         - in_reach
         - item_poses
@@ -195,6 +196,7 @@ class ConveyorTargetSource(LeafSystem):
             (zero otherwise), the tracking law's feed-forward.
         item_pose (7): the target item's grasp pose (no approach offset): what
             a camera sees.
+        item_twist (6): the target item's twist (the same as desired_twist).
         target_index (1): the target's index, -1 when no item is left.
         in_reach (1): 1 when the target is inside the reachable window.
         item_poses (7·capacity): the grasp pose of every item on the belt,
@@ -229,6 +231,9 @@ class ConveyorTargetSource(LeafSystem):
         )
         self.DeclareVectorOutputPort(
             "item_pose", BasicVector(7), self._calc_item_pose, depends
+        )
+        self.DeclareVectorOutputPort(
+            "item_twist", BasicVector(6), self._calc_desired_twist, depends
         )
         self.DeclareVectorOutputPort(
             "target_index", BasicVector(1), self._calc_target_index, depends

@@ -91,3 +91,94 @@ class EstimatorConfig:
     # A measurement this far (m) from the prediction re-initializes the
     # position (a new item was targeted); the velocity is kept.
     reset_distance: float = 0.1
+
+
+@dataclass
+class TableItem:
+    """An item waiting on the table."""
+
+    name: str = "item"
+    # Its grasp point (the centre of its top face) in W, m.
+    position: list[float] = field(default_factory=lambda: [-0.75, 0.10, 0.05])
+
+
+def _default_table_items() -> list:
+    # On the table top (z = 0), clear of the clutter box (at [-0.62, 0.12])
+    # and the cylinder (at [-0.90, 0.30]), 5 cm tall.
+    return [
+        TableItem("item_0", [-0.85, 0.05, 0.05]),
+        TableItem("item_1", [-0.70, 0.30, 0.05]),
+        TableItem("item_2", [-0.95, 0.16, 0.05]),
+        TableItem("item_3", [-0.60, -0.05, 0.05]),
+    ]
+
+
+@dataclass
+class TableConfig:
+    """The table case's items (static targets, picked in order)."""
+
+    items: list[TableItem] = field(default_factory=_default_table_items)
+    # Height of every item (its top face is its grasp point), m.
+    item_height: float = 0.05
+    # Orientation of the tool at the grasp, [w, x, y, z] (pointing down).
+    grasp_quaternion_wxyz: list[float] = field(
+        default_factory=lambda: [0.0, 1.0, 0.0, 0.0]
+    )
+
+
+@dataclass
+class SupervisorConfig:
+    """The pick-and-place state machine
+    (``hjb_drake.systems.pick_place.PickPlaceSupervisor``)."""
+
+    # Height of the approach pose above the grasp point, m: the arm tracks
+    # the item there before descending.
+    approach_height: float = 0.10
+    # Height (z in W) of the tool centre point while lifting off and
+    # carrying, m: above every obstacle of the scene with an item hanging.
+    carry_height: float = 0.30
+    # Peak speed of the straight-line reference moves (approach blend, lift,
+    # carry, place, retreat, home), m/s.
+    move_speed: float = 0.8
+    # Speed of the final descent onto the item, m/s.
+    descend_speed: float = 0.10
+    # Start the descent once the tool is this close to the approach pose, m.
+    approach_tolerance: float = 0.02
+    # Grasp tolerances (the issue's defaults): tool centre point to the
+    # (estimated) grasp point, m; tool axis to the grasp orientation, deg;
+    # tool velocity relative to the item's, m/s.
+    position_tolerance: float = 0.01
+    orientation_tolerance_deg: float = 5.0
+    relative_speed_tolerance: float = 0.02
+    # The suction cup holds the item only if the true grasp point is this
+    # close to the cup's centre when it closes, m (else the grasp is missed
+    # and retried).
+    capture_radius: float = 0.02
+    # Grasp attempts per item before it is skipped.
+    max_grasp_attempts: int = 3
+    # An item not grasped this long after it was first seen is skipped, s.
+    max_item_time: float = 15.0
+    # An item whose estimate has been stale this long is skipped, s.
+    max_stale_time: float = 1.0
+    # An item farther than this from the shoulder (joint 2's axis at the
+    # base's height) is out of the arm's reach and skipped, m.
+    reach_radius: float = 1.20
+    # Where items go: the storage box's floor centre (top face) in W, m;
+    # null for the scene's box (hjb_drake.warehouse.scene.BOX_FLOORS).
+    box_floor: list[float] | None = None
+    # Offsets (x, y, in W, m) of the places in the box, used in turn; items
+    # beyond them stack a layer higher.
+    box_slots: list[list[float]] = field(
+        default_factory=lambda: [
+            [-0.10, -0.07],
+            [0.10, -0.07],
+            [-0.10, 0.07],
+            [0.10, 0.07],
+            [0.0, 0.0],
+        ]
+    )
+    # The cup releases the item this high above its resting place, m.
+    release_gap: float = 0.02
+    # Where the tool waits for the next item (W, m); null for the scene's
+    # nominal position.
+    home: list[float] | None = None

@@ -17,6 +17,7 @@ from pydrake.multibody.parsing import (
     ProcessModelDirectives,
 )
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex
 
 from hjb_drake.station import MODELS_DIR
 
@@ -89,3 +90,69 @@ def add_warehouse_scene(
         directives = LoadModelDirectives(filename)
         added.extend(ProcessModelDirectives(directives, plant, parser))
     return added
+
+
+# The storage box's floor (top face) centre per scene, W, m (the box model's
+# floor is 1 cm thick; see the directives).
+BOX_FLOORS = {
+    "table": (-0.75, -0.30, 0.01),
+    "conveyor": (-0.15, 0.80, 0.01),
+}
+# The models that are the scenes' fixed obstacles (clutter and masts): the
+# points of the paper's collision cost C_o are their geometries' centres.
+OBSTACLE_MODELS = ("clutter_box", "clutter_cylinder", "post")
+# Models that move with the arm.
+ARM_MODELS = ("ur10", "suction_gripper")
+
+
+def _collision_geometries(plant: MultibodyPlant, model_names) -> list:
+    ids = []
+    for name in model_names:
+        if not plant.HasModelInstanceNamed(name):
+            continue
+        instance = plant.GetModelInstanceByName(name)
+        for index in plant.GetBodyIndices(instance):
+            body = plant.get_body(index)
+            ids.extend(plant.GetCollisionGeometriesForBody(body))
+    return ids
+
+
+def arm_geometry_ids(plant: MultibodyPlant) -> list:
+    """The collision geometries that move with the arm: the UR10's links
+    (not its base, which is welded to the world) and the gripper's."""
+    base = plant.GetBodyByName("base", plant.GetModelInstanceByName("ur10"))
+    excluded = set(plant.GetCollisionGeometriesForBody(base))
+    return [g for g in _collision_geometries(plant, ARM_MODELS) if g not in excluded]
+
+
+def scene_geometry_ids(plant: MultibodyPlant) -> list:
+    """The scene's collision geometries: every one not of the arm's models."""
+    arm = set(_collision_geometries(plant, ARM_MODELS))
+    return [
+        g
+        for name in _model_names(plant)
+        if name not in ARM_MODELS
+        for g in _collision_geometries(plant, [name])
+        if g not in arm
+    ]
+
+
+def _model_names(plant: MultibodyPlant) -> list[str]:
+    return [
+        plant.GetModelInstanceName(ModelInstanceIndex(i))
+        for i in range(plant.num_model_instances())
+    ]
+
+
+def obstacle_centers(plant: MultibodyPlant, scene_graph) -> np.ndarray:
+    """The centres (O, 3) of the scene's fixed obstacles' collision
+    geometries in W (``OBSTACLE_MODELS``), for the collision cost."""
+    context = plant.CreateDefaultContext()
+    inspector = scene_graph.model_inspector()
+    centers = []
+    for geometry_id in _collision_geometries(plant, OBSTACLE_MODELS):
+        body = plant.GetBodyFromFrameId(inspector.GetFrameId(geometry_id))
+        X_WB = plant.EvalBodyPoseInWorld(context, body)
+        X_BG = inspector.GetPoseInFrame(geometry_id)
+        centers.append((X_WB @ X_BG).translation())
+    return np.array(centers, dtype=float).reshape(-1, 3)
