@@ -18,14 +18,14 @@ from typing import Union
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
-from hjb_drake.scenario import Scenario, ScenarioError, validate_scenario
+from hjb_drake.scenario import ScenarioError, validate_scenario
 
 
 def _is_union(annotation) -> bool:
     return typing.get_origin(annotation) in (Union, types.UnionType)
 
 
-def _snippet(scenario: Scenario, keys: list[str], value_text: str) -> str:
+def _snippet(scenario, keys: list[str], value_text: str) -> str:
     """The YAML document that sets ``scenario.<keys>`` to `value_text`,
     tagging every level whose field is a union of config types."""
     lines = []
@@ -61,7 +61,7 @@ def parse_override(text: str) -> tuple[str, str]:
     return key, value.strip()
 
 
-def apply_override(scenario: Scenario, text: str) -> Scenario:
+def apply_override(scenario, text: str):
     """Returns a copy of `scenario` with one ``key.sub=value`` override
     applied (not validated: see `apply_overrides`).
 
@@ -81,14 +81,18 @@ def apply_override(scenario: Scenario, text: str) -> Scenario:
         problem = str(exc).removeprefix(f"{key}: ")
         raise ScenarioError(f"--set {key}={value_text}: {problem}") from None
     try:
-        return yaml_load_typed(schema=Scenario, data=document, defaults=scenario)
+        return yaml_load_typed(
+            schema=type(scenario), data=document, defaults=scenario
+        )
     except Exception as exc:  # noqa: BLE001 (pydrake raises RuntimeError, TypeError, ...)
         problem = " ".join(str(exc).split())
         raise ScenarioError(f"--set {key}={value_text}: {problem}") from None
 
 
-def apply_overrides(scenario: Scenario, overrides: list[str]) -> Scenario:
-    """Applies ``key.sub=value`` overrides in order and validates the result.
+def apply_overrides(scenario, overrides: list[str], validate=validate_scenario):
+    """Applies ``key.sub=value`` overrides in order and validates the result
+    with `validate` (any scenario dataclass: a ``Scenario`` by default, a
+    ``WarehouseScenario`` with its validator).
 
     Validation comes after the last override, so that several overrides can
     change related fields together (``target.pose.rpy_deg=[180, 0, 0]
@@ -102,7 +106,7 @@ def apply_overrides(scenario: Scenario, overrides: list[str]) -> Scenario:
         scenario = apply_override(scenario, text)
     if overrides:
         try:
-            validate_scenario(scenario)
+            validate(scenario)
         except ScenarioError as exc:
             raise ScenarioError(f"after --set {' '.join(overrides)}: {exc}") from None
     return scenario
