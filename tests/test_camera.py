@@ -121,9 +121,10 @@ def test_blackout_coasts_sets_stale_and_reacquires():
     t, stale = out["t"], out["stale"][:, 0]
     timeout = EstimatorConfig().stale_timeout
     last_frame = np.floor(1.5 * 30.0 - 1e-9) / 30.0  # the last frame before it
-    # Stale exactly once the newest measurement is older than the timeout.
-    assert np.all(stale[(t > 1.2) & (t < last_frame + timeout - 0.01)] == 0.0)
-    assert np.all(stale[(t > last_frame + timeout + 0.01) & (t < 2.0 + LATENCY)] == 1.0)
+    arrival = last_frame + LATENCY
+    # Stale exactly once no measurement has arrived for the timeout.
+    assert np.all(stale[(t > 1.2) & (t < arrival + timeout - 0.01)] == 0.0)
+    assert np.all(stale[(t > arrival + timeout + 0.01) & (t < 2.0 + LATENCY)] == 1.0)
     # Re-acquired with the first frame after it (captured at 2.0).
     assert np.all(stale[t > 2.0 + LATENCY + 0.01] == 0.0)
     # Coasting: no jump, the position keeps advancing at the belt speed.
@@ -132,3 +133,10 @@ def test_blackout_coasts_sets_stale_and_reacquires():
     assert np.all(np.abs(steps - SPEED * PERIOD) < 0.002)
     error = np.linalg.norm(out["pose"][window, :3] - out["true"][window, :3], axis=1)
     assert error.max() < 0.005
+
+
+def test_a_latency_longer_than_the_stale_timeout_is_not_stale():
+    out = _run(CameraConfig(latency=0.3), duration=2.0)
+    t, stale = out["t"], out["stale"][:, 0]
+    assert EstimatorConfig().stale_timeout < 0.3
+    assert np.all(stale[t > 0.3 + 0.05] == 0.0)

@@ -37,14 +37,26 @@ def _plan(**config) -> Plan:
     )
 
 
-def _observe(t, tool, *, item=ITEM, item_velocity=(0, 0, 0), tool_velocity=None,
-             stale=False, index=0, in_reach=True, true_item=None) -> Observation:
+def _observe(
+    t,
+    tool,
+    *,
+    item=ITEM,
+    item_velocity=(0, 0, 0),
+    tool_velocity=None,
+    stale=False,
+    index=0,
+    in_reach=True,
+    true_item=None,
+) -> Observation:
     item_velocity = np.asarray(item_velocity, dtype=float)
     return Observation(
         t=t,
         tool_position=np.asarray(tool, dtype=float),
         tool_rotation=DOWN,
-        tool_velocity=item_velocity if tool_velocity is None else np.asarray(tool_velocity),
+        tool_velocity=item_velocity
+        if tool_velocity is None
+        else np.asarray(tool_velocity),
         item_position=np.asarray(item, dtype=float),
         item_velocity=item_velocity,
         stale=stale,
@@ -81,8 +93,10 @@ def test_blend_is_continuous_and_ends_on_the_moving_goal(start, goal, velocity):
 
 def test_blend_peak_speed_to_a_fixed_goal_is_the_configured_speed():
     blend = blend_to([0, 0, 0], [0.6, 0, 0], 0.0, speed=0.4)
-    speeds = [np.linalg.norm(blend.at(t, [0.6, 0, 0], np.zeros(3))[1])
-              for t in np.linspace(0, blend.duration, 201)]
+    speeds = [
+        np.linalg.norm(blend.at(t, [0.6, 0, 0], np.zeros(3))[1])
+        for t in np.linspace(0, blend.duration, 201)
+    ]
     assert max(speeds) == pytest.approx(0.4, rel=1e-3)
 
 
@@ -94,8 +108,13 @@ def test_grasp_needs_position_orientation_and_relative_speed():
     assert not grasp_ready(moving, plan)
     tilted = replace(
         _observe(0.0, ITEM),
-        tool_rotation=DOWN @ np.array(
-            [[1, 0, 0], [0, math.cos(0.1), -math.sin(0.1)], [0, math.sin(0.1), math.cos(0.1)]]
+        tool_rotation=DOWN
+        @ np.array(
+            [
+                [1, 0, 0],
+                [0, math.cos(0.1), -math.sin(0.1)],
+                [0, math.sin(0.1), math.cos(0.1)],
+            ]
         ),
     )  # 5.7° off
     assert not grasp_ready(tilted, plan)
@@ -217,4 +236,3 @@ def test_done_once_every_item_is_done_and_home_is_reached():
         t += 0.008
     assert state.phase == "done"
     assert np.linalg.norm(tool - plan.home) < 0.02
-

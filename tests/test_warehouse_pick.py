@@ -88,7 +88,9 @@ def test_a_camera_blackout_does_not_make_the_arm_lunge():
     blackout = (result.times >= 3.0) & (result.times <= 4.0)
     # The reference never jumps: the tool's command stays below 90 % of the
     # limits and no grasp happens while the estimate is stale.
-    assert np.max(np.abs(result.velocity_command[blackout]) / result.velocity_limits) < 0.9
+    assert (
+        np.max(np.abs(result.velocity_command[blackout]) / result.velocity_limits) < 0.9
+    )
     stale = result.stale > 0.5
     assert not np.any(result.phase[stale] == phase_code("lift"))
     assert result.records[0].outcome == "placed", result.summary()
@@ -144,7 +146,9 @@ def test_items_are_drawn_and_go_from_the_table_to_the_cup_to_the_box():
     )
     supervisor = warehouse.supervisor
     sup_context = supervisor.GetMyContextFromRoot(context)
-    poses = lambda: supervisor.GetOutputPort("item_poses").Eval(sup_context).reshape(-1, 7)  # noqa: E731
+    poses = lambda: (
+        supervisor.GetOutputPort("item_poses").Eval(sup_context).reshape(-1, 7)
+    )  # noqa: E731
     table = np.array([item.position for item in scenario.table.items])
     assert np.allclose(poses()[:, :3], table)
     carried = None

@@ -158,6 +158,8 @@ class ItemCamera(LeafSystem):
 
 # Layout of the filter's state.
 _T, _INIT, _TM, _P, _V, _Q, _COV = 0, 1, 2, slice(3, 6), slice(6, 9), slice(9, 13), 13
+# When the newest measurement arrived (the update that used it).
+_TR = _COV + 36
 
 
 class ConstantVelocityKalmanFilter(LeafSystem):
@@ -201,8 +203,10 @@ class ConstantVelocityKalmanFilter(LeafSystem):
         desired_twist (6): the estimated twist [v ; 0].
         covariance_trace (1): trace of the 6×6 covariance of [p ; v]
             (m² + m²/s², a convergence indicator).
-        stale (1): 1 before the first measurement and when the newest one
-            used was captured more than ``stale_timeout`` ago.
+        stale (1): 1 before the first measurement and when no new one has
+            arrived for more than ``stale_timeout`` (counted from its arrival,
+            not its capture, so a latency longer than the timeout is not
+            "stale").
 
     Args:
         config: period, noises, prior, timeout and reset distance.
@@ -216,8 +220,9 @@ class ConstantVelocityKalmanFilter(LeafSystem):
         self._pose_port = self.DeclareVectorInputPort("measured_pose", 7)
         self._time_port = self.DeclareVectorInputPort("measurement_time", 1)
         self.DeclareVectorInputPort("measurement_valid", 1)
-        initial = np.zeros(_COV + 36)
+        initial = np.zeros(_TR + 1)
         initial[_TM] = _NO_TIME
+        initial[_TR] = _NO_TIME
         initial[_Q] = [1.0, 0.0, 0.0, 0.0]
         self._state_index = self.DeclareDiscreteState(initial)
         self.DeclarePeriodicDiscreteUpdateEvent(
@@ -255,7 +260,7 @@ class ConstantVelocityKalmanFilter(LeafSystem):
         t = context.get_time()
         s = np.array(context.get_discrete_state(self._state_index).get_value())
         x = np.concatenate([s[_P], s[_V]])
-        P = s[_COV:].reshape(6, 6)
+        P = s[_COV:_TR].reshape(6, 6)
         if s[_INIT] > 0:
             dt = t - s[_T]
             F = self._transition(dt)
@@ -267,10 +272,11 @@ class ConstantVelocityKalmanFilter(LeafSystem):
             x, P = self._correct(x, P, s[_INIT] > 0, z_pose[:3], t - t_m)
             s[_INIT] = 1.0
             s[_TM] = t_m
+            s[_TR] = t
             s[_Q] = z_pose[3:]
         s[_T] = t
         s[_P], s[_V] = x[:3], x[3:]
-        s[_COV:] = P.reshape(-1)
+        s[_COV:_TR] = P.reshape(-1)
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(s)
 
     def _correct(self, x, P, initialized, z, delay):
@@ -312,10 +318,10 @@ class ConstantVelocityKalmanFilter(LeafSystem):
         output.SetFromVector(np.concatenate([self._state(context)[_V], np.zeros(3)]))
 
     def _calc_trace(self, context, output) -> None:
-        output.SetFromVector([np.trace(self._state(context)[_COV:].reshape(6, 6))])
+        output.SetFromVector([np.trace(self._state(context)[_COV:_TR].reshape(6, 6))])
 
     def _calc_stale(self, context, output) -> None:
         s = self._state(context)
-        age = context.get_time() - s[_TM]
-        stale = s[_INIT] <= 0 or age > self._config.stale_timeout
+        since_arrival = context.get_time() - s[_TR]
+        stale = s[_INIT] <= 0 or since_arrival > self._config.stale_timeout
         output.SetFromVector([1.0 if stale else 0.0])

@@ -86,7 +86,7 @@ class EstimatorConfig:
     acceleration_noise_std: float = 0.002
     # Prior std of the velocity at the first measurement, m/s.
     initial_velocity_std: float = 0.5
-    # No new measurement for this long (s) sets the stale flag.
+    # No new measurement arriving for this long (s) sets the stale flag.
     stale_timeout: float = 0.2
     # A measurement this far (m) from the prediction re-initializes the
     # position (a new item was targeted); the velocity is kept.

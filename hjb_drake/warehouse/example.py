@@ -66,7 +66,9 @@ def scenario_from_args(
     try:
         validate_warehouse_scenario(scenario)
     except ScenarioError as exc:
-        raise ScenarioError(f"{args.scenario} with the command-line flags: {exc}") from None
+        raise ScenarioError(
+            f"{args.scenario} with the command-line flags: {exc}"
+        ) from None
     return scenario
 
 
@@ -82,7 +84,9 @@ def run_warehouse_example(args, adjust=None) -> int:
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    meshcat = None if args.no_replay and not args.meshcat else make_meshcat(args.meshcat)
+    meshcat = (
+        None if args.no_replay and not args.meshcat else make_meshcat(args.meshcat)
+    )
     if args.meshcat:
         print(f"Meshcat: {meshcat.web_url()}", flush=True)
     result = run_warehouse(scenario, meshcat=meshcat)

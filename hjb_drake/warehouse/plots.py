@@ -26,7 +26,9 @@ def plot_warehouse(result: WarehouseResult, path) -> Path:
     for index, elapsed, error in result.approach_errors():
         ax.semilogy(elapsed, np.maximum(1000.0 * error, 1e-3), label=f"item {index}")
     tolerance = 1000.0 * result.scenario.supervisor.position_tolerance
-    ax.axhline(tolerance, color="k", linestyle="--", linewidth=1, label="grasp tolerance")
+    ax.axhline(
+        tolerance, color="k", linestyle="--", linewidth=1, label="grasp tolerance"
+    )
     ax.set_xlabel("time since the approach began (s)")
     ax.set_ylabel("‖e_p‖ (mm)")
     ax.set_title("(a) tracking error during each approach and descent")
@@ -38,8 +40,12 @@ def plot_warehouse(result: WarehouseResult, path) -> Path:
     for record in result.records:
         marker = "o" if record.outcome == "placed" else "x"
         ax.plot(record.ended, PHASES.index("done"), marker, color="C3")
-        ax.annotate(str(record.index), (record.ended, PHASES.index("done") - 0.4),
-                    fontsize=7, ha="center")
+        ax.annotate(
+            str(record.index),
+            (record.ended, PHASES.index("done") - 0.4),
+            fontsize=7,
+            ha="center",
+        )
     ax.set_xlabel("time (s)")
     ax.set_title("(b) supervisor phase; o placed, x skipped (item index)")
 
@@ -56,8 +62,12 @@ def plot_warehouse(result: WarehouseResult, path) -> Path:
             result.estimated_item_position - result.true_item_position, axis=1
         )
         fresh = result.stale < 0.5
-        ax.semilogy(result.times[fresh], np.maximum(1000.0 * error[fresh], 1e-3), ".",
-                    markersize=1)
+        ax.semilogy(
+            result.times[fresh],
+            np.maximum(1000.0 * error[fresh], 1e-3),
+            ".",
+            markersize=1,
+        )
         ax.set_ylabel("‖p̂ − p‖ (mm)")
         ax.set_title("(d) camera + filter error on the next item (when fresh)")
     else:
