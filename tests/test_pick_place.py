@@ -75,7 +75,7 @@ def _observe(
 def test_blend_is_continuous_and_ends_on_the_moving_goal(start, goal, velocity):
     start, goal, velocity = (np.array(v) for v in (start, goal, velocity))
     blend = blend_to(start, goal, 1.0, speed=0.5)
-    moving_goal = lambda t: goal + velocity * (t - 1.0)  # noqa: E731
+    moving_goal = lambda t: goal + velocity * (t - 1.0)
     p0, v0 = blend.at(1.0, moving_goal(1.0), velocity)
     assert np.allclose(p0, start) and np.allclose(v0, 0.0)
     t_end = 1.0 + blend.duration

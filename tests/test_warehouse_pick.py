@@ -9,7 +9,6 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from hjb_drake.cli import make_meshcat
-
 from hjb_drake.scenario import ScenarioError
 from hjb_drake.warehouse.config import Blackout
 from hjb_drake.warehouse.diagram import build_warehouse_diagram, start_positions
@@ -148,7 +147,7 @@ def test_items_are_drawn_and_go_from_the_table_to_the_cup_to_the_box():
     sup_context = supervisor.GetMyContextFromRoot(context)
     poses = lambda: (
         supervisor.GetOutputPort("item_poses").Eval(sup_context).reshape(-1, 7)
-    )  # noqa: E731
+    )
     table = np.array([item.position for item in scenario.table.items])
     assert np.allclose(poses()[:, :3], table)
     carried = None
