@@ -15,7 +15,11 @@ from hjb_drake.scenario import load_scenario
 
 def test_rendered_diagrams_are_up_to_date(scenarios_file):
     folder = rendered_folder(scenarios_file)
-    sources = scenario_graphviz(scenarios_file)
+    sources = {}
+    for file in (scenarios_file, scenarios_file.parent / "warehouse.yaml"):
+        assert rendered_folder(file) == folder
+        sources.update(scenario_graphviz(file))
+    assert "conveyor_pick" in sources and "regulation" in sources
     stale = [
         name
         for name, source in sources.items()

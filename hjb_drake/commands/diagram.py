@@ -1,7 +1,8 @@
 """``hjb-drake diagram``: renders every scenario's diagram with Graphviz.
 
-For each scenario of ``diagrams/scenarios.yaml`` it builds the diagram (no
-simulation) and writes ``diagrams/rendered/<name>.dot``, Drake's Graphviz
+For each scenario of ``diagrams/scenarios.yaml`` and of
+``diagrams/warehouse.yaml`` (a file whose scenarios name a ``scene`` holds
+warehouse scenarios) it builds the diagram (no simulation) and writes ``diagrams/rendered/<name>.dot``, Drake's Graphviz
 source with its per-process system ids renumbered (so the file changes only
 when the diagram does), and ``<name>.svg`` rendered by Graphviz's ``dot``.
 Without ``dot`` on the PATH only the ``.dot`` files are written.
@@ -16,10 +17,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-from hjb_drake.cli import resolve_scenario_file, scenario_names
-from hjb_drake.scenario import Scenario, ScenarioError, load_scenario
+import yaml
 
-DEFAULT_FILE = "diagrams/scenarios.yaml"
+from hjb_drake.cli import resolve_scenario_file, scenario_names
+from hjb_drake.scenario import ScenarioError, load_scenario
+
+DEFAULT_FILES = ("diagrams/scenarios.yaml", "diagrams/warehouse.yaml")
 RENDERED_FOLDER = "rendered"
 # Nesting depth of the rendered diagrams.
 MAX_DEPTH = 1
@@ -54,12 +57,40 @@ def normalize_graphviz(dot: str) -> str:
     return "\n".join(result[:-1]).rstrip("\n") + "\n"
 
 
-def diagram_graphviz(scenario: Scenario, max_depth: int = MAX_DEPTH) -> str:
-    """The normalized Graphviz source of a scenario's built diagram."""
+def diagram_graphviz(scenario, max_depth: int = MAX_DEPTH) -> str:
+    """The normalized Graphviz source of a scenario's (or a warehouse
+    scenario's) built diagram."""
     from hjb_drake.diagram import build_diagram
+    from hjb_drake.warehouse.diagram import build_warehouse_diagram
+    from hjb_drake.warehouse.scenario import WarehouseScenario
 
-    hjb = build_diagram(scenario)
-    return normalize_graphviz(hjb.diagram.GetGraphvizString(max_depth=max_depth))
+    if isinstance(scenario, WarehouseScenario):
+        diagram = build_warehouse_diagram(scenario).diagram
+    else:
+        diagram = build_diagram(scenario).diagram
+    return normalize_graphviz(diagram.GetGraphvizString(max_depth=max_depth))
+
+
+def _holds_warehouse_scenarios(path: Path) -> bool:
+    root = yaml.compose(path.read_text())
+    if not isinstance(root, yaml.MappingNode):
+        return False
+    return any(
+        isinstance(entry, yaml.MappingNode)
+        and any(key.value == "scene" for key, _ in entry.value)
+        for _, entry in root.value
+    )
+
+
+def load_any_scenario(path, name: str):
+    """Loads scenario `name` of `path`: a warehouse scenario when the
+    file's scenarios name a ``scene``, else a scenario."""
+    from hjb_drake.warehouse.scenario import load_warehouse_scenario
+
+    path = resolve_scenario_file(str(path))
+    if _holds_warehouse_scenarios(path):
+        return load_warehouse_scenario(path, name)
+    return load_scenario(path, name)
 
 
 def rendered_folder(scenario_file) -> Path:
@@ -71,7 +102,7 @@ def scenario_graphviz(scenario_file) -> dict[str, str]:
     """The normalized Graphviz source of every scenario of a file, by name."""
     path = resolve_scenario_file(str(scenario_file))
     return {
-        name: diagram_graphviz(load_scenario(path, name))
+        name: diagram_graphviz(load_any_scenario(path, name))
         for name in scenario_names(path)
     }
 
@@ -83,7 +114,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         description=__doc__.split("\n\n", 1)[1],
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("file", nargs="?", default=DEFAULT_FILE, metavar="FILE")
+    parser.add_argument(
+        "files",
+        nargs="*",
+        default=list(DEFAULT_FILES),
+        metavar="FILE",
+        help=f"scenario files (default: {' '.join(DEFAULT_FILES)})",
+    )
     parser.add_argument(
         "--output-dir", type=Path, help="default: rendered/ beside FILE"
     )
@@ -93,14 +130,26 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def execute(args: argparse.Namespace) -> int:
     """Writes the .dot (and .svg) files; returns the exit code."""
-    try:
-        sources = scenario_graphviz(args.file)
-    except ScenarioError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    folder = args.output_dir or rendered_folder(args.file)
-    folder.mkdir(parents=True, exist_ok=True)
     dot = shutil.which("dot")
+    for file in args.files:
+        try:
+            sources = scenario_graphviz(file)
+        except ScenarioError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        folder = args.output_dir or rendered_folder(file)
+        folder.mkdir(parents=True, exist_ok=True)
+        _write(sources, folder, dot)
+    if dot is None:
+        print(
+            "warning: Graphviz's `dot` is not installed, so only the .dot files were "
+            "written, no .svg (on Debian: apt-get install graphviz)",
+            file=sys.stderr,
+        )
+    return 0
+
+
+def _write(sources: dict[str, str], folder: Path, dot: str | None) -> None:
     for name, source in sources.items():
         dot_path = folder / f"{name}.dot"
         dot_path.write_text(source)
@@ -111,10 +160,3 @@ def execute(args: argparse.Namespace) -> int:
                 [dot, "-Tsvg", str(dot_path), "-o", str(svg_path)], check=True
             )
             print(f"wrote {svg_path}")
-    if dot is None:
-        print(
-            "warning: Graphviz's `dot` is not installed, so only the .dot files were "
-            "written, no .svg (on Debian: apt-get install graphviz)",
-            file=sys.stderr,
-        )
-    return 0

@@ -158,10 +158,40 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|")
 
 
-def schema_markdown(root: type = Scenario) -> str:
-    """The Markdown reference of every dataclass under `root`."""
-    parts = [HEADER]
-    for cls in schema_classes(root):
+WAREHOUSE_HEADER = """\
+# Warehouse scenario file reference
+
+The pick-and-place scenarios (`diagrams/warehouse.yaml`, loaded with
+`hjb_drake.warehouse.scenario.load_warehouse_scenario`, run by
+`examples/run_table_pick.py` and `examples/run_conveyor_pick.py`), from the
+dataclasses in `hjb_drake/warehouse/scenario.py` and
+`hjb_drake/warehouse/config.py`. The types already described above
+(PlantConfig, HjbControllerConfig, CollisionCostConfig) are the same.
+"""
+
+
+def schema_markdown() -> str:
+    """The Markdown reference of the scenario and warehouse scenario
+    dataclasses."""
+    from hjb_drake.warehouse.scenario import WarehouseScenario
+
+    documented = schema_classes(Scenario)
+    return "\n".join(
+        [
+            _section(HEADER, Scenario, documented),
+            _section(
+                WAREHOUSE_HEADER,
+                WarehouseScenario,
+                [c for c in schema_classes(WarehouseScenario) if c not in documented],
+            ),
+        ]
+    )
+
+
+def _section(header: str, root: type, classes: list[type]) -> str:
+    """The Markdown reference of `classes` (dataclasses under `root`)."""
+    parts = [header]
+    for cls in classes:
         parts.append(f"## {cls.__name__}\n")
         doc = _docstring(cls)
         if cls is root:
