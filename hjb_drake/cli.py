@@ -205,3 +205,25 @@ def scenario_names(filename) -> list[str]:
         raise ScenarioError(f"{path}: not a mapping of named scenarios")
     names = [key.value for key, _ in root.value]
     return [name for name in names if not str(name).startswith("_")]
+
+
+def _holds_warehouse_scenarios(path: Path) -> bool:
+    root = yaml.compose(path.read_text())
+    if not isinstance(root, yaml.MappingNode):
+        return False
+    return any(
+        isinstance(entry, yaml.MappingNode)
+        and any(key.value == "scene" for key, _ in entry.value)
+        for _, entry in root.value
+    )
+
+
+def load_any_scenario(path, name: str):
+    """Loads scenario `name` of `path`: a warehouse scenario when the
+    file's scenarios name a ``scene``, else a scenario."""
+    from hjb_drake.warehouse.scenario import load_warehouse_scenario
+
+    path = resolve_scenario_file(str(path))
+    if _holds_warehouse_scenarios(path):
+        return load_warehouse_scenario(path, name)
+    return load_scenario(path, name)

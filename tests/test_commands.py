@@ -13,7 +13,7 @@ from hjb_drake.scenario import load_scenario
 from hjb_drake.scenario_overrides import apply_overrides
 
 ROOT = Path(__file__).resolve().parents[1]
-SUBCOMMANDS = ["run", "list", "benchmark", "diagram", "schema"]
+SUBCOMMANDS = ["run", "pick", "list", "benchmark", "diagram", "schema"]
 
 
 def _python_m(*args, cwd):
@@ -144,7 +144,9 @@ def test_help(subcommand, capsys):
         assert all(name in out for name in SUBCOMMANDS)
 
 
-@pytest.mark.parametrize("name", ["table1", "scenarios", "avoidance"])
+@pytest.mark.parametrize(
+    "name", ["table1", "scenarios", "avoidance", "faults", "performance", "conveyor"]
+)
 def test_benchmark_help_reaches_the_script(name, capsys):
     try:
         code = main(["benchmark", name, "--help"])
@@ -172,3 +174,25 @@ def test_set_goes_through_drake_yaml(scenarios_file):
     assert changed.obstacles[0].radius == 0.05
     # The scenario given is left as it was.
     assert scenario.target.radius == 0.2 and not scenario.obstacles
+
+
+def test_list_shows_the_warehouse_scenarios(capsys):
+    assert main(["list", "diagrams/warehouse.yaml"]) == 0
+    out = capsys.readouterr().out
+    assert "table_pick" in out and "conveyor_pick" in out
+
+
+def test_pick_with_a_bad_set_exits_2_naming_the_field(tmp_path, capsys):
+    code = main(
+        [
+            "pick",
+            "diagrams/warehouse.yaml:conveyor_pick",
+            "--set",
+            "supervisor.capture_radius=-0.01",
+            "--output-dir",
+            str(tmp_path),
+        ]
+    )
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "supervisor.capture_radius" in err and len(err.strip().splitlines()) == 1

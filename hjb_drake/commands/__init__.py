@@ -1,6 +1,7 @@
 """The ``hjb-drake`` command: one subcommand per module of this package.
 
     hjb-drake run diagrams/scenarios.yaml:regulation --set duration=2
+    hjb-drake pick diagrams/warehouse.yaml:conveyor_pick
     hjb-drake list
     hjb-drake benchmark table1 --smoke
     hjb-drake diagram
@@ -17,9 +18,9 @@ import argparse
 import sys
 
 from hjb_drake import __version__
-from hjb_drake.commands import benchmark, diagram, listing, run, schema
+from hjb_drake.commands import benchmark, diagram, listing, pick, run, schema
 
-SUBCOMMANDS = (run, listing, benchmark, diagram, schema)
+SUBCOMMANDS = (run, pick, listing, benchmark, diagram, schema)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,7 +1,7 @@
 """``hjb-drake benchmark``: runs one of the repository's benchmark scripts.
 
 The benchmarks stay scripts (``examples/run_table_benchmark.py``,
-``benchmarks/scenario_table.py``, ``benchmarks/avoidance.py``); this command
+``benchmarks/*.py``); this command
 imports the one named and calls its ``main(argv)`` with the remaining
 arguments, so ``hjb-drake benchmark table1 --smoke`` is
 ``python examples/run_table_benchmark.py --smoke``. They need the repository
@@ -23,6 +23,9 @@ BENCHMARKS = {
     "table1": Path("examples/run_table_benchmark.py"),
     "scenarios": Path("benchmarks/scenario_table.py"),
     "avoidance": Path("benchmarks/avoidance.py"),
+    "faults": Path("benchmarks/faults.py"),
+    "performance": Path("benchmarks/performance.py"),
+    "conveyor": Path("benchmarks/conveyor.py"),
 }
 
 
@@ -30,7 +33,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     lines = "\n".join(f"  {name:10s} {path}" for name, path in BENCHMARKS.items())
     parser = subparsers.add_parser(
         "benchmark",
-        help="run a benchmark (table1, scenarios, avoidance)",
+        help="run a benchmark (" + ", ".join(BENCHMARKS) + ")",
         description="Runs a benchmark script's main with the arguments after "
         "its name; `hjb-drake benchmark NAME --help` shows that script's flags.",
         epilog=f"benchmarks:\n{lines}",

@@ -17,10 +17,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-import yaml
-
-from hjb_drake.cli import resolve_scenario_file, scenario_names
-from hjb_drake.scenario import ScenarioError, load_scenario
+from hjb_drake.cli import load_any_scenario, resolve_scenario_file, scenario_names
+from hjb_drake.scenario import ScenarioError
 
 DEFAULT_FILES = ("diagrams/scenarios.yaml", "diagrams/warehouse.yaml")
 RENDERED_FOLDER = "rendered"
@@ -69,28 +67,6 @@ def diagram_graphviz(scenario, max_depth: int = MAX_DEPTH) -> str:
     else:
         diagram = build_diagram(scenario).diagram
     return normalize_graphviz(diagram.GetGraphvizString(max_depth=max_depth))
-
-
-def _holds_warehouse_scenarios(path: Path) -> bool:
-    root = yaml.compose(path.read_text())
-    if not isinstance(root, yaml.MappingNode):
-        return False
-    return any(
-        isinstance(entry, yaml.MappingNode)
-        and any(key.value == "scene" for key, _ in entry.value)
-        for _, entry in root.value
-    )
-
-
-def load_any_scenario(path, name: str):
-    """Loads scenario `name` of `path`: a warehouse scenario when the
-    file's scenarios name a ``scene``, else a scenario."""
-    from hjb_drake.warehouse.scenario import load_warehouse_scenario
-
-    path = resolve_scenario_file(str(path))
-    if _holds_warehouse_scenarios(path):
-        return load_warehouse_scenario(path, name)
-    return load_scenario(path, name)
 
 
 def rendered_folder(scenario_file) -> Path:

@@ -6,7 +6,7 @@ import argparse
 import dataclasses
 import sys
 
-from hjb_drake.cli import resolve_scenario_file, scenario_names
+from hjb_drake.cli import load_any_scenario, resolve_scenario_file, scenario_names
 from hjb_drake.scenario import Scenario, ScenarioError, load_scenario
 
 DEFAULT_FILE = "diagrams/scenarios.yaml"
@@ -16,7 +16,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser = subparsers.add_parser(
         "list",
         help="list a file's scenarios with their descriptions",
-        description="Lists the scenarios of FILE (default diagrams/scenarios.yaml) "
+        description="Lists the scenarios of FILE (default diagrams/scenarios.yaml; "
+        "diagrams/warehouse.yaml lists the warehouse ones) "
         "with each one's description (a file holding one scenario at its root, "
         "like a resolved <name>.scenario.yaml, lists that one); a scenario that "
         "does not load is listed with its error and makes the exit code 2.",
@@ -40,7 +41,11 @@ def execute(args: argparse.Namespace) -> int:
     rows, code = [], 0
     for name in names:
         try:
-            scenario = load_scenario(path, name)
+            scenario = (
+                load_scenario(path, name)
+                if name is None
+                else load_any_scenario(path, name)
+            )
             rows.append((name or scenario.name, scenario.description or "-"))
         except ScenarioError as exc:
             rows.append((name or path.name, f"(does not load: {exc})"))

@@ -1,0 +1,59 @@
+"""``hjb-drake pick``: run a warehouse pick-and-place scenario."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hjb_drake.cli import add_set_argument
+
+DESCRIPTION = """\
+Simulates the warehouse scenario FILE:NAME names (default
+diagrams/warehouse.yaml:table_pick), prints its summary (items seen, picked,
+placed, skipped and why, cycle time per item, minimum clearance) and writes
+<output-dir>/<name>.html (an offline Meshcat replay) and <name>.png (the
+tracking error during each approach, the phases, the clearance and the
+perception error). Exit code 2, with a one-line message, for a bad file,
+field or --set."""
+
+EPILOG = """\
+examples:
+  hjb-drake pick diagrams/warehouse.yaml:table_pick
+  hjb-drake pick diagrams/warehouse.yaml:conveyor_pick --set conveyor.speed=0.4"""
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "pick",
+        help="run a warehouse pick-and-place scenario (table or conveyor)",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "scenario",
+        nargs="?",
+        default="diagrams/warehouse.yaml:table_pick",
+        metavar="FILE:NAME",
+    )
+    add_set_argument(parser)
+    parser.add_argument("--plant", choices=("kinematic", "dynamic"))
+    parser.add_argument("--duration", type=float, help="simulated time, s")
+    parser.add_argument(
+        "--no-camera", action="store_true", help="perfect perception (no camera)"
+    )
+    parser.add_argument(
+        "--meshcat", action="store_true", help="keep Meshcat serving until Enter"
+    )
+    parser.add_argument("--no-replay", action="store_true", help="no HTML replay")
+    parser.add_argument(
+        "--output-dir", type=Path, default=Path("outputs"), help="default: ./outputs"
+    )
+    parser.set_defaults(func=execute)
+    return parser
+
+
+def execute(args: argparse.Namespace) -> int:
+    from hjb_drake.warehouse.example import run_warehouse_example
+
+    return run_warehouse_example(args)
