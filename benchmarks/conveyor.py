@@ -9,6 +9,7 @@ Sweeps, each from the default (0.2 m/s, 30 Hz camera 50 ms late, 2 mm
 noise):
     speed        belt speed 0.05 .. 1.0 m/s, default camera;
     speed_truth  the same with perfect perception (no camera);
+    speed_fast_descent  0.6 .. 1.2 m/s with the descent 3× faster (0.3 m/s);
     latency      camera latency 0 .. 0.5 s at 0.2 and at 0.4 m/s;
     noise        camera noise 1 .. 50 mm at 0.2 m/s (the filter told the
                  same noise).
@@ -31,6 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "diagrams" / "warehouse.yaml"
 SPEEDS = [0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0]
 LATENCIES = [0.0, 0.05, 0.1, 0.2, 0.3, 0.5]
+# Fast belts again with a 3× faster final descent (0.3 m/s).
+FAST_SPEEDS = [0.6, 0.8, 1.0, 1.2]
 NOISES = [0.001, 0.002, 0.005, 0.01, 0.02, 0.05]
 
 
@@ -40,6 +43,10 @@ def cases() -> list[dict]:
     for speed in SPEEDS:
         out.append({"sweep": "speed", "speed": speed})
         out.append({"sweep": "speed_truth", "speed": speed, "camera": False})
+    for speed in FAST_SPEEDS:
+        out.append(
+            {"sweep": "speed_fast_descent", "speed": speed, "descend_speed": 0.3}
+        )
     for speed in (0.2, 0.4):
         for latency in LATENCIES:
             out.append({"sweep": "latency", "speed": speed, "latency": latency})
@@ -66,6 +73,10 @@ def run_case(case: dict) -> dict:
     if "noise" in case:
         scenario.camera.position_noise_std = case["noise"]
         scenario.estimator.measurement_noise_std = case["noise"]
+        # A new item is a jump well beyond the noise (3-D: ~1.6 σ typical).
+        scenario.estimator.reset_distance = max(0.1, 6.0 * case["noise"])
+    if "descend_speed" in case:
+        scenario.supervisor.descend_speed = case["descend_speed"]
     # Long enough for every item to pass the window's far end.
     window_end = scenario.conveyor.reach_window[1]
     last_spawn = (case["items"] - 1) / scenario.conveyor.item_rate
@@ -79,7 +90,10 @@ def run_case(case: dict) -> dict:
     ]
     reasons = Counter(r.reason for r in result.skipped)
     return {
-        **{k: case.get(k, "") for k in ("sweep", "speed", "latency", "noise", "seed")},
+        **{
+            k: case.get(k, "")
+            for k in ("sweep", "speed", "latency", "noise", "descend_speed", "seed")
+        },
         "camera": case.get("camera", True),
         "items": result.num_items,
         "picked": len(result.picked),
@@ -104,6 +118,7 @@ def _aggregate(rows: list[dict]) -> list[dict]:
     groups: dict[tuple, list[dict]] = {}
     for row in rows:
         key = (row["sweep"], row["speed"], row["latency"], row["noise"], row["camera"])
+        key += (row["descend_speed"],)
         groups.setdefault(key, []).append(row)
     out = []
     for key, group in groups.items():
@@ -165,6 +180,7 @@ def write_report(rows: list[dict], out_dir: Path, wall: float, argv: str) -> Non
     titles = {
         "speed": "Belt speed, default camera (30 Hz, 50 ms, 2 mm)",
         "speed_truth": "Belt speed, perfect perception (no camera)",
+        "speed_fast_descent": "Fast belts, default camera, descent at 0.3 m/s",
         "latency": "Camera latency (s)",
         "noise": "Camera noise (m per axis) at 0.2 m/s",
     }
@@ -195,7 +211,11 @@ def _plot(table: list[dict], path: Path) -> None:
 
     figure = Figure(figsize=(13, 4.2), layout="constrained")
     axes = figure.subplots(1, 3)
-    for sweep, label in (("speed", "camera"), ("speed_truth", "perfect perception")):
+    for sweep, label in (
+        ("speed", "camera"),
+        ("speed_truth", "perfect perception"),
+        ("speed_fast_descent", "camera, descent 0.3 m/s"),
+    ):
         rows = [r for r in table if r["sweep"] == sweep]
         speeds = [r["speed"] for r in rows]
         axes[0].plot(speeds, [100 * r["success_rate"] for r in rows], "o-", label=label)

@@ -49,6 +49,7 @@ class ItemCamera(LeafSystem):
         name: ItemCamera
         input_ports:
         - true_pose
+        - visible (optional)
         output_ports:
         - measured_pose
         - measurement_time
@@ -56,6 +57,8 @@ class ItemCamera(LeafSystem):
 
     Ports:
         true_pose (7): the item's pose [p ; q_wxyz] in W.
+        visible (1): 0 while the item is out of the camera's view (not yet
+            on the belt): its frames are lost; visible when unconnected.
         measured_pose (7): the newest available valid measurement (the
             identity pose before the first).
         measurement_time (1): its capture time, s (-1 before the first).
@@ -77,6 +80,7 @@ class ItemCamera(LeafSystem):
         # Frames captured in (t - latency, t] are still in flight.
         self._queue_length = math.floor(self._config.latency / self._period) + 2
         self._true_pose_port = self.DeclareVectorInputPort("true_pose", 7)
+        self._visible_port = self.DeclareVectorInputPort("visible", 1)
         initial = np.tile(_frame(_NO_TIME, 0.0, _IDENTITY_POSE), 1 + self._queue_length)
         # Slot 0: the newest frame already delivered at the last capture
         # (time and pose of the newest valid one, the valid flag of the
@@ -132,6 +136,8 @@ class ItemCamera(LeafSystem):
         k = round(t / self._period)
         rng = np.random.default_rng([self._config.random_seed, k])
         lost = self.frame_is_lost(k, rng)
+        if self._visible_port.HasValue(context):
+            lost = lost or self._visible_port.Eval(context)[0] < 0.5
         pose = np.array(self._true_pose_port.Eval(context), dtype=float)
         pose[:3] += rng.normal(0.0, self._config.position_noise_std, 3)
         pending.append(_frame(t, 0.0 if lost else 1.0, pose))

@@ -181,6 +181,7 @@ class ConveyorTargetSource(LeafSystem):
         - item_twist
         - target_index
         - in_reach
+        - in_view
         - item_poses
         - item_indices
 
@@ -199,6 +200,8 @@ class ConveyorTargetSource(LeafSystem):
         item_twist (6): the target item's twist (the same as desired_twist).
         target_index (1): the target's index, -1 when no item is left.
         in_reach (1): 1 when the target is inside the reachable window.
+        in_view (1): 1 once the target is on the belt (a camera sees it; an
+            upcoming item is reported where it will appear, but is not there).
         item_poses (7·capacity): the grasp pose of every item on the belt,
             item i in slot i mod capacity (for drawing; picked items are
             still listed: whoever carries them draws them); empty slots hold
@@ -240,6 +243,9 @@ class ConveyorTargetSource(LeafSystem):
         )
         self.DeclareVectorOutputPort(
             "in_reach", BasicVector(1), self._calc_in_reach, depends
+        )
+        self.DeclareVectorOutputPort(
+            "in_view", BasicVector(1), self._calc_in_view, depends
         )
         self.DeclareVectorOutputPort(
             "item_poses",
@@ -293,6 +299,13 @@ class ConveyorTargetSource(LeafSystem):
 
     def _calc_in_reach(self, context, output) -> None:
         output.SetFromVector([1.0 if self.target(context).in_reach else 0.0])
+
+    def _calc_in_view(self, context, output) -> None:
+        target = self.target(context)
+        on_belt = target.index >= 0 and (
+            self._belt.arc_length(target.index, context.get_time()) >= 0.0
+        )
+        output.SetFromVector([1.0 if on_belt else 0.0])
 
     def _slots(self, context) -> tuple[np.ndarray, np.ndarray]:
         capacity = self.capacity

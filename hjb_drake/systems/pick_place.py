@@ -87,6 +87,8 @@ class PickPlaceSupervisor(LeafSystem):
         source_positions: every item's grasp point on its source at time t,
             (N, 3) (``hjb_drake.warehouse.items``).
         item_height: the items' height, m.
+        min_tool_height: the lowest the reference may take the tool centre
+            point (W z, m); no limit by default.
         obstacle_centers: the collision cost's points p_j (O, 3).
         w, k: the collision cost's weight and fall-off.
         period: the update period, s (the controller's).
@@ -103,6 +105,7 @@ class PickPlaceSupervisor(LeafSystem):
         num_items: int,
         source_positions: Callable[[float], np.ndarray],
         item_height: float,
+        min_tool_height: float = -np.inf,
         obstacle_centers: Sequence = (),
         w: float = 5.0,
         k: float = 50.0,
@@ -121,6 +124,7 @@ class PickPlaceSupervisor(LeafSystem):
             item_height=float(item_height),
             num_items=int(num_items),
             box_floor=np.asarray(box_floor, dtype=float).reshape(3),
+            min_tool_height=float(min_tool_height),
         )
         self._source_positions = source_positions
         self._centers = np.asarray(obstacle_centers, dtype=float).reshape(-1, 3)

@@ -25,6 +25,7 @@ class TableItemSource(LeafSystem):
         - item_twist
         - target_index
         - in_reach
+        - in_view
 
     Ports:
         done_through (1): items with index ≤ this are placed or skipped; -1
@@ -35,6 +36,7 @@ class TableItemSource(LeafSystem):
         target_index (1): the target's index, -1 when no item is left.
         in_reach (1): 1 while an item is left (the table is the reachable
             window; the supervisor tests the arm's reach).
+        in_view (1): the same (the camera sees the whole table).
 
     Args:
         layout: the items' grasp points.
@@ -62,6 +64,9 @@ class TableItemSource(LeafSystem):
         )
         self.DeclareVectorOutputPort(
             "in_reach", BasicVector(1), self._calc_in_reach, depends
+        )
+        self.DeclareVectorOutputPort(
+            "in_view", BasicVector(1), self._calc_in_reach, depends
         )
 
     @property

@@ -18,6 +18,7 @@ its plant), ``ur10.controller``, ``items`` (the source), ``camera`` and
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,6 +53,8 @@ from hjb_drake.warehouse.scene import (
 CLEARANCE_CUTOFF = 0.2
 # The drawn items' footprint (x, y), m.
 ITEM_FOOTPRINT = (0.06, 0.06)
+# The reference may go this far below the items' known grasp height, m.
+GRASP_HEIGHT_MARGIN = 0.005
 
 
 @dataclass
@@ -71,27 +74,41 @@ class WarehouseDiagram:
     loggers: dict[str, VectorLogSink] = field(default_factory=dict)
 
 
-def _add_source(builder, scenario: WarehouseScenario):
-    """The item source, its number of items and item height, and every
-    item's position on its source as a function of time."""
+@dataclass
+class _Items:
+    """The item source and what the supervisor is told about the items."""
+
+    source: TableItemSource | ConveyorTargetSource
+    grasp_quaternion_wxyz: list[float]
+    num_items: int
+    item_height: float
+    # The lowest grasp height of any item (W z), m.
+    grasp_height: float
+    # Every item's grasp point on its source at time t, (N, 3).
+    source_positions: Callable[[float], np.ndarray]
+
+
+def _add_items(builder, scenario: WarehouseScenario) -> _Items:
     if scenario.scene == "table":
         layout = TableLayout.from_config(scenario.table)
         source = TableItemSource(layout, scenario.table.grasp_quaternion_wxyz)
-        return (
+        return _Items(
             builder.AddNamedSystem("items", source),
             scenario.table.grasp_quaternion_wxyz,
             layout.num_items,
             scenario.table.item_height,
+            float(layout.positions[:, 2].min()),
             layout.source_positions,
         )
     conveyor = scenario.conveyor
     source = builder.AddNamedSystem("items", ConveyorTargetSource(conveyor))
     num_items = conveyor.max_items
-    return (
+    return _Items(
         source,
         conveyor.grasp_quaternion_wxyz,
         num_items,
         conveyor.item_height,
+        float(source.belt.grasp_point(0, 0.0)[2]),
         lambda t: belt_source_positions(source.belt, num_items, t),
     )
 
@@ -120,21 +137,21 @@ def build_warehouse_diagram(
     controller = builder.AddNamedSystem(
         "ur10.controller", make_hjb_controller(scenario.controller, kinematics)
     )
-    source, quaternion, num_items, item_height, source_positions = _add_source(
-        builder, scenario
-    )
+    items = _add_items(builder, scenario)
+    source = items.source
     config = scenario.supervisor
     supervisor = builder.AddNamedSystem(
         "supervisor",
         PickPlaceSupervisor(
             kinematics,
             config,
-            grasp_quaternion_wxyz=quaternion,
+            grasp_quaternion_wxyz=items.grasp_quaternion_wxyz,
             home=config.home or NOMINAL_TCP_POSITIONS[scenario.scene],
             box_floor=config.box_floor or BOX_FLOORS[scenario.scene],
-            num_items=num_items,
-            source_positions=source_positions,
-            item_height=item_height,
+            num_items=items.num_items,
+            source_positions=items.source_positions,
+            item_height=items.item_height,
+            min_tool_height=items.grasp_height - GRASP_HEIGHT_MARGIN,
             obstacle_centers=obstacle_centers(plant, station.scene_graph),
             w=scenario.collision_cost.w,
             k=scenario.collision_cost.k,
@@ -143,7 +160,9 @@ def build_warehouse_diagram(
     )
     item_geometry = builder.AddNamedSystem(
         "item_geometry",
-        ItemGeometry(station.scene_graph, num_items, (*ITEM_FOOTPRINT, item_height)),
+        ItemGeometry(
+            station.scene_graph, items.num_items, (*ITEM_FOOTPRINT, items.item_height)
+        ),
     )
     clearance = builder.AddNamedSystem(
         "scene_clearance",
@@ -172,6 +191,7 @@ def build_warehouse_diagram(
         builder.Connect(
             source.GetOutputPort("item_pose"), camera.GetInputPort("true_pose")
         )
+        builder.Connect(source.GetOutputPort("in_view"), camera.GetInputPort("visible"))
         for name in ("measured_pose", "measurement_time", "measurement_valid"):
             builder.Connect(camera.GetOutputPort(name), estimator.GetInputPort(name))
         builder.Connect(

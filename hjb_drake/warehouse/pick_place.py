@@ -201,6 +201,10 @@ class Plan:
     num_items: int
     # The storage box's floor centre (top face) in W.
     box_floor: np.ndarray
+    # The reference never takes the tool centre point below this height
+    # (W z, m): the items' known grasp height less a margin, so a noisy
+    # perceived height cannot drive the cup into the belt or the table.
+    min_tool_height: float = -math.inf
 
     def rest_position(self, slot: int) -> np.ndarray:
         """Where the grasp point of the `slot`-th placed item rests."""
@@ -245,7 +249,18 @@ def _descent_height(state: PickPlaceState, t: float, config: SupervisorConfig):
 def reference(
     state: PickPlaceState, observation: Observation, plan: Plan
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The tool centre point's reference (position, velocity) in W."""
+    """The tool centre point's reference (position, velocity) in W, never
+    below ``plan.min_tool_height``."""
+    position, velocity = _unclamped_reference(state, observation, plan)
+    if position[2] < plan.min_tool_height:
+        position = np.array([position[0], position[1], plan.min_tool_height])
+        velocity = np.array([velocity[0], velocity[1], max(velocity[2], 0.0)])
+    return position, velocity
+
+
+def _unclamped_reference(
+    state: PickPlaceState, observation: Observation, plan: Plan
+) -> tuple[np.ndarray, np.ndarray]:
     t = observation.t
     config = plan.config
     if state.phase in ("approach", "reacquire"):
