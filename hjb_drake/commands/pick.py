@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from hjb_drake.cli import add_set_argument
+from hjb_drake.warehouse.example import add_warehouse_arguments
 
 DESCRIPTION = """\
 Simulates the warehouse scenario FILE:NAME names (default
@@ -36,19 +35,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         default="diagrams/warehouse.yaml:table_pick",
         metavar="FILE:NAME",
     )
-    add_set_argument(parser)
-    parser.add_argument("--plant", choices=("kinematic", "dynamic"))
-    parser.add_argument("--duration", type=float, help="simulated time, s")
-    parser.add_argument(
-        "--no-camera", action="store_true", help="perfect perception (no camera)"
-    )
-    parser.add_argument(
-        "--meshcat", action="store_true", help="keep Meshcat serving until Enter"
-    )
-    parser.add_argument("--no-replay", action="store_true", help="no HTML replay")
-    parser.add_argument(
-        "--output-dir", type=Path, default=Path("outputs"), help="default: ./outputs"
-    )
+    add_warehouse_arguments(parser)
     parser.set_defaults(func=execute)
     return parser
 

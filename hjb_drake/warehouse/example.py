@@ -21,12 +21,8 @@ from hjb_drake.warehouse.scenario import (
 SCENARIO_FILE = "diagrams/warehouse.yaml"
 
 
-def warehouse_argument_parser(description: str, default_name: str):
-    parser = argparse.ArgumentParser(description=description)
-    default = f"{SCENARIO_FILE}:{default_name}"
-    parser.add_argument(
-        "--scenario", default=default, metavar="FILE:NAME", help=f"default {default}"
-    )
+def add_warehouse_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags every warehouse run takes (besides the scenario)."""
     parser.add_argument("--plant", choices=("kinematic", "dynamic"))
     parser.add_argument("--duration", type=float, help="simulated time, s")
     parser.add_argument(
@@ -44,6 +40,17 @@ def warehouse_argument_parser(description: str, default_name: str):
         "--output-dir", type=Path, default=Path("outputs"), help="default: ./outputs"
     )
     add_set_argument(parser)
+
+
+def warehouse_argument_parser(description: str, default_name: str):
+    """The parser of a warehouse example: ``--scenario FILE:NAME`` and the
+    common flags."""
+    parser = argparse.ArgumentParser(description=description)
+    default = f"{SCENARIO_FILE}:{default_name}"
+    parser.add_argument(
+        "--scenario", default=default, metavar="FILE:NAME", help=f"default {default}"
+    )
+    add_warehouse_arguments(parser)
     return parser
 
 

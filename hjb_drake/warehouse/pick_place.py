@@ -280,16 +280,31 @@ def _unclamped_reference(
     return state.blend.at(t, goal, np.zeros(3))
 
 
-def _move(state: PickPlaceState, phase: str, goal, obs: Observation, plan: Plan):
-    """Starts a straight-line move of the tool to a fixed goal."""
+def _blend(
+    state: PickPlaceState,
+    phase: str,
+    goal,
+    obs: Observation,
+    plan: Plan,
+    *,
+    fixed: bool,
+):
+    """Starts `phase` with a blend from the tool's position to `goal`: a
+    fixed goal (held as ``state.goal``) or the approach pose, which moves
+    with the item (``state.goal`` None)."""
     goal = np.asarray(goal, dtype=float)
     return replace(
         state,
         phase=phase,
         phase_start=obs.t,
-        goal=goal,
+        goal=goal if fixed else None,
         blend=blend_to(obs.tool_position, goal, obs.t, plan.config.move_speed),
     )
+
+
+def _move(state: PickPlaceState, phase: str, goal, obs: Observation, plan: Plan):
+    """Starts a straight-line move of the tool to a fixed goal."""
+    return _blend(state, phase, goal, obs, plan, fixed=True)
 
 
 def _move_finished(state: PickPlaceState, obs: Observation) -> bool:
@@ -307,14 +322,9 @@ def _above(position, height: float) -> np.ndarray:
 def _start_approach(
     state: PickPlaceState, obs: Observation, plan: Plan, phase="approach"
 ):
+    """Starts `phase` with a blend onto the (moving) approach pose."""
     goal = approach_goal(obs, plan.config)
-    return replace(
-        state,
-        phase=phase,
-        phase_start=obs.t,
-        goal=None,
-        blend=blend_to(obs.tool_position, goal, obs.t, plan.config.move_speed),
-    )
+    return _blend(state, phase, goal, obs, plan, fixed=False)
 
 
 def skip(state: PickPlaceState, obs: Observation, plan: Plan, index: int, reason: str):
