@@ -243,6 +243,7 @@ def build_warehouse_diagram(
         "carried": supervisor.GetOutputPort("carried"),
         "done_through": supervisor.GetOutputPort("done_through"),
         "target_index": source.GetOutputPort("target_index"),
+        "in_view": source.GetOutputPort("in_view"),
         "true_item_pose": source.GetOutputPort("item_pose"),
         "arm_clearance": clearance.GetOutputPort("arm_clearance"),
     }

@@ -61,7 +61,16 @@ def plot_warehouse(result: WarehouseResult, path) -> Path:
         error = np.linalg.norm(
             result.estimated_item_position - result.true_item_position, axis=1
         )
-        fresh = result.stale < 0.5
+        # The estimate is of the item in view. Just after the source moves on
+        # to the next item the filter still holds the last one, until the
+        # new item's first frame arrives (the camera's latency plus up to a
+        # frame): those samples compare two items and are left out.
+        camera = result.scenario.camera
+        settle = camera.latency + 1.5 / camera.rate_hz
+        switches = result.times[1:][np.diff(result.target_index) != 0]
+        since = result.times[:, None] - switches[None, :]
+        settling = np.any((since >= 0.0) & (since < settle), axis=1)
+        fresh = (result.stale < 0.5) & (result.in_view > 0.5) & ~settling
         ax.semilogy(
             result.times[fresh],
             np.maximum(1000.0 * error[fresh], 1e-3),
@@ -69,7 +78,7 @@ def plot_warehouse(result: WarehouseResult, path) -> Path:
             markersize=1,
         )
         ax.set_ylabel("‖p̂ − p‖ (mm)")
-        ax.set_title("(d) camera + filter error on the next item (when fresh)")
+        ax.set_title("(d) camera + filter error on the item in view (when fresh)")
     else:
         ax.text(0.5, 0.5, "no camera (true item poses)", ha="center", va="center")
         ax.set_title("(d) perception")

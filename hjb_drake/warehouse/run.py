@@ -43,6 +43,8 @@ class WarehouseResult:
     q: np.ndarray
     clearance: np.ndarray
     true_item_position: np.ndarray
+    # 1 while the source's next item is in the camera's view.
+    in_view: np.ndarray
     estimated_item_position: np.ndarray | None
     stale: np.ndarray | None
     velocity_limits: np.ndarray
@@ -233,6 +235,7 @@ def _collect(warehouse: WarehouseDiagram, context, scenario, wall_time):
         q=now("estimated_state")[:, :n],
         clearance=now("arm_clearance")[:, 0],
         true_item_position=now("true_item_pose")[:, :3],
+        in_view=now("in_view")[:, 0],
         estimated_item_position=estimated,
         stale=stale,
         velocity_limits=warehouse.kinematics.velocity_limits(),
