@@ -86,6 +86,12 @@ def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
     if scenario.plant.mode not in ("dynamic", "kinematic"):
         raise ScenarioError(f"plant.mode: unknown mode {scenario.plant.mode!r}")
     validate_controller(scenario.controller)
+    if scenario.controller.law != "paper":
+        raise ScenarioError(
+            f"controller.law: the warehouse diagram runs the paper's law (eq. 17 "
+            f"with C_o while carrying); {scenario.controller.law!r} is not wired "
+            "into it"
+        )
     if scenario.start_positions is not None:
         _vector(scenario.start_positions, 6, "start_positions")
     _positive(scenario.duration, "duration")
