@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 import time
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.geometry import Meshcat
@@ -49,7 +49,6 @@ class WarehouseResult:
     stale: np.ndarray | None
     velocity_limits: np.ndarray
     wall_time: float
-    notes: list[str] = field(default_factory=list)
 
     @property
     def placed(self) -> list[ItemRecord]:
@@ -145,7 +144,6 @@ class WarehouseResult:
             + f"; peak |u|/limit {self.peak_velocity_ratio:.2f}; "
             f"simulated {self.times[-1]:.1f} s in {self.wall_time:.1f} s wall"
         )
-        lines.extend(f"  note: {note}" for note in self.notes)
         return "\n".join(lines)
 
 
