@@ -7,12 +7,12 @@
 Steps: generate (or load) the seeded task sets; calibrate every method's gain
 so all reach the same median convergence time on a calibration set; run every
 (method, case, task, trial) episode in parallel, trial by trial; write
-docs/results/table1.md, table1.csv, episodes.csv and table1.png (or the
+docs/results/table1.md, table1.csv, episodes.csv.gz and table1.png (or the
 --output-dir), with the paper's values beside ours.
 
 Every finished episode is appended to episodes.partial.jsonl in the output
 directory. ``--resume`` reuses the output directory's calibration.json,
-episodes.csv and that checkpoint, and runs only what is missing;
+episodes.csv.gz and that checkpoint, and runs only what is missing;
 ``--time-budget`` stops starting new trials after so many minutes and reports
 the trials finished so far (the table says how many).
 """
@@ -35,7 +35,7 @@ from hjb_drake.benchmark.calibration import (
 )
 from hjb_drake.benchmark.episodes import Protocol
 from hjb_drake.benchmark.methods import METHOD_NAMES, make_method
-from hjb_drake.benchmark.report import load_summaries, write_report
+from hjb_drake.benchmark.report import EPISODES_FILE, load_summaries, write_report
 from hjb_drake.benchmark.runner import (
     finished_episodes,
     job_key,
@@ -155,8 +155,8 @@ def main(argv=None) -> int:
 
     checkpoint = output_dir / "episodes.partial.jsonl"
     previous = []
-    if args.resume and (output_dir / "episodes.csv").exists():
-        previous = load_summaries(output_dir / "episodes.csv")
+    if args.resume and (output_dir / EPISODES_FILE).exists():
+        previous = load_summaries(output_dir / EPISODES_FILE)
     elif not args.resume:
         checkpoint.unlink(missing_ok=True)
     done = finished_episodes(checkpoint, previous)

@@ -8,7 +8,12 @@ import pytest
 
 from hjb_drake.benchmark.calibration import calibrate_gain, median_convergence_time
 from hjb_drake.benchmark.episodes import Method, Protocol, run_episode
-from hjb_drake.benchmark.report import write_report
+from hjb_drake.benchmark.report import (
+    EPISODES_FILE,
+    load_summaries,
+    write_episodes_csv,
+    write_report,
+)
 from hjb_drake.benchmark.tasks import SamplingConfig, TaskSet, generate_task_set
 from hjb_drake.scenario import HjbControllerConfig
 from hjb_drake.task_space import pose_error
@@ -158,6 +163,13 @@ def test_smoke_benchmark_has_every_row_with_finite_numbers(tmp_path):
     assert (tmp_path / "table1.png").exists() and (
         tmp_path / "calibration.json"
     ).exists()
+    episodes = load_summaries(tmp_path / EPISODES_FILE)
+    assert len(episodes) == sum(int(r["episodes"]) for r in rows)
+    # Re-written from what it holds, the gzipped table has the same bytes.
+    again = tmp_path / "again" / EPISODES_FILE
+    again.parent.mkdir()
+    write_episodes_csv(episodes, again)
+    assert again.read_bytes() == (tmp_path / EPISODES_FILE).read_bytes()
 
 
 def test_an_interrupted_run_resumes_from_its_checkpoint(task_set, tmp_path):

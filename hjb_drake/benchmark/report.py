@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import csv
+import gzip
+import io
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -120,7 +122,7 @@ def write_report(
     title: str,
     notes: list[str],
 ) -> dict[str, Path]:
-    """Writes table1.md, table1.csv, episodes.csv and table1.png."""
+    """Writes table1.md, table1.csv, episodes.csv.gz and table1.png."""
     output_dir = Path(output_dir)
     output_dir.mkdir(parents=True, exist_ok=True)
     paper = load_paper_table()
@@ -206,16 +208,31 @@ def write_report(
             row["paper_antc_mean"] = entry["mean"][i] if entry else ""
             row["paper_antc_spread"] = entry["spread"][i] if entry else ""
             writer.writerow(row)
-    episodes_path = write_episodes_csv(summaries, output_dir / "episodes.csv")
+    episodes_path = write_episodes_csv(summaries, output_dir / EPISODES_FILE)
     png = output_dir / "table1.png"
     _bar_chart(stats, methods, cases, paper, png)
     return {"md": md, "csv": csv_path, "episodes": episodes_path, "png": png}
 
 
+# The per-episode table of a Table I run, gzipped (19 250 rows are 3.3 MB
+# of CSV, 0.9 MB compressed).
+EPISODES_FILE = "episodes.csv.gz"
+
+
+def _open_text(path: Path, mode: str):
+    """Opens a CSV for text reading or writing, gzipped when it ends in .gz."""
+    if path.suffix == ".gz":
+        # mtime 0: the same episodes give the same bytes.
+        binary = gzip.GzipFile(path, mode + "b", mtime=0)
+        return io.TextIOWrapper(binary, encoding="utf-8", newline="")
+    return path.open(mode, newline="")
+
+
 def write_episodes_csv(summaries, path) -> Path:
-    """Writes one row per episode (what ``load_summaries`` reads back)."""
+    """Writes one row per episode (what ``load_summaries`` reads back);
+    gzipped when `path` ends in .gz."""
     path = Path(path)
-    with path.open("w", newline="") as f:
+    with _open_text(path, "w") as f:
         writer = csv.DictWriter(f, fieldnames=list(EpisodeSummary.__dataclass_fields__))
         writer.writeheader()
         for s in summaries:
@@ -224,12 +241,12 @@ def write_episodes_csv(summaries, path) -> Path:
 
 
 def load_summaries(path) -> list[EpisodeSummary]:
-    """Reads the episodes.csv a run wrote."""
+    """Reads the episodes CSV a run wrote (gzipped when it ends in .gz)."""
     types = {
         name: field.type for name, field in EpisodeSummary.__dataclass_fields__.items()
     }
     summaries = []
-    with Path(path).open() as f:
+    with _open_text(Path(path), "r") as f:
         for row in csv.DictReader(f):
             values = {}
             for name, text in row.items():
