@@ -892,9 +892,7 @@ def hjb_avoid_velocity(
     R,
     *,
     q,
-    centers,
-    radii,
-    jacobians,
+    spheres,
     obstacles: Sequence,
     position_limits=None,
     config: AvoidanceConfig = AvoidanceConfig(),
@@ -916,7 +914,8 @@ def hjb_avoid_velocity(
         Q: diag(Q) (6,).
         R: diag(R) (n,).
         q: joint positions (n,), for the joint-limit cost.
-        centers, radii, jacobians: the arm spheres at q (``ArmSpheres.at``).
+        spheres: the arm spheres at q (``ArmSpheres.at(q)``, a ``SphereSet``:
+            centers, radii and their Jacobians).
         obstacles: see ``collision_cost_and_gradient``.
         position_limits: (lower, upper) joint limits; None for no limit cost.
         config: the law's parameters.
@@ -934,9 +933,9 @@ def hjb_avoid_velocity(
     n = J.shape[1]
     memory = EscapeMemory() if memory is None else memory
     collision = collision_cost_and_gradient(
-        centers,
-        radii,
-        jacobians,
+        spheres.centers,
+        spheres.radii,
+        spheres.jacobians,
         obstacles,
         w=config.w,
         k=config.k,
