@@ -4,12 +4,13 @@ system (the machine itself is ``hjb_drake/warehouse/pick_place.py``)."""
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
 from pydrake.math import RotationMatrix
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.laws import collision_cost
@@ -147,6 +148,26 @@ class PickPlaceSupervisor(LeafSystem):
             period_sec=self._period, offset_sec=0.0, update=self._update
         )
         state_only = {self.abstract_state_ticket(self._state_index)}
+        # The tool's kinematics (one pose and Jacobian per arm state) and the
+        # reference (one per evaluation of the inputs), shared by the outputs.
+        self._tool_cache = self.DeclareCacheEntry(
+            "tool",
+            ValueProducer(
+                allocate=AbstractValue.Make(
+                    _Tool(np.zeros(3), np.eye(3), np.zeros(3))
+                ).Clone,
+                calc=self._calc_tool,
+            ),
+            {self._state_port.ticket()},
+        )
+        self._reference_cache = self.DeclareCacheEntry(
+            "reference",
+            ValueProducer(
+                allocate=AbstractValue.Make((np.zeros(3), np.zeros(3))).Clone,
+                calc=self._calc_reference,
+            ),
+            {self.all_sources_ticket()},
+        )
         self.DeclareVectorOutputPort(
             "desired_pose", BasicVector(7), self._calc_desired_pose
         )
@@ -187,11 +208,20 @@ class PickPlaceSupervisor(LeafSystem):
         """The supervisor's state in its context."""
         return context.get_abstract_state(self._state_index).get_value()
 
-    def observe(self, context) -> Observation:
-        """What the supervisor reads from its inputs at the context's time."""
+    def _calc_tool(self, context, value) -> None:
         x = np.asarray(self._state_port.Eval(context), dtype=float)
         q, v = x[: self._n], x[self._n :]
         X, J = self._kinematics.pose_and_jacobian(q)
+        value.set_value(
+            _Tool(X[:3], RotationMatrix(_quaternion(X[3:])).matrix(), (J @ v)[:3])
+        )
+
+    def _tool(self, context) -> _Tool:
+        return self._tool_cache.Eval(context)
+
+    def observe(self, context) -> Observation:
+        """What the supervisor reads from its inputs at the context's time."""
+        tool = self._tool(context)
         item_pose = np.asarray(self._item_pose_port.Eval(context), dtype=float)
         item_twist = np.asarray(self._item_twist_port.Eval(context), dtype=float)
         stale = self._stale_port.HasValue(context) and (
@@ -200,10 +230,10 @@ class PickPlaceSupervisor(LeafSystem):
         finite = np.isfinite(item_pose).all() and np.isfinite(item_twist).all()
         return Observation(
             t=context.get_time(),
-            tool_position=X[:3],
-            tool_rotation=RotationMatrix(_quaternion(X[3:])).matrix(),
-            tool_velocity=(J @ v)[:3],
-            item_position=item_pose[:3] if finite else X[:3],
+            tool_position=tool.position,
+            tool_rotation=tool.rotation,
+            tool_velocity=tool.velocity,
+            item_position=item_pose[:3] if finite else tool.position,
             item_velocity=item_twist[:3] if finite else np.zeros(3),
             # A non-finite perception is treated as a stale one.
             stale=bool(stale or not finite),
@@ -218,29 +248,25 @@ class PickPlaceSupervisor(LeafSystem):
         new = pick_place.step(self.state(context), self.observe(context), self._plan)
         state.get_mutable_abstract_state(self._state_index).set_value(new)
 
-    def _reference(self, context):
-        return pick_place.reference(
-            self.state(context), self.observe(context), self._plan
+    def _calc_reference(self, context, value) -> None:
+        value.set_value(
+            pick_place.reference(self.state(context), self.observe(context), self._plan)
         )
 
     def _calc_desired_pose(self, context, output) -> None:
-        position, _ = self._reference(context)
+        position, _ = self._reference_cache.Eval(context)
         output.SetFromVector(np.concatenate([position, self._quaternion]))
 
     def _calc_desired_twist(self, context, output) -> None:
-        _, velocity = self._reference(context)
+        _, velocity = self._reference_cache.Eval(context)
         output.SetFromVector(np.concatenate([velocity, np.zeros(3)]))
-
-    def _tool_position(self, context) -> np.ndarray:
-        q = np.asarray(self._state_port.Eval(context), dtype=float)[: self._n]
-        return self._kinematics.transform(q).translation()
 
     def _calc_collision_cost(self, context, output) -> None:
         if self.state(context).phase != "carry" or not len(self._centers):
             output.SetAtIndex(0, 0.0)
             return
         cost = collision_cost(
-            self._tool_position(context), self._centers, self._w, self._k
+            self._tool(context).position, self._centers, self._w, self._k
         )
         output.SetAtIndex(0, cost)
 
@@ -257,10 +283,20 @@ class PickPlaceSupervisor(LeafSystem):
         positions = item_positions(
             self.state(context),
             self._source_positions(context.get_time()),
-            self._tool_position(context),
+            self._tool(context).position,
         )
         poses = np.hstack([positions, np.tile(self._quaternion, (len(positions), 1))])
         output.SetFromVector(poses.reshape(-1))
+
+
+@dataclass(frozen=True)
+class _Tool:
+    """The tool centre point at one arm state: position, rotation matrix
+    and velocity, in W."""
+
+    position: np.ndarray
+    rotation: np.ndarray
+    velocity: np.ndarray
 
 
 def _quaternion(wxyz) -> Quaternion:
