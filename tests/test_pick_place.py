@@ -120,25 +120,25 @@ def test_grasp_needs_position_orientation_and_relative_speed():
     assert not grasp_ready(tilted, plan)
 
 
-def _run_to_grasp(plan, true_item=None):
-    """Steps from wait to the end of the descent with the tool on its
-    reference; returns (state, time)."""
-    state = PickPlaceState()
-    tool = plan.home.copy()
+def _drive(plan, until, *, state=None, tool=None, steps=5000, **observed):
+    """Steps the machine with the tool exactly on its reference (an ideal
+    tracker) until ``until(state)``; returns the state and the tool position.
+    `observed` sets the observation's other fields (``_observe``)."""
+    state = PickPlaceState() if state is None else state
+    tool = plan.home.copy() if tool is None else np.asarray(tool, dtype=float)
     t = 0.0
-    for _ in range(2000):
-        obs = _observe(t, tool, true_item=true_item)
-        state = step(state, obs, plan)
-        if state.phase not in ("wait", "approach", "descend"):
-            return state, t
-        tool, _ = reference(state, _observe(t, tool), plan)
+    for _ in range(steps):
+        state = step(state, _observe(t, tool, **observed), plan)
+        if until(state):
+            return state, tool
+        tool, _ = reference(state, _observe(t, tool, **observed), plan)
         t += 0.008
     raise AssertionError(f"stuck in {state.phase}")
 
 
 def test_a_grasp_on_target_lifts_the_item():
     plan = _plan()
-    state, _ = _run_to_grasp(plan)
+    state, _ = _drive(plan, lambda s: s.phase not in ("wait", "approach", "descend"))
     assert state.phase == "lift" and state.carried == 0 and state.attempts == 1
     assert np.linalg.norm(state.grasp_offset) < 0.01
 
@@ -147,15 +147,7 @@ def test_a_missed_grasp_is_retried_then_skipped_with_the_reason():
     plan = _plan(max_grasp_attempts=2)
     # The perception is 3 cm off the true item: the cup closes on nothing.
     true_item = ITEM + [0.03, 0.0, 0.0]
-    state = PickPlaceState()
-    tool = plan.home.copy()
-    t = 0.0
-    for _ in range(5000):
-        state = step(state, _observe(t, tool, true_item=true_item), plan)
-        if state.records:
-            break
-        tool, _ = reference(state, _observe(t, tool), plan)
-        t += 0.008
+    state, _ = _drive(plan, lambda s: s.records, true_item=true_item)
     (record,) = state.records
     assert record.outcome == "skipped" and record.grasp_attempts == 2
     assert "missed 2 grasps" in record.reason and "3.0 cm" in record.reason
@@ -225,14 +217,14 @@ def test_every_item_drawn_where_it_is():
 
 def test_done_once_every_item_is_done_and_home_is_reached():
     plan = _plan()
-    state = PickPlaceState(done_through=1)
-    t = 0.0
-    tool = np.array([-0.5, 0.2, 0.3])
-    for _ in range(1000):
-        state = step(state, _observe(t, tool, index=-1, in_reach=False), plan)
-        if state.phase == "done":
-            break
-        tool, _ = reference(state, _observe(t, tool, index=-1), plan)
-        t += 0.008
+    state, tool = _drive(
+        plan,
+        lambda s: s.phase == "done",
+        state=PickPlaceState(done_through=1),
+        tool=[-0.5, 0.2, 0.3],
+        steps=1000,
+        index=-1,
+        in_reach=False,
+    )
     assert state.phase == "done"
     assert np.linalg.norm(tool - plan.home) < 0.02

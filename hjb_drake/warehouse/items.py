@@ -20,12 +20,11 @@ class TableLayout:
     """The table's items: grasp points fixed in W."""
 
     positions: np.ndarray  # (N, 3)
-    names: tuple[str, ...]
 
     @classmethod
     def from_config(cls, config: TableConfig) -> TableLayout:
         positions = np.array([item.position for item in config.items], dtype=float)
-        return cls(positions.reshape(-1, 3), tuple(i.name for i in config.items))
+        return cls(positions.reshape(-1, 3))
 
     @property
     def num_items(self) -> int:
