@@ -65,6 +65,15 @@ def main(argv=None) -> int:
     methods = [
         Method("hjb (paper law)", HjbControllerConfig()),
         Method("hjb_avoid", HjbControllerConfig(law="hjb_avoid")),
+        Method(
+            BARE,
+            HjbControllerConfig(
+                law="hjb_avoid",
+                clearance_margin=0.0,
+                goal_fade_radius=0.0,
+                approach_speed_limit=0.0,
+            ),
+        ),
         make_method("drake_diffik"),
         make_method("drake_diffik_collision"),
     ]
@@ -89,9 +98,13 @@ def main(argv=None) -> int:
         "sphere midway on the start-goal line (`regulation_obstacle`); with the cube "
         "(`_box`) or the upright cylinder (`_cylinder`) inscribed in that sphere; and "
         f"with the sphere crossing the line at {protocol.crossing_speed} m/s, "
-        f"through the midpoint at t = {protocol.crossing_time} s (`_moving`). "
+        f"through the midpoint at t = {protocol.crossing_time} s (`_moving`; "
+        "from the side where it starts clear of the arm and misses the robot's "
+        "base). "
         "Default gains, no calibration. Clearance is SceneGraph's: the signed "
-        "distance between the arm's collision geometry and the obstacle."
+        "distance between the arm's collision geometry and the obstacle. "
+        f"`{BARE}` is hjb_avoid with `clearance_margin`, `goal_fade_radius` and "
+        "`approach_speed_limit` set to 0: the law as the issue states it."
     )
     header = (
         "| method | case | episodes | converged | arm inside the obstacle | "
@@ -132,7 +145,7 @@ def main(argv=None) -> int:
                 + f" | {np.median(np.where(np.isfinite(times), times, np.inf)):.2f} | "
                 f"{np.mean([s.antc for s in rows]):.4g} |"
             )
-    lines += ["", *goal_lines(rows_of, cases)]
+    lines += ["", *goal_lines(rows_of, cases), "", *goal_lines(rows_of, cases, BARE)]
     args.output_dir.mkdir(parents=True, exist_ok=True)
     path = args.output_dir / "avoidance.md"
     path.write_text("\n".join(lines) + "\n")
@@ -143,29 +156,35 @@ def main(argv=None) -> int:
     return 0
 
 
+BARE = "hjb_avoid (bare)"
 GOAL_CLEARANCE = 0.01
 GOAL_CONVERGED = 0.95
 GOAL_ANTC_RATIO = 1.25
 
 
-def goal_lines(rows_of, cases) -> list[str]:
-    """The issue's measured goal for hjb_avoid, case by case: no collision,
+def goal_lines(rows_of, cases, method: str = "hjb_avoid") -> list[str]:
+    """The issue's measured goal for `method`, case by case: no collision,
     clearance >= 1 cm, >= 95 % converged, ANTC within 25 % of the
-    obstacle-free case."""
-    free = rows_of.get(("hjb_avoid", "regulation"), [])
+    obstacle-free case (the same tasks without the obstacle). Convergence is
+    also given among the tasks the method solves without the obstacle (what
+    the obstacle costs it)."""
+    free = rows_of.get((method, "regulation"), [])
     free_antc = np.mean([s.antc for s in free]) if free else np.nan
+    solved = {s.task_id for s in free if s.converged}
     header = (
-        "hjb_avoid against the goal (no collision, min clearance >= 1 cm, "
+        f"{method} against the goal (no collision, min clearance >= 1 cm, "
         ">= 95 % converged, ANTC <= 1.25 x its obstacle-free ANTC "
-        f"{free_antc:.4g}):"
+        f"{free_antc:.4g}; obstacle-free it converges on {len(solved)} of "
+        f"{len(free)} tasks):"
     )
     lines = [header, ""]
     for case in cases:
-        rows = rows_of.get(("hjb_avoid", case), [])
+        rows = rows_of.get((method, case), [])
         if case == "regulation" or not rows:
             continue
         clearance = min(s.min_clearance for s in rows)
         converged = np.mean([s.converged for s in rows])
+        of_solved = [s.converged for s in rows if s.task_id in solved]
         ratio = np.mean([s.antc for s in rows]) / free_antc
         checks = [
             ("no collision", not any(s.collided for s in rows)),
@@ -176,7 +195,11 @@ def goal_lines(rows_of, cases) -> list[str]:
         verdict = ", ".join(
             f"{label} ({'met' if ok else 'NOT met'})" for label, ok in checks
         )
-        lines.append(f"- {case}: {verdict}")
+        share = 100 * np.mean(of_solved) if of_solved else float("nan")
+        lines.append(
+            f"- {case}: {verdict}; {share:.0f} % converged of the tasks solved "
+            "without the obstacle"
+        )
     return lines
 
 

@@ -105,16 +105,57 @@ What is added around it:
   dP/dt ≤ 0 holds while σ is the projected goal gradient
   (ĝ_Pᵀσ = ĝ_Vᵀσ = −‖t‖), and P may rise while σ is held against it
   (leaving a true local minimum needs that). An escape that lets P exceed
-  ``(1 + escape_max_rise)`` times its value at the stall is given up.
+  ``(1 + escape_max_rise)`` times its value at the stall is given up, and
+  after ``escape_max_attempts`` escapes that got nowhere (the stall found
+  again with P no lower) the next stall in the same visit of the
+  influence zone is reported and not escaped.
   ``EscapeMemory.status`` (also the controller's ``avoidance_status[0]``)
   is 0 (free), 1 (escaping) or 2 (stalled: a local minimum detected and
   not being escaped, because escape is off or was given up).
 
-What it cannot do: the rest point is the minimum of P, so a goal whose own
-configuration lies within d_inf of an obstacle (or of a joint limit) is not
-reached exactly, and a goal pose in contact with an obstacle (as the
-``regulation_obstacle`` scenario's, in every IK branch) is not reached at
-all: the arm stops short of it, at rest, and reports a stall.
+* A clearance margin (``clearance_margin``, default 1 cm): the cost sees
+  every obstacle inflated by it (φ(d − margin)), so the rest of the law
+  keeps the arm that much further away; the clearances reported stay the
+  true ones.
+* A goal fade (``goal_fade_radius`` r, default 3 cm; see ``goal_fade``):
+  with ``s = V/(V + ε²)``, V = eᵀQe, ε² = r²·Q_position, the static
+  obstacles' cost A is replaced by
+  ``s·A + (1 − s)·Ψ``, where Ψ = Σ κ·min(d − margin, 0)² is zero unless a
+  sphere is inside an inflated obstacle (``penetration_stiffness``). s = 1
+  far from the goal and 0 at it, so P's minimum is the goal itself even
+  when the goal lies within d_inf of an obstacle (the
+  gradient gains the term (A − Ψ)·(ds/dV)·2JᵀQe along the goal pull),
+  while Ψ still pushes the arm out of an inflated obstacle at the goal.
+  Without the fade the arm stops where JᵀQe balances ∇C, short of such a
+  goal. A moving obstacle keeps its whole cost (it may come to the arm at
+  rest at its goal), and so does the joint-limit cost (a joint inside its
+  margin backs off at the goal too; a goal configuration inside the
+  margin is not reached exactly). Both invariants hold with this C.
+* An approach-speed limit (``approach_speed_limit`` ξ, default 1 m/s; see
+  ``approach_speed_scale``): a velocity damper scales the feedback, never
+  its direction, so that no arm sphere closes its (inflated) gap faster
+  than ξ·d/d_inf. The scale falls at once and rises back at most at
+  1/``approach_release_time`` per second, so the arm slows down before an
+  obstacle, turns, and speeds up again smoothly: the ANTC's u̇ term, which
+  a sharp turn at full speed makes several times that of the obstacle-free
+  run, stays at about the obstacle-free value (see docs/results/
+  avoidance.md). uᵀRu ≤ eᵀQe + C and dP/dt ≤ 0 hold with the scale.
+* The escape term fades in and out over ``escape_ramp_time`` and its side
+  follows the projected goal gradient only gradually
+  (``escape_side_follow_rate``): switched at once, or re-chosen each tick,
+  either made the command jump between the velocity limits (measured: a
+  period-2 reversal at the stall, ANTC 26 505 on one task).
+
+What it cannot do: the rest point is the minimum of P. With the goal fade
+off, a goal whose own configuration lies within d_inf of an obstacle is
+not reached exactly. With it, such a goal is reached when its
+configuration keeps the margin; a goal closer than the margin to an
+obstacle (or in contact, as the ``regulation_obstacle`` scenario's, in
+every IK branch), or within a joint limit's margin, is not: the arm stops
+short of it, at rest, and (in contact) reports a stall. A true local
+minimum (the arm wrapped against an obstacle the goal is behind) may still
+hold the arm: the escape is tried, and given up with status 2 if P rises
+too far or the same stall keeps coming back.
 """
 
 from __future__ import annotations
@@ -127,6 +168,8 @@ import numpy as np
 
 # Gradient norms (in the R^{-1/2} metric) below this carry no direction.
 DEFAULT_FEEDBACK_THRESHOLD = 1e-9
+# The approach-speed limit's floor, as a fraction of ξ (approach_speed_scale).
+APPROACH_CREEP = 0.02
 # Status codes of EscapeMemory.status.
 STATUS_FREE = 0
 STATUS_ESCAPING = 1
@@ -364,6 +407,17 @@ class CollisionTerms:
     gradient: np.ndarray
     # Gauss-Newton Hessian Σ φ''(d) ∇d∇dᵀ (n, n).
     hessian: np.ndarray
+    # The part of cost, gradient and Hessian due to moving obstacles (those
+    # with a nonzero velocity), included in the three above.
+    moving_cost: float
+    moving_gradient: np.ndarray
+    moving_hessian: np.ndarray
+    # Ψ = Σ κ·min(d − margin, 0)² over the static pairs, its gradient and
+    # Hessian: what the goal fade keeps of the static obstacles (not in
+    # `cost`; zero unless some sphere is inside an inflated obstacle).
+    penetration_cost: float
+    penetration_gradient: np.ndarray
+    penetration_hessian: np.ndarray
     # Clearances d_bo of every arm sphere to every obstacle (m, O), m.
     clearances: np.ndarray
     # The pairs the moving-obstacle feed-forward looks at (inside the
@@ -389,13 +443,16 @@ def collision_cost_and_gradient(
     influence_distance: float,
     t: float = 0.0,
     lookahead: float = 0.0,
+    margin: float = 0.0,
 ) -> CollisionTerms:
     """Returns the whole-arm collision cost, its gradient and Gauss-Newton
     Hessian.
 
     ``d_bo = sd_o(p_b) − r_b`` for arm sphere b (centre p_b, radius r_b) and
-    obstacle o with signed distance sd_o; ``C = Σ φ(d_bo)`` (see
-    ``compact_support_cost``) and ``∇C = Σ φ'(d_bo) J_bᵀ n_bo``.
+    obstacle o with signed distance sd_o; ``C = Σ φ(d_bo − margin)`` (see
+    ``compact_support_cost``) and ``∇C = Σ φ'(d_bo − margin) J_bᵀ n_bo``:
+    the cost sees every obstacle inflated by `margin`, while the clearances
+    returned are the true d_bo.
 
     Args:
         centers: arm sphere centres in W (m, 3).
@@ -408,9 +465,11 @@ def collision_cost_and_gradient(
         lookahead: s; pairs an obstacle's motion brings inside the influence
             distance within this time are also returned as rows (for the
             feed-forward), though they have no cost yet.
+        margin: m, the safety margin the obstacles are inflated by.
 
     Returns:
-        The cost terms.
+        The cost terms (``row_clearances`` are the inflated d − margin, as
+        the feed-forward compares them with the influence distance).
     """
     centers = np.asarray(centers, dtype=float).reshape(-1, 3)
     radii = np.asarray(radii, dtype=float).reshape(-1)
@@ -421,11 +480,18 @@ def collision_cost_and_gradient(
     cost = 0.0
     gradient = np.zeros(n)
     hessian = np.zeros((n, n))
+    moving_cost = 0.0
+    moving_gradient = np.zeros(n)
+    moving_hessian = np.zeros((n, n))
+    penetration_cost = 0.0
+    penetration_gradient = np.zeros(n)
+    penetration_hessian = np.zeros((n, n))
+    stiffness = penetration_stiffness(w, k, influence_distance, margin)
     rows, row_d, row_rates = [], [], []
     for o, obstacle in enumerate(obstacles):
         sd, normals = signed_distance_to_obstacle(centers, obstacle, t)
-        d = sd - radii
-        clearances[:, o] = d
+        clearances[:, o] = sd - radii
+        d = sd - radii - margin
         rates = -normals @ obstacle_velocity(obstacle)
         watched = np.flatnonzero(
             d < influence_distance + lookahead * np.maximum(-rates, 0.0)
@@ -435,9 +501,22 @@ def collision_cost_and_gradient(
         # ∂d/∂q = nᵀ J_b for each watched pair (p, n).
         g = np.einsum("pk,pkn->pn", normals[watched], jacobians[watched])
         phi, dphi, ddphi = compact_support_cost(d[watched], w, k, influence_distance)
-        cost += float(np.sum(phi))
-        gradient += dphi @ g
-        hessian += (g * ddphi[:, None]).T @ g
+        pair_cost = float(np.sum(phi))
+        pair_gradient = dphi @ g
+        pair_hessian = (g * ddphi[:, None]).T @ g
+        cost += pair_cost
+        gradient += pair_gradient
+        hessian += pair_hessian
+        if np.any(obstacle_velocity(obstacle) != 0.0):
+            moving_cost += pair_cost
+            moving_gradient += pair_gradient
+            moving_hessian += pair_hessian
+        else:
+            depth = np.minimum(d[watched], 0.0)
+            penetration_cost += float(stiffness * np.sum(depth * depth))
+            penetration_gradient += (2.0 * stiffness * depth) @ g
+            inside = depth < 0.0
+            penetration_hessian += 2.0 * stiffness * (g[inside].T @ g[inside])
         rows.append(g)
         row_d.append(d[watched])
         row_rates.append(rates[watched])
@@ -453,11 +532,28 @@ def collision_cost_and_gradient(
         cost=cost,
         gradient=gradient,
         hessian=hessian,
+        moving_cost=moving_cost,
+        moving_gradient=moving_gradient,
+        moving_hessian=moving_hessian,
+        penetration_cost=penetration_cost,
+        penetration_gradient=penetration_gradient,
+        penetration_hessian=penetration_hessian,
         clearances=clearances,
         rows=rows_array,
         row_clearances=row_d_array,
         row_rates=rates_array,
     )
+
+
+def penetration_stiffness(
+    w: float, k: float, influence_distance: float, margin: float
+) -> float:
+    """κ of the penetration term κ·min(d − margin, 0)²: the one whose slope
+    at the true surface (d = 0, a depth of `margin` into the inflated
+    obstacle) is φ'(0) = −w(k + 2/d_inf), the cost's own slope there; with
+    no margin, as if the margin were 1 cm."""
+    slope = w * (k + 2.0 / influence_distance)
+    return slope / (2.0 * max(margin, 0.01))
 
 
 def collision_cost(
@@ -469,6 +565,7 @@ def collision_cost(
     k: float,
     influence_distance: float,
     t: float = 0.0,
+    margin: float = 0.0,
 ) -> float:
     """Returns C_obs alone (no Jacobians needed), e.g. for finite
     differences; same arguments as ``collision_cost_and_gradient``."""
@@ -478,7 +575,9 @@ def collision_cost(
     for obstacle in obstacles:
         sd, _ = signed_distance_to_obstacle(centers, obstacle, t)
         total += float(
-            np.sum(compact_support_cost(sd - radii, w, k, influence_distance)[0])
+            np.sum(
+                compact_support_cost(sd - radii - margin, w, k, influence_distance)[0]
+            )
         )
     return total
 
@@ -574,6 +673,69 @@ def obstacle_feedforward(
     return GRi.T @ np.linalg.solve(system, b)
 
 
+def approach_speed_scale(
+    rows,
+    clearances,
+    rates,
+    feedback,
+    feedforward,
+    speed_limit: float,
+    influence_distance: float,
+) -> float:
+    """Returns the scale in [0, 1] on the feedback that keeps every watched
+    pair within its approach-speed budget.
+
+    A velocity damper (after Faverjon and Tournassoud's): pair i, at the
+    inflated clearance d_i (d − margin), may close at most at
+    ``ξ·max(clip(d_i, 0, d_inf)/d_inf, APPROACH_CREEP)`` (ξ = `speed_limit`):
+    ξ at the edge of the influence zone, falling linearly to a creep of
+    ``APPROACH_CREEP·ξ`` at the inflated surface and inside it. The creep
+    keeps the arm from freezing where one sphere inside the margin would
+    close slightly while the command slides another along an obstacle (the
+    cost's gradient, steep there, pushes it back out). With
+    the pair's rate ``ḋ_i = rows_i·(s·u_fb + u_ff) + ∂d_i/∂t``, the
+    largest s ≤ 1 with ``−ḋ_i ≤ budget_i`` for every pair is returned
+    (0 when the feed-forward and the obstacle's motion alone exceed a
+    budget). The direction is kept: only the speed of the feedback falls,
+    so uᵀRu ≤ eᵀQe + C and dP/dt = s·∇Pᵀu_fb ≤ 0 still hold. While the
+    budget is met, a clearance approaches the margin at most exponentially
+    (ḋ ≥ −ξ·d/d_inf), and then only at the creep. With ξ above the arm's
+    speed at the zone's edge the scale starts at 1 and falls continuously:
+    no jump in the command as the arm enters the zone.
+
+    Args:
+        rows: ∂d/∂q of the watched pairs (p, n).
+        clearances: their inflated clearances (p,), m.
+        rates: their ∂d/∂t (p,), m/s (moving obstacles).
+        feedback: the (guarded) feedback u_fb (n,).
+        feedforward: u_ff (n,).
+        speed_limit: ξ, m/s.
+        influence_distance: d_inf, m.
+
+    Returns:
+        s in [0, 1].
+    """
+    rows = np.asarray(rows, dtype=float)
+    if rows.shape[0] == 0:
+        return 1.0
+    closing = -(rows @ np.asarray(feedback, dtype=float))
+    budget = (
+        float(speed_limit)
+        * np.maximum(
+            np.clip(np.asarray(clearances, dtype=float), 0.0, influence_distance)
+            / influence_distance,
+            APPROACH_CREEP,
+        )
+        + rows @ np.asarray(feedforward, dtype=float)
+        + np.asarray(rates, dtype=float)
+    )
+    limited = closing > 0.0
+    if not np.any(limited):
+        return 1.0
+    ratios = np.maximum(budget[limited], 0.0) / closing[limited]
+    return float(min(1.0, np.min(ratios)))
+
+
 # ---------------------------------------------------------------------------
 # Local minima.
 
@@ -592,8 +754,11 @@ class EscapeMemory:
     side: np.ndarray | None = None
     # P at the last ticks, oldest first (at most `progress_window` values).
     history: tuple[float, ...] = ()
-    # P when the current stall was detected.
+    # P when the current (or last) stall was detected, while in the zone.
     onset_value: float = math.nan
+    # Stalls found again, in the zone, with P no lower than at the one
+    # before: escapes that got nowhere (see escape_max_attempts).
+    failed_escapes: int = 0
     # Consecutive ticks the stall indicators have held.
     suspect_ticks: int = 0
     # How many times an escape started, and ticks spent escaping / stalled.
@@ -609,6 +774,11 @@ class EscapeMemory:
     stall_ratio: float = math.nan
     cost: float = 0.0
     min_clearance: float = math.inf
+    # The weight of the escape term, in [0, 1]: ramps towards 1 while
+    # escaping and towards 0 otherwise (``escape_ramp_time``).
+    escape_weight: float = 0.0
+    # The approach-speed scale sent last tick (its rise is rate-limited).
+    approach_scale: float = 1.0
 
     @property
     def escaping(self) -> bool:
@@ -639,22 +809,38 @@ def local_minimum_indicators(g_goal, g_cost, threshold=DEFAULT_FEEDBACK_THRESHOL
     return kappa, rho
 
 
-def escape_direction(g_goal, g_cost, previous_side=None, *, follow_ratio: float = 0.05):
+def escape_direction(
+    g_goal,
+    g_cost,
+    previous_side=None,
+    *,
+    follow_ratio: float = 0.05,
+    follow_rate: float = 1.0,
+):
     """Returns the escape side σ: a unit vector orthogonal to ĝ_C.
 
     The candidate is the goal gradient projected on the plane orthogonal to
     ĝ_C, negated: ``σ = −t/‖t‖``, ``t = ĝ_V − (ĝ_V·n)n``, n = ĝ_C/‖ĝ_C‖
     (motion along σ lowers ½eᵀQe at constant C to first order). It is taken
-    when there is no previous side (if t does not vanish) or when it is
-    significant (‖t‖ > follow_ratio·‖ĝ_V‖) and on the previous side's side
-    (σ·σ_prev > 0). Otherwise the previous side, re-projected on the plane,
-    is kept. With neither, the basis vector least aligned with n, projected.
+    when there is no previous side (if t does not vanish). With a previous
+    side, re-projected on the plane (σ_kept), the candidate is followed when
+    it is significant (‖t‖ > follow_ratio·‖ĝ_V‖) and on the same side
+    (σ·σ_kept > 0): the side moves the fraction `follow_rate` of the way
+    towards it, ``σ = unit(σ_kept + follow_rate·(σ_cand − σ_kept))``
+    re-projected (1: jump to the candidate). Otherwise σ_kept is returned.
+    With neither, the basis vector least aligned with n, projected.
+
+    Following slowly matters at the stall itself: there ĝ_V ≈ −ĝ_C, t is the
+    small difference of two large vectors, and one period of motion along
+    σ at full speed turns it by tens of degrees; a side that jumps to each
+    new candidate swings back and forth every tick (measured: the command
+    reversing at the velocity limits at 62 Hz).
 
     Args:
         g_goal: ĝ_V (n,).
         g_cost: ĝ_C (n,), nonzero.
         previous_side: σ of the previous tick, or None.
-        follow_ratio: see above.
+        follow_ratio, follow_rate: see above.
 
     Returns:
         σ (n,), unit, orthogonal to ĝ_C.
@@ -688,7 +874,9 @@ def escape_direction(g_goal, g_cost, previous_side=None, *, follow_ratio: float 
         and tangent_norm > follow_ratio * goal_norm
         and candidate @ kept > 0.0
     ):
-        return candidate
+        blended = kept + float(follow_rate) * (candidate - kept)
+        blended = blended - (blended @ normal) * normal
+        return blended / np.linalg.norm(blended)
     return kept
 
 
@@ -706,6 +894,14 @@ class AvoidanceConfig:
     k: float = 50.0
     # d_inf, m: the cost and its gradient vanish at clearances beyond it.
     influence_distance: float = 0.1
+    # Safety margin, m: the cost treats every obstacle as inflated by it, so
+    # the arm keeps this much more clearance (0: the bare geometry).
+    clearance_margin: float = 0.01
+    # Goal fade, m (0: off): the cost is scaled by s = V/(V + ε²), V = eᵀQe,
+    # ε² = goal_fade_radius²·mean(Q_position), so it vanishes at the goal
+    # and the arm rests there even when the goal is inside the influence
+    # zone (see goal_fade).
+    goal_fade_radius: float = 0.03
     # Joint-limit cost, same form on the distance to each limit (rad).
     joint_limit_margin: float = 0.2
     joint_limit_w: float = 5.0
@@ -716,9 +912,17 @@ class AvoidanceConfig:
     # The guard's floor on the modes' curvature, as a fraction of the
     # stiffest (see sampled_data_filter): 1 = one scale for all modes.
     guard_floor: float = 0.1
+    # Approach-speed limit ξ, m/s (None: off): no arm sphere may close its
+    # gap to an obstacle faster than ξ·(d − margin)/d_inf (see
+    # approach_speed_scale), so the arm slows down as it nears an obstacle
+    # and never reaches the inflated surface.
+    approach_speed_limit: float | None = 1.0
+    # Time, s, the approach scale takes to rise from 0 back to 1 once the
+    # arm turns away (it falls at once); 0: no limit on its rise.
+    approach_release_time: float = 1.0
     # Moving obstacles: add the feed-forward that cancels their approach.
     obstacle_feedforward: bool = True
-    feedforward_damping: float = 1e-2
+    feedforward_damping: float = 0.2
     # Look-ahead time, s: the feed-forward starts when an obstacle would
     # reach the influence zone within it.
     feedforward_lookahead: float = 0.1
@@ -728,6 +932,12 @@ class AvoidanceConfig:
     # window (ticks) and fraction of P.
     escape: bool = True
     escape_gain: float = 1.0
+    # The fraction of the way the escape side moves each tick towards the
+    # current candidate (``escape_direction``'s follow_rate; 1: jump).
+    escape_side_follow_rate: float = 0.1
+    # Time, s, over which the escape term fades in at a stall's onset and
+    # out at its release (0: switched at once).
+    escape_ramp_time: float = 0.15
     escape_on_angle_deg: float = 30.0
     escape_off_angle_deg: float = 70.0
     stall_ratio: float = 0.1
@@ -737,6 +947,11 @@ class AvoidanceConfig:
     escape_max_rise: float = 1.0
     progress_window: int = 25
     progress_fraction: float = 0.01
+    # After this many escapes that got nowhere (the stall found again, P not
+    # lower) the next stall is reported (status 2) and not escaped, until
+    # the arm leaves the influence zone: no endless escape-and-return cycle
+    # (measured: one at 2.5 Hz around a box).
+    escape_max_attempts: int = 3
     # A stall is declared once its indicators held this many ticks in a row
     # (a transient crossing of ρ = 0, as the arm backs off an obstacle, is
     # not one).
@@ -758,6 +973,9 @@ class AvoidCommand:
     # unguarded one, sqrt(uᵀRu / (eᵀQe + C)), in [0, 1] (1: guard inactive).
     feedback: np.ndarray
     guard_scale: float
+    # The factor the approach-speed limit put on the guarded feedback, in
+    # [0, 1] (1: no pair approached too fast); included in `feedback`.
+    approach_scale: float
     # The moving-obstacle feed-forward (n,).
     feedforward: np.ndarray
     # eᵀQe + C: the HJB right-hand side (uᵀRu of the unguarded feedback).
@@ -781,6 +999,35 @@ class AvoidCommand:
     @property
     def status(self) -> int:
         return self.memory.status
+
+
+@dataclass(frozen=True)
+class GoalFade:
+    """The goal fade's scale s and its slope ds/dV at one pose error."""
+
+    scale: float
+    slope: float
+
+
+def goal_fade(goal_error: float, Q, radius: float) -> GoalFade:
+    """Returns the goal fade of the cost at ``V = eᵀQe``.
+
+    ``s = V/(V + ε²)``, ``ds/dV = ε²/(V + ε²)²``, with ε² = radius²·mean of
+    Q's position weights (so `radius` is the position error, m, at which
+    s = ½). The law uses ``s·A + (1 − s)·Ψ`` for the static cost A (see the
+    module docstring): far from the goal (V ≫ ε²) it is A; at the goal it is
+    Ψ, zero unless the arm is inside an inflated obstacle, so P has its
+    minimum exactly at a clear goal (∇(s·A) = O(‖e‖) there) and the arm
+    comes to rest at a goal inside the influence zone of a static obstacle,
+    instead of stopping short where the pull of ½eᵀQe balances ∇A. The price: within about `radius` of the goal the obstacles
+    push less, so such a goal is approached with less warning. radius = 0
+    gives s = 1 (no fade).
+    """
+    if radius <= 0.0:
+        return GoalFade(1.0, 0.0)
+    epsilon_squared = radius * radius * float(np.mean(np.asarray(Q)[:3]))
+    total = goal_error + epsilon_squared
+    return GoalFade(goal_error / total, epsilon_squared / (total * total))
 
 
 def _scaled_hessian(J, Q, R, extra_hessian) -> np.ndarray:
@@ -843,13 +1090,21 @@ def _next_memory(
         0
     ] - value < config.progress_fraction * max(history[0], 1e-12)
     engaged = candidate and kappa > off
-    onset_value = memory.onset_value
+    onset_value = memory.onset_value if in_zone else math.nan
+    failed_escapes = memory.failed_escapes if in_zone else 0
     suspect = candidate and kappa > on and (rho < config.stall_ratio or no_progress)
     suspect_ticks = memory.suspect_ticks + 1 if suspect else 0
     if memory.status == STATUS_FREE:
         status = STATUS_FREE
         if suspect_ticks >= config.stall_persistence:
-            status = STATUS_ESCAPING if config.escape else STATUS_STALLED
+            # A stall found again with P no lower than at the last one is
+            # an escape that did not get anywhere.
+            repeated = math.isfinite(onset_value) and value > onset_value * (
+                1.0 - config.progress_fraction
+            )
+            failed_escapes += int(repeated)
+            retry = failed_escapes < config.escape_max_attempts
+            status = STATUS_ESCAPING if config.escape and retry else STATUS_STALLED
             onset_value = value
     elif not engaged:
         status = STATUS_FREE
@@ -866,6 +1121,7 @@ def _next_memory(
         side=memory.side if in_zone else None,
         history=history,
         onset_value=onset_value,
+        failed_escapes=failed_escapes,
         suspect_ticks=suspect_ticks,
         escape_onsets=memory.escape_onsets + int(onset),
         escape_ticks=memory.escape_ticks + int(status == STATUS_ESCAPING),
@@ -942,6 +1198,7 @@ def hjb_avoid_velocity(
         influence_distance=config.influence_distance,
         t=t,
         lookahead=config.feedforward_lookahead if config.obstacle_feedforward else 0.0,
+        margin=config.clearance_margin,
     )
     if position_limits is not None:
         limit_cost, limit_gradient, limit_hessian = joint_limit_cost_and_gradient(
@@ -954,12 +1211,38 @@ def hjb_avoid_velocity(
         )
     else:
         limit_cost, limit_gradient, limit_hessian = 0.0, np.zeros(n), np.zeros((n, n))
-    cost = collision.cost + limit_cost
-    goal_gradient = J.T @ (Q * e)
-    cost_gradient = collision.gradient + limit_gradient
+    goal_error = float(e @ (Q * e))
+    fade = goal_fade(goal_error, Q, config.goal_fade_radius)
+    # The fade takes the static obstacles' cost A to their penetration term
+    # Ψ: C = s·A + (1 − s)·Ψ + C_moving + C_lim. A moving obstacle keeps its
+    # whole cost (it may come to the arm at rest at its goal), Ψ keeps a
+    # sphere inside an inflated static obstacle from staying there, and the
+    # joint limits keep theirs (a joint backs off a limit at the goal too).
+    s = fade.scale
+    faded = collision.cost - collision.moving_cost
+    penetration = collision.penetration_cost
+    collision_cost_faded = s * faded + (1.0 - s) * penetration + collision.moving_cost
+    cost = collision_cost_faded + limit_cost
+    # ∇C = s∇A + (1 − s)∇Ψ + ∇C_moving + (A − Ψ)·(ds/dV)·2JᵀQe, the last
+    # part along the goal pull.
+    pull = 2.0 * (faded - penetration) * fade.slope
+    goal_gradient = J.T @ (Q * e) * (1.0 + pull)
+    cost_gradient = (
+        s * (collision.gradient - collision.moving_gradient)
+        + (1.0 - s) * collision.penetration_gradient
+        + collision.moving_gradient
+        + limit_gradient
+    )
+    cost_hessian = (
+        s * (collision.hessian - collision.moving_hessian)
+        + (1.0 - s) * collision.penetration_hessian
+        + collision.moving_hessian
+        + limit_hessian
+        + max(pull, 0.0) * ((J.T * Q) @ J)
+    )
     gradient = goal_gradient + cost_gradient
-    value = 0.5 * float(e @ (Q * e)) + cost
-    magnitude_squared = max(float(e @ (Q * e)) + cost, 0.0)
+    value = 0.5 * goal_error + cost
+    magnitude_squared = max(goal_error + cost, 0.0)
     magnitude = math.sqrt(magnitude_squared)
 
     inverse_sqrt_R = 1.0 / np.sqrt(R)
@@ -977,12 +1260,37 @@ def hjb_avoid_velocity(
         in_zone=cost > 0.0,
         error_norm=float(np.linalg.norm(e)),
     )
+    target_weight = 1.0 if memory.status == STATUS_ESCAPING else 0.0
+    if period is None or config.escape_ramp_time <= 0.0:
+        weight = target_weight
+    else:
+        ramp = period / config.escape_ramp_time
+        weight = float(
+            np.clip(
+                target_weight, memory.escape_weight - ramp, memory.escape_weight + ramp
+            )
+        )
     direction = g_total
-    if memory.status == STATUS_ESCAPING:
-        side = escape_direction(g_goal, g_cost, memory.side)
+    can_escape = memory.status == STATUS_ESCAPING or memory.side is not None
+    if weight > 0.0 and can_escape and float(np.linalg.norm(g_cost)) > 0.0:
+        side = escape_direction(
+            g_goal,
+            g_cost,
+            memory.side,
+            follow_rate=config.escape_side_follow_rate,
+        )
         memory = replace(memory, side=side)
-        direction = g_total - config.escape_gain * float(np.linalg.norm(g_goal)) * side
-    memory = replace(memory, cost=cost, min_clearance=collision.min_clearance)
+        direction = (
+            g_total - weight * config.escape_gain * float(np.linalg.norm(g_goal)) * side
+        )
+    else:
+        weight = 0.0 if not can_escape else weight
+    memory = replace(
+        memory,
+        cost=cost,
+        min_clearance=collision.min_clearance,
+        escape_weight=weight,
+    )
 
     direction_norm = float(np.linalg.norm(direction))
     if direction_norm > config.feedback_threshold and magnitude > 0.0:
@@ -998,7 +1306,7 @@ def hjb_avoid_velocity(
         and direction_norm > config.feedback_threshold
         and magnitude > 0.0
     ):
-        H_hat = _scaled_hessian(J, Q, R, collision.hessian + limit_hessian)
+        H_hat = _scaled_hessian(J, Q, R, cost_hessian)
         scales, V = sampled_data_filter(
             H_hat,
             period * magnitude / direction_norm,
@@ -1021,6 +1329,29 @@ def hjb_avoid_velocity(
             config.feedforward_damping,
             config.feedforward_lookahead,
         )
+    approach_scale = 1.0
+    if config.approach_speed_limit is not None and collision.rows.shape[0]:
+        approach_scale = approach_speed_scale(
+            collision.rows,
+            collision.row_clearances,
+            collision.row_rates,
+            feedback,
+            feedforward,
+            config.approach_speed_limit,
+            config.influence_distance,
+        )
+    if (
+        config.approach_speed_limit is not None
+        and period is not None
+        and config.approach_release_time > 0.0
+    ):
+        # Falls at once (safety), rises at most 1/release_time per second.
+        approach_scale = min(
+            approach_scale,
+            memory.approach_scale + period / config.approach_release_time,
+        )
+    memory = replace(memory, approach_scale=approach_scale)
+    feedback = approach_scale * feedback
     achieved = float(feedback @ (R * feedback))
     residual = (
         (achieved - magnitude_squared) / magnitude_squared
@@ -1032,11 +1363,12 @@ def hjb_avoid_velocity(
         feedback_unguarded=feedback_unguarded,
         feedback=feedback,
         guard_scale=guard_scale,
+        approach_scale=approach_scale,
         feedforward=feedforward,
         magnitude_squared=magnitude_squared,
         value=value,
         cost=cost,
-        collision_cost=collision.cost,
+        collision_cost=collision_cost_faded,
         joint_limit_cost=limit_cost,
         gradient=gradient,
         goal_gradient=goal_gradient,

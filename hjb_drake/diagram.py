@@ -136,6 +136,9 @@ def make_hjb_avoid_from_config(
         period=config.period,
         step_fraction=config.step_fraction or None,
         escape=config.escape,
+        clearance_margin=config.clearance_margin,
+        goal_fade_radius=config.goal_fade_radius,
+        approach_speed_limit=config.approach_speed_limit or None,
     )
 
 

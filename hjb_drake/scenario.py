@@ -150,6 +150,18 @@ class HjbControllerConfig:
     joint_limit_margin: float = 0.2
     # hjb_avoid: escape local minima tangentially (else stall and say so).
     escape: bool = True
+    # hjb_avoid: safety margin, m: the cost treats every obstacle as
+    # inflated by it (0: the bare geometry).
+    clearance_margin: float = 0.01
+    # hjb_avoid: goal fade, m: the cost of static obstacles and joint limits
+    # fades out within about this position error of the goal, so the arm
+    # rests at a goal inside an obstacle's influence zone (0: off, the arm
+    # stops short of such a goal).
+    goal_fade_radius: float = 0.03
+    # hjb_avoid: approach-speed limit, m/s: no part of the arm closes on an
+    # obstacle faster than this times (clearance - margin)/influence_distance
+    # (0: off).
+    approach_speed_limit: float = 1.0
     # Named gain preset (see hjb_drake.gains.GAIN_PRESETS): "default",
     # "paper" or "paper_obstacle".
     gains: str = "default"
@@ -558,6 +570,11 @@ def _check_positive(value: float, path: str) -> None:
         raise ScenarioError(f"{path}: must be a positive number, got {value}")
 
 
+def _check_nonnegative(value: float, path: str) -> None:
+    if not (math.isfinite(value) and value >= 0.0):
+        raise ScenarioError(f"{path}: must be a number >= 0, got {value}")
+
+
 def orientation_wxyz(quaternion_xyzw, rpy_deg, path: str) -> np.ndarray:
     """Returns the unit quaternion (w, x, y, z) of one of the two orientation
     fields; raises ScenarioError naming `path` otherwise."""
@@ -682,6 +699,14 @@ def validate_controller(controller: HjbControllerConfig) -> None:
         )
     _check_positive(controller.influence_distance, "controller.influence_distance")
     _check_positive(controller.joint_limit_margin, "controller.joint_limit_margin")
+    for name in ("clearance_margin", "goal_fade_radius", "approach_speed_limit"):
+        _check_nonnegative(getattr(controller, name), f"controller.{name}")
+    if controller.clearance_margin >= controller.influence_distance:
+        raise ScenarioError(
+            "controller.clearance_margin: must be less than "
+            f"controller.influence_distance ({controller.influence_distance}), "
+            f"got {controller.clearance_margin}"
+        )
     from hjb_drake.gains import GAIN_PRESETS
 
     if controller.gains not in GAIN_PRESETS:

@@ -16,6 +16,7 @@ from pydrake.systems.analysis import Simulator
 
 from hjb_drake import metrics
 from hjb_drake.avoidance import (
+    APPROACH_CREEP,
     STATUS_STALLED,
     AvoidanceConfig,
     BoxObstacle,
@@ -234,7 +235,9 @@ def test_hjb_equation_holds_exactly_before_guard_and_saturation(kinematics, sphe
             e,
             at,
             obstacles,
-            config=AvoidanceConfig(obstacle_feedforward=False),
+            config=AvoidanceConfig(
+                obstacle_feedforward=False, approach_speed_limit=None
+            ),
         )
         u = command.feedback_unguarded
         target = float(e @ (Q * e)) + command.cost
@@ -244,6 +247,93 @@ def test_hjb_equation_holds_exactly_before_guard_and_saturation(kinematics, sphe
         np.testing.assert_array_equal(command.velocity, u)  # no guard, no ff
         checked += 1
     assert checked == 25
+
+
+def test_approach_speed_limit_only_slows_the_feedback(kinematics, spheres):
+    """The velocity damper scales the feedback (same direction), every
+    watched pair then closes no faster than ξ·max(d/d_inf, creep), and
+    ∇Pᵀu ≤ 0 still holds."""
+    rng = np.random.default_rng(5)
+    config = AvoidanceConfig(obstacle_feedforward=False)
+    free_config = AvoidanceConfig(obstacle_feedforward=False, approach_speed_limit=None)
+    slowed = 0
+    for q in _configurations(5, 25):
+        _X, J, e, at, obstacles = _problem(
+            kinematics, spheres, q, rng, shapes=("sphere", "box", "cylinder")
+        )
+        free = _command(kinematics, q, J, e, at, obstacles, config=free_config)
+        limited = _command(kinematics, q, J, e, at, obstacles, config=config)
+        scale = limited.approach_scale
+        assert 0.0 <= scale <= 1.0
+        np.testing.assert_allclose(limited.feedback, scale * free.feedback, atol=1e-12)
+        pairs = collision_cost_and_gradient(
+            at.centers,
+            at.radii,
+            at.jacobians,
+            obstacles,
+            w=config.w,
+            k=config.k,
+            influence_distance=config.influence_distance,
+            margin=config.clearance_margin,
+        )
+        D = config.influence_distance
+        budget = config.approach_speed_limit * np.maximum(
+            np.clip(pairs.row_clearances, 0.0, D) / D, APPROACH_CREEP
+        )
+        closing = -(pairs.rows @ limited.feedback)
+        assert np.all(closing <= budget + 1e-9)
+        rate = float(limited.gradient @ limited.velocity)
+        assert rate <= 1e-12 * np.linalg.norm(limited.gradient) * np.linalg.norm(
+            limited.velocity
+        )
+        slowed += scale < 1.0
+    assert slowed >= 5  # the limit was active on a good share of the draws
+
+
+def test_goal_fade_makes_the_goal_the_rest_point_near_an_obstacle(kinematics, spheres):
+    """A static sphere 3 cm from the arm at its goal: with the goal fade the
+    cost, and so the command, vanish at e = 0 and the goal pull is all that
+    remains near it; without the fade the cost pushes the arm off its goal.
+    A moving obstacle keeps its whole cost at the goal."""
+    q = _configurations(7, 1)[0]
+    X, J = kinematics.pose_and_jacobian(q)
+    at = spheres.at(q)
+    b = int(np.argmax(np.linalg.norm(at.jacobians, axis=(1, 2))))
+    center = at.centers[b] + (at.radii[b] + 0.03 + 0.04) * np.array([0.0, 0.0, 1.0])
+    static = SphereObstacle(center=center.tolist(), radius=0.04)
+    zero = np.zeros(6)
+    faded = _command(kinematics, q, J, zero, at, [static])
+    assert faded.cost == 0.0 and faded.collision_cost == 0.0
+    np.testing.assert_array_equal(faded.velocity, np.zeros(6))
+    unfaded = _command(
+        kinematics, q, J, zero, at, [static], config=AvoidanceConfig(goal_fade_radius=0)
+    )
+    assert unfaded.cost > 0.0 and np.linalg.norm(unfaded.velocity) > 0.01
+    # With the goal a few millimetres away, the command closes the error:
+    # d(eᵀQe)/dt = 2(Qe)ᵀJu < 0 (e = X ⊖ X_r).
+    e = pose_error(X, kinematics.pose(q + 0.005 * at.jacobians[b][0]))
+    near = _command(kinematics, q, J, e, at, [static])
+    assert float((J @ near.velocity) @ (Q * e)) < 0.0
+    pushed = _command(
+        kinematics, q, J, e, at, [static], config=AvoidanceConfig(goal_fade_radius=0)
+    )
+    assert float((J @ pushed.velocity) @ (Q * e)) > 0.0  # held off the goal
+    moving = MovingSphereObstacle(
+        center=center.tolist(), radius=0.04, velocity=[0.0, 0.0, 0.1]
+    )
+    kept = _command(kinematics, q, J, zero, at, [moving])
+    assert kept.cost == pytest.approx(
+        collision_cost(
+            at.centers,
+            at.radii,
+            [moving],
+            w=5.0,
+            k=50.0,
+            influence_distance=0.1,
+            margin=AvoidanceConfig.clearance_margin,
+        )
+    )
+    assert kept.cost > 0.0
 
 
 def test_potential_does_not_increase(kinematics, spheres):
@@ -560,11 +650,12 @@ def _local_minimum_scenario(kinematics):
 
 def test_local_minimum_is_detected_and_escaped(kinematics):
     """(g) With escape, the stall is flagged, left sideways and the arm
-    converges with positive clearance."""
+    converges with positive clearance. (The stall is found at 1.2 s: the
+    approach-speed limit slows the arm before the sphere; under 1 s without.)"""
     scenario = _local_minimum_scenario(kinematics)
     scenario.duration = 9.0
     times, e, _u, clearance, memory = _simulate(scenario, make_hjb_avoid_controller)
-    assert memory.escape_onsets >= 1 and memory.first_escape_time < 1.0
+    assert memory.escape_onsets >= 1 and memory.first_escape_time < 2.0
     assert memory.status != STATUS_STALLED
     index = metrics.convergence_index(e, scenario.convergence_threshold)
     assert index is not None and times[index] < 9.0
@@ -579,7 +670,7 @@ def test_local_minimum_without_escape_stalls_and_says_so(kinematics):
     scenario.duration = 6.0
     factory = functools.partial(make_hjb_avoid_controller, escape=False)
     _times, e, u, clearance, memory = _simulate(scenario, factory)
-    assert memory.status == STATUS_STALLED and memory.first_stall_time < 1.0
+    assert memory.status == STATUS_STALLED and memory.first_stall_time < 2.0
     assert memory.escape_onsets == 0
     assert metrics.convergence_index(e, scenario.convergence_threshold) is None
     assert metrics.rms_error(e)[-1] > 0.1

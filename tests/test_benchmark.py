@@ -255,3 +255,35 @@ def test_obstacle_variants_fit_in_the_midway_sphere_or_cross_the_midpoint(task_s
     assert task_set.case("regulation_obstacle_box") is task_set.regulation_obstacle
     with pytest.raises(ValueError, match="unknown case"):
         task_set.case("regulation_obstacles")
+
+
+def test_moving_obstacles_start_clear_and_miss_the_base(spheres):
+    """On the benchmark's 125 midway-obstacle tasks, the crossing sphere
+    starts at least 2 cm from the arm and never comes within 2 cm of the
+    spheres nothing can move (base, shoulder axis): without the side rule 8
+    started within 2 cm (6 inside the arm) and 1 went through the base."""
+    from pathlib import Path
+
+    from hjb_drake import obstacles
+    from hjb_drake.benchmark.episodes import midway_obstacle
+
+    protocol = Protocol()
+    tasks = TaskSet.load(
+        Path(__file__).resolve().parents[1] / "docs" / "results" / "tasks.json"
+    ).regulation_obstacle
+    times = np.arange(0.0, protocol.regulation_duration + 1e-9, 0.05)
+    for task in tasks:
+        moving = midway_obstacle("regulation_obstacle_moving", task, protocol)
+        q = np.asarray(task.start_q)
+        at = spheres.at(q)
+        fixed = np.linalg.norm(at.jacobians, axis=(1, 2)) < 0.05
+        assert fixed.sum() >= 2  # the base's spheres at least
+        start = spheres.clearances(q, [obstacles.center(moving, 0.0)], [moving.radius])
+        assert np.min(start) >= protocol.crossing_start_clearance, task.task_id
+        path = np.array([obstacles.center(moving, t) for t in times])
+        gaps = (
+            np.linalg.norm(at.centers[fixed][:, None, :] - path[None], axis=2)
+            - at.radii[fixed][:, None]
+            - moving.radius
+        )
+        assert np.min(gaps) >= protocol.crossing_start_clearance, task.task_id

@@ -199,3 +199,25 @@ def test_hjb_avoid_law_is_a_scenario_option(tmp_path):
     path = _write(tmp_path, BASE + "  controller: {law: magic}\n")
     with pytest.raises(ScenarioError, match="controller.law"):
         load_scenario(path, "case")
+
+
+def test_hjb_avoid_safety_fields_are_checked(tmp_path):
+    path = _write(
+        tmp_path,
+        BASE
+        + "  controller: {law: hjb_avoid, clearance_margin: 0.02, "
+        "goal_fade_radius: 0, approach_speed_limit: 0.5}\n",
+    )
+    controller = load_scenario(path, "case").controller
+    assert controller.clearance_margin == 0.02
+    assert controller.goal_fade_radius == 0.0
+    assert controller.approach_speed_limit == 0.5
+    path = _write(tmp_path, BASE + "  controller: {approach_speed_limit: -1}\n")
+    with pytest.raises(ScenarioError, match=r"controller\.approach_speed_limit"):
+        load_scenario(path, "case")
+    path = _write(
+        tmp_path,
+        BASE + "  controller: {clearance_margin: 0.2, influence_distance: 0.1}\n",
+    )
+    with pytest.raises(ScenarioError, match=r"controller\.clearance_margin"):
+        load_scenario(path, "case")

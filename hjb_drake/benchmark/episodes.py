@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import copy
+import functools
 import warnings
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from hjb_drake.arm_spheres import ArmSpheres, make_arm_spheres
 from hjb_drake.benchmark.tasks import ALL_CASES, RegulationTask, TrackingTask
 from hjb_drake.preflight import Preflight
 from hjb_drake.scenario import (
@@ -55,9 +57,12 @@ class Protocol:
     # Seed of the trials.
     seed: int = 7
     # regulation_obstacle_moving: the sphere crosses the start-goal line at
-    # its midpoint at this time, moving horizontally across it at this speed.
+    # its midpoint at this time, moving horizontally across it at this speed,
+    # from a side where it starts at least `crossing_start_clearance` (m)
+    # from the arm and does not pass through the robot's base.
     crossing_time: float = 1.5
     crossing_speed: float = 0.2
+    crossing_start_clearance: float = 0.02
 
 
 def _trial_rng(protocol: Protocol, case: str, task_index: int, trial: int):
@@ -66,11 +71,52 @@ def _trial_rng(protocol: Protocol, case: str, task_index: int, trial: int):
     )
 
 
+@functools.cache
+def _task_arm_spheres() -> ArmSpheres:
+    # The arm spheres the task sampler checks clearances with (one per
+    # process).
+    return make_arm_spheres()
+
+
+# Arm spheres whose centres move less than this per radian of any joint
+# (m/rad) at the start are the ones no motion can take out of the way: the
+# base and the spheres on the shoulder's axis.
+_IMMOVABLE_JACOBIAN_NORM = 0.05
+
+
+def _crossing_is_clear(task, center, velocity, radius, protocol: Protocol) -> bool:
+    """Whether a sphere crossing at `velocity` starts at least
+    ``protocol.crossing_start_clearance`` from the arm at its start and
+    keeps that clearance, over the whole episode, from the arm spheres that
+    cannot move out of its way."""
+    spheres = _task_arm_spheres().at(np.asarray(task.start_q))
+    start = center - velocity * protocol.crossing_time
+    margin = protocol.crossing_start_clearance
+    gaps = np.linalg.norm(spheres.centers - start, axis=1) - spheres.radii - radius
+    if np.min(gaps) < margin:
+        return False
+    immovable = (
+        np.linalg.norm(spheres.jacobians, axis=(1, 2)) < _IMMOVABLE_JACOBIAN_NORM
+    )
+    path = velocity * protocol.regulation_duration
+    for p, r_b in zip(spheres.centers[immovable], spheres.radii[immovable]):
+        s = np.clip((p - start) @ path / (path @ path), 0.0, 1.0)
+        if np.linalg.norm(start + s * path - p) - r_b - radius < margin:
+            return False
+    return True
+
+
 def midway_obstacle(case: str, task: RegulationTask, protocol: Protocol):
     """The obstacle of a regulation_obstacle task in `case`: the task's
     midway sphere; the cube or the upright cylinder inscribed in it; or the
     sphere moving across the start-goal line, through the midpoint at
-    ``protocol.crossing_time`` (horizontal, perpendicular to the line)."""
+    ``protocol.crossing_time`` (horizontal, perpendicular to the line).
+
+    The moving sphere comes from the side of ``cross(line, z)`` unless that
+    side is not clear (``_crossing_is_clear``); then from the other side.
+    On the benchmark's 125 tasks that is 9: 8 would start with the sphere
+    within 2 cm of the arm (6 of them inside it) and 1 would drive it
+    through the robot's base; the other side is clear for each of them."""
     center = np.asarray(task.obstacle_center, dtype=float)
     r = float(task.obstacle_radius)
     if case == "regulation_obstacle_box":
@@ -89,6 +135,8 @@ def midway_obstacle(case: str, task: RegulationTask, protocol: Protocol):
         norm = np.linalg.norm(across)
         across = np.array([1.0, 0.0, 0.0]) if norm < 1e-9 else across / norm
         velocity = protocol.crossing_speed * across
+        if not _crossing_is_clear(task, center, velocity, r, protocol):
+            velocity = -velocity
         return SphereObstacle(
             name="crossing",
             center=(center - velocity * protocol.crossing_time).tolist(),
