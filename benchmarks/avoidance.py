@@ -222,7 +222,11 @@ def plot_clearances(rows_of, methods, cases, path: Path) -> None:
         ]
         ax.boxplot(data, whis=(0, 100))
         ax.set_xticks(
-            range(1, len(methods) + 1), [m.name for m in methods], rotation=30
+            range(1, len(methods) + 1),
+            [m.name for m in methods],
+            rotation=35,
+            ha="right",
+            fontsize=8,
         )
         ax.axhline(0.0, color="k", lw=0.8)
         ax.axhline(100 * GOAL_CLEARANCE, color="g", lw=0.8, ls="--")

@@ -595,6 +595,38 @@ def test_regulation_obstacle_with_a_clear_goal_converges_around_the_sphere():
     assert paper.min_clearance < 0.0
 
 
+def test_goal_inside_the_influence_zone_is_reached_with_the_goal_fade(spheres):
+    """(f) ``regulation`` with a 4 cm sphere 4 cm above the flange's sphere
+    at the goal: the goal configuration is inside the sphere's 10 cm
+    influence zone. With the goal fade the arm converges and comes to rest
+    there, clear of the sphere; without it the sphere's cost holds the arm
+    short of the goal."""
+    base = _kinematic("regulation")
+    preflight = run_preflight(base)
+    q_goal = preflight.target_ik.q
+    at_goal = spheres.at(q_goal)
+    flange = at_goal.radii.size - 1
+    center = at_goal.centers[flange] + (at_goal.radii[flange] + 0.08) * np.array(
+        [0.0, 0.0, 1.0]
+    )
+    obstacle = SphereObstacle(name="above", center=center.tolist(), radius=0.04)
+    assert np.min(spheres.clearances(q_goal, [center], [0.04])) == pytest.approx(0.04)
+    scenario = _kinematic("regulation", obstacles=[obstacle], duration=6.0)
+    faded = run_scenario(
+        scenario, preflight=preflight, controller_factory=make_hjb_avoid_controller
+    )
+    assert faded.converged and faded.final_sign_flips == 0
+    assert faded.min_clearance > 0.01
+    held = run_scenario(
+        scenario,
+        preflight=preflight,
+        controller_factory=functools.partial(
+            make_hjb_avoid_controller, goal_fade_radius=0.0
+        ),
+    )
+    assert not held.converged and held.final_rms_error > 3e-3
+
+
 def test_regulation_without_obstacles_converges_within_5_s():
     """(f) ``regulation``: nothing in range, the law is the weighted-gradient
     HJB law."""
@@ -654,8 +686,14 @@ def test_local_minimum_is_detected_and_escaped(kinematics):
     approach-speed limit slows the arm before the sphere; under 1 s without.)"""
     scenario = _local_minimum_scenario(kinematics)
     scenario.duration = 9.0
-    times, e, _u, clearance, memory = _simulate(scenario, make_hjb_avoid_controller)
+    times, e, u, clearance, memory = _simulate(scenario, make_hjb_avoid_controller)
     assert memory.escape_onsets >= 1 and memory.first_escape_time < 2.0
+    # The escape term fades in: over the 0.3 s after the onset the command
+    # changes by under 1 rad/s per tick (measured 0.77; switched on at once
+    # and re-choosing its side each tick, 1.92).
+    onset = int(np.searchsorted(times, memory.first_escape_time))
+    steps = np.linalg.norm(np.diff(u[onset - 1 : onset + 38], axis=0), axis=1)
+    assert np.max(steps) < 1.0
     assert memory.status != STATUS_STALLED
     index = metrics.convergence_index(e, scenario.convergence_threshold)
     assert index is not None and times[index] < 9.0

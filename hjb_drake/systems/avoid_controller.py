@@ -40,9 +40,11 @@ class HjbAvoidController(JointVelocityController):
         u = −R^{-1/2} Φ sqrt(eᵀQe + C) + u_ff,   Φ = R^{-1/2}∇P/‖R^{-1/2}∇P‖,
 
     so the paper's HJB magnitude is kept (uᵀRu = eᵀQe + C) and dP/dt ≤ 0;
-    the feedback is scaled by the sampled-data guard, u_ff cancels the
-    approach of moving obstacles, and a tangential term is added to Φ while
-    escaping a local minimum. The common saturation (base class) scales the
+    the obstacles are inflated by a 1 cm margin, the static ones' cost
+    fades out at the goal, the feedback is scaled by the sampled-data guard
+    and by the approach-speed limit, u_ff cancels the approach of moving
+    obstacles, and a tangential term is faded in while escaping a local
+    minimum. The common saturation (base class) scales the
     whole command to the joint-velocity limits (done in ``compute``, so that
     the reported HJB residual is that of the command sent).
 
@@ -101,12 +103,17 @@ class HjbAvoidController(JointVelocityController):
         step_fraction: sampled-data guard fraction (None: no guard).
         escape: escape local minima (else only detect and report them).
         **options: any other field of ``avoidance.AvoidanceConfig``: the
-            joint-limit cost's ``joint_limit_w``/``joint_limit_k``,
-            ``guard_floor``, the moving-obstacle ``obstacle_feedforward``,
+            safety terms ``clearance_margin``, ``goal_fade_radius``,
+            ``approach_speed_limit`` (None: off) and
+            ``approach_release_time``; the joint-limit cost's
+            ``joint_limit_w``/``joint_limit_k``, ``guard_floor``, the
+            moving-obstacle ``obstacle_feedforward``,
             ``feedforward_lookahead`` and ``feedforward_damping``, and the
-            escape parameters ``escape_gain``, ``escape_on_angle_deg``,
+            escape parameters ``escape_gain``, ``escape_side_follow_rate``,
+            ``escape_ramp_time``, ``escape_on_angle_deg``,
             ``escape_off_angle_deg``, ``stall_ratio``, ``escape_min_error``,
-            ``escape_max_rise``, ``progress_window``, ``progress_fraction``,
+            ``escape_max_rise``, ``escape_max_attempts``,
+            ``progress_window``, ``progress_fraction``,
             ``stall_persistence``.
         velocity_limits: joint-velocity limits (n,), the plant's by default.
     """
