@@ -157,12 +157,18 @@ def draw_target_frame(meshcat: Meshcat, pose, time_in_recording=None) -> None:
 def influence_radius(scenario: Scenario, obstacle) -> float:
     """The radius, about the obstacle's centre, inside which the scenario's
     collision cost is felt: for ``law: hjb_avoid``, the obstacle's radius
-    plus its ``influence_distance`` (the cost is exactly zero beyond); for
+    plus its ``clearance_margin`` and ``influence_distance`` (the cost,
+    taken on the obstacle inflated by the margin, is exactly zero beyond);
+    for
     the paper's C_o = w exp(-k ‖p - p_j‖), the distance from the centre at
     which it has fallen to COST_FRACTION_SHOWN of w."""
     controller = scenario.controller
     if isinstance(controller, HjbControllerConfig) and controller.law == "hjb_avoid":
-        return obstacle.radius + controller.influence_distance
+        return (
+            obstacle.radius
+            + controller.clearance_margin
+            + controller.influence_distance
+        )
     return float(np.log(1.0 / COST_FRACTION_SHOWN) / scenario.collision_cost.k)
 
 

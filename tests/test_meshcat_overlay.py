@@ -47,7 +47,8 @@ def test_influence_radius(scenarios_file):
     # The paper's C_o = w exp(-k d) falls to 1 % of w at ln(100)/k (9.2 cm).
     assert influence_radius(scenario, obstacle) == pytest.approx(np.log(100) / 50)
     scenario.controller.law = "hjb_avoid"
-    assert influence_radius(scenario, obstacle) == pytest.approx(0.05 + 0.1)
+    # hjb_avoid: radius + the 1 cm margin + the 10 cm influence distance.
+    assert influence_radius(scenario, obstacle) == pytest.approx(0.05 + 0.01 + 0.1)
 
 
 def test_no_overlay_without_meshcat(scenarios_file):
