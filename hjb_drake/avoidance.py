@@ -919,7 +919,7 @@ class AvoidanceConfig:
     approach_speed_limit: float | None = 1.0
     # Time, s, the approach scale takes to rise from 0 back to 1 once the
     # arm turns away (it falls at once); 0: no limit on its rise.
-    approach_release_time: float = 1.0
+    approach_release_time: float = 1.5
     # Moving obstacles: add the feed-forward that cancels their approach.
     obstacle_feedforward: bool = True
     feedforward_damping: float = 0.2

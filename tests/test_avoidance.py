@@ -682,7 +682,7 @@ def _local_minimum_scenario(kinematics):
 
 def test_local_minimum_is_detected_and_escaped(kinematics):
     """(g) With escape, the stall is flagged, left sideways and the arm
-    converges with positive clearance. (The stall is found at 1.2 s: the
+    converges with positive clearance. (The stall is found at 1.4 s: the
     approach-speed limit slows the arm before the sphere; under 1 s without.)"""
     scenario = _local_minimum_scenario(kinematics)
     scenario.duration = 9.0
