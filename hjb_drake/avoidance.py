@@ -136,10 +136,11 @@ What is added around it:
   its direction, so that no arm sphere closes its (inflated) gap faster
   than ξ·d/d_inf. The scale falls at once and rises back at most at
   1/``approach_release_time`` per second, so the arm slows down before an
-  obstacle, turns, and speeds up again smoothly: the ANTC's u̇ term, which
-  a sharp turn at full speed makes several times that of the obstacle-free
-  run, stays at about the obstacle-free value (see docs/results/
-  avoidance.md). uᵀRu ≤ eᵀQe + C and dP/dt ≤ 0 hold with the scale.
+  obstacle, turns, and speeds up again smoothly. Measured on the
+  benchmark's midway-obstacle tasks (docs/results/avoidance.md): the ANTC,
+  whose u̇ term a sharp turn at full speed inflates, is about twice the
+  obstacle-free value without the limit and within 16 % of it with it.
+  uᵀRu ≤ eᵀQe + C and dP/dt ≤ 0 hold with the scale.
 * The escape term fades in and out over ``escape_ramp_time`` and its side
   follows the projected goal gradient only gradually
   (``escape_side_follow_rate``): switched at once, or re-chosen each tick,
