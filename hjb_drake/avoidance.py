@@ -1271,9 +1271,10 @@ def hjb_avoid_velocity(
                 target_weight, memory.escape_weight - ramp, memory.escape_weight + ramp
             )
         )
+    if memory.status != STATUS_ESCAPING and memory.side is None:
+        weight = 0.0  # left the influence zone: nothing to fade out along
     direction = g_total
-    can_escape = memory.status == STATUS_ESCAPING or memory.side is not None
-    if weight > 0.0 and can_escape and float(np.linalg.norm(g_cost)) > 0.0:
+    if weight > 0.0 and float(np.linalg.norm(g_cost)) > 0.0:
         side = escape_direction(
             g_goal,
             g_cost,
@@ -1284,8 +1285,6 @@ def hjb_avoid_velocity(
         direction = (
             g_total - weight * config.escape_gain * float(np.linalg.norm(g_goal)) * side
         )
-    else:
-        weight = 0.0 if not can_escape else weight
     memory = replace(
         memory,
         cost=cost,

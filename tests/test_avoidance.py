@@ -290,6 +290,42 @@ def test_approach_speed_limit_only_slows_the_feedback(kinematics, spheres):
     assert slowed >= 5  # the limit was active on a good share of the draws
 
 
+def test_approach_scale_falls_at_once_and_recovers_at_its_release_rate(
+    kinematics, spheres
+):
+    """With the control period given, the approach scale may rise by at most
+    T/approach_release_time a tick (from the memory's), and it falls to the
+    budget's value at once."""
+    rng = np.random.default_rng(5)
+    config = AvoidanceConfig(obstacle_feedforward=False)
+    step = PERIOD / config.approach_release_time
+    falls = capped = 0
+    for q in _configurations(5, 25):
+        _X, J, e, at, obstacles = _problem(
+            kinematics, spheres, q, rng, shapes=("sphere", "box", "cylinder")
+        )
+        # Fresh memory (scale 1): the budget's value, reached at once.
+        budget = _command(
+            kinematics, q, J, e, at, obstacles, config=config, period=PERIOD
+        ).approach_scale
+        after_slow = _command(
+            kinematics,
+            q,
+            J,
+            e,
+            at,
+            obstacles,
+            config=config,
+            period=PERIOD,
+            memory=EscapeMemory(approach_scale=0.1),
+        )
+        assert after_slow.approach_scale == pytest.approx(min(budget, 0.1 + step))
+        assert after_slow.memory.approach_scale == after_slow.approach_scale
+        falls += budget < 1.0
+        capped += budget > 0.1 + step
+    assert falls >= 5 and capped >= 5  # both branches were exercised
+
+
 def test_goal_fade_makes_the_goal_the_rest_point_near_an_obstacle(kinematics, spheres):
     """A static sphere 3 cm from the arm at its goal: with the goal fade the
     cost, and so the command, vanish at e = 0 and the goal pull is all that

@@ -89,12 +89,12 @@ def _crossing_is_clear(task, center, velocity, radius, protocol: Protocol) -> bo
     ``protocol.crossing_start_clearance`` from the arm at its start and
     keeps that clearance, over the whole episode, from the arm spheres that
     cannot move out of its way."""
-    spheres = _task_arm_spheres().at(np.asarray(task.start_q))
+    q = np.asarray(task.start_q)
     start = center - velocity * protocol.crossing_time
     margin = protocol.crossing_start_clearance
-    gaps = np.linalg.norm(spheres.centers - start, axis=1) - spheres.radii - radius
-    if np.min(gaps) < margin:
+    if np.min(_task_arm_spheres().clearances(q, [start], [radius])) < margin:
         return False
+    spheres = _task_arm_spheres().at(q)
     immovable = (
         np.linalg.norm(spheres.jacobians, axis=(1, 2)) < _IMMOVABLE_JACOBIAN_NORM
     )

@@ -9,7 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from hjb_drake.cli import add_set_argument, make_meshcat, resolve_scenario_file
-from hjb_drake.scenario import ScenarioError
+from hjb_drake.scenario import PLANT_MODES, ScenarioError
 from hjb_drake.scenario_overrides import apply_overrides
 from hjb_drake.viz import write_html_replay
 from hjb_drake.warehouse.scenario import (
@@ -23,7 +23,7 @@ SCENARIO_FILE = "diagrams/warehouse.yaml"
 
 def add_warehouse_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags every warehouse run takes (besides the scenario)."""
-    parser.add_argument("--plant", choices=("kinematic", "dynamic"))
+    parser.add_argument("--plant", choices=PLANT_MODES)
     parser.add_argument("--duration", type=float, help="simulated time, s")
     parser.add_argument(
         "--no-camera",
