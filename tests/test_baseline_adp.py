@@ -130,7 +130,7 @@ def test_value_decreases_and_weights_stay_finite(regulation, scenarios_file):
     hjb.station.set_initial_positions(hjb.diagram, context, run_preflight(scenario).q0)
     simulator.AdvanceTo(scenario.duration)
     controller_context = hjb.controller.GetMyContextFromRoot(context)
-    memory = controller_context.get_abstract_state(0).get_value()
+    memory = hjb.controller.memory(controller_context)
     assert np.all(np.isfinite(memory.weights))
     initial = adp.initial_weights(20.0, 0, 0.0)
     assert not np.allclose(memory.weights, initial)  # it learned something

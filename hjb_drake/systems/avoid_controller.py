@@ -186,7 +186,7 @@ class HjbAvoidController(JointVelocityController):
     def escape_memory(self, context) -> EscapeMemory:
         """The local-minimum memory in this system's `context` (use
         ``GetMyContextFromRoot`` on a diagram context)."""
-        memory = context.get_abstract_state(self._memory_state_index).get_value()
+        memory = self.memory(context)
         return EscapeMemory() if memory is None else memory
 
     def _calc_status(self, context, output) -> None:

@@ -125,8 +125,11 @@ class JointVelocityController(LeafSystem):
         self._saturated_index = self.DeclareDiscreteState(1)
         self._fault_index = self.DeclareDiscreteState(1)
         self._time_index = self.DeclareDiscreteState(1)
+        # The memory is held boxed in a 1-tuple: pydrake's nanobind bindings
+        # (drake >= 1.58) refuse None as a Value[object], and a controller
+        # without memory carries None.
         self._memory_index = self.DeclareAbstractState(
-            AbstractValue.Make(initial_memory)
+            AbstractValue.Make((initial_memory,))
         )
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             period_sec=self._period, offset_sec=0.0, update=self._update
@@ -150,6 +153,12 @@ class JointVelocityController(LeafSystem):
     @property
     def velocity_limits(self) -> np.ndarray:
         return self._velocity_limits.copy()
+
+    def memory(self, context) -> Any:
+        """The memory held in this system's `context` (use
+        ``GetMyContextFromRoot`` on a diagram context)."""
+        (memory,) = context.get_abstract_state(self._memory_index).get_value()
+        return memory
 
     def compute(self, step: ControllerInput, memory: Any) -> ControllerOutput:
         """The controller's law for one tick (subclasses implement it)."""
@@ -180,7 +189,7 @@ class JointVelocityController(LeafSystem):
         X_r[3:] /= quaternion_norm
         X, J = self._kinematics.pose_and_jacobian(q)
         e = pose_error(X, X_r)
-        memory = context.get_abstract_state(self._memory_index).get_value()
+        memory = self.memory(context)
         step = ControllerInput(
             t=context.get_time(),
             q=q,
@@ -200,7 +209,9 @@ class JointVelocityController(LeafSystem):
             self._write(state, np.zeros(self._n), e, 0.0, 0.0, 0.0, 1.0, elapsed)
             return
         u, scale = laws.saturate_velocity(u, self._velocity_limits)
-        state.get_mutable_abstract_state(self._memory_index).set_value(result.memory)
+        state.get_mutable_abstract_state(self._memory_index).set_value(
+            (result.memory,)
+        )
         self._write(
             state,
             u,
