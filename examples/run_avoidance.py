@@ -1,7 +1,7 @@
 """Runs an obstacle scenario with the paper's law and with hjb_avoid.
 
     python examples/run_avoidance.py                       # regulation_obstacle_clear_goal
-    python examples/run_avoidance.py --scenario diagrams/scenarios.yaml:regulation_obstacle
+    python examples/run_avoidance.py --scenario regulation_obstacle
 
 Writes ``<output-dir>/<name>_avoidance.html`` (the hjb_avoid run as an offline
 Meshcat replay, with both end-effector paths drawn: the paper's law in red)
@@ -32,7 +32,7 @@ from hjb_drake.viz import (
     write_html_replay,
 )
 
-DEFAULT_SCENARIO = "diagrams/scenarios.yaml:regulation_obstacle_clear_goal"
+DEFAULT_SCENARIO = "regulation_obstacle_clear_goal"
 
 
 def main(argv=None) -> int:

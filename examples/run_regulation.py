@@ -1,6 +1,6 @@
 """Runs a regulation scenario (the paper's Case I) and keeps its results.
 
-    python examples/run_regulation.py                 # diagrams/scenarios.yaml:regulation
+    python examples/run_regulation.py                 # the packaged regulation
     python examples/run_regulation.py --obstacle      # ...:regulation_obstacle
     python examples/run_regulation.py --plant kinematic --meshcat
 
@@ -15,7 +15,7 @@ import sys
 
 from hjb_drake.cli import episode_argument_parser, run_episode_example
 
-DEFAULT_SCENARIO = "diagrams/scenarios.yaml:regulation"
+DEFAULT_SCENARIO = "regulation"
 OBSTACLE_SCENARIO = "regulation_obstacle"
 
 

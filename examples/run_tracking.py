@@ -1,7 +1,7 @@
 """Runs a tracking scenario (the paper's Case II, a circle) and keeps its
 results.
 
-    python examples/run_tracking.py                   # diagrams/scenarios.yaml:tracking_circle
+    python examples/run_tracking.py                   # the packaged tracking_circle
     python examples/run_tracking.py --plant kinematic --meshcat
 
 Writes ``<output-dir>/<name>.html``, ``<name>.png`` and
@@ -18,7 +18,7 @@ import numpy as np
 from hjb_drake.cli import episode_argument_parser, run_episode_example
 from hjb_drake.simulate import EpisodeResult
 
-DEFAULT_SCENARIO = "diagrams/scenarios.yaml:tracking_circle"
+DEFAULT_SCENARIO = "tracking_circle"
 STEADY_STATE_START = 3.0
 
 

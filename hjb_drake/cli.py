@@ -18,6 +18,7 @@ from pydrake.geometry import Meshcat
 from hjb_drake.episode_outputs import write_episode_outputs
 from hjb_drake.ik import UnreachableTargetError
 from hjb_drake.preflight import PreflightError
+from hjb_drake.resources import SCENARIOS_DIR, UnknownScenarioError, resolve_spec
 from hjb_drake.scenario import (
     PLANT_MODES,
     Scenario,
@@ -29,8 +30,6 @@ from hjb_drake.scenario_overrides import apply_overrides
 from hjb_drake.simulate import EpisodeResult, run_scenario
 from hjb_drake.viz import draw_scenario
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-
 
 def episode_argument_parser(
     description: str, default_scenario: str
@@ -41,8 +40,8 @@ def episode_argument_parser(
         "--scenario",
         default=default_scenario,
         metavar="FILE[:NAME]",
-        help=f"scenario file and name (default {default_scenario}); a relative FILE "
-        "missing from the working directory is looked up from the repository root",
+        help=f"scenario file and name, or a packaged scenario's name "
+        f"(default {default_scenario})",
     )
     parser.add_argument("--plant", choices=PLANT_MODES, help="override the plant mode")
     parser.add_argument(
@@ -78,25 +77,36 @@ def add_set_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def resolve_scenario_file(filename: str) -> Path:
-    """Returns `filename`, or the same relative path under the repository root
-    when it does not exist from the working directory."""
+    """Returns `filename` when it exists, else the packaged scenario file of
+    that name (``scenarios.yaml``, ``warehouse.yaml``), else `filename` (for
+    the caller to report missing)."""
     path = Path(filename)
-    if not path.is_absolute() and not path.exists() and (REPO_ROOT / path).exists():
-        return REPO_ROOT / path
+    packaged = SCENARIOS_DIR / filename
+    if not path.exists() and path.name == filename and packaged.is_file():
+        return packaged
     return path
+
+
+def resolve_scenario_spec(spec: str) -> tuple[Path, str | None]:
+    """The file and scenario name of ``FILE[:NAME]`` or of a packaged
+    scenario's bare NAME (see `hjb_drake.resources.resolve_spec`); a
+    ScenarioError when it names neither."""
+    try:
+        return resolve_spec(spec)
+    except UnknownScenarioError as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 def scenario_from_args(
     args: argparse.Namespace, *, name: str | None = None
 ) -> Scenario:
-    """Loads the scenario ``--scenario FILE[:NAME]`` names (`name`, when given,
-    replaces NAME) and applies ``--set`` (when the parser has it, see
-    `hjb_drake.scenario_overrides`), ``--plant`` and ``--duration``."""
+    """Loads the scenario ``--scenario FILE[:NAME]`` (or a packaged NAME)
+    names (`name`, when given, replaces NAME) and applies ``--set`` (when the
+    parser has it, see `hjb_drake.scenario_overrides`), ``--plant`` and
+    ``--duration``."""
     spec = args.scenario
-    filename, spec_name = spec, None
-    if ":" in spec and not Path(spec).exists():
-        filename, spec_name = spec.rsplit(":", 1)
-    path = resolve_scenario_file(filename)
+    path, spec_name = resolve_scenario_spec(spec)
+    filename = spec
     name = name or spec_name or None
     if name is None and path.is_file():
         names = scenario_names(path)

@@ -4,8 +4,9 @@
 the dataclass field types at run time.)
 
 A scenario is data: the plant mode, the controller and its gains, the start,
-the target, the obstacles and how long to simulate. Scenario files live in
-``diagrams/`` and hold several named scenarios that share YAML anchors::
+the target, the obstacles and how long to simulate. The packaged scenario
+files live in ``hjb_drake/scenarios/`` and hold several named scenarios that
+share YAML anchors::
 
     regulation: &regulation
       plant: {mode: dynamic}
@@ -42,6 +43,7 @@ from hjb_drake.baselines.configs import (
     StompConfig,
     SvfClikConfig,
 )
+from hjb_drake.resources import SCENARIOS_DIR
 from hjb_drake.task_space import (
     InvalidQuaternionError,
     normalized_quaternion,
@@ -478,7 +480,9 @@ def load_scenario(path, name: str | None = None) -> Scenario:
     """Loads and validates a scenario.
 
     Args:
-        path: a YAML file; ``"FILE:NAME"`` is accepted as well.
+        path: a YAML file; ``"FILE:NAME"`` is accepted as well. A bare file
+            name that does not exist in the working directory is looked up
+            among the packaged scenario files (``"scenarios.yaml"``).
         name: the top-level key of the scenario in the file; when None, the
             file's root is the scenario (or, with exactly one top-level key
             holding a mapping, that one).
@@ -501,6 +505,9 @@ def load_typed(path, name, *, schema, validate, root: str = "scenario"):
     if name is None and ":" in path_str and not Path(path_str).exists():
         path_str, name = path_str.rsplit(":", 1)
     filename = Path(path_str)
+    packaged = SCENARIOS_DIR / path_str
+    if not filename.exists() and filename.name == path_str and packaged.is_file():
+        filename = packaged
     if not filename.is_file():
         raise ScenarioError(f"{filename}: no such scenario file")
     try:

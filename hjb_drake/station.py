@@ -19,7 +19,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import SceneGraph
@@ -32,18 +31,18 @@ from pydrake.systems.primitives import ConstantVectorSource
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from hjb_drake.kinematics import ArmKinematics
+from hjb_drake.resources import MODELS_PACKAGE_XML
 from hjb_drake.scenario import PlantConfig
 from hjb_drake.systems.integrator import JointVelocityIntegrator
 from hjb_drake.systems.obstacle_geometry import ObstacleGeometry
 
-MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 MODEL_URL = "package://hjb_drake_models/ur10.urdf"
 
 
 def add_ur10_model(plant: MultibodyPlant) -> ModelInstanceIndex:
     """Adds the UR10 to an unfinalized plant, ``base`` welded to the world."""
     parser = Parser(plant)
-    parser.package_map().AddPackageXml(str(MODELS_DIR / "package.xml"))
+    parser.package_map().AddPackageXml(str(MODELS_PACKAGE_XML))
     (instance,) = parser.AddModels(url=MODEL_URL)
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", instance))
     return instance

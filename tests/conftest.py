@@ -6,10 +6,12 @@ import pytest
 
 from hjb_drake.arm_spheres import ArmSpheres, make_arm_spheres
 from hjb_drake.kinematics import ArmKinematics
+from hjb_drake.resources import EPISODE_SCENARIOS
 from hjb_drake.station import make_kinematics_plant
 
+# The repository checkout the tests run in (its docs/, diagrams/, examples/).
 ROOT = Path(__file__).resolve().parents[1]
-SCENARIOS = ROOT / "diagrams" / "scenarios.yaml"
+SCENARIOS = EPISODE_SCENARIOS
 
 
 @pytest.fixture(scope="session")

@@ -1,6 +1,7 @@
 """Helpers the test files share (imported as `helpers`: pytest puts tests/
 on the path)."""
 
+import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
@@ -9,6 +10,39 @@ from hjb_drake.kinematics import ArmKinematics
 from hjb_drake.scenario import Scenario, load_scenario
 from hjb_drake.station import add_obstacle_geometry, add_ur10_model
 from hjb_drake.systems import CollisionCostObserver
+
+# Relative tolerance for floating-point rounding: a few ulps (2.2e-16 each)
+# of rounding accumulated over a computation, with a wide safety factor, and
+# still far below any physical or solver tolerance the tests check. It is
+# for comparisons whose value can sit exactly at its bound (a saturated
+# command at its limit, a scale clamped at 1, a norm at its bound, a joint
+# held at its limit, one quantity computed two ways): there the last bit
+# would otherwise decide the outcome.
+ROUNDING = 1e-9
+
+
+def plus_rounding(bound, rel=ROUNDING):
+    """`bound` raised by `rel` of its magnitude: ``x <= plus_rounding(b)``
+    is ``x <= b`` up to rounding (element-wise for arrays)."""
+    bound = np.asarray(bound, dtype=float)
+    return bound + rel * np.abs(bound)
+
+
+def minus_rounding(bound, rel=ROUNDING):
+    """`bound` lowered by `rel` of its magnitude: ``x >= minus_rounding(b)``
+    is ``x >= b`` up to rounding (element-wise for arrays)."""
+    bound = np.asarray(bound, dtype=float)
+    return bound - rel * np.abs(bound)
+
+
+def assert_equal_to_rounding(actual, expected, scale=None, rel=ROUNDING):
+    """Asserts ``actual == expected`` up to rounding: element-wise within
+    `rel` of `scale` (by default the largest |expected|), so entries that
+    should be exactly zero get the same absolute tolerance as the rest."""
+    expected = np.asarray(expected, dtype=float)
+    if scale is None:
+        scale = float(np.max(np.abs(expected), initial=0.0))
+    np.testing.assert_allclose(actual, expected, rtol=rel, atol=rel * scale)
 
 
 def kinematic_scenario(

@@ -8,10 +8,10 @@ observer's (exact geometry) for static obstacles, and the arm spheres'
 
 import functools
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import plus_rounding
 from pydrake.systems.analysis import Simulator
 
 from hjb_drake import metrics
@@ -35,6 +35,7 @@ from hjb_drake.avoidance import (
 )
 from hjb_drake.diagram import build_diagram
 from hjb_drake.preflight import run_preflight
+from hjb_drake.resources import EPISODE_SCENARIOS
 from hjb_drake.scenario import (
     FixedTarget,
     PoseConfig,
@@ -264,7 +265,7 @@ def test_approach_speed_limit_only_slows_the_feedback(kinematics, spheres):
         free = _command(kinematics, q, J, e, at, obstacles, config=free_config)
         limited = _command(kinematics, q, J, e, at, obstacles, config=config)
         scale = limited.approach_scale
-        assert 0.0 <= scale <= 1.0
+        assert 0.0 <= scale <= plus_rounding(1.0)  # 1 where nothing is limited
         np.testing.assert_allclose(limited.feedback, scale * free.feedback, atol=1e-12)
         pairs = collision_cost_and_gradient(
             at.centers,
@@ -571,7 +572,7 @@ def test_controller_ports(kinematics, spheres):
 # Diagram simulations (kinematic plant).
 
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "diagrams" / "scenarios.yaml"
+SCENARIOS = EPISODE_SCENARIOS
 
 
 def _kinematic(scenario_name: str, **changes):

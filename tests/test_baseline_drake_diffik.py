@@ -3,7 +3,7 @@ status handling and short kinematic episodes."""
 
 import numpy as np
 import pytest
-from helpers import baseline_factory
+from helpers import assert_equal_to_rounding, baseline_factory
 from helpers import kinematic_scenario as _scenario
 from pydrake.multibody.inverse_kinematics import (
     DifferentialInverseKinematicsStatus,
@@ -85,7 +85,8 @@ def test_first_command_is_the_direct_drake_call(kinematics, reference):
         kinematics, config, Q0, v_current, X_r, TWIST
     )
     assert direct.status == DifferentialInverseKinematicsStatus.kSolutionFound
-    assert np.array_equal(u, direct.joint_velocities)
+    # The same request, assembled along another path: equal up to rounding.
+    assert_equal_to_rounding(u, direct.joint_velocities)
     # And the (q, v, V, J) overload with our Jacobian agrees.
     J = kinematics.jacobian(Q0)
     J_drake = np.vstack([J[3:], J[:3]])
@@ -105,7 +106,7 @@ def test_next_tick_starts_from_the_previous_command(kinematics):
     direct, _, _ = _direct_call(
         kinematics, config, q1, first.velocity, X_r, np.zeros(6)
     )
-    assert np.array_equal(second.velocity, direct.joint_velocities)
+    assert_equal_to_rounding(second.velocity, direct.joint_velocities)
     assert np.array_equal(second.memory.previous_velocity, second.velocity)
 
 

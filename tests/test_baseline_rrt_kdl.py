@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from helpers import assert_equal_to_rounding
 from helpers import kinematic_scenario as _scenario
 
 from hjb_drake.baselines.planning import (
@@ -141,7 +142,8 @@ def test_goal_configuration_is_inside_the_limits_and_near_the_start(kinematics):
 
 def test_truncated_pseudoinverse_drops_small_singular_values():
     J = np.diag([2.0, 1.0, 1e-6, 0.5, 0.5, 0.5])
-    np.testing.assert_allclose(
+    # The dropped direction is 0 up to the rounding of the SVD's vectors.
+    assert_equal_to_rounding(
         np.diag(truncated_pseudoinverse(J)), [0.5, 1.0, 0.0, 2.0, 2.0, 2.0]
     )
 
@@ -163,7 +165,10 @@ def test_time_law_respects_limits_and_rests_at_both_ends():
     waypoints = np.array([[0.0, 0.0], [1.0, 0.2], [1.2, 1.0]])
     v, a = np.array([0.5, 0.8]), np.array([1.0, 2.0])
     path = time_parameterize(waypoints, v, a, max_step=0.01)
-    np.testing.assert_allclose(path.sample(0.0), waypoints[0])
+    # (The first waypoint is the origin: a tolerance on the path's scale.)
+    assert_equal_to_rounding(
+        path.sample(0.0), waypoints[0], scale=np.abs(waypoints).max()
+    )
     np.testing.assert_allclose(path.sample(path.duration), waypoints[-1])
     assert path.speeds[0] == 0.0 and path.speeds[-1] == 0.0
     t = np.arange(0.0, path.duration, 1e-3)

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from helpers import assert_equal_to_rounding
 from helpers import kinematic_scenario as _scenario
 
 from hjb_drake.baselines.planning import SphereChain, densify_path
@@ -130,5 +131,6 @@ def test_stomp_on_a_toy_cost_bends_the_line():
     )
     assert history[-1] < 0.1 * history[0]
     assert np.min(np.linalg.norm(theta - center, axis=1)) > 0.25
-    np.testing.assert_allclose(theta[0], [0.0, 0.0])
+    # (The start is the origin; the goal, 1 rad away, sets the scale.)
+    assert_equal_to_rounding(theta[0], [0.0, 0.0], scale=1.0)
     np.testing.assert_allclose(theta[-1], [1.0, 0.01])

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from helpers import baseline_factory
+from helpers import baseline_factory, minus_rounding, plus_rounding
 from helpers import kinematic_scenario as _scenario
 
 from hjb_drake.baselines.svf_clik import (
@@ -33,7 +33,8 @@ def test_filter_values():
     h = filtered_singular_values(s, NU, SIGMA0)
     assert h[0] == pytest.approx(SIGMA0)
     assert np.all(np.diff(h) > 0.0)
-    assert np.all(h >= np.maximum(s, SIGMA0))
+    # h(0) = σ₀ exactly: the bound is reached.
+    assert np.all(h >= minus_rounding(np.maximum(s, SIGMA0)))
     np.testing.assert_allclose(h[-2:], s[-2:], rtol=1e-3)
 
 
@@ -68,12 +69,15 @@ def test_filtered_inverse_is_bounded_at_a_singularity(kinematics):
     J_sharp = filtered_inverse(J, NU, SIGMA0)
     norm = np.linalg.norm(J_sharp, 2)
     assert np.all(np.isfinite(J_sharp))
-    assert norm <= 1.0 / SIGMA0 * (1 + 1e-9)
+    assert norm <= plus_rounding(1.0 / SIGMA0)
     assert norm > 0.9 / SIGMA0
     # A rank-deficient random matrix too.
     rng = np.random.default_rng(0)
     B = rng.normal(size=(6, 4)) @ rng.normal(size=(4, 6))
-    assert np.linalg.norm(filtered_inverse(B, NU, SIGMA0), 2) <= 1.0 / SIGMA0
+    # Its two zero singular values filter to h = σ₀: the norm is at the bound.
+    assert np.linalg.norm(filtered_inverse(B, NU, SIGMA0), 2) <= plus_rounding(
+        1.0 / SIGMA0
+    )
 
 
 def test_task_priority_keeps_the_obstacle_rows_and_reduces_to_clik(kinematics):

@@ -134,16 +134,11 @@ def test_calibration_reaches_the_target_time(task_set):
 
 def test_smoke_benchmark_has_every_row_with_finite_numbers(tmp_path):
     import csv
-    import importlib.util
-    from pathlib import Path
 
+    from hjb_drake.benchmark.drivers import table1
     from hjb_drake.benchmark.methods import METHOD_NAMES
 
-    path = Path(__file__).resolve().parents[1] / "examples" / "run_table_benchmark.py"
-    spec = importlib.util.spec_from_file_location("run_table_benchmark", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    code = module.main(
+    code = table1.main(
         ["--smoke", "--max-tasks", "1", "--trials", "2", "--output-dir", str(tmp_path)]
     )
     assert code == 0

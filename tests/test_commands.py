@@ -52,7 +52,7 @@ def test_list_as_a_subprocess(tmp_path):
 def test_bad_set_as_a_subprocess_exits_2(tmp_path):
     completed = _python_m(
         "run",
-        "diagrams/scenarios.yaml:regulation",
+        "regulation",
         "--set",
         "duration=abc",
         cwd=tmp_path,
@@ -67,7 +67,7 @@ def test_run_writes_outputs(tmp_path, capsys):
     code = main(
         [
             "run",
-            "diagrams/scenarios.yaml:regulation_obstacle",
+            "regulation_obstacle",
             "--plant",
             "kinematic",
             "--set",
@@ -100,22 +100,23 @@ def test_run_writes_outputs(tmp_path, capsys):
     "arguments, named",
     [
         (["no_such_file.yaml:regulation"], "no_such_file.yaml"),
-        (["diagrams/scenarios.yaml:no_such_scenario"], "no_such_scenario"),
-        (["diagrams/scenarios.yaml"], "holds several scenarios"),
+        (["scenarios.yaml:no_such_scenario"], "no_such_scenario"),
+        (["no_such_scenario"], "no_such_scenario"),
+        (["scenarios.yaml"], "holds several scenarios"),
         (
-            ["diagrams/scenarios.yaml:regulation", "--set", "controller.q_diagonal=1"],
+            ["regulation", "--set", "controller.q_diagonal=1"],
             "controller.q_diagonal",
         ),
         (
-            ["diagrams/scenarios.yaml:regulation", "--set", "duration=[1, 2]"],
+            ["regulation", "--set", "duration=[1, 2]"],
             "duration",
         ),
         (
-            ["diagrams/scenarios.yaml:regulation", "--set", "random_seed=0.5"],
+            ["regulation", "--set", "random_seed=0.5"],
             "random_seed",
         ),
-        (["diagrams/scenarios.yaml:regulation", "--set", "duration=-1"], "duration"),
-        (["diagrams/scenarios.yaml:regulation", "--set", "duration"], "duration"),
+        (["regulation", "--set", "duration=-1"], "duration"),
+        (["regulation", "--set", "duration"], "duration"),
     ],
 )
 def test_bad_run_exits_2_with_one_line(arguments, named, tmp_path, capsys):
@@ -177,7 +178,7 @@ def test_set_goes_through_drake_yaml(scenarios_file):
 
 
 def test_list_shows_the_warehouse_scenarios(capsys):
-    assert main(["list", "diagrams/warehouse.yaml"]) == 0
+    assert main(["list", "warehouse.yaml"]) == 0
     out = capsys.readouterr().out
     assert "table_pick" in out and "conveyor_pick" in out
 
@@ -186,7 +187,7 @@ def test_pick_with_a_bad_set_exits_2_naming_the_field(tmp_path, capsys):
     code = main(
         [
             "pick",
-            "diagrams/warehouse.yaml:conveyor_pick",
+            "conveyor_pick",
             "--set",
             "supervisor.capture_radius=-0.01",
             "--output-dir",

@@ -96,7 +96,7 @@ def test_bad_scenario_name_exits_2(tmp_path, capsys):
     code = example.main(
         [
             "--scenario",
-            "diagrams/scenarios.yaml:no_such_scenario",
+            "scenarios.yaml:no_such_scenario",
             "--output-dir",
             str(tmp_path),
         ]

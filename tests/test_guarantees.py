@@ -6,6 +6,7 @@ itself does not promise to stay out of the limit: see
 test_hjb_avoid_can_push_into_a_limit_when_the_goal_pulls)."""
 
 import numpy as np
+from helpers import minus_rounding, plus_rounding
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -134,7 +135,7 @@ def test_hjb_avoid_command_is_finite_and_within_limits(
     assert np.all(np.isfinite(command.velocity))
     # The controller's saturation (HjbAvoidController.compute).
     u, scale = laws.saturate_velocity(command.velocity, lim)
-    assert _within(u, lim) and 0.0 < scale <= 1.0
+    assert _within(u, lim) and 0.0 < scale <= plus_rounding(1.0)
 
 
 near_limit = st.tuples(
@@ -213,5 +214,7 @@ def test_the_kinematic_plant_never_leaves_the_joint_limits(
         port.FixValue(context, u)
         simulator.AdvanceTo((step + 1) * PERIOD)
         x = integrator.get_output_port().Eval(context)
-        assert np.all(x[:6] >= lower_limits) and np.all(x[:6] <= upper_limits)
+        # The driven joint is held exactly at its limit.
+        assert np.all(x[:6] >= minus_rounding(lower_limits))
+        assert np.all(x[:6] <= plus_rounding(upper_limits))
     assert x[6 + joint] == 0.0

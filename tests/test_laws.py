@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from helpers import plus_rounding
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -70,7 +71,7 @@ def test_tracking_adds_feedforward_that_moves_with_the_target(
 def test_saturation_keeps_direction_and_limits(u, limits):
     scaled, scale = laws.saturate_velocity(u, limits)
     assert np.all(np.abs(scaled) <= limits * (1 + 1e-12))
-    assert 0.0 < scale <= 1.0
+    assert 0.0 < scale <= plus_rounding(1.0)  # 1 when nothing exceeds a limit
     assert np.allclose(scaled, scale * u)
     if np.all(np.abs(u) <= limits):
         assert scale == 1.0 and np.array_equal(scaled, u)

@@ -1,10 +1,9 @@
-"""Tests of the UR10 model in models/ur10.urdf.
+"""Tests of the UR10 model in hjb_drake/models/ur10.urdf.
 
 The expected kinematics come from the published UR10 standard DH parameters,
 recomputed here in numpy independently of the URDF.
 """
 
-import pathlib
 import types
 
 import numpy as np
@@ -24,7 +23,9 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
-MODELS = pathlib.Path(__file__).resolve().parents[1] / "models"
+from hjb_drake.resources import MODELS_DIR
+
+MODELS = MODELS_DIR
 URL = "package://hjb_drake_models/ur10.urdf"
 
 # Published UR10 standard DH parameters.

@@ -9,6 +9,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from hjb_drake.cli import make_meshcat
+from hjb_drake.resources import WAREHOUSE_SCENARIOS
 from hjb_drake.scenario import ScenarioError
 from hjb_drake.warehouse.config import Blackout
 from hjb_drake.warehouse.diagram import build_warehouse_diagram, start_positions
@@ -20,7 +21,7 @@ from hjb_drake.warehouse.scenario import (
 )
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENARIOS = ROOT / "diagrams" / "warehouse.yaml"
+SCENARIOS = WAREHOUSE_SCENARIOS
 
 
 def _within_limits(result) -> bool:

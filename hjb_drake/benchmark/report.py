@@ -14,6 +14,7 @@ import yaml
 from hjb_drake.benchmark.calibration import CalibrationResult
 from hjb_drake.benchmark.episodes import EpisodeSummary
 from hjb_drake.benchmark.tasks import CASES
+from hjb_drake.versions import provenance_line
 
 PAPER_TABLE = Path(__file__).with_name("paper_table1.yaml")
 # A C_i above this means the command chattered between the velocity limits
@@ -130,7 +131,7 @@ def write_report(
     stats = {k: v for k, v in stats.items() if v is not None}
     cases = [c for c in CASES if any(k[1] == c for k in stats)]
 
-    lines = [f"# {title}", ""]
+    lines = [f"# {title}", "", provenance_line(), ""]
     lines += notes + [""]
     lines.append("## ANTC (ours, mean ± std over trials) beside the paper's Table I")
     lines.append("")

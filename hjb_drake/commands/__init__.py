@@ -1,7 +1,7 @@
 """The ``hjb-drake`` command: one subcommand per module of this package.
 
-    hjb-drake run diagrams/scenarios.yaml:regulation --set duration=2
-    hjb-drake pick diagrams/warehouse.yaml:conveyor_pick
+    hjb-drake run regulation --set duration=2
+    hjb-drake pick conveyor_pick
     hjb-drake list
     hjb-drake benchmark table1 --smoke
     hjb-drake diagram

@@ -7,8 +7,8 @@ import argparse
 from hjb_drake.warehouse.example import add_warehouse_arguments
 
 DESCRIPTION = """\
-Simulates the warehouse scenario FILE:NAME names (default
-diagrams/warehouse.yaml:table_pick), prints its summary (items seen, picked,
+Simulates the warehouse scenario FILE[:NAME] names, or the packaged one
+of that NAME (default table_pick), prints its summary (items seen, picked,
 placed, skipped and why, cycle time per item, minimum clearance) and writes
 <output-dir>/<name>.html (an offline Meshcat replay) and <name>.png (the
 tracking error during each approach, the phases, the clearance and the
@@ -17,8 +17,8 @@ field or --set."""
 
 EPILOG = """\
 examples:
-  hjb-drake pick diagrams/warehouse.yaml:table_pick
-  hjb-drake pick diagrams/warehouse.yaml:conveyor_pick --set conveyor.speed=0.4"""
+  hjb-drake pick table_pick
+  hjb-drake pick conveyor_pick --set conveyor.speed=0.4"""
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -32,8 +32,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument(
         "scenario",
         nargs="?",
-        default="diagrams/warehouse.yaml:table_pick",
-        metavar="FILE:NAME",
+        default="table_pick",
+        metavar="FILE[:NAME]",
     )
     add_warehouse_arguments(parser)
     parser.set_defaults(func=execute)

@@ -9,20 +9,20 @@ from hjb_drake.cli import add_set_argument, run_episode_example
 from hjb_drake.scenario import PLANT_MODES
 
 DESCRIPTION = """\
-Simulates the scenario FILE[:NAME] names, prints its summary and writes
-<output-dir>/<name>.html (an offline Meshcat replay), <name>.png (the plots)
-and <name>.scenario.yaml (the scenario as run, overrides included). A
-relative FILE missing from the working directory is looked up from the
-repository root. Exit code 2, with a one-line message, for a bad file,
-field or --set, an unreachable target, a target or start in collision, or
-a start outside the joint limits."""
+Simulates the scenario FILE[:NAME] names (or the packaged scenario NAME,
+e.g. regulation: `hjb-drake list` shows them), prints its summary and
+writes <output-dir>/<name>.html (an offline Meshcat replay), <name>.png
+(the plots) and <name>.scenario.yaml (the scenario as run, overrides
+included). Exit code 2, with a one-line message, for a bad file, field or
+--set, an unreachable target, a target or start in collision, or a start
+outside the joint limits."""
 
 EPILOG = """\
 examples:
-  hjb-drake run diagrams/scenarios.yaml:regulation
-  hjb-drake run diagrams/scenarios.yaml:tracking_circle --plant kinematic \\
+  hjb-drake run regulation
+  hjb-drake run tracking_circle --plant kinematic \\
       --set duration=3 --set target.angular_speed=1.0
-  hjb-drake run diagrams/scenarios.yaml:regulation_obstacle --meshcat --wait"""
+  hjb-drake run regulation_obstacle --meshcat --wait"""
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:

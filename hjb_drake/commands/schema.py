@@ -20,10 +20,10 @@ import typing
 from pathlib import Path
 from typing import Union
 
-from hjb_drake.cli import REPO_ROOT
 from hjb_drake.scenario import Scenario
 
-DEFAULT_OUTPUT = REPO_ROOT / "docs" / "scenario_schema.md"
+# The repository's committed reference, under the working directory.
+DEFAULT_OUTPUT = Path("docs/scenario_schema.md")
 
 HEADER = """\
 # Scenario file reference
@@ -161,7 +161,7 @@ def _cell(text: str) -> str:
 WAREHOUSE_HEADER = """\
 # Warehouse scenario file reference
 
-The pick-and-place scenarios (`diagrams/warehouse.yaml`, loaded with
+The pick-and-place scenarios (`hjb_drake/scenarios/warehouse.yaml`, loaded with
 `hjb_drake.warehouse.scenario.load_warehouse_scenario`, run by
 `examples/run_table_pick.py` and `examples/run_conveyor_pick.py`), from the
 dataclasses in `hjb_drake/warehouse/scenario.py` and

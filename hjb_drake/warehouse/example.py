@@ -8,7 +8,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from hjb_drake.cli import add_set_argument, make_meshcat, resolve_scenario_file
+from hjb_drake.cli import add_set_argument, make_meshcat, resolve_scenario_spec
 from hjb_drake.scenario import PLANT_MODES, ScenarioError
 from hjb_drake.scenario_overrides import apply_overrides
 from hjb_drake.viz import write_html_replay
@@ -17,8 +17,6 @@ from hjb_drake.warehouse.scenario import (
     load_warehouse_scenario,
     validate_warehouse_scenario,
 )
-
-SCENARIO_FILE = "diagrams/warehouse.yaml"
 
 
 def add_warehouse_arguments(parser: argparse.ArgumentParser) -> None:
@@ -43,12 +41,15 @@ def add_warehouse_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def warehouse_argument_parser(description: str, default_name: str):
-    """The parser of a warehouse example: ``--scenario FILE:NAME`` and the
+    """The parser of a warehouse example: ``--scenario FILE[:NAME]`` and the
     common flags."""
     parser = argparse.ArgumentParser(description=description)
-    default = f"{SCENARIO_FILE}:{default_name}"
     parser.add_argument(
-        "--scenario", default=default, metavar="FILE:NAME", help=f"default {default}"
+        "--scenario",
+        default=default_name,
+        metavar="FILE[:NAME]",
+        help="scenario file and name, or a packaged scenario's name "
+        f"(default {default_name})",
     )
     add_warehouse_arguments(parser)
     return parser
@@ -57,10 +58,8 @@ def warehouse_argument_parser(description: str, default_name: str):
 def scenario_from_args(
     args, adjust: Callable[[WarehouseScenario], None] | None = None
 ) -> WarehouseScenario:
-    filename, _, name = args.scenario.rpartition(":")
-    if not filename:
-        filename, name = args.scenario, None
-    scenario = load_warehouse_scenario(resolve_scenario_file(filename), name or None)
+    path, name = resolve_scenario_spec(args.scenario)
+    scenario = load_warehouse_scenario(path, name)
     scenario = apply_overrides(scenario, args.set, validate=validate_warehouse_scenario)
     if args.plant:
         scenario.plant.mode = args.plant

@@ -1,6 +1,6 @@
 """A warehouse scenario as data: the scene, the items, the camera, the
-supervisor and the controller (``diagrams/warehouse.yaml`` holds the shipped
-ones). Loaded like ``hjb_drake.scenario``: an unknown field or a value of
+supervisor and the controller (the packaged ``hjb_drake/scenarios/warehouse.yaml`` holds
+the shipped ones). Loaded like ``hjb_drake.scenario``: an unknown field or a value of
 the wrong type is an error naming the file and the dotted field path.
 
 (``pydrake.common.yaml`` reads the field types at run time: no postponed

@@ -1,8 +1,8 @@
 """The warehouse scenes: a cluttered table with a storage box, and a conveyor.
 
-Each scene is a model-directives file in ``models/`` (``table_scene.dmd.yaml``,
-``conveyor_scene.dmd.yaml``) whose objects (SDFormat files in
-``models/warehouse/``) are welded to the world; the suction gripper is its own
+Each scene is a model-directives file in ``hjb_drake/models/``
+(``table_scene.dmd.yaml``, ``conveyor_scene.dmd.yaml``) whose objects
+(SDFormat files in ``models/warehouse/``) are welded to the world; the suction gripper is its own
 directives file (``suction_gripper.dmd.yaml``), welded to the arm's ``tool0``.
 Everything resolves through the ``hjb_drake_models`` package, offline.
 """
@@ -19,7 +19,7 @@ from pydrake.multibody.parsing import (
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 
-from hjb_drake.station import MODELS_DIR
+from hjb_drake.resources import MODELS_DIR, MODELS_PACKAGE_XML
 
 # Tool centre point of the suction gripper (the cup's face) in tool0, metres:
 # the controlled point, ``ArmKinematics(plant, p_TE=TCP_OFFSET)``. The model's
@@ -84,7 +84,7 @@ def add_warehouse_scene(
     if gripper:
         files.append(str(MODELS_DIR / GRIPPER_FILE))
     parser = Parser(plant)
-    parser.package_map().AddPackageXml(str(MODELS_DIR / "package.xml"))
+    parser.package_map().AddPackageXml(str(MODELS_PACKAGE_XML))
     added = []
     for filename in files:
         directives = LoadModelDirectives(filename)

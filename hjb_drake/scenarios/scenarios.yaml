@@ -1,8 +1,8 @@
 # The paper's experiments as hjb-drake scenarios (see hjb_drake/scenario.py
 # for every field). Load one with
-#   load_scenario("diagrams/scenarios.yaml", "regulation")
+#   load_scenario("scenarios.yaml", "regulation")
 # or run it with
-#   python examples/run_regulation.py --scenario diagrams/scenarios.yaml:NAME
+#   python examples/run_regulation.py --scenario NAME
 #
 # Poses are in the UR10 base frame W, metres; quaternion_xyzw reads the paper's
 # numbers in (x, y, z, w) order.

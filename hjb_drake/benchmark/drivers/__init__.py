@@ -1,0 +1,16 @@
+"""The benchmark programs, one module each with a ``main(argv)``: what
+``hjb-drake benchmark NAME`` runs and what the repository's scripts
+(``benchmarks/*.py``, ``examples/run_table_benchmark.py``) call.
+
+Each writes its results under the working directory (``docs/results/`` by
+default, the repository's committed results when run from its root)."""
+
+# Benchmark name -> its module here, and the script that calls it.
+DRIVERS = {
+    "table1": ("table1", "examples/run_table_benchmark.py"),
+    "scenarios": ("scenarios", "benchmarks/scenario_table.py"),
+    "avoidance": ("avoidance", "benchmarks/avoidance.py"),
+    "faults": ("faults", "benchmarks/faults.py"),
+    "performance": ("performance", "benchmarks/performance.py"),
+    "conveyor": ("conveyor", "benchmarks/conveyor.py"),
+}

@@ -1,0 +1,413 @@
+"""Performance, measured: the control step against Drake's differential IK
+and the baselines, simulation speed, growth with obstacles and workers.
+
+    python benchmarks/performance.py            # writes docs/performance.md
+    python benchmarks/performance.py --quick    # fewer samples, same tables
+
+Run by hand on a quiet machine; every figure of one table comes from the
+same run, so compare them as ratios (the absolute times move with the
+machine's load).
+
+What is timed:
+- one controller update: the callback Drake's Simulator calls every period
+  (read the inputs, kinematics, the law, the saturation, write the state),
+  on the same sampled states for every controller; and, on those states,
+  the HJB law alone (``laws.hjb_command``) and Drake's
+  ``DoDifferentialInverseKinematics`` QP alone;
+- the real-time factor of the 10 s ``regulation`` and ``tracking_circle``
+  scenarios in both plant modes (simulated seconds per wall second, the
+  whole run_scenario: build, simulate, score);
+- the step time against the number of obstacles, for the paper's
+  end-effector cost, the observer's whole-arm SceneGraph query and the
+  hjb_avoid law;
+- benchmark throughput (episodes per second) with 1 and 2 workers;
+- a profile of one regulation episode: where its time goes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import io
+import os
+import pstats
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.inverse_kinematics import DoDifferentialInverseKinematics
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.systems.framework import DiagramBuilder
+
+from hjb_drake import laws
+from hjb_drake.arm_spheres import make_arm_spheres
+from hjb_drake.avoidance import AvoidanceConfig, hjb_avoid_velocity
+from hjb_drake.baselines import BASELINE_CONFIGS, make_baseline_controller
+from hjb_drake.baselines.drake_diffik import desired_spatial_velocity, make_parameters
+from hjb_drake.benchmark.episodes import Protocol
+from hjb_drake.benchmark.methods import make_method
+from hjb_drake.benchmark.runner import make_jobs, run_jobs
+from hjb_drake.benchmark.tasks import SamplingConfig, generate_task_set
+from hjb_drake.diagram import make_hjb_controller
+from hjb_drake.gains import resolve_gains
+from hjb_drake.kinematics import ArmKinematics
+from hjb_drake.resources import EPISODE_SCENARIOS
+from hjb_drake.scenario import HjbControllerConfig, SphereObstacle, load_scenario
+from hjb_drake.simulate import run_scenario
+from hjb_drake.station import (
+    add_obstacle_geometry,
+    add_ur10_model,
+    arm_geometry_ids,
+    make_kinematics_plant,
+)
+from hjb_drake.systems import CollisionCostObserver
+from hjb_drake.task_space import pose_error
+from hjb_drake.versions import provenance_line
+
+PERIOD = 0.008
+
+
+def sample_states(kinematics: ArmKinematics, count: int, seed: int = 3):
+    """Joint configurations inside the limits, away from singularities, and
+    targets 5-30 cm / up to 0.5 rad away (the pose of a nearby q)."""
+    rng = np.random.default_rng(seed)
+    lower, upper = kinematics.position_limits()
+    lower, upper = np.maximum(lower, -np.pi), np.minimum(upper, np.pi)
+    states = []
+    while len(states) < count:
+        q = rng.uniform(lower, upper)
+        if np.linalg.svd(kinematics.jacobian(q), compute_uv=False)[-1] < 0.05:
+            continue
+        X_r = kinematics.pose(q + rng.normal(0.0, 0.15, q.size))
+        distance = np.linalg.norm(kinematics.pose(q)[:3] - X_r[:3])
+        if 0.05 <= distance <= 0.3:
+            states.append((q, X_r))
+    return states
+
+
+def percentiles(seconds) -> tuple[float, float]:
+    """(median, p99) in microseconds."""
+    micro = 1e6 * np.asarray(seconds, dtype=float)
+    return float(np.median(micro)), float(np.percentile(micro, 99))
+
+
+def time_each(call, items, repeats: int) -> np.ndarray:
+    """Wall time of `call(item)` for every item, `repeats` rounds."""
+    times = []
+    for _ in range(repeats):
+        for item in items:
+            start = time.perf_counter()
+            call(item)
+            times.append(time.perf_counter() - start)
+    return np.array(times)
+
+
+def controller_update_timer(controller):
+    """A callable timing one update of a JointVelocityController at a state:
+    the inputs are fixed on a context of its own and the update callback
+    Drake's Simulator calls at each tick runs on it."""
+    context = controller.CreateDefaultContext()
+    state = context.get_mutable_state()
+    ports = {
+        name: controller.GetInputPort(name)
+        for name in (
+            "estimated_state",
+            "desired_pose",
+            "desired_twist",
+            "collision_cost",
+        )
+    }
+    n = controller.kinematics.num_positions
+    ports["desired_twist"].FixValue(context, np.zeros(6))
+    ports["collision_cost"].FixValue(context, [0.0])
+
+    def prepare(item):
+        q, X_r = item
+        ports["estimated_state"].FixValue(context, np.concatenate([q, np.zeros(n)]))
+        ports["desired_pose"].FixValue(context, X_r)
+
+    def update(_):
+        # (The same callback the Simulator's periodic event runs.)
+        controller._update(context, state)
+
+    return prepare, update
+
+
+def time_controller(controller, states, repeats) -> np.ndarray:
+    prepare, update = controller_update_timer(controller)
+    times = []
+    for _ in range(repeats):
+        for item in states:
+            prepare(item)
+            start = time.perf_counter()
+            update(item)
+            times.append(time.perf_counter() - start)
+    return np.array(times)
+
+
+def step_table(kinematics, spheres, states, repeats) -> list[str]:
+    Q, R = resolve_gains("default")
+    limits = kinematics.velocity_limits()
+    law_inputs = []
+    for q, X_r in states:
+        X, J = kinematics.pose_and_jacobian(q)
+        law_inputs.append((J, pose_error(X, X_r)))
+    rows = {}
+    rows["HJB law alone (laws.hjb_command)"] = time_each(
+        lambda item: laws.hjb_command(item[0], item[1], Q, R, limits, period=PERIOD),
+        law_inputs,
+        repeats,
+    )
+    plant = kinematics.plant
+    plant_context = plant.CreateDefaultContext()
+    frame = plant.GetFrameByName("tool0")
+    parameters = make_parameters(BASELINE_CONFIGS["drake_diffik"](), kinematics)
+
+    def diffik(item):
+        q, X_r = item
+        plant.SetPositions(plant_context, q)
+        X = kinematics.pose(q)
+        V = desired_spatial_velocity(pose_error(X, X_r), np.zeros(6), 3.0, 3.0)
+        DoDifferentialInverseKinematics(plant, plant_context, V, frame, parameters)
+
+    rows["DoDifferentialInverseKinematics alone (QP)"] = time_each(
+        diffik, states, repeats
+    )
+    hjb = make_hjb_controller(HjbControllerConfig(), kinematics)
+    rows["HJB controller update"] = time_controller(hjb, states, repeats)
+    for name, config_type in BASELINE_CONFIGS.items():
+        controller = make_baseline_controller(config_type(), kinematics, [], spheres)
+        # Planners (RRT, STOMP) plan at their first tick for a target; every
+        # state here has its own target, so what is timed for them is a plan
+        # plus a tick. Their per-tick cost while following is in Table I's
+        # compute-time column.
+        rows[f"{name} controller update"] = time_controller(controller, states, 1)
+    diffik_update = np.median(rows["drake_diffik controller update"])
+    diffik_qp = np.median(rows["DoDifferentialInverseKinematics alone (QP)"])
+    hjb_update = np.median(rows["HJB controller update"])
+    lines = [
+        "| step | median (µs) | p99 (µs) | median / HJB update |",
+        "|---|---|---|---|",
+    ]
+    for name, times in rows.items():
+        median, p99 = percentiles(times)
+        lines.append(
+            f"| {name} | {median:.0f} | {p99:.0f} | {np.median(times) / hjb_update:.2f} |"
+        )
+    law = np.median(rows["HJB law alone (laws.hjb_command)"])
+    p99 = percentiles(rows["HJB controller update"])[1]
+    verdict = (
+        f"HJB update against Drake's DiffIK: the DiffIK controller update takes "
+        f"{diffik_update / hjb_update:.2f}× the HJB controller update, the bare "
+        f"DiffIK QP {diffik_qp / law:.1f}× the bare HJB law (target: at least 3×). "
+        f"The HJB update uses {100 * hjb_update / PERIOD:.1f} % of the 8 ms period "
+        f"(p99: {100e-6 * p99 / PERIOD:.1f} %)."
+    )
+    lines += ["", verdict]
+    return lines
+
+
+def realtime_table(duration: float) -> list[str]:
+    lines = [
+        "| scenario | plant | simulated (s) | wall (s) | real-time factor |",
+        "|---|---|---|---|---|",
+    ]
+    for name in ("regulation", "tracking_circle"):
+        for mode in ("kinematic", "dynamic"):
+            scenario = load_scenario(EPISODE_SCENARIOS, name)
+            scenario.plant.mode = mode
+            scenario.duration = duration
+            start = time.perf_counter()
+            run_scenario(scenario)
+            wall = time.perf_counter() - start
+            lines.append(
+                f"| {name} | {mode} | {duration:g} | {wall:.2f} | {duration / wall:.1f}× |"
+            )
+    lines += [
+        "",
+        "Targets: at least 100× kinematic, 20× dynamic.",
+    ]
+    return lines
+
+
+def obstacle_field(count: int, seed: int = 5) -> list[SphereObstacle]:
+    """`count` 2 cm spheres scattered 0.8-1.4 m from the base (away from
+    the sampled arm states, so the costs are evaluated, not saturated)."""
+    rng = np.random.default_rng(seed)
+    directions = rng.normal(size=(count, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    radii = rng.uniform(0.8, 1.4, count)
+    return [
+        SphereObstacle(name=f"o{i}", center=(r * d).tolist(), radius=0.02)
+        for i, (d, r) in enumerate(zip(directions, radii, strict=True))
+    ]
+
+
+def growth_table(kinematics, spheres, states, counts, repeats) -> list[str]:
+    header = (
+        "| obstacles | end-effector C_o (µs) | observer whole-arm query (µs) | "
+        "hjb_avoid law (µs) |"
+    )
+    lines = [header, "|---|---|---|---|"]
+    for count in counts:
+        cost, arm, law = growth_row(kinematics, spheres, states, count, repeats)
+        lines.append(f"| {count} | {cost:.0f} | {arm:.0f} | {law:.0f} |")
+    return lines
+
+
+def growth_row(kinematics, spheres, states, count, repeats) -> tuple[float, ...]:
+    """Median µs, with `count` obstacles, of the paper's C_o, the observer's
+    whole-arm SceneGraph query and the hjb_avoid law."""
+    Q, R = resolve_gains("default")
+    config = AvoidanceConfig()
+    obstacles = obstacle_field(count)
+    centers = np.array([o.center for o in obstacles])
+    points = [kinematics.pose(q)[:3] for q, _ in states]
+    cost = time_each(
+        lambda p: laws.collision_cost(p, centers, 5.0, 50.0), points, repeats
+    )
+
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+    add_ur10_model(plant)
+    plant.Finalize()
+    geometry = add_obstacle_geometry(builder, scene_graph, obstacles)
+    observer = builder.AddSystem(
+        CollisionCostObserver(
+            ArmKinematics(plant),
+            obstacles,
+            obstacle_geometry_ids=geometry.geometry_ids,
+            arm_geometry_ids=arm_geometry_ids(plant),
+        )
+    )
+    builder.Connect(
+        plant.get_state_output_port(), observer.GetInputPort("estimated_state")
+    )
+    builder.Connect(
+        scene_graph.get_query_output_port(), observer.GetInputPort("query_object")
+    )
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    observer_context = observer.GetMyContextFromRoot(context)
+    port = observer.GetOutputPort("arm_clearance")
+
+    def query(q):
+        plant.SetPositions(plant_context, q)
+        port.Eval(observer_context)
+
+    arm = time_each(query, [q for q, _ in states[: max(2, len(states) // 10)]], 1)
+
+    def avoid(item):
+        q, X_r = item
+        X, J = kinematics.pose_and_jacobian(q)
+        at = spheres.at(q)
+        hjb_avoid_velocity(
+            J,
+            pose_error(X, X_r),
+            Q,
+            R,
+            q=q,
+            spheres=at,
+            obstacles=obstacles,
+            position_limits=kinematics.position_limits(),
+            config=config,
+            period=PERIOD,
+        )
+
+    law = time_each(avoid, states[: max(2, len(states) // 5)], 1)
+    return percentiles(cost)[0], percentiles(arm)[0], percentiles(law)[0]
+
+
+def throughput_table(episodes: int) -> list[str]:
+    # Table I's task set, drawn from its seed (the same as docs/results/tasks.json).
+    kinematics = ArmKinematics(make_kinematics_plant())
+    task_set = generate_task_set(kinematics, make_arm_spheres(), SamplingConfig())
+    protocol = Protocol(num_trials=1)
+    methods = [make_method("hjb")]
+    jobs = make_jobs(methods, task_set, protocol, ["regulation"], max_tasks=episodes)
+    lines = [
+        "| workers | episodes | wall (s) | episodes / s | speed-up |",
+        "|---|---|---|---|---|",
+    ]
+    base = None
+    for workers in (1, 2):
+        start = time.perf_counter()
+        run_jobs(methods, task_set, protocol, jobs, workers=workers, progress=False)
+        wall = time.perf_counter() - start
+        rate = len(jobs) / wall
+        base = base or rate
+        lines.append(
+            f"| {workers} | {len(jobs)} | {wall:.1f} | {rate:.2f} | {rate / base:.2f}× |"
+        )
+    return lines
+
+
+def profile_lines(top: int = 12) -> list[str]:
+    scenario = load_scenario(EPISODE_SCENARIOS, "regulation")
+    scenario.plant.mode = "kinematic"
+    scenario.duration = 5.0
+    profiler = cProfile.Profile()
+    profiler.enable()
+    run_scenario(scenario)
+    profiler.disable()
+    stream = io.StringIO()
+    stats = pstats.Stats(profiler, stream=stream)
+    stats.sort_stats("tottime").print_stats(top)
+    table = [
+        line
+        for line in stream.getvalue().splitlines()
+        if line.strip() and not line.startswith(("   Ordered", "   List"))
+    ]
+    return ["```", *table[-(top + 1) :], "```"]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="fewer samples")
+    parser.add_argument("--output", type=Path, default=Path("docs/performance.md"))
+    args = parser.parse_args(argv)
+    started = time.perf_counter()
+    kinematics = ArmKinematics(make_kinematics_plant())
+    spheres = make_arm_spheres()
+    states = sample_states(kinematics, 20 if args.quick else 200)
+    repeats = 2 if args.quick else 5
+    sections = [
+        ("One control step", step_table(kinematics, spheres, states, repeats)),
+        ("Simulation speed", realtime_table(2.0 if args.quick else 10.0)),
+        (
+            "Growth with the number of obstacles",
+            growth_table(
+                kinematics,
+                spheres,
+                states,
+                (1, 10, 100) if args.quick else (1, 10, 100, 1000),
+                repeats,
+            ),
+        ),
+        ("Benchmark throughput", throughput_table(4 if args.quick else 16)),
+        (
+            "Where one regulation episode's time goes (cProfile, top functions)",
+            profile_lines(),
+        ),
+    ]
+    elapsed = time.perf_counter() - started
+    command = "python benchmarks/performance.py" + (" --quick" if args.quick else "")
+    intro = (
+        f"Generated by `{command}` in {elapsed / 60:.1f} min on this machine "
+        f"({os.cpu_count()} cores; {len(states)} sampled states, {repeats} rounds). "
+        "Figures of one table come from one run: read them as ratios."
+    )
+    lines = ["# Performance", "", provenance_line(), "", intro]
+    for title, body in sections:
+        lines += ["", f"## {title}", "", *body]
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    print(f"wrote {args.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,232 @@
+"""Regenerates the paper's Table I under its protocol (section V-D).
+
+    python examples/run_table_benchmark.py            # the full protocol
+    python examples/run_table_benchmark.py --smoke    # a tiny version (< 2 min)
+    python examples/run_table_benchmark.py --resume   # go on with a stopped run
+
+Steps: generate (or load) the seeded task sets; calibrate every method's gain
+so all reach the same median convergence time on a calibration set; run every
+(method, case, task, trial) episode in parallel, trial by trial; write
+docs/results/table1.md, table1.csv, episodes.csv.gz and table1.png (or the
+--output-dir), with the paper's values beside ours.
+
+Every finished episode is appended to episodes.partial.jsonl in the output
+directory. ``--resume`` reuses the output directory's calibration.json,
+episodes.csv.gz and that checkpoint, and runs only what is missing;
+``--time-budget`` stops starting new trials after so many minutes and reports
+the trials finished so far (the table says how many).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+from hjb_drake.arm_spheres import make_arm_spheres
+from hjb_drake.benchmark.calibration import (
+    calibrate_gain,
+    load_calibration,
+    median_convergence_time,
+)
+from hjb_drake.benchmark.episodes import Protocol
+from hjb_drake.benchmark.methods import METHOD_NAMES, make_method
+from hjb_drake.benchmark.report import EPISODES_FILE, load_summaries, write_report
+from hjb_drake.benchmark.runner import (
+    finished_episodes,
+    job_key,
+    make_jobs,
+    run_jobs,
+)
+from hjb_drake.benchmark.tasks import CASES, SamplingConfig, generate_task_set
+from hjb_drake.kinematics import ArmKinematics
+from hjb_drake.station import make_kinematics_plant
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--smoke", action="store_true", help="2 tasks per case, 2 trials"
+    )
+    parser.add_argument("--methods", default=",".join(METHOD_NAMES))
+    parser.add_argument(
+        "--trials", type=int, help="trials per task (default 10; smoke 2)"
+    )
+    parser.add_argument("--max-tasks", type=int, help="tasks per case (default all)")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--calibration-tasks", type=int, help="default 8; smoke 2")
+    parser.add_argument(
+        "--target-time",
+        type=float,
+        help="median convergence time to calibrate to (default: the HJB law's at gain 1)",
+    )
+    parser.add_argument(
+        "--output-dir", type=Path, help="default docs/results (smoke: outputs/)"
+    )
+    parser.add_argument("--seed", type=int, default=SamplingConfig().seed)
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="reuse the output directory's calibration and finished episodes",
+    )
+    parser.add_argument(
+        "--time-budget",
+        type=float,
+        help="minutes after which no new trial starts (default: no limit)",
+    )
+    return parser.parse_args(argv)
+
+
+def calibrate(methods, calibration_tasks, protocol, args, smoke):
+    """Calibrates every method's gain to one median convergence time (the
+    HJB law's at gain 1 unless --target-time)."""
+    target = args.target_time
+    if target is None:
+        reference = make_method("hjb")
+        target, _ = median_convergence_time(reference, calibration_tasks, protocol)
+        print(
+            f"calibration target: the HJB law's median convergence time, {target:.2f} s"
+        )
+    calibration = []
+    for method in methods:
+        result = calibrate_gain(
+            method,
+            calibration_tasks,
+            protocol,
+            target,
+            max_evaluations=4 if smoke else 10,
+        )
+        calibration.append(result)
+        print(
+            f"  {method.name:13s} gain {result.gain:8.4g}  median {result.median_time:6.2f} s"
+            f"  ({len(result.history)} evaluations)",
+            flush=True,
+        )
+    return calibration
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    start = time.perf_counter()
+    smoke = args.smoke
+    output_dir = args.output_dir or (
+        Path("outputs/table1_smoke") if smoke else Path("docs/results")
+    )
+    trials = args.trials or (2 if smoke else 10)
+    max_tasks = args.max_tasks or (2 if smoke else None)
+    calibration_count = args.calibration_tasks or (2 if smoke else 8)
+    protocol = Protocol(num_trials=trials)
+    names = [n.strip() for n in args.methods.split(",") if n.strip()]
+
+    kinematics = ArmKinematics(make_kinematics_plant())
+    task_set = generate_task_set(
+        kinematics, make_arm_spheres(), SamplingConfig(seed=args.seed)
+    )
+    task_set.save(output_dir / "tasks.json")
+    # The calibration set: regulation tasks not used for scoring would be
+    # ideal, but the paper calibrates on its own tasks; we take a spread-out
+    # subset of the regulation set (one start per target).
+    calibration_tasks = task_set.regulation[
+        :: max(1, len(task_set.regulation) // calibration_count)
+    ]
+    calibration_tasks = calibration_tasks[:calibration_count]
+
+    methods = [make_method(name) for name in names]
+    calibration_path = output_dir / "calibration.json"
+    if args.resume and calibration_path.exists():
+        calibration = load_calibration(calibration_path, names)
+        target = calibration[0].target_time
+        print(f"resuming: gains from {calibration_path}")
+    else:
+        calibration = calibrate(methods, calibration_tasks, protocol, args, smoke)
+        target = calibration[0].target_time
+        calibration_path.write_text(
+            json.dumps([asdict(r) for r in calibration], indent=1)
+        )
+    calibrated = [
+        method.with_gain(result.gain) for method, result in zip(methods, calibration)
+    ]
+
+    checkpoint = output_dir / "episodes.partial.jsonl"
+    previous = []
+    if args.resume and (output_dir / EPISODES_FILE).exists():
+        previous = load_summaries(output_dir / EPISODES_FILE)
+    elif not args.resume:
+        checkpoint.unlink(missing_ok=True)
+    done = finished_episodes(checkpoint, previous)
+    summaries = []
+    ran = 0
+    for trial in range(trials):
+        jobs = [
+            job
+            for job in make_jobs(
+                calibrated, task_set, protocol, CASES, max_tasks=max_tasks
+            )
+            if job.trial == trial
+        ]
+        pending = [
+            job for job in jobs if job_key(calibrated, task_set, job) not in done
+        ]
+        minutes = (time.perf_counter() - start) / 60.0
+        if pending and args.time_budget is not None and minutes >= args.time_budget:
+            # Trials already finished (an earlier run's) are still reported.
+            print(f"time budget reached after {trial} trials ({minutes:.1f} min)")
+            break
+        ran += len(pending)
+        print(
+            f"trial {trial + 1}/{trials}: {len(jobs)} episodes on {args.workers} workers",
+            flush=True,
+        )
+        summaries += run_jobs(
+            calibrated,
+            task_set,
+            protocol,
+            jobs,
+            workers=args.workers,
+            checkpoint=checkpoint,
+            previous=previous,
+        )
+    trials_done = len({s.trial for s in summaries})
+    elapsed = time.perf_counter() - start
+    reused = len(summaries) - ran
+    resumed = (
+        f"; {reused} of them were run by earlier invocations (`--resume`), whose "
+        "wall time is not in this figure"
+        if reused
+        else ""
+    )
+    command = "python examples/run_table_benchmark.py" + (" --smoke" if smoke else "")
+    notes = [
+        (
+            f"Generated by `{command}`: {ran} episodes run in {elapsed / 60:.1f} min "
+            f"on {args.workers} workers, {len(summaries)} episodes reported{resumed}."
+        ),
+        (
+            f"Protocol: {json.dumps(asdict(protocol))}; tasks: `tasks.json` (seed "
+            f"{args.seed}); {trials_done} of {trials} trials per task; kinematic "
+            f"plant at 125 Hz; calibration target {target:.2f} s (median "
+            f"convergence time on {len(calibration_tasks)} regulation tasks)."
+        ),
+    ]
+    paths = write_report(
+        summaries,
+        names,
+        calibration,
+        output_dir,
+        title="Table I, reproduced" + (" (smoke run)" if smoke else ""),
+        notes=notes,
+    )
+    if trials_done == trials:
+        checkpoint.unlink(missing_ok=True)
+    for kind, path in paths.items():
+        print(f"wrote {kind}: {path}")
+    print(f"total {elapsed:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
