@@ -146,7 +146,16 @@ def test_help(subcommand, capsys):
 
 
 @pytest.mark.parametrize(
-    "name", ["table1", "scenarios", "avoidance", "faults", "performance", "conveyor"]
+    "name",
+    [
+        "table1",
+        "scenarios",
+        "avoidance",
+        "faults",
+        "performance",
+        "conveyor",
+        "reproduce",
+    ],
 )
 def test_benchmark_help_reaches_the_script(name, capsys):
     try:

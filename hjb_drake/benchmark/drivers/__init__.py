@@ -13,4 +13,5 @@ DRIVERS = {
     "faults": ("faults", "benchmarks/faults.py"),
     "performance": ("performance", "benchmarks/performance.py"),
     "conveyor": ("conveyor", "benchmarks/conveyor.py"),
+    "reproduce": ("reproduce", "benchmarks/reproduce.py"),
 }
