@@ -41,9 +41,7 @@ def packaged_scenario_names(path: Path) -> list[str]:
     """The top-level scenario names of a packaged scenario file (keys that
     start with ``_`` hold YAML anchors and are no scenarios)."""
     root = yaml.compose(path.read_text())
-    return [
-        key.value for key, _ in root.value if not str(key.value).startswith("_")
-    ]
+    return [key.value for key, _ in root.value if not str(key.value).startswith("_")]
 
 
 def find_packaged_scenario(name: str) -> Path | None:

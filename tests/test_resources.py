@@ -37,7 +37,11 @@ def test_package_data_is_inside_the_package():
         ("regulation", EPISODE_SCENARIOS, "regulation"),
         ("tracking_circle", EPISODE_SCENARIOS, "tracking_circle"),
         ("table_pick", WAREHOUSE_SCENARIOS, "table_pick"),
-        ("scenarios.yaml:regulation_obstacle", EPISODE_SCENARIOS, "regulation_obstacle"),
+        (
+            "scenarios.yaml:regulation_obstacle",
+            EPISODE_SCENARIOS,
+            "regulation_obstacle",
+        ),
         ("warehouse.yaml", WAREHOUSE_SCENARIOS, None),
     ],
 )

@@ -209,9 +209,7 @@ class JointVelocityController(LeafSystem):
             self._write(state, np.zeros(self._n), e, 0.0, 0.0, 0.0, 1.0, elapsed)
             return
         u, scale = laws.saturate_velocity(u, self._velocity_limits)
-        state.get_mutable_abstract_state(self._memory_index).set_value(
-            (result.memory,)
-        )
+        state.get_mutable_abstract_state(self._memory_index).set_value((result.memory,))
         self._write(
             state,
             u,

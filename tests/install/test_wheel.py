@@ -83,7 +83,9 @@ def test_the_wheel_holds_the_package_data(wheel):
         "hjb_drake/benchmark/drivers/table1.py",
     ]:
         assert required in names, f"{wheel.name} lacks {required}"
-    assert not any(name.startswith(("tests/", "benchmarks/", "docs/")) for name in names)
+    assert not any(
+        name.startswith(("tests/", "benchmarks/", "docs/")) for name in names
+    )
 
 
 def test_the_installed_package_is_not_the_checkout(installed):
