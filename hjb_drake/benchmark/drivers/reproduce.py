@@ -86,7 +86,7 @@ def _episode_records(methods, cases, tasks, trials, workers) -> dict:
 
     kinematics = ArmKinematics(make_kinematics_plant())
     task_set = generate_task_set(kinematics, make_arm_spheres(), SamplingConfig())
-    protocol = Protocol(num_trials=max(trials) + 1)
+    protocol = Protocol(num_trials=max(max(t) for t in trials.values()) + 1)
     jobs = [
         job
         for job in make_jobs(methods, task_set, protocol, cases, max_tasks=tasks)
