@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import sys
 
-from hjb_drake.warehouse.example import run_warehouse_example, warehouse_argument_parser
+from hjb_drake.cli.warehouse import run_warehouse_example, warehouse_argument_parser
 
 
 def main(argv: list[str] | None = None) -> int:

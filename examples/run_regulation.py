@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import sys
 
-from hjb_drake.cli import episode_argument_parser, run_episode_example
+from hjb_drake.cli.common import episode_argument_parser, run_episode_example
 
 DEFAULT_SCENARIO = "regulation"
 OBSTACLE_SCENARIO = "regulation_obstacle"

@@ -15,8 +15,8 @@ import sys
 
 import numpy as np
 
-from hjb_drake.cli import episode_argument_parser, run_episode_example
-from hjb_drake.simulate import EpisodeResult
+from hjb_drake.apps.episode.run import EpisodeResult
+from hjb_drake.cli.common import episode_argument_parser, run_episode_example
 
 DEFAULT_SCENARIO = "tracking_circle"
 STEADY_STATE_START = 3.0

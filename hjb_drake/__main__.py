@@ -2,7 +2,7 @@
 
 import sys
 
-from hjb_drake.commands import main
+from hjb_drake.cli import main
 
 if __name__ == "__main__":
     sys.exit(main())

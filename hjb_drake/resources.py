@@ -27,7 +27,7 @@ def _package_dir(name: str) -> Path:
 
 
 # The models: package://hjb_drake_models/... resolves here (its package.xml).
-MODELS_DIR = _package_dir("models")
+MODELS_DIR = _package_dir("model/models")
 MODELS_PACKAGE_XML = MODELS_DIR / "package.xml"
 
 # The packaged scenario files, in the order `hjb-drake list` shows them.

@@ -5,10 +5,10 @@ import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from hjb_drake.baselines import make_baseline_controller
-from hjb_drake.kinematics import ArmKinematics
-from hjb_drake.scenario import Scenario, load_scenario
-from hjb_drake.station import add_obstacle_geometry, add_ur10_model
+from hjb_drake.apps.episode.scenario import Scenario, load_scenario
+from hjb_drake.control.baselines import make_baseline_controller
+from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.sim.station import add_obstacle_geometry, add_ur10_model
 from hjb_drake.systems import CollisionCostObserver
 
 # Relative tolerance for floating-point rounding: a few ulps (2.2e-16 each)

@@ -1,4 +1,4 @@
-"""The obstacle-aware HJB law (``hjb_drake.avoidance``) and its controller.
+"""The obstacle-aware HJB law (``hjb_drake.control.avoidance``) and its controller.
 
 Unit tests of the law on seeded random configurations, then diagram
 simulations on the kinematic plant. Clearances in the diagram tests are the
@@ -14,8 +14,18 @@ import pytest
 from helpers import plus_rounding
 from pydrake.systems.analysis import Simulator
 
-from hjb_drake import metrics
-from hjb_drake.avoidance import (
+from hjb_drake.apps.episode import metrics
+from hjb_drake.apps.episode.diagram import build_diagram
+from hjb_drake.apps.episode.preflight import run_preflight
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.apps.episode.scenario import (
+    FixedTarget,
+    PoseConfig,
+    SphereObstacle,
+    StartConfig,
+    load_scenario,
+)
+from hjb_drake.control.avoidance import (
     APPROACH_CREEP,
     STATUS_STALLED,
     AvoidanceConfig,
@@ -33,17 +43,7 @@ from hjb_drake.avoidance import (
     obstacle_feedforward,
     signed_distance_to_obstacle,
 )
-from hjb_drake.diagram import build_diagram
-from hjb_drake.preflight import run_preflight
 from hjb_drake.resources import EPISODE_SCENARIOS
-from hjb_drake.scenario import (
-    FixedTarget,
-    PoseConfig,
-    SphereObstacle,
-    StartConfig,
-    load_scenario,
-)
-from hjb_drake.simulate import run_scenario
 from hjb_drake.systems.avoid_controller import (
     HjbAvoidController,
     make_hjb_avoid_controller,

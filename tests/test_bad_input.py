@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from hjb_drake.commands import main
-from hjb_drake.ik import UnreachableTargetError
-from hjb_drake.preflight import (
+from hjb_drake.apps.episode.preflight import (
     PreflightError,
     StartConfigurationError,
     TargetInCollisionError,
     run_preflight,
 )
-from hjb_drake.scenario import ScenarioError, SphereObstacle, load_scenario
+from hjb_drake.apps.episode.scenario import ScenarioError, SphereObstacle, load_scenario
+from hjb_drake.cli import main
+from hjb_drake.model.ik import UnreachableTargetError
 from hjb_drake.systems import HjbController
 
 START = [0, -1.57, 1.57, -1.57, -1.57, 0]

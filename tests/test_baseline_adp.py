@@ -6,12 +6,12 @@ from helpers import baseline_factory
 from helpers import kinematic_scenario as _scenario
 from pydrake.systems.analysis import Simulator
 
-from hjb_drake import laws
-from hjb_drake.arm_spheres import make_arm_spheres
-from hjb_drake.baselines import adp
-from hjb_drake.diagram import build_diagram
-from hjb_drake.preflight import run_preflight
-from hjb_drake.simulate import run_scenario
+from hjb_drake.apps.episode.diagram import build_diagram
+from hjb_drake.apps.episode.preflight import run_preflight
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.control import laws
+from hjb_drake.control.baselines import adp
+from hjb_drake.geometry.arm_spheres import make_arm_spheres
 from hjb_drake.task_space import pose_error
 
 

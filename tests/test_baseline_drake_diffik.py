@@ -11,9 +11,9 @@ from pydrake.multibody.inverse_kinematics import (
 )
 from pydrake.systems.analysis import Simulator
 
-from hjb_drake.baselines import drake_diffik
-from hjb_drake.kinematics import ArmKinematics
-from hjb_drake.simulate import run_scenario
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.control.baselines import drake_diffik
+from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.systems.velocity_controller import ControllerInput
 from hjb_drake.task_space import pose_error
 
@@ -111,7 +111,7 @@ def test_next_tick_starts_from_the_previous_command(kinematics):
 
 
 def test_tool_offset_is_accounted_for():
-    from hjb_drake.station import make_kinematics_plant
+    from hjb_drake.sim.station import make_kinematics_plant
 
     kinematics = ArmKinematics(make_kinematics_plant(), p_TE=[0.0, 0.05, 0.15])
     config = drake_diffik.DrakeDiffIkConfig(acceleration_limits=[])

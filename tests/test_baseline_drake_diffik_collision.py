@@ -9,10 +9,10 @@ from helpers import kinematic_scenario as _scenario
 from pydrake.planning import RobotCollisionType
 from pydrake.systems.analysis import Simulator
 
-from hjb_drake.baselines import drake_diffik_collision as dic
-from hjb_drake.baselines.configs import DrakeDiffIkConfig
-from hjb_drake.scenario import SphereObstacle
-from hjb_drake.simulate import run_scenario
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.apps.episode.scenario import SphereObstacle
+from hjb_drake.control.baselines import drake_diffik_collision as dic
+from hjb_drake.control.baselines.configs import DrakeDiffIkConfig
 from hjb_drake.task_space import pose_error
 
 CONFIG = dic.DrakeDiffIkCollisionConfig()

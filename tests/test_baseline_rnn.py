@@ -6,16 +6,16 @@ from helpers import baseline_factory
 from helpers import kinematic_scenario as _scenario
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
 
-from hjb_drake.baselines import rnn
-from hjb_drake.baselines.obstacle_terms import closest_pairs, obstacle_arrays
-from hjb_drake.baselines.rnn import (
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.apps.episode.scenario import SphereObstacle
+from hjb_drake.control.baselines import rnn
+from hjb_drake.control.baselines.obstacle_terms import closest_pairs, obstacle_arrays
+from hjb_drake.control.baselines.rnn import (
     RnnConfig,
     assemble_qp,
     network_residual,
     solve_qp_rnn,
 )
-from hjb_drake.scenario import SphereObstacle
-from hjb_drake.simulate import run_scenario
 from hjb_drake.systems.velocity_controller import ControllerInput
 from hjb_drake.task_space import pose_error
 

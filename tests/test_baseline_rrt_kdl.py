@@ -5,7 +5,11 @@ import pytest
 from helpers import assert_equal_to_rounding
 from helpers import kinematic_scenario as _scenario
 
-from hjb_drake.baselines.planning import (
+from hjb_drake.apps.episode.diagram import build_diagram
+from hjb_drake.apps.episode.preflight import run_preflight
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.apps.episode.scenario import SphereObstacle, pose_vector
+from hjb_drake.control.baselines.planning import (
     SphereChain,
     densify_path,
     kdl_newton_raphson_ik,
@@ -13,11 +17,7 @@ from hjb_drake.baselines.planning import (
     time_parameterize,
     truncated_pseudoinverse,
 )
-from hjb_drake.baselines.rrt_kdl import RrtKdlConfig, make_controller
-from hjb_drake.diagram import build_diagram
-from hjb_drake.preflight import run_preflight
-from hjb_drake.scenario import SphereObstacle, pose_vector
-from hjb_drake.simulate import run_scenario
+from hjb_drake.control.baselines.rrt_kdl import RrtKdlConfig, make_controller
 from hjb_drake.task_space import pose_error
 
 # regulation_obstacle with its obstacle moved to where the straight joint

@@ -5,8 +5,11 @@ import pytest
 from helpers import assert_equal_to_rounding
 from helpers import kinematic_scenario as _scenario
 
-from hjb_drake.baselines.planning import SphereChain, densify_path
-from hjb_drake.baselines.stomp import (
+from hjb_drake.apps.episode.preflight import run_preflight
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.apps.episode.scenario import SphereObstacle, pose_vector
+from hjb_drake.control.baselines.planning import SphereChain, densify_path
+from hjb_drake.control.baselines.stomp import (
     StompConfig,
     acceleration_matrix,
     make_controller,
@@ -14,9 +17,6 @@ from hjb_drake.baselines.stomp import (
     sphere_obstacle_costs,
     stomp_optimize,
 )
-from hjb_drake.preflight import run_preflight
-from hjb_drake.scenario import SphereObstacle, pose_vector
-from hjb_drake.simulate import run_scenario
 
 # regulation_obstacle with its obstacle moved to where the straight joint
 # line from start to goal passes through it, while start and goal keep more

@@ -5,14 +5,14 @@ import pytest
 from helpers import baseline_factory, minus_rounding, plus_rounding
 from helpers import kinematic_scenario as _scenario
 
-from hjb_drake.baselines.svf_clik import (
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.control.baselines.svf_clik import (
     SvfClikConfig,
     filtered_inverse,
     filtered_singular_values,
     svf_clik_velocity,
     task_priority_velocity,
 )
-from hjb_drake.simulate import run_scenario
 
 
 def _factory(config=None):

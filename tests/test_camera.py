@@ -7,14 +7,14 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from hjb_drake.systems.camera import ConstantVelocityKalmanFilter, ItemCamera
-from hjb_drake.systems.conveyor import ConveyorTargetSource
-from hjb_drake.warehouse.config import (
+from hjb_drake.apps.warehouse.camera import ConstantVelocityKalmanFilter, ItemCamera
+from hjb_drake.apps.warehouse.config import (
     Blackout,
     CameraConfig,
     ConveyorConfig,
     EstimatorConfig,
 )
+from hjb_drake.apps.warehouse.conveyor import ConveyorTargetSource
 
 SPEED = 0.2
 LATENCY = 0.05

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from hjb_drake.commands import main
-from hjb_drake.scenario import load_scenario
-from hjb_drake.scenario_overrides import apply_overrides
+from hjb_drake.apps.episode.scenario import load_scenario
+from hjb_drake.cli import main
+from hjb_drake.cli.overrides import apply_overrides
 
 ROOT = Path(__file__).resolve().parents[1]
 SUBCOMMANDS = ["run", "pick", "list", "benchmark", "diagram", "schema"]

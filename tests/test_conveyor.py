@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from hjb_drake.systems.conveyor import (
+from hjb_drake.apps.warehouse.config import ConveyorConfig
+from hjb_drake.apps.warehouse.conveyor import (
     Belt,
     ConveyorTargetSource,
     conveyor_items,
     select_target,
 )
-from hjb_drake.warehouse.config import ConveyorConfig
 
 # The default belt: from [-0.8, -1, 0] along +y, 2 m, 0.2 m/s, an item every
 # 2 s (0.4 m apart), window 0.5..1.5 m, items 5 cm high.

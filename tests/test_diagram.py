@@ -6,10 +6,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from hjb_drake.diagram import build_diagram
-from hjb_drake.scenario import load_scenario
-from hjb_drake.simulate import run_scenario
-from hjb_drake.station import add_ur10_station, arm_kinematics
+from hjb_drake.apps.episode.diagram import build_diagram
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.apps.episode.scenario import load_scenario
+from hjb_drake.sim.station import add_ur10_station, arm_kinematics
 from hjb_drake.systems import HjbController
 
 MODES = ["kinematic", "dynamic"]

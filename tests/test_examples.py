@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from hjb_drake.plots import end_effector_positions, plot_episode
-from hjb_drake.scenario import load_scenario
-from hjb_drake.simulate import run_scenario
+from hjb_drake.apps.episode.plots import end_effector_positions, plot_episode
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.apps.episode.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"

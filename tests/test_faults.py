@@ -6,9 +6,13 @@ import numpy as np
 import pytest
 from helpers import kinematic_scenario
 
-from hjb_drake.diagram import build_diagram
-from hjb_drake.scenario import ScenarioError, load_scenario_text, validate_scenario
-from hjb_drake.simulate import run_scenario
+from hjb_drake.apps.episode.diagram import build_diagram
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.apps.episode.scenario import (
+    ScenarioError,
+    load_scenario_text,
+    validate_scenario,
+)
 
 T = 0.008
 

@@ -13,20 +13,20 @@ from pathlib import Path
 
 import pytest
 
-from hjb_drake.commands.diagram import (
+from hjb_drake.apps.episode.diagram import build_diagram
+from hjb_drake.apps.episode.scenario import load_scenario
+from hjb_drake.cli.diagram import (
     DEFAULT_FOLDER,
     diagram_graphviz,
     scenario_graphviz,
 )
-from hjb_drake.commands.schema import DEFAULT_OUTPUT, schema_markdown
-from hjb_drake.diagram import build_diagram
+from hjb_drake.cli.schema import DEFAULT_OUTPUT, schema_markdown
 from hjb_drake.graphviz import (
     graphviz_structure,
     normalize_graphviz,
     rendered_drake_version,
 )
 from hjb_drake.resources import PACKAGED_SCENARIO_FILES
-from hjb_drake.scenario import load_scenario
 from hjb_drake.versions import drake_version, provenance_line
 
 # The repository checkout the tests run in.
@@ -153,7 +153,9 @@ def test_every_result_page_says_what_made_it(page):
     generated page names the Python, Drake and numpy versions and the
     machine's core count."""
     lines = (ROOT / page).read_text().splitlines()
-    header = lines[: next(i for i, line in enumerate(lines[1:], 1) if line[:1] in "|#")]
+    header = lines[
+        : next(i for i, line in enumerate(lines[1:], 1) if line.startswith(("|", "#")))
+    ]
     assert any(_PROVENANCE.match(line) for line in header), (
         f"{page}: no 'Written with Python …' line in its header: regenerate it"
     )

@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from pydrake.systems.analysis import Simulator
 
-from hjb_drake import laws
-from hjb_drake.avoidance import (
+from hjb_drake.control import laws
+from hjb_drake.control.avoidance import (
     AvoidanceConfig,
     BoxObstacle,
     MovingSphereObstacle,

@@ -5,7 +5,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from hjb_drake import laws
+from hjb_drake.control import laws
 
 finite = st.floats(-1.0, 1.0, allow_nan=False)
 joint_angles = arrays(np.float64, 6, elements=st.floats(-np.pi, np.pi))
@@ -104,10 +104,10 @@ def test_non_finite_input_gives_zero_command_and_fault(kinematics, bad):
     Q, R, limits = np.full(6, 100.0), np.ones(6), np.full(6, 2.0)
     e = np.full(6, 0.1)
     cases = [
-        dict(J=J, e=np.where(np.arange(6) == 2, bad, e)),
-        dict(J=np.where(np.eye(6, dtype=bool), bad, J), e=e),
-        dict(J=J, e=e, collision_cost=bad),
-        dict(J=J, e=e, xdot_r=np.array([0, 0, bad, 0, 0, 0])),
+        {"J": J, "e": np.where(np.arange(6) == 2, bad, e)},
+        {"J": np.where(np.eye(6, dtype=bool), bad, J), "e": e},
+        {"J": J, "e": e, "collision_cost": bad},
+        {"J": J, "e": e, "xdot_r": np.array([0, 0, bad, 0, 0, 0])},
     ]
     for case in cases:
         command = laws.hjb_command(Q=Q, R=R, velocity_limits=limits, **case)

@@ -6,8 +6,8 @@ from drake import lcmt_viewer_draw, lcmt_viewer_load_robot
 from helpers import kinematic_scenario
 from pydrake.lcm import DrakeLcm
 
-from hjb_drake.simulate import run_scenario
-from hjb_drake.viz import meldis_lcm
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.sim.viz import meldis_lcm
 
 CHANNELS = ["DRAKE_VIEWER_LOAD_ROBOT", "DRAKE_VIEWER_DRAW"]
 

@@ -6,14 +6,10 @@ import pytest
 from helpers import kinematic_scenario
 from pydrake.geometry import Meshcat
 
-from hjb_drake.diagram import build_diagram
-from hjb_drake.simulate import run_scenario
-from hjb_drake.viz import (
-    CLEARANCE_SLIDER,
-    VALUE_SLIDER,
-    draw_scenario,
-    influence_radius,
-)
+from hjb_drake.apps.episode.diagram import build_diagram
+from hjb_drake.apps.episode.drawing import draw_scenario, influence_radius
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.sim.viz import CLEARANCE_SLIDER, VALUE_SLIDER
 
 
 @pytest.fixture(scope="module")

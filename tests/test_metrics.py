@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from hjb_drake import metrics
+from hjb_drake.apps.episode import metrics
 
 
 def test_convergence_index_needs_to_stay_below():

@@ -1,4 +1,4 @@
-"""Tests of the UR10 model in hjb_drake/models/ur10.urdf.
+"""Tests of the UR10 model in hjb_drake/model/models/ur10.urdf.
 
 The expected kinematics come from the published UR10 standard DH parameters,
 recomputed here in numpy independently of the URDF.

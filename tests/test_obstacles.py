@@ -6,11 +6,9 @@ import pytest
 from helpers import kinematic_scenario, observer_diagram
 from pydrake.math import RollPitchYaw
 
-from hjb_drake import obstacles as obstacle_geometry
-from hjb_drake.baselines.configs import DrakeDiffIkCollisionConfig, DrakeDiffIkConfig
-from hjb_drake.kinematics import ArmKinematics
-from hjb_drake.preflight import run_preflight
-from hjb_drake.scenario import (
+from hjb_drake.apps.episode.preflight import run_preflight
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.apps.episode.scenario import (
     BoxObstacle,
     CylinderObstacle,
     HjbControllerConfig,
@@ -21,8 +19,13 @@ from hjb_drake.scenario import (
     load_scenario,
     validate_scenario,
 )
-from hjb_drake.simulate import run_scenario
-from hjb_drake.station import make_kinematics_plant
+from hjb_drake.control.baselines.configs import (
+    DrakeDiffIkCollisionConfig,
+    DrakeDiffIkConfig,
+)
+from hjb_drake.geometry import obstacles as obstacle_geometry
+from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.sim.station import make_kinematics_plant
 
 Q0 = np.array([0.1, -1.2, 1.4, -1.7, -1.5, 0.3])
 

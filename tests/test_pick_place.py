@@ -9,9 +9,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hjb_drake.warehouse import pick_place
-from hjb_drake.warehouse.config import SupervisorConfig
-from hjb_drake.warehouse.pick_place import (
+from hjb_drake.apps.warehouse import pick_place
+from hjb_drake.apps.warehouse.config import SupervisorConfig
+from hjb_drake.apps.warehouse.pick_place import (
     Observation,
     PickPlaceState,
     Plan,

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from hjb_drake.episode_outputs import write_episode_outputs
-from hjb_drake.scenario import load_scenario
-from hjb_drake.simulate import run_scenario
+from hjb_drake.apps.episode.outputs import write_episode_outputs
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.apps.episode.scenario import load_scenario
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 

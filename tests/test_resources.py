@@ -3,7 +3,8 @@ scenario's name, never from the repository's folders."""
 
 import pytest
 
-from hjb_drake.commands import main
+from hjb_drake.apps.episode.scenario import load_scenario
+from hjb_drake.cli import main
 from hjb_drake.resources import (
     EPISODE_SCENARIOS,
     MODELS_PACKAGE_XML,
@@ -12,7 +13,6 @@ from hjb_drake.resources import (
     UnknownScenarioError,
     resolve_spec,
 )
-from hjb_drake.scenario import load_scenario
 
 
 @pytest.fixture

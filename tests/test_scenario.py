@@ -5,9 +5,8 @@ import textwrap
 import numpy as np
 import pytest
 
-from hjb_drake.ik import UnreachableTargetError
-from hjb_drake.preflight import run_preflight
-from hjb_drake.scenario import (
+from hjb_drake.apps.episode.preflight import run_preflight
+from hjb_drake.apps.episode.scenario import (
     CircularTarget,
     FixedTarget,
     ScenarioError,
@@ -15,6 +14,7 @@ from hjb_drake.scenario import (
     load_scenario,
     load_scenario_text,
 )
+from hjb_drake.model.ik import UnreachableTargetError
 
 NAMES = [
     "regulation",
@@ -204,8 +204,7 @@ def test_hjb_avoid_law_is_a_scenario_option(tmp_path):
 def test_hjb_avoid_safety_fields_are_checked(tmp_path):
     path = _write(
         tmp_path,
-        BASE
-        + "  controller: {law: hjb_avoid, clearance_margin: 0.02, "
+        BASE + "  controller: {law: hjb_avoid, clearance_margin: 0.02, "
         "goal_fade_radius: 0, approach_speed_limit: 0.5}\n",
     )
     controller = load_scenario(path, "case").controller

@@ -8,17 +8,17 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from hjb_drake.cli import make_meshcat
-from hjb_drake.resources import WAREHOUSE_SCENARIOS
-from hjb_drake.scenario import ScenarioError
-from hjb_drake.warehouse.config import Blackout
-from hjb_drake.warehouse.diagram import build_warehouse_diagram, start_positions
-from hjb_drake.warehouse.pick_place import phase_code
-from hjb_drake.warehouse.run import run_warehouse
-from hjb_drake.warehouse.scenario import (
+from hjb_drake.apps.episode.scenario import ScenarioError
+from hjb_drake.apps.warehouse.config import Blackout
+from hjb_drake.apps.warehouse.diagram import build_warehouse_diagram, start_positions
+from hjb_drake.apps.warehouse.pick_place import phase_code
+from hjb_drake.apps.warehouse.run import run_warehouse
+from hjb_drake.apps.warehouse.scenario import (
     WarehouseScenario,
     load_warehouse_scenario,
 )
+from hjb_drake.cli.common import make_meshcat
+from hjb_drake.resources import WAREHOUSE_SCENARIOS
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = WAREHOUSE_SCENARIOS

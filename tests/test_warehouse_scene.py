@@ -6,10 +6,8 @@ from pydrake.multibody.parsing import LoadModelDirectives
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from hjb_drake.kinematics import ArmKinematics
-from hjb_drake.station import add_ur10_model
-from hjb_drake.warehouse.config import ConveyorConfig
-from hjb_drake.warehouse.scene import (
+from hjb_drake.apps.warehouse.config import ConveyorConfig
+from hjb_drake.apps.warehouse.scene import (
     NOMINAL_POSITIONS,
     NOMINAL_TCP_POSITIONS,
     TCP_OFFSET,
@@ -17,6 +15,8 @@ from hjb_drake.warehouse.scene import (
     scene_file,
     tcp_offset,
 )
+from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.sim.station import add_ur10_model
 
 SCENES = ["table", "conveyor"]
 

@@ -10,10 +10,9 @@ from typing import Any
 
 import numpy as np
 
-from hjb_drake.arm_spheres import ArmSpheres, make_arm_spheres
-from hjb_drake.benchmark.tasks import ALL_CASES, RegulationTask, TrackingTask
-from hjb_drake.preflight import Preflight
-from hjb_drake.scenario import (
+from hjb_drake.apps.episode.preflight import Preflight
+from hjb_drake.apps.episode.run import EpisodeResult, run_scenario
+from hjb_drake.apps.episode.scenario import (
     BoxObstacle,
     CircularTarget,
     CylinderObstacle,
@@ -23,7 +22,8 @@ from hjb_drake.scenario import (
     SphereObstacle,
     StartConfig,
 )
-from hjb_drake.simulate import EpisodeResult, run_scenario
+from hjb_drake.benchmark.tasks import ALL_CASES, RegulationTask, TrackingTask
+from hjb_drake.geometry.arm_spheres import ArmSpheres, make_arm_spheres
 
 
 @dataclass(frozen=True)

@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from hjb_drake.arm_spheres import ArmSpheres
-from hjb_drake.ik import solve_pose_ik
-from hjb_drake.kinematics import ArmKinematics
+from hjb_drake.geometry.arm_spheres import ArmSpheres
+from hjb_drake.model.ik import solve_pose_ik
+from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.task_space import pose_error
 
 CASES = ("regulation", "regulation_obstacle", "tracking_slow", "tracking_fast")
@@ -202,7 +202,7 @@ def sample_regulation(kinematics, spheres, config: SamplingConfig):
 
 
 def _circle_point(center, radius, normal, phi):
-    from hjb_drake.systems.targets import plane_basis
+    from hjb_drake.geometry.paths import plane_basis
 
     a, b = plane_basis(normal)
     return np.asarray(center) + radius * (np.cos(phi) * a + np.sin(phi) * b)

@@ -1,5 +1,5 @@
 # Warehouse scenarios (paper section VI), loaded with
-# hjb_drake.warehouse.scenario.load_warehouse_scenario("warehouse.yaml", NAME).
+# hjb_drake.apps.warehouse.scenario.load_warehouse_scenario("warehouse.yaml", NAME).
 # Fields: hjb_drake/warehouse/scenario.py and config.py (and docs/scenario_schema.md).
 
 # Case I: four items among the clutter on the table, into the storage box,

@@ -8,11 +8,15 @@ from collections.abc import Sequence
 import numpy as np
 from pydrake.systems.framework import AbstractStateIndex, BasicVector
 
-from hjb_drake import laws
-from hjb_drake.arm_spheres import ArmSpheres
-from hjb_drake.avoidance import AvoidanceConfig, EscapeMemory, hjb_avoid_velocity
-from hjb_drake.gains import resolve_gains
-from hjb_drake.kinematics import ArmKinematics
+from hjb_drake.control import laws
+from hjb_drake.control.avoidance import (
+    AvoidanceConfig,
+    EscapeMemory,
+    hjb_avoid_velocity,
+)
+from hjb_drake.control.gains import resolve_gains
+from hjb_drake.geometry.arm_spheres import ArmSpheres
+from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.systems.velocity_controller import (
     ControllerInput,
     ControllerOutput,
@@ -33,7 +37,7 @@ AVOIDANCE_STATUS_FIELDS = (
 class HjbAvoidController(JointVelocityController):
     """HJB regulation that steers around obstacles, sampled at a fixed rate.
 
-    The law (``hjb_drake.avoidance``): with P = ½eᵀQe + C(q), C the
+    The law (``hjb_drake.control.avoidance``): with P = ½eᵀQe + C(q), C the
     whole-arm collision cost of the arm's spheres against the obstacles plus
     the joint-limit cost,
 
@@ -255,7 +259,7 @@ def make_hjb_avoid_controller(
         kinematics: pose and Jacobian of the end effector.
         obstacles: the obstacles (see ``HjbAvoidController``).
         spheres: the arm's collision spheres.
-        gains: gain preset for Q and R (``hjb_drake.gains``).
+        gains: gain preset for Q and R (``hjb_drake.control.gains``).
         Q, R: explicit diag(Q) (6,) and diag(R) (n,), overriding the preset.
         **options: the controller's keyword arguments.
     """

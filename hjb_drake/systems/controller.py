@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hjb_drake import laws
-from hjb_drake.kinematics import ArmKinematics
+from hjb_drake.control import laws
+from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.systems.velocity_controller import (
     ControllerInput,
     ControllerOutput,
@@ -61,7 +61,7 @@ class HjbController(JointVelocityController):
         period: control period, seconds (125 Hz by default).
         velocity_limits: joint-velocity limits (n,), the plant's by default.
         feedback_threshold, singular_value_threshold, max_damping: see
-            ``hjb_drake.laws``.
+            ``hjb_drake.control.laws``.
         step_fraction: the sampled-data guard's fraction (see
             ``laws.sampled_data_scale``); None runs the paper's law as
             written.
@@ -84,13 +84,13 @@ class HjbController(JointVelocityController):
         n = kinematics.num_positions
         self._Q = np.asarray(Q, dtype=float).reshape(6)
         self._R = np.asarray(R, dtype=float).reshape(n)
-        self._law_options = dict(
-            period=self.period,
-            step_fraction=step_fraction,
-            feedback_threshold=feedback_threshold,
-            singular_value_threshold=singular_value_threshold,
-            max_damping=max_damping,
-        )
+        self._law_options = {
+            "period": self.period,
+            "step_fraction": step_fraction,
+            "feedback_threshold": feedback_threshold,
+            "singular_value_threshold": singular_value_threshold,
+            "max_damping": max_damping,
+        }
 
     @property
     def Q(self) -> np.ndarray:

@@ -1,6 +1,6 @@
 """Fault injection between the controller, the target and the plant.
 
-Each system here is wired by ``hjb_drake.diagram.build_diagram`` only when
+Each system here is wired by ``hjb_drake.apps.episode.diagram.build_diagram`` only when
 the scenario's ``faults`` section asks for it, so the default diagram is
 unchanged. The random ones read a ``RandomSource`` on an input port (seeded
 through the diagram's random context), never ``np.random``. Encoder noise is

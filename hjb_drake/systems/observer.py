@@ -9,10 +9,10 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import GeometryId, QueryObject, Role
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from hjb_drake import obstacles as obstacle_geometry
-from hjb_drake.avoidance import signed_distance_to_obstacle
-from hjb_drake.kinematics import ArmKinematics
-from hjb_drake.laws import collision_cost
+from hjb_drake.control.avoidance import signed_distance_to_obstacle
+from hjb_drake.control.laws import collision_cost
+from hjb_drake.geometry import obstacles as obstacle_geometry
+from hjb_drake.model.kinematics import ArmKinematics
 
 
 class CollisionCostObserver(LeafSystem):
@@ -80,7 +80,7 @@ class CollisionCostObserver(LeafSystem):
         if self._obstacles and obstacle_geometry_ids is None:
             raise ValueError(
                 "CollisionCostObserver needs the obstacles' SceneGraph geometry "
-                "ids (see hjb_drake.station.add_obstacle_geometry)"
+                "ids (see hjb_drake.sim.station.add_obstacle_geometry)"
             )
         self._obstacle_ids = list(obstacle_geometry_ids or [])
         if len(self._obstacle_ids) != len(self._obstacles):

@@ -20,7 +20,7 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
-from hjb_drake import obstacles as obstacle_geometry
+from hjb_drake.geometry import obstacles as obstacle_geometry
 
 OBSTACLE_RGBA = Rgba(0.9, 0.25, 0.2, 0.55)
 

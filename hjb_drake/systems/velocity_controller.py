@@ -20,8 +20,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from hjb_drake import laws
-from hjb_drake.kinematics import ArmKinematics
+from hjb_drake.control import laws
+from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.task_space import pose_error
 
 

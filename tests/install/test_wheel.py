@@ -23,6 +23,7 @@ REPO = Path(__file__).resolve().parents[2]
 def _run(command, cwd, env, timeout=900):
     result = subprocess.run(
         command,
+        check=False,
         cwd=cwd,
         env=env,
         capture_output=True,
@@ -73,10 +74,10 @@ def installed(wheel, tmp_path_factory):
 def test_the_wheel_holds_the_package_data(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     for required in [
-        "hjb_drake/models/package.xml",
-        "hjb_drake/models/ur10.urdf",
-        "hjb_drake/models/table_scene.dmd.yaml",
-        "hjb_drake/models/warehouse/conveyor.sdf",
+        "hjb_drake/model/models/package.xml",
+        "hjb_drake/model/models/ur10.urdf",
+        "hjb_drake/model/models/table_scene.dmd.yaml",
+        "hjb_drake/model/models/warehouse/conveyor.sdf",
         "hjb_drake/scenarios/scenarios.yaml",
         "hjb_drake/scenarios/warehouse.yaml",
         "hjb_drake/benchmark/paper_table1.yaml",

@@ -59,8 +59,8 @@ def cases() -> list[dict]:
 
 def run_case(case: dict) -> dict:
     """Runs one case (in a worker process); returns its row."""
-    from hjb_drake.warehouse.run import run_warehouse
-    from hjb_drake.warehouse.scenario import (
+    from hjb_drake.apps.warehouse.run import run_warehouse
+    from hjb_drake.apps.warehouse.scenario import (
         load_warehouse_scenario,
         validate_warehouse_scenario,
     )

@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.apps.episode.scenario import load_scenario, validate_scenario
 from hjb_drake.resources import EPISODE_SCENARIOS
-from hjb_drake.scenario import load_scenario, validate_scenario
-from hjb_drake.simulate import run_scenario
 from hjb_drake.versions import provenance_line
 
 SCENARIOS = ("regulation", "regulation_obstacle_clear_goal", "tracking_circle")

@@ -40,22 +40,29 @@ from pydrake.multibody.inverse_kinematics import DoDifferentialInverseKinematics
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from hjb_drake import laws
-from hjb_drake.arm_spheres import make_arm_spheres
-from hjb_drake.avoidance import AvoidanceConfig, hjb_avoid_velocity
-from hjb_drake.baselines import BASELINE_CONFIGS, make_baseline_controller
-from hjb_drake.baselines.drake_diffik import desired_spatial_velocity, make_parameters
+from hjb_drake.apps.episode.diagram import make_hjb_controller
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.apps.episode.scenario import (
+    HjbControllerConfig,
+    SphereObstacle,
+    load_scenario,
+)
 from hjb_drake.benchmark.episodes import Protocol
 from hjb_drake.benchmark.methods import make_method
 from hjb_drake.benchmark.runner import make_jobs, run_jobs
 from hjb_drake.benchmark.tasks import SamplingConfig, generate_task_set
-from hjb_drake.diagram import make_hjb_controller
-from hjb_drake.gains import resolve_gains
-from hjb_drake.kinematics import ArmKinematics
+from hjb_drake.control import laws
+from hjb_drake.control.avoidance import AvoidanceConfig, hjb_avoid_velocity
+from hjb_drake.control.baselines import BASELINE_CONFIGS, make_baseline_controller
+from hjb_drake.control.baselines.drake_diffik import (
+    desired_spatial_velocity,
+    make_parameters,
+)
+from hjb_drake.control.gains import resolve_gains
+from hjb_drake.geometry.arm_spheres import make_arm_spheres
+from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.resources import EPISODE_SCENARIOS
-from hjb_drake.scenario import HjbControllerConfig, SphereObstacle, load_scenario
-from hjb_drake.simulate import run_scenario
-from hjb_drake.station import (
+from hjb_drake.sim.station import (
     add_obstacle_geometry,
     add_ur10_model,
     arm_geometry_ids,

@@ -51,9 +51,9 @@ WAREHOUSE_RUNS = ("table_pick", "conveyor_pick")
 
 
 def _scenario_records() -> dict:
+    from hjb_drake.apps.episode.run import run_scenario
+    from hjb_drake.apps.episode.scenario import load_scenario
     from hjb_drake.resources import EPISODE_SCENARIOS
-    from hjb_drake.scenario import load_scenario
-    from hjb_drake.simulate import run_scenario
 
     out = {}
     for name, mode, preset, fraction in SCENARIO_RUNS:
@@ -77,12 +77,12 @@ def _scenario_records() -> dict:
 
 
 def _episode_records(methods, cases, tasks, trials, workers) -> dict:
-    from hjb_drake.arm_spheres import make_arm_spheres
     from hjb_drake.benchmark.episodes import Protocol
     from hjb_drake.benchmark.runner import make_jobs, run_jobs
     from hjb_drake.benchmark.tasks import SamplingConfig, generate_task_set
-    from hjb_drake.kinematics import ArmKinematics
-    from hjb_drake.station import make_kinematics_plant
+    from hjb_drake.geometry.arm_spheres import make_arm_spheres
+    from hjb_drake.model.kinematics import ArmKinematics
+    from hjb_drake.sim.station import make_kinematics_plant
 
     kinematics = ArmKinematics(make_kinematics_plant())
     task_set = generate_task_set(kinematics, make_arm_spheres(), SamplingConfig())
@@ -118,8 +118,8 @@ def _table1_records(workers) -> dict:
 
 
 def _avoidance_records(workers) -> dict:
+    from hjb_drake.apps.episode.scenario import HjbControllerConfig
     from hjb_drake.benchmark.episodes import Method
-    from hjb_drake.scenario import HjbControllerConfig
 
     methods = [Method("hjb_avoid", HjbControllerConfig(law="hjb_avoid"))]
     return _episode_records(
@@ -128,9 +128,9 @@ def _avoidance_records(workers) -> dict:
 
 
 def _warehouse_records() -> dict:
+    from hjb_drake.apps.warehouse.run import run_warehouse
+    from hjb_drake.apps.warehouse.scenario import load_warehouse_scenario
     from hjb_drake.resources import WAREHOUSE_SCENARIOS
-    from hjb_drake.warehouse.run import run_warehouse
-    from hjb_drake.warehouse.scenario import load_warehouse_scenario
 
     out = {}
     for name in WAREHOUSE_RUNS:

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.apps.episode.scenario import load_scenario
 from hjb_drake.resources import EPISODE_SCENARIOS
-from hjb_drake.scenario import load_scenario
-from hjb_drake.simulate import run_scenario
 from hjb_drake.versions import provenance_line
 
 SCENARIOS = EPISODE_SCENARIOS

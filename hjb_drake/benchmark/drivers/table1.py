@@ -27,7 +27,6 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from hjb_drake.arm_spheres import make_arm_spheres
 from hjb_drake.benchmark.calibration import (
     calibrate_gain,
     load_calibration,
@@ -43,8 +42,9 @@ from hjb_drake.benchmark.runner import (
     run_jobs,
 )
 from hjb_drake.benchmark.tasks import CASES, SamplingConfig, generate_task_set
-from hjb_drake.kinematics import ArmKinematics
-from hjb_drake.station import make_kinematics_plant
+from hjb_drake.geometry.arm_spheres import make_arm_spheres
+from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.sim.station import make_kinematics_plant
 
 
 def parse_args(argv):

@@ -1,0 +1,255 @@
+"""Runs a scenario: preflight, build, simulate, read the logs, score."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common import RandomGenerator
+from pydrake.geometry import Meshcat
+from pydrake.lcm import DrakeLcmInterface
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import EventStatus
+
+from hjb_drake.apps.episode import metrics
+from hjb_drake.apps.episode.diagram import ControllerFactory, HjbDiagram, build_diagram
+from hjb_drake.apps.episode.preflight import Preflight, run_preflight
+from hjb_drake.apps.episode.scenario import CircularTarget, Scenario
+
+
+@dataclass
+class EpisodeResult:
+    """What happened in one simulated episode, one row per control step.
+
+    The logs are sampled at the control instants t_k = k T; row k holds the
+    command u_k the controller computed at t_k, the error e_k it computed it
+    from, and the state q_k it read.
+    """
+
+    scenario: Scenario
+    # Control instants (N,), seconds.
+    times: np.ndarray
+    # Joint positions (N, n), rad.
+    q: np.ndarray
+    # Joint-velocity commands (N, n), rad/s.
+    u: np.ndarray
+    # Pose errors (N, 6): [m ; rad].
+    e: np.ndarray
+    # The paper's collision cost C_o (N,).
+    collision_cost: np.ndarray
+    # Whole-arm minimum signed distance to the obstacles (N,), m; inf if none.
+    clearance: np.ndarray
+    # End-effector distance to each obstacle surface (N, O), m.
+    end_effector_clearance: np.ndarray
+    # Target pose (N, 7).
+    desired_pose: np.ndarray
+    # Controller diagnostics (N,): ½eᵀQe + C_o, HJB residual, 0/1 flags.
+    value: np.ndarray
+    hjb_residual: np.ndarray
+    saturated: np.ndarray
+    fault: np.ndarray
+    # Wall-clock seconds the controller's law took at each step (N,).
+    compute_time: np.ndarray
+    # Whether the RMS error ended below the threshold and stayed there.
+    converged: bool
+    # First time from which the RMS error stays below the threshold (nan if
+    # it never does).
+    convergence_time: float
+    # This episode's normalized trajectory cost C_i (its ANTC alone).
+    antc: float
+    # Minimum of `clearance` over the episode, m.
+    min_clearance: float
+    # Whether any link was ever inside an obstacle (clearance < 0).
+    collided: bool
+    # max |u_i| / limit_i over the episode.
+    peak_velocity_ratio: float
+    # Whether every target pose was reachable (see preflight).
+    reachable: bool
+    # Sign changes of the command over its last second (0 when settled).
+    final_sign_flips: int
+    notes: list[str] = field(default_factory=list)
+    # Fault signals (N,), present when the scenario injects those faults;
+    # row k is about the command of step k (held over [t_k, t_k+1)): 1 when
+    # the stale-target guard stopped it, 1 when it was lost.
+    target_stale: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    command_dropped: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def rms_error(self) -> np.ndarray:
+        return metrics.rms_error(self.e)
+
+    @property
+    def final_rms_error(self) -> float:
+        return float(self.rms_error[-1])
+
+    def summary(self) -> str:
+        """A few lines a person reads after a run."""
+        lines = [f"scenario: {self.scenario.name} ({self.scenario.plant.mode} plant)"]
+        if self.converged:
+            lines.append(
+                f"converged: yes, RMS error < {self.scenario.convergence_threshold:g} "
+                f"from t = {self.convergence_time:.3f} s"
+            )
+        else:
+            lines.append(
+                f"converged: no (final RMS error {self.final_rms_error:.3g}, threshold "
+                f"{self.scenario.convergence_threshold:g})"
+            )
+        lines.append(f"ANTC: {self.antc:.4g}")
+        lines.append(f"final RMS error: {self.final_rms_error:.3g}")
+        if np.isfinite(self.min_clearance):
+            lines.append(
+                f"minimum clearance (whole arm): {self.min_clearance * 100:.2f} cm"
+                + ("  COLLISION" if self.collided else "")
+            )
+            ee = (
+                np.min(self.end_effector_clearance)
+                if self.end_effector_clearance.size
+                else np.inf
+            )
+            lines.append(f"minimum clearance (end effector): {ee * 100:.2f} cm")
+        else:
+            lines.append("minimum clearance: no obstacles")
+        lines.append(f"peak |u_i| / limit: {self.peak_velocity_ratio:.2f}")
+        lines.extend(self.notes)
+        return "\n".join(lines)
+
+
+def _log(hjb: HjbDiagram, context, signal: str) -> tuple[np.ndarray, np.ndarray]:
+    log = hjb.loggers[signal].FindLog(context)
+    return log.sample_times(), log.data().T
+
+
+def run_scenario(
+    scenario: Scenario,
+    *,
+    meshcat: Meshcat | None = None,
+    meldis: bool | str | DrakeLcmInterface = False,
+    preflight: Preflight | None = None,
+    controller_factory: ControllerFactory | None = None,
+    stop_when_settled: float | None = None,
+    realtime_rate: float | None = None,
+) -> EpisodeResult:
+    """Simulates a scenario and scores it.
+
+    Checks reachability first (raising ``UnreachableTargetError`` unless the
+    scenario allows it), then runs Drake's Simulator with no real-time
+    pacing for ``scenario.duration`` seconds. With a `meshcat`, the run is
+    recorded; call ``meshcat.PublishRecording()`` (done here) and
+    ``hjb_drake.sim.viz.write_html_replay`` to keep it. With a `realtime_rate`
+    (for a person watching, never in tests or batch runs), the simulator is
+    paced at that rate and the `meshcat` shows the run as it happens, not
+    only the recording afterwards.
+    """
+    if preflight is None:
+        preflight = run_preflight(scenario)
+    hjb = build_diagram(
+        scenario, meshcat=meshcat, meldis=meldis, controller_factory=controller_factory
+    )
+    simulator = Simulator(hjb.diagram)
+    context = simulator.get_mutable_context()
+    if scenario.plant.measurement_noise_std > 0.0 or scenario.faults.random():
+        # (Before the initial positions: it resets every other state to its
+        # default.)
+        hjb.diagram.SetRandomContext(context, RandomGenerator(scenario.random_seed))
+    hjb.station.set_initial_positions(hjb.diagram, context, preflight.q0)
+    if stop_when_settled is not None:
+        simulator.set_monitor(_settled_monitor(hjb, scenario, stop_when_settled))
+    if realtime_rate is not None:
+        simulator.set_target_realtime_rate(realtime_rate)
+    if meshcat is not None:
+        meshcat.StartRecording(
+            set_visualizations_while_recording=realtime_rate is not None
+        )
+    simulator.Initialize()
+    period = scenario.controller.period
+    # Run to the last control instant plus a hair so it is logged.
+    simulator.AdvanceTo(scenario.duration + 0.5 * period)
+    if meshcat is not None:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+    return _collect(hjb, context, scenario, preflight)
+
+
+def _settled_monitor(hjb: HjbDiagram, scenario: Scenario, settle_time: float):
+    """A Simulator monitor ending the run once the controller's RMS pose
+    error has stayed below the convergence threshold for `settle_time`."""
+    port = hjb.controller.GetOutputPort("pose_error")
+    threshold = scenario.convergence_threshold
+    below_since = [None]
+
+    def monitor(root_context):
+        context = hjb.controller.GetMyContextFromRoot(root_context)
+        e = port.Eval(context)
+        t = root_context.get_time()
+        if t < hjb.controller.period or metrics.rms_error(e[None, :])[0] >= threshold:
+            below_since[0] = None
+        elif below_since[0] is None:
+            below_since[0] = t
+        elif t - below_since[0] >= settle_time:
+            return EventStatus.ReachedTermination(hjb.controller, "settled")
+        return EventStatus.Succeeded()
+
+    return monitor
+
+
+def _collect(
+    hjb: HjbDiagram, context, scenario: Scenario, preflight: Preflight
+) -> EpisodeResult:
+    period = scenario.controller.period
+    times, u = _log(hjb, context, "velocity_command")
+    logs = {signal: _log(hjb, context, signal)[1] for signal in hjb.loggers}
+    # The loggers publish at t_k before the controller's update at t_k, so
+    # row k of a controller log holds the step computed at t_{k-1}; the
+    # station's and observer's rows hold the signals at t_k. Align every row
+    # with the step computed at t_k.
+    num_steps = times.size - 1
+    step = lambda signal: logs[signal][1 : num_steps + 1]
+    at = lambda signal: logs[signal][:num_steps]
+    n = hjb.kinematics.num_positions
+    u = step("velocity_command")
+    e = step("pose_error")
+    clearance = at("arm_clearance")[:, 0]
+    if "end_effector_clearance" in logs:
+        ee_clearance = at("end_effector_clearance")
+    else:
+        ee_clearance = np.zeros((num_steps, 0))
+
+    threshold = scenario.convergence_threshold
+    index = metrics.convergence_index(e, threshold)
+    converged = index is not None
+    tracking = isinstance(scenario.target, CircularTarget)
+    num_cost_steps = None if (tracking or not converged) else max(index, 1)
+    limits = hjb.kinematics.velocity_limits()
+    tail = min(num_steps, round(1.0 / period))
+    return EpisodeResult(
+        scenario=scenario,
+        times=times[:num_steps],
+        q=at("estimated_state")[:, :n],
+        u=u,
+        e=e,
+        collision_cost=at("collision_cost")[:, 0],
+        clearance=clearance,
+        end_effector_clearance=ee_clearance,
+        desired_pose=at("desired_pose"),
+        value=step("value")[:, 0],
+        hjb_residual=step("hjb_residual")[:, 0],
+        saturated=step("saturated")[:, 0],
+        fault=step("fault")[:, 0],
+        compute_time=step("compute_time")[:, 0],
+        converged=converged,
+        convergence_time=float(times[index]) if converged else float("nan"),
+        antc=metrics.trajectory_cost(e, u, period, num_cost_steps),
+        min_clearance=float(np.min(clearance)) if clearance.size else float("inf"),
+        collided=bool(np.any(clearance < 0.0)),
+        peak_velocity_ratio=metrics.peak_velocity_ratio(u, limits),
+        reachable=preflight.reachable,
+        final_sign_flips=metrics.sign_flips(u, tail_steps=tail),
+        notes=list(preflight.messages),
+        target_stale=(
+            step("target_stale")[:, 0] if "target_stale" in logs else np.zeros(0)
+        ),
+        command_dropped=(
+            step("command_dropped")[:, 0] if "command_dropped" in logs else np.zeros(0)
+        ),
+    )

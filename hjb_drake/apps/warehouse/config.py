@@ -1,0 +1,184 @@
+"""Configuration of the warehouse systems: the conveyor, the camera and the
+estimator, as dataclasses a scenario can name (read by ``pydrake.common.yaml``,
+which needs the field types at run time: no postponed annotations here).
+
+The conveyor's defaults match ``models/conveyor_scene.dmd.yaml``.
+"""
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class ConveyorConfig:
+    """Items on the conveyor belt (``hjb_drake.apps.warehouse.conveyor``)."""
+
+    # Upstream end of the belt: its top surface on the centre line, m in W.
+    start: list[float] = field(default_factory=lambda: [-0.80, -1.0, 0.0])
+    # Direction of travel (normalized; horizontal in the scenes), in W.
+    direction: list[float] = field(default_factory=lambda: [0.0, 1.0, 0.0])
+    # Belt length, m: an item leaves the belt past start + length·direction.
+    length: float = 2.0
+    # Belt speed, m/s.
+    speed: float = 0.2
+    # Items appearing at the start per second; the spacing is speed / rate.
+    item_rate: float = 0.5
+    # Time the first item (index 0) appears, s.
+    first_spawn_time: float = 0.0
+    # How many items in all; 0 for an endless stream.
+    max_items: int = 0
+    # Offsets across the belt (m, along up × direction), used in turn by
+    # items 0, 1, 2, ...; [0] keeps every item on the centre line.
+    lateral_offsets: list[float] = field(default_factory=lambda: [0.0])
+    # Height of an item: its grasp point is the centre of its top face, m.
+    item_height: float = 0.05
+    # The reachable window, [from, to] in m along the belt from its start.
+    reach_window: list[float] = field(default_factory=lambda: [0.5, 1.5])
+    # Default height of the target above the grasp point, m (the approach);
+    # the system's approach_height input overrides it when connected.
+    approach_height: float = 0.10
+    # Orientation of the tool at the grasp, [w, x, y, z] (default: pointing
+    # down, a 180° roll).
+    grasp_quaternion_wxyz: list[float] = field(
+        default_factory=lambda: [0.0, 1.0, 0.0, 0.0]
+    )
+
+
+@dataclass
+class Blackout:
+    """An interval of time in which the camera sees nothing, [start, end)."""
+
+    start: float = 0.0
+    end: float = 0.0
+
+
+@dataclass
+class CameraConfig:
+    """The simulated eye-to-hand camera (``hjb_drake.apps.warehouse.camera``)."""
+
+    # Frame rate, Hz.
+    rate_hz: float = 30.0
+    # Time from a frame's capture to its measurement being available, s.
+    latency: float = 0.05
+    # Standard deviation of the position noise, per axis, m.
+    position_noise_std: float = 0.002
+    # Probability that a frame is lost (independently per frame).
+    dropout_probability: float = 0.0
+    # Scripted intervals (of capture time) in which every frame is lost.
+    blackouts: list[Blackout] = field(default_factory=list)
+    # Seed of the noise and the dropouts (deterministic per seed).
+    random_seed: int = 0
+
+
+@dataclass
+class EstimatorConfig:
+    """The constant-velocity Kalman filter on the camera's measurements
+    (``hjb_drake.apps.warehouse.camera.ConstantVelocityKalmanFilter``)."""
+
+    # Update period, s (the controller's, 125 Hz).
+    period: float = 0.008
+    # Measurement noise (std per axis, m); match the camera's.
+    measurement_noise_std: float = 0.002
+    # Process noise of the constant-velocity model: a white acceleration of
+    # spectral density acceleration_noise_std², (m/s²)²/Hz, per axis. Small
+    # for a constant-speed belt: with the default camera, 0.002 gives a
+    # velocity error below 3 mm/s after 1 s (0.01: 9 mm/s, but follows
+    # changes of speed faster).
+    acceleration_noise_std: float = 0.002
+    # Prior std of the velocity at the first measurement, m/s.
+    initial_velocity_std: float = 0.5
+    # No new measurement arriving for this long (s) sets the stale flag.
+    stale_timeout: float = 0.2
+    # A measurement this far (m) from the prediction re-initializes the
+    # position (a new item was targeted); the velocity is kept.
+    reset_distance: float = 0.1
+
+
+@dataclass
+class TableItem:
+    """An item waiting on the table."""
+
+    name: str = "item"
+    # Its grasp point (the centre of its top face) in W, m.
+    position: list[float] = field(default_factory=lambda: [-0.75, 0.10, 0.05])
+
+
+def _default_table_items() -> list:
+    # On the table top (z = 0), clear of the clutter box (at [-0.62, 0.12])
+    # and the cylinder (at [-0.90, 0.30]), 5 cm tall.
+    return [
+        TableItem("item_0", [-0.85, 0.05, 0.05]),
+        TableItem("item_1", [-0.70, 0.30, 0.05]),
+        TableItem("item_2", [-0.95, 0.16, 0.05]),
+        TableItem("item_3", [-0.60, -0.05, 0.05]),
+    ]
+
+
+@dataclass
+class TableConfig:
+    """The table case's items (static targets, picked in order)."""
+
+    items: list[TableItem] = field(default_factory=_default_table_items)
+    # Height of every item (its top face is its grasp point), m.
+    item_height: float = 0.05
+    # Orientation of the tool at the grasp, [w, x, y, z] (pointing down).
+    grasp_quaternion_wxyz: list[float] = field(
+        default_factory=lambda: [0.0, 1.0, 0.0, 0.0]
+    )
+
+
+@dataclass
+class SupervisorConfig:
+    """The pick-and-place state machine
+    (``hjb_drake.apps.warehouse.supervisor.PickPlaceSupervisor``)."""
+
+    # Height of the approach pose above the grasp point, m: the arm tracks
+    # the item there before descending.
+    approach_height: float = 0.10
+    # Height (z in W) of the tool centre point while lifting off and
+    # carrying, m: above every obstacle of the scene with an item hanging.
+    carry_height: float = 0.30
+    # Peak speed of the straight-line reference moves (approach blend, lift,
+    # carry, place, retreat, home), m/s.
+    move_speed: float = 0.8
+    # Speed of the final descent onto the item, m/s.
+    descend_speed: float = 0.10
+    # Start the descent once the tool is this close to the approach pose, m.
+    approach_tolerance: float = 0.02
+    # Grasp tolerances (the issue's defaults): tool centre point to the
+    # (estimated) grasp point, m; tool axis to the grasp orientation, deg;
+    # tool velocity relative to the item's, m/s.
+    position_tolerance: float = 0.01
+    orientation_tolerance_deg: float = 5.0
+    relative_speed_tolerance: float = 0.02
+    # The suction cup holds the item only if the true grasp point is this
+    # close to the cup's centre when it closes, m (else the grasp is missed
+    # and retried).
+    capture_radius: float = 0.02
+    # Grasp attempts per item before it is skipped.
+    max_grasp_attempts: int = 3
+    # An item not grasped this long after it was first seen is skipped, s.
+    max_item_time: float = 15.0
+    # An item whose estimate has been stale this long is skipped, s.
+    max_stale_time: float = 1.0
+    # An item farther than this from the shoulder (joint 2's axis at the
+    # base's height) is out of the arm's reach and skipped, m.
+    reach_radius: float = 1.20
+    # Where items go: the storage box's floor centre (top face) in W, m;
+    # null for the scene's box (hjb_drake.apps.warehouse.scene.BOX_FLOORS).
+    box_floor: list[float] | None = None
+    # Offsets (x, y, in W, m) of the places in the box, used in turn; items
+    # beyond them stack a layer higher.
+    box_slots: list[list[float]] = field(
+        default_factory=lambda: [
+            [-0.10, -0.07],
+            [0.10, -0.07],
+            [-0.10, 0.07],
+            [0.10, 0.07],
+            [0.0, 0.0],
+        ]
+    )
+    # The cup releases the item this high above its resting place, m.
+    release_gap: float = 0.02
+    # Where the tool waits for the next item (W, m); null for the scene's
+    # nominal position.
+    home: list[float] | None = None

@@ -1,0 +1,286 @@
+"""The warehouse builder: a warehouse scenario in, the pick-and-place
+diagram and its named parts out.
+
+    item source ──item_pose──▶ camera ──▶ Kalman filter ──item pose, twist──┐
+    (table | conveyor) ◀──done_through── supervisor ◀──────────────────────┘
+                                          │ desired_pose, desired_twist,
+                                          │ collision_cost (while carrying)
+                                          ▼
+                          HJB controller ──velocity_command──▶ UR10 station
+                                          (scene + suction gripper, SceneGraph)
+    supervisor ──item_poses──▶ item geometry (drawn);  SceneGraph ──▶ clearance
+
+Systems: ``ur10.*`` (the station, with the scene and the gripper welded in
+its plant), ``ur10.controller``, ``items`` (the source), ``camera`` and
+``item_estimator`` (with ``use_camera``), ``supervisor``, ``item_geometry``,
+``scene_clearance`` and the loggers ``log.<signal>``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.geometry import Meshcat
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+
+from hjb_drake.apps.episode.diagram import make_hjb_controller
+from hjb_drake.apps.warehouse.camera import ConstantVelocityKalmanFilter, ItemCamera
+from hjb_drake.apps.warehouse.conveyor import ConveyorTargetSource
+from hjb_drake.apps.warehouse.item_geometry import ItemGeometry
+from hjb_drake.apps.warehouse.items import TableLayout, belt_source_positions
+from hjb_drake.apps.warehouse.scenario import WarehouseScenario
+from hjb_drake.apps.warehouse.scene import (
+    BOX_FLOORS,
+    NOMINAL_POSITIONS,
+    NOMINAL_TCP_POSITIONS,
+    TCP_OFFSET,
+    add_warehouse_scene,
+    arm_geometry_ids,
+    obstacle_centers,
+    scene_geometry_ids,
+)
+from hjb_drake.apps.warehouse.supervisor import PickPlaceSupervisor
+from hjb_drake.apps.warehouse.table_items import TableItemSource
+from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.sim.station import Ur10Station, add_ur10_station
+from hjb_drake.systems.controller import HjbController
+from hjb_drake.systems.scene_clearance import SceneClearanceObserver
+
+# Clearances beyond this are not measured (reported as this), m.
+CLEARANCE_CUTOFF = 0.2
+# The drawn items' footprint (x, y), m.
+ITEM_FOOTPRINT = (0.06, 0.06)
+# The reference may go this far below the items' known grasp height, m.
+GRASP_HEIGHT_MARGIN = 0.005
+
+
+@dataclass
+class WarehouseDiagram:
+    """The built diagram and handles to its named parts."""
+
+    diagram: Diagram
+    station: Ur10Station
+    kinematics: ArmKinematics
+    controller: HjbController
+    source: TableItemSource | ConveyorTargetSource
+    supervisor: PickPlaceSupervisor
+    clearance: SceneClearanceObserver
+    camera: ItemCamera | None = None
+    estimator: ConstantVelocityKalmanFilter | None = None
+    # Loggers at the control period, by signal name.
+    loggers: dict[str, VectorLogSink] = field(default_factory=dict)
+
+
+@dataclass
+class _Items:
+    """The item source and what the supervisor is told about the items."""
+
+    source: TableItemSource | ConveyorTargetSource
+    grasp_quaternion_wxyz: list[float]
+    num_items: int
+    item_height: float
+    # The lowest grasp height of any item (W z), m.
+    grasp_height: float
+    # Every item's grasp point on its source at time t, (N, 3).
+    source_positions: Callable[[float], np.ndarray]
+
+
+def _add_items(builder, scenario: WarehouseScenario) -> _Items:
+    if scenario.scene == "table":
+        layout = TableLayout.from_config(scenario.table)
+        source = TableItemSource(layout, scenario.table.grasp_quaternion_wxyz)
+        return _Items(
+            builder.AddNamedSystem("items", source),
+            scenario.table.grasp_quaternion_wxyz,
+            layout.num_items,
+            scenario.table.item_height,
+            float(layout.positions[:, 2].min()),
+            layout.source_positions,
+        )
+    conveyor = scenario.conveyor
+    source = builder.AddNamedSystem("items", ConveyorTargetSource(conveyor))
+    num_items = conveyor.max_items
+    return _Items(
+        source,
+        conveyor.grasp_quaternion_wxyz,
+        num_items,
+        conveyor.item_height,
+        float(source.belt.grasp_point(0, 0.0)[2]),
+        lambda t: belt_source_positions(source.belt, num_items, t),
+    )
+
+
+def build_warehouse_diagram(
+    scenario: WarehouseScenario, *, meshcat: Meshcat | None = None
+) -> WarehouseDiagram:
+    """Builds the pick-and-place diagram of a (validated) warehouse scenario.
+
+    Args:
+        scenario: the scene, items, camera, supervisor and controller.
+        meshcat: when given, a MeshcatVisualizer draws the scene, the arm
+            and the items there.
+    """
+    builder = DiagramBuilder()
+    period = scenario.controller.period
+    station = add_ur10_station(
+        builder,
+        scenario.plant,
+        [],
+        control_period=period,
+        add_models=lambda plant: add_warehouse_scene(plant, scenario.scene),
+    )
+    plant = station.plant
+    kinematics = ArmKinematics(plant, p_TE=TCP_OFFSET)
+    controller = builder.AddNamedSystem(
+        "ur10.controller", make_hjb_controller(scenario.controller, kinematics)
+    )
+    items = _add_items(builder, scenario)
+    source = items.source
+    config = scenario.supervisor
+    supervisor = builder.AddNamedSystem(
+        "supervisor",
+        PickPlaceSupervisor(
+            kinematics,
+            config,
+            grasp_quaternion_wxyz=items.grasp_quaternion_wxyz,
+            home=config.home or NOMINAL_TCP_POSITIONS[scenario.scene],
+            box_floor=config.box_floor or BOX_FLOORS[scenario.scene],
+            num_items=items.num_items,
+            source_positions=items.source_positions,
+            item_height=items.item_height,
+            min_tool_height=items.grasp_height - GRASP_HEIGHT_MARGIN,
+            obstacle_centers=obstacle_centers(plant, station.scene_graph),
+            w=scenario.collision_cost.w,
+            k=scenario.collision_cost.k,
+            period=period,
+        ),
+    )
+    item_geometry = builder.AddNamedSystem(
+        "item_geometry",
+        ItemGeometry(
+            station.scene_graph, items.num_items, (*ITEM_FOOTPRINT, items.item_height)
+        ),
+    )
+    clearance = builder.AddNamedSystem(
+        "scene_clearance",
+        SceneClearanceObserver(
+            arm_geometry_ids(plant),
+            scene_geometry_ids(plant),
+            max_distance=CLEARANCE_CUTOFF,
+        ),
+    )
+
+    # The source and the supervisor.
+    builder.Connect(
+        supervisor.GetOutputPort("done_through"), source.GetInputPort("done_through")
+    )
+    for name in ("target_index", "in_reach"):
+        builder.Connect(source.GetOutputPort(name), supervisor.GetInputPort(name))
+    builder.Connect(
+        source.GetOutputPort("item_pose"), supervisor.GetInputPort("true_item_pose")
+    )
+    camera = estimator = None
+    if scenario.use_camera:
+        camera = builder.AddNamedSystem("camera", ItemCamera(scenario.camera))
+        estimator = builder.AddNamedSystem(
+            "item_estimator", ConstantVelocityKalmanFilter(scenario.estimator)
+        )
+        builder.Connect(
+            source.GetOutputPort("item_pose"), camera.GetInputPort("true_pose")
+        )
+        builder.Connect(source.GetOutputPort("in_view"), camera.GetInputPort("visible"))
+        for name in ("measured_pose", "measurement_time", "measurement_valid"):
+            builder.Connect(camera.GetOutputPort(name), estimator.GetInputPort(name))
+        builder.Connect(
+            estimator.GetOutputPort("desired_pose"),
+            supervisor.GetInputPort("item_pose"),
+        )
+        builder.Connect(
+            estimator.GetOutputPort("desired_twist"),
+            supervisor.GetInputPort("item_twist"),
+        )
+        builder.Connect(
+            estimator.GetOutputPort("stale"), supervisor.GetInputPort("item_stale")
+        )
+    else:
+        builder.Connect(
+            source.GetOutputPort("item_pose"), supervisor.GetInputPort("item_pose")
+        )
+        builder.Connect(
+            source.GetOutputPort("item_twist"), supervisor.GetInputPort("item_twist")
+        )
+
+    # The supervisor, the controller and the arm.
+    builder.Connect(station.estimated_state, supervisor.GetInputPort("estimated_state"))
+    builder.Connect(station.estimated_state, controller.GetInputPort("estimated_state"))
+    for name in ("desired_pose", "desired_twist", "collision_cost"):
+        builder.Connect(supervisor.GetOutputPort(name), controller.GetInputPort(name))
+    builder.Connect(
+        controller.GetOutputPort("velocity_command"), station.velocity_command
+    )
+
+    # Geometry: the items drawn, the arm's clearance to the scene measured.
+    builder.Connect(
+        supervisor.GetOutputPort("item_poses"), item_geometry.GetInputPort("item_poses")
+    )
+    builder.Connect(
+        item_geometry.GetOutputPort("geometry_pose"),
+        station.scene_graph.get_source_pose_port(item_geometry.source_id),
+    )
+    builder.Connect(station.query_object, clearance.GetInputPort("query_object"))
+
+    logged = {
+        "velocity_command": controller.GetOutputPort("velocity_command"),
+        "pose_error": controller.GetOutputPort("pose_error"),
+        "saturated": controller.GetOutputPort("saturated"),
+        "fault": controller.GetOutputPort("fault"),
+        "estimated_state": station.estimated_state,
+        "desired_pose": supervisor.GetOutputPort("desired_pose"),
+        "phase": supervisor.GetOutputPort("phase"),
+        "carried": supervisor.GetOutputPort("carried"),
+        "done_through": supervisor.GetOutputPort("done_through"),
+        "target_index": source.GetOutputPort("target_index"),
+        "in_view": source.GetOutputPort("in_view"),
+        "true_item_pose": source.GetOutputPort("item_pose"),
+        "arm_clearance": clearance.GetOutputPort("arm_clearance"),
+    }
+    if estimator is not None:
+        logged["estimated_item_pose"] = estimator.GetOutputPort("desired_pose")
+        logged["estimated_item_twist"] = estimator.GetOutputPort("desired_twist")
+        logged["item_stale"] = estimator.GetOutputPort("stale")
+    loggers = {}
+    for signal, port in logged.items():
+        logger = LogVectorOutput(port, builder, publish_period=period)
+        logger.set_name(f"log.{signal}")
+        loggers[signal] = logger
+
+    if meshcat is not None:
+        from hjb_drake.sim.viz import add_visualization
+
+        add_visualization(builder, station.scene_graph, meshcat=meshcat)
+
+    diagram = builder.Build()
+    diagram.set_name(f"warehouse_{scenario.name}")
+    return WarehouseDiagram(
+        diagram=diagram,
+        station=station,
+        kinematics=kinematics,
+        controller=controller,
+        source=source,
+        supervisor=supervisor,
+        clearance=clearance,
+        camera=camera,
+        estimator=estimator,
+        loggers=loggers,
+    )
+
+
+def start_positions(scenario: WarehouseScenario) -> np.ndarray:
+    """The arm's start joint positions: the scenario's, or the scene's
+    nominal configuration."""
+    if scenario.start_positions is not None:
+        return np.asarray(scenario.start_positions, dtype=float)
+    return np.asarray(NOMINAL_POSITIONS[scenario.scene], dtype=float)

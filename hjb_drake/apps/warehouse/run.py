@@ -1,0 +1,241 @@
+"""Running a warehouse scenario: simulate, then count what was picked,
+placed and skipped, and how long and how close it came."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import Meshcat
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import EventStatus
+
+from hjb_drake.apps.episode import metrics
+from hjb_drake.apps.warehouse.diagram import (
+    CLEARANCE_CUTOFF,
+    WarehouseDiagram,
+    build_warehouse_diagram,
+    start_positions,
+)
+from hjb_drake.apps.warehouse.pick_place import ItemRecord, phase_code
+from hjb_drake.apps.warehouse.scenario import WarehouseScenario
+
+
+@dataclass
+class WarehouseResult:
+    """One warehouse run: what happened to every item, and the logs."""
+
+    scenario: WarehouseScenario
+    num_items: int
+    records: list[ItemRecord]
+    # Items that entered the reachable window (the conveyor) or were on the
+    # table, by the end of the run.
+    num_seen: int
+    # Logs at the control period (row k: time k·T).
+    times: np.ndarray
+    phase: np.ndarray
+    target_index: np.ndarray
+    pose_error: np.ndarray
+    velocity_command: np.ndarray
+    q: np.ndarray
+    clearance: np.ndarray
+    true_item_position: np.ndarray
+    # 1 while the source's next item is in the camera's view.
+    in_view: np.ndarray
+    estimated_item_position: np.ndarray | None
+    stale: np.ndarray | None
+    velocity_limits: np.ndarray
+    wall_time: float
+
+    @property
+    def placed(self) -> list[ItemRecord]:
+        return [r for r in self.records if r.outcome == "placed"]
+
+    @property
+    def picked(self) -> list[ItemRecord]:
+        return [r for r in self.records if math.isfinite(r.grasped)]
+
+    @property
+    def skipped(self) -> list[ItemRecord]:
+        return [r for r in self.records if r.outcome == "skipped"]
+
+    @property
+    def skip_reasons(self) -> Counter:
+        return Counter(r.reason for r in self.skipped)
+
+    @property
+    def cycle_times(self) -> np.ndarray:
+        """Per placed item, from starting on it to placing it, s."""
+        return np.array([r.cycle_time for r in self.placed])
+
+    @property
+    def finished(self) -> bool:
+        """Every item placed or skipped before the run ended."""
+        return len(self.records) == self.num_items
+
+    @property
+    def min_clearance(self) -> float:
+        """The arm's smallest clearance to the scene, m (capped at the
+        observer's cut-off)."""
+        return float(self.clearance.min()) if self.clearance.size else math.inf
+
+    @property
+    def collided(self) -> bool:
+        return bool(self.min_clearance < 0.0)
+
+    @property
+    def peak_velocity_ratio(self) -> float:
+        return metrics.peak_velocity_ratio(self.velocity_command, self.velocity_limits)
+
+    def approach_errors(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """Per item worked on: (index, time since the approach began,
+        position tracking error ‖e_p‖) over its approach and descent."""
+        picking = np.isin(
+            self.phase, [phase_code(p) for p in ("approach", "descend", "reacquire")]
+        )
+        out = []
+        for record in self.records:
+            if not math.isfinite(record.started):
+                continue
+            end = record.grasped if math.isfinite(record.grasped) else record.ended
+            mask = picking & (self.times >= record.started) & (self.times <= end)
+            if mask.any():
+                out.append(
+                    (
+                        record.index,
+                        self.times[mask] - record.started,
+                        np.linalg.norm(self.pose_error[mask, :3], axis=1),
+                    )
+                )
+        return out
+
+    def summary(self) -> str:
+        """A few lines a person reads at the end of a run."""
+        cycle = self.cycle_times
+        lines = [
+            f"{self.scenario.name}: {self.num_items} items, {self.num_seen} seen, "
+            f"{len(self.picked)} picked, {len(self.placed)} placed, "
+            f"{len(self.skipped)} skipped"
+            + (
+                ""
+                if self.finished
+                else f", {self.num_items - len(self.records)} not reached"
+            ),
+        ]
+        for reason, count in self.skip_reasons.items():
+            lines.append(f"  skipped ×{count}: {reason}")
+        if cycle.size:
+            lines.append(
+                f"  cycle time per item: mean {cycle.mean():.2f} s, "
+                f"min {cycle.min():.2f} s, max {cycle.max():.2f} s"
+            )
+        clearance = self.min_clearance
+        shown = (
+            f">= {CLEARANCE_CUTOFF:.2f} m"
+            if clearance >= CLEARANCE_CUTOFF
+            else f"{100 * clearance:+.1f} cm"
+        )
+        lines.append(
+            f"  min clearance to the scene {shown}"
+            + (" (COLLISION)" if self.collided else "")
+            + f"; peak |u|/limit {self.peak_velocity_ratio:.2f}; "
+            f"simulated {self.times[-1]:.1f} s in {self.wall_time:.1f} s wall"
+        )
+        return "\n".join(lines)
+
+
+def _done_monitor(warehouse: WarehouseDiagram):
+    supervisor = warehouse.supervisor
+
+    def monitor(root_context):
+        state = supervisor.state(supervisor.GetMyContextFromRoot(root_context))
+        if state.phase == "done":
+            return EventStatus.ReachedTermination(supervisor, "every item done")
+        return EventStatus.Succeeded()
+
+    return monitor
+
+
+def _log(warehouse: WarehouseDiagram, context, signal: str) -> np.ndarray:
+    return warehouse.loggers[signal].FindLog(context).data().T
+
+
+def run_warehouse(
+    scenario: WarehouseScenario,
+    *,
+    meshcat: Meshcat | None = None,
+    stop_when_done: bool = True,
+) -> WarehouseResult:
+    """Simulates a warehouse scenario for ``scenario.duration`` seconds (or
+    until every item is placed or skipped) and collects the result. With a
+    `meshcat`, the run is recorded and published (keep it with
+    ``hjb_drake.sim.viz.write_html_replay``)."""
+    warehouse = build_warehouse_diagram(scenario, meshcat=meshcat)
+    simulator = Simulator(warehouse.diagram)
+    context = simulator.get_mutable_context()
+    warehouse.station.set_initial_positions(
+        warehouse.diagram, context, start_positions(scenario)
+    )
+    if stop_when_done:
+        simulator.set_monitor(_done_monitor(warehouse))
+    if meshcat is not None:
+        meshcat.StartRecording(set_visualizations_while_recording=False)
+    simulator.Initialize()
+    period = scenario.controller.period
+    start = time.perf_counter()
+    simulator.AdvanceTo(scenario.duration + 0.5 * period)
+    wall_time = time.perf_counter() - start
+    if meshcat is not None:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+    return _collect(warehouse, context, scenario, wall_time)
+
+
+def _num_seen(warehouse: WarehouseDiagram, scenario, t_end: float) -> int:
+    if scenario.scene == "table":
+        return len(scenario.table.items)
+    belt = warehouse.source.belt
+    window_start = scenario.conveyor.reach_window[0]
+    return sum(
+        1
+        for i in range(scenario.conveyor.max_items)
+        if belt.arc_length(i, t_end) >= window_start
+    )
+
+
+def _collect(warehouse: WarehouseDiagram, context, scenario, wall_time):
+    supervisor = warehouse.supervisor
+    state = supervisor.state(supervisor.GetMyContextFromRoot(context))
+    times = warehouse.loggers["phase"].FindLog(context).sample_times()
+    # The loggers publish at t_k before the updates at t_k: the controller's
+    # row k holds its step from t_{k-1}. Align to the step computed at t_k.
+    steps = times.size - 1
+    now = lambda signal: _log(warehouse, context, signal)[:steps]
+    after = lambda signal: _log(warehouse, context, signal)[1 : steps + 1]
+    n = warehouse.kinematics.num_positions
+    estimated = stale = None
+    if "estimated_item_pose" in warehouse.loggers:
+        estimated = now("estimated_item_pose")[:, :3]
+        stale = now("item_stale")[:, 0]
+    return WarehouseResult(
+        scenario=scenario,
+        num_items=warehouse.supervisor.plan.num_items,
+        records=sorted(state.records, key=lambda r: r.index),
+        num_seen=_num_seen(warehouse, scenario, float(times[-1])),
+        times=times[:steps],
+        phase=after("phase")[:, 0].astype(int),
+        target_index=now("target_index")[:, 0].astype(int),
+        pose_error=after("pose_error"),
+        velocity_command=after("velocity_command"),
+        q=now("estimated_state")[:, :n],
+        clearance=now("arm_clearance")[:, 0],
+        true_item_position=now("true_item_pose")[:, :3],
+        in_view=now("in_view")[:, 0],
+        estimated_item_position=estimated,
+        stale=stale,
+        velocity_limits=warehouse.kinematics.velocity_limits(),
+        wall_time=wall_time,
+    )

@@ -1,0 +1,169 @@
+"""A warehouse scenario as data: the scene, the items, the camera, the
+supervisor and the controller (the packaged ``hjb_drake/scenarios/warehouse.yaml`` holds
+the shipped ones). Loaded like ``hjb_drake.apps.episode.scenario``: an unknown field or a value of
+the wrong type is an error naming the file and the dotted field path.
+
+(``pydrake.common.yaml`` reads the field types at run time: no postponed
+annotations in this module.)
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hjb_drake.apps.episode.scenario import (
+    CollisionCostConfig,
+    HjbControllerConfig,
+    PlantConfig,
+    ScenarioError,
+    load_typed,
+    validate_controller,
+)
+from hjb_drake.apps.warehouse.config import (
+    CameraConfig,
+    ConveyorConfig,
+    EstimatorConfig,
+    SupervisorConfig,
+    TableConfig,
+)
+from hjb_drake.apps.warehouse.scene import SCENE_FILES
+
+
+def _kinematic_plant() -> PlantConfig:
+    return PlantConfig(mode="kinematic")
+
+
+@dataclass
+class WarehouseScenario:
+    # A short name, used for output files.
+    name: str = "warehouse"
+    # One line saying what this scenario is.
+    description: str = ""
+    # "table" (case I: static items among clutter into a box) or "conveyor"
+    # (case II: moving items off a belt into a box).
+    scene: str = "table"
+    # The arm: "kinematic" (ideal velocity tracking, the default here: the
+    # items are not simulated physically either) or "dynamic".
+    plant: PlantConfig = field(default_factory=_kinematic_plant)
+    # The HJB tracking law (eq. 17; the collision cost of eq. 16 is on
+    # while carrying).
+    controller: HjbControllerConfig = field(default_factory=HjbControllerConfig)
+    collision_cost: CollisionCostConfig = field(default_factory=CollisionCostConfig)
+    # Start joint positions, rad; null for the scene's nominal configuration.
+    start_positions: list[float] | None = None
+    # The table case's items.
+    table: TableConfig = field(default_factory=TableConfig)
+    # The conveyor case's belt and items (max_items must be set: > 0).
+    conveyor: ConveyorConfig = field(default_factory=ConveyorConfig)
+    # Feed the supervisor the camera's filtered estimate of the item (true)
+    # or the item's true pose and twist (false: perfect perception).
+    use_camera: bool = True
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    supervisor: SupervisorConfig = field(default_factory=SupervisorConfig)
+    # Simulated time, s: the run also ends once every item is placed or
+    # skipped.
+    duration: float = 60.0
+
+
+def _positive(value: float, path: str) -> None:
+    if not (np.isfinite(value) and value > 0):
+        raise ScenarioError(f"{path}: must be a positive number, got {value!r}")
+
+
+def _vector(value, size: int, path: str) -> None:
+    array = np.asarray(value, dtype=float).reshape(-1)
+    if array.size != size or not np.isfinite(array).all():
+        raise ScenarioError(f"{path}: expected {size} finite numbers, got {value!r}")
+
+
+def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
+    """Raises ScenarioError naming the first invalid field."""
+    if scenario.scene not in SCENE_FILES:
+        raise ScenarioError(
+            f"scene: unknown scene {scenario.scene!r} (one of {list(SCENE_FILES)})"
+        )
+    if scenario.plant.mode not in ("dynamic", "kinematic"):
+        raise ScenarioError(f"plant.mode: unknown mode {scenario.plant.mode!r}")
+    validate_controller(scenario.controller)
+    if scenario.controller.law != "paper":
+        raise ScenarioError(
+            f"controller.law: the warehouse diagram runs the paper's law (eq. 17 "
+            f"with C_o while carrying); {scenario.controller.law!r} is not wired "
+            "into it"
+        )
+    if scenario.start_positions is not None:
+        _vector(scenario.start_positions, 6, "start_positions")
+    _positive(scenario.duration, "duration")
+    if scenario.scene == "table":
+        if not scenario.table.items:
+            raise ScenarioError("table.items: no items to pick")
+        for i, item in enumerate(scenario.table.items):
+            _vector(item.position, 3, f"table.items[{i}].position")
+        _positive(scenario.table.item_height, "table.item_height")
+    else:
+        conveyor = scenario.conveyor
+        if conveyor.max_items <= 0:
+            raise ScenarioError(
+                "conveyor.max_items: a pick scenario needs a finite number of "
+                f"items (> 0), got {conveyor.max_items}"
+            )
+        for name in ("speed", "item_rate", "length", "item_height"):
+            _positive(getattr(conveyor, name), f"conveyor.{name}")
+        _vector(conveyor.start, 3, "conveyor.start")
+        _vector(conveyor.direction, 3, "conveyor.direction")
+        low, high = conveyor.reach_window
+        if not 0 <= low <= high <= conveyor.length:
+            raise ScenarioError(
+                "conveyor.reach_window: must satisfy 0 <= from <= to <= length"
+            )
+    camera = scenario.camera
+    _positive(camera.rate_hz, "camera.rate_hz")
+    if camera.latency < 0:
+        raise ScenarioError(f"camera.latency: must be >= 0, got {camera.latency}")
+    if camera.position_noise_std < 0:
+        raise ScenarioError("camera.position_noise_std: must be >= 0")
+    if not 0.0 <= camera.dropout_probability <= 1.0:
+        raise ScenarioError("camera.dropout_probability: must be in [0, 1]")
+    _positive(scenario.estimator.period, "estimator.period")
+    supervisor = scenario.supervisor
+    for name in (
+        "move_speed",
+        "descend_speed",
+        "position_tolerance",
+        "orientation_tolerance_deg",
+        "relative_speed_tolerance",
+        "capture_radius",
+        "max_item_time",
+        "max_stale_time",
+        "reach_radius",
+        "approach_tolerance",
+    ):
+        _positive(getattr(supervisor, name), f"supervisor.{name}")
+    if supervisor.approach_height < 0:
+        raise ScenarioError("supervisor.approach_height: must be >= 0")
+    if supervisor.max_grasp_attempts < 1:
+        raise ScenarioError("supervisor.max_grasp_attempts: must be >= 1")
+    if supervisor.box_floor is not None:
+        _vector(supervisor.box_floor, 3, "supervisor.box_floor")
+    if not supervisor.box_slots:
+        raise ScenarioError("supervisor.box_slots: at least one place is needed")
+    for i, slot in enumerate(supervisor.box_slots):
+        _vector(slot, 2, f"supervisor.box_slots[{i}]")
+    if supervisor.home is not None:
+        _vector(supervisor.home, 3, "supervisor.home")
+
+
+def load_warehouse_scenario(path, name: str | None = None) -> WarehouseScenario:
+    """Loads and validates a warehouse scenario (``FILE:NAME`` accepted).
+
+    Raises:
+        ScenarioError: naming the file and field of the first problem.
+    """
+    return load_typed(
+        path,
+        name,
+        schema=WarehouseScenario,
+        validate=validate_warehouse_scenario,
+        root="warehouse",
+    )

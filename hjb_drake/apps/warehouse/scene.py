@@ -1,0 +1,158 @@
+"""The warehouse scenes: a cluttered table with a storage box, and a conveyor.
+
+Each scene is a model-directives file in ``hjb_drake/model/models/``
+(``table_scene.dmd.yaml``, ``conveyor_scene.dmd.yaml``) whose objects
+(SDFormat files in ``models/warehouse/``) are welded to the world; the suction gripper is its own
+directives file (``suction_gripper.dmd.yaml``), welded to the arm's ``tool0``.
+Everything resolves through the ``hjb_drake_models`` package, offline.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.multibody.parsing import (
+    LoadModelDirectives,
+    ModelInstanceInfo,
+    Parser,
+    ProcessModelDirectives,
+)
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex
+
+from hjb_drake.resources import MODELS_DIR, MODELS_PACKAGE_XML
+
+# Tool centre point of the suction gripper (the cup's face) in tool0, metres:
+# the controlled point, ``ArmKinematics(plant, p_TE=TCP_OFFSET)``. The model's
+# frame ``suction_gripper::tcp`` is at the same place.
+TCP_OFFSET = (0.0, 0.0, 0.13)
+
+# Tool pointing straight down (tool z = -W z, tool x = W x): a 180° roll.
+DOWNWARD_QUATERNION_WXYZ = (0.0, 1.0, 0.0, 0.0)
+
+# A collision-free home configuration per scene: the TCP 0.35 m above the
+# table (at [-0.75, 0.10, 0.35]) or 0.30 m above the belt's centre (at
+# [-0.80, 0.0, 0.30]), pointing down (IK from the UR's usual home).
+NOMINAL_POSITIONS = {
+    "table": (-0.3510, -1.4492, 1.7372, -1.8588, -1.5708, 1.2198),
+    "conveyor": (-0.2064, -1.3532, 1.7152, -1.9328, -1.5708, 1.3644),
+}
+NOMINAL_TCP_POSITIONS = {
+    "table": (-0.75, 0.10, 0.35),
+    "conveyor": (-0.80, 0.0, 0.30),
+}
+
+SCENE_FILES = {
+    "table": "table_scene.dmd.yaml",
+    "conveyor": "conveyor_scene.dmd.yaml",
+}
+GRIPPER_FILE = "suction_gripper.dmd.yaml"
+
+
+def tcp_offset() -> np.ndarray:
+    """Returns p_TE (3,), the gripper's tool centre point in tool0."""
+    return np.array(TCP_OFFSET, dtype=float)
+
+
+def scene_file(scene: str) -> str:
+    """Returns the path of a scene's directives file (``table``/``conveyor``)."""
+    if scene not in SCENE_FILES:
+        raise ValueError(
+            f"unknown warehouse scene {scene!r}; one of {list(SCENE_FILES)}"
+        )
+    return str(MODELS_DIR / SCENE_FILES[scene])
+
+
+def add_warehouse_scene(
+    plant: MultibodyPlant, scene: str = "table", *, gripper: bool = True
+) -> list[ModelInstanceInfo]:
+    """Adds a warehouse scene (and the suction gripper) to an unfinalized plant.
+
+    The arm must already be in the plant (``add_ur10_model``: model instance
+    ``ur10``) when `gripper` is true, since the gripper is welded to
+    ``ur10::tool0``.
+
+    Args:
+        plant: the plant, before ``Finalize``; registered with a SceneGraph
+            if the scene's geometry is to be drawn or queried.
+        scene: ``"table"`` (case I) or ``"conveyor"`` (case II).
+        gripper: also weld the suction gripper to the arm's flange.
+
+    Returns:
+        The added model instances (name, instance, parent/child frames).
+    """
+    files = [scene_file(scene)]
+    if gripper:
+        files.append(str(MODELS_DIR / GRIPPER_FILE))
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(MODELS_PACKAGE_XML))
+    added = []
+    for filename in files:
+        directives = LoadModelDirectives(filename)
+        added.extend(ProcessModelDirectives(directives, plant, parser))
+    return added
+
+
+# The storage box's floor (top face) centre per scene, W, m (the box model's
+# floor is 1 cm thick; see the directives).
+BOX_FLOORS = {
+    "table": (-0.75, -0.30, 0.01),
+    "conveyor": (-0.15, 0.80, 0.01),
+}
+# The models that are the scenes' fixed obstacles (clutter and masts): the
+# points of the paper's collision cost C_o are their geometries' centres.
+OBSTACLE_MODELS = ("clutter_box", "clutter_cylinder", "post")
+# Models that move with the arm.
+ARM_MODELS = ("ur10", "suction_gripper")
+
+
+def _collision_geometries(plant: MultibodyPlant, model_names) -> list:
+    ids = []
+    for name in model_names:
+        if not plant.HasModelInstanceNamed(name):
+            continue
+        instance = plant.GetModelInstanceByName(name)
+        for index in plant.GetBodyIndices(instance):
+            body = plant.get_body(index)
+            ids.extend(plant.GetCollisionGeometriesForBody(body))
+    return ids
+
+
+def arm_geometry_ids(plant: MultibodyPlant) -> list:
+    """The collision geometries that move with the arm: the UR10's links
+    (not its base, which is welded to the world) and the gripper's."""
+    base = plant.GetBodyByName("base", plant.GetModelInstanceByName("ur10"))
+    excluded = set(plant.GetCollisionGeometriesForBody(base))
+    return [g for g in _collision_geometries(plant, ARM_MODELS) if g not in excluded]
+
+
+def scene_geometry_ids(plant: MultibodyPlant) -> list:
+    """The scene's collision geometries: every one not of the arm's models."""
+    arm = set(_collision_geometries(plant, ARM_MODELS))
+    return [
+        g
+        for name in _model_names(plant)
+        if name not in ARM_MODELS
+        for g in _collision_geometries(plant, [name])
+        if g not in arm
+    ]
+
+
+def _model_names(plant: MultibodyPlant) -> list[str]:
+    return [
+        plant.GetModelInstanceName(ModelInstanceIndex(i))
+        for i in range(plant.num_model_instances())
+    ]
+
+
+def obstacle_centers(plant: MultibodyPlant, scene_graph) -> np.ndarray:
+    """The centres (O, 3) of the scene's fixed obstacles' collision
+    geometries in W (``OBSTACLE_MODELS``), for the collision cost."""
+    context = plant.CreateDefaultContext()
+    inspector = scene_graph.model_inspector()
+    centers = []
+    for geometry_id in _collision_geometries(plant, OBSTACLE_MODELS):
+        body = plant.GetBodyFromFrameId(inspector.GetFrameId(geometry_id))
+        X_WB = plant.EvalBodyPoseInWorld(context, body)
+        X_BG = inspector.GetPoseInFrame(geometry_id)
+        centers.append((X_WB @ X_BG).translation())
+    return np.array(centers, dtype=float).reshape(-1, 3)

@@ -1,0 +1,239 @@
+"""What the example scripts and the ``hjb-drake`` command share: their flags,
+loading the scenario they name, a quiet Meshcat, and running an episode and
+writing its outputs."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import logging
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import yaml
+from pydrake.geometry import Meshcat
+
+from hjb_drake.apps.episode.drawing import draw_scenario
+from hjb_drake.apps.episode.outputs import write_episode_outputs
+from hjb_drake.apps.episode.preflight import PreflightError
+from hjb_drake.apps.episode.run import EpisodeResult, run_scenario
+from hjb_drake.apps.episode.scenario import (
+    PLANT_MODES,
+    Scenario,
+    ScenarioError,
+    load_scenario,
+    validate_scenario,
+)
+from hjb_drake.cli.overrides import apply_overrides
+from hjb_drake.model.ik import UnreachableTargetError
+from hjb_drake.resources import SCENARIOS_DIR, UnknownScenarioError, resolve_spec
+
+
+def episode_argument_parser(
+    description: str, default_scenario: str
+) -> argparse.ArgumentParser:
+    """The flags of an example that runs one scenario."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument(
+        "--scenario",
+        default=default_scenario,
+        metavar="FILE[:NAME]",
+        help=f"scenario file and name, or a packaged scenario's name "
+        f"(default {default_scenario})",
+    )
+    parser.add_argument("--plant", choices=PLANT_MODES, help="override the plant mode")
+    parser.add_argument(
+        "--meshcat",
+        action="store_true",
+        help="show the run live in Meshcat and wait for Enter at the end",
+    )
+    parser.add_argument(
+        "--meldis",
+        action="store_true",
+        help="also publish to Meldis over LCM "
+        "(run `python -m pydrake.visualization.meldis -w` first)",
+    )
+    parser.add_argument(
+        "--output-dir", type=Path, default=Path("outputs"), help="default: ./outputs"
+    )
+    parser.add_argument("--duration", type=float, help="override the simulated time, s")
+    add_set_argument(parser)
+    return parser
+
+
+def add_set_argument(parser: argparse.ArgumentParser) -> None:
+    """Adds the repeatable ``--set KEY=VALUE`` scenario override."""
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario field, checked by Drake's YAML loader "
+        "(repeatable; e.g. --set duration=2 --set controller.gain=0.5 "
+        "--set target.pose.position=[-0.5,0.4,0.3])",
+    )
+
+
+def resolve_scenario_file(filename: str) -> Path:
+    """Returns `filename` when it exists, else the packaged scenario file of
+    that name (``scenarios.yaml``, ``warehouse.yaml``), else `filename` (for
+    the caller to report missing)."""
+    path = Path(filename)
+    packaged = SCENARIOS_DIR / filename
+    if not path.exists() and path.name == filename and packaged.is_file():
+        return packaged
+    return path
+
+
+def resolve_scenario_spec(spec: str) -> tuple[Path, str | None]:
+    """The file and scenario name of ``FILE[:NAME]`` or of a packaged
+    scenario's bare NAME (see `hjb_drake.resources.resolve_spec`); a
+    ScenarioError when it names neither."""
+    try:
+        return resolve_spec(spec)
+    except UnknownScenarioError as exc:
+        raise ScenarioError(str(exc)) from None
+
+
+def scenario_from_args(
+    args: argparse.Namespace, *, name: str | None = None
+) -> Scenario:
+    """Loads the scenario ``--scenario FILE[:NAME]`` (or a packaged NAME)
+    names (`name`, when given, replaces NAME) and applies ``--set`` (when the
+    parser has it, see `hjb_drake.cli.overrides`), ``--plant`` and
+    ``--duration``."""
+    spec = args.scenario
+    path, spec_name = resolve_scenario_spec(spec)
+    filename = spec
+    name = name or spec_name or None
+    if name is None and path.is_file():
+        names = scenario_names(path)
+        fields = {f.name for f in dataclasses.fields(Scenario)}
+        if len(names) > 1 and not set(names) <= fields:
+            raise ScenarioError(
+                f"{filename} holds several scenarios: name one as "
+                f"{filename}:NAME, NAME one of {', '.join(names)}"
+            )
+    scenario = load_scenario(path, name)
+    scenario = apply_overrides(scenario, getattr(args, "set", None) or [])
+    if getattr(args, "plant", None) is not None:
+        scenario.plant.mode = args.plant
+    if getattr(args, "duration", None) is not None:
+        scenario.duration = args.duration
+    try:
+        validate_scenario(scenario)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{spec} with the command-line overrides: {exc}") from None
+    return scenario
+
+
+def make_meshcat(live: bool = False) -> Meshcat:
+    """Creates a Meshcat; without `live`, silences its "listening" log line."""
+    if live:
+        return Meshcat()
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
+        return Meshcat()
+    finally:
+        logger.setLevel(level)
+
+
+def run_episode_example(
+    args: argparse.Namespace,
+    *,
+    name: str | None = None,
+    report: Callable[[EpisodeResult], list[str]] | None = None,
+) -> int:
+    """Runs the scenario the flags name, writes its replay, plot and scenario,
+    prints the summary (and `report`'s lines); returns the exit code (2 on a
+    bad scenario, an unreachable target or another preflight refusal, with
+    the message on stderr).
+
+    Optional flags read when the parser has them: ``--html`` and ``--plot``
+    (paths replacing ``<output-dir>/<name>.html`` / ``.png``) and ``--wait``
+    (with ``--meshcat``, keep serving until Ctrl-C instead of waiting for
+    Enter)."""
+    try:
+        scenario = scenario_from_args(args, name=name)
+        meshcat = make_meshcat(args.meshcat)
+        if args.meshcat:
+            print(f"Meshcat: {meshcat.web_url()}", flush=True)
+        draw_scenario(meshcat, scenario)
+        result = run_scenario(
+            scenario,
+            meshcat=meshcat,
+            meldis=args.meldis,
+            realtime_rate=1.0 if args.meshcat else None,
+        )
+    except (ScenarioError, UnreachableTargetError, PreflightError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    paths = write_episode_outputs(
+        result,
+        meshcat,
+        args.output_dir,
+        html_path=getattr(args, "html", None),
+        png_path=getattr(args, "plot", None),
+    )
+    print(result.summary())
+    for line in report(result) if report else []:
+        print(line)
+    for kind, path in paths.items():
+        print(f"wrote {kind}: {path}")
+    if args.meshcat and getattr(args, "wait", False):
+        serve_until_interrupted(meshcat)
+    elif args.meshcat and sys.stdin is not None and sys.stdin.isatty():
+        input(f"Meshcat at {meshcat.web_url()}: press Enter to exit. ")
+    return 0
+
+
+def serve_until_interrupted(meshcat: Meshcat) -> None:
+    """Keeps the process (and so `meshcat`'s server) alive until Ctrl-C."""
+    print(f"Meshcat at {meshcat.web_url()}: press Ctrl-C to exit.", flush=True)
+    try:
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        print()
+
+
+def scenario_names(filename) -> list[str]:
+    """The scenarios of a scenario file: its top-level keys, in file order,
+    except those starting with ``_`` (kept for YAML anchors)."""
+    path = resolve_scenario_file(str(filename))
+    try:
+        root = yaml.compose(path.read_text())
+    except OSError:
+        raise ScenarioError(f"{path}: no such scenario file") from None
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{path}: not valid YAML: {exc}") from None
+    if not isinstance(root, yaml.MappingNode):
+        raise ScenarioError(f"{path}: not a mapping of named scenarios")
+    names = [key.value for key, _ in root.value]
+    return [name for name in names if not str(name).startswith("_")]
+
+
+def _holds_warehouse_scenarios(path: Path) -> bool:
+    root = yaml.compose(path.read_text())
+    if not isinstance(root, yaml.MappingNode):
+        return False
+    return any(
+        isinstance(entry, yaml.MappingNode)
+        and any(key.value == "scene" for key, _ in entry.value)
+        for _, entry in root.value
+    )
+
+
+def load_any_scenario(path, name: str):
+    """Loads scenario `name` of `path`: a warehouse scenario when the
+    file's scenarios name a ``scene``, else a scenario."""
+    from hjb_drake.apps.warehouse.scenario import load_warehouse_scenario
+
+    path = resolve_scenario_file(str(path))
+    if _holds_warehouse_scenarios(path):
+        return load_warehouse_scenario(path, name)
+    return load_scenario(path, name)

@@ -1,0 +1,110 @@
+"""Command-line overrides of a scenario: ``key.sub=value`` through Drake's YAML.
+
+Each override becomes a small YAML document (``controller: {gain: 2.0}``)
+read with ``yaml_load_typed(..., defaults=scenario)``, so Drake's loader
+checks the value's type against the dataclass field exactly as it does for a
+scenario file. A field holding one of several config types (``controller``,
+``target``) keeps its current type: the snippet carries its ``!Tag``. A list
+is replaced whole (``obstacles=[{center: [0, 0, 0.5]}]``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from typing import Union
+
+import yaml
+from pydrake.common.yaml import yaml_load_typed
+
+from hjb_drake.apps.episode.scenario import ScenarioError, validate_scenario
+
+
+def _is_union(annotation) -> bool:
+    return typing.get_origin(annotation) in (Union, types.UnionType)
+
+
+def _snippet(scenario, keys: list[str], value_text: str) -> str:
+    """The YAML document that sets ``scenario.<keys>`` to `value_text`,
+    tagging every level whose field is a union of config types."""
+    lines = []
+    node = scenario
+    for depth, key in enumerate(keys):
+        where = ".".join(keys[: depth + 1])
+        if not dataclasses.is_dataclass(node):
+            parent = ".".join(keys[:depth])
+            raise ScenarioError(f"{where}: {parent} has no fields to set")
+        hints = typing.get_type_hints(type(node))
+        if key not in hints:
+            known = ", ".join(hints)
+            raise ScenarioError(f"{where}: unknown field (known: {known})")
+        child = getattr(node, key)
+        indent = "  " * depth
+        if depth == len(keys) - 1:
+            lines.append(f"{indent}{key}: {value_text}")
+        else:
+            tag = ""
+            if _is_union(hints[key]) and dataclasses.is_dataclass(child):
+                tag = f" !{type(child).__name__}"
+            lines.append(f"{indent}{key}:{tag}")
+        node = child
+    return "\n".join(lines) + "\n"
+
+
+def parse_override(text: str) -> tuple[str, str]:
+    """Splits ``key.sub=value``; raises ScenarioError when there is no key."""
+    key, sep, value = text.partition("=")
+    key = key.strip()
+    if not sep or not key or any(not part for part in key.split(".")):
+        raise ScenarioError(f"--set {text!r}: expected KEY=VALUE, e.g. duration=2.0")
+    return key, value.strip()
+
+
+def apply_override(scenario, text: str):
+    """Returns a copy of `scenario` with one ``key.sub=value`` override
+    applied (not validated: see `apply_overrides`).
+
+    Raises:
+        ScenarioError: naming the key, for an unknown field, a value that is
+            not YAML or a value of the wrong type.
+    """
+    key, value_text = parse_override(text)
+    try:
+        yaml.safe_load(value_text or "null")
+    except yaml.YAMLError as exc:
+        problem = str(exc).splitlines()[0]
+        raise ScenarioError(f"--set {key}: not a YAML value: {problem}") from None
+    try:
+        document = _snippet(scenario, key.split("."), value_text)
+    except ScenarioError as exc:
+        problem = str(exc).removeprefix(f"{key}: ")
+        raise ScenarioError(f"--set {key}={value_text}: {problem}") from None
+    try:
+        return yaml_load_typed(schema=type(scenario), data=document, defaults=scenario)
+    except Exception as exc:  # noqa: BLE001 (pydrake raises RuntimeError, TypeError, ...)
+        problem = " ".join(str(exc).split())
+        raise ScenarioError(f"--set {key}={value_text}: {problem}") from None
+
+
+def apply_overrides(scenario, overrides: list[str], validate=validate_scenario):
+    """Applies ``key.sub=value`` overrides in order and validates the result
+    with `validate` (any scenario dataclass: a ``Scenario`` by default, a
+    ``WarehouseScenario`` with its validator).
+
+    Validation comes after the last override, so that several overrides can
+    change related fields together (``target.pose.rpy_deg=[180, 0, 0]
+    target.pose.quaternion_xyzw=null``).
+
+    Raises:
+        ScenarioError: naming the key of the first override that cannot be
+            applied, or the field the overrides left invalid.
+    """
+    for text in overrides:
+        scenario = apply_override(scenario, text)
+    if overrides:
+        try:
+            validate(scenario)
+        except ScenarioError as exc:
+            raise ScenarioError(f"after --set {' '.join(overrides)}: {exc}") from None
+    return scenario

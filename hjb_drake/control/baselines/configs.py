@@ -1,0 +1,310 @@
+"""The baselines' parameters, as plain dataclasses (the scenario schema's
+`controller` entries: ``controller: !AdpConfig {gain: 2.0}``).
+
+They live apart from the controllers so the scenario schema can name them
+without importing Drake systems. No ``from __future__ import annotations``:
+pydrake.common.yaml reads the field types at run time.
+"""
+
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+from hjb_drake.control import laws
+
+
+@dataclass
+class RrtKdlConfig:
+    """Parameters of the RRT + KDL baseline (plain data)."""
+
+    # Control period, s (125 Hz).
+    period: float = 0.008
+    # Speed scale: the timed path lasts 1/gain as long, the feedback gains
+    # grow with it (see PlannedMotionController).
+    gain: float = 1.0
+    # Seed of OMPL's sampler (set as seed + 1: OMPL refuses 0) and of the
+    # IK's perturbed retries.
+    seed: int = 0
+    # Fraction of the joint-velocity limits the timed path may use at gain 1.
+    velocity_fraction: float = 0.25
+    # Joint acceleration limit of the timed path at gain 1, rad/s².
+    acceleration: float = 1.0
+    # Joint feedback on the path, and task-space feedback after it, at
+    # gain 1, 1/s.
+    feedback_gain: float = 10.0
+    # Tracking feedback K at gain 1, 1/s: u = J⁺(Ẋ_r - K e).
+    tracking_gain: float = 10.0
+    # Longest piece of the timed path, rad.
+    path_step: float = 0.01
+    # Clearance every arm sphere keeps from every obstacle sphere, m.
+    clearance_margin: float = 0.02
+    # Where the start (or goal) is closer than the margin, the floor rises
+    # from its own clearance at this rate with joint distance, m/rad.
+    endpoint_relaxation_slope: float = 0.05
+    # Distance between the states checked along an edge, rad (Euclidean in
+    # joint space; a sphere 1.3 m from the base moves at most 6.5 mm).
+    edge_resolution: float = 0.005
+    # RRT-Connect's time budget, s (it stops at its first solution).
+    planning_time: float = 5.0
+    # Half-width added around the start and goal to the sampling box, rad
+    # (clipped to the joint limits).
+    sampling_margin: float = 1.5
+    # RRT-Connect's range (longest extension), rad; 0 keeps OMPL's default.
+    planner_range: float = 0.0
+    # Perturbed IK retries after the first, and their std, rad.
+    ik_attempts: int = 8
+    ik_perturbation: float = 0.3
+    # A target pose change above this makes the controller plan again.
+    replan_tolerance: float = 1e-6
+
+
+@dataclass
+class StompConfig:
+    """Parameters of the STOMP baseline (plain data)."""
+
+    # Control period, s (125 Hz).
+    period: float = 0.008
+    # Speed scale: the timed path lasts 1/gain as long, the feedback gains
+    # grow with it (see PlannedMotionController).
+    gain: float = 1.0
+    # Seed of the rollouts' noise and of the IK's perturbed retries.
+    seed: int = 0
+    # Waypoints of the trajectory, both ends included (N).
+    num_waypoints: int = 60
+    # Noisy rollouts per iteration (K).
+    num_rollouts: int = 20
+    # Iteration cap.
+    max_iterations: int = 150
+    # Iterations always run before the convergence test.
+    min_iterations: int = 10
+    # Converged when the best total cost improved by less than this fraction
+    # over the last `patience` iterations.
+    relative_tolerance: float = 1e-3
+    patience: int = 10
+    # Largest standard deviation of the rollout noise, per joint, rad.
+    noise_std: list[float] = field(default_factory=lambda: [0.3] * 6)
+    # The sensitivity h of the rollout probabilities.
+    h: float = 10.0
+    # Obstacle cost: spheres closer than this margin ε pay (ε - clearance)
+    # times their speed, m.
+    obstacle_margin: float = 0.05
+    # Weight of the obstacle cost (per m²).
+    obstacle_weight: float = 1.0
+    # Weight of the acceleration (smoothness) cost, per (rad/step²)².
+    smoothness_weight: float = 1.0
+    # Fraction of the joint-velocity limits the timed path may use at gain 1.
+    velocity_fraction: float = 0.25
+    # Joint acceleration limit of the timed path at gain 1, rad/s².
+    acceleration: float = 1.0
+    # Joint feedback on the path, and task-space feedback after it, at
+    # gain 1, 1/s.
+    feedback_gain: float = 10.0
+    # Tracking feedback K at gain 1, 1/s: u = J⁺(Ẋ_r - K e).
+    tracking_gain: float = 10.0
+    # Samples per waypoint interval of the spline through the optimized
+    # waypoints that the time law runs on.
+    upsampling: int = 8
+    # Longest piece of the timed path, rad.
+    path_step: float = 0.01
+    # Perturbed IK retries after the first, and their std, rad.
+    ik_attempts: int = 8
+    ik_perturbation: float = 0.3
+    # A target pose change above this makes the controller plan again.
+    replan_tolerance: float = 1e-6
+
+
+@dataclass
+class AdpConfig:
+    """Parameters of the adaptive-critic baseline."""
+
+    # Control period, s.
+    period: float = 0.008
+    # Speed scale: Q = gain² diag(q_diag) and the initial critic scales with
+    # gain, so the closed loop (rate about σ(J) sqrt(Q/R)) runs gain times
+    # faster. The sampled loop (125 Hz) stays clean up to about gain 3; at
+    # gain 4 the fast modes overshoot every tick and the command chatters.
+    gain: float = 1.0
+    # diag(Q) of the running cost at gain 1: position (1/m²) then orientation.
+    q_diag: list[float] = field(default_factory=lambda: [100.0] * 3 + [10.0] * 3)
+    # diag(R) of the running cost, per joint (s²/rad²).
+    r_diag: list[float] = field(default_factory=lambda: [0.5] * 3 + [1.0] * 3)
+    # The initial critic is V̂ = ½ p₀ eᵀe with p₀ = gain * initial_p: an
+    # admissible (positive definite, stabilizing) start.
+    initial_p: float = 20.0
+    # Critic learning rate α, 1/s.
+    learning_rate: float = 10.0
+    # Largest α·h·(stiffness) allowed per Euler substep of the weight update.
+    substep_fraction: float = 0.25
+    # At most this many substeps per tick.
+    max_substeps: int = 50
+    # Obstacle features ψ_o = ‖e‖² exp(-k d_o): fall-off k, 1/m.
+    obstacle_k: float = 50.0
+    # Initial weight of every obstacle feature at gain 1 (scaled by gain).
+    obstacle_initial_weight: float = 20.0
+    # Damped pseudo-inverse of the tracking feed-forward J⁺Ẋ_r.
+    singular_value_threshold: float = laws.DEFAULT_SINGULAR_VALUE_THRESHOLD
+    max_damping: float = laws.DEFAULT_MAX_DAMPING
+
+
+@dataclass
+class DrakeDiffIkConfig:
+    """Parameters of the Drake differential-IK baseline."""
+
+    # Takes obstacles of any shape, moving or not (see
+    # hjb_drake.apps.episode.scenario.validate_scenario).
+    handles_any_obstacle: ClassVar[bool] = True
+
+    # Control period, s; also DiffIK's time step.
+    period: float = 0.008
+    # Scales the feedback gains: V = -gain K e + Ẋ_r, so the error decays
+    # gain times faster (until a limit scales V down).
+    gain: float = 1.0
+    # Feedback gain K at gain 1 on the position error, 1/s.
+    position_gain: float = 3.0
+    # Feedback gain K at gain 1 on the orientation error, 1/s.
+    orientation_gain: float = 3.0
+    # Symmetric joint acceleration limits, rad/s² (one per joint, or one for
+    # all); empty: none. The UR10 has none of its own; 10 rad/s² is the
+    # conservative value the UR MoveIt configuration uses. With them, a V
+    # that turns faster than they allow leaves no v_next with J v_next = αV
+    # (kNoSolutionFound: none at gain 1, 1-2 ticks per episode at gain 2).
+    acceleration_limits: list[float] = field(default_factory=lambda: [10.0])
+    # Whether DiffIK also keeps the joints inside the plant's position limits.
+    use_position_limits: bool = True
+    # DiffIK reports kStuck when its scaling α falls below this.
+    stuck_scaling: float = 0.01
+    # On kStuck, command DiffIK's own (feasible, scaled-down) solution instead
+    # of zero (on by default, as a user of DiffIK would). With acceleration
+    # limits, zero has a cost: from rest, a V so large that α < stuck_scaling
+    # (a large initial error, or gain >= 4 on `regulation`) stays stuck for
+    # ever, since a zero command keeps v_current at zero. Off: any status but
+    # kSolutionFound commands zero.
+    command_stuck_solution: bool = True
+    # The v_current DiffIK's acceleration limits act on, (v_next - v_current)
+    # / dt: "command", the previous tick's command (so they bound the
+    # command's rate), or "measured", the estimated state's v. The two agree
+    # on the kinematic plant; on the dynamic one the servo's lagging v is off
+    # the ray J v = αV, and "measured" gives kNoSolutionFound (then a zero
+    # command, a velocity jump) on about 4 % of the ticks of `regulation`.
+    velocity_reference: str = "command"
+    # Name of the plant frame the end effector is attached to (the
+    # kinematics' tool offset is accounted for).
+    end_effector_frame: str = "tool0"
+
+
+@dataclass
+class SvfClikConfig:
+    # Control period, s.
+    period: float = 0.008
+    # Scales the convergence rate: K = gain · feedback_rate (larger = faster,
+    # proportionally, until the joint-velocity limits bind).
+    gain: float = 1.0
+    # Pose feedback rate at gain 1, 1/s: the error decays as exp(−K t).
+    feedback_rate: float = 2.5
+    # Shape parameter ν of the singular value filter (public code: 5..10).
+    filter_shape: float = 10.0
+    # Filtered value h(0) = σ₀ of a zero singular value; bounds ‖J#‖ by
+    # about 1/σ₀ (public code: 1e-3..5e-3).
+    min_singular_value: float = 5e-3
+    # Influence distance d₀: obstacle pairs closer than this are active, m.
+    influence_distance: float = 0.15
+    # Below this clearance the obstacle task has full priority; between it
+    # and d₀ it blends in smoothly (so the command is continuous), m.
+    priority_distance: float = 0.1
+    # Escape gain k_o, m/s: ḋ* = k_o (1/ρ − 1)/ρ² with ρ = d/d₀, the
+    # gradient of the potential ½(1/ρ − 1)².
+    escape_gain: float = 0.05
+    # Cap of the escape rate ḋ*, m/s (it grows without bound as d → 0).
+    max_escape_speed: float = 0.5
+    # Closest pairs kept per obstacle, and the least distance between the
+    # centres of two spheres kept for one obstacle, m.
+    max_pairs_per_obstacle: int = 2
+    min_pair_separation: float = 0.1
+    # Singular values of the obstacle rows below this count as zero when the
+    # null space of the obstacle task is taken (unfiltered), m/rad.
+    rank_tolerance: float = 1e-6
+
+
+@dataclass
+class RnnConfig:
+    # Control period, s; the network integrates over one period per tick.
+    period: float = 0.008
+    # Scales the convergence rate: K = gain · feedback_rate (larger = faster,
+    # proportionally, until the joint-velocity limits bind).
+    gain: float = 1.0
+    # Pose feedback rate at gain 1, 1/s.
+    feedback_rate: float = 2.5
+    # Weight w of the pose task's least-squares cost against ½uᵀu: heavy, so
+    # the pose task is met (damping ~ 1/sqrt(w)) unless an obstacle bends it.
+    task_weight: float = 1e4
+    # Obstacle pairs with clearance below this get a constraint, m.
+    influence_distance: float = 0.15
+    # Safety clearance d_s the constraints keep, m.
+    safety_distance: float = 0.02
+    # Obstacle gain k_o, 1/s: ḋ_j >= −k_o (d_j − d_s).
+    obstacle_gain: float = 5.0
+    # The escape rate asked for when d_j < d_s is capped at this, m/s.
+    max_escape_speed: float = 0.1
+    # Joint-limit gain k_l, 1/s, of the joint box.
+    limit_gain: float = 5.0
+    # Closest pairs kept per obstacle, and the least distance between the
+    # centres of two spheres kept for one obstacle, m.
+    max_pairs_per_obstacle: int = 3
+    min_pair_separation: float = 0.1
+    # Euler substeps of the network per tick (an upper bound: it stops once
+    # it is at equilibrium to `network_tolerance`). Measured: warm-started on
+    # regulation_obstacle it settles in <= ~200 substeps at gain 1 (< 1000
+    # at gain 3); cold, with an obstacle row and joint bounds active at
+    # once, in up to ~2600.
+    substeps: int = 3000
+    # Network time constant ε, s; the Euler step is h = period / substeps
+    # (the normalized network is stable for h/ε <= 1; larger is capped).
+    time_constant: float = 0.008 / 3000
+    # Equilibrium tolerance of the network (its normalized KKT residual).
+    network_tolerance: float = 1e-9
+
+
+@dataclass
+class DrakeDiffIkCollisionConfig:
+    """Parameters of the Drake differential-IK-with-collision baseline
+    (``hjb_drake.control.baselines.drake_diffik_collision``)."""
+
+    # Takes obstacles of any shape, moving or not (see
+    # hjb_drake.apps.episode.scenario.validate_scenario).
+    handles_any_obstacle: ClassVar[bool] = True
+
+    # Control period, s.
+    period: float = 0.008
+    # Scales the feedback gains: V = -gain K e + Ẋ_r.
+    gain: float = 1.0
+    # Feedback gain K at gain 1 on the position error, 1/s.
+    position_gain: float = 3.0
+    # Feedback gain K at gain 1 on the orientation error, 1/s.
+    orientation_gain: float = 3.0
+    # Symmetric joint acceleration limits, rad/s² (one per joint, or one for
+    # all), applied as a clip of the command's change after Drake's solve
+    # (Drake's system has no acceleration ingredient); empty (the default):
+    # none. A clip breaks the collision constraint (the clipped command keeps
+    # moving into an obstacle the solve brakes for; measured: 30 % of the
+    # midway-sphere tasks collide at 10 rad/s²), so it is off.
+    acceleration_limits: list[float] = field(default_factory=list)
+    # ϕ_s: the clearance the collision rows keep, m.
+    safety_distance: float = 0.01
+    # Robot pairs (arm-obstacle and arm-arm) farther than this get no row, m.
+    influence_distance: float = 0.1
+    # The Δt Drake's collision row uses, s: ϕ̇ >= -(ϕ - ϕ_s) / horizon.
+    # 0: the control period (Drake's own use; see the module docstring).
+    collision_horizon: float = 0.1
+    # Weight G of Drake's least-squares task cost.
+    cartesian_qp_weight: float = 1.0
+    # JointVelocityLimitConstraint: the velocity limit toward a position
+    # limit is zero within min_margin of it and full beyond
+    # influence_margin, rad.
+    joint_limit_min_margin: float = 0.01
+    joint_limit_influence_margin: float = 0.1
+    # Name of the plant frame the end effector is attached to (the
+    # kinematics' tool offset is accounted for).
+    end_effector_frame: str = "tool0"
+    # Drake's QP (OSQP) prints "Polishing not needed ..." to the C stdout at
+    # most ticks; when set, file descriptor 1 is pointed at /dev/null around
+    # the solve (single-threaded use only: other output then is lost too).
+    silence_solver_output: bool = True

@@ -1,0 +1,349 @@
+"""The paper's control laws and costs, as pure numpy functions.
+
+Nothing here knows about Drake systems: every function maps arrays to arrays,
+so it can be tested alone and reused by the controller, the baselines and the
+benchmark.
+
+Notation (paper sections II-IV, typos fixed as in ARCHITECTURE.md):
+    e      pose error X ⊖ X_r (6,), translational part first, in W
+    J      geometric Jacobian J_WE = [Jv ; Jw] (6, n), expressed in W
+    Q, R   diagonal weights given as vectors (6,) and (n,)
+    C_o    collision cost  Σ_j w exp(-k ‖p - p_j‖)
+
+Regulation, eq. (16):  u = -R^{-1/2} Jᵀe/‖Jᵀe‖ · sqrt(eᵀQe + C_o)
+Tracking,   eq. (17):  u = -R^{-1/2} Jᵀe/‖Jᵀe‖ · sqrt(eᵀQe) + J⁺ Ẋ_r
+
+By construction the feedback part satisfies the HJB equation (10),
+``uᵀRu = eᵀQe + C_o``, and ``eᵀJu <= 0`` (the Lyapunov function ½eᵀe does not
+increase). What the paper leaves out, and this module adds:
+    * a guard: ‖Jᵀe‖ below ``feedback_threshold`` gives no feedback (no 0/0);
+    * a damped pseudo-inverse for the feed-forward near singularities;
+    * a saturation that scales the whole command to the joint-velocity limits
+      (the direction is kept);
+    * non-finite input gives a zero command and a fault flag;
+    * a sampled-data guard (``sampled_data_scale``): the law is continuous-
+      time, and at 125 Hz its normalization by ‖Jᵀe‖ makes the loop gain
+      explode near singularities (and with the paper's gains everywhere);
+      the guard scales the feedback down just enough that a step cannot
+      overshoot. Off, it is the paper's law as written.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+# ‖Jᵀe‖ below this (units of J times e) means "no feedback direction": at the
+# goal, or with e in the left null space of J at a singularity.
+DEFAULT_FEEDBACK_THRESHOLD = 1e-9
+# The damped pseudo-inverse starts damping when the smallest singular value of
+# J falls below this, reaching DEFAULT_MAX_DAMPING at a singularity.
+DEFAULT_SINGULAR_VALUE_THRESHOLD = 0.05
+DEFAULT_MAX_DAMPING = 0.05
+# The sampled-data guard keeps the largest eigenvalue of the one-period error
+# map's decrement below this (see sampled_data_scale).
+DEFAULT_STEP_FRACTION = 0.9
+
+
+def collision_cost(p, centers, w, k) -> float:
+    """Returns the paper's collision cost ``C_o = Σ_j w·exp(-k·‖p - p_j‖)``.
+
+    Args:
+        p: the end-effector position (3,).
+        centers: obstacle collision points p_j, shape (O, 3); may be empty.
+        w: weight (scalar, or one per obstacle).
+        k: fall-off rate in 1/m (scalar, or one per obstacle); k = 50 makes the
+            cost fall by e^-5 within 10 cm, as the paper describes.
+    """
+    centers = np.asarray(centers, dtype=float).reshape(-1, 3)
+    if centers.shape[0] == 0:
+        return 0.0
+    distances = np.linalg.norm(
+        centers - np.asarray(p, dtype=float).reshape(1, 3), axis=1
+    )
+    w = np.broadcast_to(np.asarray(w, dtype=float), distances.shape)
+    k = np.broadcast_to(np.asarray(k, dtype=float), distances.shape)
+    return float(np.sum(w * np.exp(-k * distances)))
+
+
+def _feedback_velocity(J, e, Q, R, magnitude_squared, feedback_threshold):
+    """-R^{-1/2} Jᵀe/‖Jᵀe‖ · sqrt(magnitude_squared), or zeros when ‖Jᵀe‖ is
+    below the threshold."""
+    J = np.asarray(J, dtype=float)
+    e = np.asarray(e, dtype=float)
+    R = np.asarray(R, dtype=float)
+    gradient = J.T @ e
+    norm = math.sqrt(float(gradient @ gradient))
+    if not norm > feedback_threshold:
+        return np.zeros(J.shape[1])
+    return -(gradient / (norm * np.sqrt(R))) * np.sqrt(max(magnitude_squared, 0.0))
+
+
+def hjb_regulation_velocity(
+    J, e, Q, R, collision_cost=0.0, *, feedback_threshold=DEFAULT_FEEDBACK_THRESHOLD
+) -> np.ndarray:
+    """Returns the paper's regulation law, eq. (16), without saturation.
+
+    ``u = -R^{-1/2} Jᵀe/‖Jᵀe‖ · sqrt(eᵀQe + C_o)``; zeros where
+    ‖Jᵀe‖ <= ``feedback_threshold`` (goal reached, or no direction).
+
+    Note that C_o changes only the speed, never the direction Jᵀe: the law
+    does not steer around an obstacle.
+    """
+    e = np.asarray(e, dtype=float)
+    Q = np.asarray(Q, dtype=float)
+    return _feedback_velocity(
+        J, e, Q, R, float(e @ (Q * e)) + float(collision_cost), feedback_threshold
+    )
+
+
+def damped_pseudoinverse(
+    J,
+    *,
+    singular_value_threshold=DEFAULT_SINGULAR_VALUE_THRESHOLD,
+    max_damping=DEFAULT_MAX_DAMPING,
+) -> np.ndarray:
+    """Returns a damped least-squares pseudo-inverse of J.
+
+    ``J⁺ = V diag(σ_i / (σ_i² + λ²)) Uᵀ`` with no damping (λ = 0, the exact
+    Moore-Penrose inverse) while the smallest singular value is at least
+    ``singular_value_threshold``, and ``λ² = (1 - (σ_min/ε)²) λ_max²`` below
+    it, so the inverse stays bounded by 1/(2λ_max) at a singularity.
+    """
+    U, s, Vt = np.linalg.svd(np.asarray(J, dtype=float), full_matrices=False)
+    sigma_min = float(s[-1])
+    if sigma_min >= singular_value_threshold:
+        damping_squared = 0.0
+    else:
+        damping_squared = (
+            1.0 - (sigma_min / singular_value_threshold) ** 2
+        ) * max_damping**2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inverse_s = np.where(s > 0.0, s / (s * s + damping_squared), 0.0)
+    return (Vt.T * inverse_s) @ U.T
+
+
+def hjb_tracking_velocity(
+    J,
+    e,
+    Q,
+    R,
+    xdot_r,
+    *,
+    feedback_threshold=DEFAULT_FEEDBACK_THRESHOLD,
+    singular_value_threshold=DEFAULT_SINGULAR_VALUE_THRESHOLD,
+    max_damping=DEFAULT_MAX_DAMPING,
+) -> np.ndarray:
+    """Returns the paper's tracking law, eq. (17), without saturation.
+
+    ``u = -R^{-1/2} Jᵀe_t/‖Jᵀe_t‖ · sqrt(e_tᵀQe_t) + J⁺ Ẋ_r`` with
+    ``e_t = X ⊖ X_r(t)`` (the paper prints X - Ẋ_r, a typo), ``Ẋ_r`` the
+    target twist [v ; ω] in W, and J⁺ the damped pseudo-inverse.
+    """
+    feedback = hjb_regulation_velocity(
+        J, e, Q, R, 0.0, feedback_threshold=feedback_threshold
+    )
+    J_pinv = damped_pseudoinverse(
+        J, singular_value_threshold=singular_value_threshold, max_damping=max_damping
+    )
+    return feedback + J_pinv @ np.asarray(xdot_r, dtype=float)
+
+
+def saturate_velocity(u, velocity_limits) -> tuple[np.ndarray, float]:
+    """Scales the whole command so every |u_i| <= limit_i; the direction is
+    kept. Returns ``(scaled_u, scale)`` with scale in (0, 1]."""
+    u = np.asarray(u, dtype=float)
+    limits = np.asarray(velocity_limits, dtype=float)
+    peak_ratio = float(np.max(np.abs(u) / limits)) if u.size else 0.0
+    scale = 1.0 if peak_ratio <= 1.0 else 1.0 / peak_ratio
+    return u * scale, scale
+
+
+def sampled_data_scale(J, e, Q, R, period, step_fraction, collision_cost=0.0) -> float:
+    """Returns the scale in (0, 1] that keeps the sampled feedback from
+    overshooting.
+
+    The paper's law is continuous-time. Near a given state it acts on the
+    error as ``ė = -c J R^{-1/2} Jᵀ e`` with ``c = sqrt(eᵀQe + C_o)/‖Jᵀe‖``;
+    held over a period T, the error map ``e ↦ (I - T c J R^{-1/2} Jᵀ) e``
+    flips the sign of any mode whose eigenvalue ``T c λ`` exceeds 1 and
+    diverges past 2. The paper's gains make ``T c λ_max`` about 10 at
+    125 Hz, and the normalization by ‖Jᵀe‖ makes it grow without bound near
+    a singularity even with small gains: chatter. The guard scales the
+    feedback so that ``T c λ_max <= step_fraction``: every mode then decays
+    monotonically. It only ever slows the command (direction and eᵀJu <= 0
+    are kept) and is inactive (scale 1) whenever the sampled loop is
+    already inside that margin.
+    """
+    J = np.asarray(J, dtype=float)
+    e = np.asarray(e, dtype=float)
+    gradient = J.T @ e
+    gradient_norm = math.sqrt(float(gradient @ gradient))
+    if gradient_norm <= 0.0:
+        return 1.0
+    magnitude_squared = max(
+        float(e @ (np.asarray(Q, dtype=float) * e)) + collision_cost, 0.0
+    )
+    return _sampled_data_scale(
+        J,
+        np.asarray(R, dtype=float),
+        gradient_norm,
+        magnitude_squared,
+        period,
+        step_fraction,
+    )
+
+
+def _sampled_data_scale(
+    J, R, gradient_norm, magnitude_squared, period, step_fraction
+) -> float:
+    weighted = J * (R**-0.25)
+    gain_per_lambda = period * math.sqrt(magnitude_squared) / gradient_norm
+    # λ_max of J R^{-1/2} Jᵀ is at most its trace ‖J R^{-1/4}‖_F²: when even
+    # that bound leaves the loop inside the margin, the guard is inactive and
+    # the eigenvalue problem is skipped (this runs at every control step).
+    if not gain_per_lambda * float(np.vdot(weighted, weighted)) > step_fraction:
+        return 1.0
+    # λ_max of J R^{-1/2} Jᵀ: the largest eigenvalue of a 6×6 symmetric matrix.
+    lambda_max = float(np.linalg.eigvalsh(weighted @ weighted.T)[-1])
+    loop_gain = gain_per_lambda * lambda_max
+    if not loop_gain > step_fraction:
+        return 1.0
+    return step_fraction / loop_gain
+
+
+def potential(e, Q, collision_cost=0.0) -> float:
+    """Returns ``P = ½ eᵀQe + C_o``, the controller's value diagnostic: it
+    decreases along the closed loop while C_o is constant."""
+    e = np.asarray(e, dtype=float)
+    return 0.5 * float(e @ (np.asarray(Q, dtype=float) * e)) + float(collision_cost)
+
+
+def hjb_residual(u_feedback, e, Q, R, collision_cost=0.0) -> float:
+    """Returns the relative residual of the HJB equation (10) for a feedback
+    command: ``(uᵀRu - (eᵀQe + C_o)) / (eᵀQe + C_o)``, or 0 where the
+    right-hand side vanishes. Zero (to rounding) for the unsaturated law,
+    negative when the command was scaled down or the guard gave no feedback."""
+    e = np.asarray(e, dtype=float)
+    u = np.asarray(u_feedback, dtype=float)
+    target = float(e @ (np.asarray(Q, dtype=float) * e)) + float(collision_cost)
+    achieved = float(u @ (np.asarray(R, dtype=float) * u))
+    if target <= 0.0:
+        # The feedback magnitude is sqrt(target), so it is zero too.
+        return 0.0
+    return (achieved - target) / target
+
+
+@dataclass(frozen=True)
+class HjbCommand:
+    """One step of the guarded controller: what it commands and why."""
+
+    # The joint-velocity command sent, after saturation (n,).
+    velocity: np.ndarray
+    # The HJB feedback part of `velocity` (already scaled) (n,).
+    feedback: np.ndarray
+    # The scale applied by the saturation, in (0, 1]; 1 when unsaturated.
+    scale: float
+    # The scale applied to the feedback by the sampled-data guard, (0, 1].
+    feedback_scale: float
+    # True when non-finite input forced a zero command.
+    fault: bool
+    # ½ eᵀQe + C_o at this step.
+    value: float
+    # Relative HJB residual of the feedback actually sent.
+    residual: float
+
+    @property
+    def saturated(self) -> bool:
+        return self.scale < 1.0
+
+
+def _faulted_command(n: int) -> HjbCommand:
+    """The zero command a non-finite input or result gives."""
+    return HjbCommand(np.zeros(n), np.zeros(n), 1.0, 1.0, True, math.nan, math.nan)
+
+
+def hjb_command(
+    J,
+    e,
+    Q,
+    R,
+    velocity_limits,
+    *,
+    collision_cost=0.0,
+    xdot_r=None,
+    period=None,
+    step_fraction=DEFAULT_STEP_FRACTION,
+    feedback_threshold=DEFAULT_FEEDBACK_THRESHOLD,
+    singular_value_threshold=DEFAULT_SINGULAR_VALUE_THRESHOLD,
+    max_damping=DEFAULT_MAX_DAMPING,
+) -> HjbCommand:
+    """Returns the controller's guarded, saturated command for one step.
+
+    The feedback is eq. (16) with the given C_o; the feed-forward ``J⁺ Ẋ_r``
+    of eq. (17) is added when ``xdot_r`` is given and nonzero (with C_o = 0
+    this is exactly eq. (17); with Ẋ_r = 0 exactly eq. (16)). When a control
+    `period` is given and `step_fraction` is not None, the feedback is first
+    scaled by ``sampled_data_scale`` (the paper's law as written: pass
+    ``step_fraction=None``). The sum is scaled to the joint-velocity limits.
+    Any non-finite input gives a zero command with ``fault=True``.
+    """
+    J = np.asarray(J, dtype=float)
+    e = np.asarray(e, dtype=float)
+    Q = np.asarray(Q, dtype=float)
+    R = np.asarray(R, dtype=float)
+    limits = np.asarray(velocity_limits, dtype=float)
+    C_o = float(collision_cost)
+    twist = None if xdot_r is None else np.asarray(xdot_r, dtype=float)
+    n = J.shape[1]
+    parts = (J.ravel(), e.ravel(), Q.ravel(), R.ravel(), limits.ravel())
+    if twist is not None:
+        parts += (twist.ravel(),)
+    if not (math.isfinite(C_o) and np.isfinite(np.concatenate(parts)).all()):
+        return _faulted_command(n)
+    # The quantities every part shares, computed once per step (this is the
+    # controller's hot path): Jᵀe, ‖Jᵀe‖ and eᵀQe + C_o.
+    gradient = J.T @ e
+    gradient_norm = math.sqrt(float(gradient @ gradient))
+    error_cost = float(e @ (Q * e))
+    magnitude_squared = max(error_cost + C_o, 0.0)
+    if gradient_norm > feedback_threshold:
+        magnitude = math.sqrt(magnitude_squared)
+        feedback = gradient * (-magnitude / gradient_norm) / np.sqrt(R)
+    else:
+        feedback = np.zeros(n)
+    feedback_scale = 1.0
+    if period is not None and step_fraction is not None and gradient_norm > 0.0:
+        feedback_scale = _sampled_data_scale(
+            J, R, gradient_norm, magnitude_squared, period, step_fraction
+        )
+        feedback = feedback * feedback_scale
+    velocity = feedback
+    if twist is not None and twist.any():
+        J_pinv = damped_pseudoinverse(
+            J,
+            singular_value_threshold=singular_value_threshold,
+            max_damping=max_damping,
+        )
+        velocity = feedback + J_pinv @ twist
+    velocity, scale = saturate_velocity(velocity, limits)
+    feedback = feedback * scale
+    if not np.isfinite(velocity).all():
+        return _faulted_command(n)
+    if magnitude_squared > 0.0:
+        residual = (
+            float(feedback @ (R * feedback)) - magnitude_squared
+        ) / magnitude_squared
+    else:
+        residual = 0.0
+    return HjbCommand(
+        velocity=velocity,
+        feedback=feedback,
+        scale=scale,
+        feedback_scale=feedback_scale,
+        fault=False,
+        value=0.5 * error_cost + C_o,
+        residual=residual,
+    )

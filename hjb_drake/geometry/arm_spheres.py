@@ -1,0 +1,144 @@
+"""Spheres covering the arm's collision geometry, with their Jacobians.
+
+Baselines that reason about obstacles in closed form (gradient projection,
+QP inequalities, STOMP costs, RRT edge checks) need, for points p_b on the
+arm, their positions, radii and point Jacobians J_pb so that
+``∂d_b/∂q = n_bᵀ J_pb``. ``ArmSpheres`` derives them once from the model's
+collision primitives in SceneGraph (cylinders and capsules become chains of
+spheres along their axes, spheres stay spheres, boxes get their bounding
+sphere), so they cover the same volume the observer's clearance measures.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import Box, Capsule, Cylinder, SceneGraph, Sphere
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable
+
+from hjb_drake.sim.station import add_ur10_model
+
+
+@dataclass(frozen=True)
+class SphereSet:
+    """Arm spheres at one configuration."""
+
+    # Centres in W (m, 3).
+    centers: np.ndarray
+    # Radii (m,).
+    radii: np.ndarray
+    # Translational Jacobians of the centres, in W (m, 3, n).
+    jacobians: np.ndarray
+
+
+class ArmSpheres:
+    """The arm's collision geometry as spheres attached to its bodies.
+
+    Args:
+        plant: a finalized plant registered with `scene_graph`.
+        scene_graph: the SceneGraph holding the plant's proximity geometry.
+    """
+
+    def __init__(self, plant: MultibodyPlant, scene_graph: SceneGraph):
+        self._plant = plant
+        self._scene_graph = scene_graph
+        self._context = plant.CreateDefaultContext()
+        inspector = scene_graph.model_inspector()
+        bodies, points, radii = [], [], []
+        for index in range(1, plant.num_bodies()):  # 0 is the world
+            body = plant.get_body(BodyIndex(index))
+            for geometry_id in plant.GetCollisionGeometriesForBody(body):
+                X_BG = inspector.GetPoseInFrame(geometry_id)
+                for p_GS, radius in _cover(inspector.GetShape(geometry_id)):
+                    bodies.append(body)
+                    points.append(X_BG @ p_GS)
+                    radii.append(radius)
+        self._bodies = bodies
+        self._points = np.array(points)
+        self._radii = np.array(radii)
+        self._frames = [body.body_frame() for body in bodies]
+
+    @property
+    def num_spheres(self) -> int:
+        return len(self._bodies)
+
+    @property
+    def radii(self) -> np.ndarray:
+        return self._radii.copy()
+
+    def body_names(self) -> list[str]:
+        """The name of the body each sphere is fixed to."""
+        return [frame.body().name() for frame in self._frames]
+
+    def centers(self, q) -> np.ndarray:
+        """Sphere centres in W at q (m, 3)."""
+        self._plant.SetPositions(self._context, np.asarray(q, dtype=float))
+        return self._centers_at_set_positions()
+
+    def _centers_at_set_positions(self) -> np.ndarray:
+        world = self._plant.world_frame()
+        return np.array(
+            [
+                self._plant.CalcPointsPositions(self._context, frame, point, world)[
+                    :, 0
+                ]
+                for frame, point in zip(self._frames, self._points, strict=True)
+            ]
+        )
+
+    def at(self, q) -> SphereSet:
+        """Centres, radii and centre Jacobians at q."""
+        self._plant.SetPositions(self._context, np.asarray(q, dtype=float))
+        world = self._plant.world_frame()
+        jacobians = np.array(
+            [
+                self._plant.CalcJacobianTranslationalVelocity(
+                    self._context, JacobianWrtVariable.kV, frame, point, world, world
+                )
+                for frame, point in zip(self._frames, self._points, strict=True)
+            ]
+        )
+        return SphereSet(
+            self._centers_at_set_positions(), self._radii.copy(), jacobians
+        )
+
+    def clearances(self, q, centers, radii) -> np.ndarray:
+        """Signed clearance of every arm sphere to every obstacle sphere, at q
+        (m, O): ‖p_b - c_o‖ - r_b - r_o."""
+        p = self.centers(q)
+        centers = np.asarray(centers, dtype=float).reshape(-1, 3)
+        distances = np.linalg.norm(p[:, None, :] - centers[None, :, :], axis=2)
+        return (
+            distances - self._radii[:, None] - np.asarray(radii, dtype=float)[None, :]
+        )
+
+
+def _cover(shape) -> list[tuple[np.ndarray, float]]:
+    """Spheres (centre in the geometry frame, radius) covering a shape."""
+    if isinstance(shape, Sphere):
+        return [(np.zeros(3), shape.radius())]
+    if isinstance(shape, (Cylinder, Capsule)):
+        radius, length = shape.radius(), shape.length()
+        # Spheres of the shape's radius spaced at most one radius apart along
+        # the axis. For a cylinder the end spheres are pulled in by 3/4 of the
+        # radius so they do not bulge far past the flat caps.
+        inset = 0.0 if isinstance(shape, Capsule) else min(0.75 * radius, length / 2)
+        span = length - 2 * inset
+        count = max(1, int(np.ceil(span / radius)) + 1)
+        z = np.linspace(-span / 2, span / 2, count) if count > 1 else np.zeros(1)
+        return [(np.array([0.0, 0.0, zi]), radius) for zi in z]
+    if isinstance(shape, Box):
+        return [(np.zeros(3), 0.5 * float(np.linalg.norm(shape.size())))]
+    raise TypeError(f"no sphere cover for {type(shape).__name__}")
+
+
+def make_arm_spheres() -> ArmSpheres:
+    """Returns ArmSpheres of a standalone UR10 (its own plant and SceneGraph)."""
+    scene_graph = SceneGraph()
+    plant = MultibodyPlant(time_step=0.0)
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    add_ur10_model(plant)
+    plant.Finalize()
+    return ArmSpheres(plant, scene_graph)

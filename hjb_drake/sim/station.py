@@ -1,0 +1,265 @@
+"""The UR10 station: plant, servo and scene, in either plant mode.
+
+Both modes load the same ``models/ur10.urdf`` (``package://hjb_drake_models``),
+weld its ``base`` frame to the world at identity, and add the obstacles as
+their own SceneGraph source (``ObstacleGeometry``: drawn, measured, moving;
+virtual, as in the paper: the arm is not stopped by them, and the clearance
+reports how close it came).
+
+- ``dynamic``: a discrete ``MultibodyPlant`` with gravity; each joint is a
+  PD-controlled actuator (Drake's ``desired_state`` input) tracking the
+  integral of the velocity command, plus gravity compensation, clamped to the
+  UR10's effort limits, as the UR10's internal servo tracks ``speedj``.
+- ``kinematic``: an ideal arm, qdot = u (``JointVelocityIntegrator``), whose
+  positions drive the plant's geometry in SceneGraph, so visualization and
+  distance queries work the same.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import SceneGraph
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.tree import BodyIndex, ModelInstanceIndex, PdControllerGains
+from pydrake.systems.controllers import InverseDynamics
+from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
+from pydrake.systems.primitives import ConstantVectorSource
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
+
+from hjb_drake.apps.episode.scenario import PlantConfig
+from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.resources import MODELS_PACKAGE_XML
+from hjb_drake.systems.integrator import JointVelocityIntegrator
+from hjb_drake.systems.obstacle_geometry import ObstacleGeometry
+
+MODEL_URL = "package://hjb_drake_models/ur10.urdf"
+
+
+def add_ur10_model(plant: MultibodyPlant) -> ModelInstanceIndex:
+    """Adds the UR10 to an unfinalized plant, ``base`` welded to the world."""
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(MODELS_PACKAGE_XML))
+    (instance,) = parser.AddModels(url=MODEL_URL)
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", instance))
+    return instance
+
+
+def add_obstacle_geometry(
+    builder: DiagramBuilder, scene_graph: SceneGraph, obstacles: Sequence
+) -> ObstacleGeometry:
+    """Adds the obstacles' geometry source (system ``obstacles``), wired to
+    SceneGraph; call it once every other geometry is registered."""
+    geometry = builder.AddNamedSystem(
+        "obstacles", ObstacleGeometry(scene_graph, obstacles)
+    )
+    builder.Connect(
+        geometry.get_output_port(), scene_graph.get_source_pose_port(geometry.source_id)
+    )
+    return geometry
+
+
+def arm_geometry_ids(plant: MultibodyPlant) -> list:
+    """The arm's proximity geometries (every collision geometry of the plant)."""
+    return [
+        geometry_id
+        for index in range(plant.num_bodies())
+        for geometry_id in plant.GetCollisionGeometriesForBody(
+            plant.get_body(BodyIndex(index))
+        )
+    ]
+
+
+def make_kinematics_plant() -> MultibodyPlant:
+    """Returns a finalized, standalone UR10 plant (no SceneGraph), for
+    kinematics and IK outside a diagram."""
+    plant = MultibodyPlant(time_step=0.0)
+    add_ur10_model(plant)
+    plant.Finalize()
+    return plant
+
+
+@dataclass
+class Ur10Station:
+    """The station's parts and the ports the rest of the diagram uses."""
+
+    mode: str
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    model_instance: ModelInstanceIndex
+    # The ideal arm (kinematic) or the servo reference (dynamic).
+    integrator: JointVelocityIntegrator
+    # Where the joint-velocity command goes (n).
+    velocity_command: InputPort
+    # The measured arm state [q ; v] (2n).
+    estimated_state: OutputPort
+    # SceneGraph's query object, for distance queries.
+    query_object: OutputPort
+    # The obstacles' geometry source.
+    obstacles: ObstacleGeometry
+
+    def set_initial_positions(self, diagram, root_context, q0) -> None:
+        """Sets q(0) = q0 (and zero velocity) in a diagram context."""
+        q0 = np.asarray(q0, dtype=float)
+        self.integrator.set_initial_positions(
+            self.integrator.GetMyMutableContextFromRoot(root_context), q0
+        )
+        if self.mode == "dynamic":
+            plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
+            self.plant.SetPositions(plant_context, self.model_instance, q0)
+            self.plant.SetVelocities(
+                plant_context, self.model_instance, np.zeros(q0.size)
+            )
+
+
+# Adds models to the plant after the arm, before Finalize (a scene, a tool).
+AddModels = Callable[[MultibodyPlant], object]
+
+
+def add_ur10_station(
+    builder: DiagramBuilder,
+    config: PlantConfig,
+    obstacles: Sequence,
+    *,
+    control_period: float,
+    add_models: AddModels | None = None,
+) -> Ur10Station:
+    """Adds the UR10 station to `builder` (systems named ``ur10.*``).
+
+    `add_models`, when given, is called with the plant once the arm is in
+    it, before ``Finalize``: to weld a scene and a tool (e.g.
+    ``hjb_drake.apps.warehouse.scene.add_warehouse_scene``). Models it adds must
+    have no degrees of freedom (welded), so the plant's positions are the
+    arm's.
+    """
+    if config.mode == "dynamic":
+        return _add_dynamic(builder, config, obstacles, control_period, add_models)
+    if config.mode == "kinematic":
+        return _add_kinematic(builder, obstacles, control_period, add_models)
+    raise ValueError(f"unknown plant mode {config.mode!r}")
+
+
+def _add_dynamic(
+    builder, config: PlantConfig, obstacles, control_period, add_models
+) -> Ur10Station:
+    plant, scene_graph = AddMultibodyPlantSceneGraph(
+        builder, time_step=config.time_step
+    )
+    plant.set_name("ur10.plant")
+    scene_graph.set_name("scene_graph")
+    instance = add_ur10_model(plant)
+    if add_models is not None:
+        add_models(plant)
+    # (Before Finalize, GetJointActuatorIndices(instance) is empty: filter.)
+    actuators = [
+        plant.get_mutable_joint_actuator(index)
+        for index in plant.GetJointActuatorIndices()
+        if plant.get_joint_actuator(index).model_instance() == instance
+    ]
+    for actuator, kp, kd in zip(
+        actuators, config.servo_kp, config.servo_kd, strict=True
+    ):
+        actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
+    plant.Finalize()
+    obstacle_source = add_obstacle_geometry(builder, scene_graph, obstacles)
+
+    reference = builder.AddNamedSystem(
+        "ur10.servo_reference",
+        JointVelocityIntegrator(
+            plant.num_positions(instance),
+            control_period,
+            position_limits=(
+                plant.GetPositionLowerLimits(),
+                plant.GetPositionUpperLimits(),
+            ),
+        ),
+    )
+    builder.Connect(
+        reference.get_output_port(), plant.get_desired_state_input_port(instance)
+    )
+    if config.gravity_compensation:
+        gravity = builder.AddNamedSystem(
+            "ur10.gravity_compensation",
+            InverseDynamics(
+                plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation
+            ),
+        )
+        builder.Connect(
+            plant.get_state_output_port(instance),
+            gravity.get_input_port_estimated_state(),
+        )
+        builder.Connect(
+            gravity.get_output_port_generalized_force(),
+            plant.get_actuation_input_port(instance),
+        )
+    else:
+        zero = builder.AddNamedSystem(
+            "ur10.zero_feedforward",
+            ConstantVectorSource(np.zeros(plant.num_actuators())),
+        )
+        builder.Connect(
+            zero.get_output_port(), plant.get_actuation_input_port(instance)
+        )
+    return Ur10Station(
+        mode="dynamic",
+        plant=plant,
+        scene_graph=scene_graph,
+        model_instance=instance,
+        integrator=reference,
+        velocity_command=reference.get_input_port(),
+        estimated_state=plant.get_state_output_port(instance),
+        query_object=scene_graph.get_query_output_port(),
+        obstacles=obstacle_source,
+    )
+
+
+def _add_kinematic(builder, obstacles, control_period, add_models) -> Ur10Station:
+    scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
+    plant = MultibodyPlant(time_step=0.0)
+    plant.set_name("ur10.plant")
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    instance = add_ur10_model(plant)
+    if add_models is not None:
+        add_models(plant)
+    plant.Finalize()
+    obstacle_source = add_obstacle_geometry(builder, scene_graph, obstacles)
+
+    arm = builder.AddNamedSystem(
+        "ur10.kinematic_arm",
+        JointVelocityIntegrator(
+            plant.num_positions(),
+            control_period,
+            position_limits=(
+                plant.GetPositionLowerLimits(),
+                plant.GetPositionUpperLimits(),
+            ),
+        ),
+    )
+    to_pose = builder.AddNamedSystem(
+        "ur10.geometry_pose",
+        MultibodyPositionToGeometryPose(plant, input_multibody_state=True),
+    )
+    builder.Connect(arm.get_output_port(), to_pose.get_input_port())
+    builder.Connect(
+        to_pose.get_output_port(),
+        scene_graph.get_source_pose_port(plant.get_source_id()),
+    )
+    return Ur10Station(
+        mode="kinematic",
+        plant=plant,
+        scene_graph=scene_graph,
+        model_instance=instance,
+        integrator=arm,
+        velocity_command=arm.get_input_port(),
+        estimated_state=arm.get_output_port(),
+        query_object=scene_graph.get_query_output_port(),
+        obstacles=obstacle_source,
+    )
+
+
+def arm_kinematics(station: Ur10Station, p_TE) -> ArmKinematics:
+    """Returns the end-effector kinematics of the station's plant."""
+    return ArmKinematics(station.plant, p_TE=p_TE)
