@@ -22,9 +22,10 @@ from pydrake.geometry import Rgba
 from hjb_drake.apps.episode.plots import end_effector_positions, plot_law_comparison
 from hjb_drake.apps.episode.preflight import PreflightError
 from hjb_drake.apps.episode.run import run_scenario
-from hjb_drake.apps.episode.scenario import PLANT_MODES, ScenarioError
 from hjb_drake.cli.common import make_meshcat, scenario_from_args
+from hjb_drake.loading import ScenarioError
 from hjb_drake.model.ik import UnreachableTargetError
+from hjb_drake.sim.configs import PLANT_MODES
 from hjb_drake.sim.viz import (
     draw_end_effector_path,
     draw_target,

@@ -21,7 +21,6 @@ from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import (
     FixedTarget,
     PoseConfig,
-    SphereObstacle,
     StartConfig,
     load_scenario,
 )
@@ -44,6 +43,7 @@ from hjb_drake.control.avoidance import (
     signed_distance_to_obstacle,
 )
 from hjb_drake.resources import EPISODE_SCENARIOS
+from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.systems.avoid_controller import (
     HjbAvoidController,
     make_hjb_avoid_controller,

@@ -15,9 +15,11 @@ from hjb_drake.apps.episode.preflight import (
     TargetInCollisionError,
     run_preflight,
 )
-from hjb_drake.apps.episode.scenario import ScenarioError, SphereObstacle, load_scenario
+from hjb_drake.apps.episode.scenario import load_scenario
 from hjb_drake.cli import main
+from hjb_drake.loading import ScenarioError
 from hjb_drake.model.ik import UnreachableTargetError
+from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.systems import HjbController
 
 START = [0, -1.57, 1.57, -1.57, -1.57, 0]

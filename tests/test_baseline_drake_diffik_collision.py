@@ -10,9 +10,9 @@ from pydrake.planning import RobotCollisionType
 from pydrake.systems.analysis import Simulator
 
 from hjb_drake.apps.episode.run import run_scenario
-from hjb_drake.apps.episode.scenario import SphereObstacle
 from hjb_drake.control.baselines import drake_diffik_collision as dic
 from hjb_drake.control.baselines.configs import DrakeDiffIkConfig
+from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.task_space import pose_error
 
 CONFIG = dic.DrakeDiffIkCollisionConfig()

@@ -7,7 +7,6 @@ from helpers import kinematic_scenario as _scenario
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
 
 from hjb_drake.apps.episode.run import run_scenario
-from hjb_drake.apps.episode.scenario import SphereObstacle
 from hjb_drake.control.baselines import rnn
 from hjb_drake.control.baselines.obstacle_terms import closest_pairs, obstacle_arrays
 from hjb_drake.control.baselines.rnn import (
@@ -16,6 +15,7 @@ from hjb_drake.control.baselines.rnn import (
     network_residual,
     solve_qp_rnn,
 )
+from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.systems.velocity_controller import ControllerInput
 from hjb_drake.task_space import pose_error
 

@@ -8,7 +8,7 @@ from helpers import kinematic_scenario as _scenario
 from hjb_drake.apps.episode.diagram import build_diagram
 from hjb_drake.apps.episode.preflight import run_preflight
 from hjb_drake.apps.episode.run import run_scenario
-from hjb_drake.apps.episode.scenario import SphereObstacle, pose_vector
+from hjb_drake.apps.episode.scenario import pose_vector
 from hjb_drake.control.baselines.planning import (
     SphereChain,
     densify_path,
@@ -18,6 +18,7 @@ from hjb_drake.control.baselines.planning import (
     truncated_pseudoinverse,
 )
 from hjb_drake.control.baselines.rrt_kdl import RrtKdlConfig, make_controller
+from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.task_space import pose_error
 
 # regulation_obstacle with its obstacle moved to where the straight joint

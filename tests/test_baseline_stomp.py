@@ -7,7 +7,7 @@ from helpers import kinematic_scenario as _scenario
 
 from hjb_drake.apps.episode.preflight import run_preflight
 from hjb_drake.apps.episode.run import run_scenario
-from hjb_drake.apps.episode.scenario import SphereObstacle, pose_vector
+from hjb_drake.apps.episode.scenario import pose_vector
 from hjb_drake.control.baselines.planning import SphereChain, densify_path
 from hjb_drake.control.baselines.stomp import (
     StompConfig,
@@ -17,6 +17,7 @@ from hjb_drake.control.baselines.stomp import (
     sphere_obstacle_costs,
     stomp_optimize,
 )
+from hjb_drake.sim.configs import SphereObstacle
 
 # regulation_obstacle with its obstacle moved to where the straight joint
 # line from start to goal passes through it, while start and goal keep more

@@ -6,7 +6,6 @@ import json
 import numpy as np
 import pytest
 
-from hjb_drake.apps.episode.scenario import HjbControllerConfig
 from hjb_drake.benchmark.calibration import calibrate_gain, median_convergence_time
 from hjb_drake.benchmark.episodes import Method, Protocol, run_episode
 from hjb_drake.benchmark.report import (
@@ -16,6 +15,7 @@ from hjb_drake.benchmark.report import (
     write_report,
 )
 from hjb_drake.benchmark.tasks import SamplingConfig, TaskSet, generate_task_set
+from hjb_drake.control.configs import HjbControllerConfig
 from hjb_drake.task_space import pose_error
 
 SMALL = SamplingConfig(seed=11, num_targets=3, num_starts=2, num_circles=4)
@@ -224,9 +224,9 @@ def test_calibration_file_round_trips_and_names_a_missing_method(tmp_path):
 
 
 def test_obstacle_variants_fit_in_the_midway_sphere_or_cross_the_midpoint(task_set):
-    from hjb_drake.apps.episode.scenario import BoxObstacle, CylinderObstacle
     from hjb_drake.benchmark.episodes import midway_obstacle
     from hjb_drake.geometry import obstacles
+    from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle
 
     protocol = Protocol()
     task = task_set.regulation_obstacle[0]

@@ -8,11 +8,8 @@ from helpers import kinematic_scenario
 
 from hjb_drake.apps.episode.diagram import build_diagram
 from hjb_drake.apps.episode.run import run_scenario
-from hjb_drake.apps.episode.scenario import (
-    ScenarioError,
-    load_scenario_text,
-    validate_scenario,
-)
+from hjb_drake.apps.episode.scenario import load_scenario_text, validate_scenario
+from hjb_drake.loading import ScenarioError
 
 T = 0.008
 

@@ -9,12 +9,6 @@ from pydrake.math import RollPitchYaw
 from hjb_drake.apps.episode.preflight import run_preflight
 from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import (
-    BoxObstacle,
-    CylinderObstacle,
-    HjbControllerConfig,
-    RrtKdlConfig,
-    ScenarioError,
-    SphereObstacle,
     StartConfig,
     load_scenario,
     validate_scenario,
@@ -22,9 +16,13 @@ from hjb_drake.apps.episode.scenario import (
 from hjb_drake.control.baselines.configs import (
     DrakeDiffIkCollisionConfig,
     DrakeDiffIkConfig,
+    RrtKdlConfig,
 )
+from hjb_drake.control.configs import HjbControllerConfig
 from hjb_drake.geometry import obstacles as obstacle_geometry
+from hjb_drake.loading import ScenarioError
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle, SphereObstacle
 from hjb_drake.sim.station import make_kinematics_plant
 
 Q0 = np.array([0.1, -1.2, 1.4, -1.7, -1.5, 0.3])

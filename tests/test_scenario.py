@@ -9,11 +9,11 @@ from hjb_drake.apps.episode.preflight import run_preflight
 from hjb_drake.apps.episode.scenario import (
     CircularTarget,
     FixedTarget,
-    ScenarioError,
     dump_scenario,
     load_scenario,
     load_scenario_text,
 )
+from hjb_drake.loading import ScenarioError
 from hjb_drake.model.ik import UnreachableTargetError
 
 NAMES = [

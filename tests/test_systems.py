@@ -5,8 +5,8 @@ import pytest
 from helpers import observer_diagram
 from pydrake.systems.analysis import Simulator
 
-from hjb_drake.apps.episode.scenario import SphereObstacle
 from hjb_drake.control import laws
+from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.systems import (
     CircularTrajectorySource,
     FixedPoseSource,

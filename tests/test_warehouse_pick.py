@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from hjb_drake.apps.episode.scenario import ScenarioError
 from hjb_drake.apps.warehouse.config import Blackout
 from hjb_drake.apps.warehouse.diagram import build_warehouse_diagram, start_positions
 from hjb_drake.apps.warehouse.pick_place import phase_code
@@ -18,6 +17,7 @@ from hjb_drake.apps.warehouse.scenario import (
     load_warehouse_scenario,
 )
 from hjb_drake.cli.common import make_meshcat
+from hjb_drake.loading import ScenarioError
 from hjb_drake.resources import WAREHOUSE_SCENARIOS
 
 ROOT = Path(__file__).resolve().parents[1]

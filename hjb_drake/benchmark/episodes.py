@@ -13,17 +13,15 @@ import numpy as np
 from hjb_drake.apps.episode.preflight import Preflight
 from hjb_drake.apps.episode.run import EpisodeResult, run_scenario
 from hjb_drake.apps.episode.scenario import (
-    BoxObstacle,
     CircularTarget,
-    CylinderObstacle,
     FixedTarget,
     PoseConfig,
     Scenario,
-    SphereObstacle,
     StartConfig,
 )
 from hjb_drake.benchmark.tasks import ALL_CASES, RegulationTask, TrackingTask
 from hjb_drake.geometry.arm_spheres import ArmSpheres, make_arm_spheres
+from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle, SphereObstacle
 
 
 @dataclass(frozen=True)

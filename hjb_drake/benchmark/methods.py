@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from hjb_drake.apps.episode.scenario import HjbControllerConfig
 from hjb_drake.benchmark.episodes import Method
 from hjb_drake.control.baselines import BASELINE_CONFIGS
+from hjb_drake.control.configs import HjbControllerConfig
 
 # Table I's order, then the peer a Drake user would reach for.
 METHOD_NAMES = ("rrt_kdl", "svf_clik", "stomp", "rnn", "adp", "hjb", "drake_diffik")

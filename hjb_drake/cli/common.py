@@ -19,16 +19,12 @@ from hjb_drake.apps.episode.drawing import draw_scenario
 from hjb_drake.apps.episode.outputs import write_episode_outputs
 from hjb_drake.apps.episode.preflight import PreflightError
 from hjb_drake.apps.episode.run import EpisodeResult, run_scenario
-from hjb_drake.apps.episode.scenario import (
-    PLANT_MODES,
-    Scenario,
-    ScenarioError,
-    load_scenario,
-    validate_scenario,
-)
+from hjb_drake.apps.episode.scenario import Scenario, load_scenario, validate_scenario
 from hjb_drake.cli.overrides import apply_overrides
+from hjb_drake.loading import ScenarioError
 from hjb_drake.model.ik import UnreachableTargetError
 from hjb_drake.resources import SCENARIOS_DIR, UnknownScenarioError, resolve_spec
+from hjb_drake.sim.configs import PLANT_MODES
 
 
 def episode_argument_parser(

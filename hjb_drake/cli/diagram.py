@@ -17,13 +17,13 @@ import subprocess
 import sys
 from pathlib import Path
 
-from hjb_drake.apps.episode.scenario import ScenarioError
 from hjb_drake.cli.common import (
     load_any_scenario,
     resolve_scenario_file,
     scenario_names,
 )
 from hjb_drake.graphviz import stamped_graphviz
+from hjb_drake.loading import ScenarioError
 from hjb_drake.resources import PACKAGED_SCENARIO_FILES
 
 # Where the renderings go, under the working directory (the repository's

@@ -6,12 +6,13 @@ import argparse
 import dataclasses
 import sys
 
-from hjb_drake.apps.episode.scenario import Scenario, ScenarioError, load_scenario
+from hjb_drake.apps.episode.scenario import Scenario, load_scenario
 from hjb_drake.cli.common import (
     load_any_scenario,
     resolve_scenario_file,
     scenario_names,
 )
+from hjb_drake.loading import ScenarioError
 from hjb_drake.resources import PACKAGED_SCENARIO_FILES
 
 

@@ -18,7 +18,8 @@ from typing import Union
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
-from hjb_drake.apps.episode.scenario import ScenarioError, validate_scenario
+from hjb_drake.apps.episode.scenario import validate_scenario
+from hjb_drake.loading import ScenarioError
 
 
 def _is_union(annotation) -> bool:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hjb_drake.apps.episode.scenario import PLANT_MODES
 from hjb_drake.cli.common import add_set_argument, run_episode_example
+from hjb_drake.sim.configs import PLANT_MODES
 
 DESCRIPTION = """\
 Simulates the scenario FILE[:NAME] names (or the packaged scenario NAME,

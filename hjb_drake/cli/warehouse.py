@@ -8,7 +8,6 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from hjb_drake.apps.episode.scenario import PLANT_MODES, ScenarioError
 from hjb_drake.apps.warehouse.scenario import (
     WarehouseScenario,
     load_warehouse_scenario,
@@ -16,6 +15,8 @@ from hjb_drake.apps.warehouse.scenario import (
 )
 from hjb_drake.cli.common import add_set_argument, make_meshcat, resolve_scenario_spec
 from hjb_drake.cli.overrides import apply_overrides
+from hjb_drake.loading import ScenarioError
+from hjb_drake.sim.configs import PLANT_MODES
 from hjb_drake.sim.viz import write_html_replay
 
 

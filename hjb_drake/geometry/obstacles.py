@@ -15,12 +15,8 @@ import numpy as np
 from pydrake.geometry import Box, Cylinder, Shape, Sphere
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from hjb_drake.apps.episode.scenario import (
-    BoxObstacle,
-    CylinderObstacle,
-    SphereObstacle,
-)
 from hjb_drake.control import avoidance
+from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle, SphereObstacle
 
 
 def velocity(obstacle) -> np.ndarray:

@@ -30,9 +30,9 @@ from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
 from pydrake.systems.primitives import ConstantVectorSource
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
-from hjb_drake.apps.episode.scenario import PlantConfig
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.resources import MODELS_PACKAGE_XML
+from hjb_drake.sim.configs import PlantConfig
 from hjb_drake.systems.integrator import JointVelocityIntegrator
 from hjb_drake.systems.obstacle_geometry import ObstacleGeometry
 

@@ -18,18 +18,15 @@ from pydrake.systems.primitives import (
     VectorLogSink,
 )
 
-from hjb_drake.apps.episode.scenario import (
-    FaultConfig,
-    HjbControllerConfig,
-    Scenario,
-    SphereObstacle,
-)
+from hjb_drake.apps.episode.scenario import Scenario
 from hjb_drake.apps.episode.targets import TargetSource, make_target_source
 from hjb_drake.control.baselines import make_baseline_controller
+from hjb_drake.control.configs import HjbControllerConfig
 from hjb_drake.control.gains import resolve_gains
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.geometry.obstacles import law_obstacle
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.sim.configs import FaultConfig, SphereObstacle
 from hjb_drake.sim.station import (
     Ur10Station,
     add_ur10_station,

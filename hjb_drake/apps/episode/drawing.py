@@ -7,8 +7,9 @@ import numpy as np
 from pydrake.geometry import Meshcat, Rgba, Sphere
 from pydrake.math import RigidTransform
 
-from hjb_drake.apps.episode.scenario import HjbControllerConfig, Scenario
+from hjb_drake.apps.episode.scenario import Scenario
 from hjb_drake.apps.episode.targets import target_path
+from hjb_drake.control.configs import HjbControllerConfig
 from hjb_drake.sim.viz import draw_target_frame
 
 INFLUENCE_RGBA = Rgba(0.9, 0.3, 0.1, 0.15)

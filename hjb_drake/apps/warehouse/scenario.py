@@ -11,14 +11,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hjb_drake.apps.episode.scenario import (
-    CollisionCostConfig,
-    HjbControllerConfig,
-    PlantConfig,
-    ScenarioError,
-    load_typed,
-    validate_controller,
-)
 from hjb_drake.apps.warehouse.config import (
     CameraConfig,
     ConveyorConfig,
@@ -27,6 +19,9 @@ from hjb_drake.apps.warehouse.config import (
     TableConfig,
 )
 from hjb_drake.apps.warehouse.scene import SCENE_FILES
+from hjb_drake.control.configs import HjbControllerConfig, validate_controller
+from hjb_drake.loading import ScenarioError, load_typed
+from hjb_drake.sim.configs import CollisionCostConfig, PlantConfig
 
 
 def _kinematic_plant() -> PlantConfig:

@@ -22,7 +22,6 @@ from pathlib import Path
 
 import numpy as np
 
-from hjb_drake.apps.episode.scenario import HjbControllerConfig
 from hjb_drake.benchmark.episodes import Method, Protocol
 from hjb_drake.benchmark.methods import make_method
 from hjb_drake.benchmark.report import load_summaries, write_episodes_csv
@@ -32,6 +31,7 @@ from hjb_drake.benchmark.tasks import (
     SamplingConfig,
     generate_task_set,
 )
+from hjb_drake.control.configs import HjbControllerConfig
 from hjb_drake.geometry.arm_spheres import make_arm_spheres
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.sim.station import make_kinematics_plant

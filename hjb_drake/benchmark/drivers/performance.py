@@ -42,11 +42,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from hjb_drake.apps.episode.diagram import make_hjb_controller
 from hjb_drake.apps.episode.run import run_scenario
-from hjb_drake.apps.episode.scenario import (
-    HjbControllerConfig,
-    SphereObstacle,
-    load_scenario,
-)
+from hjb_drake.apps.episode.scenario import load_scenario
 from hjb_drake.benchmark.episodes import Protocol
 from hjb_drake.benchmark.methods import make_method
 from hjb_drake.benchmark.runner import make_jobs, run_jobs
@@ -58,10 +54,12 @@ from hjb_drake.control.baselines.drake_diffik import (
     desired_spatial_velocity,
     make_parameters,
 )
+from hjb_drake.control.configs import HjbControllerConfig
 from hjb_drake.control.gains import resolve_gains
 from hjb_drake.geometry.arm_spheres import make_arm_spheres
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.resources import EPISODE_SCENARIOS
+from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.sim.station import (
     add_obstacle_geometry,
     add_ur10_model,

@@ -118,8 +118,8 @@ def _table1_records(workers) -> dict:
 
 
 def _avoidance_records(workers) -> dict:
-    from hjb_drake.apps.episode.scenario import HjbControllerConfig
     from hjb_drake.benchmark.episodes import Method
+    from hjb_drake.control.configs import HjbControllerConfig
 
     methods = [Method("hjb_avoid", HjbControllerConfig(law="hjb_avoid"))]
     return _episode_records(

@@ -44,11 +44,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hjb_drake.apps.episode.scenario import SphereObstacle
 from hjb_drake.control import laws
 from hjb_drake.control.baselines.configs import AdpConfig
 from hjb_drake.geometry.arm_spheres import ArmSpheres, SphereSet
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.systems.velocity_controller import (
     ControllerInput,
     ControllerOutput,

@@ -27,10 +27,10 @@ from pydrake.multibody.inverse_kinematics import (
     DoDifferentialInverseKinematics,
 )
 
-from hjb_drake.apps.episode.scenario import SphereObstacle
 from hjb_drake.control.baselines.configs import DrakeDiffIkConfig
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.systems.velocity_controller import (
     ControllerInput,
     ControllerOutput,

@@ -29,10 +29,10 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JointIndex
 
-from hjb_drake.apps.episode.scenario import SphereObstacle
 from hjb_drake.control import laws
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.systems.velocity_controller import (
     ControllerInput,
     ControllerOutput,

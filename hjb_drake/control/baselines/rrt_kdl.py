@@ -15,11 +15,11 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from hjb_drake.apps.episode.scenario import SphereObstacle
 from hjb_drake.control.baselines.configs import RrtKdlConfig
 from hjb_drake.control.baselines.planning import PlannedMotionController
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.sim.configs import SphereObstacle
 
 
 @contextlib.contextmanager

@@ -12,7 +12,6 @@ from collections.abc import Callable
 import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
-from hjb_drake.apps.episode.scenario import SphereObstacle
 from hjb_drake.control.baselines.configs import StompConfig
 from hjb_drake.control.baselines.planning import (
     PlannedMotionController,
@@ -21,6 +20,7 @@ from hjb_drake.control.baselines.planning import (
 )
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.sim.configs import SphereObstacle
 
 # A straight line costing less than this (round-off) is not optimized.
 _NEGLIGIBLE_COST = 1e-12

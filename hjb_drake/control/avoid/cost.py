@@ -1,0 +1,271 @@
+"""The avoidance law's cost C = C_obs + C_lim and its derivatives.
+
+The compact-support exponential φ, the whole-arm clearance cost C_obs (every
+arm sphere against every obstacle, with its gradient, Gauss-Newton Hessian,
+moving and penetration parts), the penetration stiffness, and the
+joint-limit cost C_lim. Pure numpy.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from hjb_drake.geometry.shapes import obstacle_velocity, signed_distance_to_obstacle
+
+
+def compact_support_cost(d, w: float, k: float, influence_distance: float):
+    """Returns φ(d), φ'(d) and φ''(d) of the compact-support exponential.
+
+    ``φ(d) = w·exp(−k d)·(1 − d/d_inf)²`` on (0, d_inf), zero from d_inf on,
+    and continued linearly with its slope at 0 for d ≤ 0 (finite inside an
+    obstacle, still pushing out). φ is C¹, decreasing and convex.
+
+    Args:
+        d: distances (any shape), m (or rad for joint limits).
+        w: weight (the cost at d = 0).
+        k: fall-off rate, 1/m.
+        influence_distance: d_inf > 0; φ vanishes beyond it.
+
+    Returns:
+        ``(phi, dphi, ddphi)`` arrays of d's shape (φ'' is 0 on the linear
+        floor and beyond d_inf).
+    """
+    d = np.asarray(d, dtype=float)
+    D = float(influence_distance)
+    inside = d <= 0.0
+    active = (d > 0.0) & (d < D)
+    x = np.clip(d, 0.0, D)
+    a = 1.0 - x / D
+    exp = w * np.exp(-k * x)
+    phi = exp * a * a
+    dphi = -exp * a * (k * a + 2.0 / D)
+    ddphi = exp * (k * k * a * a + 4.0 * k * a / D + 2.0 / (D * D))
+    slope0 = -w * (k + 2.0 / D)
+    phi = np.where(active, phi, np.where(inside, w + slope0 * d, 0.0))
+    dphi = np.where(active, dphi, np.where(inside, slope0, 0.0))
+    ddphi = np.where(active, ddphi, 0.0)
+    return phi, dphi, ddphi
+
+
+@dataclass(frozen=True)
+class ClearanceTerms:
+    """The whole-arm collision cost at one configuration and time."""
+
+    # C_obs = Σ φ(d_bo).
+    cost: float
+    # ∇C_obs (n,).
+    gradient: np.ndarray
+    # Gauss-Newton Hessian Σ φ''(d) ∇d∇dᵀ (n, n).
+    hessian: np.ndarray
+    # The part of cost, gradient and Hessian due to moving obstacles (those
+    # with a nonzero velocity), included in the three above.
+    moving_cost: float
+    moving_gradient: np.ndarray
+    moving_hessian: np.ndarray
+    # Ψ = Σ κ·min(d − margin, 0)² over the static pairs, its gradient and
+    # Hessian: what the goal fade keeps of the static obstacles (not in
+    # `cost`; zero unless some sphere is inside an inflated obstacle).
+    penetration_cost: float
+    penetration_gradient: np.ndarray
+    penetration_hessian: np.ndarray
+    # Clearances d_bo of every arm sphere to every obstacle (m, O), m.
+    clearances: np.ndarray
+    # The pairs the moving-obstacle feed-forward looks at (inside the
+    # influence distance, or reaching it within the look-ahead time): their
+    # rows ∂d/∂q (p, n), clearances (p,) and ∂d/∂t = −nᵀv (p,).
+    rows: np.ndarray
+    row_clearances: np.ndarray
+    row_rates: np.ndarray
+
+    @property
+    def min_clearance(self) -> float:
+        return float(np.min(self.clearances)) if self.clearances.size else math.inf
+
+
+def clearance_cost_and_gradient(
+    centers,
+    radii,
+    jacobians,
+    obstacles: Sequence,
+    *,
+    w: float,
+    k: float,
+    influence_distance: float,
+    t: float = 0.0,
+    lookahead: float = 0.0,
+    margin: float = 0.0,
+) -> ClearanceTerms:
+    """Returns the whole-arm collision cost, its gradient and Gauss-Newton
+    Hessian.
+
+    ``d_bo = sd_o(p_b) − r_b`` for arm sphere b (centre p_b, radius r_b) and
+    obstacle o with signed distance sd_o; ``C = Σ φ(d_bo − margin)`` (see
+    ``compact_support_cost``) and ``∇C = Σ φ'(d_bo − margin) J_bᵀ n_bo``:
+    the cost sees every obstacle inflated by `margin`, while the clearances
+    returned are the true d_bo.
+
+    Args:
+        centers: arm sphere centres in W (m, 3).
+        radii: their radii (m,).
+        jacobians: translational Jacobians of the centres (m, 3, n).
+        obstacles: spheres (``center``, ``radius``), ``BoxShape`` or
+            ``CylinderShape`` (``hjb_drake.geometry.shapes``), each with an
+            optional ``velocity``.
+        w, k, influence_distance: the cost's parameters.
+        t: time, s (moving obstacles are at c0 + v·t).
+        lookahead: s; pairs an obstacle's motion brings inside the influence
+            distance within this time are also returned as rows (for the
+            feed-forward), though they have no cost yet.
+        margin: m, the safety margin the obstacles are inflated by.
+
+    Returns:
+        The cost terms (``row_clearances`` are the inflated d − margin, as
+        the feed-forward compares them with the influence distance).
+    """
+    centers = np.asarray(centers, dtype=float).reshape(-1, 3)
+    radii = np.asarray(radii, dtype=float).reshape(-1)
+    jacobians = np.asarray(jacobians, dtype=float)
+    n = jacobians.shape[2]
+    m = centers.shape[0]
+    clearances = np.empty((m, len(obstacles)))
+    cost = 0.0
+    gradient = np.zeros(n)
+    hessian = np.zeros((n, n))
+    moving_cost = 0.0
+    moving_gradient = np.zeros(n)
+    moving_hessian = np.zeros((n, n))
+    penetration_cost = 0.0
+    penetration_gradient = np.zeros(n)
+    penetration_hessian = np.zeros((n, n))
+    stiffness = penetration_stiffness(w, k, influence_distance, margin)
+    rows, row_d, row_rates = [], [], []
+    for o, obstacle in enumerate(obstacles):
+        sd, normals = signed_distance_to_obstacle(centers, obstacle, t)
+        clearances[:, o] = sd - radii
+        d = sd - radii - margin
+        rates = -normals @ obstacle_velocity(obstacle)
+        watched = np.flatnonzero(
+            d < influence_distance + lookahead * np.maximum(-rates, 0.0)
+        )
+        if watched.size == 0:
+            continue
+        # ∂d/∂q = nᵀ J_b for each watched pair (p, n).
+        g = np.einsum("pk,pkn->pn", normals[watched], jacobians[watched])
+        phi, dphi, ddphi = compact_support_cost(d[watched], w, k, influence_distance)
+        pair_cost = float(np.sum(phi))
+        pair_gradient = dphi @ g
+        pair_hessian = (g * ddphi[:, None]).T @ g
+        cost += pair_cost
+        gradient += pair_gradient
+        hessian += pair_hessian
+        if np.any(obstacle_velocity(obstacle) != 0.0):
+            moving_cost += pair_cost
+            moving_gradient += pair_gradient
+            moving_hessian += pair_hessian
+        else:
+            depth = np.minimum(d[watched], 0.0)
+            penetration_cost += float(stiffness * np.sum(depth * depth))
+            penetration_gradient += (2.0 * stiffness * depth) @ g
+            inside = depth < 0.0
+            penetration_hessian += 2.0 * stiffness * (g[inside].T @ g[inside])
+        rows.append(g)
+        row_d.append(d[watched])
+        row_rates.append(rates[watched])
+    if rows:
+        rows_array = np.vstack(rows)
+        row_d_array = np.concatenate(row_d)
+        rates_array = np.concatenate(row_rates)
+    else:
+        rows_array = np.zeros((0, n))
+        row_d_array = np.zeros(0)
+        rates_array = np.zeros(0)
+    return ClearanceTerms(
+        cost=cost,
+        gradient=gradient,
+        hessian=hessian,
+        moving_cost=moving_cost,
+        moving_gradient=moving_gradient,
+        moving_hessian=moving_hessian,
+        penetration_cost=penetration_cost,
+        penetration_gradient=penetration_gradient,
+        penetration_hessian=penetration_hessian,
+        clearances=clearances,
+        rows=rows_array,
+        row_clearances=row_d_array,
+        row_rates=rates_array,
+    )
+
+
+def penetration_stiffness(
+    w: float, k: float, influence_distance: float, margin: float
+) -> float:
+    """κ of the penetration term κ·min(d − margin, 0)²: the one whose slope
+    at the true surface (d = 0, a depth of `margin` into the inflated
+    obstacle) is φ'(0) = −w(k + 2/d_inf), the cost's own slope there; with
+    no margin, as if the margin were 1 cm."""
+    slope = w * (k + 2.0 / influence_distance)
+    return slope / (2.0 * max(margin, 0.01))
+
+
+def clearance_cost(
+    centers,
+    radii,
+    obstacles: Sequence,
+    *,
+    w: float,
+    k: float,
+    influence_distance: float,
+    t: float = 0.0,
+    margin: float = 0.0,
+) -> float:
+    """Returns C_obs alone (no Jacobians needed), e.g. for finite
+    differences; same arguments as ``clearance_cost_and_gradient``."""
+    centers = np.asarray(centers, dtype=float).reshape(-1, 3)
+    radii = np.asarray(radii, dtype=float).reshape(-1)
+    total = 0.0
+    for obstacle in obstacles:
+        sd, _ = signed_distance_to_obstacle(centers, obstacle, t)
+        total += float(
+            np.sum(
+                compact_support_cost(sd - radii - margin, w, k, influence_distance)[0]
+            )
+        )
+    return total
+
+
+def joint_limit_cost_and_gradient(
+    q, lower, upper, *, w: float, k: float, margin: float
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """Returns the joint-limit cost, its gradient and its (diagonal) Hessian.
+
+    ``C_lim = Σ_i φ(q_i − lower_i) + φ(upper_i − q_i)`` with the
+    compact-support φ of width `margin` (rad): zero while every joint is at
+    least `margin` from its limits. Infinite limits contribute nothing.
+
+    Args:
+        q: joint positions (n,), rad.
+        lower, upper: position limits (n,), rad.
+        w, k: weight and fall-off rate (1/rad).
+        margin: the influence distance, rad.
+
+    Returns:
+        ``(cost, gradient (n,), hessian (n, n))``.
+    """
+    q = np.asarray(q, dtype=float)
+    lower = np.asarray(lower, dtype=float)
+    upper = np.asarray(upper, dtype=float)
+    to_lower = np.where(np.isfinite(lower), q - lower, np.inf)
+    to_upper = np.where(np.isfinite(upper), upper - q, np.inf)
+    phi_l, dphi_l, ddphi_l = compact_support_cost(
+        np.where(np.isfinite(to_lower), to_lower, 2 * margin), w, k, margin
+    )
+    phi_u, dphi_u, ddphi_u = compact_support_cost(
+        np.where(np.isfinite(to_upper), to_upper, 2 * margin), w, k, margin
+    )
+    cost = float(np.sum(phi_l) + np.sum(phi_u))
+    gradient = dphi_l - dphi_u
+    return cost, gradient, np.diag(ddphi_l + ddphi_u)

@@ -1,0 +1,469 @@
+"""The obstacle-aware HJB law for one tick (``hjb_avoid_velocity``).
+
+The command and its diagnostics (``AvoidCommand``), the goal fade
+(``goal_fade``), and the law as named steps: the potential P and its
+derivatives, the direction (with the escape term), the HJB feedback and
+its guard, the moving-obstacle feed-forward and the approach-speed limit.
+See ``hjb_drake.control.avoid`` for the design. Pure numpy.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from hjb_drake.control.avoid.config import AvoidanceConfig
+from hjb_drake.control.avoid.cost import (
+    ClearanceTerms,
+    clearance_cost_and_gradient,
+    joint_limit_cost_and_gradient,
+)
+from hjb_drake.control.avoid.escape import (
+    EscapeMemory,
+    escape_direction,
+    escape_weight,
+    local_minimum_indicators,
+    next_memory,
+)
+from hjb_drake.control.avoid.feedforward import obstacle_feedforward
+from hjb_drake.control.avoid.filters import (
+    approach_speed_scale,
+    guard_mode_scales,
+    scaled_hessian,
+)
+
+# The default parameters of hjb_avoid_velocity.
+DEFAULT_CONFIG = AvoidanceConfig()
+
+
+@dataclass(frozen=True)
+class AvoidCommand:
+    """One step of ``hjb_avoid``: the command (before the joint-velocity
+    saturation) and why."""
+
+    # u_fb + u_ff (n,): what to send, unsaturated.
+    velocity: np.ndarray
+    # The HJB feedback before the guard, uᵀRu = eᵀQe + C (n,).
+    feedback_unguarded: np.ndarray
+    # The feedback after the guard (n,), and its speed relative to the
+    # unguarded one, sqrt(uᵀRu / (eᵀQe + C)), in [0, 1] (1: guard inactive).
+    feedback: np.ndarray
+    guard_scale: float
+    # The factor the approach-speed limit put on the guarded feedback, in
+    # [0, 1] (1: no pair approached too fast); included in `feedback`.
+    approach_scale: float
+    # The moving-obstacle feed-forward (n,).
+    feedforward: np.ndarray
+    # eᵀQe + C: the HJB right-hand side (uᵀRu of the unguarded feedback).
+    magnitude_squared: float
+    # P = ½eᵀQe + C, C = C_obs + C_lim, and the parts.
+    value: float
+    cost: float
+    collision_cost: float
+    joint_limit_cost: float
+    # ∇P (n,), its pose part JᵀQe and its cost part ∇C.
+    gradient: np.ndarray
+    goal_gradient: np.ndarray
+    cost_gradient: np.ndarray
+    # Relative HJB residual of the feedback sent: (uᵀRu − (eᵀQe + C))/(eᵀQe + C).
+    residual: float
+    # Minimum arm-sphere clearance to the obstacles, m (inf: none).
+    min_clearance: float
+    # The local-minimum logic's memory for the next tick (status inside).
+    memory: EscapeMemory = field(default_factory=EscapeMemory)
+
+    @property
+    def status(self) -> int:
+        return self.memory.status
+
+
+@dataclass(frozen=True)
+class GoalFade:
+    """The goal fade's scale s and its slope ds/dV at one pose error."""
+
+    scale: float
+    slope: float
+
+
+def goal_fade(goal_error: float, Q, radius: float) -> GoalFade:
+    """Returns the goal fade of the cost at ``V = eᵀQe``.
+
+    ``s = V/(V + ε²)``, ``ds/dV = ε²/(V + ε²)²``, with ε² = radius²·mean of
+    Q's position weights (so `radius` is the position error, m, at which
+    s = ½). The law uses ``s·A + (1 − s)·Ψ`` for the static cost A (see
+    ``hjb_drake.control.avoid``): far from the goal (V ≫ ε²) it is A; at the
+    goal it is Ψ, zero unless the arm is inside an inflated obstacle, so P
+    has its minimum exactly at a clear goal (∇(s·A) = O(‖e‖) there) and the arm
+    comes to rest at a goal inside the influence zone of a static obstacle,
+    instead of stopping short where the pull of ½eᵀQe balances ∇A. The
+    price: within about `radius` of the goal the obstacles push less, so
+    such a goal is approached with less warning. radius = 0 gives s = 1 (no
+    fade).
+    """
+    if radius <= 0.0:
+        return GoalFade(1.0, 0.0)
+    epsilon_squared = radius * radius * float(np.mean(np.asarray(Q)[:3]))
+    total = goal_error + epsilon_squared
+    return GoalFade(goal_error / total, epsilon_squared / (total * total))
+
+
+# ---------------------------------------------------------------------------
+# The law's steps.
+
+
+@dataclass(frozen=True)
+class PotentialTerms:
+    """P = ½eᵀQe + C at one tick, with the goal fade applied: its value,
+    parts, gradient parts and the Hessian of C."""
+
+    # eᵀQe.
+    goal_error: float
+    # P, C (obstacles + joint limits), the obstacles' part (faded) and the
+    # joint limits' part.
+    value: float
+    cost: float
+    collision_cost: float
+    joint_limit_cost: float
+    # ∇P's pose part JᵀQe (with the fade's pull) and cost part ∇C (n,).
+    goal_gradient: np.ndarray
+    cost_gradient: np.ndarray
+    # The Gauss-Newton Hessian of C (n, n), for the guard.
+    cost_hessian: np.ndarray
+    # The clearance terms (rows for the feed-forward and the approach limit).
+    clearance: ClearanceTerms
+
+
+def potential_terms(
+    J,
+    e,
+    Q,
+    *,
+    q,
+    spheres,
+    obstacles: Sequence,
+    position_limits,
+    config: AvoidanceConfig,
+    t: float,
+) -> PotentialTerms:
+    """Returns P and its derivatives: C = s·A + (1 − s)·Ψ + C_moving + C_lim,
+    with A the static obstacles' cost, Ψ their penetration term, s the goal
+    fade (``goal_fade``); arguments as ``hjb_avoid_velocity``'s (arrays)."""
+    n = J.shape[1]
+    clearance = clearance_cost_and_gradient(
+        spheres.centers,
+        spheres.radii,
+        spheres.jacobians,
+        obstacles,
+        w=config.w,
+        k=config.k,
+        influence_distance=config.influence_distance,
+        t=t,
+        lookahead=config.feedforward_lookahead if config.obstacle_feedforward else 0.0,
+        margin=config.clearance_margin,
+    )
+    if position_limits is not None:
+        limit_cost, limit_gradient, limit_hessian = joint_limit_cost_and_gradient(
+            q,
+            position_limits[0],
+            position_limits[1],
+            w=config.joint_limit_w,
+            k=config.joint_limit_k,
+            margin=config.joint_limit_margin,
+        )
+    else:
+        limit_cost, limit_gradient, limit_hessian = 0.0, np.zeros(n), np.zeros((n, n))
+    goal_error = float(e @ (Q * e))
+    fade = goal_fade(goal_error, Q, config.goal_fade_radius)
+    # The fade takes the static obstacles' cost A to their penetration term
+    # Ψ: C = s·A + (1 − s)·Ψ + C_moving + C_lim. A moving obstacle keeps its
+    # whole cost (it may come to the arm at rest at its goal), Ψ keeps a
+    # sphere inside an inflated static obstacle from staying there, and the
+    # joint limits keep theirs (a joint backs off a limit at the goal too).
+    s = fade.scale
+    faded = clearance.cost - clearance.moving_cost
+    penetration = clearance.penetration_cost
+    collision_cost_faded = s * faded + (1.0 - s) * penetration + clearance.moving_cost
+    cost = collision_cost_faded + limit_cost
+    # ∇C = s∇A + (1 − s)∇Ψ + ∇C_moving + (A − Ψ)·(ds/dV)·2JᵀQe, the last
+    # part along the goal pull.
+    pull = 2.0 * (faded - penetration) * fade.slope
+    goal_gradient = J.T @ (Q * e) * (1.0 + pull)
+    cost_gradient = (
+        s * (clearance.gradient - clearance.moving_gradient)
+        + (1.0 - s) * clearance.penetration_gradient
+        + clearance.moving_gradient
+        + limit_gradient
+    )
+    cost_hessian = (
+        s * (clearance.hessian - clearance.moving_hessian)
+        + (1.0 - s) * clearance.penetration_hessian
+        + clearance.moving_hessian
+        + limit_hessian
+        + max(pull, 0.0) * ((J.T * Q) @ J)
+    )
+    return PotentialTerms(
+        goal_error=goal_error,
+        value=0.5 * goal_error + cost,
+        cost=cost,
+        collision_cost=collision_cost_faded,
+        joint_limit_cost=limit_cost,
+        goal_gradient=goal_gradient,
+        cost_gradient=cost_gradient,
+        cost_hessian=cost_hessian,
+        clearance=clearance,
+    )
+
+
+def steer(
+    g_goal,
+    g_cost,
+    memory: EscapeMemory,
+    config: AvoidanceConfig,
+    *,
+    value: float,
+    in_zone: bool,
+    error_norm: float,
+    period: float | None,
+    t: float,
+) -> tuple[np.ndarray, EscapeMemory]:
+    """Returns the direction G of the feedback (in the R^{1/2}-scaled joint
+    space) and the memory after this tick's status update: from ĝ_V =
+    `g_goal` and ĝ_C = `g_cost`, ``G = ĝ_P − w·β‖ĝ_V‖·σ`` with ĝ_P = ĝ_V +
+    ĝ_C, σ the escape side and w the escape term's weight (0 unless
+    escaping or fading out of an escape)."""
+    g_total = g_goal + g_cost
+    kappa, rho = local_minimum_indicators(g_goal, g_cost, config.feedback_threshold)
+    memory = next_memory(
+        memory,
+        config,
+        t=t,
+        value=value,
+        kappa=kappa,
+        rho=rho,
+        in_zone=in_zone,
+        error_norm=error_norm,
+    )
+    weight = escape_weight(memory, period, config.escape_ramp_time)
+    direction = g_total
+    if weight > 0.0 and float(np.linalg.norm(g_cost)) > 0.0:
+        side = escape_direction(
+            g_goal,
+            g_cost,
+            memory.side,
+            follow_rate=config.escape_side_follow_rate,
+        )
+        memory = replace(memory, side=side)
+        direction = (
+            g_total - weight * config.escape_gain * float(np.linalg.norm(g_goal)) * side
+        )
+    return direction, replace(memory, escape_weight=weight)
+
+
+def hjb_feedback(
+    direction,
+    magnitude: float,
+    J,
+    Q,
+    R,
+    cost_hessian,
+    config: AvoidanceConfig,
+    period: float | None,
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """Returns the HJB feedback ``u = −R^{-1/2}·G/‖G‖·sqrt(eᵀQe + C)``
+    before and after the sampled-data guard (``guard_mode_scales``, on when
+    `period` and ``config.step_fraction`` are set), and the guard's speed
+    ratio; zero where ‖G‖ or the magnitude vanishes (no 0/0)."""
+    inverse_sqrt_R = 1.0 / np.sqrt(R)
+    direction_norm = float(np.linalg.norm(direction))
+    if direction_norm > config.feedback_threshold and magnitude > 0.0:
+        z = -(direction / direction_norm) * magnitude  # z = R^{1/2} u
+        feedback_unguarded = inverse_sqrt_R * z
+    else:
+        feedback_unguarded = np.zeros(J.shape[1])
+    feedback = feedback_unguarded
+    guard_scale = 1.0
+    if (
+        period is not None
+        and config.step_fraction is not None
+        and direction_norm > config.feedback_threshold
+        and magnitude > 0.0
+    ):
+        H_hat = scaled_hessian(J, Q, R, cost_hessian)
+        scales, V = guard_mode_scales(
+            H_hat,
+            period * magnitude / direction_norm,
+            config.step_fraction,
+            config.guard_floor,
+        )
+        if np.any(scales < 1.0):
+            z = -(magnitude / direction_norm) * (V @ (scales * (V.T @ direction)))
+            feedback = inverse_sqrt_R * z
+            guard_scale = float(np.linalg.norm(z)) / magnitude
+    return feedback_unguarded, feedback, guard_scale
+
+
+def feedforward_term(
+    clearance: ClearanceTerms, R, config: AvoidanceConfig
+) -> np.ndarray:
+    """Returns the moving-obstacle feed-forward u_ff (``obstacle_feedforward``;
+    zero when off or with no watched pair)."""
+    if config.obstacle_feedforward and clearance.rows.shape[0]:
+        return obstacle_feedforward(
+            clearance.rows,
+            clearance.row_clearances,
+            clearance.row_rates,
+            R,
+            config.influence_distance,
+            config.feedforward_damping,
+            config.feedforward_lookahead,
+        )
+    return np.zeros(R.size)
+
+
+def limited_approach_scale(
+    clearance: ClearanceTerms,
+    feedback,
+    u_ff,
+    config: AvoidanceConfig,
+    previous: float,
+    period: float | None,
+) -> float:
+    """Returns the approach-speed limit's scale on the feedback
+    (``approach_speed_scale``), rising from the `previous` tick's at most at
+    1/``approach_release_time`` per second; 1 when the limit is off."""
+    scale = 1.0
+    if config.approach_speed_limit is not None and clearance.rows.shape[0]:
+        scale = approach_speed_scale(
+            clearance.rows,
+            clearance.row_clearances,
+            clearance.row_rates,
+            feedback,
+            u_ff,
+            config.approach_speed_limit,
+            config.influence_distance,
+        )
+    if (
+        config.approach_speed_limit is not None
+        and period is not None
+        and config.approach_release_time > 0.0
+    ):
+        # Falls at once (safety), rises at most 1/release_time per second.
+        scale = min(scale, previous + period / config.approach_release_time)
+    return scale
+
+
+# ---------------------------------------------------------------------------
+# The law.
+
+
+def hjb_avoid_velocity(
+    J,
+    e,
+    Q,
+    R,
+    *,
+    q,
+    spheres,
+    obstacles: Sequence,
+    position_limits=None,
+    config: AvoidanceConfig = DEFAULT_CONFIG,
+    period: float | None = None,
+    t: float = 0.0,
+    memory: EscapeMemory | None = None,
+) -> AvoidCommand:
+    """Returns the obstacle-aware HJB command for one tick (no saturation).
+
+    ``u_fb = −R^{-1/2}Φ·sqrt(eᵀQe + C)`` with Φ the unit direction of
+    R^{-1/2}∇P (plus the escape term while escaping), scaled by the
+    sampled-data guard when `period` is given; ``u = u_fb + u_ff`` (see
+    ``hjb_drake.control.avoid``). At the goal with C = 0 (or wherever the
+    direction vanishes) the feedback is zero: no 0/0.
+
+    Args:
+        J: end-effector Jacobian J_WE (6, n).
+        e: pose error (6,).
+        Q: diag(Q) (6,).
+        R: diag(R) (n,).
+        q: joint positions (n,), for the joint-limit cost.
+        spheres: the arm spheres at q (``ArmSpheres.at(q)``, a ``SphereSet``:
+            centers, radii and their Jacobians).
+        obstacles: see ``cost.clearance_cost_and_gradient``.
+        position_limits: (lower, upper) joint limits; None for no limit cost.
+        config: the law's parameters.
+        period: control period T, s; None turns the guard off.
+        t: time, s (moving obstacles; the memory's times).
+        memory: the local-minimum memory of the previous tick (None: fresh).
+
+    Returns:
+        The command and its diagnostics, with the next tick's memory.
+    """
+    J = np.asarray(J, dtype=float)
+    e = np.asarray(e, dtype=float)
+    Q = np.asarray(Q, dtype=float)
+    R = np.asarray(R, dtype=float)
+    memory = EscapeMemory() if memory is None else memory
+    P = potential_terms(
+        J,
+        e,
+        Q,
+        q=q,
+        spheres=spheres,
+        obstacles=obstacles,
+        position_limits=position_limits,
+        config=config,
+        t=t,
+    )
+    clearance = P.clearance
+    magnitude_squared = max(P.goal_error + P.cost, 0.0)
+    magnitude = math.sqrt(magnitude_squared)
+
+    inverse_sqrt_R = 1.0 / np.sqrt(R)
+    direction, memory = steer(
+        inverse_sqrt_R * P.goal_gradient,
+        inverse_sqrt_R * P.cost_gradient,
+        memory,
+        config,
+        value=P.value,
+        in_zone=P.cost > 0.0,
+        error_norm=float(np.linalg.norm(e)),
+        period=period,
+        t=t,
+    )
+    memory = replace(memory, cost=P.cost, min_clearance=clearance.min_clearance)
+    feedback_unguarded, feedback, guard_scale = hjb_feedback(
+        direction, magnitude, J, Q, R, P.cost_hessian, config, period
+    )
+    u_ff = feedforward_term(clearance, R, config)
+    scale = limited_approach_scale(
+        clearance, feedback, u_ff, config, memory.approach_scale, period
+    )
+    memory = replace(memory, approach_scale=scale)
+    feedback = scale * feedback
+    achieved = float(feedback @ (R * feedback))
+    residual = (
+        (achieved - magnitude_squared) / magnitude_squared
+        if magnitude_squared > 0
+        else 0.0
+    )
+    return AvoidCommand(
+        velocity=feedback + u_ff,
+        feedback_unguarded=feedback_unguarded,
+        feedback=feedback,
+        guard_scale=guard_scale,
+        approach_scale=scale,
+        feedforward=u_ff,
+        magnitude_squared=magnitude_squared,
+        value=P.value,
+        cost=P.cost,
+        collision_cost=P.collision_cost,
+        joint_limit_cost=P.joint_limit_cost,
+        gradient=P.goal_gradient + P.cost_gradient,
+        goal_gradient=P.goal_gradient,
+        cost_gradient=P.cost_gradient,
+        residual=residual,
+        min_clearance=clearance.min_clearance,
+        memory=memory,
+    )

@@ -1,0 +1,143 @@
+"""The controller configs a scenario names, and their validation: the HJB
+laws' config here, the baselines' in `hjb_drake.control.baselines.configs`.
+
+(No ``from __future__ import annotations``: pydrake.common.yaml reads the
+dataclass field types at run time.)"""
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+from hjb_drake.control.baselines.configs import (
+    AdpConfig,
+    DrakeDiffIkCollisionConfig,
+    DrakeDiffIkConfig,
+    RnnConfig,
+    RrtKdlConfig,
+    StompConfig,
+    SvfClikConfig,
+)
+from hjb_drake.control.gains import GAIN_PRESETS
+from hjb_drake.loading import (
+    ScenarioError,
+    check_nonnegative,
+    check_positive,
+    check_vector,
+)
+
+
+@dataclass
+class HjbControllerConfig:
+    # Both HJB laws take obstacles of any shape, moving or not (a controller
+    # config without this attribute is one written for static spheres).
+    handles_any_obstacle: ClassVar[bool] = True
+
+    # Control period, seconds (125 Hz is the UR10 real-time interface).
+    period: float = 0.008
+    # The law: "paper" (eq. 16/17: C_o changes only the speed) or
+    # "hjb_avoid" (the same closed-form magnitude, the direction from the
+    # gradient of ½eᵀQe + a whole-arm collision cost + a joint-limit cost,
+    # with local-minimum escape; see hjb_drake/avoidance.py). hjb_avoid uses
+    # collision_cost.w and .k on the clearance of every arm sphere.
+    law: str = "paper"
+    # hjb_avoid: clearance beyond which the collision cost is exactly zero, m.
+    influence_distance: float = 0.1
+    # hjb_avoid: distance to a joint limit where its cost starts, rad.
+    joint_limit_margin: float = 0.2
+    # hjb_avoid: escape local minima tangentially (else stall and say so).
+    escape: bool = True
+    # hjb_avoid: safety margin, m: the cost treats every obstacle as
+    # inflated by it (0: the bare geometry).
+    clearance_margin: float = 0.01
+    # hjb_avoid: goal fade, m: the cost of static obstacles and joint limits
+    # fades out within about this position error of the goal, so the arm
+    # rests at a goal inside an obstacle's influence zone (0: off, the arm
+    # stops short of such a goal).
+    goal_fade_radius: float = 0.03
+    # hjb_avoid: approach-speed limit, m/s: no part of the arm closes on an
+    # obstacle faster than this times (clearance - margin)/influence_distance
+    # (0: off).
+    approach_speed_limit: float = 1.0
+    # Named gain preset (see hjb_drake.control.gains.GAIN_PRESETS): "default",
+    # "paper" or "paper_obstacle".
+    gains: str = "default"
+    # Explicit diag(Q) (6) and diag(R) (6); each overrides the preset's.
+    q_diag: list[float] | None = None
+    r_diag: list[float] | None = None
+    # Speed scale: Q is multiplied by gain², so the feedback speed
+    # sqrt(eᵀQe/R) by gain (the benchmark's calibration sets it).
+    gain: float = 1.0
+    # Sampled-data guard: the feedback is scaled so that one control period
+    # removes at most this fraction of any error mode (see
+    # hjb_drake.control.laws.sampled_data_scale); 0 turns it off (the paper's law as
+    # written, which chatters at 125 Hz with large gains or near
+    # singularities).
+    step_fraction: float = 0.9
+    # Below this ‖Jᵀe‖ the feedback term is zero (no 0/0).
+    feedback_threshold: float = 1e-9
+    # Damped pseudo-inverse of the tracking feed-forward.
+    singular_value_threshold: float = 0.05
+    max_damping: float = 0.05
+
+
+# Any controller a scenario may name: the HJB laws (untagged) or a
+# baseline, by tag.
+ControllerConfig = (
+    HjbControllerConfig
+    | RrtKdlConfig
+    | SvfClikConfig
+    | StompConfig
+    | RnnConfig
+    | AdpConfig
+    | DrakeDiffIkConfig
+    | DrakeDiffIkCollisionConfig
+)
+
+
+HJB_LAWS = ("paper", "hjb_avoid")
+
+
+def validate_controller(controller: HjbControllerConfig) -> None:
+    """Raises ScenarioError naming the first invalid field of an HJB
+    controller entry."""
+    if controller.law not in HJB_LAWS:
+        raise ScenarioError(
+            f"controller.law: {controller.law!r} is not one of {HJB_LAWS}"
+        )
+    check_positive(controller.influence_distance, "controller.influence_distance")
+    check_positive(controller.joint_limit_margin, "controller.joint_limit_margin")
+    for name in ("clearance_margin", "goal_fade_radius", "approach_speed_limit"):
+        check_nonnegative(getattr(controller, name), f"controller.{name}")
+    if controller.clearance_margin >= controller.influence_distance:
+        raise ScenarioError(
+            "controller.clearance_margin: must be less than "
+            f"controller.influence_distance ({controller.influence_distance}), "
+            f"got {controller.clearance_margin}"
+        )
+    if controller.gains not in GAIN_PRESETS:
+        raise ScenarioError(
+            f"controller.gains: unknown preset {controller.gains!r} "
+            f"(known: {', '.join(GAIN_PRESETS)})"
+        )
+    if controller.q_diag is not None:
+        check_vector(controller.q_diag, 6, "controller.q_diag", positive=True)
+    if controller.r_diag is not None:
+        check_vector(controller.r_diag, 6, "controller.r_diag", positive=True)
+    if not (0.0 <= controller.step_fraction <= 1.0):
+        raise ScenarioError(
+            f"controller.step_fraction: must be in [0, 1], got {controller.step_fraction}"
+        )
+    check_positive(controller.feedback_threshold, "controller.feedback_threshold")
+    check_positive(
+        controller.singular_value_threshold, "controller.singular_value_threshold"
+    )
+    check_positive(controller.max_damping, "controller.max_damping")
+
+
+def validate_any_controller(controller) -> None:
+    """Raises ScenarioError naming the first invalid field of any
+    controller entry (the fields every controller has, then the HJB
+    config's own)."""
+    check_positive(controller.period, "controller.period")
+    check_positive(controller.gain, "controller.gain")
+    if isinstance(controller, HjbControllerConfig):
+        validate_controller(controller)

@@ -1,0 +1,218 @@
+"""Typed YAML: a file (or one named entry of it) read as a dataclass with
+Drake's ``yaml_load_typed``, after a check of every field's name and type
+that names the file and the dotted field of the first problem; and the value
+checks the validators share. A problem is a `ScenarioError`, one line.
+
+(No ``from __future__ import annotations``: the checks read the dataclass
+field types at run time.)"""
+
+import dataclasses
+import math
+import types
+import typing
+from pathlib import Path
+from typing import Union
+
+import numpy as np
+import yaml
+from pydrake.common.yaml import yaml_load_typed
+
+from hjb_drake.resources import SCENARIOS_DIR
+
+
+class ScenarioError(ValueError):
+    """A scenario file or value that cannot be used; the message names the
+    file (when there is one) and the field."""
+
+
+class _TaggedMapping(dict):
+    """A YAML mapping that carried a ``!Tag``."""
+
+    tag: str = ""
+
+
+def _construct_tagged(loader, tag_suffix, node):
+    mapping = _TaggedMapping(loader.construct_mapping(node, deep=True))
+    mapping.tag = tag_suffix
+    return mapping
+
+
+class _RawLoader(yaml.SafeLoader):
+    pass
+
+
+_RawLoader.add_multi_constructor("!", _construct_tagged)
+
+
+def raw_loader() -> type[yaml.SafeLoader]:
+    """The YAML loader `check_fields` expects: tagged mappings keep their
+    ``!Tag``."""
+    return _RawLoader
+
+
+def _unwrap_optional(annotation):
+    if typing.get_origin(annotation) in (Union, types.UnionType):
+        args = [a for a in typing.get_args(annotation) if a is not type(None)]
+        return args
+    return [annotation]
+
+
+def _optional(annotation) -> bool:
+    return typing.get_origin(annotation) in (Union, types.UnionType) and (
+        type(None) in typing.get_args(annotation)
+    )
+
+
+def _describe(value) -> str:
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, list):
+        return "a list"
+    return f"{type(value).__name__} {value!r}"
+
+
+def _check_scalar(value, candidates, path: str) -> None:
+    """Raises ScenarioError when a raw YAML `value` cannot be any of the
+    scalar or list types in `candidates` (what pydrake would reject with a
+    message naming no field)."""
+    kinds = []
+    for candidate in candidates:
+        origin = typing.get_origin(candidate)
+        if origin is list:
+            if isinstance(value, list):
+                return
+            kinds.append("a list")
+        elif dataclasses.is_dataclass(candidate):
+            kinds.append("a mapping")
+        elif candidate is float:
+            if isinstance(value, int | float) and not isinstance(value, bool):
+                return
+            if isinstance(value, str):
+                try:
+                    float(value)
+                    return
+                except ValueError:
+                    pass
+            kinds.append("a number")
+        elif candidate is int:
+            if isinstance(value, int) and not isinstance(value, bool):
+                return
+            kinds.append("an integer")
+        elif candidate is bool:
+            if isinstance(value, bool):
+                return
+            kinds.append("true or false")
+        elif candidate is str:
+            if not isinstance(value, dict | list):
+                return
+            kinds.append("a string")
+        else:
+            return  # a type this check does not know: leave it to pydrake
+    expected = " or ".join(dict.fromkeys(kinds))
+    raise ScenarioError(f"{path}: expected {expected}, got {_describe(value)}")
+
+
+def check_fields(value, annotation, path: str) -> None:
+    """Raises ScenarioError naming the first unknown field, or the first
+    value of the wrong type, under `path`."""
+    candidates = _unwrap_optional(annotation)
+    if value is None:
+        if _optional(annotation) or annotation is typing.Any:
+            return
+        raise ScenarioError(f"{path}: no value (give one, or leave the field out)")
+    classes = [c for c in candidates if dataclasses.is_dataclass(c)]
+    if not (classes and isinstance(value, dict)):
+        _check_scalar(value, candidates, path)
+    if classes and isinstance(value, dict):
+        if isinstance(value, _TaggedMapping):
+            matching = [c for c in classes if c.__name__ == value.tag]
+            if not matching:
+                names = ", ".join(f"!{c.__name__}" for c in classes)
+                raise ScenarioError(
+                    f"{path}: unknown type !{value.tag} (expected one of {names})"
+                )
+            schema = matching[0]
+        else:
+            schema = classes[0]
+        hints = typing.get_type_hints(schema)
+        for key, item in value.items():
+            if key == "<<":
+                continue
+            if key not in hints:
+                known = ", ".join(hints)
+                raise ScenarioError(f"{path}.{key}: unknown field (known: {known})")
+            check_fields(item, hints[key], f"{path}.{key}")
+        return
+    for candidate in candidates:
+        if typing.get_origin(candidate) is list and isinstance(value, list):
+            (item_type,) = typing.get_args(candidate)
+            for i, item in enumerate(value):
+                check_fields(item, item_type, f"{path}[{i}]")
+
+
+def load_typed(path, name, *, schema, validate, root: str = "scenario"):
+    """Loads a YAML file (or its entry `name`) as the dataclass `schema`,
+    checks every field's name and type first (naming the file and the dotted
+    field path of the first problem), then calls ``validate(result)``.
+
+    Raises:
+        ScenarioError: naming the file and field of the first problem.
+    """
+    path_str = str(path)
+    if name is None and ":" in path_str and not Path(path_str).exists():
+        path_str, name = path_str.rsplit(":", 1)
+    filename = Path(path_str)
+    packaged = SCENARIOS_DIR / path_str
+    if not filename.exists() and filename.name == path_str and packaged.is_file():
+        filename = packaged
+    if not filename.is_file():
+        raise ScenarioError(f"{filename}: no such scenario file")
+    try:
+        raw = yaml.load(filename.read_text(), Loader=_RawLoader)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{filename}: not valid YAML: {exc}") from exc
+    if name is not None:
+        if not isinstance(raw, dict) or name not in raw:
+            available = ", ".join(k for k in (raw or {}) if not str(k).startswith("_"))
+            raise ScenarioError(
+                f"{filename}: no scenario named {name!r} (has: {available})"
+            )
+        raw = raw[name]
+    where = f"{filename}:{name}" if name else str(filename)
+    try:
+        check_fields(raw, schema, root)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
+    try:
+        loaded = yaml_load_typed(schema=schema, filename=str(filename), child_name=name)
+    except Exception as exc:  # pydrake raises RuntimeError / TypeError / ...
+        raise ScenarioError(f"{where}: {exc}") from exc
+    if name and getattr(loaded, "name", None) == root:
+        loaded.name = name
+    try:
+        validate(loaded)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
+    return loaded
+
+
+def check_vector(value, size: int, path: str, *, positive: bool = False) -> None:
+    if value is None:
+        raise ScenarioError(f"{path}: missing")
+    array = np.asarray(value, dtype=float).reshape(-1)
+    if array.size != size:
+        raise ScenarioError(f"{path}: expected {size} numbers, got {array.size}")
+    if not np.all(np.isfinite(array)):
+        raise ScenarioError(f"{path}: not finite: {array.tolist()}")
+    if positive and not np.all(array > 0.0):
+        raise ScenarioError(f"{path}: every element must be > 0, got {array.tolist()}")
+
+
+def check_positive(value: float, path: str) -> None:
+    if not (math.isfinite(value) and value > 0.0):
+        raise ScenarioError(f"{path}: must be a positive number, got {value}")
+
+
+def check_nonnegative(value: float, path: str) -> None:
+    if not (math.isfinite(value) and value >= 0.0):
+        raise ScenarioError(f"{path}: must be a number >= 0, got {value}")

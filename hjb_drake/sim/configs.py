@@ -1,0 +1,216 @@
+"""What the simulated world is made of, as scenario data shared by every
+application: the plant, the obstacles, the paper's collision cost and the
+injected faults, each with its validator.
+
+(No ``from __future__ import annotations``: pydrake.common.yaml reads the
+dataclass field types at run time.)"""
+
+import math
+from dataclasses import dataclass, field
+
+from hjb_drake.loading import (
+    ScenarioError,
+    check_positive,
+    check_vector,
+)
+
+PLANT_MODES = ("dynamic", "kinematic")
+
+
+@dataclass
+class PlantConfig:
+    # "dynamic": discrete MultibodyPlant with gravity, PD servos tracking the
+    # integral of the velocity command (the default, like the real UR10).
+    # "kinematic": ideal velocity tracking, qdot = u.
+    mode: str = "dynamic"
+    # Discrete time step of the dynamic plant, seconds.
+    time_step: float = 0.001
+    # Joint PD servo gains of the dynamic plant (N m/rad, N m s/rad).
+    servo_kp: list[float] = field(
+        default_factory=lambda: [8000.0, 8000.0, 4000.0, 500.0, 500.0, 200.0]
+    )
+    servo_kd: list[float] = field(
+        default_factory=lambda: [400.0, 400.0, 200.0, 20.0, 20.0, 8.0]
+    )
+    # Gravity compensation feed-forward in the servo (the UR's does this).
+    gravity_compensation: bool = True
+    # Standard deviation of Gaussian joint-position measurement noise seen
+    # by the controller (rad), sampled at the control period from
+    # `random_seed`; 0 for none. The observer and the logs see the truth.
+    measurement_noise_std: float = 0.0
+
+
+@dataclass
+class SphereObstacle:
+    """A sphere (untagged obstacle entries are spheres)."""
+
+    # Name used in visualization and reports.
+    name: str = "obstacle"
+    # Centre in W at t = 0, metres: the paper's virtual collision point p_j.
+    center: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Radius, metres (for clearance and visualization; the paper's C_o uses
+    # the distance to the centre).
+    radius: float = 0.05
+    # Constant velocity in W, m/s: the centre is center + velocity * t.
+    velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dataclass
+class BoxObstacle:
+    """A box (``!BoxObstacle``), its sides along its own frame's axes."""
+
+    name: str = "box"
+    # Centre in W at t = 0, metres.
+    center: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Full side lengths along the box frame's x, y, z, metres.
+    size: list[float] = field(default_factory=lambda: [0.1, 0.1, 0.1])
+    # Orientation of the box frame in W, roll-pitch-yaw, degrees.
+    rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Constant velocity in W, m/s.
+    velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dataclass
+class CylinderObstacle:
+    """A solid cylinder (``!CylinderObstacle``) along its frame's z axis."""
+
+    name: str = "cylinder"
+    # Centre in W at t = 0, metres.
+    center: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    radius: float = 0.05
+    # Full length along the axis, metres.
+    length: float = 0.2
+    # Orientation of the cylinder frame in W, roll-pitch-yaw, degrees.
+    rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Constant velocity in W, m/s.
+    velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+# Any obstacle a scenario may hold.
+Obstacle = SphereObstacle | BoxObstacle | CylinderObstacle
+
+
+@dataclass
+class CollisionCostConfig:
+    # C_o = Σ w exp(-k ‖p - p_j‖); the paper uses w = 5, k = 50.
+    w: float = 5.0
+    k: float = 50.0
+
+
+@dataclass
+class FaultConfig:
+    """Faults injected into the loop (all off by default; a diagram gets the
+    fault systems only when one is on). See hjb_drake/systems/faults.py."""
+
+    # Joint-position encoder noise, rad (std of a Gaussian per control
+    # period on what the controller measures). The same mechanism as
+    # plant.measurement_noise_std; when both are set their variances add.
+    encoder_noise_std: float = 0.0
+    # Command latency: k control periods between the controller's output
+    # and the plant.
+    command_latency_steps: int = 0
+    # Controller timing jitter, s: each tick's command arrives |N(0, σ²)|
+    # late (at most one period), the previous command held meanwhile; the
+    # plant gets the time average over the period (exact for the kinematic
+    # plant at the control instants, an approximation for the dynamic one).
+    controller_jitter_std: float = 0.0
+    # Probability that a tick's command is lost.
+    command_dropout_probability: float = 0.0
+    # A lost tick: the plant keeps the last command it received (true, as a
+    # UR controller keeps the last speedj) or gets zero (false).
+    dropout_holds_last_command: bool = True
+    # Stale target: from this time (s) the target stops updating for
+    # target_freeze_duration seconds (the controller sees the last pose and
+    # twist received); null for never.
+    target_freeze_time: float | None = None
+    target_freeze_duration: float = 0.0
+    # With a stale target, the arm is stopped (zero command) once the target
+    # is older than this, s (MoveIt Servo's incoming-command timeout is
+    # 0.1 s), and resumes when it is fresh again.
+    target_timeout: float = 0.1
+    # Target jump: from this time (s) the target position is offset by
+    # target_jump (m, in W); null for never.
+    target_jump_time: float | None = None
+    target_jump: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    def any(self) -> bool:
+        """Whether any fault is on."""
+        return bool(
+            self.encoder_noise_std > 0.0
+            or self.command_latency_steps > 0
+            or self.controller_jitter_std > 0.0
+            or self.command_dropout_probability > 0.0
+            or self.target_freeze_time is not None
+            or self.target_jump_time is not None
+        )
+
+    def random(self) -> bool:
+        """Whether a fault draws random numbers (needs a seeded context)."""
+        return bool(
+            self.encoder_noise_std > 0.0
+            or self.controller_jitter_std > 0.0
+            or self.command_dropout_probability > 0.0
+        )
+
+
+def validate_plant(plant: PlantConfig, control_period: float) -> None:
+    """Raises ScenarioError naming the first invalid ``plant`` field."""
+    if plant.mode not in PLANT_MODES:
+        raise ScenarioError(f"plant.mode: {plant.mode!r} is not one of {PLANT_MODES}")
+    check_positive(plant.time_step, "plant.time_step")
+    check_vector(plant.servo_kp, 6, "plant.servo_kp", positive=True)
+    check_vector(plant.servo_kd, 6, "plant.servo_kd", positive=True)
+    if not (
+        math.isfinite(plant.measurement_noise_std) and plant.measurement_noise_std >= 0
+    ):
+        raise ScenarioError("plant.measurement_noise_std: must be >= 0")
+    if plant.mode == "dynamic":
+        steps = control_period / plant.time_step
+        if abs(steps - round(steps)) > 1e-9:
+            raise ScenarioError(
+                "plant.time_step: must divide controller.period "
+                f"({control_period} / {plant.time_step} = {steps:.4g})"
+            )
+
+
+def validate_collision_cost(cost: CollisionCostConfig) -> None:
+    if cost.w < 0.0 or not math.isfinite(cost.w):
+        raise ScenarioError("collision_cost.w: must be >= 0")
+    check_positive(cost.k, "collision_cost.k")
+
+
+def validate_obstacle(obstacle, path: str) -> None:
+    check_vector(obstacle.center, 3, f"{path}.center")
+    check_vector(obstacle.velocity, 3, f"{path}.velocity")
+    if isinstance(obstacle, BoxObstacle):
+        check_vector(obstacle.size, 3, f"{path}.size", positive=True)
+    else:
+        check_positive(obstacle.radius, f"{path}.radius")
+    if isinstance(obstacle, CylinderObstacle):
+        check_positive(obstacle.length, f"{path}.length")
+    if not isinstance(obstacle, SphereObstacle):
+        check_vector(obstacle.rpy_deg, 3, f"{path}.rpy_deg")
+
+
+def validate_faults(faults: FaultConfig) -> None:
+    def non_negative(value, name):
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ScenarioError(f"faults.{name}: must be >= 0, got {value}")
+
+    non_negative(faults.encoder_noise_std, "encoder_noise_std")
+    non_negative(faults.controller_jitter_std, "controller_jitter_std")
+    if faults.command_latency_steps < 0:
+        raise ScenarioError(
+            f"faults.command_latency_steps: must be >= 0, got "
+            f"{faults.command_latency_steps}"
+        )
+    p = faults.command_dropout_probability
+    if not (0.0 <= p <= 1.0):
+        raise ScenarioError(f"faults.command_dropout_probability: not in [0, 1]: {p}")
+    if faults.target_freeze_time is not None:
+        non_negative(faults.target_freeze_time, "target_freeze_time")
+        non_negative(faults.target_freeze_duration, "target_freeze_duration")
+    check_positive(faults.target_timeout, "faults.target_timeout")
+    if faults.target_jump_time is not None:
+        non_negative(faults.target_jump_time, "target_jump_time")
+    check_vector(faults.target_jump, 3, "faults.target_jump")
