@@ -6,8 +6,9 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
 from hjb_drake.apps.episode.scenario import Scenario, load_scenario
-from hjb_drake.control.baselines import make_baseline_controller
+from hjb_drake.control.registry import ControllerContext, make_controller
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.sim.configs import CollisionCostConfig
 from hjb_drake.sim.station import add_obstacle_geometry, add_ur10_model
 from hjb_drake.systems import CollisionCostObserver
 
@@ -62,10 +63,16 @@ def kinematic_scenario(
 
 
 def baseline_factory(config):
-    """A `controller_factory` building the baseline a config names."""
-    return lambda kinematics, obstacles, spheres: make_baseline_controller(
-        config, kinematics, obstacles, spheres
-    )
+    """A `controller_factory` building the baseline a config names (through
+    the registry, as a scenario naming it would)."""
+
+    def factory(kinematics, obstacles, spheres):
+        context = ControllerContext(
+            kinematics, obstacles, CollisionCostConfig(), lambda: spheres
+        )
+        return make_controller(config, context)
+
+    return factory
 
 
 def observer_diagram(obstacles):

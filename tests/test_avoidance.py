@@ -1,4 +1,4 @@
-"""The obstacle-aware HJB law (``hjb_drake.control.avoidance``) and its controller.
+"""The obstacle-aware HJB law (``hjb_drake.control.avoid``) and its controller.
 
 Unit tests of the law on seeded random configurations, then diagram
 simulations on the kinematic plant. Clearances in the diagram tests are the
@@ -24,22 +24,25 @@ from hjb_drake.apps.episode.scenario import (
     StartConfig,
     load_scenario,
 )
-from hjb_drake.control.avoidance import (
-    APPROACH_CREEP,
+from hjb_drake.control.avoid import (
     STATUS_STALLED,
     AvoidanceConfig,
-    BoxObstacle,
-    CylinderObstacle,
     EscapeMemory,
-    MovingSphereObstacle,
-    collision_cost,
-    collision_cost_and_gradient,
-    compact_support_cost,
-    escape_direction,
     hjb_avoid_velocity,
+)
+from hjb_drake.control.avoid.cost import (
+    clearance_cost,
+    clearance_cost_and_gradient,
+    compact_support_cost,
     joint_limit_cost_and_gradient,
-    local_minimum_indicators,
-    obstacle_feedforward,
+)
+from hjb_drake.control.avoid.escape import escape_direction, local_minimum_indicators
+from hjb_drake.control.avoid.feedforward import obstacle_feedforward
+from hjb_drake.control.avoid.filters import APPROACH_CREEP
+from hjb_drake.geometry.shapes import (
+    BoxShape,
+    CylinderShape,
+    SphereShape,
     signed_distance_to_obstacle,
 )
 from hjb_drake.resources import EPISODE_SCENARIOS
@@ -89,13 +92,13 @@ def _problem(kinematics, spheres, q, rng, *, shapes=("sphere",)):
         elif shape == "box":
             half = np.array([0.05, 0.08, 0.03])
             obstacles.append(
-                BoxObstacle(
+                BoxShape(
                     center=at.centers[b] + (gap + 0.05) * direction, half_size=half
                 )
             )
         else:
             obstacles.append(
-                CylinderObstacle(
+                CylinderShape(
                     center=at.centers[b] + (gap + 0.04) * direction,
                     radius=0.04,
                     half_length=0.1,
@@ -148,30 +151,30 @@ def test_compact_support_cost_is_c1_finite_and_vanishes_beyond_d_inf():
     [
         (SphereObstacle(center=[0, 0, 0], radius=0.1), [0.3, 0, 0], 0.2),
         (SphereObstacle(center=[0, 0, 0], radius=0.1), [0.05, 0, 0], -0.05),
-        (BoxObstacle(center=[0, 0, 0], half_size=[0.1, 0.2, 0.3]), [0.4, 0, 0], 0.3),
+        (BoxShape(center=[0, 0, 0], half_size=[0.1, 0.2, 0.3]), [0.4, 0, 0], 0.3),
         (
-            BoxObstacle(center=[0, 0, 0], half_size=[0.1, 0.2, 0.3]),
+            BoxShape(center=[0, 0, 0], half_size=[0.1, 0.2, 0.3]),
             [0.2, 0.3, 0],
             math.hypot(0.1, 0.1),
         ),
-        (BoxObstacle(center=[0, 0, 0], half_size=[0.1, 0.2, 0.3]), [0.05, 0, 0], -0.05),
+        (BoxShape(center=[0, 0, 0], half_size=[0.1, 0.2, 0.3]), [0.05, 0, 0], -0.05),
         (
-            CylinderObstacle(center=[0, 0, 0], radius=0.1, half_length=0.2),
+            CylinderShape(center=[0, 0, 0], radius=0.1, half_length=0.2),
             [0, 0.3, 0.1],
             0.2,
         ),
         (
-            CylinderObstacle(center=[0, 0, 0], radius=0.1, half_length=0.2),
+            CylinderShape(center=[0, 0, 0], radius=0.1, half_length=0.2),
             [0, 0, 0.5],
             0.3,
         ),
         (
-            CylinderObstacle(center=[0, 0, 0], radius=0.1, half_length=0.2),
+            CylinderShape(center=[0, 0, 0], radius=0.1, half_length=0.2),
             [0.2, 0, 0.3],
             math.hypot(0.1, 0.1),
         ),
         (
-            CylinderObstacle(center=[0, 0, 0], radius=0.1, half_length=0.2),
+            CylinderShape(center=[0, 0, 0], radius=0.1, half_length=0.2),
             [0.05, 0, 0.0],
             -0.05,
         ),
@@ -189,10 +192,10 @@ def test_signed_distance_normals_are_gradients(shape):
     rotation = np.linalg.qr(rng.normal(size=(3, 3)))[0]
     obstacle = {
         "sphere": SphereObstacle(center=[0.1, -0.2, 0.3], radius=0.15),
-        "box": BoxObstacle(
+        "box": BoxShape(
             center=[0.1, -0.2, 0.3], half_size=[0.1, 0.15, 0.2], rotation=rotation
         ),
-        "cylinder": CylinderObstacle(
+        "cylinder": CylinderShape(
             center=[0.1, -0.2, 0.3], radius=0.12, half_length=0.2, rotation=rotation
         ),
     }[shape]
@@ -215,7 +218,7 @@ def test_signed_distance_normals_are_gradients(shape):
 
 
 def test_moving_obstacle_is_where_its_velocity_takes_it():
-    obstacle = MovingSphereObstacle(center=[0, 0, 0], radius=0.1, velocity=[1.0, 0, 0])
+    obstacle = SphereShape(center=[0, 0, 0], radius=0.1, velocity=[1.0, 0, 0])
     d0, _ = signed_distance_to_obstacle(np.array([[0.5, 0, 0]]), obstacle, t=0.0)
     d1, _ = signed_distance_to_obstacle(np.array([[0.5, 0, 0]]), obstacle, t=0.2)
     assert d0[0] == pytest.approx(0.4) and d1[0] == pytest.approx(0.2)
@@ -267,7 +270,7 @@ def test_approach_speed_limit_only_slows_the_feedback(kinematics, spheres):
         scale = limited.approach_scale
         assert 0.0 <= scale <= plus_rounding(1.0)  # 1 where nothing is limited
         np.testing.assert_allclose(limited.feedback, scale * free.feedback, atol=1e-12)
-        pairs = collision_cost_and_gradient(
+        pairs = clearance_cost_and_gradient(
             at.centers,
             at.radii,
             at.jacobians,
@@ -355,12 +358,10 @@ def test_goal_fade_makes_the_goal_the_rest_point_near_an_obstacle(kinematics, sp
         kinematics, q, J, e, at, [static], config=AvoidanceConfig(goal_fade_radius=0)
     )
     assert float((J @ pushed.velocity) @ (Q * e)) > 0.0  # held off the goal
-    moving = MovingSphereObstacle(
-        center=center.tolist(), radius=0.04, velocity=[0.0, 0.0, 0.1]
-    )
+    moving = SphereShape(center=center.tolist(), radius=0.04, velocity=[0.0, 0.0, 0.1])
     kept = _command(kinematics, q, J, zero, at, [moving])
     assert kept.cost == pytest.approx(
-        collision_cost(
+        clearance_cost(
             at.centers,
             at.radii,
             [moving],
@@ -398,7 +399,7 @@ def test_collision_gradient_matches_finite_differences(kinematics, spheres, shap
     radii = spheres.radii
     for q in _configurations(6, 8):
         _, _, _, at, obstacles = _problem(kinematics, spheres, q, rng, shapes=(shape,))
-        terms = collision_cost_and_gradient(
+        terms = clearance_cost_and_gradient(
             at.centers, at.radii, at.jacobians, obstacles, **options
         )
         assert terms.cost > 0.0
@@ -406,10 +407,10 @@ def test_collision_gradient_matches_finite_differences(kinematics, spheres, shap
         numeric = np.array(
             [
                 (
-                    collision_cost(
+                    clearance_cost(
                         spheres.centers(q + h * dq), radii, obstacles, **options
                     )
-                    - collision_cost(
+                    - clearance_cost(
                         spheres.centers(q - h * dq), radii, obstacles, **options
                     )
                 )
@@ -465,7 +466,7 @@ def test_far_obstacles_give_the_plain_weighted_gradient_law(kinematics, spheres)
     rng = np.random.default_rng(8)
     far = [
         SphereObstacle(center=[3.0, 3.0, 3.0], radius=0.2),
-        BoxObstacle(center=[-3, 0, 0], half_size=[0.1] * 3),
+        BoxShape(center=[-3, 0, 0], half_size=[0.1] * 3),
     ]
     for q in _configurations(9, 15):
         lower, upper = kinematics.position_limits()
@@ -509,7 +510,7 @@ def test_no_nan_at_the_goal_or_touching_an_obstacle(kinematics, spheres):
                 command.velocity != 0.0
             )
             assert math.isfinite(command.value) and math.isfinite(command.residual)
-    terms = collision_cost_and_gradient(
+    terms = clearance_cost_and_gradient(
         at.centers,
         at.radii,
         at.jacobians,
@@ -769,9 +770,7 @@ def test_moving_obstacle_feedforward_keeps_clearance(spheres):
     p = base.target.pose.position
     velocity = np.array([1.5, 0.0, 0.0])
     c0 = np.array(p) + [0.0, 0.0, -0.03] - velocity * 1.0
-    obstacle = MovingSphereObstacle(
-        center=c0.tolist(), radius=0.05, velocity=velocity.tolist()
-    )
+    obstacle = SphereShape(center=c0.tolist(), radius=0.05, velocity=velocity.tolist())
 
     def min_clearance(feedforward: bool) -> float:
         factory = lambda kinematics, obstacles, arm: make_hjb_avoid_controller(

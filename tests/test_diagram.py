@@ -27,7 +27,7 @@ def test_diagram_names_and_graph(scenarios_file):
     hjb = build_diagram(load_scenario(scenarios_file, "regulation_obstacle"))
     for name in [
         "ur10.plant",
-        "ur10.controller",
+        "controller",
         "ur10.servo_reference",
         "target",
         "collision_observer",
@@ -35,7 +35,7 @@ def test_diagram_names_and_graph(scenarios_file):
         "log.velocity_command",
     ]:
         assert hjb.diagram.HasSubsystemNamed(name), name
-    assert "ur10.controller" in hjb.diagram.GetGraphvizString()
+    assert "controller" in hjb.diagram.GetGraphvizString()
     kinematic = _scenario(scenarios_file, "regulation", "kinematic")
     assert build_diagram(kinematic).diagram.HasSubsystemNamed("ur10.kinematic_arm")
 
@@ -143,7 +143,7 @@ def test_hjb_avoid_keeps_the_arm_out_where_the_paper_law_goes_in(scenarios_file)
     avoid = _scenario(scenarios_file, "regulation_obstacle_clear_goal", "kinematic")
     avoid.controller.law = "hjb_avoid"
     hjb = build_diagram(avoid)
-    assert hjb.controller.get_name() == "ur10.controller"
+    assert hjb.controller.get_name() == "controller"
     assert type(hjb.controller).__name__ == "HjbAvoidController"
     results = {"paper": run_scenario(paper), "avoid": run_scenario(avoid)}
     after = {k: r.clearance[r.times >= 0.3].min() for k, r in results.items()}

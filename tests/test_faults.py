@@ -31,8 +31,8 @@ FAULT_SYSTEMS = {
     "command_latency_steps": (2, ["faults.command_latency"]),
     "controller_jitter_std": (0.002, ["faults.jitter", "faults.jitter_sample"]),
     "command_dropout_probability": (0.2, ["faults.dropout", "faults.dropout_sample"]),
-    "encoder_noise_std": (1e-4, ["ur10.measurement_noise"]),
-    "target_freeze_time": (0.2, ["faults.target", "ur10.stale_target_guard"]),
+    "encoder_noise_std": (1e-4, ["measurement_noise"]),
+    "target_freeze_time": (0.2, ["faults.target", "stale_target_guard"]),
     "target_jump_time": (0.2, ["faults.target"]),
 }
 ALL_FAULT_SYSTEMS = sorted({n for _, names in FAULT_SYSTEMS.values() for n in names})

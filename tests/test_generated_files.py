@@ -79,7 +79,7 @@ def test_graphviz_normalization_is_deterministic(scenarios_file):
     text = diagram_graphviz(scenario)
     assert rendered_drake_version(text) == drake_version()
     assert text.splitlines()[1] == "digraph _0 {"
-    assert "ur10.controller" in text and "collision_observer" in text
+    assert "controller" in text and "collision_observer" in text
 
 
 def _structure(scenario):
@@ -89,16 +89,16 @@ def _structure(scenario):
 def test_structure_reads_systems_ports_and_connections(scenarios_file):
     structure = _structure(load_scenario(scenarios_file, "regulation"))
     names = {name for _, name in structure.systems}
-    assert {"ur10.plant", "ur10.controller", "target", "collision_observer"} <= names
-    assert ("hjb_drake.systems.controller.HjbController", "ur10.controller") in (
+    assert {"ur10.plant", "controller", "target", "collision_observer"} <= names
+    assert ("hjb_drake.systems.controller.HjbController", "controller") in (
         structure.systems
     )
-    assert ("target", "desired_pose", "ur10.controller", "desired_pose") in (
+    assert ("target", "desired_pose", "controller", "desired_pose") in (
         structure.connections
     )
     # Every port of our own systems, connected or not.
-    assert ("ur10.controller", "output", "hjb_residual") in structure.ports
-    assert ("ur10.controller", "input", "desired_twist") in structure.ports
+    assert ("controller", "output", "hjb_residual") in structure.ports
+    assert ("controller", "input", "desired_twist") in structure.ports
     # Of Drake's systems only the connected ports: an unconnected plant port
     # (whose set changes between Drake releases) is not part of the structure.
     assert ("ur10.plant", "output", "ur10_state") in structure.ports
@@ -120,7 +120,7 @@ def test_structure_changes_when_the_diagram_does(scenarios_file):
     renamed = graphviz_structure(text.replace("name=target", "name=goal"))
     assert plain.differences(renamed)
     port = graphviz_structure(text.replace(">hjb_residual<", ">residual<"))
-    assert ("ur10.controller", "output", "hjb_residual") in plain.ports - port.ports
+    assert ("controller", "output", "hjb_residual") in plain.ports - port.ports
     edge = next(line for line in text.splitlines() if " -> " in line)
     dropped = graphviz_structure(text.replace(edge + "\n", ""))
     assert len(plain.connections - dropped.connections) == 1

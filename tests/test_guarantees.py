@@ -13,12 +13,8 @@ from hypothesis.extra.numpy import arrays
 from pydrake.systems.analysis import Simulator
 
 from hjb_drake.control import laws
-from hjb_drake.control.avoidance import (
-    AvoidanceConfig,
-    BoxObstacle,
-    MovingSphereObstacle,
-    hjb_avoid_velocity,
-)
+from hjb_drake.control.avoid import AvoidanceConfig, hjb_avoid_velocity
+from hjb_drake.geometry.shapes import BoxShape, SphereShape
 from hjb_drake.systems import JointVelocityIntegrator
 
 PROPERTY = settings(
@@ -37,13 +33,13 @@ limits = arrays(np.float64, 6, elements=st.floats(0.05, 4.0))
 points = arrays(np.float64, 3, elements=st.floats(-1.2, 1.2))
 obstacle = st.one_of(
     st.builds(
-        lambda c, r, v: MovingSphereObstacle(center=tuple(c), radius=r, velocity=v),
+        lambda c, r, v: SphereShape(center=tuple(c), radius=r, velocity=v),
         points,
         st.floats(0.01, 0.3),
         st.tuples(*[st.floats(-0.5, 0.5)] * 3),
     ),
     st.builds(
-        lambda c, h: BoxObstacle(center=tuple(c), half_size=tuple(h)),
+        lambda c, h: BoxShape(center=tuple(c), half_size=tuple(h)),
         points,
         arrays(np.float64, 3, elements=st.floats(0.01, 0.3)),
     ),

@@ -125,7 +125,9 @@ def test_perfect_perception_runs_without_the_camera():
         ("bad: {supervisor: {grip: 1}}", "supervisor.grip: unknown field"),
         ("bad: {camera: {latency: fast}}", "camera.latency: expected a number"),
         ("bad: {table: {items: [{position: [1, 2]}]}}", "table.items[0].position"),
-        ("bad: {controller: {law: hjb_avoid}}", "controller.law: the warehouse"),
+        ("bad: {controller: {law: hjb_avoidd}}", "controller.law: 'hjb_avoidd'"),
+        ("bad: {faults: {command_latency_steps: -1}}", "faults.command_latency_steps"),
+        ("bad: {plant: {mode: rigid}}", "plant.mode: 'rigid'"),
     ],
 )
 def test_a_bad_warehouse_scenario_names_its_file_and_field(tmp_path, text, message):

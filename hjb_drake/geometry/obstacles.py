@@ -15,7 +15,7 @@ import numpy as np
 from pydrake.geometry import Box, Cylinder, Shape, Sphere
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from hjb_drake.control import avoidance
+from hjb_drake.geometry.shapes import BoxShape, CylinderShape, SphereShape
 from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle, SphereObstacle
 
 
@@ -60,12 +60,13 @@ def shape(obstacle) -> Shape:
 
 
 def law_obstacle(obstacle):
-    """The obstacle as ``hjb_drake.control.avoidance`` computes signed distances to
-    it (the law's and the baselines' analytic geometry)."""
+    """The obstacle as a ``hjb_drake.geometry.shapes`` shape, whose signed
+    distance the avoidance law computes (the law's and the baselines'
+    analytic geometry)."""
     v = velocity(obstacle)
     R_WO = rotation(obstacle).matrix()
     if isinstance(obstacle, BoxObstacle):
-        return avoidance.BoxObstacle(
+        return BoxShape(
             center=tuple(obstacle.center),
             half_size=tuple(0.5 * np.asarray(obstacle.size, dtype=float)),
             rotation=R_WO,
@@ -73,7 +74,7 @@ def law_obstacle(obstacle):
             name=obstacle.name,
         )
     if isinstance(obstacle, CylinderObstacle):
-        return avoidance.CylinderObstacle(
+        return CylinderShape(
             center=tuple(obstacle.center),
             radius=float(obstacle.radius),
             half_length=0.5 * float(obstacle.length),
@@ -81,7 +82,7 @@ def law_obstacle(obstacle):
             velocity=tuple(v),
             name=obstacle.name,
         )
-    return avoidance.MovingSphereObstacle(
+    return SphereShape(
         center=tuple(obstacle.center),
         radius=float(obstacle.radius),
         velocity=tuple(v),

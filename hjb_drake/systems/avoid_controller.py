@@ -9,11 +9,7 @@ import numpy as np
 from pydrake.systems.framework import AbstractStateIndex, BasicVector
 
 from hjb_drake.control import laws
-from hjb_drake.control.avoidance import (
-    AvoidanceConfig,
-    EscapeMemory,
-    hjb_avoid_velocity,
-)
+from hjb_drake.control.avoid import AvoidanceConfig, EscapeMemory, hjb_avoid_velocity
 from hjb_drake.control.gains import resolve_gains
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.model.kinematics import ArmKinematics
@@ -37,7 +33,7 @@ AVOIDANCE_STATUS_FIELDS = (
 class HjbAvoidController(JointVelocityController):
     """HJB regulation that steers around obstacles, sampled at a fixed rate.
 
-    The law (``hjb_drake.control.avoidance``): with P = ½eᵀQe + C(q), C the
+    The law (``hjb_drake.control.avoid``): with P = ½eᵀQe + C(q), C the
     whole-arm collision cost of the arm's spheres against the obstacles plus
     the joint-limit cost,
 
@@ -97,8 +93,8 @@ class HjbAvoidController(JointVelocityController):
         R: diag(R), n-vector.
         obstacles: spheres with ``center``, ``radius`` and optionally a
             constant ``velocity`` (e.g. ``scenario.SphereObstacle``,
-            ``avoidance.MovingSphereObstacle``), or ``avoidance.BoxObstacle``
-            / ``CylinderObstacle``.
+            ``shapes.SphereShape``), or ``shapes.BoxShape`` /
+            ``CylinderShape`` (``hjb_drake.geometry.shapes``).
         spheres: the arm's collision spheres.
         w, k: collision cost weight and fall-off rate (1/m).
         influence_distance: d_inf, m: no cost beyond this clearance.
@@ -106,7 +102,7 @@ class HjbAvoidController(JointVelocityController):
         period: control period, s.
         step_fraction: sampled-data guard fraction (None: no guard).
         escape: escape local minima (else only detect and report them).
-        **options: any other field of ``avoidance.AvoidanceConfig``: the
+        **options: any other field of ``AvoidanceConfig``: the
             safety terms ``clearance_margin``, ``goal_fade_radius``,
             ``approach_speed_limit`` (None: off) and
             ``approach_release_time``; the joint-limit cost's

@@ -9,9 +9,9 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import GeometryId, QueryObject, Role
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from hjb_drake.control.avoidance import signed_distance_to_obstacle
 from hjb_drake.control.laws import collision_cost
 from hjb_drake.geometry import obstacles as obstacle_geometry
+from hjb_drake.geometry.shapes import signed_distance_to_obstacle
 from hjb_drake.model.kinematics import ArmKinematics
 
 

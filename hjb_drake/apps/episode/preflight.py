@@ -34,9 +34,9 @@ import numpy as np
 
 from hjb_drake.apps.episode.scenario import FixedTarget, Scenario, pose_vector
 from hjb_drake.apps.episode.targets import target_path
-from hjb_drake.control.avoidance import signed_distance_to_obstacle
 from hjb_drake.geometry.arm_spheres import ArmSpheres, make_arm_spheres
 from hjb_drake.geometry.obstacles import is_moving, law_obstacle
+from hjb_drake.geometry.shapes import signed_distance_to_obstacle
 from hjb_drake.model.ik import (
     IkSolution,
     UnreachableTargetError,

@@ -5,16 +5,17 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.common import RandomGenerator
 from pydrake.geometry import Meshcat
 from pydrake.lcm import DrakeLcmInterface
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
 from hjb_drake.apps.episode import metrics
 from hjb_drake.apps.episode.diagram import ControllerFactory, HjbDiagram, build_diagram
 from hjb_drake.apps.episode.preflight import Preflight, run_preflight
 from hjb_drake.apps.episode.scenario import CircularTarget, Scenario
+from hjb_drake.sim.logs import StepLogs
+from hjb_drake.sim.loop import needs_random_context
+from hjb_drake.sim.run import simulate
 
 
 @dataclass
@@ -115,11 +116,6 @@ class EpisodeResult:
         return "\n".join(lines)
 
 
-def _log(hjb: HjbDiagram, context, signal: str) -> tuple[np.ndarray, np.ndarray]:
-    log = hjb.loggers[signal].FindLog(context)
-    return log.sample_times(), log.data().T
-
-
 def run_scenario(
     scenario: Scenario,
     *,
@@ -134,41 +130,38 @@ def run_scenario(
 
     Checks reachability first (raising ``UnreachableTargetError`` unless the
     scenario allows it), then runs Drake's Simulator with no real-time
-    pacing for ``scenario.duration`` seconds. With a `meshcat`, the run is
-    recorded; call ``meshcat.PublishRecording()`` (done here) and
-    ``hjb_drake.sim.viz.write_html_replay`` to keep it. With a `realtime_rate`
-    (for a person watching, never in tests or batch runs), the simulator is
-    paced at that rate and the `meshcat` shows the run as it happens, not
-    only the recording afterwards.
+    pacing for ``scenario.duration`` seconds (`hjb_drake.sim.run.simulate`).
+    With a `meshcat`, the run is recorded and published; keep it with
+    ``hjb_drake.sim.viz.write_html_replay``. With a `realtime_rate` (for a
+    person watching, never in tests or batch runs), the simulator is paced
+    at that rate and the `meshcat` shows the run as it happens, not only the
+    recording afterwards.
     """
     if preflight is None:
         preflight = run_preflight(scenario)
     hjb = build_diagram(
         scenario, meshcat=meshcat, meldis=meldis, controller_factory=controller_factory
     )
-    simulator = Simulator(hjb.diagram)
-    context = simulator.get_mutable_context()
-    if scenario.plant.measurement_noise_std > 0.0 or scenario.faults.random():
-        # (Before the initial positions: it resets every other state to its
-        # default.)
-        hjb.diagram.SetRandomContext(context, RandomGenerator(scenario.random_seed))
-    hjb.station.set_initial_positions(hjb.diagram, context, preflight.q0)
-    if stop_when_settled is not None:
-        simulator.set_monitor(_settled_monitor(hjb, scenario, stop_when_settled))
-    if realtime_rate is not None:
-        simulator.set_target_realtime_rate(realtime_rate)
-    if meshcat is not None:
-        meshcat.StartRecording(
-            set_visualizations_while_recording=realtime_rate is not None
-        )
-    simulator.Initialize()
-    period = scenario.controller.period
-    # Run to the last control instant plus a hair so it is logged.
-    simulator.AdvanceTo(scenario.duration + 0.5 * period)
-    if meshcat is not None:
-        meshcat.StopRecording()
-        meshcat.PublishRecording()
-    return _collect(hjb, context, scenario, preflight)
+    simulator, _ = simulate(
+        hjb.diagram,
+        hjb.station,
+        preflight.q0,
+        duration=scenario.duration,
+        period=scenario.controller.period,
+        random_seed=(
+            scenario.random_seed
+            if needs_random_context(scenario.plant, scenario.faults)
+            else None
+        ),
+        monitor=(
+            None
+            if stop_when_settled is None
+            else _settled_monitor(hjb, scenario, stop_when_settled)
+        ),
+        realtime_rate=realtime_rate,
+        meshcat=meshcat,
+    )
+    return _collect(hjb, simulator.get_context(), scenario, preflight)
 
 
 def _settled_monitor(hjb: HjbDiagram, scenario: Scenario, settle_time: float):
@@ -197,23 +190,16 @@ def _collect(
     hjb: HjbDiagram, context, scenario: Scenario, preflight: Preflight
 ) -> EpisodeResult:
     period = scenario.controller.period
-    times, u = _log(hjb, context, "velocity_command")
-    logs = {signal: _log(hjb, context, signal)[1] for signal in hjb.loggers}
-    # The loggers publish at t_k before the controller's update at t_k, so
-    # row k of a controller log holds the step computed at t_{k-1}; the
-    # station's and observer's rows hold the signals at t_k. Align every row
-    # with the step computed at t_k.
-    num_steps = times.size - 1
-    step = lambda signal: logs[signal][1 : num_steps + 1]
-    at = lambda signal: logs[signal][:num_steps]
+    logs = StepLogs(hjb.loggers, context)
+    times = logs.times
     n = hjb.kinematics.num_positions
-    u = step("velocity_command")
-    e = step("pose_error")
-    clearance = at("arm_clearance")[:, 0]
+    u = logs.computed("velocity_command")
+    e = logs.computed("pose_error")
+    clearance = logs.at("arm_clearance")[:, 0]
     if "end_effector_clearance" in logs:
-        ee_clearance = at("end_effector_clearance")
+        ee_clearance = logs.at("end_effector_clearance")
     else:
-        ee_clearance = np.zeros((num_steps, 0))
+        ee_clearance = np.zeros((logs.num_steps, 0))
 
     threshold = scenario.convergence_threshold
     index = metrics.convergence_index(e, threshold)
@@ -221,22 +207,22 @@ def _collect(
     tracking = isinstance(scenario.target, CircularTarget)
     num_cost_steps = None if (tracking or not converged) else max(index, 1)
     limits = hjb.kinematics.velocity_limits()
-    tail = min(num_steps, round(1.0 / period))
+    tail = min(logs.num_steps, round(1.0 / period))
     return EpisodeResult(
         scenario=scenario,
-        times=times[:num_steps],
-        q=at("estimated_state")[:, :n],
+        times=times,
+        q=logs.at("estimated_state")[:, :n],
         u=u,
         e=e,
-        collision_cost=at("collision_cost")[:, 0],
+        collision_cost=logs.at("collision_cost")[:, 0],
         clearance=clearance,
         end_effector_clearance=ee_clearance,
-        desired_pose=at("desired_pose"),
-        value=step("value")[:, 0],
-        hjb_residual=step("hjb_residual")[:, 0],
-        saturated=step("saturated")[:, 0],
-        fault=step("fault")[:, 0],
-        compute_time=step("compute_time")[:, 0],
+        desired_pose=logs.at("desired_pose"),
+        value=logs.computed("value")[:, 0],
+        hjb_residual=logs.computed("hjb_residual")[:, 0],
+        saturated=logs.computed("saturated")[:, 0],
+        fault=logs.computed("fault")[:, 0],
+        compute_time=logs.computed("compute_time")[:, 0],
         converged=converged,
         convergence_time=float(times[index]) if converged else float("nan"),
         antc=metrics.trajectory_cost(e, u, period, num_cost_steps),
@@ -246,10 +232,6 @@ def _collect(
         reachable=preflight.reachable,
         final_sign_flips=metrics.sign_flips(u, tail_steps=tail),
         notes=list(preflight.messages),
-        target_stale=(
-            step("target_stale")[:, 0] if "target_stale" in logs else np.zeros(0)
-        ),
-        command_dropped=(
-            step("command_dropped")[:, 0] if "command_dropped" in logs else np.zeros(0)
-        ),
+        target_stale=logs.computed_or_empty("target_stale"),
+        command_dropped=logs.computed_or_empty("command_dropped"),
     )

@@ -6,14 +6,17 @@ diagram and its named parts out.
                                           │ desired_pose, desired_twist,
                                           │ collision_cost (while carrying)
                                           ▼
-                          HJB controller ──velocity_command──▶ UR10 station
-                                          (scene + suction gripper, SceneGraph)
+               control loop (controller ──velocity_command──▶ UR10 station
+               + noise, faults, loggers)     (scene + suction gripper, SceneGraph)
     supervisor ──item_poses──▶ item geometry (drawn);  SceneGraph ──▶ clearance
 
-Systems: ``ur10.*`` (the station, with the scene and the gripper welded in
-its plant), ``ur10.controller``, ``items`` (the source), ``camera`` and
-``item_estimator`` (with ``use_camera``), ``supervisor``, ``item_geometry``,
-``scene_clearance`` and the loggers ``log.<signal>``.
+The control loop is the one every application shares (`hjb_drake.sim.loop`):
+any controller a scenario names, the scenario's measurement noise and
+faults, the same loggers. Systems: ``ur10.*`` (the station, with the scene
+and the gripper welded in its plant), ``controller`` (and the loop's fault
+systems), ``items`` (the source), ``camera`` and ``item_estimator`` (with
+``use_camera``), ``supervisor``, ``item_geometry``, ``scene_clearance`` and
+the loggers ``log.<signal>``.
 """
 
 from __future__ import annotations
@@ -24,9 +27,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import VectorLogSink
 
-from hjb_drake.apps.episode.diagram import make_hjb_controller
 from hjb_drake.apps.warehouse.camera import ConstantVelocityKalmanFilter, ItemCamera
 from hjb_drake.apps.warehouse.conveyor import ConveyorTargetSource
 from hjb_drake.apps.warehouse.item_geometry import ItemGeometry
@@ -39,15 +41,21 @@ from hjb_drake.apps.warehouse.scene import (
     TCP_OFFSET,
     add_warehouse_scene,
     arm_geometry_ids,
+    arm_model_instances,
     obstacle_centers,
     scene_geometry_ids,
+    scene_obstacles,
 )
 from hjb_drake.apps.warehouse.supervisor import PickPlaceSupervisor
 from hjb_drake.apps.warehouse.table_items import TableItemSource
+from hjb_drake.control.registry import ControllerContext, make_controller
+from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.sim.logs import add_loggers
+from hjb_drake.sim.loop import add_control_loop
 from hjb_drake.sim.station import Ur10Station, add_ur10_station
-from hjb_drake.systems.controller import HjbController
 from hjb_drake.systems.scene_clearance import SceneClearanceObserver
+from hjb_drake.systems.velocity_controller import JointVelocityController
 
 # Clearances beyond this are not measured (reported as this), m.
 CLEARANCE_CUTOFF = 0.2
@@ -64,7 +72,7 @@ class WarehouseDiagram:
     diagram: Diagram
     station: Ur10Station
     kinematics: ArmKinematics
-    controller: HjbController
+    controller: JointVelocityController
     source: TableItemSource | ConveyorTargetSource
     supervisor: PickPlaceSupervisor
     clearance: SceneClearanceObserver
@@ -134,9 +142,15 @@ def build_warehouse_diagram(
     )
     plant = station.plant
     kinematics = ArmKinematics(plant, p_TE=TCP_OFFSET)
-    controller = builder.AddNamedSystem(
-        "ur10.controller", make_hjb_controller(scenario.controller, kinematics)
+    context = ControllerContext(
+        kinematics=kinematics,
+        obstacles=scene_obstacles(plant, station.scene_graph),
+        collision_cost=scenario.collision_cost,
+        make_spheres=lambda: ArmSpheres(
+            plant, station.scene_graph, arm_model_instances(plant)
+        ),
     )
+    controller_system = make_controller(scenario.controller, context)
     items = _add_items(builder, scenario)
     source = items.source
     config = scenario.supervisor
@@ -213,14 +227,21 @@ def build_warehouse_diagram(
             source.GetOutputPort("item_twist"), supervisor.GetInputPort("item_twist")
         )
 
-    # The supervisor, the controller and the arm.
-    builder.Connect(station.estimated_state, supervisor.GetInputPort("estimated_state"))
-    builder.Connect(station.estimated_state, controller.GetInputPort("estimated_state"))
-    for name in ("desired_pose", "desired_twist", "collision_cost"):
-        builder.Connect(supervisor.GetOutputPort(name), controller.GetInputPort(name))
-    builder.Connect(
-        controller.GetOutputPort("velocity_command"), station.velocity_command
+    # The supervisor, the control loop and the arm: the supervisor reads what
+    # the controller measures.
+    loop = add_control_loop(
+        builder,
+        station,
+        controller_system,
+        desired_pose=supervisor.GetOutputPort("desired_pose"),
+        desired_twist=supervisor.GetOutputPort("desired_twist"),
+        collision_cost=supervisor.GetOutputPort("collision_cost"),
+        plant=scenario.plant,
+        faults=scenario.faults,
+        period=period,
     )
+    controller = loop.controller
+    builder.Connect(loop.measured_state, supervisor.GetInputPort("estimated_state"))
 
     # Geometry: the items drawn, the arm's clearance to the scene measured.
     builder.Connect(
@@ -233,11 +254,6 @@ def build_warehouse_diagram(
     builder.Connect(station.query_object, clearance.GetInputPort("query_object"))
 
     logged = {
-        "velocity_command": controller.GetOutputPort("velocity_command"),
-        "pose_error": controller.GetOutputPort("pose_error"),
-        "saturated": controller.GetOutputPort("saturated"),
-        "fault": controller.GetOutputPort("fault"),
-        "estimated_state": station.estimated_state,
         "desired_pose": supervisor.GetOutputPort("desired_pose"),
         "phase": supervisor.GetOutputPort("phase"),
         "carried": supervisor.GetOutputPort("carried"),
@@ -251,11 +267,7 @@ def build_warehouse_diagram(
         logged["estimated_item_pose"] = estimator.GetOutputPort("desired_pose")
         logged["estimated_item_twist"] = estimator.GetOutputPort("desired_twist")
         logged["item_stale"] = estimator.GetOutputPort("stale")
-    loggers = {}
-    for signal, port in logged.items():
-        logger = LogVectorOutput(port, builder, publish_period=period)
-        logger.set_name(f"log.{signal}")
-        loggers[signal] = logger
+    loggers = {**loop.loggers, **add_loggers(builder, logged, period)}
 
     if meshcat is not None:
         from hjb_drake.sim.viz import add_visualization

@@ -4,13 +4,11 @@ placed and skipped, and how long and how close it came."""
 from __future__ import annotations
 
 import math
-import time
 from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.geometry import Meshcat
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
 from hjb_drake.apps.episode import metrics
@@ -22,6 +20,9 @@ from hjb_drake.apps.warehouse.diagram import (
 )
 from hjb_drake.apps.warehouse.pick_place import ItemRecord, phase_code
 from hjb_drake.apps.warehouse.scenario import WarehouseScenario
+from hjb_drake.sim.logs import StepLogs
+from hjb_drake.sim.loop import needs_random_context
+from hjb_drake.sim.run import simulate
 
 
 @dataclass
@@ -159,10 +160,6 @@ def _done_monitor(warehouse: WarehouseDiagram):
     return monitor
 
 
-def _log(warehouse: WarehouseDiagram, context, signal: str) -> np.ndarray:
-    return warehouse.loggers[signal].FindLog(context).data().T
-
-
 def run_warehouse(
     scenario: WarehouseScenario,
     *,
@@ -174,24 +171,21 @@ def run_warehouse(
     `meshcat`, the run is recorded and published (keep it with
     ``hjb_drake.sim.viz.write_html_replay``)."""
     warehouse = build_warehouse_diagram(scenario, meshcat=meshcat)
-    simulator = Simulator(warehouse.diagram)
-    context = simulator.get_mutable_context()
-    warehouse.station.set_initial_positions(
-        warehouse.diagram, context, start_positions(scenario)
+    simulator, wall_time = simulate(
+        warehouse.diagram,
+        warehouse.station,
+        start_positions(scenario),
+        duration=scenario.duration,
+        period=scenario.controller.period,
+        random_seed=(
+            scenario.random_seed
+            if needs_random_context(scenario.plant, scenario.faults)
+            else None
+        ),
+        monitor=_done_monitor(warehouse) if stop_when_done else None,
+        meshcat=meshcat,
     )
-    if stop_when_done:
-        simulator.set_monitor(_done_monitor(warehouse))
-    if meshcat is not None:
-        meshcat.StartRecording(set_visualizations_while_recording=False)
-    simulator.Initialize()
-    period = scenario.controller.period
-    start = time.perf_counter()
-    simulator.AdvanceTo(scenario.duration + 0.5 * period)
-    wall_time = time.perf_counter() - start
-    if meshcat is not None:
-        meshcat.StopRecording()
-        meshcat.PublishRecording()
-    return _collect(warehouse, context, scenario, wall_time)
+    return _collect(warehouse, simulator.get_context(), scenario, wall_time)
 
 
 def _num_seen(warehouse: WarehouseDiagram, scenario, t_end: float) -> int:
@@ -209,12 +203,9 @@ def _num_seen(warehouse: WarehouseDiagram, scenario, t_end: float) -> int:
 def _collect(warehouse: WarehouseDiagram, context, scenario, wall_time):
     supervisor = warehouse.supervisor
     state = supervisor.state(supervisor.GetMyContextFromRoot(context))
-    times = warehouse.loggers["phase"].FindLog(context).sample_times()
-    # The loggers publish at t_k before the updates at t_k: the controller's
-    # row k holds its step from t_{k-1}. Align to the step computed at t_k.
-    steps = times.size - 1
-    now = lambda signal: _log(warehouse, context, signal)[:steps]
-    after = lambda signal: _log(warehouse, context, signal)[1 : steps + 1]
+    logs = StepLogs(warehouse.loggers, context)
+    times = logs.times
+    now, after = logs.at, logs.computed
     n = warehouse.kinematics.num_positions
     estimated = stale = None
     if "estimated_item_pose" in warehouse.loggers:
@@ -224,8 +215,8 @@ def _collect(warehouse: WarehouseDiagram, context, scenario, wall_time):
         scenario=scenario,
         num_items=warehouse.supervisor.plan.num_items,
         records=sorted(state.records, key=lambda r: r.index),
-        num_seen=_num_seen(warehouse, scenario, float(times[-1])),
-        times=times[:steps],
+        num_seen=_num_seen(warehouse, scenario, logs.end_time),
+        times=times,
         phase=after("phase")[:, 0].astype(int),
         target_index=now("target_index")[:, 0].astype(int),
         pose_error=after("pose_error"),

@@ -19,9 +19,20 @@ from hjb_drake.apps.warehouse.config import (
     TableConfig,
 )
 from hjb_drake.apps.warehouse.scene import SCENE_FILES
-from hjb_drake.control.configs import HjbControllerConfig, validate_controller
+from hjb_drake.control.configs import (
+    ControllerConfig,
+    HjbControllerConfig,
+    validate_any_controller,
+)
 from hjb_drake.loading import ScenarioError, load_typed
-from hjb_drake.sim.configs import CollisionCostConfig, PlantConfig
+from hjb_drake.sim.configs import (
+    CollisionCostConfig,
+    FaultConfig,
+    PlantConfig,
+    validate_collision_cost,
+    validate_faults,
+    validate_plant,
+)
 
 
 def _kinematic_plant() -> PlantConfig:
@@ -40,9 +51,11 @@ class WarehouseScenario:
     # The arm: "kinematic" (ideal velocity tracking, the default here: the
     # items are not simulated physically either) or "dynamic".
     plant: PlantConfig = field(default_factory=_kinematic_plant)
-    # The HJB tracking law (eq. 17; the collision cost of eq. 16 is on
-    # while carrying).
-    controller: HjbControllerConfig = field(default_factory=HjbControllerConfig)
+    # The controller: the HJB law (untagged; eq. 17, with the collision cost
+    # of eq. 16 on while carrying), law hjb_avoid (it steers around the
+    # scene's clutter, masts and box walls) or a baseline, by tag, as in an
+    # episode.
+    controller: ControllerConfig = field(default_factory=HjbControllerConfig)
     collision_cost: CollisionCostConfig = field(default_factory=CollisionCostConfig)
     # Start joint positions, rad; null for the scene's nominal configuration.
     start_positions: list[float] | None = None
@@ -59,6 +72,11 @@ class WarehouseScenario:
     # Simulated time, s: the run also ends once every item is placed or
     # skipped.
     duration: float = 60.0
+    # Seed of any randomness of the loop (measurement noise, random faults).
+    random_seed: int = 0
+    # Fault injection in the control loop (encoder noise, latency, jitter,
+    # dropout, stale or jumping reference), as in an episode; off by default.
+    faults: FaultConfig = field(default_factory=FaultConfig)
 
 
 def _positive(value: float, path: str) -> None:
@@ -78,15 +96,10 @@ def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
         raise ScenarioError(
             f"scene: unknown scene {scenario.scene!r} (one of {list(SCENE_FILES)})"
         )
-    if scenario.plant.mode not in ("dynamic", "kinematic"):
-        raise ScenarioError(f"plant.mode: unknown mode {scenario.plant.mode!r}")
-    validate_controller(scenario.controller)
-    if scenario.controller.law != "paper":
-        raise ScenarioError(
-            f"controller.law: the warehouse diagram runs the paper's law (eq. 17 "
-            f"with C_o while carrying); {scenario.controller.law!r} is not wired "
-            "into it"
-        )
+    validate_any_controller(scenario.controller)
+    validate_plant(scenario.plant, scenario.controller.period)
+    validate_collision_cost(scenario.collision_cost)
+    validate_faults(scenario.faults)
     if scenario.start_positions is not None:
         _vector(scenario.start_positions, 6, "start_positions")
     _positive(scenario.duration, "duration")

@@ -10,6 +10,8 @@ Everything resolves through the ``hjb_drake_models`` package, offline.
 from __future__ import annotations
 
 import numpy as np
+from pydrake.geometry import Box, Cylinder, Sphere
+from pydrake.math import RollPitchYaw
 from pydrake.multibody.parsing import (
     LoadModelDirectives,
     ModelInstanceInfo,
@@ -20,6 +22,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 
 from hjb_drake.resources import MODELS_DIR, MODELS_PACKAGE_XML
+from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle, SphereObstacle
 
 # Tool centre point of the suction gripper (the cup's face) in tool0, metres:
 # the controlled point, ``ArmKinematics(plant, p_TE=TCP_OFFSET)``. The model's
@@ -101,6 +104,10 @@ BOX_FLOORS = {
 # The models that are the scenes' fixed obstacles (clutter and masts): the
 # points of the paper's collision cost C_o are their geometries' centres.
 OBSTACLE_MODELS = ("clutter_box", "clutter_cylinder", "post")
+# The models an obstacle-aware controller steers around: those, and the
+# storage box's walls (the paper's C_o leaves the box out: the arm goes into
+# it to place).
+AVOIDED_MODELS = (*OBSTACLE_MODELS, "storage_box")
 # Models that move with the arm.
 ARM_MODELS = ("ur10", "suction_gripper")
 
@@ -156,3 +163,57 @@ def obstacle_centers(plant: MultibodyPlant, scene_graph) -> np.ndarray:
         X_BG = inspector.GetPoseInFrame(geometry_id)
         centers.append((X_WB @ X_BG).translation())
     return np.array(centers, dtype=float).reshape(-1, 3)
+
+
+def arm_model_instances(plant: MultibodyPlant) -> list[ModelInstanceIndex]:
+    """The model instances that move with the arm (``ARM_MODELS``)."""
+    return [
+        plant.GetModelInstanceByName(name)
+        for name in ARM_MODELS
+        if plant.HasModelInstanceNamed(name)
+    ]
+
+
+def scene_obstacles(plant: MultibodyPlant, scene_graph) -> list:
+    """The scene's fixed obstacles (``AVOIDED_MODELS``) as scenario obstacle
+    entries, one per collision geometry (boxes, cylinders and spheres), for
+    a controller that steers around obstacles (``law: hjb_avoid``, the
+    obstacle-aware baselines)."""
+    context = plant.CreateDefaultContext()
+    inspector = scene_graph.model_inspector()
+    obstacles = []
+    for geometry_id in _collision_geometries(plant, AVOIDED_MODELS):
+        body = plant.GetBodyFromFrameId(inspector.GetFrameId(geometry_id))
+        X_WG = plant.EvalBodyPoseInWorld(context, body) @ inspector.GetPoseInFrame(
+            geometry_id
+        )
+        center = X_WG.translation().tolist()
+        rpy_deg = np.degrees(RollPitchYaw(X_WG.rotation()).vector()).tolist()
+        shape = inspector.GetShape(geometry_id)
+        name = inspector.GetName(geometry_id)
+        if isinstance(shape, Box):
+            obstacles.append(
+                BoxObstacle(
+                    name=name, center=center, size=list(shape.size()), rpy_deg=rpy_deg
+                )
+            )
+        elif isinstance(shape, Cylinder):
+            obstacles.append(
+                CylinderObstacle(
+                    name=name,
+                    center=center,
+                    radius=shape.radius(),
+                    length=shape.length(),
+                    rpy_deg=rpy_deg,
+                )
+            )
+        elif isinstance(shape, Sphere):
+            obstacles.append(
+                SphereObstacle(name=name, center=center, radius=shape.radius())
+            )
+        else:
+            raise TypeError(
+                f"scene obstacle {name}: a {type(shape).__name__}, not a box, "
+                "cylinder or sphere"
+            )
+    return obstacles

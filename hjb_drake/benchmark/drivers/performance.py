@@ -40,7 +40,6 @@ from pydrake.multibody.inverse_kinematics import DoDifferentialInverseKinematics
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from hjb_drake.apps.episode.diagram import make_hjb_controller
 from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import load_scenario
 from hjb_drake.benchmark.episodes import Protocol
@@ -48,18 +47,23 @@ from hjb_drake.benchmark.methods import make_method
 from hjb_drake.benchmark.runner import make_jobs, run_jobs
 from hjb_drake.benchmark.tasks import SamplingConfig, generate_task_set
 from hjb_drake.control import laws
-from hjb_drake.control.avoidance import AvoidanceConfig, hjb_avoid_velocity
-from hjb_drake.control.baselines import BASELINE_CONFIGS, make_baseline_controller
+from hjb_drake.control.avoid import AvoidanceConfig, hjb_avoid_velocity
+from hjb_drake.control.baselines import BASELINE_CONFIGS
 from hjb_drake.control.baselines.drake_diffik import (
     desired_spatial_velocity,
     make_parameters,
 )
 from hjb_drake.control.configs import HjbControllerConfig
 from hjb_drake.control.gains import resolve_gains
+from hjb_drake.control.registry import (
+    ControllerContext,
+    make_controller,
+    make_hjb_controller,
+)
 from hjb_drake.geometry.arm_spheres import make_arm_spheres
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.resources import EPISODE_SCENARIOS
-from hjb_drake.sim.configs import SphereObstacle
+from hjb_drake.sim.configs import CollisionCostConfig, SphereObstacle
 from hjb_drake.sim.station import (
     add_obstacle_geometry,
     add_ur10_model,
@@ -182,7 +186,10 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
     hjb = make_hjb_controller(HjbControllerConfig(), kinematics)
     rows["HJB controller update"] = time_controller(hjb, states, repeats)
     for name, config_type in BASELINE_CONFIGS.items():
-        controller = make_baseline_controller(config_type(), kinematics, [], spheres)
+        context = ControllerContext(
+            kinematics, [], CollisionCostConfig(), lambda: spheres
+        )
+        controller = make_controller(config_type(), context)
         # Planners (RRT, STOMP) plan at their first tick for a target; every
         # state here has its own target, so what is timed for them is a plan
         # plus a tick. Their per-tick cost while following is in Table I's

@@ -4,12 +4,11 @@ the HJB controller's ports, selected by their config type.
 Each module `hjb_drake.control.baselines.<name>` has ``make_controller(config,
 kinematics, obstacles, spheres)``; its config dataclass is in
 ``hjb_drake.control.baselines.configs`` so scenarios can name it
-(``controller: !SvfClikConfig {gain: 2.0}``).
+(``controller: !SvfClikConfig {gain: 2.0}``), and
+`hjb_drake.control.registry` builds it from that config.
 """
 
 from __future__ import annotations
-
-import importlib
 
 from hjb_drake.control.baselines.configs import (
     AdpConfig,
@@ -39,11 +38,3 @@ def baseline_name(config) -> str:
         if isinstance(config, config_type):
             return name
     raise TypeError(f"not a baseline config: {type(config).__name__}")
-
-
-def make_baseline_controller(config, kinematics, obstacles, spheres):
-    """Builds the baseline controller a config describes."""
-    module = importlib.import_module(
-        f"hjb_drake.control.baselines.{baseline_name(config)}"
-    )
-    return module.make_controller(config, kinematics, obstacles, spheres)
