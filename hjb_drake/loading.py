@@ -150,10 +150,42 @@ def check_fields(value, annotation, path: str) -> None:
                 check_fields(item, item_type, f"{path}[{i}]")
 
 
-def load_typed(path, name, *, schema, validate, root: str = "scenario"):
+# A file of named scenarios says what kind they are by a top-level
+# ``kind: <kind>`` entry (no entry: episodes); which command runs each kind.
+KIND_KEY = "kind"
+SCENARIO_KINDS = {"episode": "hjb-drake run", "warehouse": "hjb-drake pick"}
+
+
+def raw_kind(raw) -> str:
+    """The kind of a loaded YAML root (``episode`` unless it says)."""
+    if not isinstance(raw, dict) or KIND_KEY not in raw:
+        return "episode"
+    kind = raw[KIND_KEY]
+    if kind not in SCENARIO_KINDS:
+        raise ScenarioError(
+            f"{KIND_KEY}: {kind!r} is not a scenario kind (one of "
+            f"{', '.join(SCENARIO_KINDS)})"
+        )
+    return kind
+
+
+def scenario_keys(raw) -> list[str]:
+    """The scenario names of a file's root: its keys but ``kind`` and those
+    starting with ``_`` (kept for YAML anchors)."""
+    return [
+        str(key)
+        for key in (raw if isinstance(raw, dict) else {})
+        if key != KIND_KEY and not str(key).startswith("_")
+    ]
+
+
+def load_typed(
+    path, name, *, schema, validate, root: str = "scenario", kind: str = "episode"
+):
     """Loads a YAML file (or its entry `name`) as the dataclass `schema`,
     checks every field's name and type first (naming the file and the dotted
-    field path of the first problem), then calls ``validate(result)``.
+    field path of the first problem), then calls ``validate(result)``. A file
+    whose ``kind`` is not `kind` is refused with the command that runs it.
 
     Raises:
         ScenarioError: naming the file and field of the first problem.
@@ -171,9 +203,18 @@ def load_typed(path, name, *, schema, validate, root: str = "scenario"):
         raw = yaml.load(filename.read_text(), Loader=_RawLoader)
     except yaml.YAMLError as exc:
         raise ScenarioError(f"{filename}: not valid YAML: {exc}") from exc
+    try:
+        file_kind = raw_kind(raw)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{filename}: {exc}") from None
+    if file_kind != kind:
+        raise ScenarioError(
+            f"{filename}: holds {file_kind} scenarios, not {kind} ones: run them "
+            f"with `{SCENARIO_KINDS[file_kind]}`"
+        )
     if name is not None:
-        if not isinstance(raw, dict) or name not in raw:
-            available = ", ".join(k for k in (raw or {}) if not str(k).startswith("_"))
+        if name not in scenario_keys(raw):
+            available = ", ".join(scenario_keys(raw))
             raise ScenarioError(
                 f"{filename}: no scenario named {name!r} (has: {available})"
             )

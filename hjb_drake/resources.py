@@ -38,10 +38,15 @@ PACKAGED_SCENARIO_FILES = (EPISODE_SCENARIOS, WAREHOUSE_SCENARIOS)
 
 
 def packaged_scenario_names(path: Path) -> list[str]:
-    """The top-level scenario names of a packaged scenario file (keys that
-    start with ``_`` hold YAML anchors and are no scenarios)."""
+    """The top-level scenario names of a packaged scenario file (``kind``
+    says what the file holds, keys that start with ``_`` hold YAML anchors:
+    neither is a scenario)."""
     root = yaml.compose(path.read_text())
-    return [key.value for key, _ in root.value if not str(key.value).startswith("_")]
+    return [
+        key.value
+        for key, _ in root.value
+        if key.value != "kind" and not str(key.value).startswith("_")
+    ]
 
 
 def find_packaged_scenario(name: str) -> Path | None:

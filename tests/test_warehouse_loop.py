@@ -91,6 +91,6 @@ def test_the_warehouse_refuses_bad_faults(tmp_path, field):
     from hjb_drake.loading import ScenarioError
 
     path = tmp_path / "w.yaml"
-    path.write_text(f"bad: {{faults: {{{field}: -1}}}}\n")
+    path.write_text(f"kind: warehouse\nbad: {{faults: {{{field}: -1}}}}\n")
     with pytest.raises(ScenarioError, match=f"faults.{field}"):
         load_warehouse_scenario(path, "bad")

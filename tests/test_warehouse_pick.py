@@ -132,7 +132,7 @@ def test_perfect_perception_runs_without_the_camera():
 )
 def test_a_bad_warehouse_scenario_names_its_file_and_field(tmp_path, text, message):
     path = tmp_path / "warehouse.yaml"
-    path.write_text(text + "\n")
+    path.write_text("kind: warehouse\n" + text + "\n")
     with pytest.raises(ScenarioError) as error:
         load_warehouse_scenario(path, "bad")
     assert str(path) in str(error.value) and message in str(error.value)

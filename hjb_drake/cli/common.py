@@ -21,7 +21,7 @@ from hjb_drake.apps.episode.preflight import PreflightError
 from hjb_drake.apps.episode.run import EpisodeResult, run_scenario
 from hjb_drake.apps.episode.scenario import Scenario, load_scenario, validate_scenario
 from hjb_drake.cli.overrides import apply_overrides
-from hjb_drake.loading import ScenarioError
+from hjb_drake.loading import KIND_KEY, ScenarioError, raw_kind
 from hjb_drake.model.ik import UnreachableTargetError
 from hjb_drake.resources import SCENARIOS_DIR, UnknownScenarioError, resolve_spec
 from hjb_drake.sim.configs import PLANT_MODES
@@ -199,7 +199,7 @@ def serve_until_interrupted(meshcat: Meshcat) -> None:
 
 def scenario_names(filename) -> list[str]:
     """The scenarios of a scenario file: its top-level keys, in file order,
-    except those starting with ``_`` (kept for YAML anchors)."""
+    except ``kind`` and those starting with ``_`` (kept for YAML anchors)."""
     path = resolve_scenario_file(str(filename))
     try:
         root = yaml.compose(path.read_text())
@@ -210,26 +210,28 @@ def scenario_names(filename) -> list[str]:
     if not isinstance(root, yaml.MappingNode):
         raise ScenarioError(f"{path}: not a mapping of named scenarios")
     names = [key.value for key, _ in root.value]
-    return [name for name in names if not str(name).startswith("_")]
+    return [
+        name for name in names if name != KIND_KEY and not str(name).startswith("_")
+    ]
 
 
-def _holds_warehouse_scenarios(path: Path) -> bool:
-    root = yaml.compose(path.read_text())
-    if not isinstance(root, yaml.MappingNode):
-        return False
-    return any(
-        isinstance(entry, yaml.MappingNode)
-        and any(key.value == "scene" for key, _ in entry.value)
-        for _, entry in root.value
-    )
+def file_kind(path: Path) -> str:
+    """The kind of scenarios a file holds (its top-level ``kind``)."""
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError):
+        return "episode"
+    try:
+        return raw_kind(raw)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{path}: {exc}") from None
 
 
 def load_any_scenario(path, name: str):
-    """Loads scenario `name` of `path`: a warehouse scenario when the
-    file's scenarios name a ``scene``, else a scenario."""
+    """Loads scenario `name` of `path` as the kind the file says."""
     from hjb_drake.apps.warehouse.scenario import load_warehouse_scenario
 
     path = resolve_scenario_file(str(path))
-    if _holds_warehouse_scenarios(path):
+    if file_kind(path) == "warehouse":
         return load_warehouse_scenario(path, name)
     return load_scenario(path, name)

@@ -1,6 +1,9 @@
 # Warehouse scenarios (paper section VI), loaded with
 # hjb_drake.apps.warehouse.scenario.load_warehouse_scenario("warehouse.yaml", NAME).
-# Fields: hjb_drake/warehouse/scenario.py and config.py (and docs/scenario_schema.md).
+# Fields: hjb_drake/apps/warehouse/scenario.py and config.py (and docs/scenario_schema.md).
+
+# What this file holds (hjb-drake pick runs them; no kind: episodes).
+kind: warehouse
 
 # Case I: four items among the clutter on the table, into the storage box,
 # seen by the eye-to-hand camera (30 Hz, 50 ms late, 2 mm noise).

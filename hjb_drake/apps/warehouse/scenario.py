@@ -174,4 +174,5 @@ def load_warehouse_scenario(path, name: str | None = None) -> WarehouseScenario:
         schema=WarehouseScenario,
         validate=validate_warehouse_scenario,
         root="warehouse",
+        kind="warehouse",
     )
