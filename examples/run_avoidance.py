@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -23,6 +24,7 @@ from hjb_drake.apps.episode.plots import end_effector_positions, plot_law_compar
 from hjb_drake.apps.episode.preflight import PreflightError
 from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.cli.common import make_meshcat, scenario_from_args
+from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig
 from hjb_drake.loading import ScenarioError
 from hjb_drake.model.ik import UnreachableTargetError
 from hjb_drake.sim.configs import PLANT_MODES
@@ -34,6 +36,24 @@ from hjb_drake.sim.viz import (
 )
 
 DEFAULT_SCENARIO = "regulation_obstacle_clear_goal"
+
+
+def both_laws(controller) -> dict:
+    """The paper's law and hjb_avoid with the scenario's shared HJB settings
+    (gains, gain, guard); an hjb_avoid entry keeps its own avoidance ones."""
+    if not isinstance(controller, HjbConfig):
+        raise ScenarioError(
+            f"controller: a !{type(controller).__name__}; this example compares "
+            "the two HJB laws"
+        )
+    shared = {
+        f.name: getattr(controller, f.name) for f in dataclasses.fields(HjbConfig)
+    }
+    avoid = controller if isinstance(controller, HjbAvoidConfig) else None
+    return {
+        "paper": HjbConfig(**shared),
+        "hjb_avoid": avoid or HjbAvoidConfig(**shared),
+    }
 
 
 def main(argv=None) -> int:
@@ -48,9 +68,9 @@ def main(argv=None) -> int:
             raise ScenarioError(f"{args.scenario}: has no obstacles to avoid")
         results = {}
         meshcat = make_meshcat()
-        for law in ["paper", "hjb_avoid"]:
+        for law, controller in both_laws(scenario.controller).items():
             variant = copy.deepcopy(scenario)
-            variant.controller.law = law
+            variant.controller = controller
             results[law] = run_scenario(
                 variant, meshcat=meshcat if law == "hjb_avoid" else None
             )

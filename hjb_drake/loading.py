@@ -134,11 +134,20 @@ def check_fields(value, annotation, path: str) -> None:
             schema = matching[0]
         else:
             schema = classes[0]
-        hints = typing.get_type_hints(schema)
+        # The schema's fields (its ClassVars are no fields).
+        names = {f.name for f in dataclasses.fields(schema)}
+        hints = {
+            key: hint
+            for key, hint in typing.get_type_hints(schema).items()
+            if key in names
+        }
         for key, item in value.items():
             if key == "<<":
                 continue
             if key not in hints:
+                moved = getattr(schema, "moved_fields", {}).get(key)
+                if moved:
+                    raise ScenarioError(f"{path}.{key}: no longer a field: {moved}")
                 known = ", ".join(hints)
                 raise ScenarioError(f"{path}.{key}: unknown field (known: {known})")
             check_fields(item, hints[key], f"{path}.{key}")

@@ -685,7 +685,7 @@ def _simulate(scenario, factory):
     context = simulator.get_mutable_context()
     hjb.station.set_initial_positions(hjb.diagram, context, preflight.q0)
     simulator.Initialize()
-    simulator.AdvanceTo(scenario.duration + 0.5 * scenario.controller.period)
+    simulator.AdvanceTo(scenario.duration + 0.5 * scenario.control_period)
     log = lambda name: hjb.loggers[name].FindLog(context)
     times = log("velocity_command").sample_times()
     steps = times.size - 1

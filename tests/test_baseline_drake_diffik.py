@@ -13,6 +13,7 @@ from pydrake.systems.analysis import Simulator
 
 from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.control.baselines import drake_diffik
+from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.systems.velocity_controller import ControllerInput
 from hjb_drake.task_space import pose_error
@@ -101,7 +102,7 @@ def test_next_tick_starts_from_the_previous_command(kinematics):
     controller = drake_diffik.make_controller(config, kinematics, [], None)
     X_r = kinematics.pose(Q0 + 0.02)
     first = controller.compute(_step(kinematics, Q0, X_r), drake_diffik.DiffIkMemory())
-    q1 = Q0 + config.period * first.velocity
+    q1 = Q0 + DEFAULT_CONTROL_PERIOD * first.velocity
     second = controller.compute(_step(kinematics, q1, X_r), first.memory)
     direct, _, _ = _direct_call(
         kinematics, config, q1, first.velocity, X_r, np.zeros(6)

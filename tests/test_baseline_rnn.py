@@ -15,6 +15,7 @@ from hjb_drake.control.baselines.rnn import (
     network_residual,
     solve_qp_rnn,
 )
+from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.systems.velocity_controller import ControllerInput
 from hjb_drake.task_space import pose_error
@@ -118,7 +119,7 @@ def test_the_network_equals_the_qp_solution(kinematics, spheres):
             None,
             config.substeps,
             config.time_constant,
-            duration=config.period,
+            duration=DEFAULT_CONTROL_PERIOD,
             tolerance=config.network_tolerance,
             info=info,
         )
@@ -146,7 +147,7 @@ def test_the_network_equals_the_qp_solution(kinematics, spheres):
             state,
             config.substeps,
             config.time_constant,
-            duration=config.period,
+            duration=DEFAULT_CONTROL_PERIOD,
             tolerance=config.network_tolerance,
             info=again,
         )
@@ -197,7 +198,7 @@ def test_obstacle_constraints_hold_to_first_order_in_a_tick(kinematics, spheres)
     assert np.all(pairs.gradient @ u >= allowed - 1e-6)
     assert np.any(pairs.gradient @ u_clik < allowed - 0.1)
     # One tick later the true clearance is the first-order one up to O(T²).
-    T = config.period
+    T = DEFAULT_CONTROL_PERIOD
     clearance_after = spheres.clearances(q + T * u, centers, radii)[pairs.sphere, 0]
     predicted_bound = pairs.clearance + T * allowed
     assert np.all(clearance_after >= predicted_bound - 1e-4)

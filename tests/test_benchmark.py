@@ -15,7 +15,7 @@ from hjb_drake.benchmark.report import (
     write_report,
 )
 from hjb_drake.benchmark.tasks import SamplingConfig, TaskSet, generate_task_set
-from hjb_drake.control.configs import HjbControllerConfig
+from hjb_drake.control.configs import HjbConfig
 from hjb_drake.task_space import pose_error
 
 SMALL = SamplingConfig(seed=11, num_targets=3, num_starts=2, num_circles=4)
@@ -72,7 +72,7 @@ def test_circles_are_reachable_all_around(kinematics, task_set):
 
 
 def test_episodes_are_deterministic_and_trials_differ(task_set):
-    method = Method("hjb", HjbControllerConfig())
+    method = Method("hjb", HjbConfig())
     protocol = Protocol(regulation_duration=3.0, num_trials=2)
     task = task_set.regulation[0]
     first = run_episode(method, "regulation", task, 0, 0, protocol)
@@ -88,7 +88,7 @@ def test_episodes_are_deterministic_and_trials_differ(task_set):
 def test_calibration_of_a_method_that_does_not_respond(task_set):
     # The HJB law's speed at 125 Hz is bounded by its sampled-data guard and
     # the velocity limits, not by Q: the calibration notices and stops.
-    method = Method("hjb", HjbControllerConfig())
+    method = Method("hjb", HjbConfig())
     protocol = Protocol(regulation_duration=6.0)
     result = calibrate_gain(method, task_set.regulation[:2], protocol, target_time=0.5)
     assert len(result.history) <= 4
@@ -96,7 +96,7 @@ def test_calibration_of_a_method_that_does_not_respond(task_set):
 
 
 def test_report_has_every_row(task_set, tmp_path):
-    method = Method("hjb", HjbControllerConfig())
+    method = Method("hjb", HjbConfig())
     protocol = Protocol(regulation_duration=3.0, tracking_duration=2.0, num_trials=2)
     summaries = [
         run_episode(method, case, task_set.case(case)[0], 0, trial, protocol)
@@ -171,7 +171,7 @@ def test_an_interrupted_run_resumes_from_its_checkpoint(task_set, tmp_path):
     from hjb_drake.benchmark.runner import load_checkpoint, make_jobs, run_jobs
 
     protocol = Protocol(num_trials=2, regulation_duration=1.0, tracking_duration=0.5)
-    methods = [Method("hjb", HjbControllerConfig())]
+    methods = [Method("hjb", HjbConfig())]
     jobs = make_jobs(methods, task_set, protocol, ["regulation"], max_tasks=2)
     # Trial by trial: an interrupted run leaves whole trials behind it.
     assert [job.trial for job in jobs] == [0, 0, 1, 1]

@@ -9,6 +9,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 from hjb_drake.apps.episode.diagram import build_diagram
 from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import load_scenario
+from hjb_drake.control.configs import HjbAvoidConfig
 from hjb_drake.sim.station import add_ur10_station, arm_kinematics
 from hjb_drake.systems import HjbController
 
@@ -141,7 +142,7 @@ def test_hjb_avoid_keeps_the_arm_out_where_the_paper_law_goes_in(scenarios_file)
     and still converges. (Both start touching it: −0.09 cm at t = 0.)"""
     paper = _scenario(scenarios_file, "regulation_obstacle_clear_goal", "kinematic")
     avoid = _scenario(scenarios_file, "regulation_obstacle_clear_goal", "kinematic")
-    avoid.controller.law = "hjb_avoid"
+    avoid.controller = HjbAvoidConfig()
     hjb = build_diagram(avoid)
     assert hjb.controller.get_name() == "controller"
     assert type(hjb.controller).__name__ == "HjbAvoidController"

@@ -9,6 +9,7 @@ from pydrake.geometry import Meshcat
 from hjb_drake.apps.episode.diagram import build_diagram
 from hjb_drake.apps.episode.drawing import draw_scenario, influence_radius
 from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.control.configs import HjbAvoidConfig
 from hjb_drake.sim.viz import CLEARANCE_SLIDER, VALUE_SLIDER
 
 
@@ -42,7 +43,7 @@ def test_influence_radius(scenarios_file):
     (obstacle,) = scenario.obstacles
     # The paper's C_o = w exp(-k d) falls to 1 % of w at ln(100)/k (9.2 cm).
     assert influence_radius(scenario, obstacle) == pytest.approx(np.log(100) / 50)
-    scenario.controller.law = "hjb_avoid"
+    scenario.controller = HjbAvoidConfig()
     # hjb_avoid: radius + the 1 cm margin + the 10 cm influence distance.
     assert influence_radius(scenario, obstacle) == pytest.approx(0.05 + 0.01 + 0.1)
 

@@ -18,7 +18,7 @@ from hjb_drake.control.baselines.configs import (
     DrakeDiffIkConfig,
     RrtKdlConfig,
 )
-from hjb_drake.control.configs import HjbControllerConfig
+from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig
 from hjb_drake.geometry import obstacles as obstacle_geometry
 from hjb_drake.loading import ScenarioError
 from hjb_drake.model.kinematics import ArmKinematics
@@ -87,7 +87,7 @@ def test_baselines_written_for_spheres_refuse_other_shapes(scenarios_file):
         validate_scenario(scenario)
     # The controllers that take any obstacle say so on their config.
     for config in (
-        HjbControllerConfig(),
+        HjbConfig(),
         DrakeDiffIkConfig(),
         DrakeDiffIkCollisionConfig(),
     ):
@@ -183,7 +183,7 @@ def test_hjb_avoid_goes_around_a_box_on_its_way(scenarios_file):
     ]
     preflight = run_preflight(scenario)
     paper = run_scenario(scenario, preflight=preflight)
-    scenario.controller = HjbControllerConfig(law="hjb_avoid")
+    scenario.controller = HjbAvoidConfig()
     avoid = run_scenario(scenario, preflight=preflight)
     later = avoid.times >= 0.3
     assert np.min(paper.clearance[paper.times >= 0.3]) < -0.02
@@ -215,7 +215,7 @@ def test_hjb_avoid_lets_a_moving_obstacle_pass(scenarios_file):
         ],
     )
     paper = run_scenario(scenario)
-    scenario.controller = HjbControllerConfig(law="hjb_avoid")
+    scenario.controller = HjbAvoidConfig()
     avoid = run_scenario(scenario)
     assert paper.min_clearance < 0.0
     assert avoid.min_clearance >= 0.01

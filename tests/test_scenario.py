@@ -13,6 +13,7 @@ from hjb_drake.apps.episode.scenario import (
     load_scenario,
     load_scenario_text,
 )
+from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig
 from hjb_drake.loading import ScenarioError
 from hjb_drake.model.ik import UnreachableTargetError
 
@@ -190,33 +191,66 @@ def test_a_baseline_is_selected_by_tag(tmp_path):
         load_scenario(path, "case")
 
 
-def test_hjb_avoid_law_is_a_scenario_option(tmp_path):
+def test_each_law_is_its_own_tagged_config(tmp_path):
     path = _write(
-        tmp_path, BASE + "  controller: {law: hjb_avoid, influence_distance: 0.12}\n"
+        tmp_path, BASE + "  controller: !HjbAvoidConfig {influence_distance: 0.12}\n"
     )
-    scenario = load_scenario(path, "case")
-    assert scenario.controller.law == "hjb_avoid"
-    path = _write(tmp_path, BASE + "  controller: {law: magic}\n")
-    with pytest.raises(ScenarioError, match="controller.law"):
+    controller = load_scenario(path, "case").controller
+    assert type(controller) is HjbAvoidConfig
+    assert controller.influence_distance == 0.12
+    # Its defaults are defined once: the shared ones are the paper law's.
+    assert controller.step_fraction == HjbConfig().step_fraction
+    path = _write(tmp_path, BASE + "  controller: {gain: 0.5}\n")
+    assert type(load_scenario(path, "case").controller) is HjbConfig
+    # The paper law's config has no avoidance fields.
+    path = _write(tmp_path, BASE + "  controller: {influence_distance: 0.1}\n")
+    with pytest.raises(ScenarioError, match=r"controller\.influence_distance: unknown"):
+        load_scenario(path, "case")
+
+
+@pytest.mark.parametrize(
+    "entry, says",
+    [
+        (
+            "{law: hjb_avoid}",
+            "controller.law: no longer a field: the law is the config's tag",
+        ),
+        ("{period: 0.01}", "controller.period: no longer a field: the control period"),
+    ],
+)
+def test_a_field_that_moved_says_where(tmp_path, entry, says):
+    path = _write(tmp_path, BASE + f"  controller: {entry}\n")
+    with pytest.raises(ScenarioError, match=says):
+        load_scenario(path, "case")
+
+
+def test_the_control_period_is_the_scenarios(tmp_path):
+    path = _write(tmp_path, BASE + "  control_period: 0.004\n")
+    assert load_scenario(path, "case").control_period == 0.004
+    path = _write(tmp_path, BASE + "  control_period: 0\n")
+    with pytest.raises(ScenarioError, match="control_period: must be a positive"):
         load_scenario(path, "case")
 
 
 def test_hjb_avoid_safety_fields_are_checked(tmp_path):
     path = _write(
         tmp_path,
-        BASE + "  controller: {law: hjb_avoid, clearance_margin: 0.02, "
+        BASE + "  controller: !HjbAvoidConfig {clearance_margin: 0.02, "
         "goal_fade_radius: 0, approach_speed_limit: 0.5}\n",
     )
     controller = load_scenario(path, "case").controller
     assert controller.clearance_margin == 0.02
     assert controller.goal_fade_radius == 0.0
     assert controller.approach_speed_limit == 0.5
-    path = _write(tmp_path, BASE + "  controller: {approach_speed_limit: -1}\n")
+    path = _write(
+        tmp_path, BASE + "  controller: !HjbAvoidConfig {approach_speed_limit: -1}\n"
+    )
     with pytest.raises(ScenarioError, match=r"controller\.approach_speed_limit"):
         load_scenario(path, "case")
     path = _write(
         tmp_path,
-        BASE + "  controller: {clearance_margin: 0.2, influence_distance: 0.1}\n",
+        BASE
+        + "  controller: !HjbAvoidConfig {clearance_margin: 0.2, influence_distance: 0.1}\n",
     )
     with pytest.raises(ScenarioError, match=r"controller\.clearance_margin"):
         load_scenario(path, "case")

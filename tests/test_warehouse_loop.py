@@ -10,7 +10,7 @@ from hjb_drake.apps.warehouse.run import run_warehouse
 from hjb_drake.apps.warehouse.scenario import load_warehouse_scenario
 from hjb_drake.apps.warehouse.scene import scene_obstacles
 from hjb_drake.control.baselines.configs import DrakeDiffIkConfig
-from hjb_drake.control.configs import HjbControllerConfig
+from hjb_drake.control.configs import HjbAvoidConfig
 from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle
 from hjb_drake.systems.avoid_controller import HjbAvoidController
 
@@ -44,7 +44,7 @@ def test_the_scene_obstacles_are_the_clutter_the_masts_and_the_box():
 
 
 def test_hjb_avoid_places_every_table_item_farther_from_the_scene():
-    scenario = _table(HjbControllerConfig(law="hjb_avoid"))
+    scenario = _table(HjbAvoidConfig())
     warehouse = build_warehouse_diagram(scenario)
     assert isinstance(warehouse.controller, HjbAvoidController)
     result = run_warehouse(scenario)

@@ -27,7 +27,7 @@ from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle, SphereObstacle
 @dataclass(frozen=True)
 class Method:
     """A controller under test: a name and its scenario `controller` entry
-    (HjbControllerConfig or a baseline's config), whose `gain` the
+    (HjbConfig or a baseline's config), whose `gain` the
     calibration scales."""
 
     name: str

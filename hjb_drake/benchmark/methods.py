@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from hjb_drake.benchmark.episodes import Method
 from hjb_drake.control.baselines import BASELINE_CONFIGS
-from hjb_drake.control.configs import HjbControllerConfig
+from hjb_drake.control.configs import HjbConfig
 
 # Table I's order, then the peer a Drake user would reach for.
 METHOD_NAMES = ("rrt_kdl", "svf_clik", "stomp", "rnn", "adp", "hjb", "drake_diffik")
@@ -14,7 +14,7 @@ def make_method(name: str, **config_fields) -> Method:
     """Returns the method `name` with its default config (fields overridden
     by `config_fields`)."""
     if name == "hjb":
-        return Method("hjb", HjbControllerConfig(**config_fields))
+        return Method("hjb", HjbConfig(**config_fields))
     if name not in BASELINE_CONFIGS:
         raise ValueError(f"unknown method {name!r} (known: {', '.join(METHOD_NAMES)})")
     return Method(name, BASELINE_CONFIGS[name](**config_fields))

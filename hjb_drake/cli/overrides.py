@@ -4,8 +4,9 @@ Each override becomes a small YAML document (``controller: {gain: 2.0}``)
 read with ``yaml_load_typed(..., defaults=scenario)``, so Drake's loader
 checks the value's type against the dataclass field exactly as it does for a
 scenario file. A field holding one of several config types (``controller``,
-``target``) keeps its current type: the snippet carries its ``!Tag``. A list
-is replaced whole (``obstacles=[{center: [0, 0, 0.5]}]``).
+``target``) keeps its current type: the snippet carries its ``!Tag``; a
+tagged value replaces it with another (``controller=!HjbAvoidConfig {}``).
+A list is replaced whole (``obstacles=[{center: [0, 0, 0.5]}]``).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from hjb_drake.apps.episode.scenario import validate_scenario
-from hjb_drake.loading import ScenarioError
+from hjb_drake.loading import ScenarioError, raw_loader
 
 
 def _is_union(annotation) -> bool:
@@ -36,8 +37,16 @@ def _snippet(scenario, keys: list[str], value_text: str) -> str:
         if not dataclasses.is_dataclass(node):
             parent = ".".join(keys[:depth])
             raise ScenarioError(f"{where}: {parent} has no fields to set")
-        hints = typing.get_type_hints(type(node))
+        names = {f.name for f in dataclasses.fields(node)}
+        hints = {
+            name: hint
+            for name, hint in typing.get_type_hints(type(node)).items()
+            if name in names
+        }
         if key not in hints:
+            moved = getattr(node, "moved_fields", {}).get(key)
+            if moved:
+                raise ScenarioError(f"{where}: no longer a field: {moved}")
             known = ", ".join(hints)
             raise ScenarioError(f"{where}: unknown field (known: {known})")
         child = getattr(node, key)
@@ -72,7 +81,7 @@ def apply_override(scenario, text: str):
     """
     key, value_text = parse_override(text)
     try:
-        yaml.safe_load(value_text or "null")
+        yaml.load(value_text or "null", Loader=raw_loader())
     except yaml.YAMLError as exc:
         problem = str(exc).splitlines()[0]
         raise ScenarioError(f"--set {key}: not a YAML value: {problem}") from None

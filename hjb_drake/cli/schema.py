@@ -166,7 +166,7 @@ The pick-and-place scenarios (`hjb_drake/scenarios/warehouse.yaml`, loaded with
 `examples/run_table_pick.py` and `examples/run_conveyor_pick.py`), from the
 dataclasses in `hjb_drake/warehouse/scenario.py` and
 `hjb_drake/warehouse/config.py`. The types already described above
-(PlantConfig, HjbControllerConfig, CollisionCostConfig) are the same.
+(PlantConfig, HjbConfig, CollisionCostConfig) are the same.
 """
 
 

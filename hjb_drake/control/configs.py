@@ -1,5 +1,8 @@
 """The controller configs a scenario names, and their validation: the HJB
-laws' config here, the baselines' in `hjb_drake.control.baselines.configs`.
+laws' configs here, the baselines' in `hjb_drake.control.baselines.configs`.
+Each config's type is its tag in a scenario file (``controller:
+!HjbAvoidConfig {...}``; untagged: `HjbConfig`); the control period is the
+scenario's own (``control_period``), not a controller's.
 
 (No ``from __future__ import annotations``: pydrake.common.yaml reads the
 dataclass field types at run time.)"""
@@ -24,39 +27,25 @@ from hjb_drake.loading import (
     check_vector,
 )
 
+# Fields the HJB config had before 0.2, and where they went (the loader says
+# so when a file still names them).
+_MOVED_HJB_FIELDS = {
+    "law": "the law is the config's tag: !HjbConfig (the paper's, the "
+    "default) or !HjbAvoidConfig",
+    "period": "the control period is the scenario's control_period",
+}
+
 
 @dataclass
-class HjbControllerConfig:
+class HjbConfig:
+    """The paper's closed-form law (eq. 16/17: C_o changes only the speed),
+    with the guards the paper leaves out."""
+
     # Both HJB laws take obstacles of any shape, moving or not (a controller
     # config without this attribute is one written for static spheres).
     handles_any_obstacle: ClassVar[bool] = True
+    moved_fields: ClassVar[dict] = _MOVED_HJB_FIELDS
 
-    # Control period, seconds (125 Hz is the UR10 real-time interface).
-    period: float = 0.008
-    # The law: "paper" (eq. 16/17: C_o changes only the speed) or
-    # "hjb_avoid" (the same closed-form magnitude, the direction from the
-    # gradient of ½eᵀQe + a whole-arm collision cost + a joint-limit cost,
-    # with local-minimum escape; see hjb_drake/avoidance.py). hjb_avoid uses
-    # collision_cost.w and .k on the clearance of every arm sphere.
-    law: str = "paper"
-    # hjb_avoid: clearance beyond which the collision cost is exactly zero, m.
-    influence_distance: float = 0.1
-    # hjb_avoid: distance to a joint limit where its cost starts, rad.
-    joint_limit_margin: float = 0.2
-    # hjb_avoid: escape local minima tangentially (else stall and say so).
-    escape: bool = True
-    # hjb_avoid: safety margin, m: the cost treats every obstacle as
-    # inflated by it (0: the bare geometry).
-    clearance_margin: float = 0.01
-    # hjb_avoid: goal fade, m: the cost of static obstacles and joint limits
-    # fades out within about this position error of the goal, so the arm
-    # rests at a goal inside an obstacle's influence zone (0: off, the arm
-    # stops short of such a goal).
-    goal_fade_radius: float = 0.03
-    # hjb_avoid: approach-speed limit, m/s: no part of the arm closes on an
-    # obstacle faster than this times (clearance - margin)/influence_distance
-    # (0: off).
-    approach_speed_limit: float = 1.0
     # Named gain preset (see hjb_drake.control.gains.GAIN_PRESETS): "default",
     # "paper" or "paper_obstacle".
     gains: str = "default"
@@ -68,8 +57,8 @@ class HjbControllerConfig:
     gain: float = 1.0
     # Sampled-data guard: the feedback is scaled so that one control period
     # removes at most this fraction of any error mode (see
-    # hjb_drake.control.laws.sampled_data_scale); 0 turns it off (the paper's law as
-    # written, which chatters at 125 Hz with large gains or near
+    # hjb_drake.control.laws.sampled_data_scale); 0 turns it off (the paper's
+    # law as written, which chatters at 125 Hz with large gains or near
     # singularities).
     step_fraction: float = 0.9
     # Below this ‖Jᵀe‖ the feedback term is zero (no 0/0).
@@ -79,10 +68,37 @@ class HjbControllerConfig:
     max_damping: float = 0.05
 
 
-# Any controller a scenario may name: the HJB laws (untagged) or a
-# baseline, by tag.
+@dataclass
+class HjbAvoidConfig(HjbConfig):
+    """``hjb_avoid``: the same closed-form magnitude, the direction from the
+    gradient of ½eᵀQe + a whole-arm collision cost + a joint-limit cost, with
+    local-minimum escape (see hjb_drake.control.avoid). It uses
+    collision_cost.w and .k on the clearance of every arm sphere."""
+
+    # Clearance beyond which the collision cost is exactly zero, m.
+    influence_distance: float = 0.1
+    # Distance to a joint limit where its cost starts, rad.
+    joint_limit_margin: float = 0.2
+    # Escape local minima tangentially (else stall and say so).
+    escape: bool = True
+    # Safety margin, m: the cost treats every obstacle as inflated by it (0:
+    # the bare geometry).
+    clearance_margin: float = 0.01
+    # Goal fade, m: the cost of static obstacles and joint limits fades out
+    # within about this position error of the goal, so the arm rests at a
+    # goal inside an obstacle's influence zone (0: off, the arm stops short
+    # of such a goal).
+    goal_fade_radius: float = 0.03
+    # Approach-speed limit, m/s: no part of the arm closes on an obstacle
+    # faster than this times (clearance - margin)/influence_distance (0: off).
+    approach_speed_limit: float = 1.0
+
+
+# Any controller a scenario may name: the HJB laws (untagged: the paper's)
+# or a baseline, by tag.
 ControllerConfig = (
-    HjbControllerConfig
+    HjbConfig
+    | HjbAvoidConfig
     | RrtKdlConfig
     | SvfClikConfig
     | StompConfig
@@ -93,26 +109,9 @@ ControllerConfig = (
 )
 
 
-HJB_LAWS = ("paper", "hjb_avoid")
-
-
-def validate_controller(controller: HjbControllerConfig) -> None:
+def validate_hjb(controller: HjbConfig) -> None:
     """Raises ScenarioError naming the first invalid field of an HJB
-    controller entry."""
-    if controller.law not in HJB_LAWS:
-        raise ScenarioError(
-            f"controller.law: {controller.law!r} is not one of {HJB_LAWS}"
-        )
-    check_positive(controller.influence_distance, "controller.influence_distance")
-    check_positive(controller.joint_limit_margin, "controller.joint_limit_margin")
-    for name in ("clearance_margin", "goal_fade_radius", "approach_speed_limit"):
-        check_nonnegative(getattr(controller, name), f"controller.{name}")
-    if controller.clearance_margin >= controller.influence_distance:
-        raise ScenarioError(
-            "controller.clearance_margin: must be less than "
-            f"controller.influence_distance ({controller.influence_distance}), "
-            f"got {controller.clearance_margin}"
-        )
+    controller entry (either law)."""
     if controller.gains not in GAIN_PRESETS:
         raise ScenarioError(
             f"controller.gains: unknown preset {controller.gains!r} "
@@ -131,13 +130,27 @@ def validate_controller(controller: HjbControllerConfig) -> None:
         controller.singular_value_threshold, "controller.singular_value_threshold"
     )
     check_positive(controller.max_damping, "controller.max_damping")
+    if isinstance(controller, HjbAvoidConfig):
+        _validate_avoid(controller)
+
+
+def _validate_avoid(controller: HjbAvoidConfig) -> None:
+    check_positive(controller.influence_distance, "controller.influence_distance")
+    check_positive(controller.joint_limit_margin, "controller.joint_limit_margin")
+    for name in ("clearance_margin", "goal_fade_radius", "approach_speed_limit"):
+        check_nonnegative(getattr(controller, name), f"controller.{name}")
+    if controller.clearance_margin >= controller.influence_distance:
+        raise ScenarioError(
+            "controller.clearance_margin: must be less than "
+            f"controller.influence_distance ({controller.influence_distance}), "
+            f"got {controller.clearance_margin}"
+        )
 
 
 def validate_any_controller(controller) -> None:
     """Raises ScenarioError naming the first invalid field of any
     controller entry (the fields every controller has, then the HJB
-    config's own)."""
-    check_positive(controller.period, "controller.period")
+    configs' own)."""
     check_positive(controller.gain, "controller.gain")
-    if isinstance(controller, HjbControllerConfig):
-        validate_controller(controller)
+    if isinstance(controller, HjbConfig):
+        validate_hjb(controller)

@@ -45,6 +45,9 @@ DEFAULT_MAX_DAMPING = 0.05
 # The sampled-data guard keeps the largest eigenvalue of the one-period error
 # map's decrement below this (see sampled_data_scale).
 DEFAULT_STEP_FRACTION = 0.9
+# The control period, s: the UR10's real-time interface runs at 125 Hz (a
+# scenario's control_period defaults to it).
+DEFAULT_CONTROL_PERIOD = 0.008
 
 
 def collision_cost(p, centers, w, k) -> float:

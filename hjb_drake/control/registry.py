@@ -14,8 +14,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from hjb_drake.control.baselines import BASELINE_CONFIGS
-from hjb_drake.control.configs import HjbControllerConfig
+from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig
 from hjb_drake.control.gains import resolve_gains
+from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.geometry.obstacles import law_obstacle
 from hjb_drake.model.kinematics import ArmKinematics
@@ -39,6 +40,8 @@ class ControllerContext:
     # Builds the arm's collision-sphere cover (for the controllers that use
     # it; built on first use).
     make_spheres: Callable[[], ArmSpheres]
+    # The control period, s (the scenario's control_period).
+    period: float = DEFAULT_CONTROL_PERIOD
 
     @functools.cached_property
     def spheres(self) -> ArmSpheres:
@@ -46,7 +49,9 @@ class ControllerContext:
 
 
 def make_hjb_controller(
-    config: HjbControllerConfig, kinematics: ArmKinematics
+    config: HjbConfig,
+    kinematics: ArmKinematics,
+    period: float = DEFAULT_CONTROL_PERIOD,
 ) -> HjbController:
     """The paper's law (eq. 16/17) with its guards."""
     Q, R = resolve_gains(config.gains, config.q_diag, config.r_diag)
@@ -54,7 +59,7 @@ def make_hjb_controller(
         kinematics,
         Q * config.gain**2,
         R,
-        period=config.period,
+        period=period,
         feedback_threshold=config.feedback_threshold,
         singular_value_threshold=config.singular_value_threshold,
         max_damping=config.max_damping,
@@ -63,9 +68,9 @@ def make_hjb_controller(
 
 
 def make_hjb_avoid_controller(
-    config: HjbControllerConfig, context: ControllerContext
+    config: HjbAvoidConfig, context: ControllerContext
 ) -> HjbAvoidController:
-    """The obstacle-aware closed-form law (``law: hjb_avoid``)."""
+    """The obstacle-aware closed-form law (``!HjbAvoidConfig``)."""
     Q, R = resolve_gains(config.gains, config.q_diag, config.r_diag)
     return HjbAvoidController(
         context.kinematics,
@@ -77,7 +82,7 @@ def make_hjb_avoid_controller(
         k=context.collision_cost.k,
         influence_distance=config.influence_distance,
         joint_limit_margin=config.joint_limit_margin,
-        period=config.period,
+        period=context.period,
         step_fraction=config.step_fraction or None,
         escape=config.escape,
         clearance_margin=config.clearance_margin,
@@ -86,10 +91,8 @@ def make_hjb_avoid_controller(
     )
 
 
-def _make_hjb(config: HjbControllerConfig, context: ControllerContext):
-    if config.law == "hjb_avoid":
-        return make_hjb_avoid_controller(config, context)
-    return make_hjb_controller(config, context.kinematics)
+def _make_hjb(config: HjbConfig, context: ControllerContext):
+    return make_hjb_controller(config, context.kinematics, context.period)
 
 
 def _baseline_factory(name: str):
@@ -99,7 +102,11 @@ def _baseline_factory(name: str):
     def make(config, context: ControllerContext):
         module = importlib.import_module(f"hjb_drake.control.baselines.{name}")
         return module.make_controller(
-            config, context.kinematics, list(context.obstacles), context.spheres
+            config,
+            context.kinematics,
+            list(context.obstacles),
+            context.spheres,
+            period=context.period,
         )
 
     return make
@@ -107,7 +114,8 @@ def _baseline_factory(name: str):
 
 # Config type -> factory(config, context).
 FACTORIES: dict[type, Callable] = {
-    HjbControllerConfig: _make_hjb,
+    HjbConfig: _make_hjb,
+    HjbAvoidConfig: make_hjb_avoid_controller,
     **{
         config_type: _baseline_factory(name)
         for name, config_type in BASELINE_CONFIGS.items()

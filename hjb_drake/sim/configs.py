@@ -153,6 +153,11 @@ class FaultConfig:
         )
 
 
+def validate_control_period(control_period: float) -> None:
+    """Raises ScenarioError unless the control period is a positive number."""
+    check_positive(control_period, "control_period")
+
+
 def validate_plant(plant: PlantConfig, control_period: float) -> None:
     """Raises ScenarioError naming the first invalid ``plant`` field."""
     if plant.mode not in PLANT_MODES:
@@ -168,7 +173,7 @@ def validate_plant(plant: PlantConfig, control_period: float) -> None:
         steps = control_period / plant.time_step
         if abs(steps - round(steps)) > 1e-9:
             raise ScenarioError(
-                "plant.time_step: must divide controller.period "
+                "plant.time_step: must divide control_period "
                 f"({control_period} / {plant.time_step} = {steps:.4g})"
             )
 

@@ -130,7 +130,7 @@ class HjbAvoidController(JointVelocityController):
         k: float = AvoidanceConfig.k,
         influence_distance: float = AvoidanceConfig.influence_distance,
         joint_limit_margin: float = AvoidanceConfig.joint_limit_margin,
-        period: float = 0.008,
+        period: float = laws.DEFAULT_CONTROL_PERIOD,
         step_fraction: float | None = AvoidanceConfig.step_fraction,
         escape: bool = AvoidanceConfig.escape,
         velocity_limits=None,

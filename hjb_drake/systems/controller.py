@@ -73,7 +73,7 @@ class HjbController(JointVelocityController):
         Q,
         R,
         *,
-        period: float = 0.008,
+        period: float = laws.DEFAULT_CONTROL_PERIOD,
         velocity_limits=None,
         feedback_threshold: float = laws.DEFAULT_FEEDBACK_THRESHOLD,
         singular_value_threshold: float = laws.DEFAULT_SINGULAR_VALUE_THRESHOLD,

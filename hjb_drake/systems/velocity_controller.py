@@ -97,7 +97,7 @@ class JointVelocityController(LeafSystem):
         self,
         kinematics: ArmKinematics,
         *,
-        period: float = 0.008,
+        period: float = laws.DEFAULT_CONTROL_PERIOD,
         velocity_limits=None,
         initial_memory: Any = None,
     ):

@@ -8,6 +8,7 @@ Slow (it installs Drake into a new venv): deselected from the plain
 """
 
 import os
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -39,9 +40,26 @@ def _run(command, cwd, env, timeout=900):
 
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
+    # Built from a copy of the checkout: setuptools keeps a build/ folder in
+    # the source tree, whose stale files would end up in the wheel.
+    source = tmp_path_factory.mktemp("source") / "hjb-drake"
+    shutil.copytree(
+        REPO,
+        source,
+        ignore=shutil.ignore_patterns(
+            ".git",
+            "build",
+            "dist",
+            "*.egg-info",
+            "outputs",
+            "__pycache__",
+            ".pytest_cache",
+            ".hypothesis",
+        ),
+    )
     dist = tmp_path_factory.mktemp("dist")
     _run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", dist, REPO],
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", dist, source],
         cwd=dist,
         env=os.environ.copy(),
     )

@@ -81,7 +81,7 @@ def build_diagram(
             the scenario's obstacles and the arm's collision spheres.
     """
     builder = DiagramBuilder()
-    period = scenario.controller.period
+    period = scenario.control_period
     station = add_ur10_station(
         builder, scenario.plant, scenario.obstacles, control_period=period
     )
@@ -91,6 +91,7 @@ def build_diagram(
         obstacles=scenario.obstacles,
         collision_cost=scenario.collision_cost,
         make_spheres=lambda: ArmSpheres(station.plant, station.scene_graph),
+        period=period,
     )
     if controller_factory is None:
         controller_system = make_controller(scenario.controller, context)

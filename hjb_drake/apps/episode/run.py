@@ -147,7 +147,7 @@ def run_scenario(
         hjb.station,
         preflight.q0,
         duration=scenario.duration,
-        period=scenario.controller.period,
+        period=scenario.control_period,
         random_seed=(
             scenario.random_seed
             if needs_random_context(scenario.plant, scenario.faults)
@@ -189,7 +189,7 @@ def _settled_monitor(hjb: HjbDiagram, scenario: Scenario, settle_time: float):
 def _collect(
     hjb: HjbDiagram, context, scenario: Scenario, preflight: Preflight
 ) -> EpisodeResult:
-    period = scenario.controller.period
+    period = scenario.control_period
     logs = StepLogs(hjb.loggers, context)
     times = logs.times
     n = hjb.kinematics.num_positions

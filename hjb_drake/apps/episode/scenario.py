@@ -31,9 +31,10 @@ from pydrake.math import RollPitchYaw, RotationMatrix
 
 from hjb_drake.control.configs import (
     ControllerConfig,
-    HjbControllerConfig,
+    HjbConfig,
     validate_any_controller,
 )
+from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.loading import (
     ScenarioError,
     check_fields,
@@ -49,6 +50,7 @@ from hjb_drake.sim.configs import (
     PlantConfig,
     SphereObstacle,
     validate_collision_cost,
+    validate_control_period,
     validate_faults,
     validate_obstacle,
     validate_plant,
@@ -122,7 +124,10 @@ class Scenario:
     # !RrtKdlConfig, !SvfClikConfig, !StompConfig, !RnnConfig, !AdpConfig,
     # !DrakeDiffIkConfig, !DrakeDiffIkCollisionConfig (fields in
     # hjb_drake/baselines/configs.py).
-    controller: ControllerConfig = field(default_factory=HjbControllerConfig)
+    controller: ControllerConfig = field(default_factory=HjbConfig)
+    # The control period, s: every controller runs at it (125 Hz is the
+    # UR10's real-time interface).
+    control_period: float = DEFAULT_CONTROL_PERIOD
     start: StartConfig = field(default_factory=StartConfig)
     target: FixedTarget | CircularTarget = field(default_factory=FixedTarget)
     # Spheres (untagged), !BoxObstacle or !CylinderObstacle entries.
@@ -225,9 +230,9 @@ def pose_vector(pose: PoseConfig, path: str) -> np.ndarray:
 
 def validate_scenario(scenario: Scenario) -> None:
     """Raises ScenarioError naming the first field that cannot be used."""
-    controller = scenario.controller
-    validate_any_controller(controller)
-    validate_plant(scenario.plant, controller.period)
+    validate_control_period(scenario.control_period)
+    validate_any_controller(scenario.controller)
+    validate_plant(scenario.plant, scenario.control_period)
 
     start = scenario.start
     if start.joint_positions is None and start.pose is None:

@@ -132,7 +132,7 @@ def build_warehouse_diagram(
             and the items there.
     """
     builder = DiagramBuilder()
-    period = scenario.controller.period
+    period = scenario.control_period
     station = add_ur10_station(
         builder,
         scenario.plant,
@@ -149,6 +149,7 @@ def build_warehouse_diagram(
         make_spheres=lambda: ArmSpheres(
             plant, station.scene_graph, arm_model_instances(plant)
         ),
+        period=period,
     )
     controller_system = make_controller(scenario.controller, context)
     items = _add_items(builder, scenario)

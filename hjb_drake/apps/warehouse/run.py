@@ -176,7 +176,7 @@ def run_warehouse(
         warehouse.station,
         start_positions(scenario),
         duration=scenario.duration,
-        period=scenario.controller.period,
+        period=scenario.control_period,
         random_seed=(
             scenario.random_seed
             if needs_random_context(scenario.plant, scenario.faults)

@@ -21,15 +21,17 @@ from hjb_drake.apps.warehouse.config import (
 from hjb_drake.apps.warehouse.scene import SCENE_FILES
 from hjb_drake.control.configs import (
     ControllerConfig,
-    HjbControllerConfig,
+    HjbConfig,
     validate_any_controller,
 )
+from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.loading import ScenarioError, load_typed
 from hjb_drake.sim.configs import (
     CollisionCostConfig,
     FaultConfig,
     PlantConfig,
     validate_collision_cost,
+    validate_control_period,
     validate_faults,
     validate_plant,
 )
@@ -55,7 +57,9 @@ class WarehouseScenario:
     # of eq. 16 on while carrying), law hjb_avoid (it steers around the
     # scene's clutter, masts and box walls) or a baseline, by tag, as in an
     # episode.
-    controller: ControllerConfig = field(default_factory=HjbControllerConfig)
+    controller: ControllerConfig = field(default_factory=HjbConfig)
+    # The control period, s (the supervisor runs at it too).
+    control_period: float = DEFAULT_CONTROL_PERIOD
     collision_cost: CollisionCostConfig = field(default_factory=CollisionCostConfig)
     # Start joint positions, rad; null for the scene's nominal configuration.
     start_positions: list[float] | None = None
@@ -96,8 +100,9 @@ def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
         raise ScenarioError(
             f"scene: unknown scene {scenario.scene!r} (one of {list(SCENE_FILES)})"
         )
+    validate_control_period(scenario.control_period)
     validate_any_controller(scenario.controller)
-    validate_plant(scenario.plant, scenario.controller.period)
+    validate_plant(scenario.plant, scenario.control_period)
     validate_collision_cost(scenario.collision_cost)
     validate_faults(scenario.faults)
     if scenario.start_positions is not None:

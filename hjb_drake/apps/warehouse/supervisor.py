@@ -21,6 +21,7 @@ from hjb_drake.apps.warehouse.pick_place import (
     item_positions,
     phase_code,
 )
+from hjb_drake.control import laws
 from hjb_drake.control.laws import collision_cost
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.task_space import normalized_quaternion
@@ -110,7 +111,7 @@ class PickPlaceSupervisor(LeafSystem):
         obstacle_centers: Sequence = (),
         w: float = 5.0,
         k: float = 50.0,
-        period: float = 0.008,
+        period: float = laws.DEFAULT_CONTROL_PERIOD,
     ):
         super().__init__()
         self._kinematics = kinematics

@@ -31,7 +31,7 @@ from hjb_drake.benchmark.tasks import (
     SamplingConfig,
     generate_task_set,
 )
-from hjb_drake.control.configs import HjbControllerConfig
+from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig
 from hjb_drake.geometry.arm_spheres import make_arm_spheres
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.sim.station import make_kinematics_plant
@@ -63,12 +63,11 @@ def main(argv=None) -> int:
     task_set = generate_task_set(kinematics, make_arm_spheres(), SamplingConfig())
     protocol = Protocol(num_trials=args.trials)
     methods = [
-        Method("hjb (paper law)", HjbControllerConfig()),
-        Method("hjb_avoid", HjbControllerConfig(law="hjb_avoid")),
+        Method("hjb (paper law)", HjbConfig()),
+        Method("hjb_avoid", HjbAvoidConfig()),
         Method(
             BARE,
-            HjbControllerConfig(
-                law="hjb_avoid",
+            HjbAvoidConfig(
                 clearance_margin=0.0,
                 goal_fade_radius=0.0,
                 approach_speed_limit=0.0,

@@ -53,8 +53,9 @@ from hjb_drake.control.baselines.drake_diffik import (
     desired_spatial_velocity,
     make_parameters,
 )
-from hjb_drake.control.configs import HjbControllerConfig
+from hjb_drake.control.configs import HjbConfig
 from hjb_drake.control.gains import resolve_gains
+from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.control.registry import (
     ControllerContext,
     make_controller,
@@ -74,7 +75,7 @@ from hjb_drake.systems import CollisionCostObserver
 from hjb_drake.task_space import pose_error
 from hjb_drake.versions import provenance_line
 
-PERIOD = 0.008
+PERIOD = DEFAULT_CONTROL_PERIOD
 
 
 def sample_states(kinematics: ArmKinematics, count: int, seed: int = 3):
@@ -183,7 +184,7 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
     rows["DoDifferentialInverseKinematics alone (QP)"] = time_each(
         diffik, states, repeats
     )
-    hjb = make_hjb_controller(HjbControllerConfig(), kinematics)
+    hjb = make_hjb_controller(HjbConfig(), kinematics)
     rows["HJB controller update"] = time_controller(hjb, states, repeats)
     for name, config_type in BASELINE_CONFIGS.items():
         context = ControllerContext(

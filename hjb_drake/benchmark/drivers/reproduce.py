@@ -119,9 +119,9 @@ def _table1_records(workers) -> dict:
 
 def _avoidance_records(workers) -> dict:
     from hjb_drake.benchmark.episodes import Method
-    from hjb_drake.control.configs import HjbControllerConfig
+    from hjb_drake.control.configs import HjbAvoidConfig
 
-    methods = [Method("hjb_avoid", HjbControllerConfig(law="hjb_avoid"))]
+    methods = [Method("hjb_avoid", HjbAvoidConfig())]
     return _episode_records(
         methods, AVOIDANCE_CASES, AVOIDANCE_TASKS, {"hjb_avoid": (0,)}, workers
     )

@@ -46,6 +46,7 @@ import numpy as np
 
 from hjb_drake.control import laws
 from hjb_drake.control.baselines.configs import AdpConfig
+from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.geometry.arm_spheres import ArmSpheres, SphereSet
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.sim.configs import SphereObstacle
@@ -301,6 +302,8 @@ class AdpController(JointVelocityController):
         config: AdpConfig,
         obstacles: Sequence[SphereObstacle] = (),
         spheres: ArmSpheres | None = None,
+        *,
+        period: float = DEFAULT_CONTROL_PERIOD,
     ):
         obstacles = list(obstacles)
         if obstacles and spheres is None:
@@ -312,7 +315,7 @@ class AdpController(JointVelocityController):
             gain * config.obstacle_initial_weight,
         )
         super().__init__(
-            kinematics, period=config.period, initial_memory=AdpMemory(weights=weights)
+            kinematics, period=period, initial_memory=AdpMemory(weights=weights)
         )
         self._config = config
         self._Q = gain**2 * np.asarray(config.q_diag, dtype=float).reshape(6)
@@ -402,6 +405,7 @@ def make_controller(
     kinematics: ArmKinematics,
     obstacles: list[SphereObstacle],
     spheres: ArmSpheres,
+    period: float = DEFAULT_CONTROL_PERIOD,
 ) -> AdpController:
     """Returns the ADP baseline for a scenario's kinematics and obstacles."""
-    return AdpController(kinematics, config, obstacles, spheres)
+    return AdpController(kinematics, config, obstacles, spheres, period=period)

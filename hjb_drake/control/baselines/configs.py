@@ -16,8 +16,6 @@ from hjb_drake.control import laws
 class RrtKdlConfig:
     """Parameters of the RRT + KDL baseline (plain data)."""
 
-    # Control period, s (125 Hz).
-    period: float = 0.008
     # Speed scale: the timed path lasts 1/gain as long, the feedback gains
     # grow with it (see PlannedMotionController).
     gain: float = 1.0
@@ -61,8 +59,6 @@ class RrtKdlConfig:
 class StompConfig:
     """Parameters of the STOMP baseline (plain data)."""
 
-    # Control period, s (125 Hz).
-    period: float = 0.008
     # Speed scale: the timed path lasts 1/gain as long, the feedback gains
     # grow with it (see PlannedMotionController).
     gain: float = 1.0
@@ -116,8 +112,6 @@ class StompConfig:
 class AdpConfig:
     """Parameters of the adaptive-critic baseline."""
 
-    # Control period, s.
-    period: float = 0.008
     # Speed scale: Q = gain² diag(q_diag) and the initial critic scales with
     # gain, so the closed loop (rate about σ(J) sqrt(Q/R)) runs gain times
     # faster. The sampled loop (125 Hz) stays clean up to about gain 3; at
@@ -153,8 +147,6 @@ class DrakeDiffIkConfig:
     # hjb_drake.apps.episode.scenario.validate_scenario).
     handles_any_obstacle: ClassVar[bool] = True
 
-    # Control period, s; also DiffIK's time step.
-    period: float = 0.008
     # Scales the feedback gains: V = -gain K e + Ẋ_r, so the error decays
     # gain times faster (until a limit scales V down).
     gain: float = 1.0
@@ -193,8 +185,6 @@ class DrakeDiffIkConfig:
 
 @dataclass
 class SvfClikConfig:
-    # Control period, s.
-    period: float = 0.008
     # Scales the convergence rate: K = gain · feedback_rate (larger = faster,
     # proportionally, until the joint-velocity limits bind).
     gain: float = 1.0
@@ -226,8 +216,6 @@ class SvfClikConfig:
 
 @dataclass
 class RnnConfig:
-    # Control period, s; the network integrates over one period per tick.
-    period: float = 0.008
     # Scales the convergence rate: K = gain · feedback_rate (larger = faster,
     # proportionally, until the joint-velocity limits bind).
     gain: float = 1.0
@@ -272,8 +260,6 @@ class DrakeDiffIkCollisionConfig:
     # hjb_drake.apps.episode.scenario.validate_scenario).
     handles_any_obstacle: ClassVar[bool] = True
 
-    # Control period, s.
-    period: float = 0.008
     # Scales the feedback gains: V = -gain K e + Ẋ_r.
     gain: float = 1.0
     # Feedback gain K at gain 1 on the position error, 1/s.

@@ -28,6 +28,7 @@ from pydrake.multibody.inverse_kinematics import (
 )
 
 from hjb_drake.control.baselines.configs import DrakeDiffIkConfig
+from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.sim.configs import SphereObstacle
@@ -77,14 +78,16 @@ def shift_spatial_velocity(V_WE, p_TE_W) -> np.ndarray:
 
 
 def make_parameters(
-    config: DrakeDiffIkConfig, kinematics: ArmKinematics
+    config: DrakeDiffIkConfig,
+    kinematics: ArmKinematics,
+    period: float = DEFAULT_CONTROL_PERIOD,
 ) -> DifferentialInverseKinematicsParameters:
-    """Returns DiffIK's parameters: time step = period, the plant's position
+    """Returns DiffIK's parameters: time step = the control period, the plant's position
     limits (optional), the plant's velocity limits and the config's
     acceleration limits."""
     n = kinematics.num_positions
     parameters = DifferentialInverseKinematicsParameters(n, n)
-    parameters.set_time_step(config.period)
+    parameters.set_time_step(period)
     if config.use_position_limits:
         parameters.set_joint_position_limits(kinematics.position_limits())
     limits = kinematics.velocity_limits()
@@ -126,15 +129,19 @@ class DrakeDiffIkController(JointVelocityController):
         config: the parameters.
     """
 
-    def __init__(self, kinematics: ArmKinematics, config: DrakeDiffIkConfig):
-        super().__init__(
-            kinematics, period=config.period, initial_memory=DiffIkMemory()
-        )
+    def __init__(
+        self,
+        kinematics: ArmKinematics,
+        config: DrakeDiffIkConfig,
+        *,
+        period: float = DEFAULT_CONTROL_PERIOD,
+    ):
+        super().__init__(kinematics, period=period, initial_memory=DiffIkMemory())
         self._config = config
         self._plant = kinematics.plant
         self._context = self._plant.CreateDefaultContext()
         self._frame = self._plant.GetFrameByName(config.end_effector_frame)
-        self._parameters = make_parameters(config, kinematics)
+        self._parameters = make_parameters(config, kinematics, self.period)
         if config.velocity_reference not in ("command", "measured"):
             raise ValueError(
                 f"velocity_reference must be 'command' or 'measured', got "
@@ -196,6 +203,7 @@ def make_controller(
     kinematics: ArmKinematics,
     obstacles: list[SphereObstacle],
     spheres: ArmSpheres,
+    period: float = DEFAULT_CONTROL_PERIOD,
 ) -> DrakeDiffIkController:
     """Returns the DiffIK baseline; it ignores `obstacles` and `spheres`."""
-    return DrakeDiffIkController(kinematics, config)
+    return DrakeDiffIkController(kinematics, config, period=period)

@@ -84,6 +84,7 @@ from hjb_drake.control.baselines.drake_diffik import (
     desired_spatial_velocity,
     shift_spatial_velocity,
 )
+from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.geometry import obstacles as obstacle_geometry
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.model.kinematics import ArmKinematics
@@ -182,9 +183,11 @@ class DrakeDiffIkCollisionController(JointVelocityController):
         kinematics: ArmKinematics,
         config: DrakeDiffIkCollisionConfig,
         obstacles=(),
+        *,
+        period: float = DEFAULT_CONTROL_PERIOD,
     ):
         super().__init__(
-            kinematics, period=config.period, initial_memory=DiffIkCollisionMemory()
+            kinematics, period=period, initial_memory=DiffIkCollisionMemory()
         )
         if config.collision_horizon < 0.0:
             raise ValueError("collision_horizon must be >= 0")
@@ -200,7 +203,7 @@ class DrakeDiffIkCollisionController(JointVelocityController):
         self._frame = plant.GetFrameByName(config.end_effector_frame, instance)
         self._frame_name = self._frame.scoped_name().get_full()
         mask = DofMask.MakeFromModel(plant, instance)
-        horizon = config.collision_horizon or config.period
+        horizon = config.collision_horizon or self.period
         recipe = _Dik.Recipe()
         recipe.AddIngredient(
             _Dik.LeastSquaresCost(
@@ -336,7 +339,8 @@ def make_controller(
     kinematics: ArmKinematics,
     obstacles,
     spheres: ArmSpheres,
+    period: float = DEFAULT_CONTROL_PERIOD,
 ) -> DrakeDiffIkCollisionController:
     """Returns the baseline; it uses the obstacles' own shapes (not
     `spheres`: Drake's checker measures the arm's collision geometry)."""
-    return DrakeDiffIkCollisionController(kinematics, config, obstacles)
+    return DrakeDiffIkCollisionController(kinematics, config, obstacles, period=period)

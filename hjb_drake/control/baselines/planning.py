@@ -30,6 +30,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JointIndex
 
 from hjb_drake.control import laws
+from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.sim.configs import SphereObstacle
@@ -653,12 +654,15 @@ class PlannedMotionController(JointVelocityController):
         kinematics: ArmKinematics,
         obstacles: list[SphereObstacle],
         spheres: ArmSpheres,
+        *,
+        period: float = DEFAULT_CONTROL_PERIOD,
     ):
         """Args: `config` is a planner config (RrtKdlConfig or StompConfig:
-        period, gain, velocity_fraction, acceleration, feedback_gain,
+        gain, velocity_fraction, acceleration, feedback_gain,
         tracking_gain, path_step, seed, ik_attempts, ik_perturbation,
-        replan_tolerance), then the kinematics, obstacles and arm spheres."""
-        super().__init__(kinematics, period=config.period, initial_memory=None)
+        replan_tolerance), then the kinematics, obstacles and arm spheres, and
+        the control period."""
+        super().__init__(kinematics, period=period, initial_memory=None)
         gain = float(config.gain)
         if gain <= 0.0:
             raise ValueError(f"gain must be positive, got {gain}")

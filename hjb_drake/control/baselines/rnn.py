@@ -22,6 +22,7 @@ import numpy as np
 
 from hjb_drake.control.baselines.configs import RnnConfig
 from hjb_drake.control.baselines.obstacle_terms import closest_pairs, obstacle_arrays
+from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.systems.velocity_controller import (
@@ -279,11 +280,13 @@ class RnnController(JointVelocityController):
         config: RnnConfig,
         obstacles=(),
         spheres: ArmSpheres | None = None,
+        *,
+        period: float = DEFAULT_CONTROL_PERIOD,
     ):
         n = kinematics.num_positions
         super().__init__(
             kinematics,
-            period=config.period,
+            period=period,
             initial_memory=RnnMemory(box=np.zeros(n)),
         )
         self._config = config
@@ -339,7 +342,7 @@ class RnnController(JointVelocityController):
             state0,
             config.substeps,
             config.time_constant,
-            duration=config.period,
+            duration=self.period,
             tolerance=config.network_tolerance,
         )
         if not np.all(np.isfinite(state)):
@@ -360,7 +363,8 @@ def make_controller(
     kinematics: ArmKinematics,
     obstacles,
     spheres: ArmSpheres | None,
+    period: float = DEFAULT_CONTROL_PERIOD,
 ) -> RnnController:
     """Returns the RNN controller (the ``run_scenario`` factory's signature,
     with the config first)."""
-    return RnnController(kinematics, config, obstacles, spheres)
+    return RnnController(kinematics, config, obstacles, spheres, period=period)

@@ -17,6 +17,7 @@ from ompl import util as ou
 
 from hjb_drake.control.baselines.configs import RrtKdlConfig
 from hjb_drake.control.baselines.planning import PlannedMotionController
+from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.sim.configs import SphereObstacle
@@ -205,8 +206,10 @@ class RrtKdlController(PlannedMotionController):
         kinematics: ArmKinematics,
         obstacles: list[SphereObstacle],
         spheres: ArmSpheres,
+        *,
+        period: float = DEFAULT_CONTROL_PERIOD,
     ):
-        super().__init__(config, kinematics, obstacles, spheres)
+        super().__init__(config, kinematics, obstacles, spheres, period=period)
 
     def validity_checker(self, q_start, q_goal) -> Callable[[np.ndarray], bool]:
         """The state validity the planner uses for a start and goal: inside
@@ -266,7 +269,8 @@ def make_controller(
     kinematics: ArmKinematics,
     obstacles: list[SphereObstacle],
     spheres: ArmSpheres,
+    period: float = DEFAULT_CONTROL_PERIOD,
 ) -> RrtKdlController:
     """Returns the RRT + KDL controller (a ``ControllerFactory`` once the
     config is bound)."""
-    return RrtKdlController(config, kinematics, obstacles, spheres)
+    return RrtKdlController(config, kinematics, obstacles, spheres, period=period)

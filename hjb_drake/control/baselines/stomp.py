@@ -18,6 +18,7 @@ from hjb_drake.control.baselines.planning import (
     SphereChain,
     densify_path,
 )
+from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.sim.configs import SphereObstacle
@@ -249,8 +250,10 @@ class StompController(PlannedMotionController):
         kinematics: ArmKinematics,
         obstacles: list[SphereObstacle],
         spheres: ArmSpheres,
+        *,
+        period: float = DEFAULT_CONTROL_PERIOD,
     ):
-        super().__init__(config, kinematics, obstacles, spheres)
+        super().__init__(config, kinematics, obstacles, spheres, period=period)
 
     def state_costs(self, trajectories: np.ndarray) -> np.ndarray:
         """The weighted obstacle cost of each free waypoint (K, N-2)."""
@@ -299,7 +302,8 @@ def make_controller(
     kinematics: ArmKinematics,
     obstacles: list[SphereObstacle],
     spheres: ArmSpheres,
+    period: float = DEFAULT_CONTROL_PERIOD,
 ) -> StompController:
     """Returns the STOMP controller (a ``ControllerFactory`` once the config
     is bound)."""
-    return StompController(config, kinematics, obstacles, spheres)
+    return StompController(config, kinematics, obstacles, spheres, period=period)

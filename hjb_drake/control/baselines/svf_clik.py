@@ -20,6 +20,7 @@ import numpy as np
 
 from hjb_drake.control.baselines.configs import SvfClikConfig
 from hjb_drake.control.baselines.obstacle_terms import closest_pairs, obstacle_arrays
+from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.systems.velocity_controller import (
@@ -223,8 +224,10 @@ class SvfClikController(JointVelocityController):
         config: SvfClikConfig,
         obstacles=(),
         spheres: ArmSpheres | None = None,
+        *,
+        period: float = DEFAULT_CONTROL_PERIOD,
     ):
-        super().__init__(kinematics, period=config.period)
+        super().__init__(kinematics, period=period)
         self._config = config
         self._obstacle_centers, self._obstacle_radii = obstacle_arrays(list(obstacles))
         if self._obstacle_radii.size and spheres is None:
@@ -258,7 +261,8 @@ def make_controller(
     kinematics: ArmKinematics,
     obstacles,
     spheres: ArmSpheres | None,
+    period: float = DEFAULT_CONTROL_PERIOD,
 ) -> SvfClikController:
     """Returns the SVF CLIK controller (the ``run_scenario`` factory's
     signature, with the config first)."""
-    return SvfClikController(kinematics, config, obstacles, spheres)
+    return SvfClikController(kinematics, config, obstacles, spheres, period=period)
