@@ -5,9 +5,9 @@ from pathlib import Path
 import pytest
 
 from hjb_drake.geometry.arm_spheres import ArmSpheres, make_arm_spheres
+from hjb_drake.model.arm import make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.resources import EPISODE_SCENARIOS
-from hjb_drake.sim.station import make_kinematics_plant
 
 # The repository checkout the tests run in (its docs/, diagrams/, examples/).
 ROOT = Path(__file__).resolve().parents[1]

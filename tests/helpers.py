@@ -7,9 +7,10 @@ from pydrake.systems.framework import DiagramBuilder
 
 from hjb_drake.apps.episode.scenario import Scenario, load_scenario
 from hjb_drake.control.registry import ControllerContext, make_controller
+from hjb_drake.model.arm import add_ur10_model
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.sim.configs import CollisionCostConfig
-from hjb_drake.sim.station import add_obstacle_geometry, add_ur10_model
+from hjb_drake.sim.station import add_obstacle_geometry
 from hjb_drake.systems import CollisionCostObserver
 
 # Relative tolerance for floating-point rounding: a few ulps (2.2e-16 each)

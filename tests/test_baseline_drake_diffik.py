@@ -112,7 +112,7 @@ def test_next_tick_starts_from_the_previous_command(kinematics):
 
 
 def test_tool_offset_is_accounted_for():
-    from hjb_drake.sim.station import make_kinematics_plant
+    from hjb_drake.model.arm import make_kinematics_plant
 
     kinematics = ArmKinematics(make_kinematics_plant(), p_TE=[0.0, 0.05, 0.15])
     config = drake_diffik.DrakeDiffIkConfig(acceleration_limits=[])

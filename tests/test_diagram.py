@@ -10,7 +10,8 @@ from hjb_drake.apps.episode.diagram import build_diagram
 from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import load_scenario
 from hjb_drake.control.configs import HjbAvoidConfig
-from hjb_drake.sim.station import add_ur10_station, arm_kinematics
+from hjb_drake.model.arm import make_arm_model
+from hjb_drake.sim.station import add_ur10_station
 from hjb_drake.systems import HjbController
 
 MODES = ["kinematic", "dynamic"]
@@ -107,7 +108,7 @@ def test_nan_desired_pose_in_a_running_diagram(scenarios_file, mode):
     builder = DiagramBuilder()
     station = add_ur10_station(builder, scenario.plant, [], control_period=0.008)
     controller = builder.AddSystem(
-        HjbController(arm_kinematics(station, [0, 0, 0]), np.ones(6), np.ones(6))
+        HjbController(make_arm_model().kinematics(), np.ones(6), np.ones(6))
     )
     nan_pose = builder.AddSystem(ConstantVectorSource(np.full(7, np.nan)))
     builder.Connect(nan_pose.get_output_port(), controller.GetInputPort("desired_pose"))

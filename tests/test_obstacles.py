@@ -21,9 +21,9 @@ from hjb_drake.control.baselines.configs import (
 from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig
 from hjb_drake.geometry import obstacles as obstacle_geometry
 from hjb_drake.loading import ScenarioError
+from hjb_drake.model.arm import make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle, SphereObstacle
-from hjb_drake.sim.station import make_kinematics_plant
 
 Q0 = np.array([0.1, -1.2, 1.4, -1.7, -1.5, 0.3])
 

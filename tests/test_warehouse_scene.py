@@ -15,8 +15,8 @@ from hjb_drake.apps.warehouse.scene import (
     scene_file,
     tcp_offset,
 )
+from hjb_drake.model.arm import add_ur10_model
 from hjb_drake.model.kinematics import ArmKinematics
-from hjb_drake.sim.station import add_ur10_model
 
 SCENES = ["table", "conveyor"]
 

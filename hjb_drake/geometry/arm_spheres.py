@@ -18,7 +18,7 @@ from pydrake.geometry import Box, Capsule, Cylinder, SceneGraph, Sphere
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable
 
-from hjb_drake.sim.station import add_ur10_model
+from hjb_drake.model.arm import make_arm_model
 
 
 @dataclass(frozen=True)
@@ -145,10 +145,6 @@ def _cover(shape) -> list[tuple[np.ndarray, float]]:
 
 
 def make_arm_spheres() -> ArmSpheres:
-    """Returns ArmSpheres of a standalone UR10 (its own plant and SceneGraph)."""
-    scene_graph = SceneGraph()
-    plant = MultibodyPlant(time_step=0.0)
-    plant.RegisterAsSourceForSceneGraph(scene_graph)
-    add_ur10_model(plant)
-    plant.Finalize()
-    return ArmSpheres(plant, scene_graph)
+    """Returns ArmSpheres of the standalone UR10 (its arm model)."""
+    arm = make_arm_model()
+    return ArmSpheres(arm.plant, arm.scene_graph)

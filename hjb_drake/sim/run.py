@@ -5,13 +5,14 @@ the last control instant (plus half a period, so it is logged)."""
 
 from __future__ import annotations
 
+import copy
 import time
 from collections.abc import Callable
 
 import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.geometry import Meshcat
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import Diagram
 
 from hjb_drake.sim.station import Ur10Station
@@ -28,6 +29,7 @@ def simulate(
     monitor: Callable | None = None,
     realtime_rate: float | None = None,
     meshcat: Meshcat | None = None,
+    simulator_config: SimulatorConfig | None = None,
 ) -> tuple[Simulator, float]:
     """Runs `diagram` from joint positions `q0` (at rest) for `duration`
     seconds; returns the simulator (its context holds the logs) and the wall
@@ -37,8 +39,14 @@ def simulate(
     noise, random faults). With a `meshcat`, the run is recorded and the
     recording published (keep it with ``hjb_drake.sim.viz.write_html_replay``);
     with a `realtime_rate` (for a person watching, never in tests or batch
-    runs) it is paced and shown as it happens."""
+    runs) it is paced and shown as it happens. `simulator_config` (Drake's
+    own, applied with ``ApplySimulatorConfig``) sets the integrator and the
+    rest; `realtime_rate` overrides its ``target_realtime_rate``."""
     simulator = Simulator(diagram)
+    config = copy.copy(simulator_config or SimulatorConfig())
+    if realtime_rate is not None:
+        config.target_realtime_rate = realtime_rate
+    ApplySimulatorConfig(config, simulator)
     context = simulator.get_mutable_context()
     if random_seed is not None:
         # (Before the start positions: it resets every other state.)
@@ -46,8 +54,6 @@ def simulate(
     station.set_initial_positions(diagram, context, np.asarray(q0, dtype=float))
     if monitor is not None:
         simulator.set_monitor(monitor)
-    if realtime_rate is not None:
-        simulator.set_target_realtime_rate(realtime_rate)
     if meshcat is not None:
         meshcat.StartRecording(
             set_visualizations_while_recording=realtime_rate is not None

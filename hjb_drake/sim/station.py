@@ -22,7 +22,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.geometry import SceneGraph
-from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, ModelInstanceIndex, PdControllerGains
 from pydrake.systems.controllers import InverseDynamics
@@ -30,22 +29,10 @@ from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
 from pydrake.systems.primitives import ConstantVectorSource
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
-from hjb_drake.model.kinematics import ArmKinematics
-from hjb_drake.resources import MODELS_PACKAGE_XML
+from hjb_drake.model.arm import add_ur10_model
 from hjb_drake.sim.configs import PlantConfig
 from hjb_drake.systems.integrator import JointVelocityIntegrator
 from hjb_drake.systems.obstacle_geometry import ObstacleGeometry
-
-MODEL_URL = "package://hjb_drake_models/ur10.urdf"
-
-
-def add_ur10_model(plant: MultibodyPlant) -> ModelInstanceIndex:
-    """Adds the UR10 to an unfinalized plant, ``base`` welded to the world."""
-    parser = Parser(plant)
-    parser.package_map().AddPackageXml(str(MODELS_PACKAGE_XML))
-    (instance,) = parser.AddModels(url=MODEL_URL)
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", instance))
-    return instance
 
 
 def add_obstacle_geometry(
@@ -71,15 +58,6 @@ def arm_geometry_ids(plant: MultibodyPlant) -> list:
             plant.get_body(BodyIndex(index))
         )
     ]
-
-
-def make_kinematics_plant() -> MultibodyPlant:
-    """Returns a finalized, standalone UR10 plant (no SceneGraph), for
-    kinematics and IK outside a diagram."""
-    plant = MultibodyPlant(time_step=0.0)
-    add_ur10_model(plant)
-    plant.Finalize()
-    return plant
 
 
 @dataclass
@@ -258,8 +236,3 @@ def _add_kinematic(builder, obstacles, control_period, add_models) -> Ur10Statio
         query_object=scene_graph.get_query_output_port(),
         obstacles=obstacle_source,
     )
-
-
-def arm_kinematics(station: Ur10Station, p_TE) -> ArmKinematics:
-    """Returns the end-effector kinematics of the station's plant."""
-    return ArmKinematics(station.plant, p_TE=p_TE)

@@ -18,6 +18,7 @@ from hjb_drake.apps.episode.scenario import Scenario
 from hjb_drake.apps.episode.targets import TargetSource, make_target_source
 from hjb_drake.control.registry import ControllerContext, make_controller
 from hjb_drake.geometry.arm_spheres import ArmSpheres
+from hjb_drake.model.arm import make_arm_model
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.sim.logs import add_loggers
@@ -26,7 +27,6 @@ from hjb_drake.sim.station import (
     Ur10Station,
     add_ur10_station,
     arm_geometry_ids,
-    arm_kinematics,
 )
 from hjb_drake.systems import CollisionCostObserver
 from hjb_drake.systems.velocity_controller import JointVelocityController
@@ -85,12 +85,14 @@ def build_diagram(
     station = add_ur10_station(
         builder, scenario.plant, scenario.obstacles, control_period=period
     )
-    kinematics = arm_kinematics(station, scenario.tool_offset)
+    # The controller and the observer compute on the arm's own model.
+    arm = make_arm_model()
+    kinematics = arm.kinematics(scenario.tool_offset)
     context = ControllerContext(
         kinematics=kinematics,
         obstacles=scenario.obstacles,
         collision_cost=scenario.collision_cost,
-        make_spheres=lambda: ArmSpheres(station.plant, station.scene_graph),
+        make_spheres=lambda: ArmSpheres(arm.plant, arm.scene_graph),
         period=period,
     )
     if controller_factory is None:

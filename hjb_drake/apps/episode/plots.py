@@ -12,8 +12,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from hjb_drake.apps.episode.run import EpisodeResult
+from hjb_drake.model.arm import make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
-from hjb_drake.sim.station import make_kinematics_plant
 
 FIGURE_SIZE = (14.0, 9.0)
 DPI = 110

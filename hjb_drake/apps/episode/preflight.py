@@ -37,6 +37,7 @@ from hjb_drake.apps.episode.targets import target_path
 from hjb_drake.geometry.arm_spheres import ArmSpheres, make_arm_spheres
 from hjb_drake.geometry.obstacles import is_moving, law_obstacle
 from hjb_drake.geometry.shapes import signed_distance_to_obstacle
+from hjb_drake.model.arm import make_kinematics_plant
 from hjb_drake.model.ik import (
     IkSolution,
     UnreachableTargetError,
@@ -45,7 +46,6 @@ from hjb_drake.model.ik import (
     solve_pose_ik,
 )
 from hjb_drake.model.kinematics import ArmKinematics
-from hjb_drake.sim.station import make_kinematics_plant
 
 # Points of a circular target checked for reachability.
 CIRCLE_SAMPLES = 16

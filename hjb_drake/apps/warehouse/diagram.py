@@ -39,9 +39,9 @@ from hjb_drake.apps.warehouse.scene import (
     NOMINAL_POSITIONS,
     NOMINAL_TCP_POSITIONS,
     TCP_OFFSET,
+    add_suction_gripper,
     add_warehouse_scene,
     arm_geometry_ids,
-    arm_model_instances,
     obstacle_centers,
     scene_geometry_ids,
     scene_obstacles,
@@ -50,6 +50,7 @@ from hjb_drake.apps.warehouse.supervisor import PickPlaceSupervisor
 from hjb_drake.apps.warehouse.table_items import TableItemSource
 from hjb_drake.control.registry import ControllerContext, make_controller
 from hjb_drake.geometry.arm_spheres import ArmSpheres
+from hjb_drake.model.arm import make_arm_model
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.sim.logs import add_loggers
 from hjb_drake.sim.loop import add_control_loop
@@ -141,14 +142,15 @@ def build_warehouse_diagram(
         add_models=lambda plant: add_warehouse_scene(plant, scenario.scene),
     )
     plant = station.plant
-    kinematics = ArmKinematics(plant, p_TE=TCP_OFFSET)
+    # The controller and the supervisor compute on the arm's own model (the
+    # arm and its gripper), not on the simulated plant with the scene.
+    arm = make_arm_model(add_tool=add_suction_gripper)
+    kinematics = arm.kinematics(TCP_OFFSET)
     context = ControllerContext(
         kinematics=kinematics,
         obstacles=scene_obstacles(plant, station.scene_graph),
         collision_cost=scenario.collision_cost,
-        make_spheres=lambda: ArmSpheres(
-            plant, station.scene_graph, arm_model_instances(plant)
-        ),
+        make_spheres=lambda: ArmSpheres(arm.plant, arm.scene_graph),
         period=period,
     )
     controller_system = make_controller(scenario.controller, context)

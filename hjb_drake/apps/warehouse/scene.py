@@ -65,6 +65,15 @@ def scene_file(scene: str) -> str:
     return str(MODELS_DIR / SCENE_FILES[scene])
 
 
+def add_suction_gripper(plant: MultibodyPlant) -> list[ModelInstanceInfo]:
+    """Welds the suction gripper to the arm's flange (``ur10::tool0``) of an
+    unfinalized plant that holds the arm."""
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(MODELS_PACKAGE_XML))
+    directives = LoadModelDirectives(str(MODELS_DIR / GRIPPER_FILE))
+    return ProcessModelDirectives(directives, plant, parser)
+
+
 def add_warehouse_scene(
     plant: MultibodyPlant, scene: str = "table", *, gripper: bool = True
 ) -> list[ModelInstanceInfo]:
@@ -163,15 +172,6 @@ def obstacle_centers(plant: MultibodyPlant, scene_graph) -> np.ndarray:
         X_BG = inspector.GetPoseInFrame(geometry_id)
         centers.append((X_WB @ X_BG).translation())
     return np.array(centers, dtype=float).reshape(-1, 3)
-
-
-def arm_model_instances(plant: MultibodyPlant) -> list[ModelInstanceIndex]:
-    """The model instances that move with the arm (``ARM_MODELS``)."""
-    return [
-        plant.GetModelInstanceByName(name)
-        for name in ARM_MODELS
-        if plant.HasModelInstanceNamed(name)
-    ]
 
 
 def scene_obstacles(plant: MultibodyPlant, scene_graph) -> list:

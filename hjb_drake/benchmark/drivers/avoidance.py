@@ -33,8 +33,8 @@ from hjb_drake.benchmark.tasks import (
 )
 from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig
 from hjb_drake.geometry.arm_spheres import make_arm_spheres
+from hjb_drake.model.arm import make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
-from hjb_drake.sim.station import make_kinematics_plant
 from hjb_drake.versions import provenance_line
 
 CASES = ("regulation", "regulation_obstacle", *OBSTACLE_VARIANTS)

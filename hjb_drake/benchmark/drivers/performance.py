@@ -62,15 +62,11 @@ from hjb_drake.control.registry import (
     make_hjb_controller,
 )
 from hjb_drake.geometry.arm_spheres import make_arm_spheres
+from hjb_drake.model.arm import add_ur10_model, make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.resources import EPISODE_SCENARIOS
 from hjb_drake.sim.configs import CollisionCostConfig, SphereObstacle
-from hjb_drake.sim.station import (
-    add_obstacle_geometry,
-    add_ur10_model,
-    arm_geometry_ids,
-    make_kinematics_plant,
-)
+from hjb_drake.sim.station import add_obstacle_geometry, arm_geometry_ids
 from hjb_drake.systems import CollisionCostObserver
 from hjb_drake.task_space import pose_error
 from hjb_drake.versions import provenance_line

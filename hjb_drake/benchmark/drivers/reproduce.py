@@ -81,8 +81,8 @@ def _episode_records(methods, cases, tasks, trials, workers) -> dict:
     from hjb_drake.benchmark.runner import make_jobs, run_jobs
     from hjb_drake.benchmark.tasks import SamplingConfig, generate_task_set
     from hjb_drake.geometry.arm_spheres import make_arm_spheres
+    from hjb_drake.model.arm import make_kinematics_plant
     from hjb_drake.model.kinematics import ArmKinematics
-    from hjb_drake.sim.station import make_kinematics_plant
 
     kinematics = ArmKinematics(make_kinematics_plant())
     task_set = generate_task_set(kinematics, make_arm_spheres(), SamplingConfig())

@@ -43,8 +43,8 @@ from hjb_drake.benchmark.runner import (
 )
 from hjb_drake.benchmark.tasks import CASES, SamplingConfig, generate_task_set
 from hjb_drake.geometry.arm_spheres import make_arm_spheres
+from hjb_drake.model.arm import make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
-from hjb_drake.sim.station import make_kinematics_plant
 
 
 def parse_args(argv):

@@ -87,8 +87,8 @@ from hjb_drake.control.baselines.drake_diffik import (
 from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.geometry import obstacles as obstacle_geometry
 from hjb_drake.geometry.arm_spheres import ArmSpheres
+from hjb_drake.model.arm import add_ur10_model
 from hjb_drake.model.kinematics import ArmKinematics
-from hjb_drake.sim.station import add_ur10_model
 from hjb_drake.systems.velocity_controller import (
     ControllerInput,
     ControllerOutput,
