@@ -25,7 +25,7 @@ from hjb_drake.systems import HjbController
 START = [0, -1.57, 1.57, -1.57, -1.57, 0]
 BASE = f"""
 case:
-  plant: {{mode: kinematic}}
+  plant: {{driver: !IdealVelocityDriver {{}}}}
   duration: 0.2
   start: {{joint_positions: {START}}}
   target: !FixedTarget

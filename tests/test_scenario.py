@@ -94,13 +94,19 @@ def test_unknown_target_tag(tmp_path):
 @pytest.mark.parametrize(
     "line, field",
     [
-        ("  plant: {mode: hydraulic}\n", "plant.mode"),
+        ("  plant: {mode: kinematic}\n", "plant.mode: no longer a field: the plant"),
+        ("  plant: {driver: !HydraulicDriver {}}\n", "unknown type !HydraulicDriver"),
+        ("  plant: {driver: {kp: [1, 1, 1]}}\n", "plant.driver.kp"),
         ("  controller: {gains: fastest}\n", "controller.gains"),
         ("  controller: {r_diag: [1, 1, 1]}\n", "controller.r_diag"),
         ("  controller: {q_diag: [1, 1, 1, 1, 1, -1]}\n", "controller.q_diag"),
         ("  duration: -1\n", "duration"),
         ("  obstacles: [{center: [0, 0], radius: 0.1}]\n", "obstacles[0].center"),
-        ("  plant: {time_step: 0.003}\n", "plant.time_step"),
+        ("  plant: {time_step: 0.003}\n", "plant.time_step: no longer a field"),
+        (
+            "  plant: {multibody_plant: {time_step: 0.003}}\n",
+            "plant.multibody_plant.time_step: must divide control_period",
+        ),
     ],
 )
 def test_bad_values_name_the_field(tmp_path, line, field):

@@ -128,7 +128,7 @@ def test_perfect_perception_runs_without_the_camera():
         ("bad: {controller: {law: hjb_avoid}}", "controller.law: no longer a field"),
         ("bad: {controller: !HjbAvoidd {}}", "unknown type !HjbAvoidd"),
         ("bad: {faults: {command_latency_steps: -1}}", "faults.command_latency_steps"),
-        ("bad: {plant: {mode: rigid}}", "plant.mode: 'rigid'"),
+        ("bad: {plant: {mode: rigid}}", "plant.mode: no longer a field"),
     ],
 )
 def test_a_bad_warehouse_scenario_names_its_file_and_field(tmp_path, text, message):

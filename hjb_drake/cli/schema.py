@@ -64,7 +64,29 @@ def _type_text(annotation) -> str:
         return f"list of {_type_text(item)}"
     if dataclasses.is_dataclass(annotation):
         return _link(annotation)
+    if _is_drake_config(annotation):
+        return f"Drake's `{annotation.__name__}`"
     return f"`{annotation.__name__}`"
+
+
+def _is_drake_config(cls) -> bool:
+    """A config struct of Drake's (bound C++, serializable): it lists its
+    ``__fields__``."""
+    return isinstance(cls, type) and hasattr(cls, "__fields__")
+
+
+def _drake_config_text(value) -> str:
+    """A Drake config's value as what differs from Drake's own defaults
+    (which change between Drake releases, so are not repeated here)."""
+    default = type(value)()
+    changed = [
+        f"{f.name}: {getattr(value, f.name)!r}"
+        for f in type(value).__fields__
+        if getattr(value, f.name) != getattr(default, f.name)
+    ]
+    if not changed:
+        return "Drake's defaults"
+    return f"Drake's defaults but `{', '.join(changed)}`"
 
 
 def _value_text(value) -> str:
@@ -74,6 +96,8 @@ def _value_text(value) -> str:
         return f"`{str(value).lower()}`"
     if dataclasses.is_dataclass(value):
         return f"{type(value).__name__} defaults"
+    if _is_drake_config(type(value)):
+        return _drake_config_text(value)
     if isinstance(value, str):
         return f'`"{value}"`' if value else '`""`'
     if isinstance(value, list):

@@ -13,26 +13,34 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from pydrake.geometry import SceneGraph
-from pydrake.multibody.parsing import Parser
+from pydrake.multibody.parsing import (
+    LoadModelDirectives,
+    Parser,
+    ProcessModelDirectives,
+)
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 
 from hjb_drake.model.kinematics import ArmKinematics
-from hjb_drake.resources import MODELS_PACKAGE_XML
+from hjb_drake.resources import MODELS_DIR, MODELS_PACKAGE_XML
 
 MODEL_URL = "package://hjb_drake_models/ur10.urdf"
+# The arm as model directives (the URDF, welded to the world).
+ARM_DIRECTIVES = MODELS_DIR / "ur10.dmd.yaml"
 
 # Adds the tool's models to an unfinalized plant that holds the arm.
 AddTool = Callable[[MultibodyPlant], object]
 
 
 def add_ur10_model(plant: MultibodyPlant) -> ModelInstanceIndex:
-    """Adds the UR10 to an unfinalized plant, ``base`` welded to the world."""
+    """Adds the UR10 (model instance ``ur10``) to an unfinalized plant,
+    ``base`` welded to the world, from its directives."""
     parser = Parser(plant)
     parser.package_map().AddPackageXml(str(MODELS_PACKAGE_XML))
-    (instance,) = parser.AddModels(url=MODEL_URL)
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", instance))
-    return instance
+    (added,) = ProcessModelDirectives(
+        LoadModelDirectives(str(ARM_DIRECTIVES)), plant, parser
+    )
+    return added.model_instance
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@
 regulation: &regulation
   name: regulation
   description: Case I, fixed target pose, no obstacles (paper V-B1)
-  plant: {mode: dynamic}
+  plant: {driver: !VelocityServoDriver {}}
   controller: {gains: default}
   start:
     pose:

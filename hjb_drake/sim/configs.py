@@ -7,6 +7,9 @@ dataclass field types at run time.)"""
 
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
+
+from pydrake.multibody.plant import MultibodyPlantConfig
 
 from hjb_drake.loading import (
     ScenarioError,
@@ -14,30 +17,82 @@ from hjb_drake.loading import (
     check_vector,
 )
 
-PLANT_MODES = ("dynamic", "kinematic")
-
 
 @dataclass
-class PlantConfig:
-    # "dynamic": discrete MultibodyPlant with gravity, PD servos tracking the
-    # integral of the velocity command (the default, like the real UR10).
-    # "kinematic": ideal velocity tracking, qdot = u.
-    mode: str = "dynamic"
-    # Discrete time step of the dynamic plant, seconds.
-    time_step: float = 0.001
-    # Joint PD servo gains of the dynamic plant (N m/rad, N m s/rad).
-    servo_kp: list[float] = field(
+class VelocityServoDriver:
+    """The arm as the UR10's servo drives it under ``speedj`` ("dynamic"): a
+    discrete MultibodyPlant with gravity, each joint a PD-controlled actuator
+    (Drake's ``desired_state`` input) tracking the integral of the velocity
+    command, plus gravity compensation, within the effort limits."""
+
+    # Joint PD servo gains (N m/rad, N m s/rad).
+    kp: list[float] = field(
         default_factory=lambda: [8000.0, 8000.0, 4000.0, 500.0, 500.0, 200.0]
     )
-    servo_kd: list[float] = field(
+    kd: list[float] = field(
         default_factory=lambda: [400.0, 400.0, 200.0, 20.0, 20.0, 8.0]
     )
     # Gravity compensation feed-forward in the servo (the UR's does this).
     gravity_compensation: bool = True
+
+
+@dataclass
+class IdealVelocityDriver:
+    """Ideal velocity tracking, q̇ = u, held inside the joint limits
+    ("kinematic"); still in Drake systems (SceneGraph, Meshcat and distance
+    queries work)."""
+
+
+# The drivers by plant mode (the names summaries and --plant use).
+DRIVERS = {"dynamic": VelocityServoDriver, "kinematic": IdealVelocityDriver}
+PLANT_MODES = tuple(DRIVERS)
+
+
+def _default_multibody_plant() -> MultibodyPlantConfig:
+    return MultibodyPlantConfig(time_step=0.001)
+
+
+@dataclass
+class PlantConfig:
+    moved_fields: ClassVar[dict] = {
+        "mode": "the plant mode is its driver: driver: !VelocityServoDriver {...} "
+        "(dynamic, the default) or driver: !IdealVelocityDriver {} (kinematic)",
+        "time_step": "it is multibody_plant.time_step (Drake's MultibodyPlantConfig)",
+        "servo_kp": "it is driver.kp (!VelocityServoDriver)",
+        "servo_kd": "it is driver.kd (!VelocityServoDriver)",
+        "gravity_compensation": "it is driver.gravity_compensation "
+        "(!VelocityServoDriver)",
+    }
+
+    # How the arm follows the velocity command: !VelocityServoDriver (the
+    # default, like the real UR10) or !IdealVelocityDriver.
+    driver: VelocityServoDriver | IdealVelocityDriver = field(
+        default_factory=VelocityServoDriver
+    )
+    # Drake's MultibodyPlantConfig of the simulated plant; its time_step is
+    # the servo-driven plant's discrete step, s (it must divide the control
+    # period).
+    multibody_plant: MultibodyPlantConfig = field(
+        default_factory=_default_multibody_plant
+    )
     # Standard deviation of Gaussian joint-position measurement noise seen
     # by the controller (rad), sampled at the control period from
     # `random_seed`; 0 for none. The observer and the logs see the truth.
     measurement_noise_std: float = 0.0
+
+    @property
+    def mode(self) -> str:
+        """``dynamic`` or ``kinematic``: the driver's name."""
+        return next(m for m, kind in DRIVERS.items() if isinstance(self.driver, kind))
+
+    @mode.setter
+    def mode(self, mode: str) -> None:
+        """Switches the driver (a new one with its defaults) unless it is of
+        that mode already."""
+        if mode not in DRIVERS:
+            raise ScenarioError(f"plant mode: {mode!r} is not one of {PLANT_MODES}")
+        if not isinstance(self.driver, DRIVERS[mode]):
+            self.driver = DRIVERS[mode]()
 
 
 @dataclass
@@ -160,22 +215,22 @@ def validate_control_period(control_period: float) -> None:
 
 def validate_plant(plant: PlantConfig, control_period: float) -> None:
     """Raises ScenarioError naming the first invalid ``plant`` field."""
-    if plant.mode not in PLANT_MODES:
-        raise ScenarioError(f"plant.mode: {plant.mode!r} is not one of {PLANT_MODES}")
-    check_positive(plant.time_step, "plant.time_step")
-    check_vector(plant.servo_kp, 6, "plant.servo_kp", positive=True)
-    check_vector(plant.servo_kd, 6, "plant.servo_kd", positive=True)
+    driver = plant.driver
+    if isinstance(driver, VelocityServoDriver):
+        check_vector(driver.kp, 6, "plant.driver.kp", positive=True)
+        check_vector(driver.kd, 6, "plant.driver.kd", positive=True)
+        time_step = plant.multibody_plant.time_step
+        check_positive(time_step, "plant.multibody_plant.time_step")
+        steps = control_period / time_step
+        if abs(steps - round(steps)) > 1e-9:
+            raise ScenarioError(
+                "plant.multibody_plant.time_step: must divide control_period "
+                f"({control_period} / {time_step} = {steps:.4g})"
+            )
     if not (
         math.isfinite(plant.measurement_noise_std) and plant.measurement_noise_std >= 0
     ):
         raise ScenarioError("plant.measurement_noise_std: must be >= 0")
-    if plant.mode == "dynamic":
-        steps = control_period / plant.time_step
-        if abs(steps - round(steps)) > 1e-9:
-            raise ScenarioError(
-                "plant.time_step: must divide control_period "
-                f"({control_period} / {plant.time_step} = {steps:.4g})"
-            )
 
 
 def validate_collision_cost(cost: CollisionCostConfig) -> None:

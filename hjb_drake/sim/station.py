@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.geometry import SceneGraph
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, ModelInstanceIndex, PdControllerGains
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
@@ -30,7 +30,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from hjb_drake.model.arm import add_ur10_model
-from hjb_drake.sim.configs import PlantConfig
+from hjb_drake.sim.configs import IdealVelocityDriver, PlantConfig, VelocityServoDriver
 from hjb_drake.systems.integrator import JointVelocityIntegrator
 from hjb_drake.systems.obstacle_geometry import ObstacleGeometry
 
@@ -113,19 +113,18 @@ def add_ur10_station(
     have no degrees of freedom (welded), so the plant's positions are the
     arm's.
     """
-    if config.mode == "dynamic":
+    if isinstance(config.driver, VelocityServoDriver):
         return _add_dynamic(builder, config, obstacles, control_period, add_models)
-    if config.mode == "kinematic":
+    if isinstance(config.driver, IdealVelocityDriver):
         return _add_kinematic(builder, obstacles, control_period, add_models)
-    raise ValueError(f"unknown plant mode {config.mode!r}")
+    raise TypeError(f"no station for a {type(config.driver).__name__} driver")
 
 
 def _add_dynamic(
     builder, config: PlantConfig, obstacles, control_period, add_models
 ) -> Ur10Station:
-    plant, scene_graph = AddMultibodyPlantSceneGraph(
-        builder, time_step=config.time_step
-    )
+    driver = config.driver
+    plant, scene_graph = AddMultibodyPlant(config.multibody_plant, builder)
     plant.set_name("ur10.plant")
     scene_graph.set_name("scene_graph")
     instance = add_ur10_model(plant)
@@ -137,9 +136,7 @@ def _add_dynamic(
         for index in plant.GetJointActuatorIndices()
         if plant.get_joint_actuator(index).model_instance() == instance
     ]
-    for actuator, kp, kd in zip(
-        actuators, config.servo_kp, config.servo_kd, strict=True
-    ):
+    for actuator, kp, kd in zip(actuators, driver.kp, driver.kd, strict=True):
         actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
     plant.Finalize()
     obstacle_source = add_obstacle_geometry(builder, scene_graph, obstacles)
@@ -158,7 +155,7 @@ def _add_dynamic(
     builder.Connect(
         reference.get_output_port(), plant.get_desired_state_input_port(instance)
     )
-    if config.gravity_compensation:
+    if driver.gravity_compensation:
         gravity = builder.AddNamedSystem(
             "ur10.gravity_compensation",
             InverseDynamics(

@@ -9,12 +9,12 @@ files live in ``hjb_drake/scenarios/`` and hold several named scenarios that
 share YAML anchors::
 
     regulation: &regulation
-      plant: {mode: dynamic}
+      plant: {driver: !VelocityServoDriver {}}
       target: !FixedTarget
         pose: {position: [-0.5, 0.5, 0.2], quaternion_xyzw: [...]}
     regulation_kinematic:
       <<: *regulation
-      plant: {mode: kinematic}
+      plant: {driver: !IdealVelocityDriver {}}
 
 Files are read with ``pydrake.common.yaml``; every problem (an unknown field, a
 wrong length, a bad quaternion) is a ``ScenarioError`` naming the file and the

@@ -29,6 +29,7 @@ from hjb_drake.loading import ScenarioError, load_typed
 from hjb_drake.sim.configs import (
     CollisionCostConfig,
     FaultConfig,
+    IdealVelocityDriver,
     PlantConfig,
     validate_collision_cost,
     validate_control_period,
@@ -38,7 +39,7 @@ from hjb_drake.sim.configs import (
 
 
 def _kinematic_plant() -> PlantConfig:
-    return PlantConfig(mode="kinematic")
+    return PlantConfig(driver=IdealVelocityDriver())
 
 
 @dataclass

@@ -1,5 +1,5 @@
 # The suction gripper welded to the UR10's flange. Process it after the arm
-# (model instance "ur10", hjb_drake.sim.station.add_ur10_model) is in the plant.
+# (model instance "ur10", hjb_drake.model.arm.add_ur10_model) is in the plant.
 directives:
 - add_model:
     name: suction_gripper
