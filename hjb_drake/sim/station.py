@@ -1,6 +1,6 @@
 """The UR10 station: plant, servo and scene, in either plant mode.
 
-Both modes load the same ``models/ur10.urdf`` (``package://hjb_drake_models``),
+Both drivers load the same arm (``hjb_drake.model.arm``: ``ur10.dmd.yaml``),
 weld its ``base`` frame to the world at identity, and add the obstacles as
 their own SceneGraph source (``ObstacleGeometry``: drawn, measured, moving;
 virtual, as in the paper: the arm is not stopped by them, and the clearance

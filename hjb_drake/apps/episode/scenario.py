@@ -120,10 +120,11 @@ class Scenario:
     # One line saying what this scenario is.
     description: str = ""
     plant: PlantConfig = field(default_factory=PlantConfig)
-    # The HJB controller (untagged, the default) or a baseline, by tag:
+    # The controller, by tag: !HjbConfig (the paper's law; untagged, the
+    # default), !HjbAvoidConfig (the obstacle-aware law) or a baseline:
     # !RrtKdlConfig, !SvfClikConfig, !StompConfig, !RnnConfig, !AdpConfig,
     # !DrakeDiffIkConfig, !DrakeDiffIkCollisionConfig (fields in
-    # hjb_drake/baselines/configs.py).
+    # hjb_drake/control/baselines/configs.py).
     controller: ControllerConfig = field(default_factory=HjbConfig)
     # The control period, s: every controller runs at it (125 Hz is the
     # UR10's real-time interface).

@@ -1,6 +1,6 @@
 """The pick-and-place state machine, as pure functions of plain data.
 
-The ``PickPlaceSupervisor`` LeafSystem (``hjb_drake/systems/pick_place.py``)
+The ``PickPlaceSupervisor`` LeafSystem (``hjb_drake/apps/warehouse/supervisor.py``)
 holds a ``PickPlaceState`` as abstract state and, every control period,
 replaces it by ``step(state, observation, plan)``; its outputs come from
 ``reference(state, observation, plan)``. Nothing here knows about Drake.

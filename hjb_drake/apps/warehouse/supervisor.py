@@ -1,5 +1,5 @@
 """The pick-and-place supervisor: the warehouse state machine as a Drake
-system (the machine itself is ``hjb_drake/warehouse/pick_place.py``)."""
+system (the machine itself is ``hjb_drake/apps/warehouse/pick_place.py``)."""
 
 from __future__ import annotations
 
