@@ -68,9 +68,10 @@ def measurement_noise_std(plant: PlantConfig, faults: FaultConfig) -> float:
     return float(np.hypot(plant.measurement_noise_std, faults.encoder_noise_std))
 
 
-def needs_random_context(plant: PlantConfig, faults: FaultConfig) -> bool:
-    """Whether a run draws random numbers (and so needs a seeded context)."""
-    return plant.measurement_noise_std > 0.0 or faults.random()
+def random_seed(plant: PlantConfig, faults: FaultConfig, seed: int) -> int | None:
+    """The seed of a run's random context: `seed` when the loop draws random
+    numbers (measurement noise, random faults), else None (no seeding)."""
+    return seed if plant.measurement_noise_std > 0.0 or faults.random() else None
 
 
 def _add_measurement_noise(builder, station: Ur10Station, std: float, period: float):

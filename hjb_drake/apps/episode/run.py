@@ -14,7 +14,7 @@ from hjb_drake.apps.episode.diagram import ControllerFactory, HjbDiagram, build_
 from hjb_drake.apps.episode.preflight import Preflight, run_preflight
 from hjb_drake.apps.episode.scenario import CircularTarget, Scenario
 from hjb_drake.sim.logs import StepLogs
-from hjb_drake.sim.loop import needs_random_context
+from hjb_drake.sim.loop import random_seed
 from hjb_drake.sim.run import simulate
 
 
@@ -148,11 +148,7 @@ def run_scenario(
         preflight.q0,
         duration=scenario.duration,
         period=scenario.control_period,
-        random_seed=(
-            scenario.random_seed
-            if needs_random_context(scenario.plant, scenario.faults)
-            else None
-        ),
+        random_seed=random_seed(scenario.plant, scenario.faults, scenario.random_seed),
         monitor=(
             None
             if stop_when_settled is None

@@ -21,7 +21,7 @@ from hjb_drake.apps.warehouse.diagram import (
 from hjb_drake.apps.warehouse.pick_place import ItemRecord, phase_code
 from hjb_drake.apps.warehouse.scenario import WarehouseScenario
 from hjb_drake.sim.logs import StepLogs
-from hjb_drake.sim.loop import needs_random_context
+from hjb_drake.sim.loop import random_seed
 from hjb_drake.sim.run import simulate
 
 
@@ -177,11 +177,7 @@ def run_warehouse(
         start_positions(scenario),
         duration=scenario.duration,
         period=scenario.control_period,
-        random_seed=(
-            scenario.random_seed
-            if needs_random_context(scenario.plant, scenario.faults)
-            else None
-        ),
+        random_seed=random_seed(scenario.plant, scenario.faults, scenario.random_seed),
         monitor=_done_monitor(warehouse) if stop_when_done else None,
         meshcat=meshcat,
     )
