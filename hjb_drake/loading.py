@@ -17,7 +17,7 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
-from hjb_drake.resources import SCENARIOS_DIR
+from hjb_drake.resources import packaged_file
 
 
 class ScenarioError(ValueError):
@@ -112,6 +112,24 @@ def _check_scalar(value, candidates, path: str) -> None:
     raise ScenarioError(f"{path}: expected {expected}, got {_describe(value)}")
 
 
+def field_types(schema) -> dict:
+    """The type of each field of a dataclass (its ClassVars are no fields)."""
+    names = {f.name for f in dataclasses.fields(schema)}
+    return {
+        key: hint for key, hint in typing.get_type_hints(schema).items() if key in names
+    }
+
+
+def unknown_field(schema, key: str, where: str) -> ScenarioError:
+    """The error for `key`, no field of `schema`: where it went, when the
+    schema says (its ``moved_fields``), else the fields it has."""
+    moved = getattr(schema, "moved_fields", {}).get(key)
+    if moved:
+        return ScenarioError(f"{where}: no longer a field: {moved}")
+    known = ", ".join(field_types(schema))
+    return ScenarioError(f"{where}: unknown field (known: {known})")
+
+
 def check_fields(value, annotation, path: str) -> None:
     """Raises ScenarioError naming the first unknown field, or the first
     value of the wrong type, under `path`."""
@@ -134,22 +152,12 @@ def check_fields(value, annotation, path: str) -> None:
             schema = matching[0]
         else:
             schema = classes[0]
-        # The schema's fields (its ClassVars are no fields).
-        names = {f.name for f in dataclasses.fields(schema)}
-        hints = {
-            key: hint
-            for key, hint in typing.get_type_hints(schema).items()
-            if key in names
-        }
+        hints = field_types(schema)
         for key, item in value.items():
             if key == "<<":
                 continue
             if key not in hints:
-                moved = getattr(schema, "moved_fields", {}).get(key)
-                if moved:
-                    raise ScenarioError(f"{path}.{key}: no longer a field: {moved}")
-                known = ", ".join(hints)
-                raise ScenarioError(f"{path}.{key}: unknown field (known: {known})")
+                raise unknown_field(schema, key, f"{path}.{key}")
             check_fields(item, hints[key], f"{path}.{key}")
         return
     for candidate in candidates:
@@ -157,6 +165,13 @@ def check_fields(value, annotation, path: str) -> None:
             (item_type,) = typing.get_args(candidate)
             for i, item in enumerate(value):
                 check_fields(item, item_type, f"{path}[{i}]")
+
+
+def resolve_scenario_file(filename: str) -> Path:
+    """`filename` when it exists, else the packaged scenario file of that
+    name (``scenarios.yaml``, ``warehouse.yaml``), else `filename` (for the
+    caller to report missing)."""
+    return packaged_file(filename) or Path(filename)
 
 
 # A file of named scenarios says what kind they are by a top-level
@@ -202,10 +217,7 @@ def load_typed(
     path_str = str(path)
     if name is None and ":" in path_str and not Path(path_str).exists():
         path_str, name = path_str.rsplit(":", 1)
-    filename = Path(path_str)
-    packaged = SCENARIOS_DIR / path_str
-    if not filename.exists() and filename.name == path_str and packaged.is_file():
-        filename = packaged
+    filename = resolve_scenario_file(path_str)
     if not filename.is_file():
         raise ScenarioError(f"{filename}: no such scenario file")
     try:

@@ -111,9 +111,14 @@ def test_structure_changes_when_the_diagram_does(scenarios_file):
     plain = _structure(load_scenario(scenarios_file, "regulation"))
     assert plain.differences(plain) == []
     tracking = _structure(load_scenario(scenarios_file, "tracking_circle"))
-    assert any(
-        "CircularPoseSource" in line or "target" in line
-        for line in (plain.differences(tracking))
+    differences = plain.differences(tracking)
+    # The target source changed class (a system removed and one added).
+    assert (
+        "+ system ('hjb_drake.systems.targets.CircularTrajectorySource', 'target')"
+        in differences
+    )
+    assert "- system ('hjb_drake.systems.targets.FixedPoseSource', 'target')" in (
+        differences
     )
     text = diagram_graphviz(load_scenario(scenarios_file, "regulation"))
     # A renamed system, a renamed port of ours, a dropped connection.

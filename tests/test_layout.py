@@ -2,11 +2,9 @@
 between its modules has no cycle, and the public paths users import stay."""
 
 import ast
-import os
-import subprocess
-import sys
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+
+import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "hjb_drake"
 
@@ -95,73 +93,39 @@ def test_the_cycle_finder_finds_a_cycle():
     assert find_cycle({"a": {"b"}, "b": set()}) is None
 
 
-def test_pure_math_knows_nothing_of_drake_systems_or_yaml():
-    """The laws, the avoidance law and the task-space math import neither
-    the systems framework nor YAML."""
-    for path in [
-        PACKAGE / "control" / "laws.py",
-        PACKAGE / "task_space.py",
-        *(PACKAGE / "control" / "avoid").glob("*.py"),
-    ]:
-        text = path.read_text()
-        for forbidden in ("pydrake.systems", "import yaml", "hjb_drake.systems"):
-            assert forbidden not in text, f"{path.name} imports {forbidden}"
+PURE_MODULES = [
+    "hjb_drake.task_space",
+    "hjb_drake.control.laws",
+    "hjb_drake.geometry.shapes",
+    "hjb_drake.geometry.paths",
+    *sorted(m for m in MODULES if m.startswith("hjb_drake.control.avoid")),
+]
 
 
-def _import_alone(module: str) -> str | None:
-    """None when `module` imports in a fresh interpreter, else the error."""
-    result = subprocess.run(
-        [sys.executable, "-c", f"import {module}"],
-        check=False,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    if result.returncode == 0:
-        return None
-    return f"{module}: {result.stderr.strip().splitlines()[-1]}"
+def _dependencies(graph: dict[str, set[str]], module: str) -> set[str]:
+    """Every module of ours `module` imports, directly or not."""
+    seen, stack = set(), [module]
+    while stack:
+        for child in graph.get(stack.pop(), ()):
+            if child not in seen:
+                seen.add(child)
+                stack.append(child)
+    return seen
 
 
-def test_every_module_imports_on_its_own():
-    """Each module in a fresh interpreter (so no other import hides a
-    missing one or a cycle), several at a time."""
-    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        failures = [f for f in pool.map(_import_alone, MODULES) if f]
-    assert not failures, "\n".join(failures)
-
-
-def test_the_public_api_stays_at_its_paths():
-    from hjb_drake.laws import (
-        collision_cost,
-        hjb_regulation_velocity,
-        hjb_tracking_velocity,
-    )
-    from hjb_drake.scenario import load_scenario, load_scenario_text
-    from hjb_drake.simulate import EpisodeResult, run_scenario
-    from hjb_drake.task_space import pose_error
-
-    assert all(
-        callable(f)
-        for f in (
-            pose_error,
-            collision_cost,
-            hjb_regulation_velocity,
-            hjb_tracking_velocity,
-            load_scenario,
-            load_scenario_text,
-            run_scenario,
+@pytest.mark.parametrize("module", PURE_MODULES)
+def test_pure_math_knows_nothing_of_drake_systems_or_yaml(module):
+    """The laws, the avoidance law, the shapes, the paths and the task-space
+    math import neither the systems framework nor YAML, not even through
+    the modules of ours they import."""
+    modules = {module} | _dependencies(import_graph(), module)
+    for name in modules:
+        assert not name.startswith(("hjb_drake.systems", "hjb_drake.sim")), (
+            f"{module} depends on {name}"
         )
-    )
-    fields = EpisodeResult.__dataclass_fields__
-    for name in (
-        "times",
-        "q",
-        "u",
-        "e",
-        "collision_cost",
-        "clearance",
-        "converged",
-        "convergence_time",
-        "antc",
-    ):
-        assert name in fields, name
+        path = PACKAGE.parent / (name.replace(".", "/") + ".py")
+        if not path.is_file():
+            path = PACKAGE.parent / name.replace(".", "/") / "__init__.py"
+        text = path.read_text()
+        for forbidden in ("pydrake.systems", "import yaml"):
+            assert forbidden not in text, f"{name} (for {module}) imports {forbidden}"

@@ -10,9 +10,8 @@ from hjb_drake.resources import (
     MODELS_PACKAGE_XML,
     PACKAGED_SCENARIO_FILES,
     WAREHOUSE_SCENARIOS,
-    UnknownScenarioError,
-    resolve_spec,
 )
+from hjb_drake.scenario_files import UnknownScenarioError, resolve_spec
 
 
 @pytest.fixture

@@ -54,3 +54,15 @@ def test_a_command_given_the_other_kind_names_the_right_one(argv, says, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert says in err and "Traceback" not in err
+
+
+def test_a_tagged_warehouse_file_is_still_a_warehouse_file(tmp_path):
+    """The kind is read with the tag-aware loader: a file whose scenarios
+    carry tags (a tagged controller) keeps its kind."""
+    path = tmp_path / "mine.yaml"
+    path.write_text(
+        "kind: warehouse\nmine:\n  controller: !HjbAvoidConfig {gain: 0.8}\n"
+    )
+    scenario = load_any_scenario(path, "mine")
+    assert type(scenario).__name__ == "WarehouseScenario"
+    assert type(scenario.controller).__name__ == "HjbAvoidConfig"

@@ -5,6 +5,7 @@ the fault systems."""
 import numpy as np
 import pytest
 
+from hjb_drake.apps.warehouse.config import TableItem
 from hjb_drake.apps.warehouse.diagram import build_warehouse_diagram
 from hjb_drake.apps.warehouse.run import run_warehouse
 from hjb_drake.apps.warehouse.scenario import load_warehouse_scenario
@@ -50,6 +51,32 @@ def test_hjb_avoid_places_every_table_item_farther_from_the_scene():
     result = run_warehouse(scenario)
     assert result.finished and len(result.placed) == 4
     # Measured 5.2 cm (the paper's law passes the box wall at 1.1 cm).
+    assert result.min_clearance > 0.03, result.min_clearance
+
+
+def test_hjb_avoid_keeps_its_clearance_on_another_table_layout():
+    """The same on a layout it was not tuned on: the default items moved by
+    up to 3 cm and picked in another order (seed 1; on its first three such
+    layouts hjb_avoid kept 4.5-5.1 cm and the paper's law touched the scene
+    on two)."""
+    rng = np.random.default_rng(1)
+    scenario = _table(HjbAvoidConfig())
+    items = scenario.table.items
+    offsets = rng.uniform(-0.03, 0.03, size=(len(items), 2))
+    order = rng.permutation(len(items))
+    scenario.table.items = [
+        TableItem(
+            f"item_{k}",
+            [
+                items[i].position[0] + offsets[k][0],
+                items[i].position[1] + offsets[k][1],
+                items[i].position[2],
+            ],
+        )
+        for k, i in enumerate(order)
+    ]
+    result = run_warehouse(scenario)
+    assert result.finished and len(result.placed) == 4
     assert result.min_clearance > 0.03, result.min_clearance
 
 

@@ -16,22 +16,18 @@ import sys
 
 from hjb_drake.benchmark.drivers import DRIVERS
 
-BENCHMARKS = {name: script for name, (_, script) in DRIVERS.items()}
-
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    lines = "\n".join(
-        f"  {name:12s} = python {path}" for name, path in BENCHMARKS.items()
-    )
+    lines = "\n".join(f"  {name:12s} = python {path}" for name, path in DRIVERS.items())
     parser = subparsers.add_parser(
         "benchmark",
-        help="run a benchmark (" + ", ".join(BENCHMARKS) + ")",
+        help="run a benchmark (" + ", ".join(DRIVERS) + ")",
         description="Runs a benchmark program with the arguments after its "
         "name; `hjb-drake benchmark NAME --help` shows its flags.",
         epilog=f"benchmarks:\n{lines}",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("name", choices=list(BENCHMARKS), metavar="NAME")
+    parser.add_argument("name", choices=list(DRIVERS), metavar="NAME")
     parser.add_argument(
         "arguments", nargs=argparse.REMAINDER, help="passed to the benchmark"
     )
@@ -41,8 +37,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def load_benchmark(name: str):
     """The driver module of benchmark `name`."""
-    module, _ = DRIVERS[name]
-    return importlib.import_module(f"hjb_drake.benchmark.drivers.{module}")
+    return importlib.import_module(f"hjb_drake.benchmark.drivers.{name}")
 
 
 def execute(args: argparse.Namespace) -> int:

@@ -12,7 +12,6 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import yaml
 from pydrake.geometry import Meshcat
 
 from hjb_drake.apps.episode.drawing import draw_scenario
@@ -21,9 +20,9 @@ from hjb_drake.apps.episode.preflight import PreflightError
 from hjb_drake.apps.episode.run import EpisodeResult, run_scenario
 from hjb_drake.apps.episode.scenario import Scenario, load_scenario, validate_scenario
 from hjb_drake.cli.overrides import apply_overrides
-from hjb_drake.loading import KIND_KEY, ScenarioError, raw_kind
+from hjb_drake.loading import ScenarioError, resolve_scenario_file
 from hjb_drake.model.ik import UnreachableTargetError
-from hjb_drake.resources import SCENARIOS_DIR, UnknownScenarioError, resolve_spec
+from hjb_drake.scenario_files import file_kind, resolve_spec, scenario_names
 from hjb_drake.sim.configs import PLANT_MODES
 
 
@@ -72,27 +71,6 @@ def add_set_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def resolve_scenario_file(filename: str) -> Path:
-    """Returns `filename` when it exists, else the packaged scenario file of
-    that name (``scenarios.yaml``, ``warehouse.yaml``), else `filename` (for
-    the caller to report missing)."""
-    path = Path(filename)
-    packaged = SCENARIOS_DIR / filename
-    if not path.exists() and path.name == filename and packaged.is_file():
-        return packaged
-    return path
-
-
-def resolve_scenario_spec(spec: str) -> tuple[Path, str | None]:
-    """The file and scenario name of ``FILE[:NAME]`` or of a packaged
-    scenario's bare NAME (see `hjb_drake.resources.resolve_spec`); a
-    ScenarioError when it names neither."""
-    try:
-        return resolve_spec(spec)
-    except UnknownScenarioError as exc:
-        raise ScenarioError(str(exc)) from None
-
-
 def scenario_from_args(
     args: argparse.Namespace, *, name: str | None = None
 ) -> Scenario:
@@ -101,7 +79,7 @@ def scenario_from_args(
     parser has it, see `hjb_drake.cli.overrides`), ``--plant`` and
     ``--duration``."""
     spec = args.scenario
-    path, spec_name = resolve_scenario_spec(spec)
+    path, spec_name = resolve_spec(spec)
     filename = spec
     name = name or spec_name or None
     if name is None and path.is_file():
@@ -195,36 +173,6 @@ def serve_until_interrupted(meshcat: Meshcat) -> None:
             time.sleep(0.5)
     except KeyboardInterrupt:
         print()
-
-
-def scenario_names(filename) -> list[str]:
-    """The scenarios of a scenario file: its top-level keys, in file order,
-    except ``kind`` and those starting with ``_`` (kept for YAML anchors)."""
-    path = resolve_scenario_file(str(filename))
-    try:
-        root = yaml.compose(path.read_text())
-    except OSError:
-        raise ScenarioError(f"{path}: no such scenario file") from None
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{path}: not valid YAML: {exc}") from None
-    if not isinstance(root, yaml.MappingNode):
-        raise ScenarioError(f"{path}: not a mapping of named scenarios")
-    names = [key.value for key, _ in root.value]
-    return [
-        name for name in names if name != KIND_KEY and not str(name).startswith("_")
-    ]
-
-
-def file_kind(path: Path) -> str:
-    """The kind of scenarios a file holds (its top-level ``kind``)."""
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError):
-        return "episode"
-    try:
-        return raw_kind(raw)
-    except ScenarioError as exc:
-        raise ScenarioError(f"{path}: {exc}") from None
 
 
 def load_any_scenario(path, name: str):

@@ -17,14 +17,11 @@ import subprocess
 import sys
 from pathlib import Path
 
-from hjb_drake.cli.common import (
-    load_any_scenario,
-    resolve_scenario_file,
-    scenario_names,
-)
+from hjb_drake.cli.common import load_any_scenario
 from hjb_drake.graphviz import stamped_graphviz
-from hjb_drake.loading import ScenarioError
+from hjb_drake.loading import ScenarioError, resolve_scenario_file
 from hjb_drake.resources import PACKAGED_SCENARIO_FILES
+from hjb_drake.scenario_files import scenario_names
 
 # Where the renderings go, under the working directory (the repository's
 # committed ones when run from its root).

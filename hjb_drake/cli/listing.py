@@ -7,13 +7,10 @@ import dataclasses
 import sys
 
 from hjb_drake.apps.episode.scenario import Scenario, load_scenario
-from hjb_drake.cli.common import (
-    load_any_scenario,
-    resolve_scenario_file,
-    scenario_names,
-)
-from hjb_drake.loading import ScenarioError
+from hjb_drake.cli.common import load_any_scenario
+from hjb_drake.loading import ScenarioError, resolve_scenario_file
 from hjb_drake.resources import PACKAGED_SCENARIO_FILES
+from hjb_drake.scenario_files import scenario_names
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:

@@ -20,7 +20,7 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from hjb_drake.apps.episode.scenario import validate_scenario
-from hjb_drake.loading import ScenarioError, raw_loader
+from hjb_drake.loading import ScenarioError, field_types, raw_loader, unknown_field
 
 
 def _is_union(annotation) -> bool:
@@ -37,18 +37,9 @@ def _snippet(scenario, keys: list[str], value_text: str) -> str:
         if not dataclasses.is_dataclass(node):
             parent = ".".join(keys[:depth])
             raise ScenarioError(f"{where}: {parent} has no fields to set")
-        names = {f.name for f in dataclasses.fields(node)}
-        hints = {
-            name: hint
-            for name, hint in typing.get_type_hints(type(node)).items()
-            if name in names
-        }
+        hints = field_types(type(node))
         if key not in hints:
-            moved = getattr(node, "moved_fields", {}).get(key)
-            if moved:
-                raise ScenarioError(f"{where}: no longer a field: {moved}")
-            known = ", ".join(hints)
-            raise ScenarioError(f"{where}: unknown field (known: {known})")
+            raise unknown_field(type(node), key, where)
         child = getattr(node, key)
         indent = "  " * depth
         if depth == len(keys) - 1:

@@ -13,9 +13,10 @@ from hjb_drake.apps.warehouse.scenario import (
     load_warehouse_scenario,
     validate_warehouse_scenario,
 )
-from hjb_drake.cli.common import add_set_argument, make_meshcat, resolve_scenario_spec
+from hjb_drake.cli.common import add_set_argument, make_meshcat
 from hjb_drake.cli.overrides import apply_overrides
 from hjb_drake.loading import ScenarioError
+from hjb_drake.scenario_files import resolve_spec
 from hjb_drake.sim.configs import PLANT_MODES
 from hjb_drake.sim.viz import write_html_replay
 
@@ -59,7 +60,7 @@ def warehouse_argument_parser(description: str, default_name: str):
 def scenario_from_args(
     args, adjust: Callable[[WarehouseScenario], None] | None = None
 ) -> WarehouseScenario:
-    path, name = resolve_scenario_spec(args.scenario)
+    path, name = resolve_spec(args.scenario)
     scenario = load_warehouse_scenario(path, name)
     scenario = apply_overrides(scenario, args.set, validate=validate_warehouse_scenario)
     if args.plant:

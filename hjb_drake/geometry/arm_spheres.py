@@ -37,16 +37,13 @@ class ArmSpheres:
     """The arm's collision geometry as spheres attached to its bodies.
 
     Args:
-        plant: a finalized plant registered with `scene_graph`.
+        plant: a finalized plant of the arm alone (and its tool): every body
+            but the world is the arm (`hjb_drake.model.arm.make_arm_model`);
+            registered with `scene_graph`.
         scene_graph: the SceneGraph holding the plant's proximity geometry.
-        model_instances: the models that are the arm (default: every body
-            of the plant but the world, for a plant that holds only the arm;
-            a plant with a scene welded in names the arm's and the tool's).
     """
 
-    def __init__(
-        self, plant: MultibodyPlant, scene_graph: SceneGraph, model_instances=None
-    ):
+    def __init__(self, plant: MultibodyPlant, scene_graph: SceneGraph):
         self._plant = plant
         self._scene_graph = scene_graph
         self._context = plant.CreateDefaultContext()
@@ -54,11 +51,6 @@ class ArmSpheres:
         bodies, points, radii = [], [], []
         for index in range(1, plant.num_bodies()):  # 0 is the world
             body = plant.get_body(BodyIndex(index))
-            if (
-                model_instances is not None
-                and body.model_instance() not in model_instances
-            ):
-                continue
             for geometry_id in plant.GetCollisionGeometriesForBody(body):
                 X_BG = inspector.GetPoseInFrame(geometry_id)
                 for p_GS, radius in _cover(inspector.GetShape(geometry_id)):

@@ -9,6 +9,7 @@ changes what a controller computes.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -32,14 +33,19 @@ ARM_DIRECTIVES = MODELS_DIR / "ur10.dmd.yaml"
 AddTool = Callable[[MultibodyPlant], object]
 
 
+def add_directives(plant: MultibodyPlant, filename) -> list:
+    """Adds the models of a model-directives file (``package://hjb_drake_models``
+    resolved offline) to an unfinalized plant; returns their
+    ``ModelInstanceInfo``."""
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(MODELS_PACKAGE_XML))
+    return ProcessModelDirectives(LoadModelDirectives(str(filename)), plant, parser)
+
+
 def add_ur10_model(plant: MultibodyPlant) -> ModelInstanceIndex:
     """Adds the UR10 (model instance ``ur10``) to an unfinalized plant,
     ``base`` welded to the world, from its directives."""
-    parser = Parser(plant)
-    parser.package_map().AddPackageXml(str(MODELS_PACKAGE_XML))
-    (added,) = ProcessModelDirectives(
-        LoadModelDirectives(str(ARM_DIRECTIVES)), plant, parser
-    )
+    (added,) = add_directives(plant, ARM_DIRECTIVES)
     return added.model_instance
 
 
@@ -56,8 +62,14 @@ class ArmModel:
         return ArmKinematics(self.plant, p_TE=p_TE)
 
 
+@functools.cache
 def make_arm_model(add_tool: AddTool | None = None) -> ArmModel:
-    """The UR10 alone (and, with `add_tool`, the tool welded to it)."""
+    """The UR10 alone (and, with `add_tool`, the tool welded to it).
+
+    Built once per process and tool (it took 4.8 ms, 40 % of building an
+    episode's diagram): the finalized plant and its SceneGraph are only read,
+    and every user (``ArmKinematics``, ``ArmSpheres``) keeps its own context.
+    """
     scene_graph = SceneGraph()
     plant = MultibodyPlant(time_step=0.0)
     plant.RegisterAsSourceForSceneGraph(scene_graph)

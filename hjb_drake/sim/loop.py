@@ -56,8 +56,6 @@ class ControlLoop:
     # What the controller (and a supervisor) measures: the arm's state, with
     # noise when the scenario asks for it.
     measured_state: OutputPort
-    # What reaches the station's velocity_command, after the fault systems.
-    applied_command: OutputPort
     # Loggers at the control period, by signal name.
     loggers: dict[str, VectorLogSink] = field(default_factory=dict)
 
@@ -228,6 +226,5 @@ def add_control_loop(
     return ControlLoop(
         controller=controller,
         measured_state=measured_state,
-        applied_command=applied_command,
         loggers=add_loggers(builder, logged, period),
     )

@@ -144,7 +144,7 @@ def test_pick_a_packaged_warehouse_scenario(installed):
         cwd=work,
         env=env,
     ).stdout
-    assert "placed" in out
+    assert "4 placed, 0 skipped" in out, out
     assert (work / "out_pick" / "table_pick.png").stat().st_size > 0
 
 

@@ -13,15 +13,13 @@ import numpy as np
 from pydrake.geometry import Box, Cylinder, Sphere
 from pydrake.math import RollPitchYaw
 from pydrake.multibody.parsing import (
-    LoadModelDirectives,
     ModelInstanceInfo,
-    Parser,
-    ProcessModelDirectives,
 )
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 
-from hjb_drake.resources import MODELS_DIR, MODELS_PACKAGE_XML
+from hjb_drake.model.arm import add_directives
+from hjb_drake.resources import MODELS_DIR
 from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle, SphereObstacle
 
 # Tool centre point of the suction gripper (the cup's face) in tool0, metres:
@@ -68,10 +66,7 @@ def scene_file(scene: str) -> str:
 def add_suction_gripper(plant: MultibodyPlant) -> list[ModelInstanceInfo]:
     """Welds the suction gripper to the arm's flange (``ur10::tool0``) of an
     unfinalized plant that holds the arm."""
-    parser = Parser(plant)
-    parser.package_map().AddPackageXml(str(MODELS_PACKAGE_XML))
-    directives = LoadModelDirectives(str(MODELS_DIR / GRIPPER_FILE))
-    return ProcessModelDirectives(directives, plant, parser)
+    return add_directives(plant, MODELS_DIR / GRIPPER_FILE)
 
 
 def add_warehouse_scene(
@@ -92,15 +87,9 @@ def add_warehouse_scene(
     Returns:
         The added model instances (name, instance, parent/child frames).
     """
-    files = [scene_file(scene)]
+    added = add_directives(plant, scene_file(scene))
     if gripper:
-        files.append(str(MODELS_DIR / GRIPPER_FILE))
-    parser = Parser(plant)
-    parser.package_map().AddPackageXml(str(MODELS_PACKAGE_XML))
-    added = []
-    for filename in files:
-        directives = LoadModelDirectives(filename)
-        added.extend(ProcessModelDirectives(directives, plant, parser))
+        added.extend(add_suction_gripper(plant))
     return added
 
 
@@ -160,33 +149,35 @@ def _model_names(plant: MultibodyPlant) -> list[str]:
     ]
 
 
+def _fixed_geometry_poses(plant: MultibodyPlant, scene_graph, model_names):
+    """(geometry id, X_WG) of the collision geometries of the named (welded)
+    models, at the plant's default configuration."""
+    context = plant.CreateDefaultContext()
+    inspector = scene_graph.model_inspector()
+    for geometry_id in _collision_geometries(plant, model_names):
+        body = plant.GetBodyFromFrameId(inspector.GetFrameId(geometry_id))
+        X_WB = plant.EvalBodyPoseInWorld(context, body)
+        yield geometry_id, X_WB @ inspector.GetPoseInFrame(geometry_id)
+
+
 def obstacle_centers(plant: MultibodyPlant, scene_graph) -> np.ndarray:
     """The centres (O, 3) of the scene's fixed obstacles' collision
     geometries in W (``OBSTACLE_MODELS``), for the collision cost."""
-    context = plant.CreateDefaultContext()
-    inspector = scene_graph.model_inspector()
-    centers = []
-    for geometry_id in _collision_geometries(plant, OBSTACLE_MODELS):
-        body = plant.GetBodyFromFrameId(inspector.GetFrameId(geometry_id))
-        X_WB = plant.EvalBodyPoseInWorld(context, body)
-        X_BG = inspector.GetPoseInFrame(geometry_id)
-        centers.append((X_WB @ X_BG).translation())
+    centers = [
+        X_WG.translation()
+        for _, X_WG in _fixed_geometry_poses(plant, scene_graph, OBSTACLE_MODELS)
+    ]
     return np.array(centers, dtype=float).reshape(-1, 3)
 
 
 def scene_obstacles(plant: MultibodyPlant, scene_graph) -> list:
     """The scene's fixed obstacles (``AVOIDED_MODELS``) as scenario obstacle
     entries, one per collision geometry (boxes, cylinders and spheres), for
-    a controller that steers around obstacles (``law: hjb_avoid``, the
+    a controller that steers around obstacles (``!HjbAvoidConfig``, the
     obstacle-aware baselines)."""
-    context = plant.CreateDefaultContext()
     inspector = scene_graph.model_inspector()
     obstacles = []
-    for geometry_id in _collision_geometries(plant, AVOIDED_MODELS):
-        body = plant.GetBodyFromFrameId(inspector.GetFrameId(geometry_id))
-        X_WG = plant.EvalBodyPoseInWorld(context, body) @ inspector.GetPoseInFrame(
-            geometry_id
-        )
+    for geometry_id, X_WG in _fixed_geometry_poses(plant, scene_graph, AVOIDED_MODELS):
         center = X_WG.translation().tolist()
         rpy_deg = np.degrees(RollPitchYaw(X_WG.rotation()).vector()).tolist()
         shape = inspector.GetShape(geometry_id)

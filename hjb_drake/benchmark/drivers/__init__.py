@@ -5,13 +5,14 @@
 Each writes its results under the working directory (``docs/results/`` by
 default, the repository's committed results when run from its root)."""
 
-# Benchmark name -> its module here, and the script that calls it.
+# Benchmark name (its module here, hjb_drake.benchmark.drivers.<name>) ->
+# the repository script that calls it.
 DRIVERS = {
-    "table1": ("table1", "examples/run_table_benchmark.py"),
-    "scenarios": ("scenarios", "benchmarks/scenario_table.py"),
-    "avoidance": ("avoidance", "benchmarks/avoidance.py"),
-    "faults": ("faults", "benchmarks/faults.py"),
-    "performance": ("performance", "benchmarks/performance.py"),
-    "conveyor": ("conveyor", "benchmarks/conveyor.py"),
-    "reproduce": ("reproduce", "benchmarks/reproduce.py"),
+    "table1": "examples/run_table_benchmark.py",
+    "scenarios": "benchmarks/scenario_table.py",
+    "avoidance": "benchmarks/avoidance.py",
+    "faults": "benchmarks/faults.py",
+    "performance": "benchmarks/performance.py",
+    "conveyor": "benchmarks/conveyor.py",
+    "reproduce": "benchmarks/reproduce.py",
 }

@@ -25,9 +25,15 @@ import json
 import math
 import sys
 import time
-import warnings
 from pathlib import Path
 
+from hjb_drake.apps.episode import metrics
+from hjb_drake.benchmark.drivers.scenarios import (
+    GAIN_CASES,
+    TABLE_SCENARIOS,
+    run_table_case,
+)
+from hjb_drake.sim.configs import PLANT_MODES
 from hjb_drake.versions import software_versions
 
 DEFAULT_PATH = Path("benchmarks/reference_set.json")
@@ -35,9 +41,9 @@ DEFAULT_PATH = Path("benchmarks/reference_set.json")
 # The scenario table's runs: (scenario, plant mode, gains preset, step fraction).
 SCENARIO_RUNS = [
     (name, mode, preset, fraction)
-    for name in ("regulation", "regulation_obstacle", "tracking_circle")
-    for mode in ("dynamic", "kinematic")
-    for preset, fraction in (("default", None), ("paper", 0.0), ("paper", None))
+    for name in TABLE_SCENARIOS
+    for mode in PLANT_MODES
+    for _, preset, fraction in GAIN_CASES
 ]
 TABLE1_TASKS = 2
 AVOIDANCE_CASES = (
@@ -51,26 +57,15 @@ WAREHOUSE_RUNS = ("table_pick", "conveyor_pick")
 
 
 def _scenario_records() -> dict:
-    from hjb_drake.apps.episode.run import run_scenario
-    from hjb_drake.apps.episode.scenario import load_scenario
-    from hjb_drake.resources import EPISODE_SCENARIOS
-
     out = {}
     for name, mode, preset, fraction in SCENARIO_RUNS:
-        scenario = load_scenario(EPISODE_SCENARIOS, name)
-        scenario.plant.mode = mode
-        scenario.controller.gains = preset
-        if fraction is not None:
-            scenario.controller.step_fraction = fraction
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            result = run_scenario(scenario)
+        result = run_table_case(name, mode, preset, fraction)
         label = "as_written" if fraction == 0.0 else "guarded"
         out[f"{name}/{mode}/{preset}/{label}"] = {
             "antc": result.antc,
             "converged": bool(result.converged),
             "convergence_time": result.convergence_time,
-            "final_rms_error": float(math.sqrt(float(result.e[-1] @ result.e[-1]) / 6)),
+            "final_rms_error": float(metrics.rms_error(result.e[-1:])[0]),
             "steps": len(result.times),
         }
     return out

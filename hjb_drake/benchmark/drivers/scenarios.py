@@ -18,6 +18,7 @@ import numpy as np
 from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import load_scenario
 from hjb_drake.resources import EPISODE_SCENARIOS
+from hjb_drake.sim.configs import PLANT_MODES
 from hjb_drake.versions import provenance_line
 
 SCENARIOS = EPISODE_SCENARIOS
@@ -28,6 +29,23 @@ GAIN_CASES = [
     ("paper, as written", "paper", 0.0),
     ("paper + guard", "paper", None),
 ]
+
+
+# The scenarios of the table, in its order.
+TABLE_SCENARIOS = ("regulation", "regulation_obstacle", "tracking_circle")
+
+
+def run_table_case(name: str, mode: str, preset: str, fraction: float | None):
+    """One run of the table: a packaged scenario in a plant mode with a gain
+    preset and a sampled-data guard fraction (None: the scenario's)."""
+    scenario = load_scenario(SCENARIOS, name)
+    scenario.plant.mode = mode
+    scenario.controller.gains = preset
+    if fraction is not None:
+        scenario.controller.step_fraction = fraction
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return run_scenario(scenario)
 
 
 def _row(name, mode, label, result) -> str:
@@ -83,17 +101,10 @@ def main(argv=None) -> int:
         ),
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name in ["regulation", "regulation_obstacle", "tracking_circle"]:
-        for mode in ["dynamic", "kinematic"]:
+    for name in TABLE_SCENARIOS:
+        for mode in PLANT_MODES:
             for label, preset, fraction in GAIN_CASES:
-                scenario = load_scenario(SCENARIOS, name)
-                scenario.plant.mode = mode
-                scenario.controller.gains = preset
-                if fraction is not None:
-                    scenario.controller.step_fraction = fraction
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")
-                    result = run_scenario(scenario)
+                result = run_table_case(name, mode, preset, fraction)
                 lines.append(_row(name, mode, label, result))
                 print(lines[-1], flush=True)
     output.parent.mkdir(parents=True, exist_ok=True)

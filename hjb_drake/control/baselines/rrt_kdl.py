@@ -198,18 +198,8 @@ class RrtKdlController(PlannedMotionController):
         kinematics: the end-effector kinematics.
         obstacles: sphere obstacles.
         spheres: the arm's collision spheres.
+        period: the control period, s (keyword).
     """
-
-    def __init__(
-        self,
-        config: RrtKdlConfig,
-        kinematics: ArmKinematics,
-        obstacles: list[SphereObstacle],
-        spheres: ArmSpheres,
-        *,
-        period: float = DEFAULT_CONTROL_PERIOD,
-    ):
-        super().__init__(config, kinematics, obstacles, spheres, period=period)
 
     def validity_checker(self, q_start, q_goal) -> Callable[[np.ndarray], bool]:
         """The state validity the planner uses for a start and goal: inside

@@ -242,18 +242,8 @@ class StompController(PlannedMotionController):
         kinematics: the end-effector kinematics.
         obstacles: sphere obstacles.
         spheres: the arm's collision spheres.
+        period: the control period, s (keyword).
     """
-
-    def __init__(
-        self,
-        config: StompConfig,
-        kinematics: ArmKinematics,
-        obstacles: list[SphereObstacle],
-        spheres: ArmSpheres,
-        *,
-        period: float = DEFAULT_CONTROL_PERIOD,
-    ):
-        super().__init__(config, kinematics, obstacles, spheres, period=period)
 
     def state_costs(self, trajectories: np.ndarray) -> np.ndarray:
         """The weighted obstacle cost of each free waypoint (K, N-2)."""
