@@ -75,8 +75,10 @@ def make_pose(p_WE, quaternion_wxyz, *, name: str = "pose") -> np.ndarray:
 
 def pose_from_rigid_transform(X_WE: RigidTransform) -> np.ndarray:
     """Returns the pose vector of a ``RigidTransform``."""
-    q = X_WE.rotation().ToQuaternion()
-    return np.concatenate([X_WE.translation(), [q.w(), q.x(), q.y(), q.z()]])
+    X = np.empty(7)
+    X[:3] = X_WE.translation()
+    X[3:] = X_WE.rotation().ToQuaternion().wxyz()
+    return X
 
 
 def rigid_transform_from_pose(X) -> RigidTransform:
@@ -117,7 +119,7 @@ def rotation_vector(quaternion_wxyz) -> np.ndarray:
 
 
 def _unit(q) -> tuple[float, float, float, float]:
-    w, x, y, z = (float(c) for c in q)
+    w, x, y, z = q
     norm = math.sqrt(w * w + x * x + y * y + z * z)
     return w / norm, x / norm, y / norm, z / norm
 
@@ -132,8 +134,8 @@ def pose_error(X, X_r) -> np.ndarray:
     X_r = np.asarray(X_r, dtype=float)
     # (Scalar arithmetic: this runs at every control step, and numpy's
     # per-call overhead on 4-vectors costs more than the arithmetic.)
-    rw, rx, ry, rz = _unit(X_r[3:])
-    relative = _quaternion_product(_unit(X[3:]), (rw, -rx, -ry, -rz))
+    rw, rx, ry, rz = _unit(X_r[3:].tolist())
+    relative = _quaternion_product(_unit(X[3:].tolist()), (rw, -rx, -ry, -rz))
     e = np.empty(6)
     e[:3] = X[:3] - X_r[:3]
     e[3:] = _rotation_vector(*relative)

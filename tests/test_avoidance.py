@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 from helpers import plus_rounding
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from hjb_drake.apps.episode import metrics
 from hjb_drake.apps.episode.diagram import build_diagram
@@ -682,6 +682,7 @@ def _simulate(scenario, factory):
     preflight = run_preflight(scenario)
     hjb = build_diagram(scenario, controller_factory=factory)
     simulator = Simulator(hjb.diagram)
+    ApplySimulatorConfig(hjb.station.simulator_config(), simulator)
     context = simulator.get_mutable_context()
     hjb.station.set_initial_positions(hjb.diagram, context, preflight.q0)
     simulator.Initialize()
@@ -692,7 +693,8 @@ def _simulate(scenario, factory):
     # Controller logs lag one row behind the station's (see simulate.py).
     u = log("velocity_command").data().T[1 : steps + 1]
     e = log("pose_error").data().T[1 : steps + 1]
-    clearance = log("arm_clearance").data().T[:steps, 0]
+    q = log("estimated_state").data().T[:steps, :6]
+    clearance, _ = hjb.clearances(times[:steps], q)
     memory = hjb.controller.escape_memory(hjb.controller.GetMyContextFromRoot(context))
     return times[:steps], e, u, clearance, memory
 

@@ -10,12 +10,13 @@ from helpers import minus_rounding, plus_rounding
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from hjb_drake.control import laws
 from hjb_drake.control.avoid import AvoidanceConfig, hjb_avoid_velocity
 from hjb_drake.geometry.shapes import BoxShape, SphereShape
 from hjb_drake.systems import JointVelocityIntegrator
+from hjb_drake.systems.integrator import integration_config
 
 PROPERTY = settings(
     max_examples=120,
@@ -198,6 +199,7 @@ def test_the_kinematic_plant_never_leaves_the_joint_limits(
     context = integrator.CreateDefaultContext()
     integrator.set_initial_positions(context, q)
     simulator = Simulator(integrator, context)
+    ApplySimulatorConfig(integration_config(PERIOD), simulator)
     limits = kinematics.velocity_limits()
     port = integrator.get_input_port()
     for step in range(4):
@@ -213,4 +215,5 @@ def test_the_kinematic_plant_never_leaves_the_joint_limits(
         # The driven joint is held exactly at its limit.
         assert np.all(x[:6] >= minus_rounding(lower_limits))
         assert np.all(x[:6] <= plus_rounding(upper_limits))
-    assert x[6 + joint] == 0.0
+    # (Zero to the rounding of the limit arithmetic, ~1e-16 |q| / T.)
+    assert abs(x[6 + joint]) <= 1e-9

@@ -204,3 +204,24 @@ def test_sampled_data_scale_matches_the_eigenvalue_definition():
             expected, rel=1e-12
         )
     assert 50 < active < 250  # both branches were exercised
+
+
+def test_the_guard_eigenvalue_is_numpys():
+    # The sampled-data guard calls numpy's eigvalsh ufunc directly: the same
+    # number as the public function, to the bit.
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        A = rng.normal(size=(6, 6))
+        M = A @ A.T
+        assert laws._largest_eigenvalue(M) == float(np.linalg.eigvalsh(M)[-1])
+
+
+def test_hjb_law_checks_its_weights_once():
+    with pytest.raises(ValueError, match="Q must have 6"):
+        laws.HjbLaw(np.ones(5), np.ones(6), np.ones(6))
+    with pytest.raises(ValueError, match="one entry per joint"):
+        laws.HjbLaw(np.ones(6), np.ones(6), np.ones(5))
+    # Non-finite weights: every command is a fault.
+    law = laws.HjbLaw(np.full(6, np.nan), np.ones(6), np.ones(6))
+    command = law(np.eye(6), np.full(6, 0.1))
+    assert command.fault and not command.velocity.any()

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from helpers import observer_diagram
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from hjb_drake.control import laws
 from hjb_drake.sim.configs import SphereObstacle
@@ -13,6 +13,7 @@ from hjb_drake.systems import (
     HjbController,
     JointVelocityIntegrator,
 )
+from hjb_drake.systems.integrator import integration_config
 from hjb_drake.task_space import pose_error
 
 Q = np.array([100.0] * 3 + [10.0] * 3)
@@ -176,21 +177,42 @@ def test_circular_source_pose_and_twist_agree(normal):
     assert np.cross(p0, v0) @ n > 0
 
 
+def _simulator(integrator, context):
+    simulator = Simulator(integrator, context)
+    ApplySimulatorConfig(integration_config(integrator.step), simulator)
+    return simulator
+
+
 def test_integrator_is_exact_for_held_commands():
     integrator = JointVelocityIntegrator(2, 0.008, initial_positions=[0.0, 1.0])
     context = integrator.CreateDefaultContext()
     integrator.get_input_port().FixValue(context, [1.0, -2.0])
-    context.SetTime(0.004)
+    _simulator(integrator, context).AdvanceTo(0.024)
     state = integrator.get_output_port().Eval(context)
-    assert np.allclose(state, [0.004, 1.0 - 0.008, 1.0, -2.0])
-    # Limits hold q and zero the outward velocity.
+    assert np.allclose(state, [0.024, 1.0 - 0.048, 1.0, -2.0], rtol=0, atol=1e-15)
+    # Limits hold q exactly at the limit and zero the outward velocity; the
+    # other joint, inside its limits, integrates its command.
     limited = JointVelocityIntegrator(
-        1, 0.008, initial_positions=[0.99], position_limits=([-1.0], [1.0])
+        2,
+        0.008,
+        initial_positions=[0.99, 0.0],
+        position_limits=([-1.0, -1.0], [1.0, 1.0]),
     )
     context = limited.CreateDefaultContext()
-    limited.get_input_port().FixValue(context, [1.0])
-    context.SetTime(0.1)
-    assert np.allclose(limited.get_output_port().Eval(context), [1.0, 0.0])
+    simulator = _simulator(limited, context)
+    limited.get_input_port().FixValue(context, [1.0, -2.0])
+    simulator.AdvanceTo(0.08)
+    state = limited.get_output_port().Eval(context)
+    assert state[0] == pytest.approx(1.0, abs=1e-12)
+    assert state[1] == pytest.approx(-0.16, abs=1e-12)
+    assert state[2] == pytest.approx(0.0, abs=1e-9)
+    assert state[3] == pytest.approx(-2.0, abs=1e-9)
+    # Driven back, it leaves the limit at once.
+    limited.get_input_port().FixValue(context, [-1.0, 0.0])
+    simulator.AdvanceTo(0.088)
+    assert limited.get_output_port().Eval(context)[0] == pytest.approx(
+        1.0 - 0.008, abs=1e-12
+    )
 
 
 def test_observer_cost_and_clearances():

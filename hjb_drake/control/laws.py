@@ -35,6 +35,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
+try:
+    # numpy's own LAPACK ufunc behind ``np.linalg.eigvalsh`` (lower triangle),
+    # called directly: the public wrapper's checks and error-state context
+    # cost more than the 6×6 eigenvalue problem the guard solves at every
+    # control step. Same routine, same numbers; the public function where a
+    # numpy lacks it.
+    from numpy.linalg._umath_linalg import eigvalsh_lo as _eigvalsh_lower
+
+    def _largest_eigenvalue(M) -> float:
+        return float(_eigvalsh_lower(M, signature="d->d")[-1])
+
+except ImportError:  # pragma: no cover (numpy without the private ufunc)
+
+    def _largest_eigenvalue(M) -> float:
+        return float(np.linalg.eigvalsh(M)[-1])
+
+
 # ‖Jᵀe‖ below this (units of J times e) means "no feedback direction": at the
 # goal, or with e in the left null space of J at a singularity.
 DEFAULT_FEEDBACK_THRESHOLD = 1e-9
@@ -156,11 +173,15 @@ def hjb_tracking_velocity(
 
 def saturate_velocity(u, velocity_limits) -> tuple[np.ndarray, float]:
     """Scales the whole command so every |u_i| <= limit_i; the direction is
-    kept. Returns ``(scaled_u, scale)`` with scale in (0, 1]."""
+    kept. Returns ``(scaled_u, scale)`` with scale in (0, 1] (`u` itself
+    when it is within the limits)."""
     u = np.asarray(u, dtype=float)
-    limits = np.asarray(velocity_limits, dtype=float)
-    peak_ratio = float(np.max(np.abs(u) / limits)) if u.size else 0.0
-    scale = 1.0 if peak_ratio <= 1.0 else 1.0 / peak_ratio
+    if not u.size:
+        return u, 1.0
+    peak_ratio = float((np.abs(u) / velocity_limits).max())
+    if peak_ratio <= 1.0:
+        return u, 1.0
+    scale = 1.0 / peak_ratio
     return u * scale, scale
 
 
@@ -202,7 +223,15 @@ def sampled_data_scale(J, e, Q, R, period, step_fraction, collision_cost=0.0) ->
 def _sampled_data_scale(
     J, R, gradient_norm, magnitude_squared, period, step_fraction
 ) -> float:
-    weighted = J * (R**-0.25)
+    return _sampled_data_scale_weighted(
+        J * (R**-0.25), gradient_norm, magnitude_squared, period, step_fraction
+    )
+
+
+def _sampled_data_scale_weighted(
+    weighted, gradient_norm, magnitude_squared, period, step_fraction
+) -> float:
+    """`sampled_data_scale` from ``J R^{-1/4}``."""
     gain_per_lambda = period * math.sqrt(magnitude_squared) / gradient_norm
     # λ_max of J R^{-1/2} Jᵀ is at most its trace ‖J R^{-1/4}‖_F²: when even
     # that bound leaves the loop inside the margin, the guard is inactive and
@@ -210,7 +239,7 @@ def _sampled_data_scale(
     if not gain_per_lambda * float(np.vdot(weighted, weighted)) > step_fraction:
         return 1.0
     # λ_max of J R^{-1/2} Jᵀ: the largest eigenvalue of a 6×6 symmetric matrix.
-    lambda_max = float(np.linalg.eigvalsh(weighted @ weighted.T)[-1])
+    lambda_max = _largest_eigenvalue(weighted @ weighted.T)
     loop_gain = gain_per_lambda * lambda_max
     if not loop_gain > step_fraction:
         return 1.0
@@ -268,6 +297,125 @@ def _faulted_command(n: int) -> HjbCommand:
     return HjbCommand(np.zeros(n), np.zeros(n), 1.0, 1.0, True, math.nan, math.nan)
 
 
+@dataclass(frozen=True)
+class HjbLaw:
+    """The controller's guarded, saturated law for one step, with its
+    weights and options fixed: ``HjbLaw(...)(J, e, C_o, Ẋ_r)`` is
+    ``hjb_command(J, e, Q, R, velocity_limits, ...)``.
+
+    The weights, limits and options are checked once here, and what every
+    step needs from them (R^{1/2}, R^{-1/4}) is computed once, so a call
+    costs the law's arithmetic alone: this runs at every control step.
+
+    Args:
+        Q, R: diag(Q) (6,) and diag(R) (n,), finite and positive.
+        velocity_limits: joint-velocity limits (n,), finite and positive.
+        period, step_fraction, feedback_threshold, singular_value_threshold,
+            max_damping: as ``hjb_command``'s.
+    """
+
+    Q: np.ndarray
+    R: np.ndarray
+    velocity_limits: np.ndarray
+    period: float | None = None
+    step_fraction: float | None = DEFAULT_STEP_FRACTION
+    feedback_threshold: float = DEFAULT_FEEDBACK_THRESHOLD
+    singular_value_threshold: float = DEFAULT_SINGULAR_VALUE_THRESHOLD
+    max_damping: float = DEFAULT_MAX_DAMPING
+
+    def __post_init__(self):
+        for name in ("Q", "R", "velocity_limits"):
+            value = np.array(getattr(self, name), dtype=float).reshape(-1)
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        if self.Q.size != 6:
+            raise ValueError(f"Q must have 6 elements, got {self.Q.size}")
+        if self.velocity_limits.size != self.R.size:
+            raise ValueError("R and velocity_limits must have one entry per joint")
+        object.__setattr__(
+            self,
+            "_finite_weights",
+            bool(
+                np.isfinite(self.Q).all()
+                and np.isfinite(self.R).all()
+                and np.isfinite(self.velocity_limits).all()
+            ),
+        )
+        object.__setattr__(self, "_sqrt_R", np.sqrt(self.R))
+        object.__setattr__(self, "_R_quarter_inverse", self.R**-0.25)
+        object.__setattr__(
+            self,
+            "_guarded",
+            self.period is not None and self.step_fraction is not None,
+        )
+
+    def __call__(self, J, e, collision_cost=0.0, xdot_r=None) -> HjbCommand:
+        """The command at one step: `J` (6, n), `e` (6,), C_o, and the target
+        twist Ẋ_r (6,) or None."""
+        J = np.asarray(J, dtype=float)
+        e = np.asarray(e, dtype=float)
+        C_o = float(collision_cost)
+        n = J.shape[1]
+        # A sum is finite exactly when every term is (NaN and ±inf propagate).
+        total = float(J.sum()) + float(e.sum()) + C_o
+        twist = None
+        if xdot_r is not None:
+            twist = np.asarray(xdot_r, dtype=float)
+            total += float(twist.sum())
+        if not (self._finite_weights and math.isfinite(total)):
+            return _faulted_command(n)
+        # The quantities every part shares, computed once per step: Jᵀe,
+        # ‖Jᵀe‖ and eᵀQe + C_o.
+        gradient = J.T @ e
+        gradient_norm = math.sqrt(float(gradient @ gradient))
+        error_cost = float(e @ (self.Q * e))
+        magnitude_squared = max(error_cost + C_o, 0.0)
+        if gradient_norm > self.feedback_threshold:
+            magnitude = math.sqrt(magnitude_squared)
+            feedback = gradient * (-magnitude / gradient_norm) / self._sqrt_R
+        else:
+            feedback = np.zeros(n)
+        feedback_scale = 1.0
+        if self._guarded and gradient_norm > 0.0:
+            feedback_scale = _sampled_data_scale_weighted(
+                J * self._R_quarter_inverse,
+                gradient_norm,
+                magnitude_squared,
+                self.period,
+                self.step_fraction,
+            )
+            if feedback_scale != 1.0:
+                feedback = feedback * feedback_scale
+        velocity = feedback
+        if twist is not None and twist.any():
+            J_pinv = damped_pseudoinverse(
+                J,
+                singular_value_threshold=self.singular_value_threshold,
+                max_damping=self.max_damping,
+            )
+            velocity = feedback + J_pinv @ twist
+        velocity, scale = saturate_velocity(velocity, self.velocity_limits)
+        if scale != 1.0:
+            feedback = feedback * scale
+        if not math.isfinite(float(velocity.sum())):
+            return _faulted_command(n)
+        if magnitude_squared > 0.0:
+            residual = (
+                float(feedback @ (self.R * feedback)) - magnitude_squared
+            ) / magnitude_squared
+        else:
+            residual = 0.0
+        return HjbCommand(
+            velocity=velocity,
+            feedback=feedback,
+            scale=scale,
+            feedback_scale=feedback_scale,
+            fault=False,
+            value=0.5 * error_cost + C_o,
+            residual=residual,
+        )
+
+
 def hjb_command(
     J,
     e,
@@ -291,62 +439,17 @@ def hjb_command(
     `period` is given and `step_fraction` is not None, the feedback is first
     scaled by ``sampled_data_scale`` (the paper's law as written: pass
     ``step_fraction=None``). The sum is scaled to the joint-velocity limits.
-    Any non-finite input gives a zero command with ``fault=True``.
+    Any non-finite input gives a zero command with ``fault=True``. (A
+    controller calling it at every step builds the ``HjbLaw`` once.)
     """
-    J = np.asarray(J, dtype=float)
-    e = np.asarray(e, dtype=float)
-    Q = np.asarray(Q, dtype=float)
-    R = np.asarray(R, dtype=float)
-    limits = np.asarray(velocity_limits, dtype=float)
-    C_o = float(collision_cost)
-    twist = None if xdot_r is None else np.asarray(xdot_r, dtype=float)
-    n = J.shape[1]
-    parts = (J.ravel(), e.ravel(), Q.ravel(), R.ravel(), limits.ravel())
-    if twist is not None:
-        parts += (twist.ravel(),)
-    if not (math.isfinite(C_o) and np.isfinite(np.concatenate(parts)).all()):
-        return _faulted_command(n)
-    # The quantities every part shares, computed once per step (this is the
-    # controller's hot path): Jᵀe, ‖Jᵀe‖ and eᵀQe + C_o.
-    gradient = J.T @ e
-    gradient_norm = math.sqrt(float(gradient @ gradient))
-    error_cost = float(e @ (Q * e))
-    magnitude_squared = max(error_cost + C_o, 0.0)
-    if gradient_norm > feedback_threshold:
-        magnitude = math.sqrt(magnitude_squared)
-        feedback = gradient * (-magnitude / gradient_norm) / np.sqrt(R)
-    else:
-        feedback = np.zeros(n)
-    feedback_scale = 1.0
-    if period is not None and step_fraction is not None and gradient_norm > 0.0:
-        feedback_scale = _sampled_data_scale(
-            J, R, gradient_norm, magnitude_squared, period, step_fraction
-        )
-        feedback = feedback * feedback_scale
-    velocity = feedback
-    if twist is not None and twist.any():
-        J_pinv = damped_pseudoinverse(
-            J,
-            singular_value_threshold=singular_value_threshold,
-            max_damping=max_damping,
-        )
-        velocity = feedback + J_pinv @ twist
-    velocity, scale = saturate_velocity(velocity, limits)
-    feedback = feedback * scale
-    if not np.isfinite(velocity).all():
-        return _faulted_command(n)
-    if magnitude_squared > 0.0:
-        residual = (
-            float(feedback @ (R * feedback)) - magnitude_squared
-        ) / magnitude_squared
-    else:
-        residual = 0.0
-    return HjbCommand(
-        velocity=velocity,
-        feedback=feedback,
-        scale=scale,
-        feedback_scale=feedback_scale,
-        fault=False,
-        value=0.5 * error_cost + C_o,
-        residual=residual,
+    law = HjbLaw(
+        Q,
+        R,
+        velocity_limits,
+        period=period,
+        step_fraction=step_fraction,
+        feedback_threshold=feedback_threshold,
+        singular_value_threshold=singular_value_threshold,
+        max_damping=max_damping,
     )
+    return law(J, e, collision_cost, xdot_r)

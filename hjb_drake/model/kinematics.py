@@ -40,6 +40,7 @@ class ArmKinematics:
         self._frame_W = plant.world_frame()
         self._p_TE = np.asarray(p_TE, dtype=float).reshape(3)
         self._X_TE = RigidTransform(self._p_TE)
+        self._has_offset = bool(self._p_TE.any())
 
     @property
     def num_positions(self) -> int:
@@ -60,7 +61,7 @@ class ArmKinematics:
         return self._plant.GetVelocityUpperLimits()
 
     def _set(self, q) -> None:
-        self._plant.SetPositions(self._context, np.asarray(q, dtype=float))
+        self._plant.SetPositions(self._context, q)
 
     def transform(self, q) -> RigidTransform:
         """Returns X_WE at q."""
@@ -82,11 +83,12 @@ class ArmKinematics:
     def pose_and_jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
         """Returns (X, J) at q with one position update."""
         self._set(q)
-        X_WT = self._plant.CalcRelativeTransform(
+        X_WE = self._plant.CalcRelativeTransform(
             self._context, self._frame_W, self._frame_T
         )
-        X = pose_from_rigid_transform(X_WT @ self._X_TE)
-        return X, self._jacobian_at_set_positions()
+        if self._has_offset:
+            X_WE = X_WE @ self._X_TE
+        return pose_from_rigid_transform(X_WE), self._jacobian_at_set_positions()
 
     def _jacobian_at_set_positions(self) -> np.ndarray:
         J_spatial = self._plant.CalcJacobianSpatialVelocity(
@@ -98,4 +100,7 @@ class ArmKinematics:
             self._frame_W,
         )
         # Drake orders spatial velocity [ω ; v]; the paper and e use [v ; ω].
-        return np.vstack([J_spatial[3:], J_spatial[:3]])
+        J = np.empty_like(J_spatial)
+        J[:3] = J_spatial[3:]
+        J[3:] = J_spatial[:3]
+        return J

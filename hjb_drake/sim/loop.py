@@ -134,7 +134,8 @@ def _add_command_faults(
     signals = {}
     if target_stamp is not None:
         guard = builder.AddNamedSystem(
-            "stale_target_guard", StaleTargetGuard(n, faults.target_timeout)
+            "stale_target_guard",
+            StaleTargetGuard(n, faults.target_timeout, period),
         )
         builder.Connect(command, guard.GetInputPort("velocity_command"))
         builder.Connect(target_stamp, guard.GetInputPort("target_stamp"))

@@ -41,9 +41,11 @@ def simulate(
     with a `realtime_rate` (for a person watching, never in tests or batch
     runs) it is paced and shown as it happens. `simulator_config` (Drake's
     own, applied with ``ApplySimulatorConfig``) sets the integrator and the
-    rest; `realtime_rate` overrides its ``target_realtime_rate``."""
+    rest (the station's ``simulator_config()`` by default, which integrates
+    the held command exactly); `realtime_rate` overrides its
+    ``target_realtime_rate``."""
     simulator = Simulator(diagram)
-    config = copy.copy(simulator_config or SimulatorConfig())
+    config = copy.copy(simulator_config or station.simulator_config())
     if realtime_rate is not None:
         config.target_realtime_rate = realtime_rate
     ApplySimulatorConfig(config, simulator)

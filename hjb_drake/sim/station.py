@@ -13,6 +13,10 @@ reports how close it came).
 - ``kinematic``: an ideal arm, qdot = u (``JointVelocityIntegrator``), whose
   positions drive the plant's geometry in SceneGraph, so visualization and
   distance queries work the same.
+
+Both integrate the command with Drake's own ``Integrator`` (C++), exactly
+under the station's ``simulator_config()`` (fixed-step explicit Euler at the
+control period, or at the discrete plant's time step).
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ import numpy as np
 from pydrake.geometry import SceneGraph
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, ModelInstanceIndex, PdControllerGains
+from pydrake.systems.analysis import SimulatorConfig
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
 from pydrake.systems.primitives import ConstantVectorSource
@@ -31,7 +36,7 @@ from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from hjb_drake.model.arm import add_ur10_model
 from hjb_drake.sim.configs import IdealVelocityDriver, PlantConfig, VelocityServoDriver
-from hjb_drake.systems.integrator import JointVelocityIntegrator
+from hjb_drake.systems.integrator import JointVelocityIntegrator, integration_config
 from hjb_drake.systems.obstacle_geometry import ObstacleGeometry
 
 
@@ -78,6 +83,11 @@ class Ur10Station:
     query_object: OutputPort
     # The obstacles' geometry source.
     obstacles: ObstacleGeometry
+
+    def simulator_config(self) -> SimulatorConfig:
+        """The simulator settings that integrate the held command exactly
+        (``hjb_drake.systems.integrator.integration_config``)."""
+        return integration_config(self.integrator.step)
 
     def set_initial_positions(self, diagram, root_context, q0) -> None:
         """Sets q(0) = q0 (and zero velocity) in a diagram context."""
@@ -145,7 +155,7 @@ def _add_dynamic(
         "ur10.servo_reference",
         JointVelocityIntegrator(
             plant.num_positions(instance),
-            control_period,
+            min(control_period, plant.time_step()),
             position_limits=(
                 plant.GetPositionLowerLimits(),
                 plant.GetPositionUpperLimits(),

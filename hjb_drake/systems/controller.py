@@ -67,6 +67,8 @@ class HjbController(JointVelocityController):
             written.
     """
 
+    carries_memory = False
+
     def __init__(
         self,
         kinematics: ArmKinematics,
@@ -82,40 +84,34 @@ class HjbController(JointVelocityController):
     ):
         super().__init__(kinematics, period=period, velocity_limits=velocity_limits)
         n = kinematics.num_positions
-        self._Q = np.asarray(Q, dtype=float).reshape(6)
-        self._R = np.asarray(R, dtype=float).reshape(n)
-        self._law_options = {
-            "period": self.period,
-            "step_fraction": step_fraction,
-            "feedback_threshold": feedback_threshold,
-            "singular_value_threshold": singular_value_threshold,
-            "max_damping": max_damping,
-        }
+        self._law = laws.HjbLaw(
+            np.asarray(Q, dtype=float).reshape(6),
+            np.asarray(R, dtype=float).reshape(n),
+            self._velocity_limits,
+            period=self.period,
+            step_fraction=step_fraction,
+            feedback_threshold=feedback_threshold,
+            singular_value_threshold=singular_value_threshold,
+            max_damping=max_damping,
+        )
+
+    @property
+    def law(self) -> laws.HjbLaw:
+        return self._law
 
     @property
     def Q(self) -> np.ndarray:
-        return self._Q.copy()
+        return self._law.Q.copy()
 
     @property
     def R(self) -> np.ndarray:
-        return self._R.copy()
+        return self._law.R.copy()
 
     def compute(self, step: ControllerInput, memory) -> ControllerOutput:
-        command = laws.hjb_command(
-            step.J,
-            step.e,
-            self._Q,
-            self._R,
-            self._velocity_limits,
-            collision_cost=step.collision_cost,
-            xdot_r=step.twist,
-            **self._law_options,
-        )
+        command = self._law(step.J, step.e, step.collision_cost, step.twist)
         if command.fault:
-            return ControllerOutput(velocity=np.full(self._n, np.nan))
+            # (The base class turns it into a zero command and a fault flag.)
+            return ControllerOutput(np.full(self._n, np.nan))
         return ControllerOutput(
-            velocity=command.velocity,
-            value=command.value,
-            residual=command.residual,
-            saturated=command.saturated,
+            command.velocity, None, command.value, command.residual, command.saturated
         )

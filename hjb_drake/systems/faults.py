@@ -117,10 +117,11 @@ class StaleTargetGuard(LeafSystem):
     """Stops the arm when the target has gone stale, as MoveIt Servo does
     after its incoming-command timeout, and resumes when it is fresh again.
 
-    The command passes through while ``t - target_stamp <= timeout`` and is
-    zero otherwise; ``target_stale`` says which. (It reads the time of the
-    plant's sample, so the stop starts within one control period of the
-    timeout.)
+    It checks at every control instant t_k, as a servo checks its command
+    stream at each tick: the command held over [t_k, t_k+1) passes through
+    while ``t_k - target_stamp <= timeout`` and is zero otherwise;
+    ``target_stale`` says which. (So the stop starts within one control
+    period of the timeout.)
 
     .. pydrake_system::
 
@@ -136,43 +137,42 @@ class StaleTargetGuard(LeafSystem):
         velocity_command (n): from the controller.
         target_stamp (1): time of the last fresh target sample, s.
         velocity_command (n): the command, or zero while stale.
-        target_stale (1): 1 while the target is older than the timeout.
+        target_stale (1): 1 while the target was older than the timeout at
+            the last control instant.
 
     Args:
         num_positions: n.
         timeout: the stale-target timeout, s.
+        period: the control period, s.
     """
 
-    def __init__(self, num_positions: int, timeout: float):
+    def __init__(self, num_positions: int, timeout: float, period: float):
         super().__init__()
         self._n = int(num_positions)
         self._timeout = float(timeout)
         self._command_port = self.DeclareVectorInputPort("velocity_command", self._n)
         self._stamp_port = self.DeclareVectorInputPort("target_stamp", 1)
+        self._stale_index = self.DeclareDiscreteState(1)
+        # Unrestricted (see CommandJitter): reads the pre-update context.
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            period_sec=float(period), offset_sec=0.0, update=self._check
+        )
         self.DeclareVectorOutputPort(
             "velocity_command", BasicVector(self._n), self._calc_command
         )
-        self.DeclareVectorOutputPort(
-            "target_stale",
-            BasicVector(1),
-            self._calc_stale,
-            prerequisites_of_calc={
-                self.time_ticket(),
-                self._stamp_port.ticket(),
-            },
+        self.DeclareStateOutputPort("target_stale", self._stale_index)
+
+    def _check(self, context, state) -> None:
+        age = context.get_time() - self._stamp_port.Eval(context)[0]
+        state.get_mutable_discrete_state().set_value(
+            self._stale_index, [float(age > self._timeout)]
         )
 
-    def _stale(self, context) -> bool:
-        return context.get_time() - self._stamp_port.Eval(context)[0] > self._timeout
-
     def _calc_command(self, context, output) -> None:
-        if self._stale(context):
+        if context.get_discrete_state(self._stale_index).GetAtIndex(0):
             output.SetFromVector(np.zeros(self._n))
         else:
             output.SetFromVector(self._command_port.Eval(context))
-
-    def _calc_stale(self, context, output) -> None:
-        output.SetAtIndex(0, float(self._stale(context)))
 
 
 class CommandJitter(LeafSystem):

@@ -13,8 +13,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -25,9 +24,9 @@ from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.task_space import pose_error
 
 
-@dataclass(frozen=True)
-class ControllerInput:
-    """What a controller sees at one tick."""
+class ControllerInput(NamedTuple):
+    """What a controller sees at one tick (a named tuple: it is built at
+    every tick, and a tuple is the cheapest immutable record to build)."""
 
     # Time of the tick, s.
     t: float
@@ -46,8 +45,7 @@ class ControllerInput:
     collision_cost: float
 
 
-@dataclass(frozen=True)
-class ControllerOutput:
+class ControllerOutput(NamedTuple):
     """What a controller returns for one tick."""
 
     # The joint-velocity command before the common saturation (n,).
@@ -91,7 +89,14 @@ class JointVelocityController(LeafSystem):
         period: control period, s.
         velocity_limits: joint-velocity limits (n,), the plant's by default.
         initial_memory: the memory ``compute`` gets at the first tick.
+
+    A subclass whose ``compute`` never returns memory sets
+    ``carries_memory = False``: its context then holds no abstract state
+    (which the simulator would copy at every tick).
     """
+
+    # Whether `compute` carries memory from tick to tick.
+    carries_memory = True
 
     def __init__(
         self,
@@ -128,9 +133,11 @@ class JointVelocityController(LeafSystem):
         # The memory is held boxed in a 1-tuple: pydrake's nanobind bindings
         # (drake >= 1.58) refuse None as a Value[object], and a controller
         # without memory carries None.
-        self._memory_index = self.DeclareAbstractState(
-            AbstractValue.Make((initial_memory,))
-        )
+        self._memory_index = None
+        if self.carries_memory:
+            self._memory_index = self.DeclareAbstractState(
+                AbstractValue.Make((initial_memory,))
+            )
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             period_sec=self._period, offset_sec=0.0, update=self._update
         )
@@ -156,7 +163,10 @@ class JointVelocityController(LeafSystem):
 
     def memory(self, context) -> Any:
         """The memory held in this system's `context` (use
-        ``GetMyContextFromRoot`` on a diagram context)."""
+        ``GetMyContextFromRoot`` on a diagram context); None for a
+        controller that carries none."""
+        if self._memory_index is None:
+            return None
         (memory,) = context.get_abstract_state(self._memory_index).get_value()
         return memory
 
@@ -164,54 +174,49 @@ class JointVelocityController(LeafSystem):
         """The controller's law for one tick (subclasses implement it)."""
         raise NotImplementedError
 
-    def _read_optional(self, port, context, size: int) -> np.ndarray:
-        return (
-            np.array(port.Eval(context)) if port.HasValue(context) else np.zeros(size)
-        )
-
     def _update(self, context, state) -> None:
-        x = np.array(self._state_port.Eval(context), dtype=float)
-        X_r = np.array(self._pose_port.Eval(context), dtype=float)
-        twist = self._read_optional(self._twist_port, context, 6)
-        cost = float(self._read_optional(self._cost_port, context, 1)[0])
-        q, v = x[: self._n], x[self._n :]
-        quaternion_norm = math.sqrt(float(X_r[3:] @ X_r[3:]))
-        valid = (
-            math.isfinite(cost)
-            and np.isfinite(x).all()
-            and np.isfinite(X_r).all()
-            and np.isfinite(twist).all()
-            and quaternion_norm > 1e-9
+        # (The hot path of every simulation: one call per control period.
+        # Few, whole-array numpy calls; scalars in plain floats.)
+        n = self._n
+        x = self._state_port.Eval(context)
+        X_r = self._pose_port.Eval(context)
+        twist = (
+            self._twist_port.Eval(context)
+            if self._twist_port.HasValue(context)
+            else _ZERO_TWIST
         )
-        if not valid:
-            self._write(state, np.zeros(self._n), np.zeros(6), 0.0, 0.0, 0.0, 1.0, 0.0)
+        cost = (
+            float(self._cost_port.Eval(context)[0])
+            if self._cost_port.HasValue(context)
+            else 0.0
+        )
+        discrete = state.get_mutable_discrete_state()
+        quaternion = X_r[3:]
+        quaternion_norm = math.sqrt(float(quaternion @ quaternion))
+        # A sum is finite exactly when every term is (NaN and ±inf propagate).
+        total = float(x.sum()) + float(X_r.sum()) + float(twist.sum()) + cost
+        if not (math.isfinite(total) and quaternion_norm > 1e-9):
+            self._write(discrete, _zeros(n), _zeros(6), 0.0, 0.0, 0.0, 1.0, 0.0)
             return
-        X_r[3:] /= quaternion_norm
+        X_r[3:] = quaternion / quaternion_norm
+        q = x[:n]
         X, J = self._kinematics.pose_and_jacobian(q)
         e = pose_error(X, X_r)
-        memory = self.memory(context)
-        step = ControllerInput(
-            t=context.get_time(),
-            q=q,
-            v=v,
-            X=X,
-            J=J,
-            X_r=X_r,
-            twist=twist,
-            e=e,
-            collision_cost=cost,
-        )
+        step = ControllerInput(context.get_time(), q, x[n:], X, J, X_r, twist, e, cost)
         start = time.perf_counter()
-        result = self.compute(step, memory)
+        result = self.compute(step, self.memory(context))
         elapsed = time.perf_counter() - start
-        u = np.asarray(result.velocity, dtype=float).reshape(self._n)
-        if not np.isfinite(u).all():
-            self._write(state, np.zeros(self._n), e, 0.0, 0.0, 0.0, 1.0, elapsed)
+        u = np.asarray(result.velocity, dtype=float).reshape(n)
+        if not math.isfinite(float(u.sum())):
+            self._write(discrete, _zeros(n), e, 0.0, 0.0, 0.0, 1.0, elapsed)
             return
         u, scale = laws.saturate_velocity(u, self._velocity_limits)
-        state.get_mutable_abstract_state(self._memory_index).set_value((result.memory,))
+        if self._memory_index is not None:
+            state.get_mutable_abstract_state(self._memory_index).set_value(
+                (result.memory,)
+            )
         self._write(
-            state,
+            discrete,
             u,
             e,
             result.value,
@@ -221,12 +226,23 @@ class JointVelocityController(LeafSystem):
             elapsed,
         )
 
-    def _write(self, state, u, e, value, residual, saturated, fault, elapsed) -> None:
-        discrete = state.get_mutable_discrete_state()
-        discrete.get_mutable_vector(self._u_index).SetFromVector(u)
-        discrete.get_mutable_vector(self._e_index).SetFromVector(e)
-        discrete.get_mutable_vector(self._value_index).SetAtIndex(0, value)
-        discrete.get_mutable_vector(self._residual_index).SetAtIndex(0, residual)
-        discrete.get_mutable_vector(self._saturated_index).SetAtIndex(0, saturated)
-        discrete.get_mutable_vector(self._fault_index).SetAtIndex(0, fault)
-        discrete.get_mutable_vector(self._time_index).SetAtIndex(0, elapsed)
+    def _write(self, discrete, u, e, value, residual, saturated, fault, elapsed):
+        discrete.set_value(self._u_index, u)
+        discrete.set_value(self._e_index, e)
+        discrete.set_value(self._value_index, _scalar(value))
+        discrete.set_value(self._residual_index, _scalar(residual))
+        discrete.set_value(self._saturated_index, _scalar(saturated))
+        discrete.set_value(self._fault_index, _scalar(fault))
+        discrete.set_value(self._time_index, _scalar(elapsed))
+
+
+_ZERO_TWIST = np.zeros(6)
+_ZERO_TWIST.setflags(write=False)
+
+
+def _zeros(size: int) -> np.ndarray:
+    return np.zeros(size)
+
+
+def _scalar(value: float) -> np.ndarray:
+    return np.array((value,))

@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.lcm import DrakeLcmInterface
 from pydrake.systems.framework import Diagram, DiagramBuilder
@@ -51,6 +52,33 @@ class HjbDiagram:
     # Loggers at the control period, by signal name.
     loggers: dict[str, VectorLogSink] = field(default_factory=dict)
 
+    def clearances(self, times, q) -> tuple[np.ndarray, np.ndarray]:
+        """The observer's clearances at logged samples: the whole arm's
+        (N,) and the end effector's to each obstacle (N, O), for joint
+        positions `q` (N, n) at `times` (N,).
+
+        Nothing in the loop reads them, so the run does not compute them at
+        every tick: this evaluates the observer's own output ports on a
+        scratch context after the run, exactly as a logger at t_k would
+        have (the arm's geometry at q_k, a moving obstacle at t_k)."""
+        times = np.asarray(times, dtype=float)
+        q = np.asarray(q, dtype=float)
+        count = self.observer.num_obstacles
+        if count == 0:
+            return np.full(times.size, np.inf), np.zeros((times.size, 0))
+        context = self.diagram.CreateDefaultContext()
+        observer_context = self.observer.GetMyContextFromRoot(context)
+        arm_port = self.observer.GetOutputPort("arm_clearance")
+        end_effector_port = self.observer.GetOutputPort("end_effector_clearance")
+        arm = np.empty(times.size)
+        end_effector = np.empty((times.size, count))
+        for k, (t, q_k) in enumerate(zip(times, q, strict=True)):
+            context.SetTime(t)
+            self.station.set_initial_positions(self.diagram, context, q_k)
+            arm[k] = arm_port.Eval(observer_context)[0]
+            end_effector[k] = end_effector_port.Eval(observer_context)
+        return arm, end_effector
+
 
 def build_diagram(
     scenario: Scenario,
@@ -65,7 +93,8 @@ def build_diagram(
     the control loop's ``controller`` (with ``scenario.faults`` on, also
     ``faults.*`` and ``stale_target_guard``; with measurement noise,
     ``measurement_noise``) and the loggers ``log.<signal>``, all at the
-    control period.
+    control period (``collision_cost`` is logged when there are obstacles;
+    the clearances come from ``HjbDiagram.clearances`` after the run).
 
     Args:
         scenario: a validated scenario.
@@ -115,27 +144,28 @@ def build_diagram(
     )
     builder.Connect(station.estimated_state, observer.GetInputPort("estimated_state"))
     builder.Connect(station.query_object, observer.GetInputPort("query_object"))
+    # With no obstacles C_o is zero: the controller's unconnected input says
+    # so without a Python call at every tick.
+    has_obstacles = bool(observer.num_obstacles)
     loop = add_control_loop(
         builder,
         station,
         controller_system,
         desired_pose=target.GetOutputPort("desired_pose"),
         desired_twist=target.GetOutputPort("desired_twist"),
-        collision_cost=observer.GetOutputPort("collision_cost"),
+        collision_cost=(
+            observer.GetOutputPort("collision_cost") if has_obstacles else None
+        ),
         plant=scenario.plant,
         faults=scenario.faults,
         period=period,
     )
     controller = loop.controller
-    logged = {
-        "desired_pose": target.GetOutputPort("desired_pose"),
-        "collision_cost": observer.GetOutputPort("collision_cost"),
-        "arm_clearance": observer.GetOutputPort("arm_clearance"),
-    }
-    if observer.num_obstacles:
-        logged["end_effector_clearance"] = observer.GetOutputPort(
-            "end_effector_clearance"
-        )
+    # (The clearances are not logged: `HjbDiagram.clearances` computes them
+    # from the logged q after the run.)
+    logged = {"desired_pose": target.GetOutputPort("desired_pose")}
+    if has_obstacles:
+        logged["collision_cost"] = observer.GetOutputPort("collision_cost")
     loggers = {**loop.loggers, **add_loggers(builder, logged, period)}
 
     if meshcat is not None or meldis:

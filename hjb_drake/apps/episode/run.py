@@ -191,11 +191,13 @@ def _collect(
     n = hjb.kinematics.num_positions
     u = logs.computed("velocity_command")
     e = logs.computed("pose_error")
-    clearance = logs.at("arm_clearance")[:, 0]
-    if "end_effector_clearance" in logs:
-        ee_clearance = logs.at("end_effector_clearance")
-    else:
-        ee_clearance = np.zeros((logs.num_steps, 0))
+    q = logs.at("estimated_state")[:, :n]
+    clearance, ee_clearance = hjb.clearances(times, q)
+    collision_cost = (
+        logs.at("collision_cost")[:, 0]
+        if "collision_cost" in logs
+        else np.zeros(logs.num_steps)
+    )
 
     threshold = scenario.convergence_threshold
     index = metrics.convergence_index(e, threshold)
@@ -207,10 +209,10 @@ def _collect(
     return EpisodeResult(
         scenario=scenario,
         times=times,
-        q=logs.at("estimated_state")[:, :n],
+        q=q,
         u=u,
         e=e,
-        collision_cost=logs.at("collision_cost")[:, 0],
+        collision_cost=collision_cost,
         clearance=clearance,
         end_effector_clearance=ee_clearance,
         desired_pose=logs.at("desired_pose"),

@@ -16,7 +16,9 @@ What is timed:
   ``DoDifferentialInverseKinematics`` QP alone;
 - the real-time factor of the 10 s ``regulation`` and ``tracking_circle``
   scenarios in both plant modes (simulated seconds per wall second, the
-  whole run_scenario: build, simulate, score);
+  whole run_scenario: build, simulate, score), and of the minimal pydrake
+  loop of the same regulation (``hjb_drake.benchmark.minimal_loop``), in
+  the same run: their ratio is the figure to read;
 - the step time against the number of obstacles, for the paper's
   end-effector cost, the observer's whole-arm SceneGraph query and the
   hjb_avoid law;
@@ -40,10 +42,14 @@ from pydrake.multibody.inverse_kinematics import DoDifferentialInverseKinematics
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
+from hjb_drake.apps.episode.diagram import build_diagram
+from hjb_drake.apps.episode.preflight import run_preflight
 from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import load_scenario
+from hjb_drake.apps.episode.targets import target_path
 from hjb_drake.benchmark.episodes import Protocol
 from hjb_drake.benchmark.methods import make_method
+from hjb_drake.benchmark.minimal_loop import run_minimal_loop
 from hjb_drake.benchmark.runner import make_jobs, run_jobs
 from hjb_drake.benchmark.tasks import SamplingConfig, generate_task_set
 from hjb_drake.control import laws
@@ -68,7 +74,7 @@ from hjb_drake.resources import EPISODE_SCENARIOS
 from hjb_drake.sim.configs import CollisionCostConfig, SphereObstacle
 from hjb_drake.sim.station import add_obstacle_geometry, arm_geometry_ids
 from hjb_drake.systems import CollisionCostObserver
-from hjb_drake.task_space import pose_error
+from hjb_drake.task_space import pose_error, rigid_transform_from_pose
 from hjb_drake.versions import provenance_line
 
 PERIOD = DEFAULT_CONTROL_PERIOD
@@ -217,25 +223,78 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
     return lines
 
 
-def realtime_table(duration: float) -> list[str]:
-    lines = [
-        "| scenario | plant | simulated (s) | wall (s) | real-time factor |",
-        "|---|---|---|---|---|",
-    ]
+def _best_wall_time(run, repeats: int) -> float:
+    """The shortest of `repeats` wall times of `run()` (the least disturbed
+    by the rest of a shared machine)."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        run()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def loop_table(duration: float, repeats: int) -> list[str]:
+    """Our whole episode (build, simulate, score; the start is given)
+    against the minimal pydrake loop (``hjb_drake.benchmark.minimal_loop``)
+    in the same run, alternated, best of `repeats` each."""
+    Q, R = resolve_gains("default")
+    header = (
+        "| scenario | plant | simulated (s) | ours: wall (s) | ours: real-time "
+        "factor | minimal loop: wall (s) | minimal: real-time factor | "
+        "ours / minimal speed | target |"
+    )
+    lines = [header, "|---|---|---|---|---|---|---|---|---|"]
+    targets = {"kinematic": "≥ 100× and ≥ 0.5", "dynamic": "≥ 0.7"}
+    build_share = []
     for name in ("regulation", "tracking_circle"):
         for mode in ("kinematic", "dynamic"):
             scenario = load_scenario(EPISODE_SCENARIOS, name)
             scenario.plant.mode = mode
             scenario.duration = duration
-            start = time.perf_counter()
-            run_scenario(scenario)
-            wall = time.perf_counter() - start
-            lines.append(
-                f"| {name} | {mode} | {duration:g} | {wall:.2f} | {duration / wall:.1f}× |"
+            preflight = run_preflight(scenario)
+            ours = _best_wall_time(
+                lambda s=scenario, p=preflight: run_scenario(s, preflight=p), repeats
             )
+            if name != "regulation":
+                lines.append(
+                    f"| {name} | {mode} | {duration:g} | {ours:.3f} | "
+                    f"{duration / ours:.1f}× | | | | |"
+                )
+                continue
+            X_WR = rigid_transform_from_pose(target_path(scenario.target).pose())
+            minimal = _best_wall_time(
+                lambda m=mode, q0=preflight.q0, X=X_WR: run_minimal_loop(
+                    m, q0, X, Q, R, PERIOD, duration
+                ),
+                repeats,
+            )
+            build = _best_wall_time(lambda s=scenario: build_diagram(s), repeats)
+            build_share.append((mode, build, ours))
+            lines.append(
+                f"| {name} | {mode} | {duration:g} | {ours:.3f} | "
+                f"{duration / ours:.1f}× | {minimal:.3f} | {duration / minimal:.1f}× "
+                f"| {minimal / ours:.2f} | {targets[mode]} |"
+            )
+    note = (
+        "Ours is `run_scenario` with the start given (the preflight IK is not "
+        "timed): build, simulate, score. The minimal loop is the same "
+        "regulation with no guards, diagnostics, faults or score "
+        "(`hjb_drake/benchmark/minimal_loop.py`). Speed ratio = minimal wall "
+        "time / ours."
+    )
     lines += [
         "",
-        "Targets: at least 100× kinematic, 20× dynamic.",
+        note,
+        "",
+        "Trials as contexts of one built diagram would save at most the "
+        "build: "
+        + "; ".join(
+            f"{mode}, {1e3 * build:.1f} ms of a {ours:.2f} s episode "
+            f"({100 * build / ours:.1f} %)"
+            for mode, build, ours in build_share
+        )
+        + ".",
     ]
     return lines
 
@@ -384,7 +443,10 @@ def main(argv=None) -> int:
     repeats = 2 if args.quick else 5
     sections = [
         ("One control step", step_table(kinematics, spheres, states, repeats)),
-        ("Simulation speed", realtime_table(2.0 if args.quick else 10.0)),
+        (
+            "Simulation speed, against the minimal pydrake loop",
+            loop_table(2.0 if args.quick else 10.0, 2 if args.quick else 5),
+        ),
         (
             "Growth with the number of obstacles",
             growth_table(
