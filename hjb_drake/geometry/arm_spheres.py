@@ -61,6 +61,22 @@ class ArmSpheres:
         self._points = np.array(points)
         self._radii = np.array(radii)
         self._frames = [body.body_frame() for body in bodies]
+        # The spheres of one body are consecutive: each body's centres and
+        # Jacobians are one Drake query of all its points (p_BoBi_B, 3 x k).
+        self._groups = []
+        start = 0
+        while start < len(bodies):
+            end = start + 1
+            while end < len(bodies) and bodies[end].index() == bodies[start].index():
+                end += 1
+            self._groups.append(
+                (
+                    self._frames[start],
+                    np.ascontiguousarray(self._points[start:end].T),
+                    slice(start, end),
+                )
+            )
+            start = end
 
     @property
     def num_spheres(self) -> int:
@@ -80,28 +96,27 @@ class ArmSpheres:
         return self._centers_at_set_positions()
 
     def _centers_at_set_positions(self) -> np.ndarray:
-        world = self._plant.world_frame()
-        return np.array(
-            [
-                self._plant.CalcPointsPositions(self._context, frame, point, world)[
-                    :, 0
-                ]
-                for frame, point in zip(self._frames, self._points, strict=True)
-            ]
-        )
+        plant, context = self._plant, self._context
+        world = plant.world_frame()
+        centers = np.empty((self.num_spheres, 3))
+        for frame, points, spheres in self._groups:
+            centers[spheres] = plant.CalcPointsPositions(
+                context, frame, points, world
+            ).T
+        return centers
 
     def at(self, q) -> SphereSet:
         """Centres, radii and centre Jacobians at q."""
-        self._plant.SetPositions(self._context, np.asarray(q, dtype=float))
-        world = self._plant.world_frame()
-        jacobians = np.array(
-            [
-                self._plant.CalcJacobianTranslationalVelocity(
-                    self._context, JacobianWrtVariable.kV, frame, point, world, world
-                )
-                for frame, point in zip(self._frames, self._points, strict=True)
-            ]
-        )
+        plant, context = self._plant, self._context
+        plant.SetPositions(context, np.asarray(q, dtype=float))
+        world = plant.world_frame()
+        n = plant.num_velocities()
+        jacobians = np.empty((self.num_spheres, 3, n))
+        for frame, points, spheres in self._groups:
+            # Rows [x_1, y_1, z_1, x_2, ...]: (3k, n) -> (k, 3, n).
+            jacobians[spheres] = plant.CalcJacobianTranslationalVelocity(
+                context, JacobianWrtVariable.kV, frame, points, world, world
+            ).reshape(-1, 3, n)
         return SphereSet(
             self._centers_at_set_positions(), self._radii.copy(), jacobians
         )

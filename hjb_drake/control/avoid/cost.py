@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hjb_drake.geometry.shapes import obstacle_velocity, signed_distance_to_obstacle
+from hjb_drake.geometry.shapes import as_obstacle_arrays
 
 
 def compact_support_cost(d, w: float, k: float, influence_distance: float):
@@ -129,60 +129,67 @@ def clearance_cost_and_gradient(
     centers = np.asarray(centers, dtype=float).reshape(-1, 3)
     radii = np.asarray(radii, dtype=float).reshape(-1)
     jacobians = np.asarray(jacobians, dtype=float)
+    packed = as_obstacle_arrays(obstacles)
     n = jacobians.shape[2]
-    m = centers.shape[0]
-    clearances = np.empty((m, len(obstacles)))
-    cost = 0.0
-    gradient = np.zeros(n)
-    hessian = np.zeros((n, n))
-    moving_cost = 0.0
-    moving_gradient = np.zeros(n)
-    moving_hessian = np.zeros((n, n))
-    penetration_cost = 0.0
-    penetration_gradient = np.zeros(n)
-    penetration_hessian = np.zeros((n, n))
-    stiffness = penetration_stiffness(w, k, influence_distance, margin)
-    rows, row_d, row_rates = [], [], []
-    for o, obstacle in enumerate(obstacles):
-        sd, normals = signed_distance_to_obstacle(centers, obstacle, t)
-        clearances[:, o] = sd - radii
-        d = sd - radii - margin
-        rates = -normals @ obstacle_velocity(obstacle)
-        watched = np.flatnonzero(
-            d < influence_distance + lookahead * np.maximum(-rates, 0.0)
-        )
-        if watched.size == 0:
-            continue
-        # ∂d/∂q = nᵀ J_b for each watched pair (p, n).
-        g = np.einsum("pk,pkn->pn", normals[watched], jacobians[watched])
-        phi, dphi, ddphi = compact_support_cost(d[watched], w, k, influence_distance)
-        pair_cost = float(np.sum(phi))
-        pair_gradient = dphi @ g
-        pair_hessian = (g * ddphi[:, None]).T @ g
-        cost += pair_cost
-        gradient += pair_gradient
-        hessian += pair_hessian
-        if np.any(obstacle_velocity(obstacle) != 0.0):
-            moving_cost += pair_cost
-            moving_gradient += pair_gradient
-            moving_hessian += pair_hessian
-        else:
-            depth = np.minimum(d[watched], 0.0)
-            penetration_cost += float(stiffness * np.sum(depth * depth))
-            penetration_gradient += (2.0 * stiffness * depth) @ g
-            inside = depth < 0.0
-            penetration_hessian += 2.0 * stiffness * (g[inside].T @ g[inside])
-        rows.append(g)
-        row_d.append(d[watched])
-        row_rates.append(rates[watched])
-    if rows:
-        rows_array = np.vstack(rows)
-        row_d_array = np.concatenate(row_d)
-        rates_array = np.concatenate(row_rates)
+    zeros_n, zeros_nn = np.zeros(n), np.zeros((n, n))
+    # Every (obstacle o, sphere b) pair at once, obstacle-major (O, m).
+    sd, normals = packed.signed_distances(centers, t)
+    clearances = sd - radii
+    d = clearances - margin
+    reach = influence_distance
+    if packed.moving.any():
+        # ∂d/∂t = −nᵀv; zero for the static obstacles.
+        rates = -(normals @ packed.velocities[:, :, None])[:, :, 0]
+        reach = influence_distance + lookahead * np.maximum(-rates, 0.0)
     else:
-        rows_array = np.zeros((0, n))
-        row_d_array = np.zeros(0)
-        rates_array = np.zeros(0)
+        rates = np.zeros_like(d)
+    # The watched pairs, obstacle by obstacle, spheres in order.
+    o_watched, b_watched = np.nonzero(d < reach)
+    if o_watched.size == 0:
+        return ClearanceTerms(
+            cost=0.0,
+            gradient=zeros_n,
+            hessian=zeros_nn,
+            moving_cost=0.0,
+            moving_gradient=zeros_n.copy(),
+            moving_hessian=zeros_nn.copy(),
+            penetration_cost=0.0,
+            penetration_gradient=zeros_n.copy(),
+            penetration_hessian=zeros_nn.copy(),
+            clearances=clearances.T,
+            rows=np.zeros((0, n)),
+            row_clearances=np.zeros(0),
+            row_rates=np.zeros(0),
+        )
+    d_watched = d[o_watched, b_watched]
+    # ∂d/∂q = nᵀ J_b for each watched pair (p, n).
+    g = np.einsum("pk,pkn->pn", normals[o_watched, b_watched], jacobians[b_watched])
+    phi, dphi, ddphi = compact_support_cost(d_watched, w, k, influence_distance)
+    cost = float(np.sum(phi))
+    gradient = dphi @ g
+    hessian = (g * ddphi[:, None]).T @ g
+    moving = packed.moving[o_watched]
+    if moving.any():
+        moving_cost = float(np.sum(phi[moving]))
+        moving_gradient = dphi[moving] @ g[moving]
+        moving_hessian = (g[moving] * ddphi[moving, None]).T @ g[moving]
+        static = ~moving
+        g_static, d_static = g[static], d_watched[static]
+    else:
+        moving_cost, moving_gradient, moving_hessian = 0.0, zeros_n, zeros_nn
+        g_static, d_static = g, d_watched
+    stiffness = penetration_stiffness(w, k, influence_distance, margin)
+    depth = np.minimum(d_static, 0.0)
+    inside = depth < 0.0
+    if inside.any():
+        g_inside = g_static[inside]
+        penetration_cost = float(stiffness * np.sum(depth * depth))
+        penetration_gradient = (2.0 * stiffness * depth) @ g_static
+        penetration_hessian = 2.0 * stiffness * (g_inside.T @ g_inside)
+    else:
+        penetration_cost = 0.0
+        penetration_gradient = zeros_n.copy()
+        penetration_hessian = zeros_nn.copy()
     return ClearanceTerms(
         cost=cost,
         gradient=gradient,
@@ -193,10 +200,10 @@ def clearance_cost_and_gradient(
         penetration_cost=penetration_cost,
         penetration_gradient=penetration_gradient,
         penetration_hessian=penetration_hessian,
-        clearances=clearances,
-        rows=rows_array,
-        row_clearances=row_d_array,
-        row_rates=rates_array,
+        clearances=clearances.T,
+        rows=g,
+        row_clearances=d_watched,
+        row_rates=rates[o_watched, b_watched],
     )
 
 
@@ -226,15 +233,9 @@ def clearance_cost(
     differences; same arguments as ``clearance_cost_and_gradient``."""
     centers = np.asarray(centers, dtype=float).reshape(-1, 3)
     radii = np.asarray(radii, dtype=float).reshape(-1)
-    total = 0.0
-    for obstacle in obstacles:
-        sd, _ = signed_distance_to_obstacle(centers, obstacle, t)
-        total += float(
-            np.sum(
-                compact_support_cost(sd - radii - margin, w, k, influence_distance)[0]
-            )
-        )
-    return total
+    sd, _ = as_obstacle_arrays(obstacles).signed_distances(centers, t)
+    phi = compact_support_cost(sd - radii - margin, w, k, influence_distance)[0]
+    return float(np.sum(phi))
 
 
 def joint_limit_cost_and_gradient(
