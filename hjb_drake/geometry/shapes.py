@@ -87,15 +87,17 @@ def obstacle_center(obstacle, t: float = 0.0) -> np.ndarray:
     ) * float(t)
 
 
-def _unit_rows(
-    vectors: np.ndarray, fallback: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Rows (last axis) normalized, `fallback` where a row is zero; also the
-    norms."""
-    norms = np.linalg.norm(vectors, axis=-1)
+def _norms(vectors: np.ndarray) -> np.ndarray:
+    """Norms along the last axis, as ``np.linalg.norm(vectors, axis=-1)``
+    computes them."""
+    return np.sqrt(np.add.reduce(vectors * vectors, axis=-1))
+
+
+def _units(vectors: np.ndarray, norms: np.ndarray, fallback: np.ndarray):
+    """`vectors` (last axis) divided by their `norms`, `fallback` where a
+    norm is zero."""
     safe = np.where(norms > 0.0, norms, 1.0)
-    units = np.where((norms > 0.0)[..., None], vectors / safe[..., None], fallback)
-    return units, norms
+    return np.where((norms > 0.0)[..., None], vectors / safe[..., None], fallback)
 
 
 def _rotation(obstacle) -> np.ndarray:
@@ -106,25 +108,41 @@ def _rotation(obstacle) -> np.ndarray:
 _X_AXIS = np.array([1.0, 0.0, 0.0])
 _Z_AXIS = np.array([0.0, 0.0, 1.0])
 
-# The kernels below take K obstacles of one kind at once (their centres at
-# the time of the query, (K, 3), and their sizes) and P points (P, 3), and
-# return (d (K, P), normals (K, P, 3)) with the conventions of
-# signed_distance_to_obstacle.
+# The kernels take K obstacles of one kind at once and P points (P, 3), in
+# two steps: `_*_distances` returns the signed distances d (K, P) and what
+# the gradients need (`aux`, arrays (K, ...)); `_*_normals` returns the unit
+# outward gradients (K', P, 3) of K' of those obstacles from the points,
+# their aux (indexed [k]) and their own parameters. Distances are needed
+# for every pair, gradients only near an obstacle.
 
 
 def _sphere_distances(points, centers, radii):
-    offsets = points[None, :, :] - centers[:, None, :]
-    normals, norms = _unit_rows(offsets, _Z_AXIS)
-    return norms - radii[:, None], normals
+    # ‖p − c‖ coordinate by coordinate ((x² + y²) + z², the order of
+    # np.linalg.norm's sum), without the (K, P, 3) offsets.
+    dx = points[None, :, 0] - centers[:, 0, None]
+    dy = points[None, :, 1] - centers[:, 1, None]
+    dz = points[None, :, 2] - centers[:, 2, None]
+    norms = np.sqrt(dx * dx + dy * dy + dz * dz)
+    return norms - radii[:, None], (centers, norms)
+
+
+def _sphere_normals(points, aux):
+    centers, norms = aux
+    return _units(points[None, :, :] - centers[:, None, :], norms, _Z_AXIS)
 
 
 def _box_distances(points, centers, rotations, half_sizes):
     p = (points[None, :, :] - centers[:, None, :]) @ rotations  # in O
-    h = half_sizes[:, None, :]
-    sign = np.where(p >= 0.0, 1.0, -1.0)
-    excess = np.abs(p) - h
+    excess = np.abs(p) - half_sizes[:, None, :]
     outside = np.maximum(excess, 0.0)
-    outside_norm = np.linalg.norm(outside, axis=-1)
+    outside_norm = _norms(outside)
+    distance = np.where(outside_norm > 0.0, outside_norm, np.max(excess, axis=-1))
+    return distance, (p, excess, outside, outside_norm)
+
+
+def _box_normals(points, aux, rotations):
+    p, excess, outside, outside_norm = aux
+    sign = np.where(p >= 0.0, 1.0, -1.0)
     # Inside: the nearest face is the one of the largest (least negative)
     # excess; its outward normal is the gradient.
     axis = np.argmax(excess, axis=-1)[..., None]
@@ -137,21 +155,27 @@ def _box_distances(points, centers, rotations, half_sizes):
     normal_O = np.where(
         is_outside[..., None], sign * outside / safe[..., None], inside_normal
     )
-    distance = np.where(is_outside, outside_norm, np.max(excess, axis=-1))
-    return distance, normal_O @ rotations.transpose(0, 2, 1)
+    return normal_O @ rotations.transpose(0, 2, 1)
 
 
 def _cylinder_distances(points, centers, rotations, radii, half_lengths):
     p = (points[None, :, :] - centers[:, None, :]) @ rotations  # in O
     planar = p.copy()
     planar[..., 2] = 0.0
-    radial, r = _unit_rows(planar, _X_AXIS)
-    axial = np.where(p[..., 2] >= 0.0, 1.0, -1.0)
+    r = _norms(planar)
     excess = np.stack(
         [r - radii[:, None], np.abs(p[..., 2]) - half_lengths[:, None]], axis=-1
     )
     outside = np.maximum(excess, 0.0)
-    outside_norm = np.linalg.norm(outside, axis=-1)
+    outside_norm = _norms(outside)
+    distance = np.where(outside_norm > 0.0, outside_norm, np.max(excess, axis=-1))
+    return distance, (p, planar, r, excess, outside, outside_norm)
+
+
+def _cylinder_normals(points, aux, rotations):
+    p, planar, r, excess, outside, outside_norm = aux
+    radial = _units(planar, r, _X_AXIS)
+    axial = np.where(p[..., 2] >= 0.0, 1.0, -1.0)
     is_outside = outside_norm > 0.0
     safe = np.where(is_outside, outside_norm, 1.0)
     outside_normal = (
@@ -160,20 +184,25 @@ def _cylinder_distances(points, centers, rotations, radii, half_lengths):
     to_side = excess[..., 0] >= excess[..., 1]
     inside_normal = np.where(to_side[..., None], radial, axial[..., None] * _Z_AXIS)
     normal_O = np.where(is_outside[..., None], outside_normal, inside_normal)
-    distance = np.where(is_outside, outside_norm, np.max(excess, axis=-1))
-    return distance, normal_O @ rotations.transpose(0, 2, 1)
+    return normal_O @ rotations.transpose(0, 2, 1)
+
+
+# Kind codes of ObstacleArrays.kinds.
+_SPHERE, _BOX, _CYLINDER = 0, 1, 2
 
 
 @dataclass(frozen=True)
 class ObstacleArrays:
-    """Obstacles packed into arrays, kind by kind, for the signed distance of
-    many points to all of them at once (``pack_obstacles`` builds it; pack
-    once, query every tick).
+    """Obstacles packed into arrays, kind by kind, for the signed distances
+    of many points to all of them at once (``pack_obstacles`` builds it:
+    pack once, query every tick).
 
     Attributes:
         centers: the centres at t = 0 (O, 3), in the obstacles' order.
         velocities: their constant velocities (O, 3).
         moving: whether each has a nonzero velocity (O,).
+        kinds: each obstacle's kind (O,): 0 sphere, 1 box, 2 cylinder.
+        positions: each obstacle's position among those of its kind (O,).
         sphere_index, box_index, cylinder_index: the positions (in the
             obstacles' order) of the spheres, boxes and cylinders.
         sphere_radii: (S,).
@@ -185,6 +214,8 @@ class ObstacleArrays:
     centers: np.ndarray
     velocities: np.ndarray
     moving: np.ndarray
+    kinds: np.ndarray
+    positions: np.ndarray
     sphere_index: np.ndarray
     sphere_radii: np.ndarray
     box_index: np.ndarray
@@ -205,6 +236,45 @@ class ObstacleArrays:
             return self.centers
         return self.centers + self.velocities * float(t)
 
+    def distances(self, points, t: float = 0.0) -> ObstacleDistances:
+        """Returns the signed distances of `points` (P, 3) in W to every
+        obstacle at time t, (O, P) in ``.values`` (negative inside), with
+        what their gradients need (``ObstacleDistances.normals``)."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        centers = self.centers_at(t)
+        parts = []
+        if self.sphere_index.size:
+            d, aux = _sphere_distances(
+                points, centers[self.sphere_index], self.sphere_radii
+            )
+            parts.append((_SPHERE, self.sphere_index, d, aux))
+        if self.box_index.size:
+            d, aux = _box_distances(
+                points,
+                centers[self.box_index],
+                self.box_rotations,
+                self.box_half_sizes,
+            )
+            parts.append((_BOX, self.box_index, d, aux))
+        if self.cylinder_index.size:
+            d, aux = _cylinder_distances(
+                points,
+                centers[self.cylinder_index],
+                self.cylinder_rotations,
+                self.cylinder_radii,
+                self.cylinder_half_lengths,
+            )
+            parts.append((_CYLINDER, self.cylinder_index, d, aux))
+        if len(parts) == 1:
+            values = parts[0][2]  # one kind: already in the obstacles' order
+        else:
+            values = np.empty((self.count, points.shape[0]))
+            for _kind, index, d, _aux in parts:
+                values[index] = d
+        return ObstacleDistances(
+            values, points, self, {kind: aux for kind, _index, _d, aux in parts}
+        )
+
     def signed_distances(self, points, t: float = 0.0):
         """Returns the signed distance of every point to every obstacle and
         its gradient, as ``signed_distance_to_obstacle`` for each obstacle.
@@ -217,51 +287,48 @@ class ObstacleArrays:
             ``(d, normals)``: d (O, P), obstacle-major, negative inside;
             normals (O, P, 3), the unit outward gradients ∂d/∂p in W.
         """
-        points = np.asarray(points, dtype=float).reshape(-1, 3)
-        centers = self.centers_at(t)
-        parts = []
-        if self.sphere_index.size:
-            parts.append(
-                (
-                    self.sphere_index,
-                    _sphere_distances(
-                        points, centers[self.sphere_index], self.sphere_radii
-                    ),
+        distances = self.distances(points, t)
+        return distances.values, distances.normals(np.arange(self.count))
+
+
+@dataclass(frozen=True)
+class ObstacleDistances:
+    """Signed distances of P points to the O obstacles of an
+    ``ObstacleArrays`` (``ObstacleArrays.distances``)."""
+
+    # d (O, P), negative inside.
+    values: np.ndarray
+    # The points (P, 3) and the obstacles.
+    points: np.ndarray
+    obstacles: ObstacleArrays
+    # Per kind code, what the kind's normals need (see the kernels).
+    aux: dict
+
+    def normals(self, index) -> np.ndarray:
+        """Returns the unit outward gradients ∂d/∂p (K, P, 3) in W of the
+        obstacles `index` (K,) (conventions of ``signed_distance_to_obstacle``)."""
+        index = np.asarray(index, dtype=int).reshape(-1)
+        packed = self.obstacles
+        kinds = packed.kinds[index]
+        positions = packed.positions[index]
+        normals = np.empty((index.size, self.values.shape[1], 3))
+        for kind, aux in self.aux.items():
+            chosen = kinds == kind
+            if not chosen.any():
+                continue
+            k = positions[chosen]
+            mine = tuple(a[k] for a in aux)
+            if kind == _SPHERE:
+                normals[chosen] = _sphere_normals(self.points, mine)
+            elif kind == _BOX:
+                normals[chosen] = _box_normals(
+                    self.points, mine, packed.box_rotations[k]
                 )
-            )
-        if self.box_index.size:
-            parts.append(
-                (
-                    self.box_index,
-                    _box_distances(
-                        points,
-                        centers[self.box_index],
-                        self.box_rotations,
-                        self.box_half_sizes,
-                    ),
+            else:
+                normals[chosen] = _cylinder_normals(
+                    self.points, mine, packed.cylinder_rotations[k]
                 )
-            )
-        if self.cylinder_index.size:
-            parts.append(
-                (
-                    self.cylinder_index,
-                    _cylinder_distances(
-                        points,
-                        centers[self.cylinder_index],
-                        self.cylinder_rotations,
-                        self.cylinder_radii,
-                        self.cylinder_half_lengths,
-                    ),
-                )
-            )
-        if len(parts) == 1:
-            return parts[0][1]  # one kind: already in the obstacles' order
-        d = np.empty((self.count, points.shape[0]))
-        normals = np.empty((self.count, points.shape[0], 3))
-        for index, (d_kind, normals_kind) in parts:
-            d[index] = d_kind
-            normals[index] = normals_kind
-        return d, normals
+        return normals
 
 
 def pack_obstacles(obstacles: Sequence) -> ObstacleArrays:
@@ -270,17 +337,20 @@ def pack_obstacles(obstacles: Sequence) -> ObstacleArrays:
     each with an optional ``velocity``, as ``signed_distance_to_obstacle``
     reads them."""
     obstacles = list(obstacles)
-    kinds = [
-        "box"
-        if isinstance(o, BoxShape)
-        else "cylinder"
-        if isinstance(o, CylinderShape)
-        else "sphere"
-        for o in obstacles
-    ]
-
-    def index(kind):
-        return np.array([i for i, k in enumerate(kinds) if k == kind], dtype=int)
+    kinds = np.array(
+        [
+            _BOX
+            if isinstance(o, BoxShape)
+            else _CYLINDER
+            if isinstance(o, CylinderShape)
+            else _SPHERE
+            for o in obstacles
+        ],
+        dtype=int,
+    )
+    positions = np.zeros(len(obstacles), dtype=int)
+    for kind in (_SPHERE, _BOX, _CYLINDER):
+        positions[kinds == kind] = np.arange(np.count_nonzero(kinds == kind))
 
     def of(kind):
         return [o for o, k in zip(obstacles, kinds, strict=True) if k == kind]
@@ -298,19 +368,21 @@ def pack_obstacles(obstacles: Sequence) -> ObstacleArrays:
         ).reshape(-1, 3),
         velocities=velocities,
         moving=np.any(velocities != 0.0, axis=1),
-        sphere_index=index("sphere"),
-        sphere_radii=np.array([float(o.radius) for o in of("sphere")], dtype=float),
-        box_index=index("box"),
-        box_rotations=rotations("box"),
+        kinds=kinds,
+        positions=positions,
+        sphere_index=np.flatnonzero(kinds == _SPHERE),
+        sphere_radii=np.array([float(o.radius) for o in of(_SPHERE)], dtype=float),
+        box_index=np.flatnonzero(kinds == _BOX),
+        box_rotations=rotations(_BOX),
         box_half_sizes=np.array(
-            [np.asarray(o.half_size, dtype=float).reshape(3) for o in of("box")],
+            [np.asarray(o.half_size, dtype=float).reshape(3) for o in of(_BOX)],
             dtype=float,
         ).reshape(-1, 3),
-        cylinder_index=index("cylinder"),
-        cylinder_rotations=rotations("cylinder"),
-        cylinder_radii=np.array([float(o.radius) for o in of("cylinder")], dtype=float),
+        cylinder_index=np.flatnonzero(kinds == _CYLINDER),
+        cylinder_rotations=rotations(_CYLINDER),
+        cylinder_radii=np.array([float(o.radius) for o in of(_CYLINDER)], dtype=float),
         cylinder_half_lengths=np.array(
-            [float(o.half_length) for o in of("cylinder")], dtype=float
+            [float(o.half_length) for o in of(_CYLINDER)], dtype=float
         ),
     )
 
@@ -344,22 +416,25 @@ def signed_distance_to_obstacle(points, obstacle, t: float = 0.0):
     points = np.asarray(points, dtype=float).reshape(-1, 3)
     centers = obstacle_center(obstacle, t)[None, :]
     if isinstance(obstacle, BoxShape):
-        d, normals = _box_distances(
+        rotations = _rotation(obstacle)[None]
+        d, aux = _box_distances(
             points,
             centers,
-            _rotation(obstacle)[None],
+            rotations,
             np.asarray(obstacle.half_size, dtype=float).reshape(1, 3),
         )
+        normals = _box_normals(points, aux, rotations)
     elif isinstance(obstacle, CylinderShape):
-        d, normals = _cylinder_distances(
+        rotations = _rotation(obstacle)[None]
+        d, aux = _cylinder_distances(
             points,
             centers,
-            _rotation(obstacle)[None],
+            rotations,
             np.array([float(obstacle.radius)]),
             np.array([float(obstacle.half_length)]),
         )
+        normals = _cylinder_normals(points, aux, rotations)
     else:
-        d, normals = _sphere_distances(
-            points, centers, np.array([float(obstacle.radius)])
-        )
+        d, aux = _sphere_distances(points, centers, np.array([float(obstacle.radius)]))
+        normals = _sphere_normals(points, aux)
     return d[0], normals[0]

@@ -12,6 +12,7 @@ from hjb_drake.control import laws
 from hjb_drake.control.avoid import AvoidanceConfig, EscapeMemory, hjb_avoid_velocity
 from hjb_drake.control.gains import resolve_gains
 from hjb_drake.geometry.arm_spheres import ArmSpheres
+from hjb_drake.geometry.shapes import pack_obstacles
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.systems.velocity_controller import (
     ControllerInput,
@@ -146,6 +147,8 @@ class HjbAvoidController(JointVelocityController):
         self._Q = np.asarray(Q, dtype=float).reshape(6)
         self._R = np.asarray(R, dtype=float).reshape(n)
         self._obstacles = list(obstacles)
+        # Packed once: the law's pair arrays need no per-tick repacking.
+        self._obstacle_arrays = pack_obstacles(self._obstacles)
         self._spheres = spheres
         self._position_limits = kinematics.position_limits()
         self._config = AvoidanceConfig(
@@ -211,7 +214,7 @@ class HjbAvoidController(JointVelocityController):
             self._R,
             q=step.q,
             spheres=spheres,
-            obstacles=self._obstacles,
+            obstacles=self._obstacle_arrays,
             position_limits=self._position_limits,
             config=self._config,
             period=self.period,

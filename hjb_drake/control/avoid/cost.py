@@ -38,7 +38,7 @@ def compact_support_cost(d, w: float, k: float, influence_distance: float):
     D = float(influence_distance)
     inside = d <= 0.0
     active = (d > 0.0) & (d < D)
-    x = np.clip(d, 0.0, D)
+    x = np.minimum(np.maximum(d, 0.0), D)  # clip, without np.clip's overhead
     a = 1.0 - x / D
     exp = w * np.exp(-k * x)
     phi = exp * a * a
@@ -131,52 +131,58 @@ def clearance_cost_and_gradient(
     jacobians = np.asarray(jacobians, dtype=float)
     packed = as_obstacle_arrays(obstacles)
     n = jacobians.shape[2]
-    zeros_n, zeros_nn = np.zeros(n), np.zeros((n, n))
     # Every (obstacle o, sphere b) pair at once, obstacle-major (O, m).
-    sd, normals = packed.signed_distances(centers, t)
-    clearances = sd - radii
+    distances = packed.distances(centers, t)
+    clearances = distances.values - radii
     d = clearances - margin
+    # The pairs that may be watched: d < d_inf, or, for a moving obstacle,
+    # d < d_inf + lookahead·‖v‖ (a bound on d_inf + lookahead·max(−∂d/∂t, 0)).
+    # Only their obstacles' normals are computed.
     reach = influence_distance
-    if packed.moving.any():
-        # ∂d/∂t = −nᵀv; zero for the static obstacles.
-        rates = -(normals @ packed.velocities[:, :, None])[:, :, 0]
-        reach = influence_distance + lookahead * np.maximum(-rates, 0.0)
-    else:
-        rates = np.zeros_like(d)
-    # The watched pairs, obstacle by obstacle, spheres in order.
-    o_watched, b_watched = np.nonzero(d < reach)
-    if o_watched.size == 0:
-        return ClearanceTerms(
-            cost=0.0,
-            gradient=zeros_n,
-            hessian=zeros_nn,
-            moving_cost=0.0,
-            moving_gradient=zeros_n.copy(),
-            moving_hessian=zeros_nn.copy(),
-            penetration_cost=0.0,
-            penetration_gradient=zeros_n.copy(),
-            penetration_hessian=zeros_nn.copy(),
-            clearances=clearances.T,
-            rows=np.zeros((0, n)),
-            row_clearances=np.zeros(0),
-            row_rates=np.zeros(0),
+    any_moving = bool(packed.moving.any())
+    if any_moving:
+        speeds = np.sqrt(np.add.reduce(packed.velocities**2, axis=1))
+        reach = (
+            influence_distance
+            + max(lookahead, 0.0) * speeds[:, None] * _REACH_BOUND_MARGIN
         )
-    d_watched = d[o_watched, b_watched]
+    near = np.flatnonzero((d < reach).any(axis=1))
+    if near.size == 0:
+        return _no_pairs(clearances, n)
+    normals = distances.normals(near)  # (K, m, 3), obstacles `near`
+    d_near = d[near]
+    rates = np.zeros_like(d_near)
+    watched = d_near < influence_distance
+    if any_moving:
+        # ∂d/∂t = −nᵀv; zero for the static obstacles.
+        v = packed.velocities[near]
+        rows_moving = packed.moving[near]
+        rates[rows_moving] = -(normals[rows_moving] @ v[rows_moving, :, None])[:, :, 0]
+        watched = d_near < influence_distance + lookahead * np.maximum(-rates, 0.0)
+    # The watched pairs, obstacle by obstacle, spheres in order.
+    o_watched, b_watched = np.nonzero(watched)
+    if o_watched.size == 0:
+        return _no_pairs(clearances, n)
+    d_watched = d_near[o_watched, b_watched]
     # ∂d/∂q = nᵀ J_b for each watched pair (p, n).
     g = np.einsum("pk,pkn->pn", normals[o_watched, b_watched], jacobians[b_watched])
     phi, dphi, ddphi = compact_support_cost(d_watched, w, k, influence_distance)
     cost = float(np.sum(phi))
     gradient = dphi @ g
     hessian = (g * ddphi[:, None]).T @ g
-    moving = packed.moving[o_watched]
-    if moving.any():
+    moving = packed.moving[near][o_watched]
+    if any_moving and moving.any():
         moving_cost = float(np.sum(phi[moving]))
         moving_gradient = dphi[moving] @ g[moving]
         moving_hessian = (g[moving] * ddphi[moving, None]).T @ g[moving]
         static = ~moving
         g_static, d_static = g[static], d_watched[static]
     else:
-        moving_cost, moving_gradient, moving_hessian = 0.0, zeros_n, zeros_nn
+        moving_cost, moving_gradient, moving_hessian = (
+            0.0,
+            np.zeros(n),
+            np.zeros((n, n)),
+        )
         g_static, d_static = g, d_watched
     stiffness = penetration_stiffness(w, k, influence_distance, margin)
     depth = np.minimum(d_static, 0.0)
@@ -188,8 +194,8 @@ def clearance_cost_and_gradient(
         penetration_hessian = 2.0 * stiffness * (g_inside.T @ g_inside)
     else:
         penetration_cost = 0.0
-        penetration_gradient = zeros_n.copy()
-        penetration_hessian = zeros_nn.copy()
+        penetration_gradient = np.zeros(n)
+        penetration_hessian = np.zeros((n, n))
     return ClearanceTerms(
         cost=cost,
         gradient=gradient,
@@ -204,6 +210,30 @@ def clearance_cost_and_gradient(
         rows=g,
         row_clearances=d_watched,
         row_rates=rates[o_watched, b_watched],
+    )
+
+
+# The candidate pairs of a moving obstacle are taken with this margin on
+# lookahead·‖v‖ (≥ lookahead·|nᵀv| up to rounding).
+_REACH_BOUND_MARGIN = 1.0 + 1e-9
+
+
+def _no_pairs(clearances, n: int) -> ClearanceTerms:
+    """The terms where no pair is watched: all zero, the clearances kept."""
+    return ClearanceTerms(
+        cost=0.0,
+        gradient=np.zeros(n),
+        hessian=np.zeros((n, n)),
+        moving_cost=0.0,
+        moving_gradient=np.zeros(n),
+        moving_hessian=np.zeros((n, n)),
+        penetration_cost=0.0,
+        penetration_gradient=np.zeros(n),
+        penetration_hessian=np.zeros((n, n)),
+        clearances=clearances.T,
+        rows=np.zeros((0, n)),
+        row_clearances=np.zeros(0),
+        row_rates=np.zeros(0),
     )
 
 
@@ -233,7 +263,7 @@ def clearance_cost(
     differences; same arguments as ``clearance_cost_and_gradient``."""
     centers = np.asarray(centers, dtype=float).reshape(-1, 3)
     radii = np.asarray(radii, dtype=float).reshape(-1)
-    sd, _ = as_obstacle_arrays(obstacles).signed_distances(centers, t)
+    sd = as_obstacle_arrays(obstacles).distances(centers, t).values
     phi = compact_support_cost(sd - radii - margin, w, k, influence_distance)[0]
     return float(np.sum(phi))
 
@@ -259,6 +289,10 @@ def joint_limit_cost_and_gradient(
     q = np.asarray(q, dtype=float)
     lower = np.asarray(lower, dtype=float)
     upper = np.asarray(upper, dtype=float)
+    if (np.minimum(q - lower, upper - q) >= margin).all():
+        # Every joint at least `margin` from its limits (the usual case):
+        # nothing to add, as the general path below would find.
+        return 0.0, np.zeros(q.size), np.zeros((q.size, q.size))
     to_lower = np.where(np.isfinite(lower), q - lower, np.inf)
     to_upper = np.where(np.isfinite(upper), upper - q, np.inf)
     phi_l, dphi_l, ddphi_l = compact_support_cost(

@@ -81,13 +81,18 @@ def local_minimum_indicators(g_goal, g_cost, threshold=DEFAULT_FEEDBACK_THRESHOL
     """
     g_goal = np.asarray(g_goal, dtype=float)
     g_cost = np.asarray(g_cost, dtype=float)
-    norm_goal = float(np.linalg.norm(g_goal))
-    norm_cost = float(np.linalg.norm(g_cost))
+    norm_goal = _norm(g_goal)
+    norm_cost = _norm(g_cost)
     if not (norm_goal > threshold and norm_cost > threshold):
         return -1.0, math.inf
     kappa = -float(g_goal @ g_cost) / (norm_goal * norm_cost)
-    rho = float(np.linalg.norm(g_goal + g_cost)) / norm_goal
+    rho = _norm(g_goal + g_cost) / norm_goal
     return kappa, rho
+
+
+def _norm(v) -> float:
+    """‖v‖ of a 1-D array, as ``np.linalg.norm`` computes it (sqrt(v·v))."""
+    return math.sqrt(float(v.dot(v)))
 
 
 def escape_direction(
@@ -259,9 +264,11 @@ def escape_weight(
         weight = target_weight
     else:
         ramp = period / ramp_time
+        # np.clip of the target to the previous weight ± ramp.
         weight = float(
-            np.clip(
-                target_weight, memory.escape_weight - ramp, memory.escape_weight + ramp
+            min(
+                max(target_weight, memory.escape_weight - ramp),
+                memory.escape_weight + ramp,
             )
         )
     if memory.status != STATUS_ESCAPING and memory.side is None:

@@ -100,18 +100,19 @@ def approach_speed_scale(
     if rows.shape[0] == 0:
         return 1.0
     closing = -(rows @ np.asarray(feedback, dtype=float))
+    limited = closing > 0.0
+    if not limited.any():
+        return 1.0
+    clearances = np.asarray(clearances, dtype=float)
     budget = (
         float(speed_limit)
         * np.maximum(
-            np.clip(np.asarray(clearances, dtype=float), 0.0, influence_distance)
+            np.minimum(np.maximum(clearances, 0.0), influence_distance)
             / influence_distance,
             APPROACH_CREEP,
         )
         + rows @ np.asarray(feedforward, dtype=float)
         + np.asarray(rates, dtype=float)
     )
-    limited = closing > 0.0
-    if not np.any(limited):
-        return 1.0
     ratios = np.maximum(budget[limited], 0.0) / closing[limited]
     return float(min(1.0, np.min(ratios)))

@@ -37,6 +37,14 @@ from hjb_drake.control.avoid.filters import (
 
 # The default parameters of hjb_avoid_velocity.
 DEFAULT_CONFIG = AvoidanceConfig()
+_FRESH_MEMORY = EscapeMemory()
+# The guard is skipped only where T·c·‖Ĥ‖_F <= step_fraction·(1 − 1e-9).
+_GUARD_BOUND_MARGIN = 1.0 - 1e-9
+
+
+def _norm(v) -> float:
+    """‖v‖ of a 1-D array, as ``np.linalg.norm`` computes it (sqrt(v·v))."""
+    return math.sqrt(float(v.dot(v)))
 
 
 @dataclass(frozen=True)
@@ -248,18 +256,16 @@ def steer(
     )
     weight = escape_weight(memory, period, config.escape_ramp_time)
     direction = g_total
-    if weight > 0.0 and float(np.linalg.norm(g_cost)) > 0.0:
+    side = memory.side
+    if weight > 0.0 and _norm(g_cost) > 0.0:
         side = escape_direction(
             g_goal,
             g_cost,
             memory.side,
             follow_rate=config.escape_side_follow_rate,
         )
-        memory = replace(memory, side=side)
-        direction = (
-            g_total - weight * config.escape_gain * float(np.linalg.norm(g_goal)) * side
-        )
-    return direction, replace(memory, escape_weight=weight)
+        direction = g_total - weight * config.escape_gain * _norm(g_goal) * side
+    return direction, replace(memory, side=side, escape_weight=weight)
 
 
 def hjb_feedback(
@@ -277,7 +283,7 @@ def hjb_feedback(
     `period` and ``config.step_fraction`` are set), and the guard's speed
     ratio; zero where ‖G‖ or the magnitude vanishes (no 0/0)."""
     inverse_sqrt_R = 1.0 / np.sqrt(R)
-    direction_norm = float(np.linalg.norm(direction))
+    direction_norm = _norm(direction)
     if direction_norm > config.feedback_threshold and magnitude > 0.0:
         z = -(direction / direction_norm) * magnitude  # z = R^{1/2} u
         feedback_unguarded = inverse_sqrt_R * z
@@ -292,16 +298,22 @@ def hjb_feedback(
         and magnitude > 0.0
     ):
         H_hat = scaled_hessian(J, Q, R, cost_hessian)
+        loop_gain = period * magnitude / direction_norm
+        # Every |λ_i| <= ‖Ĥ‖_F: where T·c·‖Ĥ‖_F is below the step fraction
+        # (with a margin far above eigh's rounding), no mode can be scaled
+        # (λ'_i <= λ_max for a floor <= 1) and the eigendecomposition is
+        # skipped.
+        if config.guard_floor <= 1.0 and loop_gain * math.sqrt(
+            float(np.vdot(H_hat, H_hat))
+        ) <= (config.step_fraction * _GUARD_BOUND_MARGIN):
+            return feedback_unguarded, feedback, guard_scale
         scales, V = guard_mode_scales(
-            H_hat,
-            period * magnitude / direction_norm,
-            config.step_fraction,
-            config.guard_floor,
+            H_hat, loop_gain, config.step_fraction, config.guard_floor
         )
         if np.any(scales < 1.0):
             z = -(magnitude / direction_norm) * (V @ (scales * (V.T @ direction)))
             feedback = inverse_sqrt_R * z
-            guard_scale = float(np.linalg.norm(z)) / magnitude
+            guard_scale = _norm(z) / magnitude
     return feedback_unguarded, feedback, guard_scale
 
 
@@ -310,7 +322,7 @@ def feedforward_term(
 ) -> np.ndarray:
     """Returns the moving-obstacle feed-forward u_ff (``obstacle_feedforward``;
     zero when off or with no watched pair)."""
-    if config.obstacle_feedforward and clearance.rows.shape[0]:
+    if config.obstacle_feedforward and (clearance.row_rates < 0.0).any():
         return obstacle_feedforward(
             clearance.rows,
             clearance.row_clearances,
@@ -404,7 +416,7 @@ def hjb_avoid_velocity(
     e = np.asarray(e, dtype=float)
     Q = np.asarray(Q, dtype=float)
     R = np.asarray(R, dtype=float)
-    memory = EscapeMemory() if memory is None else memory
+    memory = _FRESH_MEMORY if memory is None else memory
     P = potential_terms(
         J,
         e,
@@ -428,11 +440,11 @@ def hjb_avoid_velocity(
         config,
         value=P.value,
         in_zone=P.cost > 0.0,
-        error_norm=float(np.linalg.norm(e)),
+        error_norm=_norm(e),
         period=period,
         t=t,
     )
-    memory = replace(memory, cost=P.cost, min_clearance=clearance.min_clearance)
+    min_clearance = clearance.min_clearance
     feedback_unguarded, feedback, guard_scale = hjb_feedback(
         direction, magnitude, J, Q, R, P.cost_hessian, config, period
     )
@@ -440,7 +452,9 @@ def hjb_avoid_velocity(
     scale = limited_approach_scale(
         clearance, feedback, u_ff, config, memory.approach_scale, period
     )
-    memory = replace(memory, approach_scale=scale)
+    memory = replace(
+        memory, cost=P.cost, min_clearance=min_clearance, approach_scale=scale
+    )
     feedback = scale * feedback
     achieved = float(feedback @ (R * feedback))
     residual = (
@@ -464,6 +478,6 @@ def hjb_avoid_velocity(
         goal_gradient=P.goal_gradient,
         cost_gradient=P.cost_gradient,
         residual=residual,
-        min_clearance=clearance.min_clearance,
+        min_clearance=min_clearance,
         memory=memory,
     )
