@@ -63,20 +63,25 @@ class ArmSpheres:
         self._frames = [body.body_frame() for body in bodies]
         # The spheres of one body are consecutive: each body's centres and
         # Jacobians are one Drake query of all its points (p_BoBi_B, 3 x k).
+        # A body welded to the world (the base) is queried once, here: its
+        # centres and (zero) Jacobians do not depend on q.
         self._groups = []
+        fixed = []
         start = 0
         while start < len(bodies):
             end = start + 1
             while end < len(bodies) and bodies[end].index() == bodies[start].index():
                 end += 1
-            self._groups.append(
-                (
-                    self._frames[start],
-                    np.ascontiguousarray(self._points[start:end].T),
-                    slice(start, end),
-                )
+            group = (
+                self._frames[start],
+                np.ascontiguousarray(self._points[start:end].T),
+                slice(start, end),
             )
+            (fixed if plant.IsAnchored(bodies[start]) else self._groups).append(group)
             start = end
+        self._fixed = [
+            (spheres, *self._query(frame, points)) for frame, points, spheres in fixed
+        ]
 
     @property
     def num_spheres(self) -> int:
@@ -95,10 +100,24 @@ class ArmSpheres:
         self._plant.SetPositions(self._context, np.asarray(q, dtype=float))
         return self._centers_at_set_positions()
 
+    def _query(self, frame, points) -> tuple[np.ndarray, np.ndarray]:
+        """Centres (k, 3) and Jacobians (k, 3, n) of a body's points
+        (3, k) at the positions set."""
+        plant, context = self._plant, self._context
+        world = plant.world_frame()
+        centers = plant.CalcPointsPositions(context, frame, points, world).T
+        # Rows [x_1, y_1, z_1, x_2, ...]: (3k, n) -> (k, 3, n).
+        jacobians = plant.CalcJacobianTranslationalVelocity(
+            context, JacobianWrtVariable.kV, frame, points, world, world
+        ).reshape(-1, 3, plant.num_velocities())
+        return centers, jacobians
+
     def _centers_at_set_positions(self) -> np.ndarray:
         plant, context = self._plant, self._context
         world = plant.world_frame()
         centers = np.empty((self.num_spheres, 3))
+        for spheres, fixed_centers, _ in self._fixed:
+            centers[spheres] = fixed_centers
         for frame, points, spheres in self._groups:
             centers[spheres] = plant.CalcPointsPositions(
                 context, frame, points, world
@@ -112,6 +131,8 @@ class ArmSpheres:
         world = plant.world_frame()
         n = plant.num_velocities()
         jacobians = np.empty((self.num_spheres, 3, n))
+        for spheres, _, fixed_jacobians in self._fixed:
+            jacobians[spheres] = fixed_jacobians
         for frame, points, spheres in self._groups:
             # Rows [x_1, y_1, z_1, x_2, ...]: (3k, n) -> (k, 3, n).
             jacobians[spheres] = plant.CalcJacobianTranslationalVelocity(

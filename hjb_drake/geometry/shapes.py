@@ -200,7 +200,8 @@ class ObstacleArrays:
     Attributes:
         centers: the centres at t = 0 (O, 3), in the obstacles' order.
         velocities: their constant velocities (O, 3).
-        moving: whether each has a nonzero velocity (O,).
+        moving: whether each has a nonzero velocity (O,); any_moving:
+            whether any has.
         kinds: each obstacle's kind (O,): 0 sphere, 1 box, 2 cylinder.
         positions: each obstacle's position among those of its kind (O,).
         sphere_index, box_index, cylinder_index: the positions (in the
@@ -214,6 +215,7 @@ class ObstacleArrays:
     centers: np.ndarray
     velocities: np.ndarray
     moving: np.ndarray
+    any_moving: bool
     kinds: np.ndarray
     positions: np.ndarray
     sphere_index: np.ndarray
@@ -232,7 +234,7 @@ class ObstacleArrays:
 
     def centers_at(self, t: float = 0.0) -> np.ndarray:
         """The centres at time t, ``c0 + v·t`` (O, 3)."""
-        if not self.moving.any():
+        if not self.any_moving:
             return self.centers
         return self.centers + self.velocities * float(t)
 
@@ -245,7 +247,11 @@ class ObstacleArrays:
         parts = []
         if self.sphere_index.size:
             d, aux = _sphere_distances(
-                points, centers[self.sphere_index], self.sphere_radii
+                points,
+                centers
+                if self.sphere_index.size == self.count
+                else centers[self.sphere_index],
+                self.sphere_radii,
             )
             parts.append((_SPHERE, self.sphere_index, d, aux))
         if self.box_index.size:
@@ -368,6 +374,7 @@ def pack_obstacles(obstacles: Sequence) -> ObstacleArrays:
         ).reshape(-1, 3),
         velocities=velocities,
         moving=np.any(velocities != 0.0, axis=1),
+        any_moving=bool(np.any(velocities != 0.0)),
         kinds=kinds,
         positions=positions,
         sphere_index=np.flatnonzero(kinds == _SPHERE),

@@ -83,7 +83,7 @@ class ClearanceTerms:
 
     @property
     def min_clearance(self) -> float:
-        return float(np.min(self.clearances)) if self.clearances.size else math.inf
+        return float(self.clearances.min()) if self.clearances.size else math.inf
 
 
 def clearance_cost_and_gradient(
@@ -139,16 +139,17 @@ def clearance_cost_and_gradient(
     # d < d_inf + lookahead·‖v‖ (a bound on d_inf + lookahead·max(−∂d/∂t, 0)).
     # Only their obstacles' normals are computed.
     reach = influence_distance
-    any_moving = bool(packed.moving.any())
+    any_moving = packed.any_moving
     if any_moving:
         speeds = np.sqrt(np.add.reduce(packed.velocities**2, axis=1))
         reach = (
             influence_distance
             + max(lookahead, 0.0) * speeds[:, None] * _REACH_BOUND_MARGIN
         )
-    near = np.flatnonzero((d < reach).any(axis=1))
-    if near.size == 0:
+    candidates = d < reach
+    if not candidates.any():
         return _no_pairs(clearances, n)
+    near = np.flatnonzero(candidates.any(axis=1))
     normals = distances.normals(near)  # (K, m, 3), obstacles `near`
     d_near = d[near]
     rates = np.zeros_like(d_near)

@@ -113,7 +113,9 @@ def goal_fade(goal_error: float, Q, radius: float) -> GoalFade:
     """
     if radius <= 0.0:
         return GoalFade(1.0, 0.0)
-    epsilon_squared = radius * radius * float(np.mean(np.asarray(Q)[:3]))
+    Q = np.asarray(Q, dtype=float)
+    # The mean of the position weights, summed in np.mean's order.
+    epsilon_squared = radius * radius * (float(Q[0] + Q[1] + Q[2]) / 3.0)
     total = goal_error + epsilon_squared
     return GoalFade(goal_error / total, epsilon_squared / (total * total))
 
@@ -183,8 +185,27 @@ def potential_terms(
         )
     else:
         limit_cost, limit_gradient, limit_hessian = 0.0, np.zeros(n), np.zeros((n, n))
-    goal_error = float(e @ (Q * e))
+    Qe = Q * e
+    goal_error = float(e @ Qe)
     fade = goal_fade(goal_error, Q, config.goal_fade_radius)
+    if (
+        clearance.rows.shape[0] == 0
+        and math.isfinite(fade.scale)
+        and math.isfinite(fade.slope)
+    ):
+        # No pair watched: every obstacle term is zero, C = C_lim, and the
+        # general expressions below reduce to these.
+        return PotentialTerms(
+            goal_error=goal_error,
+            value=0.5 * goal_error + (0.0 + limit_cost),
+            cost=0.0 + limit_cost,
+            collision_cost=0.0,
+            joint_limit_cost=limit_cost,
+            goal_gradient=J.T @ Qe,
+            cost_gradient=limit_gradient,
+            cost_hessian=limit_hessian,
+            clearance=clearance,
+        )
     # The fade takes the static obstacles' cost A to their penetration term
     # Ψ: C = s·A + (1 − s)·Ψ + C_moving + C_lim. A moving obstacle keeps its
     # whole cost (it may come to the arm at rest at its goal), Ψ keeps a
@@ -198,7 +219,7 @@ def potential_terms(
     # ∇C = s∇A + (1 − s)∇Ψ + ∇C_moving + (A − Ψ)·(ds/dV)·2JᵀQe, the last
     # part along the goal pull.
     pull = 2.0 * (faded - penetration) * fade.slope
-    goal_gradient = J.T @ (Q * e) * (1.0 + pull)
+    goal_gradient = J.T @ Qe * (1.0 + pull)
     cost_gradient = (
         s * (clearance.gradient - clearance.moving_gradient)
         + (1.0 - s) * clearance.penetration_gradient
@@ -210,8 +231,9 @@ def potential_terms(
         + (1.0 - s) * clearance.penetration_hessian
         + clearance.moving_hessian
         + limit_hessian
-        + max(pull, 0.0) * ((J.T * Q) @ J)
     )
+    if not pull <= 0.0:  # (a zero term otherwise)
+        cost_hessian = cost_hessian + max(pull, 0.0) * ((J.T * Q) @ J)
     return PotentialTerms(
         goal_error=goal_error,
         value=0.5 * goal_error + cost,
@@ -236,9 +258,11 @@ def steer(
     error_norm: float,
     period: float | None,
     t: float,
-) -> tuple[np.ndarray, EscapeMemory]:
+) -> tuple[np.ndarray, EscapeMemory, np.ndarray | None, float]:
     """Returns the direction G of the feedback (in the R^{1/2}-scaled joint
-    space) and the memory after this tick's status update: from ĝ_V =
+    space), the memory after this tick's status update, and the escape side
+    σ and weight w for the next memory (``side``, ``escape_weight``; set by
+    the caller with the tick's other fields, in one update): from ĝ_V =
     `g_goal` and ĝ_C = `g_cost`, ``G = ĝ_P − w·β‖ĝ_V‖·σ`` with ĝ_P = ĝ_V +
     ĝ_C, σ the escape side and w the escape term's weight (0 unless
     escaping or fading out of an escape)."""
@@ -265,7 +289,7 @@ def steer(
             follow_rate=config.escape_side_follow_rate,
         )
         direction = g_total - weight * config.escape_gain * _norm(g_goal) * side
-    return direction, replace(memory, side=side, escape_weight=weight)
+    return direction, memory, side, weight
 
 
 def hjb_feedback(
@@ -322,7 +346,11 @@ def feedforward_term(
 ) -> np.ndarray:
     """Returns the moving-obstacle feed-forward u_ff (``obstacle_feedforward``;
     zero when off or with no watched pair)."""
-    if config.obstacle_feedforward and (clearance.row_rates < 0.0).any():
+    if (
+        config.obstacle_feedforward
+        and clearance.rows.shape[0]
+        and (clearance.row_rates < 0.0).any()
+    ):
         return obstacle_feedforward(
             clearance.rows,
             clearance.row_clearances,
@@ -433,7 +461,7 @@ def hjb_avoid_velocity(
     magnitude = math.sqrt(magnitude_squared)
 
     inverse_sqrt_R = 1.0 / np.sqrt(R)
-    direction, memory = steer(
+    direction, memory, side, weight = steer(
         inverse_sqrt_R * P.goal_gradient,
         inverse_sqrt_R * P.cost_gradient,
         memory,
@@ -453,7 +481,12 @@ def hjb_avoid_velocity(
         clearance, feedback, u_ff, config, memory.approach_scale, period
     )
     memory = replace(
-        memory, cost=P.cost, min_clearance=min_clearance, approach_scale=scale
+        memory,
+        side=side,
+        escape_weight=weight,
+        cost=P.cost,
+        min_clearance=min_clearance,
+        approach_scale=scale,
     )
     feedback = scale * feedback
     achieved = float(feedback @ (R * feedback))
