@@ -11,7 +11,9 @@ sphere), so they cover the same volume the observer's clearance measures.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from pydrake.geometry import Box, Capsule, Cylinder, SceneGraph, Sphere
@@ -23,14 +25,26 @@ from hjb_drake.model.arm import make_arm_model
 
 @dataclass(frozen=True)
 class SphereSet:
-    """Arm spheres at one configuration."""
+    """Arm spheres at one configuration.
+
+    The Jacobians are given as an array or as a function returning it,
+    called on first use of ``jacobians`` (``ArmSpheres.at`` defers them: the
+    avoidance law needs none while no obstacle is near).
+    """
 
     # Centres in W (m, 3).
     centers: np.ndarray
     # Radii (m,).
     radii: np.ndarray
-    # Translational Jacobians of the centres, in W (m, 3, n).
-    jacobians: np.ndarray
+    # Translational Jacobians of the centres, in W (m, 3, n), or a function
+    # of no arguments returning them.
+    jacobians_source: np.ndarray | Callable[[], np.ndarray]
+
+    @cached_property
+    def jacobians(self) -> np.ndarray:
+        """Translational Jacobians of the centres, in W (m, 3, n)."""
+        source = self.jacobians_source
+        return source() if callable(source) else source
 
 
 class ArmSpheres:
@@ -125,9 +139,20 @@ class ArmSpheres:
         return centers
 
     def at(self, q) -> SphereSet:
-        """Centres, radii and centre Jacobians at q."""
+        """Centres, radii and centre Jacobians at q (the Jacobians computed
+        on first use, at this q)."""
+        q = np.array(q, dtype=float)  # kept for the deferred Jacobians
+        self._plant.SetPositions(self._context, q)
+        return SphereSet(
+            self._centers_at_set_positions(),
+            self._radii.copy(),
+            lambda: self._jacobians(q),
+        )
+
+    def _jacobians(self, q) -> np.ndarray:
+        """The centre Jacobians (m, 3, n) at q."""
         plant, context = self._plant, self._context
-        plant.SetPositions(context, np.asarray(q, dtype=float))
+        plant.SetPositions(context, q)
         world = plant.world_frame()
         n = plant.num_velocities()
         jacobians = np.empty((self.num_spheres, 3, n))
@@ -138,9 +163,7 @@ class ArmSpheres:
             jacobians[spheres] = plant.CalcJacobianTranslationalVelocity(
                 context, JacobianWrtVariable.kV, frame, points, world, world
             ).reshape(-1, 3, n)
-        return SphereSet(
-            self._centers_at_set_positions(), self._radii.copy(), jacobians
-        )
+        return jacobians
 
     def clearances(self, q, centers, radii) -> np.ndarray:
         """Signed clearance of every arm sphere to every obstacle sphere, at q

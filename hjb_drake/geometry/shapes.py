@@ -119,10 +119,13 @@ _Z_AXIS = np.array([0.0, 0.0, 1.0])
 def _sphere_distances(points, centers, radii):
     # ‖p − c‖ coordinate by coordinate ((x² + y²) + z², the order of
     # np.linalg.norm's sum), without the (K, P, 3) offsets.
-    dx = points[None, :, 0] - centers[:, 0, None]
-    dy = points[None, :, 1] - centers[:, 1, None]
-    dz = points[None, :, 2] - centers[:, 2, None]
-    norms = np.sqrt(dx * dx + dy * dy + dz * dz)
+    norms = points[None, :, 0] - centers[:, 0, None]
+    norms *= norms
+    for axis in (1, 2):
+        delta = points[None, :, axis] - centers[:, axis, None]
+        delta *= delta
+        norms += delta
+    np.sqrt(norms, out=norms)
     return norms - radii[:, None], (centers, norms)
 
 

@@ -98,6 +98,7 @@ def clearance_cost_and_gradient(
     t: float = 0.0,
     lookahead: float = 0.0,
     margin: float = 0.0,
+    num_joints: int | None = None,
 ) -> ClearanceTerms:
     """Returns the whole-arm collision cost, its gradient and Gauss-Newton
     Hessian.
@@ -111,7 +112,9 @@ def clearance_cost_and_gradient(
     Args:
         centers: arm sphere centres in W (m, 3).
         radii: their radii (m,).
-        jacobians: translational Jacobians of the centres (m, 3, n).
+        jacobians: translational Jacobians of the centres (m, 3, n), or a
+            function of no arguments returning them, called only if some
+            pair is watched (then give `num_joints`).
         obstacles: spheres (``center``, ``radius``), ``BoxShape`` or
             ``CylinderShape`` (``hjb_drake.geometry.shapes``), each with an
             optional ``velocity``.
@@ -121,6 +124,7 @@ def clearance_cost_and_gradient(
             distance within this time are also returned as rows (for the
             feed-forward), though they have no cost yet.
         margin: m, the safety margin the obstacles are inflated by.
+        num_joints: n, when `jacobians` is a function.
 
     Returns:
         The cost terms (``row_clearances`` are the inflated d − margin, as
@@ -128,9 +132,11 @@ def clearance_cost_and_gradient(
     """
     centers = np.asarray(centers, dtype=float).reshape(-1, 3)
     radii = np.asarray(radii, dtype=float).reshape(-1)
-    jacobians = np.asarray(jacobians, dtype=float)
+    if not callable(jacobians):
+        jacobians = np.asarray(jacobians, dtype=float)
+        num_joints = jacobians.shape[2]
+    n = int(num_joints)
     packed = as_obstacle_arrays(obstacles)
-    n = jacobians.shape[2]
     # Every (obstacle o, sphere b) pair at once, obstacle-major (O, m).
     distances = packed.distances(centers, t)
     clearances = distances.values - radii
@@ -165,6 +171,8 @@ def clearance_cost_and_gradient(
     if o_watched.size == 0:
         return _no_pairs(clearances, n)
     d_watched = d_near[o_watched, b_watched]
+    if callable(jacobians):
+        jacobians = np.asarray(jacobians(), dtype=float)
     # ∂d/∂q = nᵀ J_b for each watched pair (p, n).
     g = np.einsum("pk,pkn->pn", normals[o_watched, b_watched], jacobians[b_watched])
     phi, dphi, ddphi = compact_support_cost(d_watched, w, k, influence_distance)

@@ -165,7 +165,8 @@ def potential_terms(
     clearance = clearance_cost_and_gradient(
         spheres.centers,
         spheres.radii,
-        spheres.jacobians,
+        # Read only if some pair is watched (ArmSpheres.at defers them).
+        lambda: spheres.jacobians,
         obstacles,
         w=config.w,
         k=config.k,
@@ -173,6 +174,7 @@ def potential_terms(
         t=t,
         lookahead=config.feedforward_lookahead if config.obstacle_feedforward else 0.0,
         margin=config.clearance_margin,
+        num_joints=n,
     )
     if position_limits is not None:
         limit_cost, limit_gradient, limit_hessian = joint_limit_cost_and_gradient(
