@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pytest
 from helpers import plus_rounding
+from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 
 from hjb_drake.apps.episode import metrics
@@ -43,6 +44,7 @@ from hjb_drake.geometry.shapes import (
     BoxShape,
     CylinderShape,
     SphereShape,
+    pack_obstacles,
     signed_distance_to_obstacle,
 )
 from hjb_drake.resources import EPISODE_SCENARIOS
@@ -222,6 +224,91 @@ def test_moving_obstacle_is_where_its_velocity_takes_it():
     d0, _ = signed_distance_to_obstacle(np.array([[0.5, 0, 0]]), obstacle, t=0.0)
     d1, _ = signed_distance_to_obstacle(np.array([[0.5, 0, 0]]), obstacle, t=0.2)
     assert d0[0] == pytest.approx(0.4) and d1[0] == pytest.approx(0.2)
+
+
+def test_packed_obstacles_give_each_obstacle_its_own_distances():
+    """ObstacleArrays (every point against every obstacle at once, the
+    gradients only of the obstacles asked for) gives exactly what
+    signed_distance_to_obstacle gives one obstacle at a time."""
+    rng = np.random.default_rng(11)
+    obstacles = []
+    for i in range(30):
+        center = rng.normal(0.0, 0.3, 3)
+        rotation = np.linalg.qr(rng.normal(size=(3, 3)))[0] if i % 2 else None
+        velocity = tuple(rng.normal(0.0, 0.3, 3)) if i % 3 == 0 else None
+        obstacles.append(
+            [
+                SphereShape(center=tuple(center), radius=0.05),
+                SphereObstacle(center=center.tolist(), radius=0.08),
+                BoxShape(
+                    center=center,
+                    half_size=rng.uniform(0.02, 0.2, 3),
+                    rotation=rotation,
+                    velocity=velocity,
+                ),
+                CylinderShape(
+                    center=center,
+                    radius=0.06,
+                    half_length=0.1,
+                    rotation=rotation,
+                    velocity=velocity,
+                ),
+            ][i % 4]
+        )
+    points = np.vstack([rng.normal(0.0, 0.3, (40, 3)), [o.center for o in obstacles]])
+    packed = pack_obstacles(obstacles)
+    d, normals = packed.signed_distances(points, t=0.3)
+    some = np.array([3, 0, 17, 6])
+    some_normals = packed.distances(points, t=0.3).normals(some)
+    for o, obstacle in enumerate(obstacles):
+        d_o, normals_o = signed_distance_to_obstacle(points, obstacle, t=0.3)
+        np.testing.assert_array_equal(d[o], d_o)
+        np.testing.assert_array_equal(normals[o], normals_o)
+    np.testing.assert_array_equal(some_normals, normals[some])
+
+
+def test_arm_sphere_jacobians_are_each_centres_own_and_of_their_q(spheres):
+    """The centres and Jacobians (one query per body, the Jacobians deferred
+    to their first use) are those of each sphere's own point, at the q they
+    were asked for, whatever was queried in between."""
+    plant = spheres._plant
+    context = plant.CreateDefaultContext()
+    world = plant.world_frame()
+    first, second = _configurations(12, 2)
+    at_first = spheres.at(first)
+    at_second = spheres.at(second)
+    spheres.centers(second)
+    for q, at in ((first, at_first), (second, at_second)):
+        plant.SetPositions(context, q)
+        for b, (frame, point) in enumerate(
+            zip(spheres._frames, spheres._points, strict=True)
+        ):
+            np.testing.assert_array_equal(
+                at.centers[b],
+                plant.CalcPointsPositions(context, frame, point, world)[:, 0],
+            )
+            np.testing.assert_array_equal(
+                at.jacobians[b],
+                plant.CalcJacobianTranslationalVelocity(
+                    context, JacobianWrtVariable.kV, frame, point, world, world
+                ),
+            )
+
+
+def test_the_law_is_the_same_with_obstacles_packed_once(kinematics, spheres):
+    """hjb_avoid_velocity with the obstacles packed (as the controller does
+    once) or as a list (packed per call): the same command."""
+    rng = np.random.default_rng(13)
+    for q in _configurations(13, 10):
+        _X, J, e, at, obstacles = _problem(
+            kinematics, spheres, q, rng, shapes=("sphere", "box", "cylinder")
+        )
+        listed = _command(kinematics, q, J, e, at, obstacles, period=PERIOD)
+        packed = _command(
+            kinematics, q, J, e, at, pack_obstacles(obstacles), period=PERIOD
+        )
+        np.testing.assert_array_equal(listed.velocity, packed.velocity)
+        assert listed.value == packed.value
 
 
 def test_hjb_equation_holds_exactly_before_guard_and_saturation(kinematics, spheres):

@@ -46,6 +46,10 @@ class SphereSet:
         source = self.jacobians_source
         return source() if callable(source) else source
 
+    def __reduce__(self):
+        # Pickled (and copied) with the Jacobians themselves, not their source.
+        return (SphereSet, (self.centers, self.radii, self.jacobians))
+
 
 class ArmSpheres:
     """The arm's collision geometry as spheres attached to its bodies.

@@ -4,6 +4,9 @@ Analytic boxes, cylinders and spheres, each posed at ``center + velocity·t``
 with a fixed orientation (pure numpy). ``hjb_drake.geometry.obstacles``
 builds them from a scenario's obstacles (``law_obstacle``); any object with
 ``center`` and ``radius`` (and optionally ``velocity``) counts as a sphere.
+``signed_distance_to_obstacle`` measures points against one obstacle;
+``pack_obstacles`` packs many into ``ObstacleArrays``, which measures points
+against all of them at once.
 """
 
 from __future__ import annotations

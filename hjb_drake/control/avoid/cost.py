@@ -3,7 +3,9 @@
 The compact-support exponential φ, the whole-arm clearance cost C_obs (every
 arm sphere against every obstacle, with its gradient, Gauss-Newton Hessian,
 moving and penetration parts), the penetration stiffness, and the
-joint-limit cost C_lim. Pure numpy.
+joint-limit cost C_lim. Pure numpy: the (obstacle, sphere) pairs are arrays,
+and only the pairs inside the influence distance (or reaching it within the
+look-ahead) go past their distance.
 """
 
 from __future__ import annotations
@@ -117,7 +119,9 @@ def clearance_cost_and_gradient(
             pair is watched (then give `num_joints`).
         obstacles: spheres (``center``, ``radius``), ``BoxShape`` or
             ``CylinderShape`` (``hjb_drake.geometry.shapes``), each with an
-            optional ``velocity``.
+            optional ``velocity``; or those packed once into
+            ``ObstacleArrays`` (``shapes.pack_obstacles``; a list is packed
+            on every call).
         w, k, influence_distance: the cost's parameters.
         t: time, s (moving obstacles are at c0 + v·t).
         lookahead: s; pairs an obstacle's motion brings inside the influence
