@@ -11,7 +11,9 @@ sphere), so they cover the same volume the observer's clearance measures.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from pydrake.geometry import Box, Capsule, Cylinder, SceneGraph, Sphere
@@ -23,14 +25,30 @@ from hjb_drake.model.arm import make_arm_model
 
 @dataclass(frozen=True)
 class SphereSet:
-    """Arm spheres at one configuration."""
+    """Arm spheres at one configuration.
+
+    The Jacobians are given as an array or as a function returning it,
+    called on first use of ``jacobians`` (``ArmSpheres.at`` defers them: the
+    avoidance law needs none while no obstacle is near).
+    """
 
     # Centres in W (m, 3).
     centers: np.ndarray
     # Radii (m,).
     radii: np.ndarray
-    # Translational Jacobians of the centres, in W (m, 3, n).
-    jacobians: np.ndarray
+    # Translational Jacobians of the centres, in W (m, 3, n), or a function
+    # of no arguments returning them.
+    jacobians_source: np.ndarray | Callable[[], np.ndarray]
+
+    @cached_property
+    def jacobians(self) -> np.ndarray:
+        """Translational Jacobians of the centres, in W (m, 3, n)."""
+        source = self.jacobians_source
+        return source() if callable(source) else source
+
+    def __reduce__(self):
+        # Pickled (and copied) with the Jacobians themselves, not their source.
+        return (SphereSet, (self.centers, self.radii, self.jacobians))
 
 
 class ArmSpheres:
@@ -61,6 +79,27 @@ class ArmSpheres:
         self._points = np.array(points)
         self._radii = np.array(radii)
         self._frames = [body.body_frame() for body in bodies]
+        # The spheres of one body are consecutive: each body's centres and
+        # Jacobians are one Drake query of all its points (p_BoBi_B, 3 x k).
+        # A body welded to the world (the base) is queried once, here: its
+        # centres and (zero) Jacobians do not depend on q.
+        self._groups = []
+        fixed = []
+        start = 0
+        while start < len(bodies):
+            end = start + 1
+            while end < len(bodies) and bodies[end].index() == bodies[start].index():
+                end += 1
+            group = (
+                self._frames[start],
+                np.ascontiguousarray(self._points[start:end].T),
+                slice(start, end),
+            )
+            (fixed if plant.IsAnchored(bodies[start]) else self._groups).append(group)
+            start = end
+        self._fixed = [
+            (spheres, *self._query(frame, points)) for frame, points, spheres in fixed
+        ]
 
     @property
     def num_spheres(self) -> int:
@@ -79,32 +118,56 @@ class ArmSpheres:
         self._plant.SetPositions(self._context, np.asarray(q, dtype=float))
         return self._centers_at_set_positions()
 
+    def _query(self, frame, points) -> tuple[np.ndarray, np.ndarray]:
+        """Centres (k, 3) and Jacobians (k, 3, n) of a body's points
+        (3, k) at the positions set."""
+        plant, context = self._plant, self._context
+        world = plant.world_frame()
+        centers = plant.CalcPointsPositions(context, frame, points, world).T
+        # Rows [x_1, y_1, z_1, x_2, ...]: (3k, n) -> (k, 3, n).
+        jacobians = plant.CalcJacobianTranslationalVelocity(
+            context, JacobianWrtVariable.kV, frame, points, world, world
+        ).reshape(-1, 3, plant.num_velocities())
+        return centers, jacobians
+
     def _centers_at_set_positions(self) -> np.ndarray:
-        world = self._plant.world_frame()
-        return np.array(
-            [
-                self._plant.CalcPointsPositions(self._context, frame, point, world)[
-                    :, 0
-                ]
-                for frame, point in zip(self._frames, self._points, strict=True)
-            ]
-        )
+        plant, context = self._plant, self._context
+        world = plant.world_frame()
+        centers = np.empty((self.num_spheres, 3))
+        for spheres, fixed_centers, _ in self._fixed:
+            centers[spheres] = fixed_centers
+        for frame, points, spheres in self._groups:
+            centers[spheres] = plant.CalcPointsPositions(
+                context, frame, points, world
+            ).T
+        return centers
 
     def at(self, q) -> SphereSet:
-        """Centres, radii and centre Jacobians at q."""
-        self._plant.SetPositions(self._context, np.asarray(q, dtype=float))
-        world = self._plant.world_frame()
-        jacobians = np.array(
-            [
-                self._plant.CalcJacobianTranslationalVelocity(
-                    self._context, JacobianWrtVariable.kV, frame, point, world, world
-                )
-                for frame, point in zip(self._frames, self._points, strict=True)
-            ]
-        )
+        """Centres, radii and centre Jacobians at q (the Jacobians computed
+        on first use, at this q)."""
+        q = np.array(q, dtype=float)  # kept for the deferred Jacobians
+        self._plant.SetPositions(self._context, q)
         return SphereSet(
-            self._centers_at_set_positions(), self._radii.copy(), jacobians
+            self._centers_at_set_positions(),
+            self._radii.copy(),
+            lambda: self._jacobians(q),
         )
+
+    def _jacobians(self, q) -> np.ndarray:
+        """The centre Jacobians (m, 3, n) at q."""
+        plant, context = self._plant, self._context
+        plant.SetPositions(context, q)
+        world = plant.world_frame()
+        n = plant.num_velocities()
+        jacobians = np.empty((self.num_spheres, 3, n))
+        for spheres, _, fixed_jacobians in self._fixed:
+            jacobians[spheres] = fixed_jacobians
+        for frame, points, spheres in self._groups:
+            # Rows [x_1, y_1, z_1, x_2, ...]: (3k, n) -> (k, 3, n).
+            jacobians[spheres] = plant.CalcJacobianTranslationalVelocity(
+                context, JacobianWrtVariable.kV, frame, points, world, world
+            ).reshape(-1, 3, n)
+        return jacobians
 
     def clearances(self, q, centers, radii) -> np.ndarray:
         """Signed clearance of every arm sphere to every obstacle sphere, at q

@@ -4,6 +4,9 @@ Analytic boxes, cylinders and spheres, each posed at ``center + velocity·t``
 with a fixed orientation (pure numpy). ``hjb_drake.geometry.obstacles``
 builds them from a scenario's obstacles (``law_obstacle``); any object with
 ``center`` and ``radius`` (and optionally ``velocity``) counts as a sphere.
+``signed_distance_to_obstacle`` measures points against one obstacle;
+``pack_obstacles`` packs many into ``ObstacleArrays``, which measures points
+against all of them at once.
 """
 
 from __future__ import annotations
@@ -87,14 +90,17 @@ def obstacle_center(obstacle, t: float = 0.0) -> np.ndarray:
     ) * float(t)
 
 
-def _unit_rows(
-    vectors: np.ndarray, fallback: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Rows normalized, `fallback` where a row is zero; also the norms."""
-    norms = np.linalg.norm(vectors, axis=-1)
+def _norms(vectors: np.ndarray) -> np.ndarray:
+    """Norms along the last axis, as ``np.linalg.norm(vectors, axis=-1)``
+    computes them."""
+    return np.sqrt(np.add.reduce(vectors * vectors, axis=-1))
+
+
+def _units(vectors: np.ndarray, norms: np.ndarray, fallback: np.ndarray):
+    """`vectors` (last axis) divided by their `norms`, `fallback` where a
+    norm is zero."""
     safe = np.where(norms > 0.0, norms, 1.0)
-    units = np.where((norms > 0.0)[..., None], vectors / safe[..., None], fallback)
-    return units, norms
+    return np.where((norms > 0.0)[..., None], vectors / safe[..., None], fallback)
 
 
 def _rotation(obstacle) -> np.ndarray:
@@ -102,58 +108,303 @@ def _rotation(obstacle) -> np.ndarray:
     return np.eye(3) if rotation is None else np.asarray(rotation, dtype=float)
 
 
-def _sphere_distance(points, obstacle, t):
-    offsets = points - obstacle_center(obstacle, t)[None, :]
-    normals, norms = _unit_rows(offsets, np.array([0.0, 0.0, 1.0]))
-    return norms - float(obstacle.radius), normals
+_X_AXIS = np.array([1.0, 0.0, 0.0])
+_Z_AXIS = np.array([0.0, 0.0, 1.0])
+
+# The kernels take K obstacles of one kind at once and P points (P, 3), in
+# two steps: `_*_distances` returns the signed distances d (K, P) and what
+# the gradients need (`aux`, arrays (K, ...)); `_*_normals` returns the unit
+# outward gradients (K', P, 3) of K' of those obstacles from the points,
+# their aux (indexed [k]) and their own parameters. Distances are needed
+# for every pair, gradients only near an obstacle.
 
 
-def _box_distance(points, obstacle, t):
-    R_WO = _rotation(obstacle)
-    p = (points - obstacle_center(obstacle, t)[None, :]) @ R_WO  # in O
-    h = np.asarray(obstacle.half_size, dtype=float).reshape(1, 3)
-    sign = np.where(p >= 0.0, 1.0, -1.0)
-    excess = np.abs(p) - h
+def _sphere_distances(points, centers, radii):
+    # ‖p − c‖ coordinate by coordinate ((x² + y²) + z², the order of
+    # np.linalg.norm's sum), without the (K, P, 3) offsets.
+    norms = points[None, :, 0] - centers[:, 0, None]
+    norms *= norms
+    for axis in (1, 2):
+        delta = points[None, :, axis] - centers[:, axis, None]
+        delta *= delta
+        norms += delta
+    np.sqrt(norms, out=norms)
+    return norms - radii[:, None], (centers, norms)
+
+
+def _sphere_normals(points, aux):
+    centers, norms = aux
+    return _units(points[None, :, :] - centers[:, None, :], norms, _Z_AXIS)
+
+
+def _box_distances(points, centers, rotations, half_sizes):
+    p = (points[None, :, :] - centers[:, None, :]) @ rotations  # in O
+    excess = np.abs(p) - half_sizes[:, None, :]
     outside = np.maximum(excess, 0.0)
-    outside_norm = np.linalg.norm(outside, axis=1)
+    outside_norm = _norms(outside)
+    distance = np.where(outside_norm > 0.0, outside_norm, np.max(excess, axis=-1))
+    return distance, (p, excess, outside, outside_norm)
+
+
+def _box_normals(points, aux, rotations):
+    p, excess, outside, outside_norm = aux
+    sign = np.where(p >= 0.0, 1.0, -1.0)
     # Inside: the nearest face is the one of the largest (least negative)
     # excess; its outward normal is the gradient.
-    axis = np.argmax(excess, axis=1)
+    axis = np.argmax(excess, axis=-1)[..., None]
     inside_normal = np.zeros_like(p)
-    inside_normal[np.arange(p.shape[0]), axis] = sign[np.arange(p.shape[0]), axis]
+    np.put_along_axis(
+        inside_normal, axis, np.take_along_axis(sign, axis, axis=-1), axis=-1
+    )
     is_outside = outside_norm > 0.0
     safe = np.where(is_outside, outside_norm, 1.0)
     normal_O = np.where(
-        is_outside[:, None], sign * outside / safe[:, None], inside_normal
+        is_outside[..., None], sign * outside / safe[..., None], inside_normal
     )
-    distance = np.where(is_outside, outside_norm, np.max(excess, axis=1))
-    return distance, normal_O @ R_WO.T
+    return normal_O @ rotations.transpose(0, 2, 1)
 
 
-def _cylinder_distance(points, obstacle, t):
-    R_WO = _rotation(obstacle)
-    p = (points - obstacle_center(obstacle, t)[None, :]) @ R_WO  # in O
-    radial, r = _unit_rows(
-        np.column_stack([p[:, 0], p[:, 1], np.zeros(p.shape[0])]),
-        np.array([1.0, 0.0, 0.0]),
-    )
-    axial = np.where(p[:, 2] >= 0.0, 1.0, -1.0)
-    excess = np.column_stack(
-        [r - float(obstacle.radius), np.abs(p[:, 2]) - float(obstacle.half_length)]
+def _cylinder_distances(points, centers, rotations, radii, half_lengths):
+    p = (points[None, :, :] - centers[:, None, :]) @ rotations  # in O
+    planar = p.copy()
+    planar[..., 2] = 0.0
+    r = _norms(planar)
+    excess = np.stack(
+        [r - radii[:, None], np.abs(p[..., 2]) - half_lengths[:, None]], axis=-1
     )
     outside = np.maximum(excess, 0.0)
-    outside_norm = np.linalg.norm(outside, axis=1)
+    outside_norm = _norms(outside)
+    distance = np.where(outside_norm > 0.0, outside_norm, np.max(excess, axis=-1))
+    return distance, (p, planar, r, excess, outside, outside_norm)
+
+
+def _cylinder_normals(points, aux, rotations):
+    p, planar, r, excess, outside, outside_norm = aux
+    radial = _units(planar, r, _X_AXIS)
+    axial = np.where(p[..., 2] >= 0.0, 1.0, -1.0)
     is_outside = outside_norm > 0.0
     safe = np.where(is_outside, outside_norm, 1.0)
-    z_axis = np.array([0.0, 0.0, 1.0])
     outside_normal = (
-        outside[:, :1] * radial + (outside[:, 1] * axial)[:, None] * z_axis
-    ) / safe[:, None]
-    to_side = excess[:, 0] >= excess[:, 1]
-    inside_normal = np.where(to_side[:, None], radial, axial[:, None] * z_axis)
-    normal_O = np.where(is_outside[:, None], outside_normal, inside_normal)
-    distance = np.where(is_outside, outside_norm, np.max(excess, axis=1))
-    return distance, normal_O @ R_WO.T
+        outside[..., :1] * radial + (outside[..., 1] * axial)[..., None] * _Z_AXIS
+    ) / safe[..., None]
+    to_side = excess[..., 0] >= excess[..., 1]
+    inside_normal = np.where(to_side[..., None], radial, axial[..., None] * _Z_AXIS)
+    normal_O = np.where(is_outside[..., None], outside_normal, inside_normal)
+    return normal_O @ rotations.transpose(0, 2, 1)
+
+
+# Kind codes of ObstacleArrays.kinds.
+_SPHERE, _BOX, _CYLINDER = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class ObstacleArrays:
+    """Obstacles packed into arrays, kind by kind, for the signed distances
+    of many points to all of them at once (``pack_obstacles`` builds it:
+    pack once, query every tick).
+
+    Attributes:
+        centers: the centres at t = 0 (O, 3), in the obstacles' order.
+        velocities: their constant velocities (O, 3).
+        moving: whether each has a nonzero velocity (O,); any_moving:
+            whether any has.
+        kinds: each obstacle's kind (O,): 0 sphere, 1 box, 2 cylinder.
+        positions: each obstacle's position among those of its kind (O,).
+        sphere_index, box_index, cylinder_index: the positions (in the
+            obstacles' order) of the spheres, boxes and cylinders.
+        sphere_radii: (S,).
+        box_rotations, box_half_sizes: R_WO (B, 3, 3) and half sizes (B, 3).
+        cylinder_rotations, cylinder_radii, cylinder_half_lengths: R_WO
+            (C, 3, 3), radii (C,) and half lengths (C,).
+    """
+
+    centers: np.ndarray
+    velocities: np.ndarray
+    moving: np.ndarray
+    any_moving: bool
+    kinds: np.ndarray
+    positions: np.ndarray
+    sphere_index: np.ndarray
+    sphere_radii: np.ndarray
+    box_index: np.ndarray
+    box_rotations: np.ndarray
+    box_half_sizes: np.ndarray
+    cylinder_index: np.ndarray
+    cylinder_rotations: np.ndarray
+    cylinder_radii: np.ndarray
+    cylinder_half_lengths: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return self.centers.shape[0]
+
+    def centers_at(self, t: float = 0.0) -> np.ndarray:
+        """The centres at time t, ``c0 + v·t`` (O, 3)."""
+        if not self.any_moving:
+            return self.centers
+        return self.centers + self.velocities * float(t)
+
+    def distances(self, points, t: float = 0.0) -> ObstacleDistances:
+        """Returns the signed distances of `points` (P, 3) in W to every
+        obstacle at time t, (O, P) in ``.values`` (negative inside), with
+        what their gradients need (``ObstacleDistances.normals``)."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        centers = self.centers_at(t)
+        parts = []
+        if self.sphere_index.size:
+            d, aux = _sphere_distances(
+                points,
+                centers
+                if self.sphere_index.size == self.count
+                else centers[self.sphere_index],
+                self.sphere_radii,
+            )
+            parts.append((_SPHERE, self.sphere_index, d, aux))
+        if self.box_index.size:
+            d, aux = _box_distances(
+                points,
+                centers[self.box_index],
+                self.box_rotations,
+                self.box_half_sizes,
+            )
+            parts.append((_BOX, self.box_index, d, aux))
+        if self.cylinder_index.size:
+            d, aux = _cylinder_distances(
+                points,
+                centers[self.cylinder_index],
+                self.cylinder_rotations,
+                self.cylinder_radii,
+                self.cylinder_half_lengths,
+            )
+            parts.append((_CYLINDER, self.cylinder_index, d, aux))
+        if len(parts) == 1:
+            values = parts[0][2]  # one kind: already in the obstacles' order
+        else:
+            values = np.empty((self.count, points.shape[0]))
+            for _kind, index, d, _aux in parts:
+                values[index] = d
+        return ObstacleDistances(
+            values, points, self, {kind: aux for kind, _index, _d, aux in parts}
+        )
+
+    def signed_distances(self, points, t: float = 0.0):
+        """Returns the signed distance of every point to every obstacle and
+        its gradient, as ``signed_distance_to_obstacle`` for each obstacle.
+
+        Args:
+            points: query points in W (P, 3).
+            t: time, s.
+
+        Returns:
+            ``(d, normals)``: d (O, P), obstacle-major, negative inside;
+            normals (O, P, 3), the unit outward gradients ∂d/∂p in W.
+        """
+        distances = self.distances(points, t)
+        return distances.values, distances.normals(np.arange(self.count))
+
+
+@dataclass(frozen=True)
+class ObstacleDistances:
+    """Signed distances of P points to the O obstacles of an
+    ``ObstacleArrays`` (``ObstacleArrays.distances``)."""
+
+    # d (O, P), negative inside.
+    values: np.ndarray
+    # The points (P, 3) and the obstacles.
+    points: np.ndarray
+    obstacles: ObstacleArrays
+    # Per kind code, what the kind's normals need (see the kernels).
+    aux: dict
+
+    def normals(self, index) -> np.ndarray:
+        """Returns the unit outward gradients ∂d/∂p (K, P, 3) in W of the
+        obstacles `index` (K,) (conventions of ``signed_distance_to_obstacle``)."""
+        index = np.asarray(index, dtype=int).reshape(-1)
+        packed = self.obstacles
+        kinds = packed.kinds[index]
+        positions = packed.positions[index]
+        normals = np.empty((index.size, self.values.shape[1], 3))
+        for kind, aux in self.aux.items():
+            chosen = kinds == kind
+            if not chosen.any():
+                continue
+            k = positions[chosen]
+            mine = tuple(a[k] for a in aux)
+            if kind == _SPHERE:
+                normals[chosen] = _sphere_normals(self.points, mine)
+            elif kind == _BOX:
+                normals[chosen] = _box_normals(
+                    self.points, mine, packed.box_rotations[k]
+                )
+            else:
+                normals[chosen] = _cylinder_normals(
+                    self.points, mine, packed.cylinder_rotations[k]
+                )
+        return normals
+
+
+def pack_obstacles(obstacles: Sequence) -> ObstacleArrays:
+    """Returns the obstacles as ``ObstacleArrays``: ``BoxShape``,
+    ``CylinderShape``, or anything with ``center`` and ``radius`` (a sphere),
+    each with an optional ``velocity``, as ``signed_distance_to_obstacle``
+    reads them."""
+    obstacles = list(obstacles)
+    kinds = np.array(
+        [
+            _BOX
+            if isinstance(o, BoxShape)
+            else _CYLINDER
+            if isinstance(o, CylinderShape)
+            else _SPHERE
+            for o in obstacles
+        ],
+        dtype=int,
+    )
+    positions = np.zeros(len(obstacles), dtype=int)
+    for kind in (_SPHERE, _BOX, _CYLINDER):
+        positions[kinds == kind] = np.arange(np.count_nonzero(kinds == kind))
+
+    def of(kind):
+        return [o for o, k in zip(obstacles, kinds, strict=True) if k == kind]
+
+    def rotations(kind):
+        return np.array([_rotation(o) for o in of(kind)], dtype=float).reshape(-1, 3, 3)
+
+    velocities = np.array(
+        [obstacle_velocity(o) for o in obstacles], dtype=float
+    ).reshape(-1, 3)
+    return ObstacleArrays(
+        centers=np.array(
+            [np.asarray(o.center, dtype=float).reshape(3) for o in obstacles],
+            dtype=float,
+        ).reshape(-1, 3),
+        velocities=velocities,
+        moving=np.any(velocities != 0.0, axis=1),
+        any_moving=bool(np.any(velocities != 0.0)),
+        kinds=kinds,
+        positions=positions,
+        sphere_index=np.flatnonzero(kinds == _SPHERE),
+        sphere_radii=np.array([float(o.radius) for o in of(_SPHERE)], dtype=float),
+        box_index=np.flatnonzero(kinds == _BOX),
+        box_rotations=rotations(_BOX),
+        box_half_sizes=np.array(
+            [np.asarray(o.half_size, dtype=float).reshape(3) for o in of(_BOX)],
+            dtype=float,
+        ).reshape(-1, 3),
+        cylinder_index=np.flatnonzero(kinds == _CYLINDER),
+        cylinder_rotations=rotations(_CYLINDER),
+        cylinder_radii=np.array([float(o.radius) for o in of(_CYLINDER)], dtype=float),
+        cylinder_half_lengths=np.array(
+            [float(o.half_length) for o in of(_CYLINDER)], dtype=float
+        ),
+    )
+
+
+def as_obstacle_arrays(obstacles) -> ObstacleArrays:
+    """`obstacles` packed (``pack_obstacles``), unless they already are."""
+    if isinstance(obstacles, ObstacleArrays):
+        return obstacles
+    return pack_obstacles(obstacles)
 
 
 def signed_distance_to_obstacle(points, obstacle, t: float = 0.0):
@@ -176,8 +427,27 @@ def signed_distance_to_obstacle(points, obstacle, t: float = 0.0):
         it is undefined, at a sphere's centre or a box's medial planes).
     """
     points = np.asarray(points, dtype=float).reshape(-1, 3)
+    centers = obstacle_center(obstacle, t)[None, :]
     if isinstance(obstacle, BoxShape):
-        return _box_distance(points, obstacle, t)
-    if isinstance(obstacle, CylinderShape):
-        return _cylinder_distance(points, obstacle, t)
-    return _sphere_distance(points, obstacle, t)
+        rotations = _rotation(obstacle)[None]
+        d, aux = _box_distances(
+            points,
+            centers,
+            rotations,
+            np.asarray(obstacle.half_size, dtype=float).reshape(1, 3),
+        )
+        normals = _box_normals(points, aux, rotations)
+    elif isinstance(obstacle, CylinderShape):
+        rotations = _rotation(obstacle)[None]
+        d, aux = _cylinder_distances(
+            points,
+            centers,
+            rotations,
+            np.array([float(obstacle.radius)]),
+            np.array([float(obstacle.half_length)]),
+        )
+        normals = _cylinder_normals(points, aux, rotations)
+    else:
+        d, aux = _sphere_distances(points, centers, np.array([float(obstacle.radius)]))
+        normals = _sphere_normals(points, aux)
+    return d[0], normals[0]

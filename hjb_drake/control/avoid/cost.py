@@ -3,7 +3,9 @@
 The compact-support exponential φ, the whole-arm clearance cost C_obs (every
 arm sphere against every obstacle, with its gradient, Gauss-Newton Hessian,
 moving and penetration parts), the penetration stiffness, and the
-joint-limit cost C_lim. Pure numpy.
+joint-limit cost C_lim. Pure numpy: the (obstacle, sphere) pairs are arrays,
+and only the pairs inside the influence distance (or reaching it within the
+look-ahead) go past their distance.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hjb_drake.geometry.shapes import obstacle_velocity, signed_distance_to_obstacle
+from hjb_drake.geometry.shapes import as_obstacle_arrays
 
 
 def compact_support_cost(d, w: float, k: float, influence_distance: float):
@@ -38,7 +40,7 @@ def compact_support_cost(d, w: float, k: float, influence_distance: float):
     D = float(influence_distance)
     inside = d <= 0.0
     active = (d > 0.0) & (d < D)
-    x = np.clip(d, 0.0, D)
+    x = np.minimum(np.maximum(d, 0.0), D)  # clip, without np.clip's overhead
     a = 1.0 - x / D
     exp = w * np.exp(-k * x)
     phi = exp * a * a
@@ -83,7 +85,7 @@ class ClearanceTerms:
 
     @property
     def min_clearance(self) -> float:
-        return float(np.min(self.clearances)) if self.clearances.size else math.inf
+        return float(self.clearances.min()) if self.clearances.size else math.inf
 
 
 def clearance_cost_and_gradient(
@@ -98,6 +100,7 @@ def clearance_cost_and_gradient(
     t: float = 0.0,
     lookahead: float = 0.0,
     margin: float = 0.0,
+    num_joints: int | None = None,
 ) -> ClearanceTerms:
     """Returns the whole-arm collision cost, its gradient and Gauss-Newton
     Hessian.
@@ -111,16 +114,21 @@ def clearance_cost_and_gradient(
     Args:
         centers: arm sphere centres in W (m, 3).
         radii: their radii (m,).
-        jacobians: translational Jacobians of the centres (m, 3, n).
+        jacobians: translational Jacobians of the centres (m, 3, n), or a
+            function of no arguments returning them, called only if some
+            pair is watched (then give `num_joints`).
         obstacles: spheres (``center``, ``radius``), ``BoxShape`` or
             ``CylinderShape`` (``hjb_drake.geometry.shapes``), each with an
-            optional ``velocity``.
+            optional ``velocity``; or those packed once into
+            ``ObstacleArrays`` (``shapes.pack_obstacles``; a list is packed
+            on every call).
         w, k, influence_distance: the cost's parameters.
         t: time, s (moving obstacles are at c0 + v·t).
         lookahead: s; pairs an obstacle's motion brings inside the influence
             distance within this time are also returned as rows (for the
             feed-forward), though they have no cost yet.
         margin: m, the safety margin the obstacles are inflated by.
+        num_joints: n, when `jacobians` is a function.
 
     Returns:
         The cost terms (``row_clearances`` are the inflated d − margin, as
@@ -128,61 +136,79 @@ def clearance_cost_and_gradient(
     """
     centers = np.asarray(centers, dtype=float).reshape(-1, 3)
     radii = np.asarray(radii, dtype=float).reshape(-1)
-    jacobians = np.asarray(jacobians, dtype=float)
-    n = jacobians.shape[2]
-    m = centers.shape[0]
-    clearances = np.empty((m, len(obstacles)))
-    cost = 0.0
-    gradient = np.zeros(n)
-    hessian = np.zeros((n, n))
-    moving_cost = 0.0
-    moving_gradient = np.zeros(n)
-    moving_hessian = np.zeros((n, n))
-    penetration_cost = 0.0
-    penetration_gradient = np.zeros(n)
-    penetration_hessian = np.zeros((n, n))
-    stiffness = penetration_stiffness(w, k, influence_distance, margin)
-    rows, row_d, row_rates = [], [], []
-    for o, obstacle in enumerate(obstacles):
-        sd, normals = signed_distance_to_obstacle(centers, obstacle, t)
-        clearances[:, o] = sd - radii
-        d = sd - radii - margin
-        rates = -normals @ obstacle_velocity(obstacle)
-        watched = np.flatnonzero(
-            d < influence_distance + lookahead * np.maximum(-rates, 0.0)
+    if not callable(jacobians):
+        jacobians = np.asarray(jacobians, dtype=float)
+        num_joints = jacobians.shape[2]
+    n = int(num_joints)
+    packed = as_obstacle_arrays(obstacles)
+    # Every (obstacle o, sphere b) pair at once, obstacle-major (O, m).
+    distances = packed.distances(centers, t)
+    clearances = distances.values - radii
+    d = clearances - margin
+    # The pairs that may be watched: d < d_inf, or, for a moving obstacle,
+    # d < d_inf + lookahead·‖v‖ (a bound on d_inf + lookahead·max(−∂d/∂t, 0)).
+    # Only their obstacles' normals are computed.
+    reach = influence_distance
+    any_moving = packed.any_moving
+    if any_moving:
+        speeds = np.sqrt(np.add.reduce(packed.velocities**2, axis=1))
+        reach = (
+            influence_distance
+            + max(lookahead, 0.0) * speeds[:, None] * _REACH_BOUND_MARGIN
         )
-        if watched.size == 0:
-            continue
-        # ∂d/∂q = nᵀ J_b for each watched pair (p, n).
-        g = np.einsum("pk,pkn->pn", normals[watched], jacobians[watched])
-        phi, dphi, ddphi = compact_support_cost(d[watched], w, k, influence_distance)
-        pair_cost = float(np.sum(phi))
-        pair_gradient = dphi @ g
-        pair_hessian = (g * ddphi[:, None]).T @ g
-        cost += pair_cost
-        gradient += pair_gradient
-        hessian += pair_hessian
-        if np.any(obstacle_velocity(obstacle) != 0.0):
-            moving_cost += pair_cost
-            moving_gradient += pair_gradient
-            moving_hessian += pair_hessian
-        else:
-            depth = np.minimum(d[watched], 0.0)
-            penetration_cost += float(stiffness * np.sum(depth * depth))
-            penetration_gradient += (2.0 * stiffness * depth) @ g
-            inside = depth < 0.0
-            penetration_hessian += 2.0 * stiffness * (g[inside].T @ g[inside])
-        rows.append(g)
-        row_d.append(d[watched])
-        row_rates.append(rates[watched])
-    if rows:
-        rows_array = np.vstack(rows)
-        row_d_array = np.concatenate(row_d)
-        rates_array = np.concatenate(row_rates)
+    candidates = d < reach
+    if not candidates.any():
+        return _no_pairs(clearances, n)
+    near = np.flatnonzero(candidates.any(axis=1))
+    normals = distances.normals(near)  # (K, m, 3), obstacles `near`
+    d_near = d[near]
+    rates = np.zeros_like(d_near)
+    watched = d_near < influence_distance
+    if any_moving:
+        # ∂d/∂t = −nᵀv; zero for the static obstacles.
+        v = packed.velocities[near]
+        rows_moving = packed.moving[near]
+        rates[rows_moving] = -(normals[rows_moving] @ v[rows_moving, :, None])[:, :, 0]
+        watched = d_near < influence_distance + lookahead * np.maximum(-rates, 0.0)
+    # The watched pairs, obstacle by obstacle, spheres in order.
+    o_watched, b_watched = np.nonzero(watched)
+    if o_watched.size == 0:
+        return _no_pairs(clearances, n)
+    d_watched = d_near[o_watched, b_watched]
+    if callable(jacobians):
+        jacobians = np.asarray(jacobians(), dtype=float)
+    # ∂d/∂q = nᵀ J_b for each watched pair (p, n).
+    g = np.einsum("pk,pkn->pn", normals[o_watched, b_watched], jacobians[b_watched])
+    phi, dphi, ddphi = compact_support_cost(d_watched, w, k, influence_distance)
+    cost = float(np.sum(phi))
+    gradient = dphi @ g
+    hessian = (g * ddphi[:, None]).T @ g
+    moving = packed.moving[near][o_watched]
+    if any_moving and moving.any():
+        moving_cost = float(np.sum(phi[moving]))
+        moving_gradient = dphi[moving] @ g[moving]
+        moving_hessian = (g[moving] * ddphi[moving, None]).T @ g[moving]
+        static = ~moving
+        g_static, d_static = g[static], d_watched[static]
     else:
-        rows_array = np.zeros((0, n))
-        row_d_array = np.zeros(0)
-        rates_array = np.zeros(0)
+        moving_cost, moving_gradient, moving_hessian = (
+            0.0,
+            np.zeros(n),
+            np.zeros((n, n)),
+        )
+        g_static, d_static = g, d_watched
+    stiffness = penetration_stiffness(w, k, influence_distance, margin)
+    depth = np.minimum(d_static, 0.0)
+    inside = depth < 0.0
+    if inside.any():
+        g_inside = g_static[inside]
+        penetration_cost = float(stiffness * np.sum(depth * depth))
+        penetration_gradient = (2.0 * stiffness * depth) @ g_static
+        penetration_hessian = 2.0 * stiffness * (g_inside.T @ g_inside)
+    else:
+        penetration_cost = 0.0
+        penetration_gradient = np.zeros(n)
+        penetration_hessian = np.zeros((n, n))
     return ClearanceTerms(
         cost=cost,
         gradient=gradient,
@@ -193,10 +219,34 @@ def clearance_cost_and_gradient(
         penetration_cost=penetration_cost,
         penetration_gradient=penetration_gradient,
         penetration_hessian=penetration_hessian,
-        clearances=clearances,
-        rows=rows_array,
-        row_clearances=row_d_array,
-        row_rates=rates_array,
+        clearances=clearances.T,
+        rows=g,
+        row_clearances=d_watched,
+        row_rates=rates[o_watched, b_watched],
+    )
+
+
+# The candidate pairs of a moving obstacle are taken with this margin on
+# lookahead·‖v‖ (≥ lookahead·|nᵀv| up to rounding).
+_REACH_BOUND_MARGIN = 1.0 + 1e-9
+
+
+def _no_pairs(clearances, n: int) -> ClearanceTerms:
+    """The terms where no pair is watched: all zero, the clearances kept."""
+    return ClearanceTerms(
+        cost=0.0,
+        gradient=np.zeros(n),
+        hessian=np.zeros((n, n)),
+        moving_cost=0.0,
+        moving_gradient=np.zeros(n),
+        moving_hessian=np.zeros((n, n)),
+        penetration_cost=0.0,
+        penetration_gradient=np.zeros(n),
+        penetration_hessian=np.zeros((n, n)),
+        clearances=clearances.T,
+        rows=np.zeros((0, n)),
+        row_clearances=np.zeros(0),
+        row_rates=np.zeros(0),
     )
 
 
@@ -226,15 +276,9 @@ def clearance_cost(
     differences; same arguments as ``clearance_cost_and_gradient``."""
     centers = np.asarray(centers, dtype=float).reshape(-1, 3)
     radii = np.asarray(radii, dtype=float).reshape(-1)
-    total = 0.0
-    for obstacle in obstacles:
-        sd, _ = signed_distance_to_obstacle(centers, obstacle, t)
-        total += float(
-            np.sum(
-                compact_support_cost(sd - radii - margin, w, k, influence_distance)[0]
-            )
-        )
-    return total
+    sd = as_obstacle_arrays(obstacles).distances(centers, t).values
+    phi = compact_support_cost(sd - radii - margin, w, k, influence_distance)[0]
+    return float(np.sum(phi))
 
 
 def joint_limit_cost_and_gradient(
@@ -258,6 +302,10 @@ def joint_limit_cost_and_gradient(
     q = np.asarray(q, dtype=float)
     lower = np.asarray(lower, dtype=float)
     upper = np.asarray(upper, dtype=float)
+    if (np.minimum(q - lower, upper - q) >= margin).all():
+        # Every joint at least `margin` from its limits (the usual case):
+        # nothing to add, as the general path below would find.
+        return 0.0, np.zeros(q.size), np.zeros((q.size, q.size))
     to_lower = np.where(np.isfinite(lower), q - lower, np.inf)
     to_upper = np.where(np.isfinite(upper), upper - q, np.inf)
     phi_l, dphi_l, ddphi_l = compact_support_cost(

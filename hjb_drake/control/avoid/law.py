@@ -37,6 +37,14 @@ from hjb_drake.control.avoid.filters import (
 
 # The default parameters of hjb_avoid_velocity.
 DEFAULT_CONFIG = AvoidanceConfig()
+_FRESH_MEMORY = EscapeMemory()
+# The guard is skipped only where T·c·‖Ĥ‖_F <= step_fraction·(1 − 1e-9).
+_GUARD_BOUND_MARGIN = 1.0 - 1e-9
+
+
+def _norm(v) -> float:
+    """‖v‖ of a 1-D array, as ``np.linalg.norm`` computes it (sqrt(v·v))."""
+    return math.sqrt(float(v.dot(v)))
 
 
 @dataclass(frozen=True)
@@ -105,7 +113,9 @@ def goal_fade(goal_error: float, Q, radius: float) -> GoalFade:
     """
     if radius <= 0.0:
         return GoalFade(1.0, 0.0)
-    epsilon_squared = radius * radius * float(np.mean(np.asarray(Q)[:3]))
+    Q = np.asarray(Q, dtype=float)
+    # The mean of the position weights, summed in np.mean's order.
+    epsilon_squared = radius * radius * (float(Q[0] + Q[1] + Q[2]) / 3.0)
     total = goal_error + epsilon_squared
     return GoalFade(goal_error / total, epsilon_squared / (total * total))
 
@@ -155,7 +165,8 @@ def potential_terms(
     clearance = clearance_cost_and_gradient(
         spheres.centers,
         spheres.radii,
-        spheres.jacobians,
+        # Read only if some pair is watched (ArmSpheres.at defers them).
+        lambda: spheres.jacobians,
         obstacles,
         w=config.w,
         k=config.k,
@@ -163,6 +174,7 @@ def potential_terms(
         t=t,
         lookahead=config.feedforward_lookahead if config.obstacle_feedforward else 0.0,
         margin=config.clearance_margin,
+        num_joints=n,
     )
     if position_limits is not None:
         limit_cost, limit_gradient, limit_hessian = joint_limit_cost_and_gradient(
@@ -175,8 +187,27 @@ def potential_terms(
         )
     else:
         limit_cost, limit_gradient, limit_hessian = 0.0, np.zeros(n), np.zeros((n, n))
-    goal_error = float(e @ (Q * e))
+    Qe = Q * e
+    goal_error = float(e @ Qe)
     fade = goal_fade(goal_error, Q, config.goal_fade_radius)
+    if (
+        clearance.rows.shape[0] == 0
+        and math.isfinite(fade.scale)
+        and math.isfinite(fade.slope)
+    ):
+        # No pair watched: every obstacle term is zero, C = C_lim, and the
+        # general expressions below reduce to these.
+        return PotentialTerms(
+            goal_error=goal_error,
+            value=0.5 * goal_error + (0.0 + limit_cost),
+            cost=0.0 + limit_cost,
+            collision_cost=0.0,
+            joint_limit_cost=limit_cost,
+            goal_gradient=J.T @ Qe,
+            cost_gradient=limit_gradient,
+            cost_hessian=limit_hessian,
+            clearance=clearance,
+        )
     # The fade takes the static obstacles' cost A to their penetration term
     # Ψ: C = s·A + (1 − s)·Ψ + C_moving + C_lim. A moving obstacle keeps its
     # whole cost (it may come to the arm at rest at its goal), Ψ keeps a
@@ -190,7 +221,7 @@ def potential_terms(
     # ∇C = s∇A + (1 − s)∇Ψ + ∇C_moving + (A − Ψ)·(ds/dV)·2JᵀQe, the last
     # part along the goal pull.
     pull = 2.0 * (faded - penetration) * fade.slope
-    goal_gradient = J.T @ (Q * e) * (1.0 + pull)
+    goal_gradient = J.T @ Qe * (1.0 + pull)
     cost_gradient = (
         s * (clearance.gradient - clearance.moving_gradient)
         + (1.0 - s) * clearance.penetration_gradient
@@ -202,8 +233,9 @@ def potential_terms(
         + (1.0 - s) * clearance.penetration_hessian
         + clearance.moving_hessian
         + limit_hessian
-        + max(pull, 0.0) * ((J.T * Q) @ J)
     )
+    if not pull <= 0.0:  # (a zero term otherwise)
+        cost_hessian = cost_hessian + max(pull, 0.0) * ((J.T * Q) @ J)
     return PotentialTerms(
         goal_error=goal_error,
         value=0.5 * goal_error + cost,
@@ -228,9 +260,11 @@ def steer(
     error_norm: float,
     period: float | None,
     t: float,
-) -> tuple[np.ndarray, EscapeMemory]:
+) -> tuple[np.ndarray, EscapeMemory, np.ndarray | None, float]:
     """Returns the direction G of the feedback (in the R^{1/2}-scaled joint
-    space) and the memory after this tick's status update: from ĝ_V =
+    space), the memory after this tick's status update, and the escape side
+    σ and weight w for the next memory (``side``, ``escape_weight``; set by
+    the caller with the tick's other fields, in one update): from ĝ_V =
     `g_goal` and ĝ_C = `g_cost`, ``G = ĝ_P − w·β‖ĝ_V‖·σ`` with ĝ_P = ĝ_V +
     ĝ_C, σ the escape side and w the escape term's weight (0 unless
     escaping or fading out of an escape)."""
@@ -248,18 +282,16 @@ def steer(
     )
     weight = escape_weight(memory, period, config.escape_ramp_time)
     direction = g_total
-    if weight > 0.0 and float(np.linalg.norm(g_cost)) > 0.0:
+    side = memory.side
+    if weight > 0.0 and _norm(g_cost) > 0.0:
         side = escape_direction(
             g_goal,
             g_cost,
             memory.side,
             follow_rate=config.escape_side_follow_rate,
         )
-        memory = replace(memory, side=side)
-        direction = (
-            g_total - weight * config.escape_gain * float(np.linalg.norm(g_goal)) * side
-        )
-    return direction, replace(memory, escape_weight=weight)
+        direction = g_total - weight * config.escape_gain * _norm(g_goal) * side
+    return direction, memory, side, weight
 
 
 def hjb_feedback(
@@ -277,7 +309,7 @@ def hjb_feedback(
     `period` and ``config.step_fraction`` are set), and the guard's speed
     ratio; zero where ‖G‖ or the magnitude vanishes (no 0/0)."""
     inverse_sqrt_R = 1.0 / np.sqrt(R)
-    direction_norm = float(np.linalg.norm(direction))
+    direction_norm = _norm(direction)
     if direction_norm > config.feedback_threshold and magnitude > 0.0:
         z = -(direction / direction_norm) * magnitude  # z = R^{1/2} u
         feedback_unguarded = inverse_sqrt_R * z
@@ -292,16 +324,22 @@ def hjb_feedback(
         and magnitude > 0.0
     ):
         H_hat = scaled_hessian(J, Q, R, cost_hessian)
+        loop_gain = period * magnitude / direction_norm
+        # Every |λ_i| <= ‖Ĥ‖_F: where T·c·‖Ĥ‖_F is below the step fraction
+        # (with a margin far above eigh's rounding), no mode can be scaled
+        # (λ'_i <= λ_max for a floor <= 1) and the eigendecomposition is
+        # skipped.
+        if config.guard_floor <= 1.0 and loop_gain * math.sqrt(
+            float(np.vdot(H_hat, H_hat))
+        ) <= (config.step_fraction * _GUARD_BOUND_MARGIN):
+            return feedback_unguarded, feedback, guard_scale
         scales, V = guard_mode_scales(
-            H_hat,
-            period * magnitude / direction_norm,
-            config.step_fraction,
-            config.guard_floor,
+            H_hat, loop_gain, config.step_fraction, config.guard_floor
         )
         if np.any(scales < 1.0):
             z = -(magnitude / direction_norm) * (V @ (scales * (V.T @ direction)))
             feedback = inverse_sqrt_R * z
-            guard_scale = float(np.linalg.norm(z)) / magnitude
+            guard_scale = _norm(z) / magnitude
     return feedback_unguarded, feedback, guard_scale
 
 
@@ -310,7 +348,11 @@ def feedforward_term(
 ) -> np.ndarray:
     """Returns the moving-obstacle feed-forward u_ff (``obstacle_feedforward``;
     zero when off or with no watched pair)."""
-    if config.obstacle_feedforward and clearance.rows.shape[0]:
+    if (
+        config.obstacle_feedforward
+        and clearance.rows.shape[0]
+        and (clearance.row_rates < 0.0).any()
+    ):
         return obstacle_feedforward(
             clearance.rows,
             clearance.row_clearances,
@@ -404,7 +446,7 @@ def hjb_avoid_velocity(
     e = np.asarray(e, dtype=float)
     Q = np.asarray(Q, dtype=float)
     R = np.asarray(R, dtype=float)
-    memory = EscapeMemory() if memory is None else memory
+    memory = _FRESH_MEMORY if memory is None else memory
     P = potential_terms(
         J,
         e,
@@ -421,18 +463,18 @@ def hjb_avoid_velocity(
     magnitude = math.sqrt(magnitude_squared)
 
     inverse_sqrt_R = 1.0 / np.sqrt(R)
-    direction, memory = steer(
+    direction, memory, side, weight = steer(
         inverse_sqrt_R * P.goal_gradient,
         inverse_sqrt_R * P.cost_gradient,
         memory,
         config,
         value=P.value,
         in_zone=P.cost > 0.0,
-        error_norm=float(np.linalg.norm(e)),
+        error_norm=_norm(e),
         period=period,
         t=t,
     )
-    memory = replace(memory, cost=P.cost, min_clearance=clearance.min_clearance)
+    min_clearance = clearance.min_clearance
     feedback_unguarded, feedback, guard_scale = hjb_feedback(
         direction, magnitude, J, Q, R, P.cost_hessian, config, period
     )
@@ -440,7 +482,14 @@ def hjb_avoid_velocity(
     scale = limited_approach_scale(
         clearance, feedback, u_ff, config, memory.approach_scale, period
     )
-    memory = replace(memory, approach_scale=scale)
+    memory = replace(
+        memory,
+        side=side,
+        escape_weight=weight,
+        cost=P.cost,
+        min_clearance=min_clearance,
+        approach_scale=scale,
+    )
     feedback = scale * feedback
     achieved = float(feedback @ (R * feedback))
     residual = (
@@ -464,6 +513,6 @@ def hjb_avoid_velocity(
         goal_gradient=P.goal_gradient,
         cost_gradient=P.cost_gradient,
         residual=residual,
-        min_clearance=clearance.min_clearance,
+        min_clearance=min_clearance,
         memory=memory,
     )
