@@ -1,6 +1,7 @@
 """Runs the protocol: every (method, case, task, trial) episode, in parallel
-over processes, each episode seeded by its own indices so the result does not
-depend on the order or the number of workers.
+over local processes (the default) or on a Dask cluster (`cluster.py`), each
+episode seeded by its own indices so the result does not depend on the
+order, the number of workers or the engine.
 
 A long run keeps a checkpoint (one JSON line per finished episode): run again
 with the same checkpoint and only the missing episodes run, so an interrupted
@@ -17,9 +18,13 @@ from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hjb_drake.benchmark.episodes import EpisodeSummary, Method, Protocol, run_episode
 from hjb_drake.benchmark.tasks import CASES, TaskSet
+
+if TYPE_CHECKING:
+    from hjb_drake.benchmark.cluster import Cluster
 
 
 @dataclass(frozen=True)
@@ -30,20 +35,38 @@ class Job:
     trial: int
 
 
+@dataclass(frozen=True)
+class JobContext:
+    """What every job of a run reads, sent to each worker once: the methods
+    (a job names one by index), the task set and the protocol."""
+
+    methods: list[Method]
+    task_set: TaskSet
+    protocol: Protocol
+
+
+def run_job(context: JobContext, job: Job) -> dict:
+    """Runs one job's episode; returns its summary as a dict (what the
+    checkpoint stores)."""
+    method = context.methods[job.method_index]
+    task = context.task_set.case(job.case)[job.task_index]
+    summary = run_episode(
+        method, job.case, task, job.task_index, job.trial, context.protocol
+    )
+    return asdict(summary)
+
+
+# The process pool's worker state: the run's context, set once per process
+# by the pool's initializer.
 _WORKER: dict = {}
 
 
-def _init_worker(methods: list[Method], task_set: TaskSet, protocol: Protocol) -> None:
-    _WORKER.update(methods=methods, task_set=task_set, protocol=protocol)
+def _init_worker(context: JobContext) -> None:
+    _WORKER["context"] = context
 
 
 def _run_job(job: Job) -> dict:
-    method = _WORKER["methods"][job.method_index]
-    task = _WORKER["task_set"].case(job.case)[job.task_index]
-    summary = run_episode(
-        method, job.case, task, job.task_index, job.trial, _WORKER["protocol"]
-    )
-    return asdict(summary)
+    return run_job(_WORKER["context"], job)
 
 
 def make_jobs(
@@ -116,14 +139,18 @@ def run_jobs(
     progress: bool = True,
     checkpoint: Path | None = None,
     previous: Iterable[EpisodeSummary] = (),
+    cluster: Cluster | None = None,
 ) -> list[EpisodeSummary]:
     """Runs the jobs over `workers` processes (the machine's cores by
-    default) with a progress bar; returns the summaries in job order.
+    default), or on `cluster`'s workers when given (`workers` is then
+    ignored), with a progress bar; returns the summaries in job order.
 
     With a `checkpoint` file, jobs it already holds are not run again and
-    every finished job is appended to it as it arrives. Episodes in
-    `previous` (an earlier run's summaries) count as done too."""
+    every finished job is appended to it as it arrives (in the order they
+    finish). Episodes in `previous` (an earlier run's summaries) count as
+    done too."""
     workers = workers or os.cpu_count() or 1
+    context = JobContext(methods, task_set, protocol)
     done = finished_episodes(checkpoint, previous)
     results: list[dict | None] = [
         done.get(job_key(methods, task_set, job)) for job in jobs
@@ -159,16 +186,19 @@ def run_jobs(
             if bar:
                 bar.update()
 
-        if workers == 1:
-            _init_worker(methods, task_set, protocol)
+        if cluster is not None:
+            todo = [jobs[i] for i in pending]
+            for k, result in cluster.run(context, todo):
+                finish(pending[k], result)
+        elif workers == 1:
             for i in pending:
-                finish(i, _run_job(jobs[i]))
+                finish(i, run_job(context, jobs[i]))
         elif pending:
             pool = stack.enter_context(
                 ProcessPoolExecutor(
                     max_workers=workers,
                     initializer=_init_worker,
-                    initargs=(methods, task_set, protocol),
+                    initargs=(context,),
                 )
             )
             chunk = max(1, min(16, len(pending) // (8 * workers) or 1))

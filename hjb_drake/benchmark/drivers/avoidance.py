@@ -5,6 +5,7 @@ cube or the cylinder inscribed in it, and with the sphere moving across the
 start-goal line.
 
     python benchmarks/avoidance.py [--trials 1] [--max-tasks N] [--cases ...]
+        [--cluster ADDRESS|local]
 
 Run by hand; writes docs/results/avoidance.md, avoidance.png and
 avoidance_episodes.csv. The sampled starts and goals keep at least 2 cm
@@ -22,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hjb_drake.benchmark.cluster import Cluster, add_cluster_argument, run_with_cluster
 from hjb_drake.benchmark.episodes import Method, Protocol
 from hjb_drake.benchmark.methods import make_method
 from hjb_drake.benchmark.report import load_summaries, write_episodes_csv
@@ -57,7 +59,14 @@ def main(argv=None) -> int:
         default="",
         help="with --resume, methods (comma-separated) whose episodes run again",
     )
+    add_cluster_argument(parser)
     args = parser.parse_args(argv)
+    return run_with_cluster(args, lambda cluster: run(args, cluster))
+
+
+def run(args, cluster: Cluster | None) -> int:
+    """Runs the comparison the flags say, its episodes on `cluster` (None:
+    the local process pool), and writes its page; returns the exit code."""
     start = time.perf_counter()
     kinematics = ArmKinematics(make_kinematics_plant())
     task_set = generate_task_set(kinematics, make_arm_spheres(), SamplingConfig())
@@ -84,7 +93,13 @@ def main(argv=None) -> int:
         rerun = {name.strip() for name in args.rerun.split(",") if name.strip()}
         previous = [s for s in load_summaries(episodes_csv) if s.method not in rerun]
     summaries = run_jobs(
-        methods, task_set, protocol, jobs, workers=args.workers, previous=previous
+        methods,
+        task_set,
+        protocol,
+        jobs,
+        workers=args.workers,
+        previous=previous,
+        cluster=cluster,
     )
     elapsed = time.perf_counter() - start
     reused = f", reusing {len(previous)} episodes of an earlier run" if previous else ""

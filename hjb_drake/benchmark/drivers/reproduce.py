@@ -28,6 +28,7 @@ import time
 from pathlib import Path
 
 from hjb_drake.apps.episode import metrics
+from hjb_drake.benchmark.cluster import Cluster, add_cluster_argument, run_with_cluster
 from hjb_drake.benchmark.drivers.scenarios import (
     GAIN_CASES,
     TABLE_SCENARIOS,
@@ -71,7 +72,7 @@ def _scenario_records() -> dict:
     return out
 
 
-def _episode_records(methods, cases, tasks, trials, workers) -> dict:
+def _episode_records(methods, cases, tasks, trials, workers, cluster) -> dict:
     from hjb_drake.benchmark.episodes import Protocol
     from hjb_drake.benchmark.runner import make_jobs, run_jobs
     from hjb_drake.benchmark.tasks import SamplingConfig, generate_task_set
@@ -88,7 +89,13 @@ def _episode_records(methods, cases, tasks, trials, workers) -> dict:
         if job.trial in trials.get(methods[job.method_index].name, (0,))
     ]
     summaries = run_jobs(
-        methods, task_set, protocol, jobs, workers=workers, progress=False
+        methods,
+        task_set,
+        protocol,
+        jobs,
+        workers=workers,
+        progress=False,
+        cluster=cluster,
     )
     return {
         f"{s.method}/{s.case}/{s.task_id}/{s.trial}": {
@@ -103,22 +110,27 @@ def _episode_records(methods, cases, tasks, trials, workers) -> dict:
     }
 
 
-def _table1_records(workers) -> dict:
+def _table1_records(workers, cluster) -> dict:
     from hjb_drake.benchmark.methods import METHOD_NAMES, make_method
     from hjb_drake.benchmark.tasks import CASES
 
     methods = [make_method(name) for name in METHOD_NAMES]
     trials = {name: (0,) for name in METHOD_NAMES} | {"hjb": (0, 1)}
-    return _episode_records(methods, CASES, TABLE1_TASKS, trials, workers)
+    return _episode_records(methods, CASES, TABLE1_TASKS, trials, workers, cluster)
 
 
-def _avoidance_records(workers) -> dict:
+def _avoidance_records(workers, cluster) -> dict:
     from hjb_drake.benchmark.episodes import Method
     from hjb_drake.control.configs import HjbAvoidConfig
 
     methods = [Method("hjb_avoid", HjbAvoidConfig())]
     return _episode_records(
-        methods, AVOIDANCE_CASES, AVOIDANCE_TASKS, {"hjb_avoid": (0,)}, workers
+        methods,
+        AVOIDANCE_CASES,
+        AVOIDANCE_TASKS,
+        {"hjb_avoid": (0,)},
+        workers,
+        cluster,
     )
 
 
@@ -140,13 +152,14 @@ def _warehouse_records() -> dict:
     return out
 
 
-def record_all(workers: int | None) -> dict:
-    """Runs the whole reference set; returns it by group."""
+def record_all(workers: int | None, cluster: Cluster | None = None) -> dict:
+    """Runs the whole reference set (its episodes on `cluster` when given);
+    returns it by group."""
     groups = {}
     for group, make in (
         ("scenarios", _scenario_records),
-        ("table1", lambda: _table1_records(workers)),
-        ("avoidance", lambda: _avoidance_records(workers)),
+        ("table1", lambda: _table1_records(workers, cluster)),
+        ("avoidance", lambda: _avoidance_records(workers, cluster)),
         ("warehouse", _warehouse_records),
     ):
         started = time.perf_counter()
@@ -204,11 +217,18 @@ def main(argv=None) -> int:
     )
     parser.add_argument("--rtol", type=float, default=1e-9)
     parser.add_argument("--workers", type=int, help="default: the machine's cores")
+    add_cluster_argument(parser)
     args = parser.parse_args(argv)
     if args.action == "check" and not args.reference.is_file():
         print(f"error: {args.reference}: no reference (run `record` first)")
         return 2
-    now = record_all(args.workers)
+    return run_with_cluster(args, lambda cluster: run(args, cluster))
+
+
+def run(args, cluster: Cluster | None) -> int:
+    """Records or checks the reference set (its episodes on `cluster`, None:
+    the local process pool); returns the exit code."""
+    now = record_all(args.workers, cluster)
     if args.action == "record":
         now["made_with"] = software_versions()
         args.reference.parent.mkdir(parents=True, exist_ok=True)
