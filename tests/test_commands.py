@@ -155,6 +155,7 @@ def test_help(subcommand, capsys):
         "performance",
         "conveyor",
         "reproduce",
+        "scaling",
     ],
 )
 def test_benchmark_help_reaches_the_script(name, capsys):

@@ -144,6 +144,7 @@ RESULT_PAGES = [
     "docs/results/conveyor.md",
     "docs/results/faults.md",
     "docs/results/scenarios.md",
+    "docs/results/scaling.md",
     "docs/performance.md",
 ]
 _PROVENANCE = re.compile(

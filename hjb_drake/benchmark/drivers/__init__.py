@@ -15,4 +15,5 @@ DRIVERS = {
     "performance": "benchmarks/performance.py",
     "conveyor": "benchmarks/conveyor.py",
     "reproduce": "benchmarks/reproduce.py",
+    "scaling": "benchmarks/scaling.py",
 }
