@@ -28,7 +28,7 @@ from hjb_drake.versions import drake_version
 if TYPE_CHECKING:
     from distributed import Client
 
-    from hjb_drake.benchmark.runner import Job, JobContext
+    from hjb_drake.benchmark.jobs import Job, JobContext
 
 # What ``--cluster`` takes to start a cluster on this machine.
 LOCAL = "local"
@@ -220,7 +220,7 @@ class Cluster:
         from distributed import as_completed
         from distributed.scheduler import KilledWorker
 
-        from hjb_drake.benchmark.runner import run_job
+        from hjb_drake.benchmark.jobs import run_job
 
         if not jobs:
             return

@@ -16,44 +16,16 @@ import json
 import os
 from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from hjb_drake.benchmark.episodes import EpisodeSummary, Method, Protocol, run_episode
+from hjb_drake.benchmark.episodes import EpisodeSummary, Method, Protocol
+from hjb_drake.benchmark.jobs import Job, JobContext, run_job
 from hjb_drake.benchmark.tasks import CASES, TaskSet
 
 if TYPE_CHECKING:
     from hjb_drake.benchmark.cluster import Cluster
-
-
-@dataclass(frozen=True)
-class Job:
-    method_index: int
-    case: str
-    task_index: int
-    trial: int
-
-
-@dataclass(frozen=True)
-class JobContext:
-    """What every job of a run reads, sent to each worker once: the methods
-    (a job names one by index), the task set and the protocol."""
-
-    methods: list[Method]
-    task_set: TaskSet
-    protocol: Protocol
-
-
-def run_job(context: JobContext, job: Job) -> dict:
-    """Runs one job's episode; returns its summary as a dict (what the
-    checkpoint stores)."""
-    method = context.methods[job.method_index]
-    task = context.task_set.case(job.case)[job.task_index]
-    summary = run_episode(
-        method, job.case, task, job.task_index, job.trial, context.protocol
-    )
-    return asdict(summary)
 
 
 # The process pool's worker state: the run's context, set once per process

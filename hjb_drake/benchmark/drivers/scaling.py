@@ -33,8 +33,9 @@ import numpy as np
 from hjb_drake.benchmark.calibration import load_calibration
 from hjb_drake.benchmark.cluster import ClusterError, open_cluster
 from hjb_drake.benchmark.episodes import Protocol
+from hjb_drake.benchmark.jobs import Job, JobContext, run_job
 from hjb_drake.benchmark.methods import METHOD_NAMES, make_method
-from hjb_drake.benchmark.runner import Job, JobContext, make_jobs, run_job, run_jobs
+from hjb_drake.benchmark.runner import make_jobs, run_jobs
 from hjb_drake.benchmark.tasks import CASES, SamplingConfig, generate_task_set
 from hjb_drake.geometry.arm_spheres import make_arm_spheres
 from hjb_drake.model.arm import make_kinematics_plant
