@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -268,9 +269,9 @@ def hjb_residual(u_feedback, e, Q, R, collision_cost=0.0) -> float:
     return (achieved - target) / target
 
 
-@dataclass(frozen=True)
-class HjbCommand:
-    """One step of the guarded controller: what it commands and why."""
+class HjbCommand(NamedTuple):
+    """One step of the guarded controller: what it commands and why (a
+    named tuple: one is built at every control step)."""
 
     # The joint-velocity command sent, after saturation (n,).
     velocity: np.ndarray
@@ -355,14 +356,22 @@ class HjbLaw:
         J = np.asarray(J, dtype=float)
         e = np.asarray(e, dtype=float)
         C_o = float(collision_cost)
-        n = J.shape[1]
         # A sum is finite exactly when every term is (NaN and ±inf propagate).
         total = float(J.sum()) + float(e.sum()) + C_o
         twist = None
         if xdot_r is not None:
             twist = np.asarray(xdot_r, dtype=float)
             total += float(twist.sum())
-        if not (self._finite_weights and math.isfinite(total)):
+        if not math.isfinite(total):
+            return _faulted_command(J.shape[1])
+        return self.command_from_finite(J, e, C_o, twist)
+
+    def command_from_finite(self, J, e, C_o: float, twist) -> HjbCommand:
+        """`__call__` for inputs already known to be finite arrays (a
+        controller that checked its measurements; `J` and `e` computed from
+        them): the same command, without the input check."""
+        n = J.shape[1]
+        if not self._finite_weights:
             return _faulted_command(n)
         # The quantities every part shares, computed once per step: Jᵀe,
         # ‖Jᵀe‖ and eᵀQe + C_o.

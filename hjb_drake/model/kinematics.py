@@ -14,6 +14,9 @@ from pydrake.multibody.tree import JacobianWrtVariable
 
 from hjb_drake.task_space import pose_from_rigid_transform
 
+# The rows of a spatial-velocity Jacobian, translational first.
+_LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])
+
 
 class ArmKinematics:
     """Pose X_WE and Jacobian J_WE = [Jv ; Jw] of the end effector E.
@@ -100,7 +103,4 @@ class ArmKinematics:
             self._frame_W,
         )
         # Drake orders spatial velocity [ω ; v]; the paper and e use [v ; ω].
-        J = np.empty_like(J_spatial)
-        J[:3] = J_spatial[3:]
-        J[3:] = J_spatial[:3]
-        return J
+        return J_spatial.take(_LINEAR_FIRST, axis=0)

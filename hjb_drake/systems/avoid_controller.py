@@ -119,6 +119,8 @@ class HjbAvoidController(JointVelocityController):
         velocity_limits: joint-velocity limits (n,), the plant's by default.
     """
 
+    saturates_itself = True
+
     def __init__(
         self,
         kinematics: ArmKinematics,
@@ -221,8 +223,8 @@ class HjbAvoidController(JointVelocityController):
             t=step.t,
             memory=memory if isinstance(memory, EscapeMemory) else None,
         )
-        # Saturate here (the base class's saturation is then a no-op) so the
-        # HJB residual reports the feedback actually sent.
+        # Saturate here (so the base class does not: saturates_itself) so
+        # the HJB residual reports the feedback actually sent.
         velocity, scale = laws.saturate_velocity(
             command.velocity, self._velocity_limits
         )

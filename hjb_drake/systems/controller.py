@@ -68,6 +68,7 @@ class HjbController(JointVelocityController):
     """
 
     carries_memory = False
+    saturates_itself = True
 
     def __init__(
         self,
@@ -108,7 +109,10 @@ class HjbController(JointVelocityController):
         return self._law.R.copy()
 
     def compute(self, step: ControllerInput, memory) -> ControllerOutput:
-        command = self._law(step.J, step.e, step.collision_cost, step.twist)
+        # (The base class checked the measurements: J and e are finite.)
+        command = self._law.command_from_finite(
+            step.J, step.e, step.collision_cost, step.twist
+        )
         if command.fault:
             # (The base class turns it into a zero command and a fault flag.)
             return ControllerOutput(np.full(self._n, np.nan))

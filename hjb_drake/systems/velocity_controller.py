@@ -97,6 +97,10 @@ class JointVelocityController(LeafSystem):
 
     # Whether `compute` carries memory from tick to tick.
     carries_memory = True
+    # Whether `compute` already scales its command to `velocity_limits`
+    # (and says so in ``ControllerOutput.saturated``): the common
+    # saturation is then not repeated.
+    saturates_itself = False
 
     def __init__(
         self,
@@ -180,21 +184,21 @@ class JointVelocityController(LeafSystem):
         n = self._n
         x = self._state_port.Eval(context)
         X_r = self._pose_port.Eval(context)
-        twist = (
-            self._twist_port.Eval(context)
-            if self._twist_port.HasValue(context)
-            else _ZERO_TWIST
-        )
         cost = (
             float(self._cost_port.Eval(context)[0])
             if self._cost_port.HasValue(context)
             else 0.0
         )
+        # A sum is finite exactly when every term is (NaN and ±inf propagate).
+        total = float(x.sum()) + float(X_r.sum()) + cost
+        if self._twist_port.HasValue(context):
+            twist = self._twist_port.Eval(context)
+            total += float(twist.sum())
+        else:
+            twist = _ZERO_TWIST
         discrete = state.get_mutable_discrete_state()
         quaternion = X_r[3:]
         quaternion_norm = math.sqrt(float(quaternion @ quaternion))
-        # A sum is finite exactly when every term is (NaN and ±inf propagate).
-        total = float(x.sum()) + float(X_r.sum()) + float(twist.sum()) + cost
         if not (math.isfinite(total) and quaternion_norm > 1e-9):
             self._write(discrete, _zeros(n), _zeros(6), 0.0, 0.0, 0.0, 1.0, 0.0)
             return
@@ -210,7 +214,9 @@ class JointVelocityController(LeafSystem):
         if not math.isfinite(float(u.sum())):
             self._write(discrete, _zeros(n), e, 0.0, 0.0, 0.0, 1.0, elapsed)
             return
-        u, scale = laws.saturate_velocity(u, self._velocity_limits)
+        scale = 1.0
+        if not self.saturates_itself:
+            u, scale = laws.saturate_velocity(u, self._velocity_limits)
         if self._memory_index is not None:
             state.get_mutable_abstract_state(self._memory_index).set_value(
                 (result.memory,)
