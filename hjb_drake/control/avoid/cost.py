@@ -302,7 +302,7 @@ def joint_limit_cost_and_gradient(
     q = np.asarray(q, dtype=float)
     lower = np.asarray(lower, dtype=float)
     upper = np.asarray(upper, dtype=float)
-    if (np.minimum(q - lower, upper - q) >= margin).all():
+    if margin > 0.0 and (np.minimum(q - lower, upper - q) >= margin).all():
         # Every joint at least `margin` from its limits (the usual case):
         # nothing to add, as the general path below would find.
         return 0.0, np.zeros(q.size), np.zeros((q.size, q.size))
