@@ -348,55 +348,49 @@ def pack_obstacles(obstacles: Sequence) -> ObstacleArrays:
     ``CylinderShape``, or anything with ``center`` and ``radius`` (a sphere),
     each with an optional ``velocity``, as ``signed_distance_to_obstacle``
     reads them."""
-    obstacles = list(obstacles)
-    kinds = np.array(
-        [
-            _BOX
-            if isinstance(o, BoxShape)
-            else _CYLINDER
-            if isinstance(o, CylinderShape)
-            else _SPHERE
-            for o in obstacles
-        ],
-        dtype=int,
-    )
-    positions = np.zeros(len(obstacles), dtype=int)
-    for kind in (_SPHERE, _BOX, _CYLINDER):
-        positions[kinds == kind] = np.arange(np.count_nonzero(kinds == kind))
-
-    def of(kind):
-        return [o for o, k in zip(obstacles, kinds, strict=True) if k == kind]
-
-    def rotations(kind):
-        return np.array([_rotation(o) for o in of(kind)], dtype=float).reshape(-1, 3, 3)
-
-    velocities = np.array(
-        [obstacle_velocity(o) for o in obstacles], dtype=float
-    ).reshape(-1, 3)
+    kinds, positions, centers, velocities = [], [], [], []
+    spheres = {"radii": []}
+    boxes = {"rotations": [], "half_sizes": []}
+    cylinders = {"rotations": [], "radii": [], "half_lengths": []}
+    for o in obstacles:
+        centers.append(np.asarray(o.center, dtype=float).reshape(3))
+        velocities.append(obstacle_velocity(o))
+        if isinstance(o, BoxShape):
+            kinds.append(_BOX)
+            positions.append(len(boxes["half_sizes"]))
+            boxes["rotations"].append(_rotation(o))
+            boxes["half_sizes"].append(np.asarray(o.half_size, dtype=float).reshape(3))
+        elif isinstance(o, CylinderShape):
+            kinds.append(_CYLINDER)
+            positions.append(len(cylinders["radii"]))
+            cylinders["rotations"].append(_rotation(o))
+            cylinders["radii"].append(float(o.radius))
+            cylinders["half_lengths"].append(float(o.half_length))
+        else:
+            kinds.append(_SPHERE)
+            positions.append(len(spheres["radii"]))
+            spheres["radii"].append(float(o.radius))
+    kinds = np.array(kinds, dtype=int)
+    velocities = np.array(velocities, dtype=float).reshape(-1, 3)
+    moving = np.any(velocities != 0.0, axis=1)
     return ObstacleArrays(
-        centers=np.array(
-            [np.asarray(o.center, dtype=float).reshape(3) for o in obstacles],
-            dtype=float,
-        ).reshape(-1, 3),
+        centers=np.array(centers, dtype=float).reshape(-1, 3),
         velocities=velocities,
-        moving=np.any(velocities != 0.0, axis=1),
-        any_moving=bool(np.any(velocities != 0.0)),
+        moving=moving,
+        any_moving=bool(moving.any()),
         kinds=kinds,
-        positions=positions,
+        positions=np.array(positions, dtype=int),
         sphere_index=np.flatnonzero(kinds == _SPHERE),
-        sphere_radii=np.array([float(o.radius) for o in of(_SPHERE)], dtype=float),
+        sphere_radii=np.array(spheres["radii"], dtype=float),
         box_index=np.flatnonzero(kinds == _BOX),
-        box_rotations=rotations(_BOX),
-        box_half_sizes=np.array(
-            [np.asarray(o.half_size, dtype=float).reshape(3) for o in of(_BOX)],
-            dtype=float,
-        ).reshape(-1, 3),
+        box_rotations=np.array(boxes["rotations"], dtype=float).reshape(-1, 3, 3),
+        box_half_sizes=np.array(boxes["half_sizes"], dtype=float).reshape(-1, 3),
         cylinder_index=np.flatnonzero(kinds == _CYLINDER),
-        cylinder_rotations=rotations(_CYLINDER),
-        cylinder_radii=np.array([float(o.radius) for o in of(_CYLINDER)], dtype=float),
-        cylinder_half_lengths=np.array(
-            [float(o.half_length) for o in of(_CYLINDER)], dtype=float
+        cylinder_rotations=np.array(cylinders["rotations"], dtype=float).reshape(
+            -1, 3, 3
         ),
+        cylinder_radii=np.array(cylinders["radii"], dtype=float),
+        cylinder_half_lengths=np.array(cylinders["half_lengths"], dtype=float),
     )
 
 
