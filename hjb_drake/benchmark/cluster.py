@@ -197,10 +197,6 @@ class Cluster:
         self._client = client
         self._name = name
 
-    @property
-    def client(self) -> Client:
-        return self._client
-
     def worker_threads(self) -> list[int]:
         """The thread count of each worker connected now."""
         return list(self._client.nthreads().values())
@@ -213,10 +209,10 @@ class Cluster:
 
     def run(self, context: JobContext, jobs: list[Job]) -> Iterator[tuple[int, dict]]:
         """Runs `jobs` on the workers; yields ``(index in jobs, summary)``
-        as each finishes. The context goes to each worker once (scattered,
-        not sent with every job); jobs are prioritized in their order, so
-        the cluster works through them trial by trial. Leaving early cancels
-        the jobs not finished."""
+        as each finishes. The context goes to each worker once per call
+        (scattered, not sent with every job); jobs are prioritized in their
+        order, so the cluster works through them trial by trial. Leaving
+        early cancels the jobs not finished."""
         from distributed import as_completed
         from distributed.scheduler import KilledWorker
 

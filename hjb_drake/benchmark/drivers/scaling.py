@@ -21,7 +21,9 @@ longest episode per trial. Needs the `cluster` extra (Dask).
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -31,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from hjb_drake.benchmark.calibration import load_calibration
-from hjb_drake.benchmark.cluster import ClusterError, open_cluster
+from hjb_drake.benchmark.cluster import INSTALL_HINT, ClusterError, open_cluster
 from hjb_drake.benchmark.episodes import Protocol
 from hjb_drake.benchmark.methods import METHOD_NAMES, make_method
 from hjb_drake.benchmark.runner import Job, JobContext, make_jobs, run_job, run_jobs
@@ -79,10 +81,37 @@ def _methods(calibration: Path):
     return gains, f"the gains of `{calibration}`"
 
 
-def _timed(run) -> float:
-    start = time.perf_counter()
-    run()
-    return time.perf_counter() - start
+class _Clock:
+    """Wall time, and the CPU time other processes took meanwhile: the
+    machine's busy time (``/proc/stat``) less this process's and its
+    finished children's (a pool's or a local cluster's workers count once
+    they have exited). None where ``/proc/stat`` is missing."""
+
+    def __init__(self):
+        self._start = self._read()
+
+    @staticmethod
+    def _read():
+        own = sum(
+            getattr(resource.getrusage(who), field)
+            for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
+            for field in ("ru_utime", "ru_stime")
+        )
+        try:
+            ticks = [int(x) for x in Path("/proc/stat").read_text().split()[1:9]]
+        except OSError:
+            busy = None
+        else:
+            # user nice system idle iowait irq softirq steal
+            busy = sum(ticks[i] for i in (0, 1, 2, 5, 6)) / os.sysconf("SC_CLK_TCK")
+        return time.perf_counter(), own, busy
+
+    def stop(self) -> tuple[float, float | None]:
+        """(wall seconds, other processes' CPU seconds) since the start."""
+        wall, own, busy = (
+            b - a if a is not None else None for a, b in zip(self._start, self._read())
+        )
+        return wall, None if busy is None else max(0.0, busy - own)
 
 
 def measure(tasks: int, calibration: Path) -> dict:
@@ -104,33 +133,42 @@ def measure(tasks: int, calibration: Path) -> dict:
 
     # Each episode alone: the cost of its (method, case).
     cost = defaultdict(list)
-    wall = {}
-    start = time.perf_counter()
+    wall, foreign = {}, {}
+    clock = _Clock()
     for job in jobs:
         t = time.perf_counter()
         run_job(context, job)
         cost[methods[job.method_index].name, job.case].append(time.perf_counter() - t)
-    wall["one process", 1] = time.perf_counter() - start
-    print(f"one process: {len(jobs)} episodes in {wall['one process', 1]:.1f} s")
+    key = ("one process", 1)
+    wall[key], foreign[key] = clock.stop()
+    print(f"one process: {len(jobs)} episodes in {wall[key]:.1f} s")
 
     def run(**engine):
         return run_jobs(methods, task_set, protocol, jobs, progress=False, **engine)
 
     # The pool first: it forks, which must happen before Dask's threads run.
-    wall["process pool", 2] = _timed(lambda: run(workers=2))
-    print(f"process pool, 2 workers: {wall['process pool', 2]:.1f} s")
+    key = ("process pool", 2)
+    clock = _Clock()
+    run(workers=2)
+    wall[key], foreign[key] = clock.stop()
+    print(f"process pool, 2 workers: {wall[key]:.1f} s")
     startup = {}
     for workers in (1, 2):
-        start = time.perf_counter()
+        key = ("local Dask cluster", workers)
+        # (The workers' CPU time is this process's once they have exited:
+        # other processes' CPU is counted from the start to the close.)
+        phase = _Clock()
         with open_cluster("local", workers=workers) as cluster:
             # (Workers import pydrake on their first task: warm them first.)
             warm = [jobs[0]] * workers
             run_jobs(methods, task_set, protocol, warm, progress=False, cluster=cluster)
-            startup[workers] = time.perf_counter() - start
-            wall["local Dask cluster", workers] = _timed(lambda: run(cluster=cluster))
+            startup[workers] = phase.stop()[0]
+            clock = _Clock()
+            run(cluster=cluster)
+            wall[key], _ = clock.stop()
+        foreign[key] = phase.stop()[1]
         print(
-            f"local Dask cluster, {workers} workers: "
-            f"{wall['local Dask cluster', workers]:.1f} s "
+            f"local Dask cluster, {workers} workers: {wall[key]:.1f} s "
             f"(start and warm-up {startup[workers]:.1f} s)"
         )
     full = make_jobs(methods, task_set, Protocol(num_trials=FULL_TRIALS), CASES)
@@ -143,6 +181,7 @@ def measure(tasks: int, calibration: Path) -> dict:
         "gains": gains,
         "cost": dict(cost),
         "wall": wall,
+        "foreign": foreign,
         "startup": startup,
         "counts": dict(counts),
         "total": len(full),
@@ -212,8 +251,11 @@ def report(figures: dict) -> list[str]:
         "",
         "## 1 -> 2 workers",
         "",
-        "| engine | workers | wall (s) | episodes / s | speed-up | efficiency |",
-        "|---|---:|---:|---:|---:|---:|",
+        (
+            "| engine | workers | wall (s) | episodes / s | speed-up | efficiency "
+            "| other processes' CPU (s) |"
+        ),
+        "|---|---:|---:|---:|---:|---:|---:|",
     ]
     efficiency = {}
     alone = wall["one process", 1]
@@ -221,9 +263,12 @@ def report(figures: dict) -> list[str]:
         t = wall[engine, workers]
         speedup = alone / t
         efficiency[engine] = speedup / workers
+        other = figures["foreign"][engine, workers]
         lines.append(
             f"| {engine} | {workers} | {t:.1f} | {figures['jobs'] / t:.2f} | "
-            f"{speedup:.2f}× | {100 * speedup / workers:.0f} % |"
+            f"{speedup:.2f}× | {100 * speedup / workers:.0f} % | "
+            + ("–" if other is None else f"{other:.1f}")
+            + " |"
         )
     startup = figures["startup"]
     lines += [
@@ -231,6 +276,9 @@ def report(figures: dict) -> list[str]:
         (
             "Speed-up and efficiency are over the first row: the episodes run "
             "one after the other in one process (what `--workers 1` does). "
+            "The last column is the CPU time other programs took meanwhile "
+            "(machine busy time less this run's): a clean measurement has it "
+            "near 0. "
             "A local Dask cluster started and warmed up (pydrake imported, "
             f"one episode per worker) in {startup[1]:.1f} s with 1 worker, "
             f"{startup[2]:.1f} s with 2 (once per run; not in the wall times)."
@@ -284,6 +332,12 @@ def main(argv=None) -> int:
     )
     parser.add_argument("--output", type=Path, default=Path("docs/results/scaling.md"))
     args = parser.parse_args(argv)
+    if importlib.util.find_spec("distributed") is None:
+        print(
+            f"error: this benchmark needs Dask distributed: {INSTALL_HINT}",
+            file=sys.stderr,
+        )
+        return 2
     try:
         figures = measure(args.tasks, args.calibration)
     except ClusterError as exc:
