@@ -50,8 +50,9 @@ PROJECTED_WORKERS = (2, 8, 64)
 
 
 def _commit() -> str:
-    """The checkout's commit (``+ changes`` when its tree differs)."""
-    here = Path(__file__).resolve().parent
+    """The checkout's commit (``+ changes`` when the package's files differ
+    from it)."""
+    here = Path(__file__).resolve().parents[2]
     try:
         head = subprocess.run(
             ["git", "-C", str(here), "rev-parse", "--short", "HEAD"],
