@@ -68,12 +68,14 @@ from hjb_drake.control.registry import (
     make_hjb_controller,
 )
 from hjb_drake.geometry.arm_spheres import make_arm_spheres
+from hjb_drake.geometry.shapes import pack_obstacles
 from hjb_drake.model.arm import add_ur10_model, make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.resources import EPISODE_SCENARIOS
 from hjb_drake.sim.configs import CollisionCostConfig, SphereObstacle
 from hjb_drake.sim.station import add_obstacle_geometry, arm_geometry_ids
 from hjb_drake.systems import CollisionCostObserver
+from hjb_drake.systems.avoid_controller import make_hjb_avoid_controller
 from hjb_drake.task_space import pose_error, rigid_transform_from_pose
 from hjb_drake.versions import provenance_line
 
@@ -158,6 +160,19 @@ def time_controller(controller, states, repeats) -> np.ndarray:
     return np.array(times)
 
 
+def _time_avoid_midway(kinematics, spheres, states, repeats) -> np.ndarray:
+    """The hjb_avoid controller's update with one 5 cm sphere midway between
+    the end effector and the target (the benchmark's obstacle case: the
+    law's full path, the obstacle watched), one controller per state."""
+    times = []
+    for q, X_r in states:
+        midpoint = 0.5 * (kinematics.pose(q)[:3] + X_r[:3])
+        obstacle = SphereObstacle(name="midway", center=midpoint.tolist(), radius=0.05)
+        controller = make_hjb_avoid_controller(kinematics, [obstacle], spheres)
+        times.append(time_controller(controller, [(q, X_r)], repeats))
+    return np.concatenate(times)
+
+
 def step_table(kinematics, spheres, states, repeats) -> list[str]:
     Q, R = resolve_gains("default")
     limits = kinematics.velocity_limits()
@@ -198,6 +213,9 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
         # plus a tick. Their per-tick cost while following is in Table I's
         # compute-time column.
         rows[f"{name} controller update"] = time_controller(controller, states, 1)
+    rows["hjb_avoid controller update, 1 obstacle midway"] = _time_avoid_midway(
+        kinematics, spheres, states[: max(2, len(states) // 10)], repeats
+    )
     diffik_update = np.median(rows["drake_diffik controller update"])
     diffik_qp = np.median(rows["DoDifferentialInverseKinematics alone (QP)"])
     hjb_update = np.median(rows["HJB controller update"])
@@ -367,6 +385,10 @@ def growth_row(kinematics, spheres, states, count, repeats) -> tuple[float, ...]
 
     arm = time_each(query, [q for q, _ in states[: max(2, len(states) // 10)]], 1)
 
+    # (Packed once, as the controller does at construction: the column
+    # times the law, not the packing.)
+    packed = pack_obstacles(obstacles)
+
     def avoid(item):
         q, X_r = item
         X, J = kinematics.pose_and_jacobian(q)
@@ -378,7 +400,7 @@ def growth_row(kinematics, spheres, states, count, repeats) -> tuple[float, ...]
             R,
             q=q,
             spheres=at,
-            obstacles=obstacles,
+            obstacles=packed,
             position_limits=kinematics.position_limits(),
             config=config,
             period=PERIOD,
