@@ -130,6 +130,26 @@ def unknown_field(schema, key: str, where: str) -> ScenarioError:
     return ScenarioError(f"{where}: unknown field (known: {known})")
 
 
+def check_attributes(value, path: str = "") -> None:
+    """Raises ScenarioError naming the first attribute of a config, at any
+    depth, that is no field of its dataclass: a misspelt or removed field
+    set in Python (``scenario.controller.law = ...``), which the dataclass
+    would otherwise keep and ignore."""
+    if isinstance(value, (list, tuple)):
+        for i, item in enumerate(value):
+            check_attributes(item, f"{path}[{i}]")
+        return
+    if not dataclasses.is_dataclass(value) or isinstance(value, type):
+        return
+    fields = {f.name for f in dataclasses.fields(value)}
+    prefix = f"{path}." if path else ""
+    for key in vars(value):
+        if key not in fields:
+            raise unknown_field(type(value), key, prefix + key)
+    for name in fields:
+        check_attributes(getattr(value, name), prefix + name)
+
+
 def check_fields(value, annotation, path: str) -> None:
     """Raises ScenarioError naming the first unknown field, or the first
     value of the wrong type, under `path`."""

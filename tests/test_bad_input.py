@@ -3,6 +3,7 @@ field, a preflight refusal before anything is simulated, exit code 2 with a
 one-line message from ``hjb-drake run``, or, at run time, a zero command and
 the fault flag while the simulation goes on."""
 
+import re
 import textwrap
 
 import numpy as np
@@ -15,7 +16,10 @@ from hjb_drake.apps.episode.preflight import (
     TargetInCollisionError,
     run_preflight,
 )
-from hjb_drake.apps.episode.scenario import load_scenario
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.apps.episode.scenario import load_scenario, validate_scenario
+from hjb_drake.apps.warehouse.run import run_warehouse
+from hjb_drake.apps.warehouse.scenario import load_warehouse_scenario
 from hjb_drake.cli import main
 from hjb_drake.loading import ScenarioError
 from hjb_drake.model.ik import UnreachableTargetError
@@ -193,6 +197,78 @@ def test_run_of_an_unreachable_target_exits_2(tmp_path, capsys):
     path = _write(tmp_path, BASE.replace("[-0.5, 0.5, 0.2]", "[2.0, 0.0, 0.5]"))
     assert main(["run", f"{path}:case", "--output-dir", str(tmp_path / "o")]) == 2
     assert "not reachable" in _one_line_error(capsys.readouterr().err)
+
+
+# ---------------------------------------------------------------------------
+# A scenario changed in Python is validated by run_scenario / run_warehouse
+# as a loaded one is: a ScenarioError naming the field, before anything runs.
+
+
+def _set(obj, dotted: str, value):
+    *parents, name = dotted.split(".")
+    for parent in parents:
+        obj = getattr(obj, parent)
+    setattr(obj, name, value)
+
+
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("duration", -1.0, "duration: must be a positive number"),
+        ("duration", float("nan"), "duration: must be a positive number"),
+        ("duration", 0.008, "duration: must be longer than one control period"),
+        ("duration", 1e9, "set allow_long_duration: true"),
+        ("control_period", 0.0, "control_period: must be a positive number"),
+        ("control_period", 1e-6, "control_period: must be between 0.001 and 0.1"),
+        ("controller.gain", -1.0, "controller.gain: must be a positive number"),
+        ("controller.gain", float("nan"), "controller.gain: must be a positive"),
+        ("controller.law", "hjb_avoidd", "controller.law: no longer a field"),
+        ("controller.period", 0.0, "controller.period: no longer a field"),
+        ("durration", 3.0, "durration: unknown field (known: name,"),
+    ],
+)
+def test_run_scenario_validates_a_scenario_changed_in_python(field, value, message):
+    scenario = load_scenario("scenarios.yaml", "regulation")
+    _set(scenario, field, value)
+    with pytest.raises(ScenarioError, match=re.escape(message)):
+        run_scenario(scenario)
+
+
+def test_a_long_duration_runs_when_allowed():
+    # (Validated only: an hour and more is not simulated in a test.)
+    scenario = load_scenario("scenarios.yaml", "regulation")
+    scenario.duration = 7200.0
+    with pytest.raises(ScenarioError, match="allow_long_duration"):
+        validate_scenario(scenario)
+    scenario.allow_long_duration = True
+    validate_scenario(scenario)
+
+
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("duration", -1.0, "duration: must be a positive number"),
+        ("control_period", 0.5, "control_period: must be between"),
+        ("controller.gain", 0.0, "controller.gain: must be a positive number"),
+        ("table.item_heigth", 0.1, "table.item_heigth: unknown field"),
+    ],
+)
+def test_run_warehouse_validates_a_scenario_changed_in_python(field, value, message):
+    scenario = load_warehouse_scenario("warehouse.yaml", "table_pick")
+    _set(scenario, field, value)
+    with pytest.raises(ScenarioError, match=re.escape(message)):
+        run_warehouse(scenario)
+
+
+@pytest.mark.parametrize("command", ["run", "pick"])
+def test_a_duration_of_one_control_period_exits_2(tmp_path, capsys, command):
+    name = "regulation" if command == "run" else "table_pick"
+    out = tmp_path / "out"
+    arguments = [command, name, "--plant", "kinematic", "--duration", "0.001"]
+    assert main([*arguments, "--output-dir", str(out)]) == 2
+    message = _one_line_error(capsys.readouterr().err)
+    assert "duration: must be longer than one control period" in message
+    assert not out.exists()
 
 
 # ---------------------------------------------------------------------------

@@ -208,9 +208,42 @@ class FaultConfig:
         )
 
 
+# The control periods a scenario may ask for, s: from a 1 kHz servo loop to
+# 10 Hz (past which the sampled laws are no longer the paper's).
+MIN_CONTROL_PERIOD = 0.001
+MAX_CONTROL_PERIOD = 0.1
+# The longest simulated duration a scenario runs without `allow_long_duration`,
+# s: an hour of simulated time (minutes of wall time at least).
+MAX_DURATION = 3600.0
+
+
 def validate_control_period(control_period: float) -> None:
-    """Raises ScenarioError unless the control period is a positive number."""
+    """Raises ScenarioError unless the control period is a number of seconds
+    in [MIN_CONTROL_PERIOD, MAX_CONTROL_PERIOD]."""
     check_positive(control_period, "control_period")
+    if not MIN_CONTROL_PERIOD <= control_period <= MAX_CONTROL_PERIOD:
+        raise ScenarioError(
+            f"control_period: must be between {MIN_CONTROL_PERIOD:g} and "
+            f"{MAX_CONTROL_PERIOD:g} s, got {control_period:g}"
+        )
+
+
+def validate_duration(
+    duration: float, control_period: float, allow_long_duration: bool
+) -> None:
+    """Raises ScenarioError unless the duration is longer than one control
+    period and, without `allow_long_duration`, at most MAX_DURATION."""
+    check_positive(duration, "duration")
+    if not duration > control_period:
+        raise ScenarioError(
+            f"duration: must be longer than one control period "
+            f"({control_period:g} s), got {duration:g}"
+        )
+    if duration > MAX_DURATION and not allow_long_duration:
+        raise ScenarioError(
+            f"duration: {duration:g} s is more than {MAX_DURATION:g} s of "
+            "simulated time; set allow_long_duration: true to run it anyway"
+        )
 
 
 def validate_plant(plant: PlantConfig, control_period: float) -> None:

@@ -12,7 +12,11 @@ from pydrake.systems.framework import EventStatus
 from hjb_drake.apps.episode import metrics
 from hjb_drake.apps.episode.diagram import ControllerFactory, HjbDiagram, build_diagram
 from hjb_drake.apps.episode.preflight import Preflight, run_preflight
-from hjb_drake.apps.episode.scenario import CircularTarget, Scenario
+from hjb_drake.apps.episode.scenario import (
+    CircularTarget,
+    Scenario,
+    validate_scenario,
+)
 from hjb_drake.sim.logs import StepLogs
 from hjb_drake.sim.loop import random_seed
 from hjb_drake.sim.run import simulate
@@ -128,8 +132,10 @@ def run_scenario(
 ) -> EpisodeResult:
     """Simulates a scenario and scores it.
 
-    Checks reachability first (raising ``UnreachableTargetError`` unless the
-    scenario allows it), then runs Drake's Simulator with no real-time
+    Validates the scenario first, however it was built (raising
+    ``ScenarioError`` naming the field, as loading does), then checks
+    reachability (raising ``UnreachableTargetError`` unless the scenario
+    allows it), then runs Drake's Simulator with no real-time
     pacing for ``scenario.duration`` seconds (`hjb_drake.sim.run.simulate`).
     With a `meshcat`, the run is recorded and published; keep it with
     ``hjb_drake.sim.viz.write_html_replay``. With a `realtime_rate` (for a
@@ -137,6 +143,8 @@ def run_scenario(
     at that rate and the `meshcat` shows the run as it happens, not only the
     recording afterwards.
     """
+    # (The scenario may have been changed in Python since it was loaded.)
+    validate_scenario(scenario)
     if preflight is None:
         preflight = run_preflight(scenario)
     hjb = build_diagram(

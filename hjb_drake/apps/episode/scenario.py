@@ -37,6 +37,7 @@ from hjb_drake.control.configs import (
 from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.loading import (
     ScenarioError,
+    check_attributes,
     check_fields,
     check_positive,
     check_vector,
@@ -51,6 +52,7 @@ from hjb_drake.sim.configs import (
     SphereObstacle,
     validate_collision_cost,
     validate_control_period,
+    validate_duration,
     validate_faults,
     validate_obstacle,
     validate_plant,
@@ -138,6 +140,8 @@ class Scenario:
     tool_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Simulated time, seconds.
     duration: float = 5.0
+    # Run a duration over an hour of simulated time (refused otherwise).
+    allow_long_duration: bool = False
     # RMS pose error (m and rad mixed, see README) counted as converged.
     convergence_threshold: float = 1e-3
     # Largest IK pose residual (norm of the 6-vector error) for a target to be
@@ -230,7 +234,9 @@ def pose_vector(pose: PoseConfig, path: str) -> np.ndarray:
 
 
 def validate_scenario(scenario: Scenario) -> None:
-    """Raises ScenarioError naming the first field that cannot be used."""
+    """Raises ScenarioError naming the first field that cannot be used
+    (however the scenario was built: from a file, or changed in Python)."""
+    check_attributes(scenario)
     validate_control_period(scenario.control_period)
     validate_any_controller(scenario.controller)
     validate_plant(scenario.plant, scenario.control_period)
@@ -270,7 +276,9 @@ def validate_scenario(scenario: Scenario) -> None:
             )
     validate_collision_cost(scenario.collision_cost)
     check_vector(scenario.tool_offset, 3, "tool_offset")
-    check_positive(scenario.duration, "duration")
+    validate_duration(
+        scenario.duration, scenario.control_period, scenario.allow_long_duration
+    )
     check_positive(scenario.convergence_threshold, "convergence_threshold")
     check_positive(scenario.reachability_tolerance, "reachability_tolerance")
     validate_faults(scenario.faults)

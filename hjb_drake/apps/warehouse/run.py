@@ -19,7 +19,10 @@ from hjb_drake.apps.warehouse.diagram import (
     start_positions,
 )
 from hjb_drake.apps.warehouse.pick_place import ItemRecord, phase_code
-from hjb_drake.apps.warehouse.scenario import WarehouseScenario
+from hjb_drake.apps.warehouse.scenario import (
+    WarehouseScenario,
+    validate_warehouse_scenario,
+)
 from hjb_drake.sim.logs import StepLogs
 from hjb_drake.sim.loop import random_seed
 from hjb_drake.sim.run import simulate
@@ -169,7 +172,9 @@ def run_warehouse(
     """Simulates a warehouse scenario for ``scenario.duration`` seconds (or
     until every item is placed or skipped) and collects the result. With a
     `meshcat`, the run is recorded and published (keep it with
-    ``hjb_drake.sim.viz.write_html_replay``)."""
+    ``hjb_drake.sim.viz.write_html_replay``). The scenario is validated
+    first, however it was built (``ScenarioError`` naming the field)."""
+    validate_warehouse_scenario(scenario)
     warehouse = build_warehouse_diagram(scenario, meshcat=meshcat)
     simulator, wall_time = simulate(
         warehouse.diagram,

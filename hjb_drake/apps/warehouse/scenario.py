@@ -25,7 +25,7 @@ from hjb_drake.control.configs import (
     validate_any_controller,
 )
 from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
-from hjb_drake.loading import ScenarioError, load_typed
+from hjb_drake.loading import ScenarioError, check_attributes, load_typed
 from hjb_drake.sim.configs import (
     CollisionCostConfig,
     FaultConfig,
@@ -33,6 +33,7 @@ from hjb_drake.sim.configs import (
     PlantConfig,
     validate_collision_cost,
     validate_control_period,
+    validate_duration,
     validate_faults,
     validate_plant,
 )
@@ -77,6 +78,8 @@ class WarehouseScenario:
     # Simulated time, s: the run also ends once every item is placed or
     # skipped.
     duration: float = 60.0
+    # Run a duration over an hour of simulated time (refused otherwise).
+    allow_long_duration: bool = False
     # Seed of any randomness of the loop (measurement noise, random faults).
     random_seed: int = 0
     # Fault injection in the control loop (encoder noise, latency, jitter,
@@ -96,7 +99,9 @@ def _vector(value, size: int, path: str) -> None:
 
 
 def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
-    """Raises ScenarioError naming the first invalid field."""
+    """Raises ScenarioError naming the first invalid field (however the
+    scenario was built: from a file, or changed in Python)."""
+    check_attributes(scenario)
     if scenario.scene not in SCENE_FILES:
         raise ScenarioError(
             f"scene: unknown scene {scenario.scene!r} (one of {list(SCENE_FILES)})"
@@ -108,7 +113,9 @@ def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
     validate_faults(scenario.faults)
     if scenario.start_positions is not None:
         _vector(scenario.start_positions, 6, "start_positions")
-    _positive(scenario.duration, "duration")
+    validate_duration(
+        scenario.duration, scenario.control_period, scenario.allow_long_duration
+    )
     if scenario.scene == "table":
         if not scenario.table.items:
             raise ScenarioError("table.items: no items to pick")
