@@ -38,7 +38,25 @@ def _construct_tagged(loader, tag_suffix, node):
 
 
 class _RawLoader(yaml.SafeLoader):
-    pass
+    """Safe YAML that keeps tags (``_TaggedMapping``) and refuses a key
+    given twice in one mapping (YAML itself keeps the last silently)."""
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            # (The mapping's own keys: one merged in by ``<<`` may be
+            # overridden, as YAML means it.)
+            seen = set()
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                if isinstance(key, str) and key in seen:
+                    raise yaml.constructor.ConstructorError(
+                        problem=f"duplicate key {key!r}",
+                        problem_mark=key_node.start_mark,
+                    )
+                seen.add(key)
+        return super().construct_mapping(node, deep=deep)
 
 
 _RawLoader.add_multi_constructor("!", _construct_tagged)
@@ -187,6 +205,50 @@ def check_fields(value, annotation, path: str) -> None:
                 check_fields(item, item_type, f"{path}[{i}]")
 
 
+def read_scenario_root(filename: Path):
+    """The YAML root of a scenario file (a mapping), or ScenarioError in one
+    line naming the file (and the line, where YAML gives one): no file, a
+    directory, a binary or non-UTF-8 file, empty, invalid YAML, a key given
+    twice, a root that is not a mapping."""
+    filename = Path(filename)
+    if filename.is_dir():
+        raise ScenarioError(f"{filename}: a directory, not a scenario file")
+    if not filename.is_file():
+        raise ScenarioError(f"{filename}: no such scenario file")
+    try:
+        text = filename.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"{filename}: not a text (UTF-8) file: byte {exc.start} is 0x"
+            f"{exc.object[exc.start]:02x}"
+        ) from None
+    except OSError as exc:
+        raise ScenarioError(f"{filename}: cannot be read: {exc.strerror}") from None
+    try:
+        raw = yaml.load(text, Loader=_RawLoader)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{filename}{_yaml_error(exc)}") from None
+    if raw is None:
+        raise ScenarioError(f"{filename}: empty: no scenario in it")
+    if not isinstance(raw, dict):
+        raise ScenarioError(
+            f"{filename}: the file must be a mapping (a scenario's fields, or "
+            f"named scenarios), got {_describe(raw)}"
+        )
+    return raw
+
+
+def _yaml_error(exc: yaml.YAMLError) -> str:
+    """``:LINE:COLUMN: not valid YAML: what`` in one line, from PyYAML's
+    several."""
+    mark = getattr(exc, "problem_mark", None)
+    where = f":{mark.line + 1}:{mark.column + 1}" if mark is not None else ""
+    problem = getattr(exc, "problem", None) or str(exc)
+    context = getattr(exc, "context", None)
+    what = f"{problem} ({context})" if context else problem
+    return f"{where}: not valid YAML: {' '.join(str(what).split())}"
+
+
 def resolve_scenario_file(filename: str) -> Path:
     """`filename` when it exists, else the packaged scenario file of that
     name (``scenarios.yaml``, ``warehouse.yaml``), else `filename` (for the
@@ -238,12 +300,7 @@ def load_typed(
     if name is None and ":" in path_str and not Path(path_str).exists():
         path_str, name = path_str.rsplit(":", 1)
     filename = resolve_scenario_file(path_str)
-    if not filename.is_file():
-        raise ScenarioError(f"{filename}: no such scenario file")
-    try:
-        raw = yaml.load(filename.read_text(), Loader=_RawLoader)
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{filename}: not valid YAML: {exc}") from exc
+    raw = read_scenario_root(filename)
     try:
         file_kind = raw_kind(raw)
     except ScenarioError as exc:

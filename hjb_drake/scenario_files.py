@@ -10,12 +10,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import yaml
-
 from hjb_drake.loading import (
     ScenarioError,
     raw_kind,
-    raw_loader,
+    read_scenario_root,
     resolve_scenario_file,
     scenario_keys,
 )
@@ -26,26 +24,11 @@ class UnknownScenarioError(ScenarioError):
     """A scenario spec names neither a file nor a packaged scenario."""
 
 
-def _read_root(path: Path):
-    try:
-        text = path.read_text()
-    except OSError:
-        raise ScenarioError(f"{path}: no such scenario file") from None
-    try:
-        return yaml.load(text, Loader=raw_loader())
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{path}: not valid YAML: {exc}") from None
-
-
 def scenario_names(filename) -> list[str]:
     """The scenarios of a scenario file (a path, or a packaged file's name):
     its top-level keys in file order, except ``kind`` and those starting with
     ``_`` (kept for YAML anchors)."""
-    path = resolve_scenario_file(str(filename))
-    root = _read_root(path)
-    if not isinstance(root, dict):
-        raise ScenarioError(f"{path}: not a mapping of named scenarios")
-    return scenario_keys(root)
+    return scenario_keys(read_scenario_root(resolve_scenario_file(str(filename))))
 
 
 def file_kind(filename) -> str:
@@ -53,7 +36,7 @@ def file_kind(filename) -> str:
     ``episode``)."""
     path = resolve_scenario_file(str(filename))
     try:
-        return raw_kind(_read_root(path))
+        return raw_kind(read_scenario_root(path))
     except ScenarioError as exc:
         if str(exc).startswith(str(path)):
             raise

@@ -37,6 +37,25 @@ case:
 """
 
 
+def _with(extra: str, base: str = BASE) -> str:
+    """`base` with the scenario fields of `extra` in place of its own (a key
+    given twice is refused, so an override replaces the entry)."""
+    keys = {
+        line.split(":")[0].strip()
+        for line in extra.splitlines()
+        if line.startswith("  ") and not line.startswith("   ")
+    }
+    kept, dropping = [], False
+    for line in base.splitlines():
+        if line.startswith("  ") and not line.startswith("   "):
+            dropping = line.split(":")[0].strip() in keys
+        elif not line.startswith("   "):
+            dropping = False
+        if not dropping:
+            kept.append(line)
+    return "\n".join(kept) + "\n" + extra
+
+
 def _write(tmp_path, text, name="scenario.yaml"):
     path = tmp_path / name
     path.write_text(textwrap.dedent(text))
@@ -61,7 +80,7 @@ def _write(tmp_path, text, name="scenario.yaml"):
     ],
 )
 def test_wrong_types_name_file_and_field(tmp_path, line, field, expected):
-    path = _write(tmp_path, BASE + line)
+    path = _write(tmp_path, _with(line))
     with pytest.raises(ScenarioError) as info:
         load_scenario(path, "case")
     message = str(info.value)
@@ -69,7 +88,7 @@ def test_wrong_types_name_file_and_field(tmp_path, line, field, expected):
 
 
 def test_an_empty_obstacle_list_is_no_obstacles(tmp_path):
-    assert load_scenario(_write(tmp_path, BASE + "  obstacles: []\n"), "case")
+    assert load_scenario(_write(tmp_path, _with("  obstacles: []\n")), "case")
     assert not load_scenario(_write(tmp_path, BASE), "case").obstacles
 
 
@@ -86,7 +105,7 @@ def test_an_empty_obstacle_list_is_no_obstacles(tmp_path):
     ],
 )
 def test_gains_must_be_positive(tmp_path, line, field):
-    path = _write(tmp_path, BASE + line)
+    path = _write(tmp_path, _with(line))
     with pytest.raises(ScenarioError, match=field.replace(".", r"\.")) as info:
         load_scenario(path, "case")
     assert str(path) in str(info.value)
@@ -102,7 +121,7 @@ def test_bad_quaternion_names_the_field(tmp_path, quaternion):
 
 
 def _scenario(tmp_path, extra=""):
-    return load_scenario(_write(tmp_path, BASE + extra), "case")
+    return load_scenario(_write(tmp_path, _with(extra)), "case")
 
 
 def test_start_outside_the_joint_limits_is_refused(tmp_path, kinematics):
@@ -185,7 +204,7 @@ def _one_line_error(err: str) -> str:
     ids=["target_in_obstacle", "start_outside_limits", "obstacle_map", "type", "R"],
 )
 def test_run_exits_2_with_one_line(tmp_path, capsys, extra, named):
-    path = _write(tmp_path, BASE + extra)
+    path = _write(tmp_path, _with(extra))
     out = tmp_path / "out"
     assert main(["run", f"{path}:case", "--output-dir", str(out)]) == 2
     message = _one_line_error(capsys.readouterr().err)
@@ -269,6 +288,70 @@ def test_a_duration_of_one_control_period_exits_2(tmp_path, capsys, command):
     message = _one_line_error(capsys.readouterr().err)
     assert "duration: must be longer than one control period" in message
     assert not out.exists()
+
+
+# ---------------------------------------------------------------------------
+# Files that are no scenario file: one line naming the file (and the line,
+# where YAML gives one), exit 2, through run and list; ScenarioError through
+# load_scenario.
+
+
+def _bad_file(tmp_path, kind):
+    path = tmp_path / f"{kind}.yaml"
+    if kind == "binary":
+        path.write_bytes(bytes(range(256)) * 4)
+    elif kind == "directory":
+        path.mkdir()
+    elif kind == "empty":
+        path.write_text("")
+    elif kind == "list":
+        path.write_text("- a\n- b\n")
+    elif kind == "syntax":
+        path.write_text("case:\n  duration: [1, 2\n  x: 1\n")
+    elif kind == "duplicate":
+        path.write_text("case:\n  duration: 1\n  duration: 2\n")
+    return path
+
+
+BAD_FILES = {
+    "binary": "not a text (UTF-8) file: byte 128 is 0x80",
+    "directory": "a directory, not a scenario file",
+    "empty": "empty: no scenario in it",
+    "list": "the file must be a mapping",
+    "syntax": ".yaml:3:4: not valid YAML: expected ',' or ']'",
+    "duplicate": ".yaml:3:3: not valid YAML: duplicate key 'duration'",
+}
+
+
+@pytest.mark.parametrize("kind", BAD_FILES)
+@pytest.mark.parametrize("command", ["run", "list"])
+def test_a_file_that_is_no_scenario_file_exits_2(tmp_path, capsys, kind, command):
+    path = _bad_file(tmp_path, kind)
+    out = tmp_path / "out"
+    arguments = [command, str(path)]
+    if command == "run":
+        arguments += ["--output-dir", str(out)]
+    assert main(arguments) == 2
+    message = _one_line_error(capsys.readouterr().err)
+    assert str(path) in message and BAD_FILES[kind] in message
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("kind", BAD_FILES)
+def test_load_scenario_refuses_a_file_that_is_no_scenario_file(tmp_path, kind):
+    path = _bad_file(tmp_path, kind)
+    with pytest.raises(ScenarioError, match=re.escape(BAD_FILES[kind])):
+        load_scenario(path, "case")
+
+
+def test_a_merged_key_may_be_overridden(tmp_path):
+    # (Not a duplicate: `<<` merges a mapping whose keys the entry overrides.)
+    path = _write(
+        tmp_path,
+        BASE.replace("case:", "case: &case") + "other:\n  <<: *case\n  duration: 0.3\n",
+    )
+    assert load_scenario(path, "other").duration == 0.3
+    assert load_scenario(path, "case").duration == 0.2
 
 
 # ---------------------------------------------------------------------------
