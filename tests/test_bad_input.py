@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
+from hjb_drake.apps.episode.outputs import episode_output_files
 from hjb_drake.apps.episode.preflight import (
     PreflightError,
     StartConfigurationError,
@@ -23,6 +24,7 @@ from hjb_drake.apps.warehouse.scenario import load_warehouse_scenario
 from hjb_drake.cli import main
 from hjb_drake.loading import ScenarioError
 from hjb_drake.model.ik import UnreachableTargetError
+from hjb_drake.output_files import file_stem, write_atomically
 from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.systems import HjbController
 
@@ -352,6 +354,71 @@ def test_a_merged_key_may_be_overridden(tmp_path):
     )
     assert load_scenario(path, "other").duration == 0.3
     assert load_scenario(path, "case").duration == 0.2
+
+
+# ---------------------------------------------------------------------------
+# Output paths: checked before the run, names kept inside --output-dir,
+# files written whole.
+
+
+@pytest.mark.parametrize(
+    "flags, message",
+    [
+        (["--output-dir", "{file}"], "--output-dir {file}: is a file, not a directory"),
+        (["--html", "{dir}"], "--html {dir}: is a directory, not a file"),
+        (["--plot", "{dir}"], "--plot {dir}: is a directory, not a file"),
+        (["--html", "{file}/x.html"], "{file} is a file, not a directory"),
+    ],
+    ids=["output_dir_is_a_file", "html_is_a_dir", "plot_is_a_dir", "under_a_file"],
+)
+def test_an_output_path_that_cannot_be_written_exits_2_before_the_run(
+    tmp_path, capsys, monkeypatch, flags, message
+):
+    (tmp_path / "a_file").write_text("")
+    (tmp_path / "a_dir").mkdir()
+    names = {"file": str(tmp_path / "a_file"), "dir": str(tmp_path / "a_dir")}
+    flags = [flag.format(**names) for flag in flags]
+    simulated = []
+    monkeypatch.setattr(
+        "hjb_drake.cli.common.run_scenario", lambda *a, **k: simulated.append(1)
+    )
+    out = ["--output-dir", str(tmp_path / "out")] if "--output-dir" not in flags else []
+    assert main(["run", "regulation", "--plant", "kinematic", *out, *flags]) == 2
+    assert message.format(**names) in _one_line_error(capsys.readouterr().err)
+    assert not simulated
+
+
+def test_a_pick_output_dir_that_is_a_file_exits_2(tmp_path, capsys):
+    (tmp_path / "a_file").write_text("")
+    arguments = ["pick", "table_pick", "--output-dir", str(tmp_path / "a_file")]
+    assert main(arguments) == 2
+    assert "is a file, not a directory" in _one_line_error(capsys.readouterr().err)
+
+
+@pytest.mark.parametrize("name", ["../escaped", "../../x/y", "/abs/path", ".hidden"])
+def test_a_scenario_name_stays_a_file_name_inside_the_output_dir(tmp_path, name):
+    out = tmp_path / "deep" / "out"
+    paths = episode_output_files(out, name)
+    for path in paths.values():
+        assert path.parent == out and not path.name.startswith(".")
+    assert file_stem(name) and "/" not in file_stem(name)
+
+
+def test_a_failed_write_leaves_no_half_file(tmp_path):
+    target = tmp_path / "replay.html"
+    target.write_text("the previous replay")
+
+    def fails(temporary):
+        temporary.write_text("half")
+        raise RuntimeError("disk full")
+
+    with pytest.raises(RuntimeError):
+        write_atomically(target, fails)
+    assert target.read_text() == "the previous replay"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["replay.html"]
+    write_atomically(target, lambda temporary: temporary.write_text("new"))
+    assert target.read_text() == "new"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["replay.html"]
 
 
 # ---------------------------------------------------------------------------

@@ -15,8 +15,8 @@ from pathlib import Path
 from pydrake.geometry import Meshcat
 
 from hjb_drake.apps.episode.drawing import draw_scenario
-from hjb_drake.apps.episode.outputs import write_episode_outputs
-from hjb_drake.apps.episode.preflight import PreflightError
+from hjb_drake.apps.episode.outputs import episode_output_files, write_episode_outputs
+from hjb_drake.apps.episode.preflight import PreflightError, run_preflight
 from hjb_drake.apps.episode.run import EpisodeResult, run_scenario
 from hjb_drake.apps.episode.scenario import Scenario, load_scenario, validate_scenario
 from hjb_drake.cli.overrides import apply_overrides
@@ -133,12 +133,22 @@ def run_episode_example(
     Enter)."""
     try:
         scenario = scenario_from_args(args, name=name)
+        preflight = run_preflight(scenario)
+        # (Every output path is checked, and its folder made, once the
+        # scenario is known to run and before anything is simulated.)
+        paths = episode_output_files(
+            args.output_dir,
+            scenario.name,
+            getattr(args, "html", None),
+            getattr(args, "plot", None),
+        )
         meshcat = make_meshcat(args.meshcat)
         if args.meshcat:
             print(f"Meshcat: {meshcat.web_url()}", flush=True)
         draw_scenario(meshcat, scenario)
         result = run_scenario(
             scenario,
+            preflight=preflight,
             meshcat=meshcat,
             meldis=args.meldis,
             realtime_rate=1.0 if args.meshcat else None,
@@ -150,8 +160,8 @@ def run_episode_example(
         result,
         meshcat,
         args.output_dir,
-        html_path=getattr(args, "html", None),
-        png_path=getattr(args, "plot", None),
+        html_path=paths["html"],
+        png_path=paths["png"],
     )
     print(result.summary())
     for line in report(result) if report else []:

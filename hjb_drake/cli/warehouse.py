@@ -16,6 +16,7 @@ from hjb_drake.apps.warehouse.scenario import (
 from hjb_drake.cli.common import add_set_argument, make_meshcat
 from hjb_drake.cli.overrides import apply_overrides
 from hjb_drake.loading import ScenarioError
+from hjb_drake.output_files import plan_output_files
 from hjb_drake.scenario_files import resolve_spec
 from hjb_drake.sim.configs import PLANT_MODES
 from hjb_drake.sim.viz import write_html_replay
@@ -89,6 +90,10 @@ def run_warehouse_example(args, adjust=None) -> int:
 
     try:
         scenario = scenario_from_args(args, adjust)
+        # (Every output path is checked before anything is simulated.)
+        paths = plan_output_files(
+            args.output_dir, scenario.name, {"png": ".png", "html": ".html"}
+        )
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -99,11 +104,10 @@ def run_warehouse_example(args, adjust=None) -> int:
         print(f"Meshcat: {meshcat.web_url()}", flush=True)
     result = run_warehouse(scenario, meshcat=meshcat)
     print(result.summary())
-    output = args.output_dir
-    png = plot_warehouse(result, output / f"{scenario.name}.png")
+    png = plot_warehouse(result, paths["png"])
     print(f"wrote plot: {png}")
     if meshcat is not None and not args.no_replay:
-        html = write_html_replay(meshcat, output / f"{scenario.name}.html")
+        html = write_html_replay(meshcat, paths["html"])
         print(f"wrote replay: {html}")
     if args.meshcat and sys.stdin is not None and sys.stdin.isatty():
         input(f"Meshcat at {meshcat.web_url()}: press Enter to exit. ")

@@ -29,6 +29,8 @@ from pydrake.lcm import DrakeLcm, DrakeLcmInterface
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 
+from hjb_drake.output_files import write_atomically
+
 TARGET_RGBA = Rgba(0.1, 0.7, 0.2, 0.8)
 PATH_RGBA = Rgba(0.1, 0.3, 0.9, 1.0)
 # Length and radius of the target frame's axes, m.
@@ -105,8 +107,8 @@ def write_html_replay(meshcat: Meshcat, path) -> Path:
     which opens in a browser with no server and no network."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(meshcat.StaticHtml())
-    return path
+    html = meshcat.StaticHtml()
+    return write_atomically(path, lambda temporary: temporary.write_text(html))
 
 
 def frame_camera(meshcat: Meshcat, points, *, offset=(0.9, -1.3, 0.8)) -> None:

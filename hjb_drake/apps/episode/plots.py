@@ -14,6 +14,7 @@ from matplotlib.figure import Figure
 from hjb_drake.apps.episode.run import EpisodeResult
 from hjb_drake.model.arm import make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.output_files import write_atomically
 
 FIGURE_SIZE = (14.0, 9.0)
 DPI = 110
@@ -308,7 +309,9 @@ def plot_episode(
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig = make_episode_figure(result, positions)
-    fig.savefig(path, format="png", dpi=DPI)
+    write_atomically(
+        path, lambda temporary: fig.savefig(temporary, format="png", dpi=DPI)
+    )
     return path
 
 
@@ -366,5 +369,5 @@ def plot_law_comparison(results: dict, path) -> Path:
     axes_error.legend()
     figure.suptitle(f"{first.scenario.name}: the paper's law against hjb_avoid")
     figure.tight_layout()
-    figure.savefig(path)
+    write_atomically(path, figure.savefig)
     return path

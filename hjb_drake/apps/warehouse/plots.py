@@ -9,6 +9,7 @@ from matplotlib.figure import Figure
 
 from hjb_drake.apps.warehouse.pick_place import PHASES
 from hjb_drake.apps.warehouse.run import WarehouseResult
+from hjb_drake.output_files import write_atomically
 
 
 def plot_warehouse(result: WarehouseResult, path) -> Path:
@@ -86,5 +87,5 @@ def plot_warehouse(result: WarehouseResult, path) -> Path:
     figure.suptitle(result.summary().splitlines()[0], fontsize=10)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=110)
+    write_atomically(path, lambda temporary: figure.savefig(temporary, dpi=110))
     return path
