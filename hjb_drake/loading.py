@@ -292,6 +292,8 @@ def load_typed(
     checks every field's name and type first (naming the file and the dotted
     field path of the first problem), then calls ``validate(result)``. A file
     whose ``kind`` is not `kind` is refused with the command that runs it.
+    Without a `name`, a file of one named scenario gives that one; with one,
+    a file that is a single (un-named) scenario is refused, saying so.
 
     Raises:
         ScenarioError: naming the file and field of the first problem.
@@ -309,6 +311,21 @@ def load_typed(
         raise ScenarioError(
             f"{filename}: holds {file_kind} scenarios, not {kind} ones: run them "
             f"with `{SCENARIO_KINDS[file_kind]}`"
+        )
+    # A file is one scenario (some of its keys are the schema's fields; a
+    # misspelt one is then reported as such) or named scenarios (none are).
+    single = bool(set(raw) & set(field_types(schema)))
+    if name is None and not single:
+        names = scenario_keys(raw)
+        if len(names) != 1:
+            raise ScenarioError(
+                f"{filename} holds {len(names)} scenarios: name one as "
+                f"{filename}:NAME, NAME one of {', '.join(names)}"
+            )
+        (name,) = names
+    if name is not None and single:
+        raise ScenarioError(
+            f"{filename}: one scenario, not named ones: give it without :{name}"
         )
     if name is not None:
         if name not in scenario_keys(raw):

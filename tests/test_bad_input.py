@@ -356,6 +356,66 @@ def test_a_merged_key_may_be_overridden(tmp_path):
     assert load_scenario(path, "case").duration == 0.2
 
 
+def test_a_file_of_one_named_scenario_runs_without_its_name(tmp_path):
+    path = _write(tmp_path, BASE)
+    assert load_scenario(path).name == "case"
+
+
+def test_a_name_on_a_file_of_one_unnamed_scenario_says_so(tmp_path):
+    path = _write(tmp_path, textwrap.dedent(BASE).replace("case:\n", "", 1))
+    path.write_text(textwrap.dedent(path.read_text()))
+    assert load_scenario(path).duration == 0.2
+    with pytest.raises(ScenarioError, match="one scenario, not named ones"):
+        load_scenario(path, "case")
+
+
+def test_several_scenarios_without_a_name_are_listed(tmp_path, capsys):
+    path = _write(tmp_path, BASE + BASE.replace("case:", "other:"))
+    assert main(["run", str(path)]) == 2
+    message = _one_line_error(capsys.readouterr().err)
+    assert "holds 2 scenarios" in message and "case, other" in message
+
+
+@pytest.mark.parametrize(
+    "command, spec, message",
+    [
+        ("run", "warehouse.yaml", "holds warehouse scenarios, not episode ones"),
+        ("pick", "scenarios.yaml:regulation", "run them with `hjb-drake run`"),
+        ("pick", "warehouse.yaml", "holds 2 scenarios: name one"),
+    ],
+)
+def test_the_wrong_kind_or_no_name_says_what_to_do(capsys, command, spec, message):
+    assert main([command, spec]) == 2
+    assert message in _one_line_error(capsys.readouterr().err)
+
+
+# ---------------------------------------------------------------------------
+# --set: a value of the wrong shape is refused as in a file, an empty value
+# by name.
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("obstacles=ball", "--set obstacles=ball: expected a list, got str 'ball'"),
+        (
+            "obstacles=[{center: [0.5, 0.2, 0.3]}, 7]",
+            "obstacles[1]: expected a mapping",
+        ),
+        ("target.pose.position=abc", "target.pose.position=abc: expected a list"),
+        ("duration=soon", "--set duration=soon: expected a number"),
+        ("controller.gain=", "--set controller.gain=: no value"),
+        ("controller.gian=1", "--set controller.gian=1: unknown field (known: gains,"),
+    ],
+)
+def test_a_set_value_of_the_wrong_shape_exits_2(tmp_path, capsys, override, message):
+    out = tmp_path / "out"
+    arguments = ["run", "regulation", "--set", override, "--output-dir", str(out)]
+    assert main(arguments) == 2
+    assert message in _one_line_error(capsys.readouterr().err)
+    assert not out.exists()
+
+
 # ---------------------------------------------------------------------------
 # Output paths: checked before the run, names kept inside --output-dir,
 # files written whole.

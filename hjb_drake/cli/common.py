@@ -5,7 +5,6 @@ writing its outputs."""
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import logging
 import sys
 import time
@@ -22,7 +21,7 @@ from hjb_drake.apps.episode.scenario import Scenario, load_scenario, validate_sc
 from hjb_drake.cli.overrides import apply_overrides
 from hjb_drake.loading import ScenarioError, resolve_scenario_file
 from hjb_drake.model.ik import UnreachableTargetError
-from hjb_drake.scenario_files import file_kind, resolve_spec, scenario_names
+from hjb_drake.scenario_files import file_kind, resolve_spec
 from hjb_drake.sim.configs import PLANT_MODES
 
 
@@ -80,16 +79,7 @@ def scenario_from_args(
     ``--duration``."""
     spec = args.scenario
     path, spec_name = resolve_spec(spec)
-    filename = spec
     name = name or spec_name or None
-    if name is None and path.is_file():
-        names = scenario_names(path)
-        fields = {f.name for f in dataclasses.fields(Scenario)}
-        if len(names) > 1 and not set(names) <= fields:
-            raise ScenarioError(
-                f"{filename} holds several scenarios: name one as "
-                f"{filename}:NAME, NAME one of {', '.join(names)}"
-            )
     scenario = load_scenario(path, name)
     scenario = apply_overrides(scenario, getattr(args, "set", None) or [])
     if getattr(args, "plant", None) is not None:

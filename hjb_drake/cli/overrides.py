@@ -20,7 +20,13 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from hjb_drake.apps.episode.scenario import validate_scenario
-from hjb_drake.loading import ScenarioError, field_types, raw_loader, unknown_field
+from hjb_drake.loading import (
+    ScenarioError,
+    check_fields,
+    field_types,
+    raw_loader,
+    unknown_field,
+)
 
 
 def _is_union(annotation) -> bool:
@@ -53,6 +59,15 @@ def _snippet(scenario, keys: list[str], value_text: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _annotation(scenario, keys: list[str]):
+    """The declared type of the field ``scenario.<keys>`` (the keys are
+    known to exist: `_snippet` checked them)."""
+    node = scenario
+    for key in keys[:-1]:
+        node = getattr(node, key)
+    return field_types(type(node))[keys[-1]]
+
+
 def parse_override(text: str) -> tuple[str, str]:
     """Splits ``key.sub=value``; raises ScenarioError when there is no key."""
     key, sep, value = text.partition("=")
@@ -71,13 +86,20 @@ def apply_override(scenario, text: str):
             not YAML or a value of the wrong type.
     """
     key, value_text = parse_override(text)
+    if not value_text:
+        raise ScenarioError(
+            f"--set {key}=: no value (give one; null, where the field takes it)"
+        )
     try:
-        yaml.load(value_text or "null", Loader=raw_loader())
+        value = yaml.load(value_text, Loader=raw_loader())
     except yaml.YAMLError as exc:
         problem = str(exc).splitlines()[0]
         raise ScenarioError(f"--set {key}: not a YAML value: {problem}") from None
     try:
         document = _snippet(scenario, key.split("."), value_text)
+        # The value's shape, checked as a file's is (a string where a list
+        # of obstacles is expected would otherwise be read letter by letter).
+        check_fields(value, _annotation(scenario, key.split(".")), key)
     except ScenarioError as exc:
         problem = str(exc).removeprefix(f"{key}: ")
         raise ScenarioError(f"--set {key}={value_text}: {problem}") from None
