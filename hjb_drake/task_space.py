@@ -81,6 +81,17 @@ def pose_from_rigid_transform(X_WE: RigidTransform) -> np.ndarray:
     return X
 
 
+def pose_text(X) -> str:
+    """A pose vector as a scenario file writes it, for messages:
+    ``{position: [x, y, z], quaternion_xyzw: [x, y, z, w]}`` (m to the
+    millimetre, the quaternion to 4 decimals)."""
+    X = np.asarray(X, dtype=float).reshape(7)
+    position = ", ".join(f"{v:.3f}" for v in X[:3])
+    w, x, y, z = X[3:]
+    quaternion = ", ".join(f"{v:.4f}" for v in (x, y, z, w))
+    return f"{{position: [{position}], quaternion_xyzw: [{quaternion}]}}"
+
+
 def rigid_transform_from_pose(X) -> RigidTransform:
     """Returns the ``RigidTransform`` of a pose vector (quaternion validated)."""
     X = np.asarray(X, dtype=float).reshape(-1)

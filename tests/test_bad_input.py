@@ -389,6 +389,29 @@ def test_the_wrong_kind_or_no_name_says_what_to_do(capsys, command, spec, messag
     assert message in _one_line_error(capsys.readouterr().err)
 
 
+def test_warnings_print_once_as_one_line_and_poses_as_a_file_writes_them(
+    tmp_path, capsys
+):
+    out = tmp_path / "out"
+    arguments = ["run", "regulation_obstacle", "--plant", "kinematic"]
+    arguments += ["--set", "controller=!HjbAvoidConfig {}", "--set", "duration=2"]
+    assert main([*arguments, "--output-dir", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "UserWarning" not in captured.out + captured.err
+    warnings_ = [line for line in captured.out.splitlines() if "warning:" in line]
+    assert len(warnings_) == len(set(warnings_)) == 2
+    assert all(line.startswith("warning: regulation_obstacle: ") for line in warnings_)
+    # The pose as the scenario file writes it.
+    assert "{position: [-0.050, -0.200, 0.400], quaternion_xyzw: [" in captured.out
+    # The start's clearance apart from the run's, and hjb_avoid's status.
+    lines = captured.out.splitlines()
+    start = next(line for line in lines if line.startswith("clearance at the start"))
+    assert start.endswith("IN COLLISION at the start")
+    after = next(line for line in lines if line.startswith("minimum clearance after"))
+    assert "COLLISION" not in after
+    assert any(line.startswith("hjb_avoid: ended ") for line in lines)
+
+
 # ---------------------------------------------------------------------------
 # --set: a value of the wrong shape is refused as in a file, an empty value
 # by name.

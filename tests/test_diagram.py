@@ -84,7 +84,7 @@ def test_regulation_obstacle_reports_clearance(scenarios_file, mode):
     ee = result.end_effector_clearance[:, 0]
     assert np.all(result.clearance <= ee + 1e-6)
     assert np.all(result.collision_cost > 0.0)
-    assert "minimum clearance (whole arm)" in result.summary()
+    assert "minimum clearance after the start (whole arm)" in result.summary()
 
 
 def test_paper_gains_chatter_at_125_hz_and_the_guard_fixes_them(scenarios_file):

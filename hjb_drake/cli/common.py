@@ -8,6 +8,7 @@ import argparse
 import logging
 import sys
 import time
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -121,6 +122,26 @@ def run_episode_example(
     (paths replacing ``<output-dir>/<name>.html`` / ``.png``) and ``--wait``
     (with ``--meshcat``, keep serving until Ctrl-C instead of waiting for
     Enter)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        code, printed = _run_episode_example(args, name, report)
+    print_warnings_once(caught, printed)
+    return code
+
+
+def print_warnings_once(caught, printed=()) -> None:
+    """Prints each caught warning as one ``warning: ...`` line, unless the
+    summary printed it already (`printed`: a run's notes)."""
+    shown = set(printed)
+    for warning in caught:
+        message = " ".join(str(warning.message).split())
+        if issubclass(warning.category, DeprecationWarning) or message in shown:
+            continue
+        shown.add(message)
+        print(f"warning: {message}")
+
+
+def _run_episode_example(args, name, report) -> tuple[int, list[str]]:
     try:
         scenario = scenario_from_args(args, name=name)
         preflight = run_preflight(scenario)
@@ -145,7 +166,7 @@ def run_episode_example(
         )
     except (ScenarioError, UnreachableTargetError, PreflightError) as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return 2, []
     paths = write_episode_outputs(
         result,
         meshcat,
@@ -162,7 +183,7 @@ def run_episode_example(
         serve_until_interrupted(meshcat)
     elif args.meshcat and sys.stdin is not None and sys.stdin.isatty():
         input(f"Meshcat at {meshcat.web_url()}: press Enter to exit. ")
-    return 0
+    return 0, result.notes
 
 
 def serve_until_interrupted(meshcat: Meshcat) -> None:

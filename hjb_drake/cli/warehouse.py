@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -13,7 +14,7 @@ from hjb_drake.apps.warehouse.scenario import (
     load_warehouse_scenario,
     validate_warehouse_scenario,
 )
-from hjb_drake.cli.common import add_set_argument, make_meshcat
+from hjb_drake.cli.common import add_set_argument, make_meshcat, print_warnings_once
 from hjb_drake.cli.overrides import apply_overrides
 from hjb_drake.loading import ScenarioError
 from hjb_drake.output_files import plan_output_files
@@ -84,7 +85,16 @@ def scenario_from_args(
 def run_warehouse_example(args, adjust=None) -> int:
     """Runs the scenario the flags name, prints its summary and writes
     ``<output-dir>/<name>.html`` and ``.png``; returns the exit code (2 on a
-    bad scenario, with the message on stderr)."""
+    bad scenario, with the message on stderr). Warnings are printed once,
+    as ``warning: ...`` lines after the summary."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        code = _run_warehouse_example(args, adjust)
+    print_warnings_once(caught)
+    return code
+
+
+def _run_warehouse_example(args, adjust) -> int:
     from hjb_drake.apps.warehouse.plots import plot_warehouse
     from hjb_drake.apps.warehouse.run import run_warehouse
 

@@ -3,13 +3,20 @@ system."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 from pydrake.systems.framework import AbstractStateIndex, BasicVector
 
 from hjb_drake.control import laws
-from hjb_drake.control.avoid import AvoidanceConfig, EscapeMemory, hjb_avoid_velocity
+from hjb_drake.control.avoid import (
+    STATUS_ESCAPING,
+    STATUS_FREE,
+    AvoidanceConfig,
+    EscapeMemory,
+    hjb_avoid_velocity,
+)
 from hjb_drake.control.gains import resolve_gains
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.geometry.shapes import pack_obstacles
@@ -193,6 +200,21 @@ class HjbAvoidController(JointVelocityController):
         ``GetMyContextFromRoot`` on a diagram context)."""
         memory = self.memory(context)
         return EscapeMemory() if memory is None else memory
+
+    def status_text(self, context) -> str:
+        """``hjb_avoid: ended <free|escaping|stalled>``, with the escapes
+        and the first stall."""
+        memory = self.escape_memory(context)
+        names = {STATUS_FREE: "free", STATUS_ESCAPING: "escaping"}
+        parts = [f"hjb_avoid: ended {names.get(memory.status, 'stalled')}"]
+        if memory.escape_onsets:
+            parts.append(
+                f"{memory.escape_onsets} escape(s), the first at t = "
+                f"{memory.first_escape_time:.2f} s"
+            )
+        if math.isfinite(memory.first_stall_time):
+            parts.append(f"stalled first at t = {memory.first_stall_time:.2f} s")
+        return "; ".join(parts)
 
     def _calc_status(self, context, output) -> None:
         memory = self.escape_memory(context)

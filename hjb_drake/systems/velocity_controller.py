@@ -174,6 +174,12 @@ class JointVelocityController(LeafSystem):
         (memory,) = context.get_abstract_state(self._memory_index).get_value()
         return memory
 
+    def status_text(self, context) -> str | None:
+        """One line on the controller's own state in `context` for a run's
+        summary (a law with modes says which it ended in); None when there
+        is nothing to say."""
+        return None
+
     def compute(self, step: ControllerInput, memory: Any) -> ControllerOutput:
         """The controller's law for one tick (subclasses implement it)."""
         raise NotImplementedError

@@ -46,6 +46,7 @@ from hjb_drake.model.ik import (
     solve_pose_ik,
 )
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.task_space import pose_text
 
 # Points of a circular target checked for reachability.
 CIRCLE_SAMPLES = 16
@@ -199,7 +200,7 @@ def run_preflight(
         )
         if start_ik.residual > tolerance:
             raise UnreachableTargetError(
-                f"{scenario.name}: start pose {X_start.tolist()} is not reachable: "
+                f"{scenario.name}: start pose {pose_text(X_start)} is not reachable: "
                 f"{describe_residual(start_ik)} > tolerance {tolerance:g}"
             )
         q0 = start_ik.q
@@ -251,7 +252,7 @@ def run_preflight(
         X_r, penetration = in_collision
         _refuse_or_warn(
             TargetInCollisionError,
-            f"{scenario.name}: at the target pose {np.round(X_r, 4).tolist()} "
+            f"{scenario.name}: at the target pose {pose_text(X_r)} "
             f"(its IK configuration) {penetration.describe()}",
             scenario.allow_target_in_collision,
             "allow_target_in_collision",

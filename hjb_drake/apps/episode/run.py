@@ -78,6 +78,9 @@ class EpisodeResult:
     # the stale-target guard stopped it, 1 when it was lost.
     target_stale: np.ndarray = field(default_factory=lambda: np.zeros(0))
     command_dropped: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    # The controller's own word on how it ended (hjb_avoid: free, escaping
+    # or stalled), when it has one.
+    controller_status: str | None = None
 
     @property
     def rms_error(self) -> np.ndarray:
@@ -103,9 +106,18 @@ class EpisodeResult:
         lines.append(f"ANTC: {self.antc:.4g}")
         lines.append(f"final RMS error: {self.final_rms_error:.3g}")
         if np.isfinite(self.min_clearance):
+            # The start's clearance is the scenario's, not the controller's.
+            start = float(self.clearance[0])
+            during = (
+                float(np.min(self.clearance[1:])) if self.clearance.size > 1 else start
+            )
             lines.append(
-                f"minimum clearance (whole arm): {self.min_clearance * 100:.2f} cm"
-                + ("  COLLISION" if self.collided else "")
+                f"clearance at the start (whole arm): {start * 100:.2f} cm"
+                + ("  IN COLLISION at the start" if start < 0.0 else "")
+            )
+            lines.append(
+                f"minimum clearance after the start (whole arm): {during * 100:.2f} cm"
+                + ("  COLLISION" if during < 0.0 else "")
             )
             ee = (
                 np.min(self.end_effector_clearance)
@@ -116,7 +128,9 @@ class EpisodeResult:
         else:
             lines.append("minimum clearance: no obstacles")
         lines.append(f"peak |u_i| / limit: {self.peak_velocity_ratio:.2f}")
-        lines.extend(self.notes)
+        if self.controller_status:
+            lines.append(self.controller_status)
+        lines.extend(f"warning: {note}" for note in self.notes)
         return "\n".join(lines)
 
 
@@ -240,4 +254,7 @@ def _collect(
         notes=list(preflight.messages),
         target_stale=logs.computed_or_empty("target_stale"),
         command_dropped=logs.computed_or_empty("command_dropped"),
+        controller_status=hjb.controller.status_text(
+            hjb.controller.GetMyContextFromRoot(context)
+        ),
     )
