@@ -20,11 +20,18 @@ from hjb_drake.apps.episode.preflight import (
 from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import load_scenario, validate_scenario
 from hjb_drake.apps.warehouse.run import run_warehouse
-from hjb_drake.apps.warehouse.scenario import load_warehouse_scenario
+from hjb_drake.apps.warehouse.scenario import (
+    load_warehouse_scenario,
+    validate_warehouse_scenario,
+)
 from hjb_drake.cli import main
+from hjb_drake.cli.common import EPISODE_SET_EXAMPLE, WAREHOUSE_SET_EXAMPLE
+from hjb_drake.cli.overrides import apply_overrides
 from hjb_drake.loading import ScenarioError
 from hjb_drake.model.ik import UnreachableTargetError
 from hjb_drake.output_files import file_stem, write_atomically
+from hjb_drake.progress import Progress
+from hjb_drake.scenario_files import scenario_names
 from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.systems import HjbController
 
@@ -439,6 +446,26 @@ def test_a_set_value_of_the_wrong_shape_exits_2(tmp_path, capsys, override, mess
     assert not out.exists()
 
 
+def test_wait_without_meshcat_exits_2(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", "regulation", "--wait", "--output-dir", str(out)]) == 2
+    assert "--wait needs --meshcat" in _one_line_error(capsys.readouterr().err)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "example, kind",
+    [(EPISODE_SET_EXAMPLE, "episode"), (WAREHOUSE_SET_EXAMPLE, "warehouse")],
+)
+def test_the_set_examples_of_the_help_apply_to_every_packaged_scenario(example, kind):
+    overrides = example.replace("--set ", "").split()
+    filename = "scenarios.yaml" if kind == "episode" else "warehouse.yaml"
+    load = load_scenario if kind == "episode" else load_warehouse_scenario
+    validate = validate_scenario if kind == "episode" else validate_warehouse_scenario
+    for name in scenario_names(filename):
+        apply_overrides(load(filename, name), overrides, validate)
+
+
 # ---------------------------------------------------------------------------
 # Output paths: checked before the run, names kept inside --output-dir,
 # files written whole.
@@ -561,3 +588,25 @@ def test_each_input_port_non_finite_gives_zero_and_fault_and_goes_on(
     assert fault.Eval(context)[0] == 0.0
     assert np.all(np.isfinite(command.Eval(context)))
     assert np.any(command.Eval(context) != 0.0)
+
+
+# ---------------------------------------------------------------------------
+# Progress: a bar on a terminal, plain periodic lines in a log.
+
+
+def test_progress_off_a_terminal_prints_plain_lines(capsys):
+    import io
+
+    stream = io.StringIO()
+    with Progress(10, stream=stream, interval=0.0) as progress:
+        for _ in range(10):
+            progress.update()
+    lines = stream.getvalue().splitlines()
+    assert lines and all("\r" not in line for line in lines)
+    assert lines[-1].startswith("episodes: 10/10 (100 %)")
+    quiet = io.StringIO()
+    with Progress(10, stream=quiet, interval=3600.0) as progress:
+        for _ in range(10):
+            progress.update()
+    # One line at the end, none in between.
+    assert quiet.getvalue().count("\n") == 1

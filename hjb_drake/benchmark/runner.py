@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 from hjb_drake.benchmark.episodes import EpisodeSummary, Method, Protocol
 from hjb_drake.benchmark.jobs import Job, JobContext, run_job
 from hjb_drake.benchmark.tasks import CASES, TaskSet
+from hjb_drake.progress import Progress
 
 if TYPE_CHECKING:
     from hjb_drake.benchmark.cluster import Cluster
@@ -135,15 +136,9 @@ def run_jobs(
             sink = stack.enter_context(open(checkpoint, "a"))
         bar = None
         if progress:
-            from tqdm import tqdm
-
+            # (A bar on a terminal, a periodic line in a log.)
             bar = stack.enter_context(
-                tqdm(
-                    total=len(jobs),
-                    initial=len(jobs) - len(pending),
-                    unit="episode",
-                    smoothing=0.05,
-                )
+                Progress(len(jobs), initial=len(jobs) - len(pending))
             )
 
         def finish(i: int, result: dict) -> None:

@@ -38,36 +38,64 @@ def episode_argument_parser(
         help=f"scenario file and name, or a packaged scenario's name "
         f"(default {default_scenario})",
     )
-    parser.add_argument("--plant", choices=PLANT_MODES, help="override the plant mode")
-    parser.add_argument(
-        "--meshcat",
-        action="store_true",
-        help="show the run live in Meshcat and wait for Enter at the end",
-    )
-    parser.add_argument(
-        "--meldis",
-        action="store_true",
-        help="also publish to Meldis over LCM "
-        "(run `python -m pydrake.visualization.meldis -w` first)",
-    )
-    parser.add_argument(
-        "--output-dir", type=Path, default=Path("outputs"), help="default: ./outputs"
-    )
-    parser.add_argument("--duration", type=float, help="override the simulated time, s")
-    add_set_argument(parser)
+    add_episode_run_arguments(parser)
     return parser
 
 
-def add_set_argument(parser: argparse.ArgumentParser) -> None:
+# What `--set` shows as examples, by kind of scenario.
+EPISODE_SET_EXAMPLE = (
+    "--set duration=2 --set controller.gain=0.5 --set tool_offset=[0,0,0.1]"
+)
+WAREHOUSE_SET_EXAMPLE = "--set duration=30 --set controller.gain=0.5"
+
+
+def add_set_argument(
+    parser: argparse.ArgumentParser, example: str = EPISODE_SET_EXAMPLE
+) -> None:
     """Adds the repeatable ``--set KEY=VALUE`` scenario override."""
     parser.add_argument(
         "--set",
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override a scenario field, checked by Drake's YAML loader "
-        "(repeatable; e.g. --set duration=2 --set controller.gain=0.5 "
-        "--set target.pose.position=[-0.5,0.4,0.3])",
+        help="override a scenario field, checked as a file's is "
+        f"(repeatable; e.g. {example})",
+    )
+
+
+def add_episode_run_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags of every command that runs one episode scenario
+    (``hjb-drake run`` and the examples): ``--set``, ``--plant``,
+    ``--duration``, ``--meshcat`` / ``--meldis``, ``--wait``, ``--html``,
+    ``--plot``, ``--output-dir``."""
+    add_set_argument(parser)
+    parser.add_argument("--plant", choices=PLANT_MODES, help="override plant.mode")
+    parser.add_argument("--duration", type=float, help="override the simulated time, s")
+    view = parser.add_mutually_exclusive_group()
+    view.add_argument(
+        "--meshcat",
+        action="store_true",
+        help="show the run in Meshcat (target, obstacles with their influence "
+        "radius, end-effector trail, value and clearance), then wait for Enter",
+    )
+    view.add_argument(
+        "--meldis",
+        nargs="?",
+        const=True,
+        default=False,
+        metavar="LCM_URL",
+        help="publish to Meldis over LCM (run `python -m pydrake.visualization.meldis "
+        "-w` first); LCM_URL, when given, replaces Drake's default LCM",
+    )
+    parser.add_argument(
+        "--wait",
+        action="store_true",
+        help="with --meshcat: keep serving Meshcat after the run until Ctrl-C",
+    )
+    parser.add_argument("--html", type=Path, metavar="OUT", help="replay path")
+    parser.add_argument("--plot", type=Path, metavar="OUT", help="plot (PNG) path")
+    parser.add_argument(
+        "--output-dir", type=Path, default=Path("outputs"), help="default: ./outputs"
     )
 
 
@@ -142,6 +170,11 @@ def print_warnings_once(caught, printed=()) -> None:
 
 
 def _run_episode_example(args, name, report) -> tuple[int, list[str]]:
+    if getattr(args, "wait", False) and not args.meshcat:
+        print(
+            "error: --wait needs --meshcat (it keeps Meshcat serving)", file=sys.stderr
+        )
+        return 2, []
     try:
         scenario = scenario_from_args(args, name=name)
         preflight = run_preflight(scenario)

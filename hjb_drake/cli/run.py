@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from hjb_drake.cli.common import add_set_argument, run_episode_example
-from hjb_drake.sim.configs import PLANT_MODES
+from hjb_drake.cli.common import add_episode_run_arguments, run_episode_example
 
 DESCRIPTION = """\
 Simulates the scenario FILE[:NAME] names (or the packaged scenario NAME,
@@ -34,35 +32,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("scenario", metavar="FILE[:NAME]", help="the scenario")
-    add_set_argument(parser)
-    parser.add_argument("--plant", choices=PLANT_MODES, help="override plant.mode")
-    parser.add_argument("--duration", type=float, help="override the simulated time, s")
-    view = parser.add_mutually_exclusive_group()
-    view.add_argument(
-        "--meshcat",
-        action="store_true",
-        help="show the run in Meshcat (target, obstacles with their influence "
-        "radius, end-effector trail, value and clearance), then wait for Enter",
-    )
-    view.add_argument(
-        "--meldis",
-        nargs="?",
-        const=True,
-        default=False,
-        metavar="LCM_URL",
-        help="publish to Meldis over LCM (run `python -m pydrake.visualization.meldis "
-        "-w` first); LCM_URL, when given, replaces Drake's default LCM",
-    )
-    parser.add_argument(
-        "--wait",
-        action="store_true",
-        help="with --meshcat: keep serving Meshcat after the run until Ctrl-C",
-    )
-    parser.add_argument("--html", type=Path, metavar="OUT", help="replay path")
-    parser.add_argument("--plot", type=Path, metavar="OUT", help="plot (PNG) path")
-    parser.add_argument(
-        "--output-dir", type=Path, default=Path("outputs"), help="default: ./outputs"
-    )
+    add_episode_run_arguments(parser)
     parser.set_defaults(func=execute)
     return parser
 

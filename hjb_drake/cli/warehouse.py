@@ -14,7 +14,12 @@ from hjb_drake.apps.warehouse.scenario import (
     load_warehouse_scenario,
     validate_warehouse_scenario,
 )
-from hjb_drake.cli.common import add_set_argument, make_meshcat, print_warnings_once
+from hjb_drake.cli.common import (
+    WAREHOUSE_SET_EXAMPLE,
+    add_set_argument,
+    make_meshcat,
+    print_warnings_once,
+)
 from hjb_drake.cli.overrides import apply_overrides
 from hjb_drake.loading import ScenarioError
 from hjb_drake.output_files import plan_output_files
@@ -41,7 +46,7 @@ def add_warehouse_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--output-dir", type=Path, default=Path("outputs"), help="default: ./outputs"
     )
-    add_set_argument(parser)
+    add_set_argument(parser, WAREHOUSE_SET_EXAMPLE)
 
 
 def warehouse_argument_parser(description: str, default_name: str):
