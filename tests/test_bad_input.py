@@ -11,6 +11,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from hjb_drake.apps.episode.outputs import episode_output_files
+from hjb_drake.apps.episode.plots import make_episode_figure
 from hjb_drake.apps.episode.preflight import (
     PreflightError,
     StartConfigurationError,
@@ -610,3 +611,28 @@ def test_progress_off_a_terminal_prints_plain_lines(capsys):
             progress.update()
     # One line at the end, none in between.
     assert quiet.getvalue().count("\n") == 1
+
+
+def test_a_target_too_fast_to_follow_warns_by_how_much():
+    scenario = load_scenario("scenarios.yaml", "tracking_circle")
+    assert not any("faster than the arm" in m for m in run_preflight(scenario).messages)
+    scenario.target.angular_speed = 1000.0
+    with pytest.warns(UserWarning, match=r"following it takes [\d.]+x the joint"):
+        preflight = run_preflight(scenario)
+    assert any("faster than the arm can follow" in m for m in preflight.messages)
+
+
+def test_many_obstacles_give_one_legend_entry(tmp_path):
+    scenario = load_scenario("scenarios.yaml", "regulation")
+    scenario.plant.mode = "kinematic"
+    scenario.duration = 0.1
+    rng = np.random.default_rng(1)
+    scenario.obstacles = [
+        SphereObstacle(name=f"o{i}", center=list(c), radius=0.01)
+        for i, c in enumerate(rng.uniform([1.0, 1.0, 1.0], [1.5, 1.5, 1.5], (200, 3)))
+    ]
+    figure = make_episode_figure(run_scenario(scenario))
+    entries = max(
+        len(axes.get_legend().get_texts()) for axes in figure.axes if axes.get_legend()
+    )
+    assert entries <= 8

@@ -135,7 +135,19 @@ def _plot_path_3d(ax, result: EpisodeResult, positions: np.ndarray) -> None:
     ax.computed_zorder = False
     target = np.asarray(result.desired_pose, dtype=float)[:, :3]
     extents = [positions]
-    for obstacle in result.scenario.obstacles:
+    obstacles = result.scenario.obstacles
+    many = len(obstacles) > MAX_LEGEND_OBSTACLES
+    if many:
+        # One legend entry for them all.
+        ax.plot(
+            [],
+            [],
+            color="tab:red",
+            alpha=0.5,
+            lw=6,
+            label=f"{len(obstacles)} obstacles",
+        )
+    for obstacle in obstacles:
         center = np.asarray(obstacle.center, dtype=float)
         radius = float(obstacle.radius)
         ax.plot_surface(
@@ -145,15 +157,16 @@ def _plot_path_3d(ax, result: EpisodeResult, positions: np.ndarray) -> None:
             linewidth=0.0,
             zorder=1,
         )
-        # A proxy artist, as surfaces do not appear in legends.
-        ax.plot(
-            [],
-            [],
-            color="tab:red",
-            alpha=0.5,
-            lw=6,
-            label=f"obstacle '{obstacle.name}'",
-        )
+        if not many:
+            # A proxy artist, as surfaces do not appear in legends.
+            ax.plot(
+                [],
+                [],
+                color="tab:red",
+                alpha=0.5,
+                lw=6,
+                label=f"obstacle '{obstacle.name}'",
+            )
         extents.append(np.array([center - radius, center + radius]))
     fixed_target = bool(target.size) and bool(np.ptp(target, axis=0).max() < 1e-9)
     if target.size and not fixed_target:
@@ -227,14 +240,31 @@ def _plot_rms_error(ax, result: EpisodeResult) -> None:
     ax.legend(loc="upper right", fontsize=8)
 
 
+# Obstacles drawn one line each in the clearance panel; past this, the
+# nearest one at each instant.
+MAX_LEGEND_OBSTACLES = 6
+
+
 def _plot_clearance(ax, result: EpisodeResult) -> None:
     t = result.times
     ax.plot(t, 100.0 * result.clearance, color="k", lw=1.5, label="whole arm")
     ee = np.asarray(result.end_effector_clearance, dtype=float).reshape(t.size, -1)
     names = [obstacle.name for obstacle in result.scenario.obstacles]
-    for j in range(ee.shape[1]):
-        name = names[j] if j < len(names) else str(j)
-        ax.plot(t, 100.0 * ee[:, j], lw=1.2, ls="-.", label=f"end effector to '{name}'")
+    if ee.shape[1] <= MAX_LEGEND_OBSTACLES:
+        for j in range(ee.shape[1]):
+            name = names[j] if j < len(names) else str(j)
+            ax.plot(
+                t, 100.0 * ee[:, j], lw=1.2, ls="-.", label=f"end effector to '{name}'"
+            )
+    else:
+        # Past a few obstacles, one line per obstacle is noise: the nearest.
+        ax.plot(
+            t,
+            100.0 * ee.min(axis=1),
+            lw=1.2,
+            ls="-.",
+            label=f"end effector to the nearest of {ee.shape[1]} obstacles",
+        )
     ax.axhline(0.0, color="tab:red", lw=1.0)
     if result.clearance.size:
         k = int(np.argmin(result.clearance))

@@ -126,16 +126,25 @@ class Preflight:
     start_singular_value: float = float("nan")
 
 
+def _sample_times(scenario: Scenario) -> np.ndarray:
+    if isinstance(scenario.target, FixedTarget):
+        return np.zeros(1)
+    omega = scenario.target.angular_speed
+    period = 2.0 * np.pi / abs(omega) if omega != 0.0 else 0.0
+    return np.linspace(0.0, period, CIRCLE_SAMPLES, endpoint=False)
+
+
 def target_samples(scenario: Scenario) -> np.ndarray:
     """Returns the target poses to check (1 for a fixed target, several
     around a circle), as rows of 7-vectors."""
     path = target_path(scenario.target)
-    if isinstance(scenario.target, FixedTarget):
-        return path.pose().reshape(1, 7)
-    omega = scenario.target.angular_speed
-    period = 2.0 * np.pi / abs(omega) if omega != 0.0 else 0.0
-    times = np.linspace(0.0, period, CIRCLE_SAMPLES, endpoint=False)
-    return np.array([path.pose(t) for t in times])
+    return np.array([path.pose(t) for t in _sample_times(scenario)]).reshape(-1, 7)
+
+
+def target_twists(scenario: Scenario) -> np.ndarray:
+    """The target's twists [v ; ω] at the `target_samples` (rows of 6)."""
+    path = target_path(scenario.target)
+    return np.array([path.twist(t) for t in _sample_times(scenario)]).reshape(-1, 6)
 
 
 def _refuse_or_warn(error_type, message, allowed, flag, messages) -> None:
@@ -229,7 +238,11 @@ def run_preflight(
     worst = None
     in_collision = None
     previous = q0
-    for X_r in target_samples(scenario):
+    # The joint speed following the target takes, as a fraction of the
+    # limits (the largest over the samples), and where.
+    following = 0.0
+    limits = kinematics.velocity_limits()
+    for X_r, twist in zip(target_samples(scenario), target_twists(scenario)):
         solution = solve_pose_ik(
             kinematics,
             X_r,
@@ -239,6 +252,10 @@ def run_preflight(
         )
         if solution.residual <= tolerance:
             previous = solution.q
+            if np.any(twist):
+                J = kinematics.jacobian(solution.q)
+                q_dot = np.linalg.lstsq(J, twist, rcond=None)[0]
+                following = max(following, float(np.max(np.abs(q_dot) / limits)))
             if spheres is not None and in_collision is None:
                 penetration = deepest_penetration(
                     solution.q, kinematics, spheres, scenario.obstacles
@@ -258,6 +275,14 @@ def run_preflight(
             "allow_target_in_collision",
             messages,
         )
+    if following > 1.0:
+        message = (
+            f"{scenario.name}: the target moves faster than the arm can follow: "
+            f"following it takes {following:.1f}x the joint-velocity limits "
+            "(the arm will lag behind it)"
+        )
+        warnings.warn(message, stacklevel=2)
+        messages.append(message)
     if not reachable:
         message = (
             f"{scenario.name}: target is not reachable: {describe_residual(worst)} "
