@@ -90,6 +90,35 @@ class EpisodeResult:
     def final_rms_error(self) -> float:
         return float(self.rms_error[-1])
 
+    def _clearance_lines(self) -> list[str]:
+        """The start's clearance apart from the run's: a start already in
+        contact is the scenario's doing; what counts for the controller is
+        the clearance once it has left that contact."""
+        clearance = self.clearance
+        start = float(clearance[0])
+        lines = [
+            f"clearance at the start (whole arm): {start * 100:.2f} cm"
+            + ("  IN COLLISION at the start" if start < 0.0 else "")
+        ]
+        clear = np.flatnonzero(clearance >= 0.0)
+        if start < 0.0 and not clear.size:
+            lines.append("the arm never leaves the start's contact  COLLISION")
+            return lines
+        first = int(clear[0]) if start < 0.0 else 1
+        after = clearance[first:] if first < clearance.size else clearance[-1:]
+        minimum = float(np.min(after))
+        left = (
+            f" (left the start's contact at t = {self.times[first]:.3f} s)"
+            if start < 0.0
+            else ""
+        )
+        lines.append(
+            f"minimum clearance after the start (whole arm): {minimum * 100:.2f} cm"
+            + left
+            + ("  COLLISION" if minimum < 0.0 else "")
+        )
+        return lines
+
     def summary(self) -> str:
         """A few lines a person reads after a run."""
         lines = [f"scenario: {self.scenario.name} ({self.scenario.plant.mode} plant)"]
@@ -106,19 +135,7 @@ class EpisodeResult:
         lines.append(f"ANTC: {self.antc:.4g}")
         lines.append(f"final RMS error: {self.final_rms_error:.3g}")
         if np.isfinite(self.min_clearance):
-            # The start's clearance is the scenario's, not the controller's.
-            start = float(self.clearance[0])
-            during = (
-                float(np.min(self.clearance[1:])) if self.clearance.size > 1 else start
-            )
-            lines.append(
-                f"clearance at the start (whole arm): {start * 100:.2f} cm"
-                + ("  IN COLLISION at the start" if start < 0.0 else "")
-            )
-            lines.append(
-                f"minimum clearance after the start (whole arm): {during * 100:.2f} cm"
-                + ("  COLLISION" if during < 0.0 else "")
-            )
+            lines.extend(self._clearance_lines())
             ee = (
                 np.min(self.end_effector_clearance)
                 if self.end_effector_clearance.size
