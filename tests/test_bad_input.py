@@ -4,7 +4,11 @@ one-line message from ``hjb-drake run``, or, at run time, a zero command and
 the fault flag while the simulation goes on."""
 
 import re
+import signal
+import subprocess
+import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -636,3 +640,25 @@ def test_many_obstacles_give_one_legend_entry(tmp_path):
         len(axes.get_legend().get_texts()) for axes in figure.axes if axes.get_legend()
     )
     assert entries <= 8
+
+
+def test_a_long_run_says_so_and_ctrl_c_keeps_what_was_done(tmp_path):
+    out = tmp_path / "out"
+    command = [
+        str(Path(sys.executable).with_name("hjb-drake")),
+        *("run", "regulation", "--plant", "kinematic", "--duration", "3000"),
+        *("--output-dir", str(out)),
+    ]
+    process = subprocess.Popen(
+        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    # The progress line comes once the run has taken a few seconds.
+    first = process.stderr.readline()
+    assert first.startswith("simulated "), first
+    process.send_signal(signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stderr
+    assert "interrupted (Ctrl-C) at t = " in stdout
+    assert "Traceback" not in stderr
+    written = sorted(p.name for p in out.iterdir())
+    assert written == ["regulation.html", "regulation.png", "regulation.scenario.yaml"]

@@ -196,6 +196,7 @@ def _run_episode_example(args, name, report) -> tuple[int, list[str]]:
             meshcat=meshcat,
             meldis=args.meldis,
             realtime_rate=1.0 if args.meshcat else None,
+            progress=True,
         )
     except (ScenarioError, UnreachableTargetError, PreflightError) as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -212,6 +213,9 @@ def _run_episode_example(args, name, report) -> tuple[int, list[str]]:
         print(line)
     for kind, path in paths.items():
         print(f"wrote {kind}: {path}")
+    if result.interrupted_at is not None:
+        # (Ctrl-C: what was simulated is kept, and the exit code says so.)
+        return 130, result.notes
     if args.meshcat and getattr(args, "wait", False):
         serve_until_interrupted(meshcat)
     elif args.meshcat and sys.stdin is not None and sys.stdin.isatty():

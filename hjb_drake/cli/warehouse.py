@@ -117,13 +117,15 @@ def _run_warehouse_example(args, adjust) -> int:
     )
     if args.meshcat:
         print(f"Meshcat: {meshcat.web_url()}", flush=True)
-    result = run_warehouse(scenario, meshcat=meshcat)
+    result = run_warehouse(scenario, meshcat=meshcat, progress=True)
     print(result.summary())
     png = plot_warehouse(result, paths["png"])
     print(f"wrote plot: {png}")
     if meshcat is not None and not args.no_replay:
         html = write_html_replay(meshcat, paths["html"])
         print(f"wrote replay: {html}")
+    if result.interrupted_at is not None:
+        return 130
     if args.meshcat and sys.stdin is not None and sys.stdin.isatty():
         input(f"Meshcat at {meshcat.web_url()}: press Enter to exit. ")
     return 0

@@ -6,16 +6,57 @@ the last control instant (plus half a period, so it is logged)."""
 from __future__ import annotations
 
 import copy
+import sys
 import time
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.framework import Diagram
+from pydrake.systems.framework import Diagram, EventStatus
 
 from hjb_drake.sim.station import Ur10Station
+
+
+class SimulationRun(NamedTuple):
+    """What `simulate` returns."""
+
+    # The simulator; its context holds the logs.
+    simulator: Simulator
+    # Wall time of the run, s.
+    wall_time: float
+    # The simulated time at which Ctrl-C stopped the run (None: it ran to
+    # the end).
+    interrupted_at: float | None = None
+
+
+class ProgressMonitor:
+    """A Simulator monitor that, once a run has taken `after` seconds of
+    wall time, prints ``simulated T of D s (P %), R x real time`` to `stream`
+    every `interval` seconds."""
+
+    def __init__(self, duration: float, *, after=3.0, interval=5.0, stream=None):
+        self._duration = float(duration)
+        self._interval = float(interval)
+        self._stream = stream if stream is not None else sys.stderr
+        self._start = time.monotonic()
+        self._next = self._start + float(after)
+
+    def __call__(self, root_context) -> EventStatus:
+        now = time.monotonic()
+        if now >= self._next:
+            self._next = now + self._interval
+            t = root_context.get_time()
+            rate = t / (now - self._start)
+            print(
+                f"simulated {t:.1f} of {self._duration:g} s "
+                f"({100.0 * t / self._duration:.0f} %), {rate:.1f}x real time",
+                file=self._stream,
+                flush=True,
+            )
+        return EventStatus.Succeeded()
 
 
 def simulate(
@@ -30,10 +71,17 @@ def simulate(
     realtime_rate: float | None = None,
     meshcat: Meshcat | None = None,
     simulator_config: SimulatorConfig | None = None,
-) -> tuple[Simulator, float]:
+    progress: bool = False,
+) -> SimulationRun:
     """Runs `diagram` from joint positions `q0` (at rest) for `duration`
-    seconds; returns the simulator (its context holds the logs) and the wall
-    time of the run, s.
+    seconds; returns the simulator (its context holds the logs), the wall
+    time of the run, s, and where Ctrl-C stopped it (a KeyboardInterrupt
+    ends the run cleanly: the logs hold what was simulated, the recording is
+    published).
+
+    With `progress`, a run that takes more than a few seconds of wall time
+    prints a status line now and then (``ProgressMonitor``; for a person at
+    a terminal or a log: it costs a Python call per simulator step).
 
     `random_seed`, when given, seeds the diagram's random sources (measurement
     noise, random faults). With a `meshcat`, the run is recorded and the
@@ -54,17 +102,37 @@ def simulate(
         # (Before the start positions: it resets every other state.)
         diagram.SetRandomContext(context, RandomGenerator(random_seed))
     station.set_initial_positions(diagram, context, np.asarray(q0, dtype=float))
-    if monitor is not None:
-        simulator.set_monitor(monitor)
+    monitors = [
+        m for m in (monitor, ProgressMonitor(duration) if progress else None) if m
+    ]
+    if len(monitors) == 1:
+        simulator.set_monitor(monitors[0])
+    elif monitors:
+        simulator.set_monitor(_first_not_succeeded(monitors))
     if meshcat is not None:
         meshcat.StartRecording(
             set_visualizations_while_recording=realtime_rate is not None
         )
     simulator.Initialize()
     start = time.perf_counter()
-    simulator.AdvanceTo(duration + 0.5 * period)
+    interrupted_at = None
+    try:
+        simulator.AdvanceTo(duration + 0.5 * period)
+    except KeyboardInterrupt:
+        interrupted_at = context.get_time()
     wall_time = time.perf_counter() - start
     if meshcat is not None:
         meshcat.StopRecording()
         meshcat.PublishRecording()
-    return simulator, wall_time
+    return SimulationRun(simulator, wall_time, interrupted_at)
+
+
+def _first_not_succeeded(monitors):
+    def monitor(root_context):
+        for each in monitors:
+            status = each(root_context)
+            if status.severity() != EventStatus.Succeeded().severity():
+                return status
+        return EventStatus.Succeeded()
+
+    return monitor

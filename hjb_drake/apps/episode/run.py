@@ -81,6 +81,8 @@ class EpisodeResult:
     # The controller's own word on how it ended (hjb_avoid: free, escaping
     # or stalled), when it has one.
     controller_status: str | None = None
+    # Where Ctrl-C stopped the run, s (None: it ran to the end).
+    interrupted_at: float | None = None
 
     @property
     def rms_error(self) -> np.ndarray:
@@ -160,6 +162,7 @@ def run_scenario(
     controller_factory: ControllerFactory | None = None,
     stop_when_settled: float | None = None,
     realtime_rate: float | None = None,
+    progress: bool = False,
 ) -> EpisodeResult:
     """Simulates a scenario and scores it.
 
@@ -181,7 +184,7 @@ def run_scenario(
     hjb = build_diagram(
         scenario, meshcat=meshcat, meldis=meldis, controller_factory=controller_factory
     )
-    simulator, _ = simulate(
+    run = simulate(
         hjb.diagram,
         hjb.station,
         preflight.q0,
@@ -195,8 +198,16 @@ def run_scenario(
         ),
         realtime_rate=realtime_rate,
         meshcat=meshcat,
+        progress=progress,
     )
-    return _collect(hjb, simulator.get_context(), scenario, preflight)
+    result = _collect(hjb, run.simulator.get_context(), scenario, preflight)
+    if run.interrupted_at is not None:
+        result.interrupted_at = run.interrupted_at
+        result.notes.append(
+            f"interrupted (Ctrl-C) at t = {run.interrupted_at:.2f} s of "
+            f"{scenario.duration:g} s: the results are of the part simulated"
+        )
+    return result
 
 
 def _settled_monitor(hjb: HjbDiagram, scenario: Scenario, settle_time: float):

@@ -53,6 +53,8 @@ class WarehouseResult:
     stale: np.ndarray | None
     velocity_limits: np.ndarray
     wall_time: float
+    # Where Ctrl-C stopped the run, s (None: it ran to the end).
+    interrupted_at: float | None = None
 
     @property
     def placed(self) -> list[ItemRecord]:
@@ -129,6 +131,11 @@ class WarehouseResult:
                 else f", {self.num_items - len(self.records)} not reached"
             ),
         ]
+        if self.interrupted_at is not None:
+            lines.append(
+                f"interrupted (Ctrl-C) at t = {self.interrupted_at:.2f} s of "
+                f"{self.scenario.duration:g} s"
+            )
         for reason, count in self.skip_reasons.items():
             lines.append(f"  skipped ×{count}: {reason}")
         if cycle.size:
@@ -168,6 +175,7 @@ def run_warehouse(
     *,
     meshcat: Meshcat | None = None,
     stop_when_done: bool = True,
+    progress: bool = False,
 ) -> WarehouseResult:
     """Simulates a warehouse scenario for ``scenario.duration`` seconds (or
     until every item is placed or skipped) and collects the result. With a
@@ -176,7 +184,7 @@ def run_warehouse(
     first, however it was built (``ScenarioError`` naming the field)."""
     validate_warehouse_scenario(scenario)
     warehouse = build_warehouse_diagram(scenario, meshcat=meshcat)
-    simulator, wall_time = simulate(
+    simulator, wall_time, interrupted_at = simulate(
         warehouse.diagram,
         warehouse.station,
         start_positions(scenario),
@@ -185,8 +193,11 @@ def run_warehouse(
         random_seed=random_seed(scenario.plant, scenario.faults, scenario.random_seed),
         monitor=_done_monitor(warehouse) if stop_when_done else None,
         meshcat=meshcat,
+        progress=progress,
     )
-    return _collect(warehouse, simulator.get_context(), scenario, wall_time)
+    result = _collect(warehouse, simulator.get_context(), scenario, wall_time)
+    result.interrupted_at = interrupted_at
+    return result
 
 
 def _num_seen(warehouse: WarehouseDiagram, scenario, t_end: float) -> int:
