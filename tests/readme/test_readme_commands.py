@@ -1,5 +1,6 @@
-"""Every command of the README's fenced bash blocks, executed as written in a
-fresh working directory, must exit 0; and the README's own scenario file does
+"""Every command of the README's fenced bash blocks and of the ``examples:``
+of every ``--help``, executed as written in a fresh working directory, must
+exit 0; and the README's own scenario file does
 what its text says. (Marker ``readme``: deselected from the plain ``pytest``,
 run once by CI as ``pytest -m readme tests/readme``.)
 
@@ -78,14 +79,45 @@ def _reason_not_run(command: str) -> str | None:
     return next((why for key, why in NOT_RUN.items() if key in command), None)
 
 
+def help_commands() -> list[str]:
+    """The commands of the ``examples:`` of every subcommand's --help,
+    continuations joined."""
+    import argparse
+
+    from hjb_drake.cli import build_parser
+
+    commands = []
+    parser = build_parser()
+    subparsers = next(
+        a for a in parser._actions if isinstance(a, argparse._SubParsersAction)
+    )
+    for subparser in subparsers.choices.values():
+        epilog = (subparser.epilog or "").replace("\\\n", " ")
+        if "examples:" not in epilog:
+            continue
+        for line in epilog.split("examples:", 1)[1].splitlines():
+            line = " ".join(line.split())
+            if line.startswith("hjb-drake "):
+                commands.append(line)
+    return commands
+
+
 def test_the_readme_has_commands():
     commands = readme_commands()
     assert any(c.startswith("hjb-drake run") for c in commands)
     assert any(c.startswith("hjb-drake pick") for c in commands)
 
 
-@pytest.mark.parametrize("command", readme_commands())
-def test_a_readme_command_runs(command, tmp_path):
+def test_the_helps_have_examples():
+    commands = help_commands()
+    assert any(c.startswith("hjb-drake run ") for c in commands)
+    assert any(c.startswith("hjb-drake pick ") for c in commands)
+
+
+@pytest.mark.parametrize(
+    "command", sorted(set(readme_commands()) | set(help_commands()))
+)
+def test_a_readme_or_help_command_runs(command, tmp_path):
     reason = _reason_not_run(command)
     if reason:
         pytest.skip(reason)
