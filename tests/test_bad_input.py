@@ -447,7 +447,10 @@ def test_a_set_value_of_the_wrong_shape_exits_2(tmp_path, capsys, override, mess
     out = tmp_path / "out"
     arguments = ["run", "regulation", "--set", override, "--output-dir", str(out)]
     assert main(arguments) == 2
-    assert message in _one_line_error(capsys.readouterr().err)
+    line = _one_line_error(capsys.readouterr().err)
+    assert message in line
+    # Only the schema's fields are named as known (no ClassVar).
+    assert "handles_any_obstacle" not in line
     assert not out.exists()
 
 
