@@ -282,3 +282,36 @@ def test_moving_obstacles_start_clear_and_miss_the_base(spheres):
             - moving.radius
         )
         assert np.min(gaps) >= protocol.crossing_start_clearance, task.task_id
+
+
+def test_the_minimal_loop_yardstick_regulates_like_ours():
+    # The yardstick performance.py times ours against must do the same job:
+    # from the regulation start, it reaches the target pose.
+    import numpy as np
+    from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
+
+    from hjb_drake.apps.episode.preflight import run_preflight
+    from hjb_drake.apps.episode.scenario import load_scenario
+    from hjb_drake.apps.episode.targets import target_path
+    from hjb_drake.benchmark.minimal_loop import build_minimal_loop
+    from hjb_drake.control.gains import resolve_gains
+    from hjb_drake.model.arm import make_kinematics_plant
+    from hjb_drake.model.kinematics import ArmKinematics
+    from hjb_drake.task_space import pose_error, rigid_transform_from_pose
+
+    scenario = load_scenario("scenarios.yaml", "regulation")
+    q0 = run_preflight(scenario).q0
+    X_r = target_path(scenario.target).pose()
+    Q, R = resolve_gains("default")
+    diagram, set_start = build_minimal_loop(
+        "kinematic", rigid_transform_from_pose(X_r), Q, R, 0.008
+    )
+    simulator = Simulator(diagram)
+    ResetIntegratorFromFlags(simulator, "explicit_euler", 0.008)
+    context = simulator.get_mutable_context()
+    set_start(context, q0)
+    simulator.AdvanceTo(5.0)
+    q = context.get_continuous_state_vector().CopyToVector()
+    kinematics = ArmKinematics(make_kinematics_plant())
+    e = pose_error(kinematics.pose(q), X_r)
+    assert np.linalg.norm(e) < 2e-3
