@@ -94,11 +94,30 @@ class HjbAvoidConfig(HjbConfig):
     approach_speed_limit: float = 1.0
 
 
+@dataclass
+class HjbReachConfig(HjbAvoidConfig):
+    """``hjb_reach``: ``hjb_avoid`` with a joint-space goal from closed-form
+    IK added to its potential (P = ½eᵀQe + ½e_qᵀQ_q e_q + C, e_q = q − q*),
+    and the target's feed-forward for moving targets (see
+    hjb_drake.control.reach). It reaches poses the paper's law and
+    hjb_avoid crawl towards or stall short of (near-singular directions,
+    kinematic local minima). Needs a UR-type arm."""
+
+    # diag(Q_q) (6), the joint goal's weights; None: joint_weight on every
+    # joint. Scaled by gain², as Q is.
+    joint_q_diag: list[float] | None = None
+    joint_weight: float = 50.0
+    # β in [0, 1]: the weight of ½eᵀQe in the potential beside the joint
+    # goal (1: both steer; 0: the joint goal steers, eᵀQe sets the speed).
+    pose_weight: float = 1.0
+
+
 # Any controller a scenario may name: the HJB laws (untagged: the paper's)
 # or a baseline, by tag.
 ControllerConfig = (
     HjbConfig
     | HjbAvoidConfig
+    | HjbReachConfig
     | RrtKdlConfig
     | SvfClikConfig
     | StompConfig
@@ -132,6 +151,17 @@ def validate_hjb(controller: HjbConfig) -> None:
     check_positive(controller.max_damping, "controller.max_damping")
     if isinstance(controller, HjbAvoidConfig):
         _validate_avoid(controller)
+    if isinstance(controller, HjbReachConfig):
+        check_positive(controller.joint_weight, "controller.joint_weight")
+        if not (0.0 <= controller.pose_weight <= 1.0):
+            raise ScenarioError(
+                "controller.pose_weight: must be in [0, 1], got "
+                f"{controller.pose_weight}"
+            )
+        if controller.joint_q_diag is not None:
+            check_vector(
+                controller.joint_q_diag, 6, "controller.joint_q_diag", positive=True
+            )
 
 
 def _validate_avoid(controller: HjbAvoidConfig) -> None:

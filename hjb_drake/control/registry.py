@@ -13,8 +13,10 @@ import importlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from hjb_drake.control.baselines import BASELINE_CONFIGS
-from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig
+from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig, HjbReachConfig
 from hjb_drake.control.gains import resolve_gains
 from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.geometry.arm_spheres import ArmSpheres
@@ -23,6 +25,7 @@ from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.sim.configs import CollisionCostConfig
 from hjb_drake.systems.avoid_controller import HjbAvoidController
 from hjb_drake.systems.controller import HjbController
+from hjb_drake.systems.reach_controller import HjbReachController
 from hjb_drake.systems.velocity_controller import JointVelocityController
 
 
@@ -91,6 +94,39 @@ def make_hjb_avoid_controller(
     )
 
 
+def make_hjb_reach_controller(
+    config: HjbReachConfig, context: ControllerContext
+) -> HjbReachController:
+    """``hjb_avoid`` with the closed-form IK joint goal (``!HjbReachConfig``)."""
+    Q, R = resolve_gains(config.gains, config.q_diag, config.r_diag)
+    joint_weights = (
+        np.asarray(config.joint_q_diag, dtype=float)
+        if config.joint_q_diag is not None
+        else np.full(context.kinematics.num_positions, config.joint_weight)
+    )
+    return HjbReachController(
+        context.kinematics,
+        Q * config.gain**2,
+        R,
+        [law_obstacle(o) for o in context.obstacles],
+        context.spheres,
+        joint_weights=joint_weights * config.gain**2,
+        pose_weight=config.pose_weight,
+        w=context.collision_cost.w,
+        k=context.collision_cost.k,
+        influence_distance=config.influence_distance,
+        joint_limit_margin=config.joint_limit_margin,
+        period=context.period,
+        step_fraction=config.step_fraction or None,
+        escape=config.escape,
+        clearance_margin=config.clearance_margin,
+        goal_fade_radius=config.goal_fade_radius,
+        approach_speed_limit=config.approach_speed_limit or None,
+        singular_value_threshold=config.singular_value_threshold,
+        max_damping=config.max_damping,
+    )
+
+
 def _make_hjb(config: HjbConfig, context: ControllerContext):
     return make_hjb_controller(config, context.kinematics, context.period)
 
@@ -116,6 +152,7 @@ def _baseline_factory(name: str):
 FACTORIES: dict[type, Callable] = {
     HjbConfig: _make_hjb,
     HjbAvoidConfig: make_hjb_avoid_controller,
+    HjbReachConfig: make_hjb_reach_controller,
     **{
         config_type: _baseline_factory(name)
         for name, config_type in BASELINE_CONFIGS.items()

@@ -53,6 +53,11 @@ class ArmKinematics:
     def plant(self) -> MultibodyPlant:
         return self._plant
 
+    @property
+    def p_TE(self) -> np.ndarray:
+        """The end effector's offset from the flange, in the flange frame."""
+        return self._p_TE.copy()
+
     def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
         return (
             self._plant.GetPositionLowerLimits(),

@@ -127,6 +127,8 @@ class HjbAvoidController(JointVelocityController):
     """
 
     saturates_itself = True
+    # The law's name in the run summary.
+    law_name = "hjb_avoid"
 
     def __init__(
         self,
@@ -150,7 +152,7 @@ class HjbAvoidController(JointVelocityController):
             kinematics,
             period=period,
             velocity_limits=velocity_limits,
-            initial_memory=EscapeMemory(),
+            initial_memory=self._initial_memory(),
         )
         n = kinematics.num_positions
         self._Q = np.asarray(Q, dtype=float).reshape(6)
@@ -179,6 +181,11 @@ class HjbAvoidController(JointVelocityController):
             },
         )
 
+    def _initial_memory(self):
+        """The memory the first tick gets (a subclass with more memory
+        overrides it, and ``escape_memory``)."""
+        return EscapeMemory()
+
     @property
     def Q(self) -> np.ndarray:
         return self._Q.copy()
@@ -206,7 +213,7 @@ class HjbAvoidController(JointVelocityController):
         and the first stall."""
         memory = self.escape_memory(context)
         names = {STATUS_FREE: "free", STATUS_ESCAPING: "escaping"}
-        parts = [f"hjb_avoid: ended {names.get(memory.status, 'stalled')}"]
+        parts = [f"{self.law_name}: ended {names.get(memory.status, 'stalled')}"]
         if memory.escape_onsets:
             parts.append(
                 f"{memory.escape_onsets} escape(s), the first at t = "

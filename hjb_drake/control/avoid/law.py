@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -120,6 +121,20 @@ def goal_fade(goal_error: float, Q, radius: float) -> GoalFade:
     return GoalFade(goal_error / total, epsilon_squared / (total * total))
 
 
+class JointGoal(NamedTuple):
+    """A joint-space goal in P (``hjb_reach``): ½e_qᵀQ_q e_q, e_q = q − q_goal,
+    with q_goal a joint solution of the target pose, and the pose part of P
+    weighted by `pose_weight`: P = ½β·eᵀQe + ½e_qᵀQ_q e_q + C."""
+
+    # The joint configuration to reach (n,).
+    q: np.ndarray
+    # diag(Q_q) (n,), positive.
+    weights: np.ndarray
+    # β in [0, 1]: 1 keeps ½eᵀQe in P beside the joint goal, 0 leaves the
+    # joint goal alone to steer (½eᵀQe then sets only the speed).
+    pose_weight: float = 1.0
+
+
 # ---------------------------------------------------------------------------
 # The law's steps.
 
@@ -157,10 +172,45 @@ def potential_terms(
     position_limits,
     config: AvoidanceConfig,
     t: float,
+    joint_goal: JointGoal | None = None,
 ) -> PotentialTerms:
     """Returns P and its derivatives: C = s·A + (1 − s)·Ψ + C_moving + C_lim,
     with A the static obstacles' cost, Ψ their penetration term, s the goal
-    fade (``goal_fade``); arguments as ``hjb_avoid_velocity``'s (arrays)."""
+    fade (``goal_fade``); arguments as ``hjb_avoid_velocity``'s (arrays).
+    With a `joint_goal`, P = ½β·eᵀQe + ½e_qᵀQ_q e_q + C: the pose part's
+    gradient and Hessian are weighted by β, ½e_qᵀQ_q e_q's (Q_q e_q, Q_q)
+    added, and ``goal_error`` (the HJB magnitude's state cost) is
+    eᵀQe + e_qᵀQ_q e_q whatever β; the goal fade stays on eᵀQe alone."""
+    terms = _potential_terms(
+        J, e, Q, q=q, spheres=spheres, obstacles=obstacles,
+        position_limits=position_limits, config=config, t=t,
+    )
+    if joint_goal is None:
+        return terms
+    e_q = np.asarray(q, dtype=float) - joint_goal.q
+    weighted = joint_goal.weights * e_q
+    joint_error = float(e_q @ weighted)
+    goal_gradient = terms.goal_gradient + weighted
+    cost_hessian = terms.cost_hessian + np.diag(joint_goal.weights)
+    value = terms.value + 0.5 * joint_error
+    released = 1.0 - joint_goal.pose_weight
+    if released != 0.0:
+        Qe = Q * e
+        goal_gradient = goal_gradient - released * (J.T @ Qe)
+        cost_hessian = cost_hessian - released * ((J.T * Q) @ J)
+        value = value - 0.5 * released * float(e @ Qe)
+    return replace(
+        terms,
+        goal_error=terms.goal_error + joint_error,
+        value=value,
+        goal_gradient=goal_gradient,
+        cost_hessian=cost_hessian,
+    )
+
+
+def _potential_terms(
+    J, e, Q, *, q, spheres, obstacles, position_limits, config, t
+) -> PotentialTerms:
     n = J.shape[1]
     clearance = clearance_cost_and_gradient(
         spheres.centers,
@@ -415,6 +465,7 @@ def hjb_avoid_velocity(
     period: float | None = None,
     t: float = 0.0,
     memory: EscapeMemory | None = None,
+    joint_goal: JointGoal | None = None,
 ) -> AvoidCommand:
     """Returns the obstacle-aware HJB command for one tick (no saturation).
 
@@ -438,6 +489,8 @@ def hjb_avoid_velocity(
         period: control period T, s; None turns the guard off.
         t: time, s (moving obstacles; the memory's times).
         memory: the local-minimum memory of the previous tick (None: fresh).
+        joint_goal: a joint-space goal added to P (``potential_terms``):
+            the ``hjb_reach`` law; None: ``hjb_avoid``.
 
     Returns:
         The command and its diagnostics, with the next tick's memory.
@@ -457,6 +510,7 @@ def hjb_avoid_velocity(
         position_limits=position_limits,
         config=config,
         t=t,
+        joint_goal=joint_goal,
     )
     clearance = P.clearance
     magnitude_squared = max(P.goal_error + P.cost, 0.0)
