@@ -111,10 +111,14 @@ def midway_obstacle(case: str, task: RegulationTask, protocol: Protocol):
     ``protocol.crossing_time`` (horizontal, perpendicular to the line).
 
     The moving sphere comes from the side of ``cross(line, z)`` unless that
-    side is not clear (``_crossing_is_clear``); then from the other side.
-    On the benchmark's 125 tasks that is 9: 8 would start with the sphere
-    within 2 cm of the arm (6 of them inside it) and 1 would drive it
-    through the robot's base; the other side is clear for each of them."""
+    side is not clear (``_crossing_is_clear``); then from the other side,
+    then from above or below (perpendicular to the line). On the
+    benchmark's 125 tasks (seed 2024) the first side is not clear for 9: 8
+    would start with the sphere within 2 cm of the arm (6 of them inside
+    it) and 1 would drive it through the robot's base; the other side is
+    clear for each of them. (Seed 2025 has a task where both horizontal
+    sides are not: one starts inside the arm, the other drives through the
+    shoulder; it crosses vertically.)"""
     center = np.asarray(task.obstacle_center, dtype=float)
     r = float(task.obstacle_radius)
     if case == "regulation_obstacle_box":
@@ -132,9 +136,20 @@ def midway_obstacle(case: str, task: RegulationTask, protocol: Protocol):
         across = np.cross(line, [0.0, 0.0, 1.0])
         norm = np.linalg.norm(across)
         across = np.array([1.0, 0.0, 0.0]) if norm < 1e-9 else across / norm
-        velocity = protocol.crossing_speed * across
-        if not _crossing_is_clear(task, center, velocity, r, protocol):
-            velocity = -velocity
+        # The horizontal sides first, then the vertical ones: the first
+        # along which the crossing is clear (else the first, reported by
+        # ``crossing_is_clear`` to the caller that asks).
+        vertical = np.cross(across, line)
+        vertical_norm = np.linalg.norm(vertical)
+        sides = [across, -across]
+        if vertical_norm > 1e-9:
+            sides += [vertical / vertical_norm, -vertical / vertical_norm]
+        velocity = protocol.crossing_speed * sides[0]
+        for side in sides:
+            candidate = protocol.crossing_speed * side
+            if _crossing_is_clear(task, center, candidate, r, protocol):
+                velocity = candidate
+                break
         return SphereObstacle(
             name="crossing",
             center=(center - velocity * protocol.crossing_time).tolist(),

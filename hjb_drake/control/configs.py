@@ -106,10 +106,25 @@ class HjbReachConfig(HjbAvoidConfig):
     # diag(Q_q) (6), the joint goal's weights; None: joint_weight on every
     # joint. Scaled by gain², as Q is.
     joint_q_diag: list[float] | None = None
-    joint_weight: float = 50.0
+    joint_weight: float = 10.0
+    # (hjb_avoid's, with other defaults: a stall switches the goal's branch
+    # instead of escaping tangentially; the arm moves faster in free space,
+    # so the approach budget at the zone's edge is higher, m/s.)
+    escape: bool = False
+    approach_speed_limit: float = 2.0
     # β in [0, 1]: the weight of ½eᵀQe in the potential beside the joint
     # goal (1: both steer; 0: the joint goal steers, eᵀQe sets the speed).
-    pose_weight: float = 1.0
+    pose_weight: float = 0.0
+    # On a stall at an obstacle, give up the goal's IK branch and take the
+    # nearest solution on another; the goal moves there over
+    # switch_ramp_time, s (a smoothstep: no jump in the command).
+    switch_branches: bool = True
+    switch_ramp_time: float = 0.5
+    # Proximity slow-down: within proximity_distance (m) of an obstacle the
+    # feedback is slowed smoothly, to proximity_floor at the inflated
+    # surface (1: off).
+    proximity_distance: float = 0.2
+    proximity_floor: float = 0.3
 
 
 # Any controller a scenario may name: the HJB laws (untagged: the paper's)
@@ -153,6 +168,13 @@ def validate_hjb(controller: HjbConfig) -> None:
         _validate_avoid(controller)
     if isinstance(controller, HjbReachConfig):
         check_positive(controller.joint_weight, "controller.joint_weight")
+        check_nonnegative(controller.switch_ramp_time, "controller.switch_ramp_time")
+        check_positive(controller.proximity_distance, "controller.proximity_distance")
+        if not (0.0 < controller.proximity_floor <= 1.0):
+            raise ScenarioError(
+                "controller.proximity_floor: must be in (0, 1], got "
+                f"{controller.proximity_floor}"
+            )
         if not (0.0 <= controller.pose_weight <= 1.0):
             raise ScenarioError(
                 "controller.pose_weight: must be in [0, 1], got "

@@ -43,7 +43,7 @@ import numpy as np
 from hjb_drake.control.avoid import AvoidCommand, EscapeMemory, hjb_avoid_velocity
 from hjb_drake.control.avoid.config import AvoidanceConfig
 from hjb_drake.control.avoid.law import JointGoal
-from hjb_drake.control.laws import damped_pseudoinverse
+from hjb_drake.control.laws import damped_pseudoinverse, saturate_velocity
 from hjb_drake.model.analytic_ik import Branch, UrArmIk
 
 # A target that moves less than this per tick (m, and rad of rotation)
@@ -66,6 +66,28 @@ class GoalMemory(NamedTuple):
     branch: Branch | None = None
     # Ticks at which the goal was re-chosen from the arm's configuration.
     reselections: int = 0
+    # Branches given up for this target: the arm stalled at an obstacle on
+    # the way to their solution.
+    excluded: tuple[Branch, ...] = ()
+    # Times the goal moved to another branch after a stall.
+    switches: int = 0
+    # The goal before the last switch (n,) and the switch's time, s: the
+    # goal the law pulls to moves from there to `q` over the switch ramp.
+    origin: np.ndarray | None = None
+    switched_at: float = -math.inf
+
+    def pull(self, t: float, ramp_time: float) -> np.ndarray | None:
+        """The joint goal the law pulls to at time `t`: `q`, or on the way
+        to it from `origin` within `ramp_time` of a switch (a smoothstep,
+        so the command stays continuous through a switch)."""
+        if self.q is None or self.origin is None or ramp_time <= 0.0:
+            return self.q
+        x = (t - self.switched_at) / ramp_time
+        if x >= 1.0:
+            return self.q
+        x = max(x, 0.0)
+        s = x * x * (3.0 - 2.0 * x)
+        return self.origin + s * (self.q - self.origin)
 
 
 class ReachMemory(NamedTuple):
@@ -73,6 +95,15 @@ class ReachMemory(NamedTuple):
 
     escape: EscapeMemory = EscapeMemory()
     goal: GoalMemory = GoalMemory()
+    # Whether a moving obstacle was inside the cost's reach at the last
+    # tick: a stall then is the obstacle in the way for a while, not a
+    # local minimum of the static scene, and no branch is given up for it
+    # (measured: a switch taken then sent the arm 5 rad round, into the
+    # crossing sphere).
+    moving_nearby: bool = False
+
+    def stalled_at_static_obstacle(self) -> bool:
+        return self.escape.stalled and not self.moving_nearby
 
 
 def _target_step(X_a, X_b) -> tuple[float, float]:
@@ -82,8 +113,39 @@ def _target_step(X_a, X_b) -> tuple[float, float]:
     return position, 2.0 * math.acos(min(1.0, dot))
 
 
+def _preferred(candidates, q, weights, clearance, clear_distance):
+    """The candidate to take: nearest `q` (weighted squared distance) among
+    those whose configuration keeps `clear_distance` from every obstacle
+    (outside the cost's reach, so the arm can rest there); else nearest
+    among those clear of contact; else the clearest."""
+    if not candidates:
+        return None
+    w = np.ones(q.size) if weights is None else np.asarray(weights, dtype=float)
+
+    def distance(c):
+        return float(w @ (c.q - q) ** 2)
+
+    if clearance is None:
+        return min(candidates, key=distance)
+    clearances = [clearance(c.q) for c in candidates]
+    for threshold in (clear_distance, 0.0):
+        tier = [c for c, d in zip(candidates, clearances) if d >= threshold]
+        if tier:
+            return min(tier, key=distance)
+    return candidates[int(np.argmax(clearances))]
+
+
 def choose_goal(
-    ik: UrArmIk, X_r, q, memory: GoalMemory, weights=None
+    ik: UrArmIk,
+    X_r,
+    q,
+    memory: GoalMemory,
+    weights=None,
+    *,
+    stalled: bool = False,
+    t: float = 0.0,
+    clearance=None,
+    clear_distance: float = 0.0,
 ) -> GoalMemory:
     """Returns the supervisor's memory after this tick: the joint goal of
     target `X_r` (7,) for the arm at `q`.
@@ -91,11 +153,22 @@ def choose_goal(
     The goal is the solution nearest the previous goal when the target
     moved less than ``CONTINUOUS_TARGET_STEP`` since the previous tick
     (continuity), else nearest `q` (weighted by `weights`, e.g. R). A
-    target that has not moved keeps its goal without solving again."""
+    target that has not moved keeps its goal without solving again. When
+    the law has `stalled` at an obstacle on the way to the goal, the goal's
+    branch is given up for this target and the nearest solution on another
+    branch taken (a different posture, a different way round); with every
+    branch given up, the goal stays. With `clearance` (a function of a
+    configuration: its minimum clearance to the obstacles, m), the
+    solutions that keep `clear_distance` are preferred, then those not in
+    contact (``_preferred``)."""
     X_r = np.asarray(X_r, dtype=float)
     q = np.asarray(q, dtype=float)
     previous = memory.target
     if previous is not None and np.array_equal(previous, X_r):
+        if stalled and memory.q is not None:
+            return _switch_branch(
+                ik, X_r, q, memory, weights, t, clearance, clear_distance
+            )
         return memory
     continuous = False
     if previous is not None and memory.q is not None:
@@ -109,14 +182,118 @@ def choose_goal(
             return GoalMemory(X_r.copy(), q_goal, memory.branch, memory.reselections)
         # The branch lost the target (a singularity crossed): re-choose
         # nearest the previous goal, on any branch.
-        candidate = ik.nearest(X_r, memory.q, weights)
+        candidate = _preferred(
+            ik.candidates(X_r, memory.q), memory.q, weights, clearance, clear_distance
+        )
     else:
-        candidate = ik.nearest(X_r, q, weights)
+        candidate = _preferred(
+            ik.candidates(X_r, q), q, weights, clearance, clear_distance
+        )
     if candidate is None:
         return GoalMemory(X_r.copy(), None, None, memory.reselections + 1)
     return GoalMemory(
         X_r.copy(), candidate.q, candidate.branch, memory.reselections + 1
     )
+
+
+def _switch_branch(
+    ik: UrArmIk, X_r, q, memory: GoalMemory, weights, t, clearance, clear_distance
+) -> GoalMemory:
+    excluded = memory.excluded + (memory.branch,)
+    found = [c for c in ik.candidates(X_r, q) if c.branch not in excluded]
+    if not found:
+        return memory
+    candidate = _preferred(found, q, weights, clearance, clear_distance)
+    return memory._replace(
+        q=candidate.q,
+        branch=candidate.branch,
+        excluded=excluded,
+        switches=memory.switches + 1,
+        origin=memory.q,
+        switched_at=t,
+    )
+
+
+def fresh_escape(memory: EscapeMemory) -> EscapeMemory:
+    """The escape memory for a new goal: the stall state machine reset, its
+    counts and first times kept."""
+    return EscapeMemory(
+        escape_onsets=memory.escape_onsets,
+        escape_ticks=memory.escape_ticks,
+        stall_ticks=memory.stall_ticks,
+        first_escape_time=memory.first_escape_time,
+        first_stall_time=memory.first_stall_time,
+        approach_scale=memory.approach_scale,
+    )
+
+
+class ReachCommand(NamedTuple):
+    """One tick of ``hjb_reach``, before the joint-velocity saturation."""
+
+    # The hjb_avoid command with the joint goal (feedback, obstacle
+    # feed-forward, diagnostics, next escape memory).
+    avoid: AvoidCommand
+    # The target's feed-forward J⁺Ẋ_r (n,).
+    target_feedforward: np.ndarray
+    # The proximity slow-down, in (0, 1] (``proximity_scale``), and the
+    # feedback it leaves (``slowed_feedback``; the feedback itself at 1).
+    proximity: float
+    slowed_feedback: np.ndarray
+
+    def velocity(self, velocity_limits) -> tuple[np.ndarray, float]:
+        """The command to send and the saturation's scale s: the sum
+        u_fb + u_ff + J⁺Ẋ_r scaled to the limits, with its feedback part
+        then slowed (after the saturation, so the slow-down is felt even
+        when the feedback asks for more than the limits; the slow-down is
+        linear in the feedback, so it commutes with the scale)."""
+        avoid = self.avoid
+        total = avoid.velocity + self.target_feedforward
+        velocity, scale = saturate_velocity(total, velocity_limits)
+        if self.proximity < 1.0:
+            velocity = velocity - scale * (avoid.feedback - self.slowed_feedback)
+        return velocity, scale
+
+
+def slowed_feedback(feedback, cost_gradient, R, proximity: float) -> np.ndarray:
+    """The feedback slowed by `proximity` except its retreat from moving
+    obstacles: with z = R^{1/2}u and n the unit of ĝ_C = R^{-1/2}∇C_moving
+    (`cost_gradient`: the moving obstacles' part), the part of z along −n
+    (moving away from them) is kept, the rest scaled,
+    ``z' = s·z + (1 − s)·min(z·n, 0)·n``. Slowing that retreat would hold
+    the arm in the way of an obstacle that comes at it (measured: a
+    crossing sphere then came within 0.8 cm); a static obstacle does not
+    chase, so skirting it is slowed whole.
+    """
+    if proximity >= 1.0:
+        return feedback
+    sqrt_R = np.sqrt(R)
+    z = sqrt_R * feedback
+    g = cost_gradient / sqrt_R
+    g_norm = math.sqrt(float(g @ g))
+    slowed = proximity * z
+    if g_norm > 0.0:
+        n = g / g_norm
+        along = float(z @ n)
+        if along < 0.0:
+            slowed = slowed + ((1.0 - proximity) * along) * n
+    return slowed / sqrt_R
+
+
+def proximity_scale(
+    min_clearance: float, influence_distance: float, margin: float, floor: float
+) -> float:
+    """Returns the speed scale near obstacles, in [floor, 1]: 1 outside the
+    influence zone, falling smoothly (a smoothstep in the clearance, so
+    the command has no jump) to `floor` at the inflated surface. Skirting
+    an obstacle at full speed turns the command fast (the u̇ term of
+    ANTC, and the jerk a real arm feels); this slows the feedback where
+    the arm is close to something (floor = 1: off)."""
+    if floor >= 1.0 or not min_clearance < influence_distance:
+        return 1.0
+    span = influence_distance - margin
+    x = (min_clearance - margin) / span if span > 0.0 else 0.0
+    x = min(max(x, 0.0), 1.0)
+    return floor + (1.0 - floor) * x * x * (3.0 - 2.0 * x)
 
 
 def reach_velocity(
@@ -131,6 +308,9 @@ def reach_velocity(
     joint_weights,
     goal: GoalMemory,
     pose_weight: float = 1.0,
+    switch_ramp_time: float = 0.0,
+    proximity_floor: float = 1.0,
+    proximity_distance: float = 0.2,
     position_limits=None,
     config: AvoidanceConfig,
     period: float | None = None,
@@ -139,15 +319,14 @@ def reach_velocity(
     twist=None,
     singular_value_threshold: float = 0.05,
     max_damping: float = 0.05,
-) -> tuple[AvoidCommand, np.ndarray]:
-    """Returns one tick of ``hjb_reach``: the ``hjb_avoid`` command with the
-    joint goal of `goal` (diag Q_q = `joint_weights`) in P, and the target
-    feed-forward J⁺Ẋ_r (zeros without a `twist`). The velocity to send,
-    unsaturated, is ``command.velocity + feedforward``."""
+) -> ReachCommand:
+    """Returns one tick of ``hjb_reach`` (``ReachCommand``): the
+    ``hjb_avoid`` command with the joint goal of `goal` (diag Q_q =
+    `joint_weights`) in P, the target feed-forward J⁺Ẋ_r (zeros without a
+    `twist`) and the proximity slow-down."""
+    pull = goal.pull(t, switch_ramp_time)
     joint_goal = (
-        None
-        if goal.q is None
-        else JointGoal(goal.q, np.asarray(joint_weights), pose_weight)
+        None if pull is None else JointGoal(pull, np.asarray(joint_weights), pose_weight)
     )
     command = hjb_avoid_velocity(
         J,
@@ -164,6 +343,12 @@ def reach_velocity(
         memory=escape,
         joint_goal=joint_goal,
     )
+    slow = proximity_scale(
+        command.min_clearance,
+        proximity_distance,
+        config.clearance_margin,
+        proximity_floor,
+    )
     if twist is not None and twist.any():
         feedforward = (
             damped_pseudoinverse(
@@ -175,4 +360,9 @@ def reach_velocity(
         )
     else:
         feedforward = np.zeros(J.shape[1])
-    return command, feedforward
+    return ReachCommand(
+        command,
+        feedforward,
+        slow,
+        slowed_feedback(command.feedback, command.moving_cost_gradient, R, slow),
+    )

@@ -8,7 +8,12 @@ from collections.abc import Sequence
 import numpy as np
 
 from hjb_drake.control import laws
-from hjb_drake.control.reach import ReachMemory, choose_goal, reach_velocity
+from hjb_drake.control.reach import (
+    ReachMemory,
+    choose_goal,
+    fresh_escape,
+    reach_velocity,
+)
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.model.analytic_ik import UrArmIk
 from hjb_drake.model.kinematics import ArmKinematics
@@ -68,6 +73,10 @@ class HjbReachController(HjbAvoidController):
         *,
         joint_weights,
         pose_weight: float = 1.0,
+        switch_branches: bool = True,
+        switch_ramp_time: float = 0.5,
+        proximity_floor: float = 1.0,
+        proximity_distance: float = 0.2,
         ik: UrArmIk | None = None,
         singular_value_threshold: float = laws.DEFAULT_SINGULAR_VALUE_THRESHOLD,
         max_damping: float = laws.DEFAULT_MAX_DAMPING,
@@ -79,8 +88,23 @@ class HjbReachController(HjbAvoidController):
             kinematics.num_positions
         )
         self._pose_weight = float(pose_weight)
+        self._switch_branches = bool(switch_branches)
+        self._switch_ramp_time = float(switch_ramp_time)
+        self._proximity_floor = float(proximity_floor)
+        self._proximity_distance = float(proximity_distance)
         self._singular_value_threshold = float(singular_value_threshold)
         self._max_damping = float(max_damping)
+
+    def _goal_clearance(self, t: float):
+        """The minimum clearance of the arm's spheres at a configuration to
+        the obstacles at time t, m (for the goal's choice)."""
+
+        def clearance(q) -> float:
+            spheres = self._spheres.at(q)
+            distances = self._obstacle_arrays.distances(spheres.centers, t)
+            return float(np.min(distances.values - spheres.radii))
+
+        return clearance
 
     def _initial_memory(self):
         return ReachMemory()
@@ -108,12 +132,30 @@ class HjbReachController(HjbAvoidController):
             return text
         if goal.q is None:
             return text + "; no joint solution of the target (task-space descent)"
-        return text + f"; joint goal on branch {goal.branch}"
+        text += f"; joint goal on branch {goal.branch}"
+        if goal.switches:
+            text += f" (after {goal.switches} branch switch(es) at stalls)"
+        return text
 
     def compute(self, step: ControllerInput, memory) -> ControllerOutput:
         memory = memory if isinstance(memory, ReachMemory) else ReachMemory()
-        goal = choose_goal(self._ik, step.X_r, step.q, memory.goal, self._R)
-        command, feedforward = reach_velocity(
+        escape = memory.escape
+        goal = choose_goal(
+            self._ik,
+            step.X_r,
+            step.q,
+            memory.goal,
+            self._R,
+            stalled=memory.stalled_at_static_obstacle() and self._switch_branches,
+            t=step.t,
+            clearance=self._goal_clearance(step.t) if self._obstacles else None,
+            clear_distance=self._config.influence_distance,
+        )
+        if goal.switches != memory.goal.switches:
+            # A new goal: the stall logic starts afresh (its P history is
+            # of the old potential); its counts are kept.
+            escape = fresh_escape(escape)
+        reach = reach_velocity(
             step.J,
             step.e,
             self._Q,
@@ -124,26 +166,30 @@ class HjbReachController(HjbAvoidController):
             joint_weights=self._joint_weights,
             goal=goal,
             pose_weight=self._pose_weight,
+            switch_ramp_time=self._switch_ramp_time,
+            proximity_floor=self._proximity_floor,
+            proximity_distance=self._proximity_distance,
             position_limits=self._position_limits,
             config=self._config,
             period=self.period,
             t=step.t,
-            escape=memory.escape,
+            escape=escape,
             twist=step.twist,
             singular_value_threshold=self._singular_value_threshold,
             max_damping=self._max_damping,
         )
-        velocity, scale = laws.saturate_velocity(
-            command.velocity + feedforward, self._velocity_limits
-        )
+        command = reach.avoid
+        velocity, scale = reach.velocity(self._velocity_limits)
         target = command.magnitude_squared
-        sent = command.feedback * scale
+        sent = reach.slowed_feedback * scale
         residual = (
             (float(sent @ (self._R * sent)) - target) / target if target > 0 else 0.0
         )
         return ControllerOutput(
             velocity=velocity,
-            memory=ReachMemory(command.memory, goal),
+            memory=ReachMemory(
+                command.memory, goal, bool(command.moving_cost_gradient.any())
+            ),
             value=command.value,
             residual=residual,
             saturated=scale < 1.0,

@@ -81,6 +81,8 @@ class AvoidCommand:
     residual: float
     # Minimum arm-sphere clearance to the obstacles, m (inf: none).
     min_clearance: float
+    # The moving obstacles' part of ∇C (n,), included in cost_gradient.
+    moving_cost_gradient: np.ndarray
     # The local-minimum logic's memory for the next tick (status inside).
     memory: EscapeMemory = field(default_factory=EscapeMemory)
 
@@ -568,5 +570,6 @@ def hjb_avoid_velocity(
         cost_gradient=P.cost_gradient,
         residual=residual,
         min_clearance=min_clearance,
+        moving_cost_gradient=clearance.moving_gradient,
         memory=memory,
     )
