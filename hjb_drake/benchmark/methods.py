@@ -4,10 +4,20 @@ from __future__ import annotations
 
 from hjb_drake.benchmark.episodes import Method
 from hjb_drake.control.baselines import BASELINE_CONFIGS
-from hjb_drake.control.configs import HjbConfig
+from hjb_drake.control.configs import HjbConfig, HjbReachConfig
 
-# Table I's order, then the peer a Drake user would reach for.
-METHOD_NAMES = ("rrt_kdl", "svf_clik", "stomp", "rnn", "adp", "hjb", "drake_diffik")
+# Table I's order, our law that reaches every reachable goal, then the peer
+# a Drake user would reach for.
+METHOD_NAMES = (
+    "rrt_kdl",
+    "svf_clik",
+    "stomp",
+    "rnn",
+    "adp",
+    "hjb",
+    "hjb_reach",
+    "drake_diffik",
+)
 
 
 def make_method(name: str, **config_fields) -> Method:
@@ -15,6 +25,8 @@ def make_method(name: str, **config_fields) -> Method:
     by `config_fields`)."""
     if name == "hjb":
         return Method("hjb", HjbConfig(**config_fields))
+    if name == "hjb_reach":
+        return Method("hjb_reach", HjbReachConfig(**config_fields))
     if name not in BASELINE_CONFIGS:
         raise ValueError(f"unknown method {name!r} (known: {', '.join(METHOD_NAMES)})")
     return Method(name, BASELINE_CONFIGS[name](**config_fields))

@@ -326,7 +326,9 @@ def reach_velocity(
     `twist`) and the proximity slow-down."""
     pull = goal.pull(t, switch_ramp_time)
     joint_goal = (
-        None if pull is None else JointGoal(pull, np.asarray(joint_weights), pose_weight)
+        None
+        if pull is None
+        else JointGoal(pull, np.asarray(joint_weights), pose_weight)
     )
     command = hjb_avoid_velocity(
         J,

@@ -84,16 +84,19 @@ def parse_args(argv):
     return parser.parse_args(argv)
 
 
-def calibrate(methods, calibration_tasks, protocol, args, smoke):
-    """Calibrates every method's gain to one median convergence time (the
-    HJB law's at gain 1 unless --target-time)."""
-    target = args.target_time
-    if target is None:
-        reference = make_method("hjb")
-        target, _ = median_convergence_time(reference, calibration_tasks, protocol)
-        print(
-            f"calibration target: the HJB law's median convergence time, {target:.2f} s"
-        )
+def calibration_target(calibration_tasks, protocol, args) -> float:
+    """The median convergence time every gain is calibrated to: --target-time,
+    else the HJB law's at gain 1."""
+    if args.target_time is not None:
+        return args.target_time
+    target, _ = median_convergence_time(make_method("hjb"), calibration_tasks, protocol)
+    print(f"calibration target: the HJB law's median convergence time, {target:.2f} s")
+    return target
+
+
+def calibrate(methods, calibration_tasks, protocol, target, smoke):
+    """Calibrates every method's gain to the median convergence time
+    `target`."""
     calibration = []
     for method in methods:
         result = calibrate_gain(
@@ -110,6 +113,25 @@ def calibrate(methods, calibration_tasks, protocol, args, smoke):
             flush=True,
         )
     return calibration
+
+
+def resumed_calibration(path: Path, methods, calibration_tasks, protocol, smoke):
+    """The calibration of `methods` from an earlier run's file; a method the
+    file lacks (one added since) is calibrated to the file's target and
+    added to it."""
+    records = json.loads(path.read_text())
+    stored = {record["method"] for record in records}
+    known = [m.name for m in methods if m.name in stored]
+    loaded = dict(zip(known, load_calibration(path, known)))
+    missing = [m for m in methods if m.name not in loaded]
+    if missing:
+        target = records[0]["target_time"]
+        print(f"calibrating {', '.join(m.name for m in missing)} to {target:.2f} s")
+        for result in calibrate(missing, calibration_tasks, protocol, target, smoke):
+            loaded[result.method] = result
+            records.append(asdict(result))
+        path.write_text(json.dumps(records, indent=1))
+    return [loaded[m.name] for m in methods]
 
 
 def main(argv=None) -> int:
@@ -149,12 +171,14 @@ def run(args, cluster: Cluster | None) -> int:
     methods = [make_method(name) for name in names]
     calibration_path = output_dir / "calibration.json"
     if args.resume and calibration_path.exists():
-        calibration = load_calibration(calibration_path, names)
-        target = calibration[0].target_time
         print(f"resuming: gains from {calibration_path}")
-    else:
-        calibration = calibrate(methods, calibration_tasks, protocol, args, smoke)
+        calibration = resumed_calibration(
+            calibration_path, methods, calibration_tasks, protocol, smoke
+        )
         target = calibration[0].target_time
+    else:
+        target = calibration_target(calibration_tasks, protocol, args)
+        calibration = calibrate(methods, calibration_tasks, protocol, target, smoke)
         calibration_path.write_text(
             json.dumps([asdict(r) for r in calibration], indent=1)
         )
