@@ -1,12 +1,13 @@
-"""Runs an obstacle scenario with the paper's law and with hjb_avoid.
+"""Runs an obstacle scenario with the three closed-form laws: the paper's,
+hjb_avoid and hjb_reach.
 
     python examples/run_avoidance.py                       # regulation_obstacle_clear_goal
     python examples/run_avoidance.py --scenario regulation_obstacle
 
-Writes ``<output-dir>/<name>_avoidance.html`` (the hjb_avoid run as an offline
-Meshcat replay, with both end-effector paths drawn: the paper's law in red)
-and ``<name>_avoidance.png`` (both paths, clearances and errors), and prints
-both summaries.
+Writes ``<output-dir>/<name>_avoidance.html`` (the hjb_reach run as an
+offline Meshcat replay, with the other laws' end-effector paths drawn: the
+paper's in red, hjb_avoid's in orange) and ``<name>_avoidance.png`` (every
+path, clearance and error), and prints every summary.
 """
 
 from __future__ import annotations
@@ -24,7 +25,12 @@ from hjb_drake.apps.episode.plots import end_effector_positions, plot_law_compar
 from hjb_drake.apps.episode.preflight import PreflightError
 from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.cli.common import make_meshcat, scenario_from_args
-from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig
+from hjb_drake.control.configs import (
+    HjbAvoidConfig,
+    HjbConfig,
+    HjbLawConfig,
+    HjbReachConfig,
+)
 from hjb_drake.loading import ScenarioError
 from hjb_drake.model.ik import UnreachableTargetError
 from hjb_drake.sim.configs import PLANT_MODES
@@ -38,21 +44,30 @@ from hjb_drake.sim.viz import (
 DEFAULT_SCENARIO = "regulation_obstacle_clear_goal"
 
 
-def both_laws(controller) -> dict:
-    """The paper's law and hjb_avoid with the scenario's shared HJB settings
-    (gains, gain, guard); an hjb_avoid entry keeps its own avoidance ones."""
-    if not isinstance(controller, HjbConfig):
+# The laws compared, by label, and the colour of their path in the replay
+# (the replay is hjb_reach's own).
+LAWS = {"paper": HjbConfig, "hjb_avoid": HjbAvoidConfig, "hjb_reach": HjbReachConfig}
+PATH_COLOURS = {
+    "paper": Rgba(0.85, 0.1, 0.1, 1.0),
+    "hjb_avoid": Rgba(0.95, 0.55, 0.1, 1.0),
+}
+REPLAYED = "hjb_reach"
+
+
+def closed_form_laws(controller) -> dict:
+    """The three closed-form laws with the scenario's shared HJB settings
+    (gains, gain, guard); the scenario's own law keeps all of its fields."""
+    if not isinstance(controller, HjbLawConfig):
         raise ScenarioError(
             f"controller: a !{type(controller).__name__}; this example compares "
-            "the two HJB laws"
+            "the closed-form HJB laws"
         )
     shared = {
-        f.name: getattr(controller, f.name) for f in dataclasses.fields(HjbConfig)
+        f.name: getattr(controller, f.name) for f in dataclasses.fields(HjbLawConfig)
     }
-    avoid = controller if isinstance(controller, HjbAvoidConfig) else None
     return {
-        "paper": HjbConfig(**shared),
-        "hjb_avoid": avoid or HjbAvoidConfig(**shared),
+        label: controller if type(controller) is config else config(**shared)
+        for label, config in LAWS.items()
     }
 
 
@@ -68,21 +83,20 @@ def main(argv=None) -> int:
             raise ScenarioError(f"{args.scenario}: has no obstacles to avoid")
         results = {}
         meshcat = make_meshcat()
-        for law, controller in both_laws(scenario.controller).items():
+        for law, controller in closed_form_laws(scenario.controller).items():
             variant = copy.deepcopy(scenario)
             variant.controller = controller
             results[law] = run_scenario(
-                variant, meshcat=meshcat if law == "hjb_avoid" else None
+                variant, meshcat=meshcat if law == REPLAYED else None
             )
     except (ScenarioError, UnreachableTargetError, PreflightError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     paths = {label: end_effector_positions(result) for label, result in results.items()}
-    draw_target(meshcat, results["hjb_avoid"].desired_pose[:, :3])
-    draw_end_effector_path(meshcat, paths["hjb_avoid"])
-    meshcat.SetLine(
-        "hjb/paper_law_path", paths["paper"].T, 2.0, Rgba(0.85, 0.1, 0.1, 1.0)
-    )
+    draw_target(meshcat, results[REPLAYED].desired_pose[:, :3])
+    draw_end_effector_path(meshcat, paths[REPLAYED])
+    for law, colour in PATH_COLOURS.items():
+        meshcat.SetLine(f"hjb/{law}_path", paths[law].T, 2.0, colour)
     frame_camera(meshcat, np.vstack(list(paths.values())))
     output = args.output_dir
     html = write_html_replay(meshcat, output / f"{scenario.name}_avoidance.html")

@@ -13,6 +13,7 @@ from hjb_drake.control.baselines.svf_clik import (
     svf_clik_velocity,
     task_priority_velocity,
 )
+from hjb_drake.control.configs import HjbConfig
 
 
 def _factory(config=None):
@@ -25,7 +26,10 @@ NU, SIGMA0 = 10.0, 5e-3
 @pytest.fixture(scope="module")
 def obstacle_runs(scenarios_file):
     scenario = _scenario(scenarios_file, "regulation_obstacle")
-    return run_scenario(scenario, controller_factory=_factory()), run_scenario(scenario)
+    svf = run_scenario(scenario, controller_factory=_factory())
+    # (The paper's law: the packaged scenario's own is hjb_reach.)
+    scenario.controller = HjbConfig()
+    return svf, run_scenario(scenario)
 
 
 def test_filter_values():

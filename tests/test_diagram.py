@@ -9,7 +9,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 from hjb_drake.apps.episode.diagram import build_diagram
 from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import load_scenario
-from hjb_drake.control.configs import HjbAvoidConfig
+from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig
 from hjb_drake.model.arm import make_arm_model
 from hjb_drake.sim.station import add_ur10_station
 from hjb_drake.systems import HjbController
@@ -142,6 +142,7 @@ def test_hjb_avoid_keeps_the_arm_out_where_the_paper_law_goes_in(scenarios_file)
     sphere; law hjb_avoid (same ports, selected in the scenario) does not,
     and still converges. (Both start touching it: −0.09 cm at t = 0.)"""
     paper = _scenario(scenarios_file, "regulation_obstacle_clear_goal", "kinematic")
+    paper.controller = HjbConfig()
     avoid = _scenario(scenarios_file, "regulation_obstacle_clear_goal", "kinematic")
     avoid.controller = HjbAvoidConfig()
     hjb = build_diagram(avoid)

@@ -122,12 +122,13 @@ def test_plot_episode(tmp_path, scenarios_file, name):
     assert path.stat().st_size > 20_000
 
 
-def test_run_avoidance_compares_both_laws(tmp_path, capsys):
+def test_run_avoidance_compares_the_closed_form_laws(tmp_path, capsys):
     example = _import_example("run_avoidance")
     code = example.main(["--plant", "kinematic", "--output-dir", str(tmp_path)])
     out = capsys.readouterr().out
     assert code == 0
-    assert "--- law: paper" in out and "--- law: hjb_avoid" in out
+    for law in ("paper", "hjb_avoid", "hjb_reach"):
+        assert f"--- law: {law}" in out
     _assert_offline_replay(tmp_path / "regulation_obstacle_clear_goal_avoidance.html")
     png = tmp_path / "regulation_obstacle_clear_goal_avoidance.png"
     assert png.read_bytes()[:8] == PNG_SIGNATURE

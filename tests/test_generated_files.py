@@ -90,7 +90,7 @@ def test_structure_reads_systems_ports_and_connections(scenarios_file):
     structure = _structure(load_scenario(scenarios_file, "regulation"))
     names = {name for _, name in structure.systems}
     assert {"ur10.plant", "controller", "target", "collision_observer"} <= names
-    assert ("hjb_drake.systems.controller.HjbController", "controller") in (
+    assert ("hjb_drake.systems.reach_controller.HjbReachController", "controller") in (
         structure.systems
     )
     assert ("target", "desired_pose", "controller", "desired_pose") in (

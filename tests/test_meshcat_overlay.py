@@ -9,7 +9,7 @@ from pydrake.geometry import Meshcat
 from hjb_drake.apps.episode.diagram import build_diagram
 from hjb_drake.apps.episode.drawing import draw_scenario, influence_radius
 from hjb_drake.apps.episode.run import run_scenario
-from hjb_drake.control.configs import HjbAvoidConfig
+from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig
 from hjb_drake.sim.viz import CLEARANCE_SLIDER, VALUE_SLIDER
 
 
@@ -41,6 +41,7 @@ def test_overlay_draws_while_running(scenarios_file, meshcat):
 def test_influence_radius(scenarios_file):
     scenario = kinematic_scenario(scenarios_file, "regulation_obstacle")
     (obstacle,) = scenario.obstacles
+    scenario.controller = HjbConfig()
     # The paper's C_o = w exp(-k d) falls to 1 % of w at ln(100)/k (9.2 cm).
     assert influence_radius(scenario, obstacle) == pytest.approx(np.log(100) / 50)
     scenario.controller = HjbAvoidConfig()

@@ -182,6 +182,7 @@ def test_hjb_avoid_goes_around_a_box_on_its_way(scenarios_file):
         BoxObstacle(name="crate", center=list(sphere.center), size=[0.07, 0.07, 0.07])
     ]
     preflight = run_preflight(scenario)
+    scenario.controller = HjbConfig()
     paper = run_scenario(scenario, preflight=preflight)
     scenario.controller = HjbAvoidConfig()
     avoid = run_scenario(scenario, preflight=preflight)
@@ -214,6 +215,7 @@ def test_hjb_avoid_lets_a_moving_obstacle_pass(scenarios_file):
             )
         ],
     )
+    scenario.controller = HjbConfig()
     paper = run_scenario(scenario)
     scenario.controller = HjbAvoidConfig()
     avoid = run_scenario(scenario)

@@ -36,12 +36,19 @@ _MOVED_HJB_FIELDS = {
 }
 
 
-@dataclass
-class HjbConfig:
-    """The paper's closed-form law (eq. 16/17: C_o changes only the speed),
-    with the guards the paper leaves out."""
+# No config type of a scenario's controller union is a subclass of
+# another: pydrake's YAML loader keeps a default that is an instance of the
+# tagged type (so a default HjbReachConfig would stay one under
+# ``!HjbConfig`` if it were a subclass). The laws share their fields through
+# bases that are no scenario type themselves.
 
-    # Both HJB laws take obstacles of any shape, moving or not (a controller
+
+@dataclass
+class HjbLawConfig:
+    """The fields every closed-form HJB law has (the base of HjbConfig,
+    HjbAvoidConfig and HjbReachConfig; not a scenario tag itself)."""
+
+    # The HJB laws take obstacles of any shape, moving or not (a controller
     # config without this attribute is one written for static spheres).
     handles_any_obstacle: ClassVar[bool] = True
     moved_fields: ClassVar[dict] = _MOVED_HJB_FIELDS
@@ -69,10 +76,15 @@ class HjbConfig:
 
 
 @dataclass
-class HjbAvoidConfig(HjbConfig):
-    """``hjb_avoid``: the same closed-form magnitude, the direction from the
-    gradient of ½eᵀQe + a whole-arm collision cost + a joint-limit cost, with
-    local-minimum escape (see hjb_drake.control.avoid). It uses
+class HjbConfig(HjbLawConfig):
+    """The paper's closed-form law (eq. 16/17: C_o changes only the speed),
+    with the guards the paper leaves out."""
+
+
+@dataclass
+class AvoidLawConfig(HjbLawConfig):
+    """The fields of the obstacle-aware laws (the base of HjbAvoidConfig
+    and HjbReachConfig; not a scenario tag itself). They use
     collision_cost.w and .k on the clearance of every arm sphere."""
 
     # Clearance beyond which the collision cost is exactly zero, m.
@@ -95,7 +107,14 @@ class HjbAvoidConfig(HjbConfig):
 
 
 @dataclass
-class HjbReachConfig(HjbAvoidConfig):
+class HjbAvoidConfig(AvoidLawConfig):
+    """``hjb_avoid``: the same closed-form magnitude, the direction from the
+    gradient of ½eᵀQe + a whole-arm collision cost + a joint-limit cost, with
+    local-minimum escape (see hjb_drake.control.avoid)."""
+
+
+@dataclass
+class HjbReachConfig(AvoidLawConfig):
     """``hjb_reach``: ``hjb_avoid`` with a joint-space goal from closed-form
     IK added to its potential (P = ½eᵀQe + ½e_qᵀQ_q e_q + C, e_q = q − q*),
     and the target's feed-forward for moving targets (see
@@ -143,7 +162,7 @@ ControllerConfig = (
 )
 
 
-def validate_hjb(controller: HjbConfig) -> None:
+def validate_hjb(controller: HjbLawConfig) -> None:
     """Raises ScenarioError naming the first invalid field of an HJB
     controller entry (either law)."""
     if controller.gains not in GAIN_PRESETS:
@@ -164,7 +183,7 @@ def validate_hjb(controller: HjbConfig) -> None:
         controller.singular_value_threshold, "controller.singular_value_threshold"
     )
     check_positive(controller.max_damping, "controller.max_damping")
-    if isinstance(controller, HjbAvoidConfig):
+    if isinstance(controller, AvoidLawConfig):
         _validate_avoid(controller)
     if isinstance(controller, HjbReachConfig):
         check_positive(controller.joint_weight, "controller.joint_weight")
@@ -186,7 +205,7 @@ def validate_hjb(controller: HjbConfig) -> None:
             )
 
 
-def _validate_avoid(controller: HjbAvoidConfig) -> None:
+def _validate_avoid(controller: AvoidLawConfig) -> None:
     check_positive(controller.influence_distance, "controller.influence_distance")
     check_positive(controller.joint_limit_margin, "controller.joint_limit_margin")
     for name in ("clearance_margin", "goal_fade_radius", "approach_speed_limit"):
@@ -204,5 +223,5 @@ def validate_any_controller(controller) -> None:
     controller entry (the fields every controller has, then the HJB
     configs' own)."""
     check_positive(controller.gain, "controller.gain")
-    if isinstance(controller, HjbConfig):
+    if isinstance(controller, HjbLawConfig):
         validate_hjb(controller)

@@ -12,7 +12,9 @@ regulation: &regulation
   name: regulation
   description: Case I, fixed target pose, no obstacles (paper V-B1)
   plant: {driver: !VelocityServoDriver {}}
-  controller: {gains: default}
+  # hjb_reach: the closed-form law that reaches every reachable goal (the
+  # paper's own law as written: controller: !HjbConfig {}).
+  controller: !HjbReachConfig {}
   start:
     pose:
       position: [-0.7, 0.3, 0.65]
@@ -38,7 +40,7 @@ regulation_obstacle: &regulation_obstacle
   <<: *regulation
   name: regulation_obstacle
   description: Case I with the paper's obstacle, reachable substitute target
-  controller: {gains: default}
+  controller: !HjbReachConfig {}
   start:
     pose:
       position: [-0.25, -0.25, 0.1]

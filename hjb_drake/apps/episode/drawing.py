@@ -9,7 +9,7 @@ from pydrake.math import RigidTransform
 
 from hjb_drake.apps.episode.scenario import Scenario
 from hjb_drake.apps.episode.targets import target_path
-from hjb_drake.control.configs import HjbAvoidConfig
+from hjb_drake.control.configs import AvoidLawConfig
 from hjb_drake.sim.viz import draw_target_frame
 
 INFLUENCE_RGBA = Rgba(0.9, 0.3, 0.1, 0.15)
@@ -27,7 +27,7 @@ def influence_radius(scenario: Scenario, obstacle) -> float:
     the paper's C_o = w exp(-k ‖p - p_j‖), the distance from the centre at
     which it has fallen to COST_FRACTION_SHOWN of w."""
     controller = scenario.controller
-    if isinstance(controller, HjbAvoidConfig):
+    if isinstance(controller, AvoidLawConfig):
         return (
             obstacle.radius
             + controller.clearance_margin

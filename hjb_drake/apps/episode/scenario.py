@@ -123,7 +123,9 @@ class Scenario:
     description: str = ""
     plant: PlantConfig = field(default_factory=PlantConfig)
     # The controller, by tag: !HjbConfig (the paper's law; untagged, the
-    # default), !HjbAvoidConfig (the obstacle-aware law) or a baseline:
+    # default), !HjbAvoidConfig (the obstacle-aware law), !HjbReachConfig
+    # (the law that reaches every reachable goal: the packaged scenarios'
+    # and the warehouse's) or a baseline:
     # !RrtKdlConfig, !SvfClikConfig, !StompConfig, !RnnConfig, !AdpConfig,
     # !DrakeDiffIkConfig, !DrakeDiffIkCollisionConfig (fields in
     # hjb_drake/control/baselines/configs.py).

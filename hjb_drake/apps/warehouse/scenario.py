@@ -21,7 +21,7 @@ from hjb_drake.apps.warehouse.config import (
 from hjb_drake.apps.warehouse.scene import SCENE_FILES
 from hjb_drake.control.configs import (
     ControllerConfig,
-    HjbConfig,
+    HjbReachConfig,
     validate_any_controller,
 )
 from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
@@ -55,11 +55,12 @@ class WarehouseScenario:
     # The arm: "kinematic" (ideal velocity tracking, the default here: the
     # items are not simulated physically either) or "dynamic".
     plant: PlantConfig = field(default_factory=_kinematic_plant)
-    # The controller: the HJB law (untagged; eq. 17, with the collision cost
-    # of eq. 16 on while carrying), law hjb_avoid (it steers around the
-    # scene's clutter, masts and box walls) or a baseline, by tag, as in an
-    # episode.
-    controller: ControllerConfig = field(default_factory=HjbConfig)
+    # The controller, by tag as in an episode: hjb_reach by default (the
+    # closed-form law with a joint goal from closed-form IK: it reaches
+    # every pick and steers around the scene's clutter, masts and box
+    # walls), !HjbConfig (the paper's eq. 17, with the collision cost of
+    # eq. 16 on while carrying), !HjbAvoidConfig or a baseline.
+    controller: ControllerConfig = field(default_factory=HjbReachConfig)
     # The control period, s (the supervisor runs at it too).
     control_period: float = DEFAULT_CONTROL_PERIOD
     collision_cost: CollisionCostConfig = field(default_factory=CollisionCostConfig)

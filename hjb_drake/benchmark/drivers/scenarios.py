@@ -17,6 +17,7 @@ import numpy as np
 
 from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import load_scenario
+from hjb_drake.control.configs import HjbConfig
 from hjb_drake.resources import EPISODE_SCENARIOS
 from hjb_drake.sim.configs import PLANT_MODES
 from hjb_drake.versions import provenance_line
@@ -36,11 +37,13 @@ TABLE_SCENARIOS = ("regulation", "regulation_obstacle", "tracking_circle")
 
 
 def run_table_case(name: str, mode: str, preset: str, fraction: float | None):
-    """One run of the table: a packaged scenario in a plant mode with a gain
-    preset and a sampled-data guard fraction (None: the scenario's)."""
+    """One run of the table: a packaged scenario with the paper's law (the
+    table is about it, whatever law the scenario names) in a plant mode,
+    with a gain preset and a sampled-data guard fraction (None: the
+    default's)."""
     scenario = load_scenario(SCENARIOS, name)
     scenario.plant.mode = mode
-    scenario.controller.gains = preset
+    scenario.controller = HjbConfig(gains=preset)
     if fraction is not None:
         scenario.controller.step_fraction = fraction
     with warnings.catch_warnings():
