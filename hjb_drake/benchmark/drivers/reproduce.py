@@ -121,14 +121,17 @@ def _table1_records(workers, cluster) -> dict:
 
 def _avoidance_records(workers, cluster) -> dict:
     from hjb_drake.benchmark.episodes import Method
-    from hjb_drake.control.configs import HjbAvoidConfig
+    from hjb_drake.control.configs import HjbAvoidConfig, HjbReachConfig
 
-    methods = [Method("hjb_avoid", HjbAvoidConfig())]
+    methods = [
+        Method("hjb_avoid", HjbAvoidConfig()),
+        Method("hjb_reach", HjbReachConfig()),
+    ]
     return _episode_records(
         methods,
         AVOIDANCE_CASES,
         AVOIDANCE_TASKS,
-        {"hjb_avoid": (0,)},
+        {"hjb_avoid": (0,), "hjb_reach": (0,)},
         workers,
         cluster,
     )

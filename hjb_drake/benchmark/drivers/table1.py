@@ -35,6 +35,7 @@ from hjb_drake.benchmark.calibration import (
 )
 from hjb_drake.benchmark.cluster import Cluster, add_cluster_argument, run_with_cluster
 from hjb_drake.benchmark.episodes import Protocol
+from hjb_drake.benchmark.failures import branch_counts
 from hjb_drake.benchmark.methods import METHOD_NAMES, make_method
 from hjb_drake.benchmark.report import EPISODES_FILE, load_summaries, write_report
 from hjb_drake.benchmark.runner import (
@@ -132,6 +133,18 @@ def resumed_calibration(path: Path, methods, calibration_tasks, protocol, smoke)
             records.append(asdict(result))
         path.write_text(json.dumps(records, indent=1))
     return [loaded[m.name] for m in methods]
+
+
+def branch_note(kinematics, task_set) -> str:
+    """What the sampler's regulation tasks ask of a method's IK branch."""
+    counts = branch_counts(kinematics, task_set)
+    return (
+        f"IK branches (closed-form IK of each regulation target from its start): "
+        f"{counts.off_start_branch} of {counts.tasks} targets have no solution on "
+        "the start's own branch within the joint limits; for "
+        f"{counts.nearest_on_other_branch} the nearest solution is on another "
+        f"branch; {counts.unreachable} have none at all."
+    )
 
 
 def main(argv=None) -> int:
@@ -247,6 +260,7 @@ def run(args, cluster: Cluster | None) -> int:
             f"plant at 125 Hz; calibration target {target:.2f} s (median "
             f"convergence time on {len(calibration_tasks)} regulation tasks)."
         ),
+        branch_note(kinematics, task_set),
     ]
     paths = write_report(
         summaries,
