@@ -96,6 +96,8 @@ def test_the_cycle_finder_finds_a_cycle():
 PURE_MODULES = [
     "hjb_drake.task_space",
     "hjb_drake.control.laws",
+    "hjb_drake.control.reach",
+    "hjb_drake.model.analytic_ik",
     "hjb_drake.geometry.shapes",
     "hjb_drake.geometry.paths",
     *sorted(m for m in MODULES if m.startswith("hjb_drake.control.avoid")),
