@@ -157,3 +157,22 @@ def rms(e) -> float:
     """Root mean square of a pose error 6-vector (the convergence measure)."""
     e = np.asarray(e, dtype=float)
     return float(np.sqrt(np.mean(e * e)))
+
+
+def advance_pose(X, twist, dt: float) -> np.ndarray:
+    """Returns the pose `X` moved for `dt` seconds at the constant twist
+    ``[v ; ω]`` (in W): ``[p + dt v ; exp(dt ω) ⊗ q]`` (7,)."""
+    X = np.asarray(X, dtype=float)
+    twist = np.asarray(twist, dtype=float)
+    advanced = np.empty(7)
+    advanced[:3] = X[:3] + dt * twist[:3]
+    wx, wy, wz = (dt * float(c) for c in twist[3:])
+    angle = math.sqrt(wx * wx + wy * wy + wz * wz)
+    if angle < 1e-12:
+        # exp(φ) ≈ (1, φ/2) to second order, renormalized.
+        turn = _unit((1.0, 0.5 * wx, 0.5 * wy, 0.5 * wz))
+    else:
+        s = math.sin(0.5 * angle) / angle
+        turn = (math.cos(0.5 * angle), s * wx, s * wy, s * wz)
+    advanced[3:] = _quaternion_product(turn, _unit(X[3:].tolist()))
+    return advanced

@@ -55,6 +55,7 @@ def test_controller_ports_and_no_feedthrough(kinematics):
         "desired_pose",
         "desired_twist",
         "collision_cost",
+        "target_stamp",
     ]
     assert outputs == [
         "velocity_command",
@@ -64,6 +65,8 @@ def test_controller_ports_and_no_feedthrough(kinematics):
         "saturated",
         "fault",
         "compute_time",
+        "command_limited",
+        "target_stale",
     ]
     assert not controller.HasAnyDirectFeedthrough()
     assert controller.period == pytest.approx(0.008)

@@ -1,6 +1,6 @@
 """What the simulated world is made of, as scenario data shared by every
-application: the plant, the obstacles, the paper's collision cost and the
-injected faults, each with its validator.
+application: the plant, the command stage, the obstacles, the paper's
+collision cost and the injected faults, each with its validator.
 
 (No ``from __future__ import annotations``: pydrake.common.yaml reads the
 dataclass field types at run time.)"""
@@ -11,6 +11,12 @@ from typing import ClassVar
 
 from pydrake.multibody.plant import MultibodyPlantConfig
 
+from hjb_drake.control.command_stage import (
+    DEFAULT_ACCELERATION,
+    MAX_PREDICTED_PERIODS,
+    CommandLimits,
+    command_limits,
+)
 from hjb_drake.loading import (
     ScenarioError,
     check_positive,
@@ -93,6 +99,60 @@ class PlantConfig:
             raise ScenarioError(f"plant mode: {mode!r} is not one of {PLANT_MODES}")
         if not isinstance(self.driver, DRIVERS[mode]):
             self.driver = DRIVERS[mode]()
+
+
+def _default_accelerations() -> list[float]:
+    return [DEFAULT_ACCELERATION] * 6
+
+
+@dataclass
+class CommandStageConfig:
+    """The command stage between the controller and the arm
+    (``hjb_drake.control.command_stage``): what a real UR10 under
+    ``speedj`` needs. It applies to every controller alike."""
+
+    # Whether the stage is on; null: on for the dynamic plant
+    # (!VelocityServoDriver), off for the kinematic one (the Table I
+    # protocol's plant).
+    enabled: bool | None = None
+    # Per-joint acceleration limits, rad/s²; the command's change is scaled
+    # as a whole to them (speedj's a, of the leading axis). Default: 1.4,
+    # URScript's default joint acceleration (see
+    # hjb_drake.control.command_stage.DEFAULT_ACCELERATION).
+    acceleration_limits: list[float] = field(default_factory=_default_accelerations)
+    # Optional per-joint jerk limits, rad/s³ (null: none); they yield to the
+    # velocity, acceleration and position-limit bounds.
+    jerk_limits: list[float] | None = None
+    # Per-joint velocity limits, rad/s; null: the arm model's (the UR10's
+    # 2.09 / 3.14 rad/s).
+    velocity_limits: list[float] | None = None
+    # The braking stops every joint this far inside its position limits, rad.
+    position_margin: float = 0.0
+    # The command latency the controller predicts across, control periods:
+    # it computes on the positions the arm will have when the command acts
+    # (the commands still on their way integrated) and the target that far
+    # ahead. 1 by default: the simulated servo's lag behind its reference is
+    # about one period (measured: the fewest oscillations on the dynamic
+    # plant with no injected latency); add the RTDE latency on a real UR10
+    # (about 1 to 2 periods more).
+    latency_periods: int = 1
+
+    def is_on(self, plant: "PlantConfig") -> bool:
+        """Whether the stage runs with `plant`."""
+        if self.enabled is None:
+            return isinstance(plant.driver, VelocityServoDriver)
+        return bool(self.enabled)
+
+    def limits(self, velocity_limits, position_limits, period: float) -> CommandLimits:
+        """The stage's limits for an arm with these model limits."""
+        return command_limits(
+            velocity_limits if self.velocity_limits is None else self.velocity_limits,
+            self.acceleration_limits,
+            position_limits,
+            period,
+            jerk=self.jerk_limits,
+            position_margin=self.position_margin,
+        )
 
 
 @dataclass
@@ -264,6 +324,30 @@ def validate_plant(plant: PlantConfig, control_period: float) -> None:
         math.isfinite(plant.measurement_noise_std) and plant.measurement_noise_std >= 0
     ):
         raise ScenarioError("plant.measurement_noise_std: must be >= 0")
+
+
+def validate_command_stage(stage: CommandStageConfig) -> None:
+    """Raises ScenarioError naming the first invalid ``command_stage``
+    field."""
+    check_vector(
+        stage.acceleration_limits, 6, "command_stage.acceleration_limits", positive=True
+    )
+    if stage.jerk_limits is not None:
+        check_vector(stage.jerk_limits, 6, "command_stage.jerk_limits", positive=True)
+    if stage.velocity_limits is not None:
+        check_vector(
+            stage.velocity_limits, 6, "command_stage.velocity_limits", positive=True
+        )
+    if not 0 <= stage.latency_periods <= MAX_PREDICTED_PERIODS:
+        raise ScenarioError(
+            f"command_stage.latency_periods: must be an integer in "
+            f"[0, {MAX_PREDICTED_PERIODS}], got {stage.latency_periods}"
+        )
+    margin = stage.position_margin
+    if not (math.isfinite(margin) and 0.0 <= margin <= 0.5):
+        raise ScenarioError(
+            f"command_stage.position_margin: must be in [0, 0.5] rad, got {margin}"
+        )
 
 
 def validate_collision_cost(cost: CollisionCostConfig) -> None:

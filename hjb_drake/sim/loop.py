@@ -9,6 +9,9 @@ supervisor):
     station.estimated_state ─▶ [measurement noise] ─▶ controller
 
 (bracketed systems only when the scenario's faults or noise ask for them),
+puts the scenario's command stage on the controller's output when it is on
+(inside the controller's own update: no system of its own; it then also
+does the stale-target stop, as a ramp, in place of ``stale_target_guard``),
 and logs the controller's outputs, the arm's state and the fault signals at
 the control period. The random sources are added in a fixed order (noise,
 jitter, dropout): a seeded run draws the same numbers whichever application
@@ -24,7 +27,7 @@ from pydrake.common import RandomDistribution
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.systems.primitives import Adder, MatrixGain, RandomSource, VectorLogSink
 
-from hjb_drake.sim.configs import FaultConfig, PlantConfig
+from hjb_drake.sim.configs import CommandStageConfig, FaultConfig, PlantConfig
 from hjb_drake.sim.logs import add_loggers
 from hjb_drake.sim.station import Ur10Station
 from hjb_drake.systems.faults import (
@@ -45,6 +48,7 @@ CONTROLLER_SIGNALS = (
     "saturated",
     "fault",
     "compute_time",
+    "command_limited",
 )
 
 
@@ -129,8 +133,8 @@ def _add_command_faults(
     builder, faults: FaultConfig, command, n: int, period: float, target_stamp
 ) -> tuple[OutputPort, dict]:
     """The command-path fault systems in the order controller → stale target
-    guard → jitter → dropout → latency; returns the port the plant reads and
-    the fault signals to log."""
+    guard (when `target_stamp` is given) → jitter → dropout → latency;
+    returns the port the plant reads and the fault signals to log."""
     signals = {}
     if target_stamp is not None:
         guard = builder.AddNamedSystem(
@@ -191,12 +195,28 @@ def add_control_loop(
     plant: PlantConfig,
     faults: FaultConfig,
     period: float,
+    command_stage: CommandStageConfig | None = None,
 ) -> ControlLoop:
     """Adds `controller` (named ``controller``) between the target ports and
-    the station, with the scenario's measurement noise and faults, and the
-    loop's loggers (`CONTROLLER_SIGNALS`, ``estimated_state`` and the fault
-    signals ``target_stale`` / ``command_dropped`` when those faults are on).
+    the station, with the scenario's command stage (when it is on with this
+    `plant`), measurement noise and faults, and the loop's loggers
+    (`CONTROLLER_SIGNALS`, ``estimated_state`` and the fault signals
+    ``target_stale`` / ``command_dropped`` when those faults are on).
     `collision_cost`, when given, feeds the controller's C_o input."""
+    stage_on = command_stage is not None and command_stage.is_on(plant)
+    if stage_on:
+        arm = station.plant
+        controller.set_command_stage(
+            command_stage.limits(
+                controller.velocity_limits,
+                (arm.GetPositionLowerLimits(), arm.GetPositionUpperLimits()),
+                period,
+            ),
+            target_timeout=(
+                faults.target_timeout if faults.target_freeze_time is not None else None
+            ),
+            latency_periods=command_stage.latency_periods,
+        )
     controller = builder.AddNamedSystem("controller", controller)
     measured_state = station.estimated_state
     noise_std = measurement_noise_std(plant, faults)
@@ -210,6 +230,12 @@ def add_control_loop(
     builder.Connect(twist, controller.GetInputPort("desired_twist"))
     if collision_cost is not None:
         builder.Connect(collision_cost, controller.GetInputPort("collision_cost"))
+    stage_signals = {}
+    if stage_on and target_stamp is not None:
+        # The stage stops the arm for a stale target itself, as a ramp.
+        builder.Connect(target_stamp, controller.GetInputPort("target_stamp"))
+        stage_signals["target_stale"] = controller.GetOutputPort("target_stale")
+        target_stamp = None
     applied_command, fault_signals = _add_command_faults(
         builder,
         faults,
@@ -222,6 +248,7 @@ def add_control_loop(
     logged = {
         **{name: controller.GetOutputPort(name) for name in CONTROLLER_SIGNALS},
         "estimated_state": station.estimated_state,
+        **stage_signals,
         **fault_signals,
     }
     return ControlLoop(

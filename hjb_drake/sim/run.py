@@ -1,7 +1,8 @@
 """Simulating a built diagram the way every application does: a seeded
 random context when the run draws random numbers, the arm's start, an
-optional monitor and real-time pacing, a Meshcat recording, and a run to
-the last control instant (plus half a period, so it is logged)."""
+optional monitor and real-time pacing, a Meshcat recording, a run to the
+last control instant (plus half a period, so it is logged), and on Ctrl-C
+a smooth stop when the controller has a command stage."""
 
 from __future__ import annotations
 
@@ -18,6 +19,11 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import Diagram, EventStatus
 
 from hjb_drake.sim.station import Ur10Station
+from hjb_drake.systems.velocity_controller import JointVelocityController
+
+# After Ctrl-C the stop ramp is simulated for this many periods more than
+# the ramp itself (commands still on their way: latency, the servo).
+STOP_MARGIN_PERIODS = 10
 
 
 class SimulationRun(NamedTuple):
@@ -30,6 +36,9 @@ class SimulationRun(NamedTuple):
     # The simulated time at which Ctrl-C stopped the run (None: it ran to
     # the end).
     interrupted_at: float | None = None
+    # The simulated time the arm was brought to rest after Ctrl-C (None:
+    # no smooth stop: it ran to the end, or there is no command stage).
+    stopped_at: float | None = None
 
 
 class ProgressMonitor:
@@ -72,12 +81,15 @@ def simulate(
     meshcat: Meshcat | None = None,
     simulator_config: SimulatorConfig | None = None,
     progress: bool = False,
+    controller: JointVelocityController | None = None,
 ) -> SimulationRun:
     """Runs `diagram` from joint positions `q0` (at rest) for `duration`
     seconds; returns the simulator (its context holds the logs), the wall
     time of the run, s, and where Ctrl-C stopped it (a KeyboardInterrupt
     ends the run cleanly: the logs hold what was simulated, the recording is
-    published).
+    published). With a `controller` that has a command stage, Ctrl-C first
+    brings the arm to rest (``request_stop``: a ramp at the acceleration
+    limit) and simulates that ramp; a second Ctrl-C ends it at once.
 
     With `progress`, a run that takes more than a few seconds of wall time
     prints a status line now and then (``ProgressMonitor``; for a person at
@@ -115,16 +127,34 @@ def simulate(
         )
     simulator.Initialize()
     start = time.perf_counter()
-    interrupted_at = None
+    interrupted_at = stopped_at = None
     try:
         simulator.AdvanceTo(duration + 0.5 * period)
     except KeyboardInterrupt:
         interrupted_at = context.get_time()
+        if controller is not None and controller.command_stage is not None:
+            stopped_at = _stop_smoothly(simulator, controller, period)
     wall_time = time.perf_counter() - start
     if meshcat is not None:
         meshcat.StopRecording()
         meshcat.PublishRecording()
-    return SimulationRun(simulator, wall_time, interrupted_at)
+    return SimulationRun(simulator, wall_time, interrupted_at, stopped_at)
+
+
+def _stop_smoothly(simulator, controller: JointVelocityController, period: float):
+    """Requests a stop of `controller` and simulates the ramp to rest;
+    returns the time it ended (None if a second Ctrl-C cut it short)."""
+    context = simulator.get_mutable_context()
+    controller_context = controller.GetMyMutableContextFromRoot(context)
+    controller.request_stop(controller_context)
+    ramp = controller.stopping_time(controller_context)
+    try:
+        simulator.AdvanceTo(
+            context.get_time() + ramp + STOP_MARGIN_PERIODS * period + 0.5 * period
+        )
+    except KeyboardInterrupt:
+        return None
+    return context.get_time()
 
 
 def _first_not_succeeded(monitors):

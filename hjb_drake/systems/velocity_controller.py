@@ -20,8 +20,13 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from hjb_drake.control import laws
+from hjb_drake.control.command_stage import (
+    MAX_PREDICTED_PERIODS,
+    CommandLimits,
+    limit_command,
+)
 from hjb_drake.model.kinematics import ArmKinematics
-from hjb_drake.task_space import pose_error
+from hjb_drake.task_space import advance_pose, pose_error
 
 
 class ControllerInput(NamedTuple):
@@ -62,11 +67,21 @@ class ControllerOutput(NamedTuple):
 
 class JointVelocityController(LeafSystem):
     """Base of the controllers: ports, a zero-order hold at ``period``, the
-    non-finite-input guard and the velocity saturation.
+    non-finite-input guard, the velocity saturation and the command stage.
 
     Every ``period`` seconds it reads its inputs, calls ``compute`` and holds
     the result; every output is discrete state, so there is no direct
     feedthrough and no algebraic loop.
+
+    With a command stage (``set_command_stage``, before the system joins a
+    diagram) the command then goes through
+    ``hjb_drake.control.command_stage.limit_command`` in the same update
+    (no second Python call per tick): acceleration-limited, within the
+    velocity limits, braking before the position limits; a fault, a stale
+    target (``target_stamp`` older than the timeout) or a stop request
+    (``request_stop``) ramp the arm to rest at the acceleration limit, and
+    it ramps back when they clear. Without one the command is the
+    saturated law's, and a fault gives zero at once.
 
     Ports:
         estimated_state (2n): [q ; v] of the arm.
@@ -74,7 +89,11 @@ class JointVelocityController(LeafSystem):
             normalized; a zero or non-finite one is a fault.
         desired_twist (6): Ẋ_r = [v ; ω] in W; zero when unconnected.
         collision_cost (1): C_o; zero when unconnected.
-        velocity_command (n): the saturated joint-velocity command, rad/s.
+        target_stamp (1): time of the last fresh target sample, s; read
+            only with a command stage and a target timeout (unconnected:
+            the target is always fresh).
+        velocity_command (n): the joint-velocity command sent, rad/s
+            (saturated; through the command stage when there is one).
         pose_error (6): e = X ⊖ X_r at the last update.
         value (1): the controller's value function at the last update.
         hjb_residual (1): its HJB residual (NaN for non-HJB controllers).
@@ -83,6 +102,10 @@ class JointVelocityController(LeafSystem):
             the command is then zero.
         compute_time (1): wall-clock seconds ``compute`` took at the last
             update (a measurement, not part of the dynamics).
+        command_limited (1): 1 when the command stage changed the command
+            (always 0 without a stage).
+        target_stale (1): 1 when the stage was stopping the arm for a
+            stale target (always 0 without a stage or a timeout).
 
     Args:
         kinematics: pose and Jacobian of the end effector.
@@ -126,6 +149,7 @@ class JointVelocityController(LeafSystem):
         self._pose_port = self.DeclareVectorInputPort("desired_pose", 7)
         self._twist_port = self.DeclareVectorInputPort("desired_twist", 6)
         self._cost_port = self.DeclareVectorInputPort("collision_cost", 1)
+        self._stamp_port = self.DeclareVectorInputPort("target_stamp", 1)
 
         self._u_index = self.DeclareDiscreteState(n)
         self._e_index = self.DeclareDiscreteState(6)
@@ -134,6 +158,17 @@ class JointVelocityController(LeafSystem):
         self._saturated_index = self.DeclareDiscreteState(1)
         self._fault_index = self.DeclareDiscreteState(1)
         self._time_index = self.DeclareDiscreteState(1)
+        # The command stage's: what it did, the stale flag, the acceleration
+        # of the command sent (the jerk limit's memory) and a stop request.
+        self._limited_index = self.DeclareDiscreteState(1)
+        self._stale_index = self.DeclareDiscreteState(1)
+        self._acceleration_index = self.DeclareDiscreteState(n)
+        self._stop_index = self.DeclareDiscreteState(1)
+        # The last commands sent, oldest first (the latency predictor's).
+        self._sent_index = self.DeclareDiscreteState(MAX_PREDICTED_PERIODS * n)
+        self._stage: CommandLimits | None = None
+        self._target_timeout: float | None = None
+        self._latency_periods = 0
         # The memory is held boxed in a 1-tuple: pydrake's nanobind bindings
         # (drake >= 1.58) refuse None as a Value[object], and a controller
         # without memory carries None.
@@ -152,6 +187,8 @@ class JointVelocityController(LeafSystem):
         self.DeclareStateOutputPort("saturated", self._saturated_index)
         self.DeclareStateOutputPort("fault", self._fault_index)
         self.DeclareStateOutputPort("compute_time", self._time_index)
+        self.DeclareStateOutputPort("command_limited", self._limited_index)
+        self.DeclareStateOutputPort("target_stale", self._stale_index)
 
     @property
     def period(self) -> float:
@@ -164,6 +201,67 @@ class JointVelocityController(LeafSystem):
     @property
     def velocity_limits(self) -> np.ndarray:
         return self._velocity_limits.copy()
+
+    @property
+    def command_stage(self) -> CommandLimits | None:
+        """The command stage's limits (None: no stage)."""
+        return self._stage
+
+    def set_command_stage(
+        self,
+        limits: CommandLimits | None,
+        *,
+        target_timeout: float | None = None,
+        latency_periods: int = 0,
+    ) -> None:
+        """Puts the command stage with `limits` on this controller's output
+        (None: none); with a `target_timeout`, s, it also stops the arm (a
+        ramp) while ``target_stamp`` is older than that. Call it before the
+        system is added to a diagram (``hjb_drake.sim.loop`` does).
+
+        With `latency_periods` k > 0 the controller computes on the state
+        predicted for when its command acts, k periods on: the measured
+        positions plus T times the last k commands sent (still on their
+        way), the target advanced k T along its twist. The law and the
+        position braking then see where the arm will be (a Smith-style
+        predictor of a known command latency)."""
+        if not 0 <= latency_periods <= MAX_PREDICTED_PERIODS:
+            raise ValueError(
+                f"latency_periods must be in [0, {MAX_PREDICTED_PERIODS}], "
+                f"got {latency_periods}"
+            )
+        if limits is None and latency_periods:
+            raise ValueError("latency_periods needs a command stage")
+        self._latency_periods = int(latency_periods)
+        if limits is not None and limits.velocity.shape != (self._n,):
+            raise ValueError(
+                f"command stage for {limits.velocity.size} joints on a "
+                f"{self._n}-joint controller"
+            )
+        if limits is not None and limits.period != self._period:
+            raise ValueError(
+                f"command stage period {limits.period} s is not the "
+                f"controller's {self._period} s"
+            )
+        self._stage = limits
+        self._target_timeout = None if target_timeout is None else float(target_timeout)
+
+    def request_stop(self, context, stop: bool = True) -> None:
+        """Asks the command stage in this system's `context` to bring the
+        arm to rest from the next tick on (a ramp at the acceleration
+        limit), or to resume (`stop` False). Ctrl-C does this
+        (``hjb_drake.sim.run.simulate``)."""
+        if self._stage is None:
+            raise RuntimeError("request_stop needs a command stage")
+        context.SetDiscreteState(self._stop_index, [float(stop)])
+
+    def stopping_time(self, context) -> float:
+        """How long a stop from the command held in `context` takes, s
+        (zero without a stage: the command is zeroed at once)."""
+        if self._stage is None:
+            return 0.0
+        u = context.get_discrete_state(self._u_index).get_value()
+        return self._stage.stopping_time(u)
 
     def memory(self, context) -> Any:
         """The memory held in this system's `context` (use
@@ -206,10 +304,13 @@ class JointVelocityController(LeafSystem):
         quaternion = X_r[3:]
         quaternion_norm = math.sqrt(float(quaternion @ quaternion))
         if not (math.isfinite(total) and quaternion_norm > 1e-9):
-            self._write(discrete, _zeros(n), _zeros(6), 0.0, 0.0, 0.0, 1.0, 0.0)
+            u = self._stop(context, discrete) if self._stage is not None else _zeros(n)
+            self._write(discrete, u, _zeros(6), 0.0, 0.0, 0.0, 1.0, 0.0)
             return
         X_r[3:] = quaternion / quaternion_norm
         q = x[:n]
+        if self._latency_periods:
+            q, X_r = self._predicted(context, q, X_r, twist)
         X, J = self._kinematics.pose_and_jacobian(q)
         e = pose_error(X, X_r)
         step = ControllerInput(context.get_time(), q, x[n:], X, J, X_r, twist, e, cost)
@@ -218,11 +319,14 @@ class JointVelocityController(LeafSystem):
         elapsed = time.perf_counter() - start
         u = np.asarray(result.velocity, dtype=float).reshape(n)
         if not math.isfinite(float(u.sum())):
-            self._write(discrete, _zeros(n), e, 0.0, 0.0, 0.0, 1.0, elapsed)
+            u = self._stop(context, discrete) if self._stage is not None else _zeros(n)
+            self._write(discrete, u, e, 0.0, 0.0, 0.0, 1.0, elapsed)
             return
         scale = 1.0
         if not self.saturates_itself:
             u, scale = laws.saturate_velocity(u, self._velocity_limits)
+        if self._stage is not None:
+            u = self._limit(context, discrete, u, q)
         if self._memory_index is not None:
             state.get_mutable_abstract_state(self._memory_index).set_value(
                 (result.memory,)
@@ -237,6 +341,53 @@ class JointVelocityController(LeafSystem):
             0.0,
             elapsed,
         )
+
+    def _predicted(self, context, q, X_r, twist):
+        """The positions and the target `latency_periods` ticks on."""
+        k = self._latency_periods
+        sent = context.get_discrete_state(self._sent_index).get_value()
+        pending = sent[(MAX_PREDICTED_PERIODS - k) * self._n :]
+        q = q + self._period * pending.reshape(k, self._n).sum(axis=0)
+        if twist is not _ZERO_TWIST:
+            X_r = advance_pose(X_r, twist, k * self._period)
+        return q, X_r
+
+    def _limit(self, context, discrete, u, q) -> np.ndarray:
+        """The command stage on the law's command `u` at positions `q`."""
+        stop = bool(context.get_discrete_state(self._stop_index).GetAtIndex(0))
+        if self._target_timeout is not None and self._stamp_port.HasValue(context):
+            age = context.get_time() - float(self._stamp_port.Eval(context)[0])
+            stale = age > self._target_timeout
+            discrete.set_value(self._stale_index, _scalar(float(stale)))
+            stop = stop or stale
+        return self._send(context, discrete, u, q, stop)
+
+    def _stop(self, context, discrete) -> np.ndarray:
+        """The command stage ramping the arm to rest (a fault: the
+        measurement is not used)."""
+        return self._send(context, discrete, _zeros(self._n), None, True)
+
+    def _send(self, context, discrete, u, q, stop) -> np.ndarray:
+        sent = limit_command(
+            u,
+            context.get_discrete_state(self._u_index).get_value(),
+            self._stage,
+            q=q,
+            previous_acceleration=(
+                context.get_discrete_state(self._acceleration_index).get_value()
+                if self._stage.jerk is not None
+                else None
+            ),
+            stop=stop,
+        )
+        discrete.set_value(self._acceleration_index, sent.acceleration)
+        discrete.set_value(self._limited_index, _scalar(float(sent.limited)))
+        if self._latency_periods:
+            history = context.get_discrete_state(self._sent_index).get_value()
+            discrete.set_value(
+                self._sent_index, np.concatenate([history[self._n :], sent.velocity])
+            )
+        return sent.velocity
 
     def _write(self, discrete, u, e, value, residual, saturated, fault, elapsed):
         discrete.set_value(self._u_index, u)

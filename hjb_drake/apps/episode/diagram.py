@@ -159,6 +159,7 @@ def build_diagram(
         plant=scenario.plant,
         faults=scenario.faults,
         period=period,
+        command_stage=scenario.command_stage,
     )
     controller = loop.controller
     # (The clearances are not logged: `HjbDiagram.clearances` computes them

@@ -78,6 +78,9 @@ class EpisodeResult:
     # the stale-target guard stopped it, 1 when it was lost.
     target_stale: np.ndarray = field(default_factory=lambda: np.zeros(0))
     command_dropped: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    # 1 where the command stage changed the command of step k (N,; all 0
+    # without a stage).
+    command_limited: np.ndarray = field(default_factory=lambda: np.zeros(0))
     # The controller's own word on how it ended (hjb_avoid: free, escaping
     # or stalled), when it has one.
     controller_status: str | None = None
@@ -199,6 +202,7 @@ def run_scenario(
         realtime_rate=realtime_rate,
         meshcat=meshcat,
         progress=progress,
+        controller=hjb.controller,
     )
     result = _collect(hjb, run.simulator.get_context(), scenario, preflight)
     if run.interrupted_at is not None:
@@ -206,6 +210,11 @@ def run_scenario(
         result.notes.append(
             f"interrupted (Ctrl-C) at t = {run.interrupted_at:.2f} s of "
             f"{scenario.duration:g} s: the results are of the part simulated"
+            + (
+                f" (the arm ramped to rest by t = {run.stopped_at:.2f} s)"
+                if run.stopped_at is not None
+                else ""
+            )
         )
     return result
 
@@ -282,6 +291,7 @@ def _collect(
         notes=list(preflight.messages),
         target_stale=logs.computed_or_empty("target_stale"),
         command_dropped=logs.computed_or_empty("command_dropped"),
+        command_limited=logs.computed_or_empty("command_limited"),
         controller_status=hjb.controller.status_text(
             hjb.controller.GetMyContextFromRoot(context)
         ),

@@ -46,11 +46,13 @@ from hjb_drake.loading import (
 )
 from hjb_drake.sim.configs import (
     CollisionCostConfig,
+    CommandStageConfig,
     FaultConfig,
     Obstacle,
     PlantConfig,
     SphereObstacle,
     validate_collision_cost,
+    validate_command_stage,
     validate_control_period,
     validate_duration,
     validate_faults,
@@ -131,6 +133,10 @@ class Scenario:
     # The control period, s: every controller runs at it (125 Hz is the
     # UR10's real-time interface).
     control_period: float = DEFAULT_CONTROL_PERIOD
+    # The command stage between the controller and the arm: acceleration
+    # and velocity limits and position-limit braking, smooth stops (on by
+    # default with the dynamic plant only; see CommandStageConfig).
+    command_stage: CommandStageConfig = field(default_factory=CommandStageConfig)
     start: StartConfig = field(default_factory=StartConfig)
     target: FixedTarget | CircularTarget = field(default_factory=FixedTarget)
     # Spheres (untagged), !BoxObstacle or !CylinderObstacle entries.
@@ -240,6 +246,7 @@ def validate_scenario(scenario: Scenario) -> None:
     validate_control_period(scenario.control_period)
     validate_any_controller(scenario.controller)
     validate_plant(scenario.plant, scenario.control_period)
+    validate_command_stage(scenario.command_stage)
 
     start = scenario.start
     if start.joint_positions is None and start.pose is None:

@@ -242,6 +242,7 @@ def build_warehouse_diagram(
         plant=scenario.plant,
         faults=scenario.faults,
         period=period,
+        command_stage=scenario.command_stage,
     )
     controller = loop.controller
     builder.Connect(loop.measured_state, supervisor.GetInputPort("estimated_state"))

@@ -184,7 +184,7 @@ def run_warehouse(
     first, however it was built (``ScenarioError`` naming the field)."""
     validate_warehouse_scenario(scenario)
     warehouse = build_warehouse_diagram(scenario, meshcat=meshcat)
-    simulator, wall_time, interrupted_at = simulate(
+    simulator, wall_time, interrupted_at, _ = simulate(
         warehouse.diagram,
         warehouse.station,
         start_positions(scenario),
@@ -194,6 +194,7 @@ def run_warehouse(
         monitor=_done_monitor(warehouse) if stop_when_done else None,
         meshcat=meshcat,
         progress=progress,
+        controller=warehouse.controller,
     )
     result = _collect(warehouse, simulator.get_context(), scenario, wall_time)
     result.interrupted_at = interrupted_at

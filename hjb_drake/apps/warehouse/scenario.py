@@ -28,10 +28,12 @@ from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.loading import ScenarioError, check_attributes, load_typed
 from hjb_drake.sim.configs import (
     CollisionCostConfig,
+    CommandStageConfig,
     FaultConfig,
     IdealVelocityDriver,
     PlantConfig,
     validate_collision_cost,
+    validate_command_stage,
     validate_control_period,
     validate_duration,
     validate_faults,
@@ -62,6 +64,10 @@ class WarehouseScenario:
     controller: ControllerConfig = field(default_factory=HjbConfig)
     # The control period, s (the supervisor runs at it too).
     control_period: float = DEFAULT_CONTROL_PERIOD
+    # The command stage between the controller and the arm: acceleration
+    # and velocity limits and position-limit braking, smooth stops (on by
+    # default with the dynamic plant only; see CommandStageConfig).
+    command_stage: CommandStageConfig = field(default_factory=CommandStageConfig)
     collision_cost: CollisionCostConfig = field(default_factory=CollisionCostConfig)
     # Start joint positions, rad; null for the scene's nominal configuration.
     start_positions: list[float] | None = None
@@ -109,6 +115,7 @@ def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
     validate_control_period(scenario.control_period)
     validate_any_controller(scenario.controller)
     validate_plant(scenario.plant, scenario.control_period)
+    validate_command_stage(scenario.command_stage)
     validate_collision_cost(scenario.collision_cost)
     validate_faults(scenario.faults)
     if scenario.start_positions is not None:

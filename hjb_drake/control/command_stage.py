@@ -1,0 +1,215 @@
+"""The command stage between every controller and the arm, as a pure function.
+
+What a real UR10 under ``speedj`` needs and a simulated velocity loop forgives:
+the command reaches a new speed at a bounded acceleration, never exceeds the
+joint-velocity limits, and never drives a joint past its position limit.
+``limit_command`` maps the controller's command for one tick to the command
+sent, from the previous one:
+
+1. the velocity limit (the whole vector scaled, direction kept);
+2. position-limit braking: toward a limit at distance d a joint may move at
+   most ``brake_speed(d, a, T)``, the speed from which decelerating at a
+   every period stops it at the limit (the sampled form of sqrt(2 a d),
+   as MoveIt Servo halts motion toward a joint limit inside its margin);
+3. the acceleration limit: the change from the previous command is scaled
+   as a whole so that no joint changes by more than a_i T (URScript's
+   ``speedj(qd, a)``: a is the acceleration of the leading axis, the others
+   follow in proportion);
+4. optionally a jerk limit, per joint, that yields to 1-3;
+5. a last per-joint projection onto [u_prev - a T, u_prev + a T] and the
+   braking bounds, so 1-3 hold exactly whatever 4 did.
+
+Guarantees (property-tested in tests/test_guarantees.py): |u_i| <= v_i and
+|u_i - u_prev_i| <= a_i T always; and when the previous command obeyed the
+braking bound of the position it started from, a joint integrated exactly
+(q_{k+1} = q_k + T u_k) never passes its limit: the bound is recursively
+feasible (from speed u at distance d with u <= brake_speed(d), the next
+distance d - T u still allows u - a T). A stop (``stop=True``: a stale
+target, a fault, Ctrl-C) is the same stage with a zero target: a ramp at
+the acceleration limit, never a step, and so is the resume.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+# The default acceleration limit, rad/s² (per joint; of the leading axis,
+# as speedj's a). URScript's speedj(qd, a, t) has no default for a: it is a
+# required argument (the URScript manual's example is speedj([0.2, 0.3, 0.1,
+# 0.05, 0, 0], 0.5, 0.5); ur_rtde's RTDEControlInterface::speedJ defaults
+# it to 0.5). The only joint acceleration URScript does default is movej's,
+# a = 1.4 rad/s² (movej(q, a=1.4, v=1.05, t=0, r=0)): the value here. With
+# 0.5 the paper's tracking circle (1.5 rad/s, r = 0.2 m) needs more
+# acceleration than it allows and is lost, and regulation takes longer than
+# the packaged 5 s (measured: README, "Running on a real UR10").
+DEFAULT_ACCELERATION = 1.4
+# The longest command latency a controller predicts across, control periods.
+MAX_PREDICTED_PERIODS = 8
+
+
+@dataclass(frozen=True)
+class CommandLimits:
+    """The stage's limits, resolved to arrays of one arm (n joints).
+
+    Attributes:
+        velocity: |u_i| <= velocity_i, rad/s (n,).
+        acceleration: |u_i - u_prev_i| <= acceleration_i T, rad/s² (n,).
+        lower, upper: the joint-position limits the braking keeps, rad (n,).
+        period: T, the control period, s.
+        jerk: the optional jerk limit, rad/s³ (n,), or None.
+    """
+
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    period: float
+    jerk: np.ndarray | None = None
+
+    def stopping_time(self, u) -> float:
+        """How long a stop from command `u` takes at the acceleration limit,
+        s (a whole number of periods)."""
+        ticks = np.abs(np.asarray(u, dtype=float)) / (self.acceleration * self.period)
+        return float(np.ceil(ticks.max(initial=0.0))) * self.period
+
+
+class StageOutput(NamedTuple):
+    """What the stage sends for one tick."""
+
+    # The command sent, rad/s (n,).
+    velocity: np.ndarray
+    # Its acceleration (u - u_prev) / T, rad/s² (n,): the jerk limit's memory.
+    acceleration: np.ndarray
+    # Whether the stage changed the command it was given.
+    limited: bool
+
+
+def brake_speed(distance, rate, period):
+    """The largest speed from which decelerating by ``rate * period`` every
+    period stops within `distance` (held over each period): the root of
+    ``u (u + rate T) / (2 rate) = distance``; sqrt(2 rate distance) as T -> 0.
+
+    The same bound serves the position (speed toward a limit, rate the
+    acceleration) and the jerk limit (acceleration toward a target speed,
+    rate the jerk). Element-wise; `distance` is clipped at 0."""
+    distance = np.maximum(distance, 0.0)
+    step = rate * period
+    return 0.5 * (np.sqrt(step * step + 8.0 * rate * distance) - step)
+
+
+def limit_command(
+    u,
+    previous_velocity,
+    limits: CommandLimits,
+    *,
+    q=None,
+    previous_acceleration=None,
+    stop: bool = False,
+) -> StageOutput:
+    """The command sent for one tick (see the module docstring).
+
+    Args:
+        u: the controller's command (n,), rad/s.
+        previous_velocity: the command sent at the previous tick (n,).
+        limits: the stage's limits.
+        q: the joint positions the command starts from (n,), or None to
+            skip the position braking (a non-finite measurement: a stop from
+            a command that obeyed the bound stays inside the limits anyway).
+        previous_acceleration: the previous tick's acceleration (n,), for
+            the jerk limit (zero when None).
+        stop: bring the arm to rest (the target is zero).
+
+    Returns:
+        The command, its acceleration and whether the stage changed `u`.
+    """
+    u = np.asarray(u, dtype=float)
+    u_prev = np.asarray(previous_velocity, dtype=float)
+    T = limits.period
+    velocity, acceleration = limits.velocity, limits.acceleration
+    target = np.zeros_like(u) if stop else u
+    # 1. The velocity limit, direction kept.
+    peak = float((np.abs(target) / velocity).max(initial=0.0))
+    if peak > 1.0:
+        target = target / peak
+    # 2. The braking bounds of the position limits.
+    upper, lower = velocity, -velocity
+    if q is not None:
+        q = np.asarray(q, dtype=float)
+        upper = np.minimum(velocity, brake_speed(limits.upper - q, acceleration, T))
+        lower = -np.minimum(velocity, brake_speed(q - limits.lower, acceleration, T))
+        target = np.clip(target, lower, upper)
+    # 3. The acceleration limit, the change scaled as a whole.
+    step = acceleration * T
+    change = target - u_prev
+    ratio = float((np.abs(change) / step).max(initial=0.0))
+    command = target if ratio <= 1.0 else u_prev + change / ratio
+    # 4. The jerk limit (soft: the hard bounds below win).
+    if limits.jerk is not None:
+        a_prev = (
+            np.zeros_like(u)
+            if previous_acceleration is None
+            else np.asarray(previous_acceleration, dtype=float)
+        )
+        jerk_step = limits.jerk * T
+        # Toward the target speed, no faster than can be eased off in time.
+        ease = brake_speed(np.abs(target - u_prev), limits.jerk, T)
+        wanted = np.clip((command - u_prev) / T, -ease, ease)
+        a = np.clip(wanted, a_prev - jerk_step, a_prev + jerk_step)
+        command = u_prev + a * T
+    # 5. The hard bounds, per joint.
+    low = np.maximum(lower, u_prev - step)
+    high = np.minimum(upper, u_prev + step)
+    stuck = low > high
+    if stuck.any():
+        # The previous command is beyond a bound by more than one step (a
+        # joint pushed past the braking curve by something else: the servo,
+        # a changed limit): decelerate at the limit toward it.
+        toward = np.where(u_prev > high, u_prev - step, u_prev + step)
+        low = np.where(stuck, toward, low)
+        high = np.where(stuck, toward, high)
+    command = np.clip(command, low, high)
+    limited = not np.array_equal(command, u)
+    return StageOutput(command, (command - u_prev) / T, limited)
+
+
+def command_limits(
+    velocity,
+    acceleration,
+    position_limits,
+    period: float,
+    *,
+    jerk=None,
+    position_margin: float = 0.0,
+) -> CommandLimits:
+    """`CommandLimits` from per-joint arrays (or scalars broadcast to n):
+    the velocity limits set n; the braking keeps `position_margin` rad inside
+    the `position_limits` pair (lower, upper)."""
+    velocity = np.asarray(velocity, dtype=float).reshape(-1)
+    n = velocity.size
+
+    def per_joint(value):
+        return np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+
+    lower, upper = (per_joint(limit) for limit in position_limits)
+    return CommandLimits(
+        velocity=velocity.copy(),
+        acceleration=per_joint(acceleration),
+        lower=lower + position_margin,
+        upper=upper - position_margin,
+        period=float(period),
+        jerk=None if jerk is None else per_joint(jerk),
+    )
+
+
+__all__ = [
+    "DEFAULT_ACCELERATION",
+    "MAX_PREDICTED_PERIODS",
+    "CommandLimits",
+    "StageOutput",
+    "brake_speed",
+    "command_limits",
+    "limit_command",
+]
