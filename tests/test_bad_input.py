@@ -214,8 +214,25 @@ def _one_line_error(err: str) -> str:
         ("  obstacles: {}\n", "scenario.obstacles"),
         ("  duration: soon\n", "scenario.duration"),
         ("  controller: {r_diag: [1, 1, 1, 1, 1, 0]}\n", "controller.r_diag"),
+        (
+            "  command_stage: {acceleration_limits: [1, 1, 1, 1, 1, 0]}\n",
+            "command_stage.acceleration_limits",
+        ),
+        ("  command_stage: {jerk_limits: [1, 2]}\n", "command_stage.jerk_limits"),
+        ("  command_stage: {latency_periods: 9}\n", "command_stage.latency_periods"),
+        ("  command_stage: {acceleration: 2}\n", "command_stage.acceleration"),
     ],
-    ids=["target_in_obstacle", "start_outside_limits", "obstacle_map", "type", "R"],
+    ids=[
+        "target_in_obstacle",
+        "start_outside_limits",
+        "obstacle_map",
+        "type",
+        "R",
+        "stage_acceleration",
+        "stage_jerk",
+        "stage_latency",
+        "stage_unknown_field",
+    ],
 )
 def test_run_exits_2_with_one_line(tmp_path, capsys, extra, named):
     path = _write(tmp_path, _with(extra))
@@ -258,6 +275,16 @@ def _set(obj, dotted: str, value):
         ("controller.law", "hjb_avoidd", "controller.law: no longer a field"),
         ("controller.period", 0.0, "controller.period: no longer a field"),
         ("durration", 3.0, "durration: unknown field (known: name,"),
+        (
+            "command_stage.velocity_limits",
+            [1.0] * 5,
+            "command_stage.velocity_limits: expected 6 numbers",
+        ),
+        (
+            "command_stage.position_margin",
+            -0.1,
+            "command_stage.position_margin: must be in [0, 0.5] rad",
+        ),
     ],
 )
 def test_run_scenario_validates_a_scenario_changed_in_python(field, value, message):
@@ -284,6 +311,11 @@ def test_a_long_duration_runs_when_allowed():
         ("control_period", 0.5, "control_period: must be between"),
         ("controller.gain", 0.0, "controller.gain: must be a positive number"),
         ("table.item_heigth", 0.1, "table.item_heigth: unknown field"),
+        (
+            "command_stage.acceleration_limits",
+            [float("inf")] * 6,
+            "command_stage.acceleration_limits: not finite",
+        ),
     ],
 )
 def test_run_warehouse_validates_a_scenario_changed_in_python(field, value, message):

@@ -9,8 +9,9 @@ sent, from the previous one:
 1. the velocity limit (the whole vector scaled, direction kept);
 2. position-limit braking: toward a limit at distance d a joint may move at
    most ``brake_speed(d, a, T)``, the speed from which decelerating at a
-   every period stops it at the limit (the sampled form of sqrt(2 a d),
-   as MoveIt Servo halts motion toward a joint limit inside its margin);
+   every period stops it by the limit (the sampled, exact form of
+   sqrt(2 a d); MoveIt Servo halts motion toward a joint limit inside its
+   margin in the same spirit);
 3. the acceleration limit: the change from the previous command is scaled
    as a whole so that no joint changes by more than a_i T (URScript's
    ``speedj(qd, a)``: a is the acceleration of the leading axis, the others
@@ -24,7 +25,7 @@ Guarantees (property-tested in tests/test_guarantees.py): |u_i| <= v_i and
 braking bound of the position it started from, a joint integrated exactly
 (q_{k+1} = q_k + T u_k) never passes its limit: the bound is recursively
 feasible (from speed u at distance d with u <= brake_speed(d), the next
-distance d - T u still allows u - a T). A stop (``stop=True``: a stale
+distance d - T u still allows u - a T, and from below a T a stop). A stop (``stop=True``: a stale
 target, a fault, Ctrl-C) is the same stage with a zero target: a ramp at
 the acceleration limit, never a step, and so is the resume.
 """
@@ -89,15 +90,24 @@ class StageOutput(NamedTuple):
 
 def brake_speed(distance, rate, period):
     """The largest speed from which decelerating by ``rate * period`` every
-    period stops within `distance` (held over each period): the root of
-    ``u (u + rate T) / (2 rate) = distance``; sqrt(2 rate distance) as T -> 0.
+    period (each speed held over a period, never reversing) stops within
+    `distance`; about sqrt(2 rate distance) for a short period.
+
+    From u = (M + r) aT (M whole, 0 <= r < 1) the stop takes the speeds
+    u, u - aT, ..., u - M aT: a distance ``S(u) = T ((M + 1) u - aT M (M + 1)
+    / 2)``, piecewise linear in u, equal to ``u (u + aT) / (2a)`` at the
+    whole multiples of aT and above it between them. This returns the exact
+    inverse of S (so the guarantee holds to the last step: from S(u) <= d,
+    the next distance d - T u >= S(u - aT), and below aT it is >= 0).
 
     The same bound serves the position (speed toward a limit, rate the
     acceleration) and the jerk limit (acceleration toward a target speed,
     rate the jerk). Element-wise; `distance` is clipped at 0."""
     distance = np.maximum(distance, 0.0)
     step = rate * period
-    return 0.5 * (np.sqrt(step * step + 8.0 * rate * distance) - step)
+    # The whole multiple of aT at or below the quadratic's root.
+    whole = np.floor(0.5 * (np.sqrt(step * step + 8.0 * rate * distance) - step) / step)
+    return (distance / period + 0.5 * step * whole * (whole + 1.0)) / (whole + 1.0)
 
 
 def limit_command(

@@ -36,11 +36,14 @@ class StepLogs:
     """The logs of one run (in `context`), aligned to the control steps."""
 
     def __init__(self, loggers: Mapping[str, VectorLogSink], context):
+        sample_times = next(iter(loggers.values())).FindLog(context).sample_times()
+        # A run resumed after Ctrl-C (the smooth stop) logs the instant it
+        # resumed at twice, the same values: keep the first.
+        sample_times, first = np.unique(sample_times, return_index=True)
         self._data = {
-            signal: logger.FindLog(context).data().T
+            signal: logger.FindLog(context).data().T[first]
             for signal, logger in loggers.items()
         }
-        sample_times = next(iter(loggers.values())).FindLog(context).sample_times()
         # The last sample has no step computed after it.
         self.num_steps = sample_times.size - 1
         self.times = sample_times[: self.num_steps]

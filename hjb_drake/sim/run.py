@@ -15,7 +15,12 @@ from typing import NamedTuple
 import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.geometry import Meshcat
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.analysis import (
+    ApplySimulatorConfig,
+    InitializeParams,
+    Simulator,
+    SimulatorConfig,
+)
 from pydrake.systems.framework import Diagram, EventStatus
 
 from hjb_drake.sim.station import Ur10Station
@@ -149,6 +154,10 @@ def _stop_smoothly(simulator, controller: JointVelocityController, period: float
     controller.request_stop(controller_context)
     ramp = controller.stopping_time(controller_context)
     try:
+        # (The interrupted AdvanceTo left the simulator out of step with the
+        # context's time; this re-publishes the loggers' sample at that
+        # time, which StepLogs reads once.)
+        simulator.Initialize(InitializeParams(suppress_initialization_events=True))
         simulator.AdvanceTo(
             context.get_time() + ramp + STOP_MARGIN_PERIODS * period + 0.5 * period
         )

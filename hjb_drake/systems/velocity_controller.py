@@ -310,10 +310,15 @@ class JointVelocityController(LeafSystem):
         X_r[3:] = quaternion / quaternion_norm
         q = x[:n]
         if self._latency_periods:
+            # The law acts on the prediction; the error reported is the
+            # measured one.
+            measured_error = pose_error(self._kinematics.pose(q), X_r)
             q, X_r = self._predicted(context, q, X_r, twist)
         X, J = self._kinematics.pose_and_jacobian(q)
         e = pose_error(X, X_r)
         step = ControllerInput(context.get_time(), q, x[n:], X, J, X_r, twist, e, cost)
+        if self._latency_periods:
+            e = measured_error
         start = time.perf_counter()
         result = self.compute(step, self.memory(context))
         elapsed = time.perf_counter() - start

@@ -1,0 +1,492 @@
+"""The command stage (hjb_drake.control.command_stage) and its place in the
+loop: its guarantees property-tested on the pure function, over the paper's
+law and hjb_avoid (10 000 cases each); in every controller's path; smooth
+stops (stale target, fault, Ctrl-C) as ramps on the dynamic plant; the
+position-limit braking on both plants; the latency predictor."""
+
+import numpy as np
+import pytest
+from helpers import kinematic_scenario, plus_rounding
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from hjb_drake.apps.episode.diagram import build_diagram
+from hjb_drake.apps.episode.preflight import run_preflight
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.apps.episode.scenario import load_scenario, validate_scenario
+from hjb_drake.control import laws
+from hjb_drake.control.avoid import AvoidanceConfig, hjb_avoid_velocity
+from hjb_drake.control.command_stage import (
+    DEFAULT_ACCELERATION,
+    brake_speed,
+    command_limits,
+    limit_command,
+)
+from hjb_drake.control.registry import FACTORIES
+from hjb_drake.sim.configs import CommandStageConfig, PlantConfig
+from hjb_drake.sim.logs import StepLogs
+from hjb_drake.sim.run import simulate
+from hjb_drake.systems import HjbController
+
+T = 0.008
+# Cases per law of the guarantees (the issue asks for >= 10 000 per law);
+# the stage alone on arbitrary commands gets fewer (it is the cheap part).
+CASES = 10_000
+GUARANTEE = settings(
+    max_examples=CASES,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow],
+)
+ARBITRARY = settings(GUARANTEE, max_examples=3_000)
+FEW = settings(GUARANTEE, max_examples=200)
+TICKS = 12
+
+velocities = arrays(np.float64, 6, elements=st.floats(-4.0, 4.0))
+positive = arrays(np.float64, 6, elements=st.floats(0.05, 4.0))
+accelerations = arrays(np.float64, 6, elements=st.floats(0.05, 20.0))
+joint_angles = arrays(np.float64, 6, elements=st.floats(-2 * np.pi, 2 * np.pi))
+errors = arrays(np.float64, 6, elements=st.floats(-2.0, 2.0))
+weights = arrays(np.float64, 6, elements=st.floats(1e-3, 1e6))
+
+
+def _limits(kinematics, velocity, acceleration, jerk=None):
+    return command_limits(
+        velocity, acceleration, kinematics.position_limits(), T, jerk=jerk
+    )
+
+
+def _within_bounds(sent, u_prev, limits) -> None:
+    u = sent.velocity
+    assert np.all(np.isfinite(u))
+    assert np.all(np.abs(u) <= plus_rounding(limits.velocity))
+    assert np.all(np.abs(u - u_prev) <= plus_rounding(limits.acceleration * T))
+
+
+def _start_on_the_braking_curve(q, u_prev, limits):
+    """`u_prev` clipped to the braking bounds of `q` (a command the stage
+    could have sent from there)."""
+    a = limits.acceleration
+    upper = np.minimum(limits.velocity, brake_speed(limits.upper - q, a, T))
+    lower = -np.minimum(limits.velocity, brake_speed(q - limits.lower, a, T))
+    return np.clip(u_prev, lower, upper)
+
+
+def _drive(law, q, u_prev, limits, ticks=TICKS):
+    """`ticks` ticks of `law(q)` through the stage on a kinematic joint
+    (q += T u), checking the bounds at each; returns the last command."""
+    u_prev = _start_on_the_braking_curve(q, u_prev, limits)
+    for _ in range(ticks):
+        sent = limit_command(law(q), u_prev, limits, q=q)
+        _within_bounds(sent, u_prev, limits)
+        q = q + T * sent.velocity
+        assert np.all(q >= limits.lower - 1e-9)
+        assert np.all(q <= limits.upper + 1e-9)
+        u_prev = sent.velocity
+    return u_prev
+
+
+def test_brake_speed_is_the_sampled_stopping_speed():
+    # From u = m a T, decelerating by a T a tick travels a T² m (m + 1) / 2.
+    a, m = 1.4, 7
+    distance = a * T * T * m * (m + 1) / 2
+    assert brake_speed(distance, a, T) == pytest.approx(m * a * T)
+    # Between the whole multiples of a T: the stop of the speed returned
+    # (never reversing) ends exactly at the distance.
+    for d in (1e-5, 3.19e-4, 0.0123, 0.7):
+        u, travelled = float(brake_speed(d, a, T)), 0.0
+        while u > 0.0:
+            travelled += T * u
+            u -= a * T
+        assert travelled == pytest.approx(d, rel=1e-9)
+    # About sqrt(2 a d) for a short period.
+    assert brake_speed(0.3, a, 1e-5) == pytest.approx(np.sqrt(2 * a * 0.3), rel=1e-4)
+    assert brake_speed(-0.1, a, T) == 0.0
+
+
+def test_an_unconstrained_command_passes_unchanged(kinematics):
+    limits = _limits(kinematics, kinematics.velocity_limits(), 1.4)
+    u_prev = np.array([0.1, -0.2, 0.3, 0.0, 0.05, -0.05])
+    u = u_prev + 0.004
+    sent = limit_command(u, u_prev, limits, q=np.zeros(6))
+    assert np.array_equal(sent.velocity, u) and not sent.limited
+
+
+def test_the_acceleration_limit_keeps_the_direction_of_the_change(kinematics):
+    # speedj's a is the leading axis's: the other joints follow in proportion.
+    limits = _limits(kinematics, kinematics.velocity_limits(), 1.4)
+    u = np.array([1.0, -0.5, 0.25, 0.0, 0.1, 0.0])
+    sent = limit_command(u, np.zeros(6), limits, q=np.zeros(6))
+    assert sent.limited
+    assert sent.velocity[0] == pytest.approx(1.4 * T)
+    assert np.allclose(sent.velocity / sent.velocity[0], u / u[0])
+
+
+@ARBITRARY
+@given(
+    u=velocities,
+    u_prev=velocities,
+    q=joint_angles,
+    v=positive,
+    a=accelerations,
+    stop=st.booleans(),
+)
+def test_the_stage_bounds_velocity_and_acceleration(
+    kinematics, u, u_prev, q, v, a, stop
+):
+    limits = _limits(kinematics, v, a)
+    # From any previous command within the velocity limits.
+    u_prev = np.clip(u_prev, -v, v)
+    q = np.clip(q, *kinematics.position_limits())
+    sent = limit_command(u, u_prev, limits, q=q, stop=stop)
+    _within_bounds(sent, u_prev, limits)
+    assert sent.limited == (not np.array_equal(sent.velocity, u))
+
+
+@ARBITRARY
+@given(
+    u=velocities,
+    u_prev=velocities,
+    q=joint_angles,
+    a=accelerations,
+    near=st.tuples(st.integers(0, 5), st.floats(0.0, 0.3), st.booleans()),
+)
+def test_no_joint_passes_its_limit_whatever_is_commanded(
+    kinematics, u, u_prev, q, a, near
+):
+    # The worst case: the same arbitrary command every tick, a joint
+    # started near a limit.
+    limits = _limits(kinematics, kinematics.velocity_limits(), a)
+    q = np.clip(q, limits.lower, limits.upper)
+    joint, distance, upper = near
+    q[joint] = (
+        limits.upper[joint] - distance if upper else limits.lower[joint] + distance
+    )
+    _drive(lambda _: u, q, np.clip(u_prev, -4, 4), limits)
+
+
+@GUARANTEE
+@given(q=joint_angles, e=errors, Q=weights, R=weights, u_prev=velocities)
+def test_the_paper_law_through_the_stage_keeps_every_bound(
+    kinematics, q, e, Q, R, u_prev
+):
+    limits = _limits(kinematics, kinematics.velocity_limits(), DEFAULT_ACCELERATION)
+    q = np.clip(q, limits.lower, limits.upper)
+
+    def law(q):
+        command = laws.hjb_command(
+            kinematics.jacobian(q), e, Q, R, limits.velocity, period=T
+        )
+        return command.velocity
+
+    _drive(law, q, u_prev, limits, ticks=4)
+
+
+@GUARANTEE
+@given(
+    q=joint_angles,
+    e=errors,
+    Q=weights,
+    R=weights,
+    u_prev=velocities,
+    joint=st.integers(0, 5),
+    distance=st.floats(0.0, 0.2),
+)
+def test_hjb_avoid_through_the_stage_keeps_every_bound(
+    kinematics, spheres, q, e, Q, R, u_prev, joint, distance
+):
+    # hjb_avoid alone pushes a joint into its limit margin when the goal
+    # pulls (test_guarantees.py); through the stage it never passes it.
+    limits = _limits(kinematics, kinematics.velocity_limits(), DEFAULT_ACCELERATION)
+    q = np.clip(q, limits.lower, limits.upper)
+    q[joint] = limits.upper[joint] - distance
+
+    def law(q):
+        command = hjb_avoid_velocity(
+            kinematics.jacobian(q),
+            e,
+            Q,
+            R,
+            q=q,
+            spheres=spheres.at(q),
+            obstacles=[],
+            position_limits=kinematics.position_limits(),
+            config=AvoidanceConfig(),
+            period=T,
+        )
+        return laws.saturate_velocity(command.velocity, limits.velocity)[0]
+
+    _drive(law, q, u_prev, limits, ticks=2)
+
+
+@FEW
+@given(target=velocities, jerk=arrays(np.float64, 6, elements=st.floats(1.0, 200.0)))
+def test_the_jerk_limit_holds_in_free_motion(kinematics, target, jerk):
+    # Far from the position limits and within the velocity limits, the
+    # acceleration changes by at most j T a tick and the speed settles on
+    # the target without overshoot.
+    v = kinematics.velocity_limits()
+    target = np.clip(target, -0.5 * v, 0.5 * v)
+    limits = _limits(kinematics, v, 1.4, jerk=jerk)
+    u, a = np.zeros(6), np.zeros(6)
+    for _ in range(600):
+        sent = limit_command(target, u, limits, q=np.zeros(6), previous_acceleration=a)
+        assert np.all(np.abs(sent.acceleration - a) <= plus_rounding(limits.jerk * T))
+        assert np.all(np.abs(sent.velocity) <= np.abs(target) + 1e-12)
+        u, a = sent.velocity, sent.acceleration
+    assert np.allclose(u, target, atol=1e-6)
+
+
+# ---------------------------------------------------------------------------
+# In the loop.
+
+
+def _stage_scenario(scenarios_file, name, duration, plant="dynamic", **stage):
+    scenario = load_scenario(scenarios_file, name)
+    scenario.plant.mode = plant
+    if duration is not None:
+        scenario.duration = duration
+    for key, value in stage.items():
+        setattr(scenario.command_stage, key, value)
+    validate_scenario(scenario)
+    return scenario
+
+
+def _steps(result) -> np.ndarray:
+    """|u_k - u_{k-1}| / T of the commands sent (from u = 0 at rest)."""
+    u = np.vstack([np.zeros((1, result.u.shape[1])), result.u])
+    return np.abs(np.diff(u, axis=0)) / T
+
+
+def test_the_stage_is_on_with_the_dynamic_plant_only_by_default():
+    config = CommandStageConfig()
+    assert config.is_on(PlantConfig())
+    kinematic = PlantConfig()
+    kinematic.mode = "kinematic"
+    assert not config.is_on(kinematic)
+    config.enabled = True
+    assert config.is_on(kinematic)
+
+
+def test_off_the_stage_leaves_the_command_alone(scenarios_file):
+    scenario = kinematic_scenario(scenarios_file, "regulation", 0.3)
+    result = run_scenario(scenario)
+    assert not result.command_limited.any()
+    # The paper's law starts at the velocity limits: a step from rest.
+    assert result.peak_velocity_ratio == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("config_type", list(FACTORIES), ids=lambda t: t.__name__)
+def test_the_stage_is_in_every_controllers_path(
+    scenarios_file, kinematics, config_type
+):
+    # Every controller's command reaches the arm acceleration-limited and
+    # says so (command_limited) while the stage holds it back.
+    scenario = kinematic_scenario(scenarios_file, "regulation", 0.4)
+    scenario.controller = config_type()
+    scenario.command_stage.enabled = True
+    # (Low enough that any controller moving at all is held back by it.)
+    scenario.command_stage.acceleration_limits = [0.05] * 6
+    validate_scenario(scenario)
+    result = run_scenario(scenario)
+    a = np.asarray(scenario.command_stage.acceleration_limits)
+    assert np.all(_steps(result) <= plus_rounding(a))
+    assert np.all(np.abs(result.u) <= plus_rounding(kinematics.velocity_limits()))
+    assert result.command_limited.size == result.u.shape[0]
+    assert np.abs(result.u).max() > 0.0, "the controller never moved"
+    assert result.command_limited.any()
+
+
+@pytest.mark.parametrize("name", ["regulation", "tracking_circle"])
+def test_on_the_dynamic_plant_the_command_ramps(scenarios_file, name):
+    # (The packaged durations: the last second of the circle then holds no
+    # natural zero crossing of a joint velocity.)
+    result = run_scenario(_stage_scenario(scenarios_file, name, None))
+    assert np.all(_steps(result) <= plus_rounding(DEFAULT_ACCELERATION))
+    assert result.command_limited[:5].all()
+    assert result.converged
+    assert result.final_sign_flips == 0
+
+
+def _ramps_to_rest(u, a, rows) -> None:
+    """Over `rows`, the command falls to zero at no more than `a` (a ramp)
+    and stays there."""
+    u = u[rows]
+    steps = np.abs(np.diff(u, axis=0)) / T
+    assert np.all(steps <= plus_rounding(a))
+    assert np.allclose(u[-1], 0.0)
+
+
+def test_a_stale_target_ramps_the_arm_to_rest_and_back(scenarios_file):
+    scenario = _stage_scenario(scenarios_file, "tracking_circle", 2.5)
+    scenario.faults.target_freeze_time = 0.8
+    scenario.faults.target_freeze_duration = 0.8
+    scenario.faults.target_timeout = 0.1
+    hjb = build_diagram(scenario)
+    # The stage stops the arm itself: no separate guard stepping to zero.
+    assert not hjb.diagram.HasSubsystemNamed("stale_target_guard")
+    result = run_scenario(scenario)
+    stale = result.target_stale.astype(bool)
+    t = result.times
+    assert stale[(t > 0.91) & (t < 1.6 - T)].all()
+    assert not stale[t > 1.6 + T].any()
+    speed = np.abs(result.u).max(axis=1)
+    assert speed[np.searchsorted(t, 0.9)] > 0.05  # moving when it goes stale
+    # Ramped down (never a step), at rest before the stream resumes ...
+    _ramps_to_rest(result.u, DEFAULT_ACCELERATION, stale)
+    # ... and ramped back up.
+    assert np.all(_steps(result) <= plus_rounding(DEFAULT_ACCELERATION))
+    assert speed[-1] > 0.05
+    # The arm itself (the servo) follows without a jump either.
+    v = result_velocity(result)
+    assert np.abs(np.diff(v, axis=0)).max() / T < 3 * DEFAULT_ACCELERATION
+
+
+def result_velocity(result) -> np.ndarray:
+    return np.diff(result.q, axis=0) / T
+
+
+class _FailingController(HjbController):
+    """The paper's law whose command goes non-finite from `fail_at` on (the
+    fault path of a law)."""
+
+    def __init__(self, *args, fail_at: float, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._fail_at = fail_at
+
+    def compute(self, step, memory):
+        output = super().compute(step, memory)
+        if step.t >= self._fail_at:
+            return output._replace(velocity=np.full_like(output.velocity, np.nan))
+        return output
+
+
+def _failing_factory(fail_at):
+    def make(kinematics, obstacles, spheres):
+        return _FailingController(
+            kinematics, np.full(6, 1e3), np.ones(6), period=T, fail_at=fail_at
+        )
+
+    return make
+
+
+def test_a_fault_ramps_the_arm_to_rest(scenarios_file):
+    scenario = _stage_scenario(scenarios_file, "tracking_circle", 2.0)
+    result = run_scenario(scenario, controller_factory=_failing_factory(1.0))
+    t = result.times
+    fault = result.fault.astype(bool)
+    assert fault[t >= 1.0 - 1e-9].all() and not fault[t < 1.0 - 1e-9].any()
+    assert np.abs(result.u[np.searchsorted(t, 1.0) - 1]).max() > 0.05
+    _ramps_to_rest(result.u, DEFAULT_ACCELERATION, t >= 1.0 - T - 1e-9)
+    assert np.abs(result_velocity(result)[-10:]).max() < 1e-2
+
+
+def test_without_a_stage_a_fault_is_a_step_to_zero(scenarios_file):
+    scenario = _stage_scenario(scenarios_file, "tracking_circle", 1.5, enabled=False)
+    result = run_scenario(scenario, controller_factory=_failing_factory(1.0))
+    k = int(np.searchsorted(result.times, 1.0 - 1e-9))
+    assert np.abs(result.u[k - 1]).max() > 0.05 and not result.u[k].any()
+
+
+class _Interrupt:
+    """A monitor raising KeyboardInterrupt at `at` (Ctrl-C, deterministic)."""
+
+    def __init__(self, at):
+        self._at = at
+        self._done = False
+
+    def __call__(self, root_context):
+        from pydrake.systems.framework import EventStatus
+
+        if not self._done and root_context.get_time() >= self._at:
+            self._done = True
+            raise KeyboardInterrupt
+        return EventStatus.Succeeded()
+
+
+def test_ctrl_c_ramps_the_arm_to_rest(scenarios_file):
+    scenario = _stage_scenario(scenarios_file, "tracking_circle", 5.0)
+    hjb = build_diagram(scenario)
+    run = simulate(
+        hjb.diagram,
+        hjb.station,
+        run_preflight(scenario).q0,
+        duration=scenario.duration,
+        period=T,
+        monitor=_Interrupt(1.0),
+        controller=hjb.controller,
+    )
+    assert run.interrupted_at == pytest.approx(1.0, abs=T)
+    assert run.stopped_at is not None and run.stopped_at < 2.5
+    logs = StepLogs(hjb.loggers, run.simulator.get_context())
+    u, t = logs.computed("velocity_command"), logs.times
+    assert np.all(np.diff(t) == pytest.approx(T))
+    assert np.abs(u[np.searchsorted(t, 1.0)]).max() > 0.05
+    steps = np.abs(np.diff(u, axis=0)) / T
+    assert np.all(steps <= plus_rounding(DEFAULT_ACCELERATION))
+    assert np.allclose(u[-1], 0.0)
+    assert np.abs(logs.at("estimated_state")[-1, 6:]).max() < 1e-2
+
+
+class _PushingController(HjbController):
+    """Drives joint `joint` outward at full speed (the worst a law can do)."""
+
+    carries_memory = False
+
+    def __init__(self, *args, joint: int, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._joint = joint
+
+    def compute(self, step, memory):
+        output = super().compute(step, memory)
+        u = np.zeros_like(output.velocity)
+        u[self._joint] = self.velocity_limits[self._joint]
+        return output._replace(velocity=u)
+
+
+@pytest.mark.parametrize("plant", ["dynamic", "kinematic"])
+def test_the_braking_stops_a_joint_at_its_limit(scenarios_file, kinematics, plant):
+    # (The base: the elbow folds the forearm onto the upper arm, a contact
+    # in the dynamic plant, before its ±π limit.)
+    joint = 0
+    upper = kinematics.position_limits()[1][joint]
+    scenario = _stage_scenario(
+        scenarios_file, "regulation", 3.0, plant=plant, enabled=True
+    )
+    q0 = np.array([upper - 0.6, -1.57, 1.57, -1.57, -1.57, 0.0])
+    scenario.start.joint_positions = q0.tolist()
+    scenario.start.pose = None
+
+    def make(kinematics, obstacles, spheres):
+        return _PushingController(
+            kinematics, np.full(6, 1e3), np.ones(6), period=T, joint=joint
+        )
+
+    result = run_scenario(scenario, controller_factory=make)
+    q = result.q[:, joint]
+    assert q.max() <= upper
+    assert q[-1] > upper - 0.02  # it got there, and stopped
+    assert np.all(_steps(result) <= plus_rounding(DEFAULT_ACCELERATION))
+    # (On the dynamic plant the servo settles the last micro-radians.)
+    assert np.abs(result.u[-1, joint]) < 1e-6
+
+
+def test_the_predictor_undoes_a_known_latency(scenarios_file):
+    # On the kinematic plant, predicting across exactly the injected latency
+    # gives the same commands as no latency at all; the arm (and the error
+    # logged, the measured one) follows them that much later.
+    base = kinematic_scenario(scenarios_file, "regulation", 4.0)
+    base.command_stage.enabled = True
+    base.command_stage.latency_periods = 0
+    delayed = kinematic_scenario(scenarios_file, "regulation", 4.0)
+    delayed.command_stage.enabled = True
+    delayed.command_stage.latency_periods = 2
+    delayed.faults.command_latency_steps = 2
+    clean = run_scenario(base)
+    late = run_scenario(delayed)
+    # (To rounding: the prediction sums the commands in another order.)
+    assert np.allclose(late.u, clean.u, rtol=0, atol=1e-9)
+    assert np.allclose(late.e[2:], clean.e[:-2], rtol=0, atol=1e-9)
+    assert late.converged and late.final_sign_flips == 0
+    assert late.convergence_time == pytest.approx(clean.convergence_time + 2 * T)
