@@ -52,8 +52,17 @@ def test_regulation_converges_within_5_s(scenarios_file, mode):
     assert result.final_sign_flips == 0
     assert not np.any(result.fault)
     assert result.peak_velocity_ratio <= 1.0 + 1e-12
-    # It starts 0.5 m away: the first commands hit the limits and say so.
-    assert result.saturated[0] == 1.0 and np.isclose(result.peak_velocity_ratio, 1.0)
+    # It starts 0.5 m away: the law's first commands hit the limits and say
+    # so. On the kinematic plant (no command stage) they are sent as they
+    # are, a step from rest to full speed; on the dynamic plant the command
+    # stage ramps them at 1.4 rad/s², so the arm never gets near the limits.
+    assert result.saturated[0] == 1.0
+    if mode == "kinematic":
+        assert np.isclose(result.peak_velocity_ratio, 1.0)
+        assert not result.command_limited.any()
+    else:
+        assert result.command_limited[0] == 1.0
+        assert result.peak_velocity_ratio < 0.5
     assert np.isfinite(result.antc) and result.antc > 0
     # One row per control step.
     assert np.allclose(np.diff(result.times), 0.008)
@@ -65,7 +74,9 @@ def test_tracking_circle_steady_state_error_below_5_mm(scenarios_file, mode):
     result = run_scenario(
         _scenario(scenarios_file, "tracking_circle", mode, duration=5.0)
     )
-    steady = result.times >= 3.0
+    # (On the dynamic plant the command stage's acceleration limit makes the
+    # catch-up longer: it converges at about 3.6 s instead of 1.2 s.)
+    steady = result.times >= (3.0 if mode == "kinematic" else 4.0)
     position_error = np.linalg.norm(result.e[steady, :3], axis=1)
     assert position_error.max() < 5e-3
     # The target really moved along the circle meanwhile.
