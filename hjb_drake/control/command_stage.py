@@ -70,6 +70,25 @@ class CommandLimits:
     period: float
     jerk: np.ndarray | None = None
 
+    def __post_init__(self):
+        # Derived once (the stage runs at every tick): reciprocals, the
+        # centre and half range of the position limits, and the terms of
+        # the quadratic bound S(u) <= u (u + aT) / (2a) + aT² / 8 on the
+        # stopping distance (see `stopping_distance`), which tells cheaply
+        # where the braking cannot bind.
+        step = self.acceleration * self.period
+        derived = {
+            "_inverse_velocity": 1.0 / self.velocity,
+            "_step": step,
+            "_inverse_step": 1.0 / step,
+            "_centre": 0.5 * (self.lower + self.upper),
+            "_half_range": 0.5 * (self.upper - self.lower),
+            "_inverse_twice_acceleration": 0.5 / self.acceleration,
+            "_stop_slack": step * self.period / 8.0,
+        }
+        for name, value in derived.items():
+            object.__setattr__(self, name, value)
+
     def stopping_time(self, u) -> float:
         """How long a stop from command `u` takes at the acceleration limit,
         s (a whole number of periods)."""
@@ -82,10 +101,11 @@ class StageOutput(NamedTuple):
 
     # The command sent, rad/s (n,).
     velocity: np.ndarray
-    # Its acceleration (u - u_prev) / T, rad/s² (n,): the jerk limit's memory.
-    acceleration: np.ndarray
     # Whether the stage changed the command it was given.
     limited: bool
+    # Its acceleration (u - u_prev) / T, rad/s² (n,), the jerk limit's
+    # memory: computed only with a jerk limit (None otherwise).
+    acceleration: np.ndarray | None = None
 
 
 def brake_speed(distance, rate, period):
@@ -110,6 +130,16 @@ def brake_speed(distance, rate, period):
     return (distance / period + 0.5 * step * whole * (whole + 1.0)) / (whole + 1.0)
 
 
+def stopping_distance(speed, rate, period):
+    """The distance a stop from `speed` takes, decelerating by ``rate *
+    period`` every period and never reversing: ``S(u)`` of `brake_speed`,
+    whose inverse it is. Element-wise."""
+    speed = np.maximum(speed, 0.0)
+    step = rate * period
+    whole = np.floor(speed / step)
+    return period * ((whole + 1.0) * speed - 0.5 * step * whole * (whole + 1.0))
+
+
 def limit_command(
     u,
     previous_velocity,
@@ -123,7 +153,8 @@ def limit_command(
 
     Args:
         u: the controller's command (n,), rad/s.
-        previous_velocity: the command sent at the previous tick (n,).
+        previous_velocity: the command sent at the previous tick (n,),
+            within the velocity limits.
         limits: the stage's limits.
         q: the joint positions the command starts from (n,), or None to
             skip the position braking (a non-finite measurement: a stop from
@@ -133,30 +164,58 @@ def limit_command(
         stop: bring the arm to rest (the target is zero).
 
     Returns:
-        The command, its acceleration and whether the stage changed `u`.
+        The command, whether the stage changed `u`, and (with a jerk limit)
+        its acceleration.
     """
+    # (The hot path: one call per control tick. Whole-array numpy calls,
+    # and the per-joint bounds only where they can bind.)
     u = np.asarray(u, dtype=float)
     u_prev = np.asarray(previous_velocity, dtype=float)
-    T = limits.period
-    velocity, acceleration = limits.velocity, limits.acceleration
-    target = np.zeros_like(u) if stop else u
+    limited = False
+    if stop:
+        limited = bool(u.any())
+        target = np.zeros_like(u)
+    else:
+        target = u
     # 1. The velocity limit, direction kept.
-    peak = float((np.abs(target) / velocity).max(initial=0.0))
+    peak = float((np.abs(target) * limits._inverse_velocity).max())
     if peak > 1.0:
         target = target / peak
-    # 2. The braking bounds of the position limits.
-    upper, lower = velocity, -velocity
+        limited = True
+    # 2. The braking bounds of the position limits, where they can bind:
+    # the command is between u_prev and the target, so no faster than w;
+    # the bound is above w wherever the distance to the nearer limit is at
+    # least the stopping distance from w.
+    bounds = None
     if q is not None:
         q = np.asarray(q, dtype=float)
-        upper = np.minimum(velocity, brake_speed(limits.upper - q, acceleration, T))
-        lower = -np.minimum(velocity, brake_speed(q - limits.lower, acceleration, T))
-        target = np.clip(target, lower, upper)
+        distance = limits._half_range - np.abs(q - limits._centre)
+        w = np.maximum(np.abs(target), np.abs(u_prev))
+        stop_distance = (
+            w * (w + limits._step) * limits._inverse_twice_acceleration
+            + limits._stop_slack
+        )
+        if not (distance >= stop_distance).all():
+            bounds = _braking_bounds(q, limits)
+            braked = np.clip(target, *bounds)
+            limited = limited or not np.array_equal(braked, target)
+            target = braked
     # 3. The acceleration limit, the change scaled as a whole.
-    step = acceleration * T
     change = target - u_prev
-    ratio = float((np.abs(change) / step).max(initial=0.0))
-    command = target if ratio <= 1.0 else u_prev + change / ratio
+    ratio = float((np.abs(change) * limits._inverse_step).max())
+    if ratio > 1.0:
+        command = u_prev + change / ratio
+        limited = True
+    else:
+        command = target
+    if limits.jerk is None and bounds is None:
+        # Within the velocity and acceleration limits by construction (a
+        # convex combination of u_prev and a target within them).
+        return StageOutput(command, limited)
+    if bounds is None:
+        bounds = (-limits.velocity, limits.velocity)
     # 4. The jerk limit (soft: the hard bounds below win).
+    T = limits.period
     if limits.jerk is not None:
         a_prev = (
             np.zeros_like(u)
@@ -170,8 +229,9 @@ def limit_command(
         a = np.clip(wanted, a_prev - jerk_step, a_prev + jerk_step)
         command = u_prev + a * T
     # 5. The hard bounds, per joint.
-    low = np.maximum(lower, u_prev - step)
-    high = np.minimum(upper, u_prev + step)
+    step = limits._step
+    low = np.maximum(bounds[0], u_prev - step)
+    high = np.minimum(bounds[1], u_prev + step)
     stuck = low > high
     if stuck.any():
         # The previous command is beyond a bound by more than one step (a
@@ -182,7 +242,16 @@ def limit_command(
         high = np.where(stuck, toward, high)
     command = np.clip(command, low, high)
     limited = not np.array_equal(command, u)
-    return StageOutput(command, (command - u_prev) / T, limited)
+    acceleration = (command - u_prev) / T if limits.jerk is not None else None
+    return StageOutput(command, limited, acceleration)
+
+
+def _braking_bounds(q, limits: CommandLimits):
+    """The per-joint speed interval the position braking allows at `q`."""
+    a, T, velocity = limits.acceleration, limits.period, limits.velocity
+    upper = np.minimum(velocity, brake_speed(limits.upper - q, a, T))
+    lower = -np.minimum(velocity, brake_speed(q - limits.lower, a, T))
+    return lower, upper
 
 
 def command_limits(
@@ -222,4 +291,5 @@ __all__ = [
     "brake_speed",
     "command_limits",
     "limit_command",
+    "stopping_distance",
 ]

@@ -349,10 +349,10 @@ class JointVelocityController(LeafSystem):
 
     def _predicted(self, context, q, X_r, twist):
         """The positions and the target `latency_periods` ticks on."""
-        k = self._latency_periods
+        k, n = self._latency_periods, self._n
         sent = context.get_discrete_state(self._sent_index).get_value()
-        pending = sent[(MAX_PREDICTED_PERIODS - k) * self._n :]
-        q = q + self._period * pending.reshape(k, self._n).sum(axis=0)
+        pending = sent[-n:] if k == 1 else sent[-k * n :].reshape(k, n).sum(axis=0)
+        q = q + self._period * pending
         if twist is not _ZERO_TWIST:
             X_r = advance_pose(X_r, twist, k * self._period)
         return q, X_r
@@ -385,7 +385,8 @@ class JointVelocityController(LeafSystem):
             ),
             stop=stop,
         )
-        discrete.set_value(self._acceleration_index, sent.acceleration)
+        if sent.acceleration is not None:
+            discrete.set_value(self._acceleration_index, sent.acceleration)
         discrete.set_value(self._limited_index, _scalar(float(sent.limited)))
         if self._latency_periods:
             history = context.get_discrete_state(self._sent_index).get_value()
