@@ -19,10 +19,12 @@ from hjb_drake.control import laws
 from hjb_drake.control.avoid import AvoidanceConfig, hjb_avoid_velocity
 from hjb_drake.control.command_stage import (
     DEFAULT_ACCELERATION,
+    MAX_PREDICTED_PERIODS,
     brake_speed,
     command_limits,
     limit_command,
 )
+from hjb_drake.control.latency import update_latency_estimate
 from hjb_drake.control.registry import FACTORIES
 from hjb_drake.sim.configs import CommandStageConfig, PlantConfig
 from hjb_drake.sim.logs import StepLogs
@@ -465,7 +467,9 @@ def test_the_braking_stops_a_joint_at_its_limit(scenarios_file, kinematics, plan
 
     result = run_scenario(scenario, controller_factory=make)
     q = result.q[:, joint]
-    assert q.max() <= upper
+    # Exactly on the kinematic plant; on the dynamic one the servo tracks
+    # the braked reference to within 1e-8 rad (measured: 6e-11).
+    assert q.max() <= upper + (0.0 if plant == "kinematic" else 1e-8)
     assert q[-1] > upper - 0.02  # it got there, and stopped
     assert np.all(_steps(result) <= plus_rounding(DEFAULT_ACCELERATION))
     # (On the dynamic plant the servo settles the last micro-radians.)
@@ -490,3 +494,39 @@ def test_the_predictor_undoes_a_known_latency(scenarios_file):
     assert np.allclose(late.e[2:], clean.e[:-2], rtol=0, atol=1e-9)
     assert late.converged and late.final_sign_flips == 0
     assert late.convergence_time == pytest.approx(clean.convergence_time + 2 * T)
+
+
+def test_the_latency_estimate_finds_a_whole_latency():
+    rng = np.random.default_rng(3)
+    commands = np.cumsum(rng.normal(size=(60, 6)), axis=0) * 0.01
+    for latency in range(MAX_PREDICTED_PERIODS - 1):
+        mismatch, periods = np.zeros(MAX_PREDICTED_PERIODS), 0
+        for k in range(MAX_PREDICTED_PERIODS + latency, commands.shape[0]):
+            sent = commands[k - MAX_PREDICTED_PERIODS : k]  # u_{k-8} .. u_{k-1}
+            moved = commands[k - 1 - latency]
+            periods, mismatch, fractional = update_latency_estimate(
+                sent, moved, mismatch, periods
+            )
+        assert periods == latency
+        assert fractional == pytest.approx(latency, abs=0.5)
+        assert mismatch[latency] == pytest.approx(0.0, abs=1e-15)
+
+
+@pytest.mark.parametrize("plant", ["kinematic", "dynamic"])
+def test_the_estimated_latency_keeps_the_loop_as_without_latency(scenarios_file, plant):
+    # The default (latency estimated): 1 to 3 periods of command latency
+    # change neither convergence nor the command's smoothness (no sign
+    # flips at the end) nor ANTC by more than 10 % (docs/results/faults.md
+    # has the sweep).
+    def run(latency):
+        scenario = _stage_scenario(
+            scenarios_file, "regulation", 4.0, plant=plant, enabled=True
+        )
+        scenario.faults.command_latency_steps = latency
+        return run_scenario(scenario)
+
+    clean = run(0)
+    for latency in (1, 2, 3):
+        late = run(latency)
+        assert late.converged and late.final_sign_flips == 0, latency
+        assert late.antc == pytest.approx(clean.antc, rel=0.1), latency

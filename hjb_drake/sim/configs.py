@@ -131,11 +131,11 @@ class CommandStageConfig:
     # The command latency the controller predicts across, control periods:
     # it computes on the positions the arm will have when the command acts
     # (the commands still on their way integrated) and the target that far
-    # ahead. 1 by default: the simulated servo's lag behind its reference is
-    # about one period (measured: the fewest oscillations on the dynamic
-    # plant with no injected latency); add the RTDE latency on a real UR10
-    # (about 1 to 2 periods more).
-    latency_periods: int = 1
+    # ahead. null (the default): estimated at every tick from how the arm
+    # moved and the commands sent (hjb_drake.control.latency; a UR10 behind
+    # RTDE has about 1 to 2 periods, the simulated servo's lag adds about
+    # 1); 0: no prediction.
+    latency_periods: int | None = None
 
     def is_on(self, plant: "PlantConfig") -> bool:
         """Whether the stage runs with `plant`."""
@@ -338,10 +338,11 @@ def validate_command_stage(stage: CommandStageConfig) -> None:
         check_vector(
             stage.velocity_limits, 6, "command_stage.velocity_limits", positive=True
         )
-    if not 0 <= stage.latency_periods <= MAX_PREDICTED_PERIODS:
+    latency = stage.latency_periods
+    if latency is not None and not 0 <= latency <= MAX_PREDICTED_PERIODS - 1:
         raise ScenarioError(
-            f"command_stage.latency_periods: must be an integer in "
-            f"[0, {MAX_PREDICTED_PERIODS}], got {stage.latency_periods}"
+            f"command_stage.latency_periods: must be null or an integer in "
+            f"[0, {MAX_PREDICTED_PERIODS - 1}], got {latency}"
         )
     margin = stage.position_margin
     if not (math.isfinite(margin) and 0.0 <= margin <= 0.5):

@@ -25,6 +25,7 @@ from hjb_drake.control.command_stage import (
     CommandLimits,
     limit_command,
 )
+from hjb_drake.control.latency import update_latency_estimate
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.task_space import advance_pose, pose_error
 
@@ -166,9 +167,15 @@ class JointVelocityController(LeafSystem):
         self._stop_index = self.DeclareDiscreteState(1)
         # The last commands sent, oldest first (the latency predictor's).
         self._sent_index = self.DeclareDiscreteState(MAX_PREDICTED_PERIODS * n)
+        # The latency estimate: [periods, mismatch of each candidate], and
+        # the positions measured at the previous tick.
+        self._latency_index = self.DeclareDiscreteState(MAX_PREDICTED_PERIODS + 1)
+        self._previous_q_index = self.DeclareDiscreteState(n)
         self._stage: CommandLimits | None = None
         self._target_timeout: float | None = None
-        self._latency_periods = 0
+        # The latency predicted across: a fixed number of periods, or None
+        # (estimated); 0: no prediction.
+        self._latency_periods: int | None = 0
         # The memory is held boxed in a 1-tuple: pydrake's nanobind bindings
         # (drake >= 1.58) refuse None as a Value[object], and a controller
         # without memory carries None.
@@ -212,7 +219,7 @@ class JointVelocityController(LeafSystem):
         limits: CommandLimits | None,
         *,
         target_timeout: float | None = None,
-        latency_periods: int = 0,
+        latency_periods: int | None = 0,
     ) -> None:
         """Puts the command stage with `limits` on this controller's output
         (None: none); with a `target_timeout`, s, it also stops the arm (a
@@ -224,15 +231,22 @@ class JointVelocityController(LeafSystem):
         positions plus T times the last k commands sent (still on their
         way), the target advanced k T along its twist. The law and the
         position braking then see where the arm will be (a Smith-style
-        predictor of a known command latency)."""
-        if not 0 <= latency_periods <= MAX_PREDICTED_PERIODS:
+        predictor of a known command latency). With `latency_periods` None
+        the latency is estimated at every tick from the measured joint
+        velocities and the commands sent
+        (``hjb_drake.control.latency.update_latency_estimate``)."""
+        if latency_periods is not None and not (
+            0 <= latency_periods <= MAX_PREDICTED_PERIODS - 1
+        ):
             raise ValueError(
-                f"latency_periods must be in [0, {MAX_PREDICTED_PERIODS}], "
-                f"got {latency_periods}"
+                f"latency_periods must be in [0, {MAX_PREDICTED_PERIODS - 1}] "
+                f"or None, got {latency_periods}"
             )
-        if limits is None and latency_periods:
+        if limits is None and latency_periods != 0:
             raise ValueError("latency_periods needs a command stage")
-        self._latency_periods = int(latency_periods)
+        self._latency_periods = (
+            None if latency_periods is None else int(latency_periods)
+        )
         if limits is not None and limits.velocity.shape != (self._n,):
             raise ValueError(
                 f"command stage for {limits.velocity.size} joints on a "
@@ -254,6 +268,13 @@ class JointVelocityController(LeafSystem):
         if self._stage is None:
             raise RuntimeError("request_stop needs a command stage")
         context.SetDiscreteState(self._stop_index, [float(stop)])
+
+    def latency_estimate(self, context) -> int | None:
+        """The command latency the controller predicts across in `context`,
+        periods (its estimate when it estimates one)."""
+        if self._latency_periods is None:
+            return int(context.get_discrete_state(self._latency_index).GetAtIndex(0))
+        return self._latency_periods
 
     def stopping_time(self, context) -> float:
         """How long a stop from the command held in `context` takes, s
@@ -309,15 +330,15 @@ class JointVelocityController(LeafSystem):
             return
         X_r[3:] = quaternion / quaternion_norm
         q = x[:n]
-        if self._latency_periods:
+        if self._latency_periods != 0:
             # The law acts on the prediction; the error reported is the
             # measured one.
             measured_error = pose_error(self._kinematics.pose(q), X_r)
-            q, X_r = self._predicted(context, q, X_r, twist)
+            q, X_r = self._predicted(context, discrete, q, X_r, twist)
         X, J = self._kinematics.pose_and_jacobian(q)
         e = pose_error(X, X_r)
         step = ControllerInput(context.get_time(), q, x[n:], X, J, X_r, twist, e, cost)
-        if self._latency_periods:
+        if self._latency_periods != 0:
             e = measured_error
         start = time.perf_counter()
         result = self.compute(step, self.memory(context))
@@ -347,11 +368,37 @@ class JointVelocityController(LeafSystem):
             elapsed,
         )
 
-    def _predicted(self, context, q, X_r, twist):
-        """The positions and the target `latency_periods` ticks on."""
-        k, n = self._latency_periods, self._n
+    def _predicted(self, context, discrete, q, X_r, twist):
+        """The positions and the target the latency's ticks on (the latency
+        fixed, or estimated from how far the arm moved over the last
+        period: the servo's lag shows in the positions, not in the
+        velocities)."""
+        n = self._n
         sent = context.get_discrete_state(self._sent_index).get_value()
-        pending = sent[-n:] if k == 1 else sent[-k * n :].reshape(k, n).sum(axis=0)
+        k = self._latency_periods
+        if k is None:
+            held = context.get_discrete_state(self._latency_index).get_value()
+            previous_q = context.get_discrete_state(self._previous_q_index).get_value()
+            discrete.set_value(self._previous_q_index, q)
+            moved = (q - previous_q) / self._period
+            if context.get_time() < 0.5 * self._period:
+                moved = np.zeros(n)  # (no previous tick)
+            estimate = update_latency_estimate(
+                sent.reshape(MAX_PREDICTED_PERIODS, n), moved, held[1:], int(held[0])
+            )
+            discrete.set_value(
+                self._latency_index,
+                np.concatenate([[estimate.periods], estimate.mismatch]),
+            )
+            k = estimate.fractional
+            if k <= 0.0:
+                return q, X_r
+        whole = int(k)
+        pending = sent[len(sent) - whole * n :].reshape(whole, n).sum(axis=0)
+        if k > whole:
+            # The fraction of the oldest command still on its way.
+            start = len(sent) - (whole + 1) * n
+            pending = pending + (k - whole) * sent[start : start + n]
         q = q + self._period * pending
         if twist is not _ZERO_TWIST:
             X_r = advance_pose(X_r, twist, k * self._period)
@@ -388,7 +435,7 @@ class JointVelocityController(LeafSystem):
         if sent.acceleration is not None:
             discrete.set_value(self._acceleration_index, sent.acceleration)
         discrete.set_value(self._limited_index, _scalar(float(sent.limited)))
-        if self._latency_periods:
+        if self._latency_periods != 0:
             history = context.get_discrete_state(self._sent_index).get_value()
             discrete.set_value(
                 self._sent_index, np.concatenate([history[self._n :], sent.velocity])
