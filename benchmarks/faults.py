@@ -1,6 +1,7 @@
 """Fault sweeps: how the HJB controller degrades as each injected fault
 (``scenario.faults``) grows, on a few seeded scenarios of
-the packaged scenarios.yaml on the kinematic plant.
+the packaged scenarios.yaml on the kinematic plant and on the dynamic plant
+with the command stage.
 
 The program is `hjb_drake.benchmark.drivers.faults` (`hjb-drake benchmark faults`
 runs the same); `--help` lists its flags."""
