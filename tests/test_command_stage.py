@@ -4,6 +4,12 @@ law and hjb_avoid (10 000 cases each); in every controller's path; smooth
 stops (stale target, fault, Ctrl-C) as ramps on the dynamic plant; the
 position-limit braking on both plants; the latency predictor."""
 
+import re
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from helpers import kinematic_scenario, plus_rounding
@@ -530,3 +536,34 @@ def test_the_estimated_latency_keeps_the_loop_as_without_latency(scenarios_file,
         late = run(latency)
         assert late.converged and late.final_sign_flips == 0, latency
         assert late.antc == pytest.approx(clean.antc, rel=0.1), latency
+
+
+def test_a_real_ctrl_c_ramps_the_arm_to_rest_and_keeps_the_run(tmp_path):
+    # SIGINT to `hjb-drake run` on the dynamic plant (the stage on): the run
+    # goes on until the arm is at rest, then writes what it has.
+    out = tmp_path / "out"
+    command = [
+        str(Path(sys.executable).with_name("hjb-drake")),
+        *("run", "tracking_circle", "--duration", "3000"),
+        *("--output-dir", str(out)),
+    ]
+    process = subprocess.Popen(
+        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    first = process.stderr.readline()
+    assert first.startswith("simulated "), first
+    process.send_signal(signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    match = re.search(
+        r"interrupted \(Ctrl-C\) at t = ([\d.]+) s .* ramped to rest by "
+        r"t = ([\d.]+) s",
+        stdout,
+    )
+    assert match, stdout
+    interrupted, stopped = (float(g) for g in match.groups())
+    # Within the stopping time from the circle's speeds at 1.4 rad/s², plus
+    # the margin the run allows for the commands on their way.
+    assert interrupted < stopped < interrupted + 3.14 / DEFAULT_ACCELERATION + 0.2
+    assert (out / "tracking_circle.scenario.yaml").exists()

@@ -61,6 +61,9 @@ class Protocol:
     crossing_time: float = 1.5
     crossing_speed: float = 0.2
     crossing_start_clearance: float = 0.02
+    # The command stage (hjb_drake.control.command_stage, its defaults) on
+    # every method's command alike; off in the paper's protocol.
+    command_stage: bool = False
 
 
 def _trial_rng(protocol: Protocol, case: str, task_index: int, trial: int):
@@ -154,12 +157,14 @@ def episode_scenario(
     case: str, task, task_index: int, trial: int, protocol: Protocol, config
 ) -> Scenario:
     """The scenario of one episode (kinematic plant, noise and perturbation
-    from the trial's seed)."""
+    from the trial's seed; the command stage only when the protocol says)."""
     rng = _trial_rng(protocol, case, task_index, trial)
     q0 = np.asarray(task.start_q) + rng.normal(0.0, protocol.start_perturbation_std, 6)
     scenario = Scenario(name=f"{case}/{task.task_id}/trial{trial}")
     scenario.plant.mode = "kinematic"
     scenario.plant.measurement_noise_std = protocol.measurement_noise_std
+    if protocol.command_stage:
+        scenario.command_stage.enabled = True
     scenario.random_seed = int(rng.integers(2**31 - 1))
     scenario.start = StartConfig(joint_positions=q0.tolist())
     scenario.controller = copy.deepcopy(config)

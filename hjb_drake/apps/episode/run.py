@@ -126,7 +126,12 @@ class EpisodeResult:
 
     def summary(self) -> str:
         """A few lines a person reads after a run."""
-        lines = [f"scenario: {self.scenario.name} ({self.scenario.plant.mode} plant)"]
+        stage = self.scenario.command_stage.is_on(self.scenario.plant)
+        lines = [
+            f"scenario: {self.scenario.name} ({self.scenario.plant.mode} plant"
+            + (", command stage" if stage else "")
+            + ")"
+        ]
         if self.converged:
             lines.append(
                 f"converged: yes, RMS error < {self.scenario.convergence_threshold:g} "
@@ -150,6 +155,11 @@ class EpisodeResult:
         else:
             lines.append("minimum clearance: no obstacles")
         lines.append(f"peak |u_i| / limit: {self.peak_velocity_ratio:.2f}")
+        if stage and self.command_limited.size:
+            lines.append(
+                "command stage: changed the command on "
+                f"{100 * float(np.mean(self.command_limited)):.0f} % of the steps"
+            )
         if self.controller_status:
             lines.append(self.controller_status)
         lines.extend(f"warning: {note}" for note in self.notes)

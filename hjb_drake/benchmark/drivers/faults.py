@@ -237,13 +237,15 @@ def main(argv=None) -> int:
             (
                 "ANTC at 1, 2 and 3 periods of command latency over ANTC "
                 "without latency (same plant, same scenario), and whether "
-                "every one of those runs converged without sign flips at "
-                "the end."
+                "every one of those runs converged with no more sign flips "
+                "of the command over the last second than without latency "
+                "(the circle's joint velocities cross zero by themselves: "
+                "more flips than that is oscillation or chatter)."
             ),
             "",
             (
                 "| plant | scenario | ANTC at 0 | x at 1 | x at 2 | x at 3 | "
-                "converged, no flips (1-3) |"
+                "converged, no extra flips (1-3) |"
             ),
             "|---|---|---:|---:|---:|---:|---|",
         ]
@@ -263,7 +265,7 @@ def main(argv=None) -> int:
                 ]
                 clean = all(
                     by_size[k]["converged"] == 1.0
-                    and by_size[k]["final_sign_flips"] == 0
+                    and by_size[k]["final_sign_flips"] <= by_size[0]["final_sign_flips"]
                     for k in (1, 2, 3)
                     if k in by_size
                 )
