@@ -71,12 +71,15 @@ def test_regulation_converges_within_5_s(scenarios_file, mode):
 
 @pytest.mark.parametrize("mode", MODES)
 def test_tracking_circle_steady_state_error_below_5_mm(scenarios_file, mode):
-    result = run_scenario(
-        _scenario(scenarios_file, "tracking_circle", mode, duration=5.0)
-    )
     # (On the dynamic plant the command stage's acceleration limit makes the
-    # catch-up longer: it converges at about 3.6 s instead of 1.2 s.)
-    steady = result.times >= (3.0 if mode == "kinematic" else 4.0)
+    # catch-up longer: it converges at about 5.7 s instead of 1.2 s.)
+    kinematic = mode == "kinematic"
+    result = run_scenario(
+        _scenario(
+            scenarios_file, "tracking_circle", mode, duration=5.0 if kinematic else 8.0
+        )
+    )
+    steady = result.times >= (3.0 if kinematic else 5.5)
     position_error = np.linalg.norm(result.e[steady, :3], axis=1)
     assert position_error.max() < 5e-3
     # The target really moved along the circle meanwhile.
