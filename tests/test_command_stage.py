@@ -18,9 +18,11 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from hjb_drake.apps.episode.diagram import build_diagram
-from hjb_drake.apps.episode.preflight import run_preflight
+from hjb_drake.apps.episode.preflight import Preflight, run_preflight
 from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import load_scenario, validate_scenario
+from hjb_drake.benchmark.episodes import Protocol, episode_scenario
+from hjb_drake.benchmark.tasks import TaskSet
 from hjb_drake.control import laws
 from hjb_drake.control.avoid import AvoidanceConfig, hjb_avoid_velocity
 from hjb_drake.control.command_stage import (
@@ -30,6 +32,7 @@ from hjb_drake.control.command_stage import (
     command_limits,
     limit_command,
 )
+from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig
 from hjb_drake.control.latency import update_latency_estimate
 from hjb_drake.control.registry import FACTORIES
 from hjb_drake.sim.configs import CommandStageConfig, PlantConfig
@@ -37,6 +40,7 @@ from hjb_drake.sim.logs import StepLogs
 from hjb_drake.sim.run import simulate
 from hjb_drake.systems import HjbController
 
+ROOT = Path(__file__).resolve().parents[1]
 T = 0.008
 # Cases per law of the guarantees (the issue asks for >= 10 000 per law);
 # the stage alone on arbitrary commands gets fewer (it is the cheap part).
@@ -567,3 +571,41 @@ def test_a_real_ctrl_c_ramps_the_arm_to_rest_and_keeps_the_run(tmp_path):
     # the margin the run allows for the commands on their way.
     assert interrupted < stopped < interrupted + 3.14 / DEFAULT_ACCELERATION + 0.2
     assert (out / "tracking_circle.scenario.yaml").exists()
+
+
+@pytest.mark.parametrize("plant", ["kinematic", "dynamic"])
+@pytest.mark.parametrize(
+    "case, config_type",
+    [
+        ("regulation", HjbConfig),
+        ("regulation_obstacle", HjbConfig),
+        ("tracking_slow", HjbConfig),
+        ("tracking_fast", HjbConfig),
+        ("regulation_obstacle_moving", HjbAvoidConfig),
+    ],
+)
+def test_benchmark_episodes_through_the_stage_keep_every_bound(
+    kinematics, plant, case, config_type
+):
+    # The first task of each Table I case (and of the moving-obstacle
+    # avoidance case, with hjb_avoid), protocol noise and perturbation, the
+    # stage on, 3 s: every command within the velocity and acceleration
+    # limits, every joint within its position limits.
+    tasks = TaskSet.load(ROOT / "docs" / "results" / "tasks.json")
+    protocol = Protocol(num_trials=1, command_stage=True)
+    task = tasks.case(case)[0]
+    scenario = episode_scenario(case, task, 0, 0, protocol, config_type())
+    scenario.plant.mode = plant
+    scenario.duration = 3.0
+    preflight = Preflight(
+        q0=np.asarray(scenario.start.joint_positions),
+        start_ik=None,
+        target_ik=None,
+        reachable=True,
+    )
+    result = run_scenario(scenario, preflight=preflight)
+    assert np.all(np.abs(result.u) <= plus_rounding(kinematics.velocity_limits()))
+    assert np.all(_steps(result) <= plus_rounding(DEFAULT_ACCELERATION))
+    lower, upper = kinematics.position_limits()
+    slack = 0.0 if plant == "kinematic" else 1e-8
+    assert np.all(result.q >= lower - slack) and np.all(result.q <= upper + slack)
