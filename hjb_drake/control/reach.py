@@ -82,7 +82,9 @@ def _target_step(X_a, X_b) -> tuple[float, float]:
     return position, 2.0 * math.acos(min(1.0, dot))
 
 
-def choose_goal(ik: UrArmIk, X_r, q, memory: GoalMemory, weights=None) -> GoalMemory:
+def choose_goal(
+    ik: UrArmIk, X_r, q, memory: GoalMemory, weights=None
+) -> GoalMemory:
     """Returns the supervisor's memory after this tick: the joint goal of
     target `X_r` (7,) for the arm at `q`.
 

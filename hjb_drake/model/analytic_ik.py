@@ -188,7 +188,9 @@ def solve_branch(
     if cos_q3 is None:
         return None
     q3 = branch.elbow * math.acos(cos_q3)
-    q2 = math.atan2(y, x) - math.atan2(P.a3 * math.sin(q3), P.a2 + P.a3 * math.cos(q3))
+    q2 = math.atan2(y, x) - math.atan2(
+        P.a3 * math.sin(q3), P.a2 + P.a3 * math.cos(q3)
+    )
     q234 = math.atan2(R14[1, 0], R14[0, 0])
     q4 = q234 - q2 - q3
     q = np.array([q1, q2, q3, q4, q5, q6])
@@ -330,7 +332,9 @@ def _read_parameters(kinematics: ArmKinematics) -> UrParameters:
         if plant.get_joint(index).num_positions() == 1
     ]
     if len(joints) != 6:
-        raise ValueError(f"closed-form IK needs six revolute joints, got {len(joints)}")
+        raise ValueError(
+            f"closed-form IK needs six revolute joints, got {len(joints)}"
+        )
     offsets = [
         joint.frame_on_parent().GetFixedPoseInBodyFrame().translation()
         for joint in joints

@@ -182,15 +182,8 @@ def potential_terms(
     added, and ``goal_error`` (the HJB magnitude's state cost) is
     eᵀQe + e_qᵀQ_q e_q whatever β; the goal fade stays on eᵀQe alone."""
     terms = _potential_terms(
-        J,
-        e,
-        Q,
-        q=q,
-        spheres=spheres,
-        obstacles=obstacles,
-        position_limits=position_limits,
-        config=config,
-        t=t,
+        J, e, Q, q=q, spheres=spheres, obstacles=obstacles,
+        position_limits=position_limits, config=config, t=t,
     )
     if joint_goal is None:
         return terms
