@@ -333,3 +333,27 @@ def test_bad_reach_fields_name_the_field(field, value):
 
 def test_branch_names_read_as_signs():
     assert str(Branch(1, -1, 1)) == "shoulder +, elbow -, wrist +"
+
+
+def test_behind_a_command_stage_the_feedback_can_brake_at_the_goal():
+    from hjb_drake.control.reach import BRAKING_MARGIN, braked_feedback
+
+    u = np.array([2.0, -1.0, 0.5, 0.0, 0.0, 0.0])
+    e_q = np.array([0.02, 0.0, 0.0, 0.0, 0.0, 0.0])
+    capped = braked_feedback(u, e_q, 1.4)
+    cap = BRAKING_MARGIN * math.sqrt(2.0 * 1.4 * 0.02)
+    assert np.linalg.norm(capped) == pytest.approx(cap)
+    np.testing.assert_allclose(capped / np.linalg.norm(capped), u / np.linalg.norm(u))
+    slow = 0.01 * u
+    assert braked_feedback(slow, e_q, 1.4) is slow
+
+
+def test_hjb_reach_tracks_the_circle_behind_the_default_command_stage(scenarios_file):
+    from hjb_drake.apps.episode.scenario import load_scenario
+
+    scenario = load_scenario(scenarios_file, "tracking_circle")
+    assert scenario.command_stage.is_on(scenario.plant)
+    result = run_scenario(scenario)
+    # (Without the braking cap it swung to 0.5 m of error and never converged.)
+    assert result.converged and result.convergence_time < 3.0
+    assert np.max(np.linalg.norm(result.e[result.times >= 3.0, :3], axis=1)) < 1e-3

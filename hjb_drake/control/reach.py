@@ -249,7 +249,7 @@ class ReachCommand(NamedTuple):
         avoid = self.avoid
         total = avoid.velocity + self.target_feedforward
         velocity, scale = saturate_velocity(total, velocity_limits)
-        if self.proximity < 1.0:
+        if self.slowed_feedback is not avoid.feedback:
             velocity = velocity - scale * (avoid.feedback - self.slowed_feedback)
         return velocity, scale
 
@@ -277,6 +277,30 @@ def slowed_feedback(feedback, cost_gradient, R, proximity: float) -> np.ndarray:
         if along < 0.0:
             slowed = slowed + ((1.0 - proximity) * along) * n
     return slowed / sqrt_R
+
+
+# The braking cap keeps this fraction of the speed from which the
+# acceleration limit stops the arm at the goal (room for the sampling and
+# for the goal's own motion).
+BRAKING_MARGIN = 0.7
+
+
+def braked_feedback(feedback, joint_error, acceleration: float) -> np.ndarray:
+    """The feedback capped at the speed from which `acceleration` (rad/s²,
+    the command stage's smallest joint limit) stops the arm at the joint
+    goal: ‖u_fb‖ <= m·sqrt(2·a·‖e_q‖), m = ``BRAKING_MARGIN`` (the
+    direction kept). Behind a command stage, a velocity command that
+    outruns this overshoots, the stage's ramp lags, and the loop
+    oscillates (measured: the packaged circle on the dynamic plant at
+    1.4 rad/s² swung to 0.5 m of error and never converged). Without a
+    stage, no cap."""
+    speed = math.sqrt(float(feedback @ feedback))
+    cap = BRAKING_MARGIN * math.sqrt(
+        2.0 * acceleration * math.sqrt(float(joint_error @ joint_error))
+    )
+    if speed <= cap:
+        return feedback
+    return feedback * (cap / speed)
 
 
 def proximity_scale(
@@ -311,6 +335,7 @@ def reach_velocity(
     switch_ramp_time: float = 0.0,
     proximity_floor: float = 1.0,
     proximity_distance: float = 0.2,
+    braking_acceleration: float | None = None,
     position_limits=None,
     config: AvoidanceConfig,
     period: float | None = None,
@@ -362,9 +387,7 @@ def reach_velocity(
         )
     else:
         feedforward = np.zeros(J.shape[1])
-    return ReachCommand(
-        command,
-        feedforward,
-        slow,
-        slowed_feedback(command.feedback, command.moving_cost_gradient, R, slow),
-    )
+    slowed = slowed_feedback(command.feedback, command.moving_cost_gradient, R, slow)
+    if braking_acceleration is not None and pull is not None:
+        slowed = braked_feedback(slowed, q - pull, braking_acceleration)
+    return ReachCommand(command, feedforward, slow, slowed)

@@ -169,6 +169,11 @@ class HjbReachController(HjbAvoidController):
             switch_ramp_time=self._switch_ramp_time,
             proximity_floor=self._proximity_floor,
             proximity_distance=self._proximity_distance,
+            braking_acceleration=(
+                None
+                if self.command_stage is None
+                else float(np.min(self.command_stage.acceleration))
+            ),
             position_limits=self._position_limits,
             config=self._config,
             period=self.period,
