@@ -70,7 +70,9 @@ def test_every_solution_reaches_the_pose_and_its_own_branch_gives_q_back(ik, arm
         # (1e-12 away from singularities; acos near ±1 turns rounding into
         # ~2e-8 rad at an exact one, e.g. q = 0.)
         assert np.abs(pose_error(arm.pose(candidate.q), X)).max() < 1e-7
-    if abs(math.sin(q[4])) > 1e-6:  # (off the wrist singularity q4, q6 are unique)
+    # Off the wrist singularity (q4, q6 unique) and the stretched elbow
+    # (where acos near ±1 turns rounding into ~1e-7 rad), q itself.
+    if abs(math.sin(q[4])) > 1e-3 and abs(math.sin(q[2])) > 1e-3:
         solved = ik.solve(X, ik.branch(q), q)
         assert solved is not None
         np.testing.assert_allclose(solved, q, atol=1e-7)
