@@ -223,6 +223,7 @@ def test_the_joint_goal_keeps_the_hjb_identity_and_descends(arm, spheres, seed):
         config=AvoidanceConfig(escape=False, goal_fade_radius=0.0),
         joint_goal=JointGoal(q_goal, weights, 0.0),
     )
+    assert command.cost > 0.0  # (the obstacle is in play: the identity with C)
     u = command.feedback_unguarded
     e_q = q - q_goal
     state_cost = float(e @ (Q * e)) + float(e_q @ (weights * e_q)) + command.cost

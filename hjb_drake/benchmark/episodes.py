@@ -257,10 +257,18 @@ def summarize(
     )
 
 
-def run_episode(
-    method: Method, case: str, task, task_index: int, trial: int, protocol: Protocol
-) -> EpisodeSummary:
-    """Runs one episode and summarizes it."""
+def run_episode_scenario(
+    method: Method,
+    case: str,
+    task,
+    task_index: int,
+    trial: int,
+    protocol: Protocol,
+    *,
+    stop_when_settled: float | None = None,
+) -> EpisodeResult:
+    """Runs one episode's scenario (its start taken as given: no preflight
+    IK) and returns the whole result."""
     scenario = episode_scenario(case, task, task_index, trial, protocol, method.config)
     preflight = Preflight(
         q0=np.asarray(scenario.start.joint_positions),
@@ -270,13 +278,26 @@ def run_episode(
     )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        result = run_scenario(
-            scenario,
-            preflight=preflight,
-            stop_when_settled=protocol.settle_time
-            if isinstance(task, RegulationTask)
-            else None,
+        return run_scenario(
+            scenario, preflight=preflight, stop_when_settled=stop_when_settled
         )
+
+
+def run_episode(
+    method: Method, case: str, task, task_index: int, trial: int, protocol: Protocol
+) -> EpisodeSummary:
+    """Runs one episode and summarizes it."""
+    result = run_episode_scenario(
+        method,
+        case,
+        task,
+        task_index,
+        trial,
+        protocol,
+        stop_when_settled=protocol.settle_time
+        if isinstance(task, RegulationTask)
+        else None,
+    )
     return summarize(method.name, case, task, trial, result)
 
 
@@ -287,5 +308,6 @@ __all__ = [
     "TrackingTask",
     "episode_scenario",
     "run_episode",
+    "run_episode_scenario",
     "summarize",
 ]

@@ -10,14 +10,11 @@ reads the controller's own account of how it ended with the trajectory;
 from __future__ import annotations
 
 import re
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from hjb_drake.apps.episode.preflight import Preflight
-from hjb_drake.apps.episode.run import run_scenario
-from hjb_drake.benchmark.episodes import Method, Protocol, episode_scenario
+from hjb_drake.benchmark.episodes import Method, Protocol, run_episode_scenario
 from hjb_drake.benchmark.tasks import TaskSet
 from hjb_drake.model.analytic_ik import UrArmIk
 from hjb_drake.model.kinematics import ArmKinematics
@@ -43,16 +40,7 @@ def explain_failure(
     obstacle (a local minimum the law could not leave), or too slow (still
     closing at the end), with the final RMS error. `limits`: the joint
     position limits (lower, upper)."""
-    scenario = episode_scenario(case, task, task_index, trial, protocol, method.config)
-    preflight = Preflight(
-        q0=np.asarray(scenario.start.joint_positions),
-        start_ik=None,
-        target_ik=None,
-        reachable=True,
-    )
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        result = run_scenario(scenario, preflight=preflight)
+    result = run_episode_scenario(method, case, task, task_index, trial, protocol)
     rms = result.rms_error
     end = f"final RMS {float(rms[-1]):.3g}"
     status = result.controller_status or ""

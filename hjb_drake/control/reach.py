@@ -50,10 +50,6 @@ from hjb_drake.model.analytic_ik import Branch, UrArmIk
 # moves continuously: its goal follows the previous goal's branch.
 CONTINUOUS_TARGET_STEP = (0.05, 0.2)
 
-# Why there is no joint goal.
-GOAL_FOUND = 0
-GOAL_UNREACHABLE = 1
-
 
 class GoalMemory(NamedTuple):
     """The supervisor's memory: the target it solved and the goal chosen."""

@@ -16,7 +16,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from hjb_drake.control.baselines import BASELINE_CONFIGS
-from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig, HjbReachConfig
+from hjb_drake.control.configs import (
+    AvoidLawConfig,
+    HjbAvoidConfig,
+    HjbConfig,
+    HjbReachConfig,
+)
 from hjb_drake.control.gains import resolve_gains
 from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.geometry.arm_spheres import ArmSpheres
@@ -81,17 +86,25 @@ def make_hjb_avoid_controller(
         R,
         [law_obstacle(o) for o in context.obstacles],
         context.spheres,
-        w=context.collision_cost.w,
-        k=context.collision_cost.k,
-        influence_distance=config.influence_distance,
-        joint_limit_margin=config.joint_limit_margin,
-        period=context.period,
-        step_fraction=config.step_fraction or None,
-        escape=config.escape,
-        clearance_margin=config.clearance_margin,
-        goal_fade_radius=config.goal_fade_radius,
-        approach_speed_limit=config.approach_speed_limit or None,
+        **_avoid_law_options(config, context),
     )
+
+
+def _avoid_law_options(config: AvoidLawConfig, context: ControllerContext) -> dict:
+    """The keyword arguments both obstacle-aware controllers take from their
+    config's shared fields and the context."""
+    return {
+        "w": context.collision_cost.w,
+        "k": context.collision_cost.k,
+        "influence_distance": config.influence_distance,
+        "joint_limit_margin": config.joint_limit_margin,
+        "period": context.period,
+        "step_fraction": config.step_fraction or None,
+        "escape": config.escape,
+        "clearance_margin": config.clearance_margin,
+        "goal_fade_radius": config.goal_fade_radius,
+        "approach_speed_limit": config.approach_speed_limit or None,
+    }
 
 
 def make_hjb_reach_controller(
@@ -116,18 +129,9 @@ def make_hjb_reach_controller(
         switch_ramp_time=config.switch_ramp_time,
         proximity_distance=config.proximity_distance,
         proximity_floor=config.proximity_floor,
-        w=context.collision_cost.w,
-        k=context.collision_cost.k,
-        influence_distance=config.influence_distance,
-        joint_limit_margin=config.joint_limit_margin,
-        period=context.period,
-        step_fraction=config.step_fraction or None,
-        escape=config.escape,
-        clearance_margin=config.clearance_margin,
-        goal_fade_radius=config.goal_fade_radius,
-        approach_speed_limit=config.approach_speed_limit or None,
         singular_value_threshold=config.singular_value_threshold,
         max_damping=config.max_damping,
+        **_avoid_law_options(config, context),
     )
 
 
