@@ -42,6 +42,7 @@ import numpy as np
 
 from hjb_drake.control.avoid import AvoidCommand, EscapeMemory, hjb_avoid_velocity
 from hjb_drake.control.avoid.config import AvoidanceConfig
+from hjb_drake.control.avoid.feedforward import smoothstep
 from hjb_drake.control.avoid.law import JointGoal
 from hjb_drake.control.laws import damped_pseudoinverse, saturate_velocity
 from hjb_drake.model.analytic_ik import Branch, UrArmIk
@@ -81,9 +82,7 @@ class GoalMemory(NamedTuple):
         x = (t - self.switched_at) / ramp_time
         if x >= 1.0:
             return self.q
-        x = max(x, 0.0)
-        s = x * x * (3.0 - 2.0 * x)
-        return self.origin + s * (self.q - self.origin)
+        return self.origin + float(smoothstep(x)) * (self.q - self.origin)
 
 
 class ReachMemory(NamedTuple):
@@ -312,8 +311,7 @@ def proximity_scale(
         return 1.0
     span = influence_distance - margin
     x = (min_clearance - margin) / span if span > 0.0 else 0.0
-    x = min(max(x, 0.0), 1.0)
-    return floor + (1.0 - floor) * x * x * (3.0 - 2.0 * x)
+    return floor + (1.0 - floor) * float(smoothstep(x))
 
 
 def reach_velocity(
