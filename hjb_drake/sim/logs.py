@@ -36,14 +36,23 @@ class StepLogs:
     """The logs of one run (in `context`), aligned to the control steps."""
 
     def __init__(self, loggers: Mapping[str, VectorLogSink], context):
-        sample_times = next(iter(loggers.values())).FindLog(context).sample_times()
         # A run resumed after Ctrl-C (the smooth stop) logs the instant it
-        # resumed at twice, the same values: keep the first.
-        sample_times, first = np.unique(sample_times, return_index=True)
-        self._data = {
-            signal: logger.FindLog(context).data().T[first]
-            for signal, logger in loggers.items()
-        }
+        # resumed at again, the same values: each logger keeps its first
+        # row of each time. (Per logger: the interrupt can come between two
+        # loggers' publishes at one instant, so one of them holds that
+        # instant twice and another once.)
+        sample_times = None
+        self._data = {}
+        for signal, logger in loggers.items():
+            log = logger.FindLog(context)
+            times, first = np.unique(log.sample_times(), return_index=True)
+            if sample_times is None:
+                sample_times = times
+            elif not np.array_equal(times, sample_times):
+                raise RuntimeError(
+                    f"the log of '{signal}' is sampled at other times than the others'"
+                )
+            self._data[signal] = log.data().T[first]
         # The last sample has no step computed after it.
         self.num_steps = sample_times.size - 1
         self.times = sample_times[: self.num_steps]
