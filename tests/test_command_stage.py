@@ -1,6 +1,6 @@
 """The command stage (hjb_drake.control.command_stage) and its place in the
 loop: its guarantees property-tested on the pure function, over the paper's
-law and hjb_avoid (10 000 cases each); in every controller's path; smooth
+law, hjb_avoid and hjb_reach (10 000 cases each); in every controller's path; smooth
 stops (stale target, fault, Ctrl-C) as ramps on the dynamic plant; the
 position-limit braking on both plants; the latency predictor."""
 
@@ -34,6 +34,7 @@ from hjb_drake.control.command_stage import (
 )
 from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig
 from hjb_drake.control.latency import update_latency_estimate
+from hjb_drake.control.reach import GoalMemory, reach_velocity
 from hjb_drake.control.registry import FACTORIES
 from hjb_drake.sim.configs import CommandStageConfig, PlantConfig
 from hjb_drake.sim.logs import StepLogs
@@ -228,6 +229,51 @@ def test_hjb_avoid_through_the_stage_keeps_every_bound(
             period=T,
         )
         return laws.saturate_velocity(command.velocity, limits.velocity)[0]
+
+    _drive(law, q, u_prev, limits, ticks=2)
+
+
+@GUARANTEE
+@given(
+    q=joint_angles,
+    goal=joint_angles,
+    e=errors,
+    Q=weights,
+    R=weights,
+    u_prev=velocities,
+    joint=st.integers(0, 5),
+    distance=st.floats(0.0, 0.2),
+)
+def test_hjb_reach_through_the_stage_keeps_every_bound(
+    kinematics, spheres, q, goal, e, Q, R, u_prev, joint, distance
+):
+    # hjb_reach's joint goal may lie at or past a limit (the IK gives any
+    # angle; the supervisor wraps it into the limits, but an arbitrary goal
+    # is the worst case): the stage still stops every joint inside.
+    limits = _limits(kinematics, kinematics.velocity_limits(), DEFAULT_ACCELERATION)
+    q = np.clip(q, limits.lower, limits.upper)
+    q[joint] = limits.upper[joint] - distance
+    memory = GoalMemory(q=goal)
+
+    def law(q):
+        command = reach_velocity(
+            kinematics.jacobian(q),
+            e,
+            Q,
+            R,
+            q=q,
+            spheres=spheres.at(q),
+            obstacles=[],
+            joint_weights=np.full(6, 10.0),
+            goal=memory,
+            pose_weight=0.0,
+            proximity_floor=0.3,
+            braking_acceleration=DEFAULT_ACCELERATION,
+            position_limits=kinematics.position_limits(),
+            config=AvoidanceConfig(escape=False),
+            period=T,
+        )
+        return command.velocity(limits.velocity)[0]
 
     _drive(law, q, u_prev, limits, ticks=2)
 

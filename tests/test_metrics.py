@@ -34,3 +34,20 @@ def test_peak_ratio_and_sign_flips():
     assert metrics.peak_velocity_ratio(u, [2.0, 0.25]) == pytest.approx(2.0)
     # Joint 0 flips twice; joint 1 flips once, then falls below tolerance.
     assert metrics.sign_flips(u, tail_steps=3) == 3
+
+
+def test_peak_acceleration_ratio_counts_the_step_from_rest():
+    T = 0.01
+    u = np.array([[0.007, 0.0], [0.014, -0.007], [0.0, -0.007]])
+    # Steps 0.7, 0.7 and 1.4 rad/s² on joint 0 against a = 0.7 and 1.4.
+    assert metrics.peak_acceleration_ratio(u, T, [0.7, 1.4]) == pytest.approx(2.0)
+    assert metrics.peak_acceleration_ratio(u, T, [1.4, 1.4]) == pytest.approx(1.0)
+    assert metrics.peak_acceleration_ratio(np.zeros((0, 2)), T, [1.0, 1.0]) == 0.0
+
+
+def test_position_limit_excess_is_the_farthest_outside():
+    lower, upper = np.array([-1.0, -2.0]), np.array([1.0, 2.0])
+    inside = np.array([[0.0, 0.0], [1.0, -2.0]])
+    assert metrics.position_limit_excess(inside, lower, upper) == 0.0
+    outside = np.array([[1.25, 0.0], [0.0, -2.5]])
+    assert metrics.position_limit_excess(outside, lower, upper) == pytest.approx(0.5)

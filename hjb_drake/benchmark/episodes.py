@@ -223,6 +223,10 @@ class EpisodeSummary:
     final_rms_error: float
     # Max position error after 3 s (tracking), m.
     tracking_error: float
+    # The command stage's guarantees, checked on the episode (see
+    # EpisodeResult; nan in files written before they were recorded).
+    peak_acceleration_ratio: float = float("nan")
+    position_limit_excess: float = float("nan")
 
 
 def summarize(
@@ -254,6 +258,8 @@ def summarize(
         first_compute_time=float(compute[0]) if compute.size else float("nan"),
         final_rms_error=result.final_rms_error,
         tracking_error=tracking_error,
+        peak_acceleration_ratio=result.peak_acceleration_ratio,
+        position_limit_excess=result.position_limit_excess,
     )
 
 

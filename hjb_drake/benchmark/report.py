@@ -108,6 +108,29 @@ def cell_stats(
     )
 
 
+def bounds_note(summaries: list[EpisodeSummary], methods: list[str]) -> str:
+    """One line on the commands' steps and the joint positions over every
+    episode, per method: the command stage's guarantees, checked (or, with
+    the stage off, how far the commands are from them)."""
+    parts = []
+    for method in methods:
+        mine = [s for s in summaries if s.method == method]
+        steps = [s.peak_acceleration_ratio for s in mine]
+        excess = [s.position_limit_excess for s in mine]
+        if not mine or np.all(np.isnan(steps)):
+            continue
+        parts.append(
+            f"{method} {np.nanmax(steps):.3g} / {1e3 * np.nanmax(excess):.3g} mrad"
+        )
+    return (
+        f"Bounds over all {len(summaries)} episodes, per method: the largest "
+        "command step against the acceleration limit, max |Δu_i| / (T a_i) "
+        "(from rest; a the stage's acceleration limits, 1.4 rad/s² by default; "
+        "≤ 1 is within), and the "
+        "farthest any joint went outside its position limits: " + ", ".join(parts) + "."
+    )
+
+
 def _fmt(x: float, digits: int = 3) -> str:
     if not np.isfinite(x):
         return "–" if np.isnan(x) else "∞"

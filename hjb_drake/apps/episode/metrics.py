@@ -74,6 +74,31 @@ def peak_velocity_ratio(u, velocity_limits) -> float:
     return float(np.max(np.abs(u) / np.asarray(velocity_limits, dtype=float)))
 
 
+def peak_acceleration_ratio(u, period: float, acceleration_limits) -> float:
+    """Returns max over steps and joints of |u_k,i - u_k-1,i| / (T a_i): the
+    command's steps against the acceleration limits, from rest (u_-1 = 0).
+    At most 1 behind the command stage; the paper's laws give about
+    2 / (T a) ≈ 190 at their first tick without it."""
+    u = np.asarray(u, dtype=float)
+    if u.size == 0:
+        return 0.0
+    steps = np.abs(np.diff(u, axis=0, prepend=np.zeros((1, u.shape[1]))))
+    return float(
+        np.max(steps / (period * np.asarray(acceleration_limits, dtype=float)))
+    )
+
+
+def position_limit_excess(q, lower, upper) -> float:
+    """Returns how far any joint position in `q` (N, n) is outside its
+    limits, rad (0 when every one is within)."""
+    q = np.asarray(q, dtype=float)
+    if q.size == 0:
+        return 0.0
+    below = np.asarray(lower, dtype=float) - q
+    above = q - np.asarray(upper, dtype=float)
+    return float(max(np.max(below), np.max(above), 0.0))
+
+
 def sign_flips(u, *, tail_steps: int, tolerance: float = 1e-6) -> int:
     """Counts sign changes between consecutive commands, per joint, over the
     last `tail_steps` steps, ignoring components below `tolerance`: a settled

@@ -68,6 +68,11 @@ class EpisodeResult:
     collided: bool
     # max |u_i| / limit_i over the episode.
     peak_velocity_ratio: float
+    # max |Δu_i| / (T a_i) over the episode, from rest, a the command
+    # stage's acceleration limits (whether the stage is on or not).
+    peak_acceleration_ratio: float
+    # How far any joint went outside its position limits, rad (0: never).
+    position_limit_excess: float
     # Whether every target pose was reachable (see preflight).
     reachable: bool
     # Sign changes of the command over its last second (0 when settled).
@@ -296,6 +301,12 @@ def _collect(
         min_clearance=float(np.min(clearance)) if clearance.size else float("inf"),
         collided=bool(np.any(clearance < 0.0)),
         peak_velocity_ratio=metrics.peak_velocity_ratio(u, limits),
+        peak_acceleration_ratio=metrics.peak_acceleration_ratio(
+            u, period, scenario.command_stage.acceleration_limits
+        ),
+        position_limit_excess=metrics.position_limit_excess(
+            q, *hjb.kinematics.position_limits()
+        ),
         reachable=preflight.reachable,
         final_sign_flips=metrics.sign_flips(u, tail_steps=tail),
         notes=list(preflight.messages),

@@ -30,7 +30,11 @@ from hjb_drake.benchmark.cluster import Cluster, add_cluster_argument, run_with_
 from hjb_drake.benchmark.episodes import Method, Protocol
 from hjb_drake.benchmark.failures import branch_counts, explain_failure
 from hjb_drake.benchmark.methods import make_method
-from hjb_drake.benchmark.report import load_summaries, write_episodes_csv
+from hjb_drake.benchmark.report import (
+    bounds_note,
+    load_summaries,
+    write_episodes_csv,
+)
 from hjb_drake.benchmark.runner import make_jobs, run_jobs
 from hjb_drake.benchmark.tasks import (
     OBSTACLE_VARIANTS,
@@ -74,6 +78,12 @@ def main(argv=None) -> int:
         default="",
         help="with --resume, methods (comma-separated) whose episodes run again",
     )
+    parser.add_argument(
+        "--command-stage",
+        action="store_true",
+        help="put the command stage (acceleration limit, braking) on every "
+        "method's command alike (default: off, as Table I's protocol)",
+    )
     add_cluster_argument(parser)
     args = parser.parse_args(argv)
     return run_with_cluster(args, lambda cluster: run(args, cluster))
@@ -87,7 +97,7 @@ def run(args, cluster: Cluster | None) -> int:
     task_set = generate_task_set(
         kinematics, make_arm_spheres(), SamplingConfig(seed=args.seed)
     )
-    protocol = Protocol(num_trials=args.trials)
+    protocol = Protocol(num_trials=args.trials, command_stage=args.command_stage)
     names = [n.strip() for n in args.methods.split(",") if n.strip()]
     unknown = [n for n in names if n not in METHODS]
     if unknown:
@@ -130,6 +140,12 @@ def run(args, cluster: Cluster | None) -> int:
         "distance between the arm's collision geometry and the obstacle. "
         f"`{BARE}` is hjb_avoid with `clearance_margin`, `goal_fade_radius` and "
         "`approach_speed_limit` set to 0: the law as the issue states it."
+        + (
+            " The command stage (acceleration limit 1.4 rad/s², position-limit "
+            "braking, latency predictor) is on every method's command."
+            if args.command_stage
+            else ""
+        )
     )
     header = (
         "| method | case | episodes | converged | arm inside the obstacle | "
@@ -172,6 +188,7 @@ def run(args, cluster: Cluster | None) -> int:
                 + f" | {np.median(np.where(np.isfinite(times), times, np.inf)):.2f} | "
                 f"{np.mean([s.antc for s in rows]):.4g} |"
             )
+    lines += ["", bounds_note(summaries, [m.name for m in methods])]
     for name in ("hjb_avoid", BARE, REACH):
         if any(rows_of.get((name, c)) for c in cases):
             lines += ["", *goal_lines(rows_of, cases, name)]
@@ -217,6 +234,8 @@ def command_flags(args) -> list[str]:
         flags.append(f"--cases {args.cases}")
     if args.max_tasks:
         flags.append(f"--max-tasks {args.max_tasks}")
+    if args.command_stage:
+        flags.append("--command-stage")
     return flags
 
 

@@ -255,51 +255,62 @@ def _best_wall_time(run, repeats: int) -> float:
 def loop_table(duration: float, repeats: int) -> list[str]:
     """Our whole episode (build, simulate, score; the start is given)
     against the minimal pydrake loop (``hjb_drake.benchmark.minimal_loop``)
-    in the same run, alternated, best of `repeats` each."""
+    in the same run, alternated, best of `repeats` each.
+
+    Against the minimal loop, ours runs what the minimal loop runs: the
+    paper's law, no command stage. The product's defaults (the packaged
+    scenarios' hjb_reach; the stage and its latency predictor on the dynamic
+    plant) get rows of their own."""
     Q, R = resolve_gains("default")
     header = (
-        "| scenario | plant | simulated (s) | ours: wall (s) | ours: real-time "
-        "factor | minimal loop: wall (s) | minimal: real-time factor | "
-        "ours / minimal speed | target |"
+        "| scenario | law | plant | stage | simulated (s) | ours: wall (s) | "
+        "ours: real-time factor | minimal loop: wall (s) | minimal: real-time "
+        "factor | ours / minimal speed | target |"
     )
-    lines = [header, "|---|---|---|---|---|---|---|---|---|"]
+    lines = [header, "|---|---|---|---|---|---|---|---|---|---|---|"]
     targets = {"kinematic": "≥ 100× and ≥ 0.5", "dynamic": "≥ 0.7"}
     build_share = []
     for name in ("regulation", "tracking_circle"):
         for mode in ("kinematic", "dynamic"):
-            scenario = load_scenario(EPISODE_SCENARIOS, name)
-            scenario.plant.mode = mode
-            scenario.duration = duration
-            preflight = run_preflight(scenario)
-            ours = _best_wall_time(
-                lambda s=scenario, p=preflight: run_scenario(s, preflight=p), repeats
-            )
-            if name != "regulation":
-                lines.append(
-                    f"| {name} | {mode} | {duration:g} | {ours:.3f} | "
-                    f"{duration / ours:.1f}× | | | | |"
+            for like_minimal in (True, False):
+                scenario = load_scenario(EPISODE_SCENARIOS, name)
+                scenario.plant.mode = mode
+                scenario.duration = duration
+                if like_minimal:
+                    scenario.controller = HjbConfig()
+                    scenario.command_stage.enabled = False
+                law = type(scenario.controller).__name__
+                stage = "on" if scenario.command_stage.is_on(scenario.plant) else "off"
+                preflight = run_preflight(scenario)
+                ours = _best_wall_time(
+                    lambda s=scenario, p=preflight: run_scenario(s, preflight=p),
+                    repeats,
                 )
-                continue
-            X_WR = rigid_transform_from_pose(target_path(scenario.target).pose())
-            minimal = _best_wall_time(
-                lambda m=mode, q0=preflight.q0, X=X_WR: run_minimal_loop(
-                    m, q0, X, Q, R, PERIOD, duration
-                ),
-                repeats,
-            )
-            build = _best_wall_time(lambda s=scenario: build_diagram(s), repeats)
-            build_share.append((mode, build, ours))
-            lines.append(
-                f"| {name} | {mode} | {duration:g} | {ours:.3f} | "
-                f"{duration / ours:.1f}× | {minimal:.3f} | {duration / minimal:.1f}× "
-                f"| {minimal / ours:.2f} | {targets[mode]} |"
-            )
+                row = f"| {name} | {law} | {mode} | {stage} | {duration:g} | "
+                row += f"{ours:.3f} | {duration / ours:.1f}× |"
+                if name != "regulation" or not like_minimal:
+                    lines.append(row + " | | | |")
+                    continue
+                X_WR = rigid_transform_from_pose(target_path(scenario.target).pose())
+                minimal = _best_wall_time(
+                    lambda m=mode, q0=preflight.q0, X=X_WR: run_minimal_loop(
+                        m, q0, X, Q, R, PERIOD, duration
+                    ),
+                    repeats,
+                )
+                build = _best_wall_time(lambda s=scenario: build_diagram(s), repeats)
+                build_share.append((mode, build, ours))
+                lines.append(
+                    row + f" {minimal:.3f} | {duration / minimal:.1f}× "
+                    f"| {minimal / ours:.2f} | {targets[mode]} |"
+                )
     note = (
         "Ours is `run_scenario` with the start given (the preflight IK is not "
         "timed): build, simulate, score. The minimal loop is the same "
-        "regulation with no guards, diagnostics, faults or score "
-        "(`hjb_drake/benchmark/minimal_loop.py`). Speed ratio = minimal wall "
-        "time / ours."
+        "regulation with the paper's law and no guards, diagnostics, faults, "
+        "stage or score (`hjb_drake/benchmark/minimal_loop.py`); ours is "
+        "compared with it on the same law with the stage off. Speed ratio = "
+        "minimal wall time / ours."
     )
     lines += [
         "",

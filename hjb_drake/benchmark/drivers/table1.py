@@ -37,7 +37,12 @@ from hjb_drake.benchmark.cluster import Cluster, add_cluster_argument, run_with_
 from hjb_drake.benchmark.episodes import Protocol
 from hjb_drake.benchmark.failures import branch_counts
 from hjb_drake.benchmark.methods import METHOD_NAMES, make_method
-from hjb_drake.benchmark.report import EPISODES_FILE, load_summaries, write_report
+from hjb_drake.benchmark.report import (
+    EPISODES_FILE,
+    bounds_note,
+    load_summaries,
+    write_report,
+)
 from hjb_drake.benchmark.runner import (
     finished_episodes,
     job_key,
@@ -274,6 +279,7 @@ def run(args, cluster: Cluster | None) -> int:
             f"convergence time on {len(calibration_tasks)} regulation tasks)."
         ),
         branch_note(kinematics, task_set),
+        bounds_note(summaries, names),
     ]
     paths = write_report(
         summaries,
