@@ -64,6 +64,9 @@ class Protocol:
     # The command stage (hjb_drake.control.command_stage, its defaults) on
     # every method's command alike; off in the paper's protocol.
     command_stage: bool = False
+    # The plant: "kinematic" (the paper's protocol) or "dynamic" (the
+    # servo-driven MultibodyPlant, on which the stage is on by default).
+    plant: str = "kinematic"
 
 
 def _trial_rng(protocol: Protocol, case: str, task_index: int, trial: int):
@@ -171,12 +174,13 @@ def _start_position(task: RegulationTask) -> np.ndarray:
 def episode_scenario(
     case: str, task, task_index: int, trial: int, protocol: Protocol, config
 ) -> Scenario:
-    """The scenario of one episode (kinematic plant, noise and perturbation
-    from the trial's seed; the command stage only when the protocol says)."""
+    """The scenario of one episode (the protocol's plant, kinematic unless
+    it says; noise and perturbation from the trial's seed; the command stage
+    when the protocol says, and by default on the dynamic plant)."""
     rng = _trial_rng(protocol, case, task_index, trial)
     q0 = np.asarray(task.start_q) + rng.normal(0.0, protocol.start_perturbation_std, 6)
     scenario = Scenario(name=f"{case}/{task.task_id}/trial{trial}")
-    scenario.plant.mode = "kinematic"
+    scenario.plant.mode = protocol.plant
     scenario.plant.measurement_noise_std = protocol.measurement_noise_std
     if protocol.command_stage:
         scenario.command_stage.enabled = True

@@ -131,6 +131,48 @@ def bounds_note(summaries: list[EpisodeSummary], methods: list[str]) -> str:
     )
 
 
+def both_ways_lines(
+    staged: list[EpisodeSummary],
+    plain: list[EpisodeSummary],
+    methods: list[str],
+    cases: list[str],
+) -> list[str]:
+    """A markdown table of the same episodes (method, case, task, trial)
+    without and with the command stage: ANTC (mean over trials), converged
+    fraction and median convergence time, side by side. Only the episodes
+    present in both are compared."""
+
+    def key(s):
+        return (s.method, s.case, s.task_id, s.trial)
+
+    common = {key(s) for s in staged} & {key(s) for s in plain}
+    staged = [s for s in staged if key(s) in common]
+    plain = [s for s in plain if key(s) in common]
+    lines = [
+        (
+            "| method | case | episodes | ANTC: no stage | ANTC: stage | "
+            "converged: no stage | converged: stage | median conv. time (s): "
+            "no stage | stage |"
+        ),
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for method in methods:
+        for case in cases:
+            without = cell_stats(plain, method, case)
+            with_stage = cell_stats(staged, method, case)
+            if without is None or with_stage is None:
+                continue
+            lines.append(
+                f"| {method} | {case} | {without.episodes} | "
+                f"{_fmt(without.antc_mean)} | {_fmt(with_stage.antc_mean)} | "
+                f"{100 * without.convergence_rate:.0f} % | "
+                f"{100 * with_stage.convergence_rate:.0f} % | "
+                f"{without.median_convergence_time:.2f} | "
+                f"{with_stage.median_convergence_time:.2f} |"
+            )
+    return lines
+
+
 def _fmt(x: float, digits: int = 3) -> str:
     if not np.isfinite(x):
         return "–" if np.isnan(x) else "∞"
@@ -145,8 +187,10 @@ def write_report(
     *,
     title: str,
     notes: list[str],
+    appendix: list[str] = (),
 ) -> dict[str, Path]:
-    """Writes table1.md, table1.csv, episodes.csv.gz and table1.png."""
+    """Writes table1.md (`appendix` lines at its end), table1.csv,
+    episodes.csv.gz and table1.png."""
     output_dir = Path(output_dir)
     output_dir.mkdir(parents=True, exist_ok=True)
     paper = load_paper_table()
@@ -214,6 +258,8 @@ def write_report(
             f"| {r.method} | {r.gain:.4g} | {_fmt(r.median_time)} | {r.target_time:.3g} | "
             f"{100 * r.converged_fraction:.0f} % |"
         )
+    if appendix:
+        lines += ["", *appendix]
     md = output_dir / "table1.md"
     md.write_text("\n".join(lines) + "\n")
 

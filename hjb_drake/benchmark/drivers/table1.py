@@ -39,6 +39,7 @@ from hjb_drake.benchmark.failures import branch_counts
 from hjb_drake.benchmark.methods import METHOD_NAMES, make_method
 from hjb_drake.benchmark.report import (
     EPISODES_FILE,
+    both_ways_lines,
     bounds_note,
     load_summaries,
     write_report,
@@ -53,6 +54,7 @@ from hjb_drake.benchmark.tasks import CASES, SamplingConfig, generate_task_set
 from hjb_drake.geometry.arm_spheres import make_arm_spheres
 from hjb_drake.model.arm import make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.sim.configs import PLANT_MODES
 
 
 def parse_args(argv):
@@ -91,6 +93,14 @@ def parse_args(argv):
         action="store_true",
         help="put the command stage (acceleration limit, braking) on every "
         "method's command alike (default: off, the paper's protocol)",
+    )
+    parser.add_argument(
+        "--plant",
+        choices=PLANT_MODES,
+        default="kinematic",
+        help="the plant every episode runs on (default: kinematic, the "
+        "paper's protocol; dynamic: the servo-driven MultibodyPlant, about "
+        "10x the cost, with the command stage on)",
     )
     add_cluster_argument(parser)
     return parser.parse_args(argv)
@@ -158,6 +168,37 @@ def branch_note(kinematics, task_set) -> str:
     )
 
 
+def without_stage_lines(summaries, names, calibration, seed) -> list[str]:
+    """The same episodes of the committed paper's-protocol run (no stage),
+    side by side with `summaries`, for the methods whose gains there are
+    the ones this run used (a stage run resumed from a copy of that
+    run's calibration.json); none when there is no such run."""
+    plain_dir = Path("docs/results")
+    if seed != SamplingConfig().seed or not (plain_dir / EPISODES_FILE).exists():
+        return []
+    stored = {
+        r["method"]: r["gain"]
+        for r in json.loads((plain_dir / "calibration.json").read_text())
+    }
+    same = [r.method for r in calibration if stored.get(r.method) == r.gain]
+    lines = both_ways_lines(
+        summaries, load_summaries(plain_dir / EPISODES_FILE), same, CASES
+    )
+    if len(lines) <= 2:
+        return []
+    return [
+        "## The same episodes without the stage",
+        "",
+        (
+            f"From `{plain_dir / EPISODES_FILE}` (the paper's protocol, the "
+            "same calibrated gains): the episodes of this run's tasks and "
+            "trials, ANTC as the mean over trials."
+        ),
+        "",
+        *lines,
+    ]
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
     # (Connected before calibrating: a bad --cluster fails in seconds.)
@@ -170,16 +211,21 @@ def run(args, cluster: Cluster | None) -> int:
     start = time.perf_counter()
     where = f"{args.workers} workers" if cluster is None else cluster.describe()
     smoke = args.smoke
-    stage = args.command_stage
+    # (The dynamic plant has the stage on, as every run on it does by
+    # default.)
+    stage = args.command_stage or args.plant == "dynamic"
+    suffix = ("_stage" if args.command_stage else "") + (
+        "_dynamic" if args.plant == "dynamic" else ""
+    )
     output_dir = args.output_dir or (
-        Path("outputs/table1_smoke" + ("_stage" if stage else ""))
+        Path("outputs/table1_smoke" + suffix)
         if smoke
-        else Path("docs/results" + ("/table1_stage" if stage else ""))
+        else Path("docs/results" + (f"/table1{suffix}" if suffix else ""))
     )
     trials = args.trials or (2 if smoke else 10)
     max_tasks = args.max_tasks or (2 if smoke else None)
     calibration_count = args.calibration_tasks or (2 if smoke else 8)
-    protocol = Protocol(num_trials=trials, command_stage=stage)
+    protocol = Protocol(num_trials=trials, command_stage=stage, plant=args.plant)
     names = [n.strip() for n in args.methods.split(",") if n.strip()]
 
     kinematics = ArmKinematics(make_kinematics_plant())
@@ -265,7 +311,8 @@ def run(args, cluster: Cluster | None) -> int:
     command = (
         "python examples/run_table_benchmark.py"
         + (" --smoke" if smoke else "")
-        + (" --command-stage" if stage else "")
+        + (" --command-stage" if args.command_stage else "")
+        + (f" --plant {args.plant}" if args.plant != "kinematic" else "")
     )
     notes = [
         (
@@ -274,13 +321,16 @@ def run(args, cluster: Cluster | None) -> int:
         ),
         (
             f"Protocol: {json.dumps(asdict(protocol))}; tasks: `tasks.json` (seed "
-            f"{args.seed}); {trials_done} of {trials} trials per task; kinematic "
+            f"{args.seed}); {trials_done} of {trials} trials per task; {args.plant} "
             f"plant at 125 Hz; calibration target {target:.2f} s (median "
             f"convergence time on {len(calibration_tasks)} regulation tasks)."
         ),
         branch_note(kinematics, task_set),
         bounds_note(summaries, names),
     ]
+    appendix = []
+    if args.command_stage:
+        appendix = without_stage_lines(summaries, names, calibration, args.seed)
     paths = write_report(
         summaries,
         names,
@@ -288,8 +338,10 @@ def run(args, cluster: Cluster | None) -> int:
         output_dir,
         title="Table I, reproduced"
         + (" with the command stage on every method" if stage else "")
+        + (" on the dynamic plant" if args.plant == "dynamic" else "")
         + (" (smoke run)" if smoke else ""),
         notes=notes,
+        appendix=appendix,
     )
     if trials_done == trials:
         checkpoint.unlink(missing_ok=True)
