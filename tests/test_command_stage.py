@@ -588,6 +588,29 @@ def test_the_estimated_latency_keeps_the_loop_as_without_latency(scenarios_file,
         assert late.antc == pytest.approx(clean.antc, rel=0.1), latency
 
 
+@pytest.mark.parametrize("plant", ["kinematic", "dynamic"])
+def test_the_predictor_follows_a_turning_target(scenarios_file, plant):
+    # The circle turns: predicting it along its tangent alone left an error
+    # growing by one period of the target's motion per period of latency
+    # (0.32 mm at none, 1.3 mm at 2 periods, kinematic). With the twist's
+    # change predicted too, 2 and 3 periods track as well as none.
+    def run(latency):
+        scenario = _stage_scenario(
+            scenarios_file, "tracking_circle", 6.0, plant=plant, enabled=True
+        )
+        scenario.faults.command_latency_steps = latency
+        result = run_scenario(scenario)
+        steady = result.times >= 3.0
+        return result, np.max(np.linalg.norm(result.e[steady, :3], axis=1))
+
+    clean, clean_error = run(0)
+    for latency in (2, 3):
+        late, error = run(latency)
+        assert late.converged, latency
+        assert error <= 1.1 * clean_error, (latency, error, clean_error)
+        assert late.antc <= 1.1 * clean.antc, latency
+
+
 def test_a_real_ctrl_c_ramps_the_arm_to_rest_and_keeps_the_run(tmp_path):
     # SIGINT to `hjb-drake run` on the dynamic plant (the stage on): the run
     # goes on until the arm is at rest, then writes what it has.

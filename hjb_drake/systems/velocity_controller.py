@@ -171,6 +171,9 @@ class JointVelocityController(LeafSystem):
         # the positions measured at the previous tick.
         self._latency_index = self.DeclareDiscreteState(MAX_PREDICTED_PERIODS + 1)
         self._previous_q_index = self.DeclareDiscreteState(n)
+        # The target twist at the previous tick (the predictor's estimate of
+        # the target's acceleration).
+        self._previous_twist_index = self.DeclareDiscreteState(6)
         self._stage: CommandLimits | None = None
         self._target_timeout: float | None = None
         # The latency predicted across: a fixed number of periods, or None
@@ -334,7 +337,7 @@ class JointVelocityController(LeafSystem):
             # The law acts on the prediction; the error reported is the
             # measured one.
             measured_error = pose_error(self._kinematics.pose(q), X_r)
-            q, X_r = self._predicted(context, discrete, q, X_r, twist)
+            q, X_r, twist = self._predicted(context, discrete, q, X_r, twist)
         X, J = self._kinematics.pose_and_jacobian(q)
         e = pose_error(X, X_r)
         step = ControllerInput(context.get_time(), q, x[n:], X, J, X_r, twist, e, cost)
@@ -369,19 +372,30 @@ class JointVelocityController(LeafSystem):
         )
 
     def _predicted(self, context, discrete, q, X_r, twist):
-        """The positions and the target the latency's ticks on (the latency
-        fixed, or estimated from how far the arm moved over the last
-        period: the servo's lag shows in the positions, not in the
-        velocities)."""
+        """The positions, the target and its twist the latency's ticks on
+        (the latency fixed, or estimated from how far the arm moved over
+        the last period: the servo's lag shows in the positions, not in the
+        velocities). The target moves on with its twist and the twist's
+        change over the last period (second order: a circle's turn is
+        followed, not only its tangent)."""
         n = self._n
         sent = context.get_discrete_state(self._sent_index).get_value()
+        first_tick = context.get_time() < 0.5 * self._period
+        twist_rate = None
+        if twist is not _ZERO_TWIST:
+            previous_twist = context.get_discrete_state(
+                self._previous_twist_index
+            ).get_value()
+            discrete.set_value(self._previous_twist_index, twist)
+            if not first_tick:
+                twist_rate = (twist - previous_twist) / self._period
         k = self._latency_periods
         if k is None:
             held = context.get_discrete_state(self._latency_index).get_value()
             previous_q = context.get_discrete_state(self._previous_q_index).get_value()
             discrete.set_value(self._previous_q_index, q)
             moved = (q - previous_q) / self._period
-            if context.get_time() < 0.5 * self._period:
+            if first_tick:
                 moved = np.zeros(n)  # (no previous tick)
             estimate = update_latency_estimate(
                 sent.reshape(MAX_PREDICTED_PERIODS, n), moved, held[1:], int(held[0])
@@ -392,7 +406,7 @@ class JointVelocityController(LeafSystem):
             )
             k = estimate.fractional
             if k <= 0.0:
-                return q, X_r
+                return q, X_r, twist
         whole = int(k)
         pending = sent[len(sent) - whole * n :].reshape(whole, n).sum(axis=0)
         if k > whole:
@@ -401,8 +415,15 @@ class JointVelocityController(LeafSystem):
             pending = pending + (k - whole) * sent[start : start + n]
         q = q + self._period * pending
         if twist is not _ZERO_TWIST:
-            X_r = advance_pose(X_r, twist, k * self._period)
-        return q, X_r
+            ahead = k * self._period
+            if twist_rate is None:
+                X_r = advance_pose(X_r, twist, ahead)
+            else:
+                # Over the latency the twist is on average its value half
+                # way.
+                X_r = advance_pose(X_r, twist + 0.5 * ahead * twist_rate, ahead)
+                twist = twist + ahead * twist_rate
+        return q, X_r, twist
 
     def _limit(self, context, discrete, u, q) -> np.ndarray:
         """The command stage on the law's command `u` at positions `q`."""
