@@ -360,3 +360,51 @@ def test_hjb_reach_tracks_the_circle_behind_the_default_command_stage(scenarios_
     # (Without the braking cap it swung to 0.5 m of error and never converged.)
     assert result.converged and result.convergence_time < 3.0
     assert np.max(np.linalg.norm(result.e[result.times >= 3.0, :3], axis=1)) < 1e-3
+
+
+def test_a_copied_context_shares_the_memory_and_runs_on_alone(scenarios_file):
+    # hjb_reach's memory is never changed in place, so a copy of the state
+    # (Drake's, at every unrestricted update, or a context's Clone) shares it
+    # rather than deep-copying it; a run from the copy leaves the original's
+    # memory as it was and both go on to the same commands.
+    from pydrake.systems.analysis import Simulator
+
+    from hjb_drake.apps.episode.diagram import build_diagram
+    from hjb_drake.apps.episode.preflight import run_preflight
+    from hjb_drake.apps.episode.scenario import load_scenario
+    from hjb_drake.sim.run import simulate
+
+    scenario = load_scenario(scenarios_file, "regulation_obstacle")
+    scenario.plant.mode = "kinematic"
+    assert isinstance(scenario.controller, HjbReachConfig)
+    hjb = build_diagram(scenario)
+    period = scenario.control_period
+    run = simulate(
+        hjb.diagram,
+        hjb.station,
+        run_preflight(scenario).q0,
+        duration=0.4,
+        period=period,
+    )
+    original = run.simulator.get_context()
+    copy = original.Clone()
+    controller = hjb.controller
+
+    def memory(root):
+        return controller.memory(controller.GetMyContextFromRoot(root))
+
+    def command(root):
+        context = controller.GetMyContextFromRoot(root)
+        return controller.GetOutputPort("velocity_command").Eval(context).copy()
+
+    before = memory(original)
+    assert memory(copy) is before
+    alone = Simulator(hjb.diagram, copy)
+    alone.AdvanceTo(1.0)
+    assert memory(original) is before
+    assert memory(copy) is not before
+    run.simulator.AdvanceTo(1.0)
+    # (To rounding: the second simulator integrates from the copy in other
+    # steps.)
+    assert np.allclose(command(original), command(copy), rtol=0, atol=1e-9)
+    assert memory(original).goal.switches == memory(copy).goal.switches

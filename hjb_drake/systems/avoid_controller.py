@@ -127,6 +127,9 @@ class HjbAvoidController(JointVelocityController):
     """
 
     saturates_itself = True
+    # (EscapeMemory is a frozen dataclass, replaced at each tick; hjb_reach's
+    # ReachMemory and GoalMemory are NamedTuples.)
+    memory_is_immutable = True
     # The law's name in the run summary.
     law_name = "hjb_avoid"
 

@@ -121,6 +121,13 @@ class JointVelocityController(LeafSystem):
 
     # Whether `compute` carries memory from tick to tick.
     carries_memory = True
+    # Whether `compute` never changes a memory in place (it returns new
+    # values, as NamedTuples and frozen dataclasses do): the context then
+    # shares it where Drake would copy it. (Drake clones a Python abstract
+    # state with copy.deepcopy whenever it copies the state: twice a tick
+    # for the unrestricted update; a deep memory made that 40 % of an
+    # hjb_reach episode.)
+    memory_is_immutable = False
     # Whether `compute` already scales its command to `velocity_limits`
     # (and says so in ``ControllerOutput.saturated``): the common
     # saturation is then not repeated.
@@ -179,13 +186,13 @@ class JointVelocityController(LeafSystem):
         # The latency predicted across: a fixed number of periods, or None
         # (estimated); 0: no prediction.
         self._latency_periods: int | None = 0
-        # The memory is held boxed in a 1-tuple: pydrake's nanobind bindings
-        # (drake >= 1.58) refuse None as a Value[object], and a controller
-        # without memory carries None.
+        # The memory is held boxed (a 1-tuple, or a _SharedMemory):
+        # pydrake's nanobind bindings (drake >= 1.58) refuse None as a
+        # Value[object], and a controller without memory carries None.
         self._memory_index = None
         if self.carries_memory:
             self._memory_index = self.DeclareAbstractState(
-                AbstractValue.Make((initial_memory,))
+                AbstractValue.Make(self._boxed(initial_memory))
             )
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             period_sec=self._period, offset_sec=0.0, update=self._update
@@ -296,6 +303,9 @@ class JointVelocityController(LeafSystem):
         (memory,) = context.get_abstract_state(self._memory_index).get_value()
         return memory
 
+    def _boxed(self, memory):
+        return _SharedMemory(memory) if self.memory_is_immutable else (memory,)
+
     def status_text(self, context) -> str | None:
         """One line on the controller's own state in `context` for a run's
         summary (a law with modes says which it ended in); None when there
@@ -358,7 +368,7 @@ class JointVelocityController(LeafSystem):
             u = self._limit(context, discrete, u, q)
         if self._memory_index is not None:
             state.get_mutable_abstract_state(self._memory_index).set_value(
-                (result.memory,)
+                self._boxed(result.memory)
             )
         self._write(
             discrete,
@@ -471,6 +481,22 @@ class JointVelocityController(LeafSystem):
         discrete.set_value(self._saturated_index, _scalar(saturated))
         discrete.set_value(self._fault_index, _scalar(fault))
         discrete.set_value(self._time_index, _scalar(elapsed))
+
+
+class _SharedMemory(tuple):
+    """A memory in a 1-tuple that copies (deep or not) as itself: for a
+    memory never changed in place, sharing it is copying it."""
+
+    __slots__ = ()
+
+    def __new__(cls, memory):
+        return super().__new__(cls, (memory,))
+
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo):
+        return self
 
 
 _ZERO_TWIST = np.zeros(6)
