@@ -296,6 +296,9 @@ class AdpController(JointVelocityController):
         spheres: the arm's collision spheres (needed only with obstacles).
     """
 
+    # (Its memory, a frozen dataclass, is built anew every tick.)
+    memory_is_immutable = True
+
     def __init__(
         self,
         kinematics: ArmKinematics,

@@ -129,6 +129,9 @@ class DrakeDiffIkController(JointVelocityController):
         config: the parameters.
     """
 
+    # (Its memory, a frozen dataclass, is built anew every tick.)
+    memory_is_immutable = True
+
     def __init__(
         self,
         kinematics: ArmKinematics,

@@ -178,6 +178,9 @@ class DrakeDiffIkCollisionController(JointVelocityController):
         obstacles: the scenario's obstacles (sphere, box, cylinder).
     """
 
+    # (Its memory, a frozen dataclass, is built anew every tick.)
+    memory_is_immutable = True
+
     def __init__(
         self,
         kinematics: ArmKinematics,

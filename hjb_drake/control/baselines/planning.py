@@ -648,6 +648,10 @@ class PlannedMotionController(JointVelocityController):
             above which the controller plans again.
     """
 
+    # (Its memory, a frozen dataclass, is replaced when it plans again, never
+    # changed in place.)
+    memory_is_immutable = True
+
     def __init__(
         self,
         config,

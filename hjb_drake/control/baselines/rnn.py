@@ -274,6 +274,9 @@ class RnnController(JointVelocityController):
         spheres: the arm's collision spheres (needed when obstacles exist).
     """
 
+    # (Its memory, a frozen dataclass, is built anew every tick.)
+    memory_is_immutable = True
+
     def __init__(
         self,
         kinematics: ArmKinematics,
