@@ -127,7 +127,7 @@ class HjbAvoidController(JointVelocityController):
     """
 
     saturates_itself = True
-    # (EscapeMemory is a frozen dataclass, replaced at each tick; hjb_reach's
+    # (EscapeMemory is a NamedTuple, replaced at each tick; hjb_reach's
     # ReachMemory and GoalMemory are NamedTuples.)
     memory_is_immutable = True
     # The law's name in the run summary.

@@ -9,7 +9,7 @@ term's ramp (``escape_weight``); see ``hjb_drake.control.avoid``. Pure numpy.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -21,8 +21,7 @@ STATUS_ESCAPING = 1
 STATUS_STALLED = 2
 
 
-@dataclass(frozen=True)
-class EscapeMemory:
+class EscapeMemory(NamedTuple):
     """What the local-minimum logic carries from one tick to the next.
 
     Read ``status``: 0 free, 1 escaping (tangential term on), 2 stalled (a
@@ -225,8 +224,7 @@ def next_memory(
     else:
         status = memory.status
     onset = status == STATUS_ESCAPING and memory.status != STATUS_ESCAPING
-    return replace(
-        memory,
+    return memory._replace(
         status=status,
         side=memory.side if in_zone else None,
         history=history,

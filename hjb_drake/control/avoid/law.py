@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -141,8 +141,7 @@ class JointGoal(NamedTuple):
 # The law's steps.
 
 
-@dataclass(frozen=True)
-class PotentialTerms:
+class PotentialTerms(NamedTuple):
     """P = ½eᵀQe + C at one tick, with the goal fade applied: its value,
     parts, gradient parts and the Hessian of C."""
 
@@ -208,8 +207,7 @@ def potential_terms(
         goal_gradient = goal_gradient - released * (J.T @ Qe)
         cost_hessian = cost_hessian - released * ((J.T * Q) @ J)
         value = value - 0.5 * released * float(e @ Qe)
-    return replace(
-        terms,
+    return terms._replace(
         goal_error=terms.goal_error + joint_error,
         value=value,
         goal_gradient=goal_gradient,
@@ -545,8 +543,7 @@ def hjb_avoid_velocity(
     scale = limited_approach_scale(
         clearance, feedback, u_ff, config, memory.approach_scale, period
     )
-    memory = replace(
-        memory,
+    memory = memory._replace(
         side=side,
         escape_weight=weight,
         cost=P.cost,
