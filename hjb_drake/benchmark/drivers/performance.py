@@ -59,7 +59,7 @@ from hjb_drake.control.baselines.drake_diffik import (
     desired_spatial_velocity,
     make_parameters,
 )
-from hjb_drake.control.configs import HjbConfig
+from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig, HjbReachConfig
 from hjb_drake.control.gains import resolve_gains
 from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.control.registry import (
@@ -75,7 +75,6 @@ from hjb_drake.resources import EPISODE_SCENARIOS
 from hjb_drake.sim.configs import CollisionCostConfig, SphereObstacle
 from hjb_drake.sim.station import add_obstacle_geometry, arm_geometry_ids
 from hjb_drake.systems import CollisionCostObserver
-from hjb_drake.systems.avoid_controller import make_hjb_avoid_controller
 from hjb_drake.task_space import pose_error, rigid_transform_from_pose
 from hjb_drake.versions import provenance_line
 
@@ -160,15 +159,19 @@ def time_controller(controller, states, repeats) -> np.ndarray:
     return np.array(times)
 
 
-def _time_avoid_midway(kinematics, spheres, states, repeats) -> np.ndarray:
-    """The hjb_avoid controller's update with one 5 cm sphere midway between
-    the end effector and the target (the benchmark's obstacle case: the
-    law's full path, the obstacle watched), one controller per state."""
+def _time_midway(config, kinematics, spheres, states, repeats) -> np.ndarray:
+    """An obstacle-aware controller's update (`config`: hjb_avoid's or
+    hjb_reach's) with one 5 cm sphere midway between the end effector and
+    the target (the benchmark's obstacle case: the law's full path, the
+    obstacle watched), one controller per state."""
     times = []
     for q, X_r in states:
         midpoint = 0.5 * (kinematics.pose(q)[:3] + X_r[:3])
         obstacle = SphereObstacle(name="midway", center=midpoint.tolist(), radius=0.05)
-        controller = make_hjb_avoid_controller(kinematics, [obstacle], spheres)
+        context = ControllerContext(
+            kinematics, [obstacle], CollisionCostConfig(), lambda: spheres
+        )
+        controller = make_controller(config, context)
         times.append(time_controller(controller, [(q, X_r)], repeats))
     return np.concatenate(times)
 
@@ -213,9 +216,13 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
         # plus a tick. Their per-tick cost while following is in Table I's
         # compute-time column.
         rows[f"{name} controller update"] = time_controller(controller, states, 1)
-    rows["hjb_avoid controller update, 1 obstacle midway"] = _time_avoid_midway(
-        kinematics, spheres, states[: max(2, len(states) // 10)], repeats
-    )
+    for name, config in (
+        ("hjb_avoid", HjbAvoidConfig()),
+        ("hjb_reach", HjbReachConfig()),
+    ):
+        rows[f"{name} controller update, 1 obstacle midway"] = _time_midway(
+            config, kinematics, spheres, states[: max(2, len(states) // 10)], repeats
+        )
     diffik_update = np.median(rows["drake_diffik controller update"])
     diffik_qp = np.median(rows["DoDifferentialInverseKinematics alone (QP)"])
     hjb_update = np.median(rows["HJB controller update"])
