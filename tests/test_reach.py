@@ -294,6 +294,21 @@ def test_hjb_reach_finishes_what_the_paper_law_does_not(task_set, task_id):
     assert finals["hjb_reach"][0] and finals["hjb_reach"][1] < 1e-3
 
 
+@pytest.mark.parametrize("gain", [1.0, 0.35])
+def test_behind_the_stage_the_braking_cap_is_a_speed_whatever_the_gain(task_set, gain):
+    # The braking cap was applied before the saturation's scale and so
+    # scaled by it: the larger the gain, the slower the arm behind the stage
+    # (t01s1 at gain 1: RMS error 0.88 at 1 s, 1.3 at 10 s; 78 % of the
+    # avoidance benchmark's obstacle-free tasks converged at default gains).
+    index, task = _task(task_set, "regulation", "t01s1")
+    protocol = Protocol(command_stage=True)
+    scenario = episode_scenario(
+        "regulation", task, index, 0, protocol, HjbReachConfig(gain=gain)
+    )
+    result = run_scenario(scenario, stop_when_settled=0.5)
+    assert result.converged and result.convergence_time < 7.0
+
+
 @pytest.mark.parametrize("case", ["regulation_obstacle", "regulation_obstacle_moving"])
 def test_hjb_reach_goes_round_the_midway_sphere(task_set, case):
     index, task = _task(task_set, case, HARD[0])

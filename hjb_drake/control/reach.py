@@ -234,17 +234,34 @@ class ReachCommand(NamedTuple):
     # feedback it leaves (``slowed_feedback``; the feedback itself at 1).
     proximity: float
     slowed_feedback: np.ndarray
+    # Behind a command stage: the joint error to the goal pulled to and the
+    # stage's acceleration, for the braking cap (``braked_feedback``);
+    # None without a stage or a goal.
+    braking: tuple[np.ndarray, float] | None = None
+
+    def sent_feedback(self, scale: float) -> np.ndarray:
+        """The feedback part of the command sent, at the saturation's
+        scale s: s times the slowed feedback, then capped by the braking
+        (an absolute speed: after the saturation, not scaled by it)."""
+        feedback = scale * self.slowed_feedback
+        if self.braking is None:
+            return feedback
+        joint_error, acceleration = self.braking
+        return braked_feedback(feedback, joint_error, acceleration)
 
     def velocity(self, velocity_limits) -> tuple[np.ndarray, float]:
         """The command to send and the saturation's scale s: the sum
         u_fb + u_ff + J⁺Ẋ_r scaled to the limits, with its feedback part
-        then slowed (after the saturation, so the slow-down is felt even
-        when the feedback asks for more than the limits; the slow-down is
-        linear in the feedback, so it commutes with the scale)."""
+        then slowed and braked (after the saturation, so the slow-down is
+        felt even when the feedback asks for more than the limits; the
+        slow-down is linear in the feedback, so it commutes with the
+        scale; the braking cap is a speed, so it comes last)."""
         avoid = self.avoid
         total = avoid.velocity + self.target_feedforward
         velocity, scale = saturate_velocity(total, velocity_limits)
-        if self.slowed_feedback is not avoid.feedback:
+        if self.braking is not None:
+            velocity = velocity - scale * avoid.feedback + self.sent_feedback(scale)
+        elif self.slowed_feedback is not avoid.feedback:
             velocity = velocity - scale * (avoid.feedback - self.slowed_feedback)
         return velocity, scale
 
@@ -382,6 +399,7 @@ def reach_velocity(
     else:
         feedforward = np.zeros(J.shape[1])
     slowed = slowed_feedback(command.feedback, command.moving_cost_gradient, R, slow)
+    braking = None
     if braking_acceleration is not None and pull is not None:
-        slowed = braked_feedback(slowed, q - pull, braking_acceleration)
-    return ReachCommand(command, feedforward, slow, slowed)
+        braking = (q - pull, braking_acceleration)
+    return ReachCommand(command, feedforward, slow, slowed, braking)

@@ -186,7 +186,7 @@ class HjbReachController(HjbAvoidController):
         command = reach.avoid
         velocity, scale = reach.velocity(self._velocity_limits)
         target = command.magnitude_squared
-        sent = reach.slowed_feedback * scale
+        sent = reach.sent_feedback(scale)
         residual = (
             (float(sent @ (self._R * sent)) - target) / target if target > 0 else 0.0
         )
