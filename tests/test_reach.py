@@ -309,6 +309,43 @@ def test_behind_the_stage_the_braking_cap_is_a_speed_whatever_the_gain(task_set,
     assert result.converged and result.convergence_time < 7.0
 
 
+def test_behind_the_stage_the_arm_brakes_for_the_obstacle(task_set):
+    # Table I's t14s0 with the midway sphere: behind the stage, without
+    # the obstacle braking cap, the arm kept its speed while the law turned
+    # and ran 7 cm into the sphere.
+    index, task = _task(task_set, "regulation_obstacle", "t14s0")
+    scenario = episode_scenario(
+        "regulation_obstacle",
+        task,
+        index,
+        0,
+        Protocol(command_stage=True),
+        HjbReachConfig(gain=0.35),
+    )
+    result = run_scenario(scenario, stop_when_settled=0.5)
+    assert result.min_clearance > 0.01
+    assert result.converged
+
+
+def test_the_obstacle_braking_cap_is_the_stopping_speed():
+    from hjb_drake.control.reach import (
+        BRAKING_MARGIN,
+        OBSTACLE_BRAKING_LEVER,
+        obstacle_braked_feedback,
+    )
+
+    u = np.array([3.0, 0.0, 4.0, 0.0, 0.0, 0.0])
+    assert obstacle_braked_feedback(u, math.inf, 1.4) is u
+    d, a = 0.05, 1.4
+    capped = obstacle_braked_feedback(u, d, a)
+    cap = BRAKING_MARGIN * math.sqrt(2 * a * d / OBSTACLE_BRAKING_LEVER)
+    assert np.linalg.norm(capped) == pytest.approx(cap)
+    assert np.allclose(capped / np.linalg.norm(capped), u / 5.0)
+    assert np.all(obstacle_braked_feedback(u, -0.01, a) == 0.0)
+    slow = 0.1 * u / np.linalg.norm(u)
+    assert obstacle_braked_feedback(slow, d, a) is slow
+
+
 @pytest.mark.parametrize("case", ["regulation_obstacle", "regulation_obstacle_moving"])
 def test_hjb_reach_goes_round_the_midway_sphere(task_set, case):
     index, task = _task(task_set, case, HARD[0])
