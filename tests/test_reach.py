@@ -327,9 +327,23 @@ def test_behind_the_stage_the_arm_brakes_for_the_obstacle(task_set):
     assert result.converged
 
 
+def test_behind_the_stage_an_arm_in_contact_still_leaves_it(scenarios_file):
+    # regulation_obstacle_clear_goal starts 0.9 mm inside the sphere: a
+    # braking cap falling to zero in contact froze the arm there.
+    from hjb_drake.apps.episode.scenario import load_scenario
+
+    scenario = load_scenario(scenarios_file, "regulation_obstacle_clear_goal")
+    scenario.plant.mode = "kinematic"
+    scenario.command_stage.enabled = True
+    result = run_scenario(scenario)
+    assert result.clearance[0] < 0.0
+    assert result.converged
+
+
 def test_the_obstacle_braking_cap_is_the_stopping_speed():
     from hjb_drake.control.reach import (
         BRAKING_MARGIN,
+        OBSTACLE_BRAKING_FLOOR,
         OBSTACLE_BRAKING_LEVER,
         obstacle_braked_feedback,
     )
@@ -341,7 +355,12 @@ def test_the_obstacle_braking_cap_is_the_stopping_speed():
     cap = BRAKING_MARGIN * math.sqrt(2 * a * d / OBSTACLE_BRAKING_LEVER)
     assert np.linalg.norm(capped) == pytest.approx(cap)
     assert np.allclose(capped / np.linalg.norm(capped), u / 5.0)
-    assert np.all(obstacle_braked_feedback(u, -0.01, a) == 0.0)
+    # In contact, the cap is the floor's: the arm can still leave.
+    floor = obstacle_braked_feedback(u, -0.01, a)
+    assert np.linalg.norm(floor) == pytest.approx(
+        BRAKING_MARGIN
+        * math.sqrt(2 * a * OBSTACLE_BRAKING_FLOOR / OBSTACLE_BRAKING_LEVER)
+    )
     slow = 0.1 * u / np.linalg.norm(u)
     assert obstacle_braked_feedback(slow, d, a) is slow
 

@@ -320,6 +320,9 @@ def braked_feedback(feedback, joint_error, acceleration: float) -> np.ndarray:
 # The lever, m/rad, that turns the feedback's joint speed into the speed at
 # which the arm can close on an obstacle, for the obstacle braking cap.
 OBSTACLE_BRAKING_LEVER = 0.5
+# The clearance, m, below which the cap stays that of this clearance (0.17
+# rad/s at 1.4 rad/s²): from it the arm stops within 5 mm.
+OBSTACLE_BRAKING_FLOOR = 0.01
 
 
 def obstacle_braked_feedback(feedback, clearance: float, acceleration: float):
@@ -336,8 +339,14 @@ def obstacle_braked_feedback(feedback, clearance: float, acceleration: float):
     if not math.isfinite(clearance):
         return feedback
     speed = math.sqrt(float(feedback @ feedback))
+    # (Never below the speed of OBSTACLE_BRAKING_FLOOR: an arm in contact
+    # must still be able to leave it; the approach-speed damper keeps its
+    # approach at a creep there.)
     cap = BRAKING_MARGIN * math.sqrt(
-        2.0 * acceleration * max(clearance, 0.0) / OBSTACLE_BRAKING_LEVER
+        2.0
+        * acceleration
+        * max(clearance, OBSTACLE_BRAKING_FLOOR)
+        / OBSTACLE_BRAKING_LEVER
     )
     if speed <= cap:
         return feedback
