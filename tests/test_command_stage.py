@@ -568,6 +568,16 @@ def test_the_latency_estimate_finds_a_whole_latency():
         assert mismatch[latency] == pytest.approx(0.0, abs=1e-15)
 
 
+def _run_with_latency(scenarios_file, name, duration, plant, latency):
+    """A packaged scenario behind the stage (latency estimated) with
+    `latency` periods of injected command latency."""
+    scenario = _stage_scenario(
+        scenarios_file, name, duration, plant=plant, enabled=True
+    )
+    scenario.faults.command_latency_steps = latency
+    return run_scenario(scenario)
+
+
 @pytest.mark.parametrize("plant", ["kinematic", "dynamic"])
 def test_the_estimated_latency_keeps_the_loop_as_without_latency(scenarios_file, plant):
     # The default (latency estimated): 1 to 3 periods of command latency
@@ -575,11 +585,7 @@ def test_the_estimated_latency_keeps_the_loop_as_without_latency(scenarios_file,
     # flips at the end) nor ANTC by more than 10 % (docs/results/faults.md
     # has the sweep).
     def run(latency):
-        scenario = _stage_scenario(
-            scenarios_file, "regulation", 4.0, plant=plant, enabled=True
-        )
-        scenario.faults.command_latency_steps = latency
-        return run_scenario(scenario)
+        return _run_with_latency(scenarios_file, "regulation", 4.0, plant, latency)
 
     clean = run(0)
     for latency in (1, 2, 3):
@@ -595,11 +601,9 @@ def test_the_predictor_follows_a_turning_target(scenarios_file, plant):
     # (0.32 mm at none, 1.3 mm at 2 periods, kinematic). With the twist's
     # change predicted too, 2 and 3 periods track as well as none.
     def run(latency):
-        scenario = _stage_scenario(
-            scenarios_file, "tracking_circle", 6.0, plant=plant, enabled=True
+        result = _run_with_latency(
+            scenarios_file, "tracking_circle", 6.0, plant, latency
         )
-        scenario.faults.command_latency_steps = latency
-        result = run_scenario(scenario)
         steady = result.times >= 3.0
         return result, np.max(np.linalg.norm(result.e[steady, :3], axis=1))
 

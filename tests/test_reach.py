@@ -9,15 +9,24 @@ import pytest
 from helpers import plus_rounding
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pydrake.systems.analysis import Simulator
 
+from hjb_drake.apps.episode.diagram import build_diagram
+from hjb_drake.apps.episode.preflight import run_preflight
 from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.apps.episode.scenario import load_scenario
 from hjb_drake.benchmark.episodes import Protocol, episode_scenario
 from hjb_drake.control.avoid import AvoidanceConfig, hjb_avoid_velocity
 from hjb_drake.control.avoid.law import JointGoal
 from hjb_drake.control.configs import HjbConfig, HjbReachConfig
 from hjb_drake.control.reach import (
+    BRAKING_MARGIN,
+    OBSTACLE_BRAKING_FLOOR,
+    OBSTACLE_BRAKING_LEVER,
     GoalMemory,
+    braked_feedback,
     choose_goal,
+    obstacle_braked_feedback,
     proximity_scale,
     slowed_feedback,
 )
@@ -31,6 +40,7 @@ from hjb_drake.model.analytic_ik import (
     nearest_equivalent,
 )
 from hjb_drake.model.arm import make_arm_model
+from hjb_drake.sim.run import simulate
 from hjb_drake.task_space import pose_error
 
 
@@ -330,7 +340,6 @@ def test_behind_the_stage_the_arm_brakes_for_the_obstacle(task_set):
 def test_behind_the_stage_an_arm_in_contact_still_leaves_it(scenarios_file):
     # regulation_obstacle_clear_goal starts 0.9 mm inside the sphere: a
     # braking cap falling to zero in contact froze the arm there.
-    from hjb_drake.apps.episode.scenario import load_scenario
 
     scenario = load_scenario(scenarios_file, "regulation_obstacle_clear_goal")
     scenario.plant.mode = "kinematic"
@@ -341,13 +350,6 @@ def test_behind_the_stage_an_arm_in_contact_still_leaves_it(scenarios_file):
 
 
 def test_the_obstacle_braking_cap_is_the_stopping_speed():
-    from hjb_drake.control.reach import (
-        BRAKING_MARGIN,
-        OBSTACLE_BRAKING_FLOOR,
-        OBSTACLE_BRAKING_LEVER,
-        obstacle_braked_feedback,
-    )
-
     u = np.array([3.0, 0.0, 4.0, 0.0, 0.0, 0.0])
     assert obstacle_braked_feedback(u, math.inf, 1.4) is u
     d, a = 0.05, 1.4
@@ -410,8 +412,6 @@ def test_branch_names_read_as_signs():
 
 
 def test_behind_a_command_stage_the_feedback_can_brake_at_the_goal():
-    from hjb_drake.control.reach import BRAKING_MARGIN, braked_feedback
-
     u = np.array([2.0, -1.0, 0.5, 0.0, 0.0, 0.0])
     e_q = np.array([0.02, 0.0, 0.0, 0.0, 0.0, 0.0])
     capped = braked_feedback(u, e_q, 1.4)
@@ -423,7 +423,6 @@ def test_behind_a_command_stage_the_feedback_can_brake_at_the_goal():
 
 
 def test_hjb_reach_tracks_the_circle_behind_the_default_command_stage(scenarios_file):
-    from hjb_drake.apps.episode.scenario import load_scenario
 
     scenario = load_scenario(scenarios_file, "tracking_circle")
     assert scenario.command_stage.is_on(scenario.plant)
@@ -438,13 +437,6 @@ def test_a_copied_context_shares_the_memory_and_runs_on_alone(scenarios_file):
     # (Drake's, at every unrestricted update, or a context's Clone) shares it
     # rather than deep-copying it; a run from the copy leaves the original's
     # memory as it was and both go on to the same commands.
-    from pydrake.systems.analysis import Simulator
-
-    from hjb_drake.apps.episode.diagram import build_diagram
-    from hjb_drake.apps.episode.preflight import run_preflight
-    from hjb_drake.apps.episode.scenario import load_scenario
-    from hjb_drake.sim.run import simulate
-
     scenario = load_scenario(scenarios_file, "regulation_obstacle")
     scenario.plant.mode = "kinematic"
     assert isinstance(scenario.controller, HjbReachConfig)

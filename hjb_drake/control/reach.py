@@ -251,21 +251,23 @@ class ReachCommand(NamedTuple):
         feedback = obstacle_braked_feedback(feedback, clearance, acceleration)
         return braked_feedback(feedback, joint_error, acceleration)
 
-    def velocity(self, velocity_limits) -> tuple[np.ndarray, float]:
-        """The command to send and the saturation's scale s: the sum
-        u_fb + u_ff + J⁺Ẋ_r scaled to the limits, with its feedback part
-        then slowed and braked (after the saturation, so the slow-down is
-        felt even when the feedback asks for more than the limits; the
-        slow-down is linear in the feedback, so it commutes with the
-        scale; the braking cap is a speed, so it comes last)."""
+    def velocity(self, velocity_limits) -> tuple[np.ndarray, float, np.ndarray]:
+        """The command to send, the saturation's scale s and the feedback
+        part of the command (``sent_feedback(s)``): the sum u_fb + u_ff +
+        J⁺Ẋ_r scaled to the limits, with its feedback part then slowed and
+        braked (after the saturation, so the slow-down is felt even when
+        the feedback asks for more than the limits; the slow-down is linear
+        in the feedback, so it commutes with the scale; the braking cap is
+        a speed, so it comes last)."""
         avoid = self.avoid
         total = avoid.velocity + self.target_feedforward
         velocity, scale = saturate_velocity(total, velocity_limits)
+        sent = self.sent_feedback(scale)
         if self.braking is not None:
-            velocity = velocity - scale * avoid.feedback + self.sent_feedback(scale)
+            velocity = velocity - scale * avoid.feedback + sent
         elif self.slowed_feedback is not avoid.feedback:
             velocity = velocity - scale * (avoid.feedback - self.slowed_feedback)
-        return velocity, scale
+        return velocity, scale, sent
 
 
 def slowed_feedback(feedback, cost_gradient, R, proximity: float) -> np.ndarray:
@@ -308,10 +310,16 @@ def braked_feedback(feedback, joint_error, acceleration: float) -> np.ndarray:
     oscillates (measured: the packaged circle on the dynamic plant at
     1.4 rad/s² swung to 0.5 m of error and never converged). Without a
     stage, no cap."""
-    speed = math.sqrt(float(feedback @ feedback))
     cap = BRAKING_MARGIN * math.sqrt(
         2.0 * acceleration * math.sqrt(float(joint_error @ joint_error))
     )
+    return _at_most(feedback, cap)
+
+
+def _at_most(feedback, cap: float) -> np.ndarray:
+    """`feedback` scaled down to the speed `cap` (‖·‖, rad/s) when it is
+    faster; `feedback` itself otherwise."""
+    speed = math.sqrt(float(feedback @ feedback))
     if speed <= cap:
         return feedback
     return feedback * (cap / speed)
@@ -338,7 +346,6 @@ def obstacle_braked_feedback(feedback, clearance: float, acceleration: float):
     obstacle (d infinite): no cap."""
     if not math.isfinite(clearance):
         return feedback
-    speed = math.sqrt(float(feedback @ feedback))
     # (Never below the speed of OBSTACLE_BRAKING_FLOOR: an arm in contact
     # must still be able to leave it; the approach-speed damper keeps its
     # approach at a creep there.)
@@ -348,9 +355,7 @@ def obstacle_braked_feedback(feedback, clearance: float, acceleration: float):
         * max(clearance, OBSTACLE_BRAKING_FLOOR)
         / OBSTACLE_BRAKING_LEVER
     )
-    if speed <= cap:
-        return feedback
-    return feedback * (cap / speed)
+    return _at_most(feedback, cap)
 
 
 def proximity_scale(

@@ -184,9 +184,8 @@ class HjbReachController(HjbAvoidController):
             max_damping=self._max_damping,
         )
         command = reach.avoid
-        velocity, scale = reach.velocity(self._velocity_limits)
+        velocity, scale, sent = reach.velocity(self._velocity_limits)
         target = command.magnitude_squared
-        sent = reach.sent_feedback(scale)
         residual = (
             (float(sent @ (self._R * sent)) - target) / target if target > 0 else 0.0
         )
