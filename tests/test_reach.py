@@ -23,6 +23,7 @@ from hjb_drake.control.reach import (
     BRAKING_MARGIN,
     OBSTACLE_BRAKING_FLOOR,
     OBSTACLE_BRAKING_LEVER,
+    RETREAT_GRADIENT_SCALE,
     GoalMemory,
     braked_feedback,
     choose_goal,
@@ -254,18 +255,47 @@ def test_the_proximity_slow_down_is_continuous_and_bounded():
     assert proximity_scale(0.05, 0.2, 0.01, 1.0) == 1.0
 
 
-def test_the_slow_down_keeps_a_retreat_from_a_moving_obstacle_whole():
+def test_the_slow_down_keeps_a_retreat_from_a_strongly_pushing_moving_obstacle():
     R = np.array([0.5] * 3 + [1.0] * 3)
-    gradient = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # ∇C_moving
+    # ∇C_moving far above RETREAT_GRADIENT_SCALE: the retreat is kept
+    # (almost) whole.
+    gradient = np.array([1000.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     away = np.array([-2.0, 1.0, 0.0, 0.0, 0.0, 0.0])  # lowers C_moving
     slowed = slowed_feedback(away, gradient, R, 0.3)
-    assert slowed[0] == pytest.approx(away[0])  # the retreat kept
+    assert slowed[0] == pytest.approx(away[0], rel=1e-4)  # the retreat kept
     assert slowed[1] == pytest.approx(0.3 * away[1])  # the rest slowed
     towards = -away
     np.testing.assert_allclose(
         slowed_feedback(towards, gradient, R, 0.3), 0.3 * towards
     )
     np.testing.assert_allclose(slowed_feedback(away, np.zeros(6), R, 0.3), 0.3 * away)
+
+
+def test_the_kept_retreat_is_continuous_where_the_moving_gradient_turns():
+    # The crossing sphere passing a link: ∇C_moving shrinks through zero
+    # while its direction turns by 90°. Kept on the unit direction, the
+    # retreat jumped from one direction to the other in one step; kept in
+    # proportion to the gradient's strength it fades out and in.
+    R = np.array([0.5] * 3 + [1.0] * 3)
+    feedback = np.array([-3.0, -3.0, 1.0, 0.5, 0.0, 0.0])
+    a = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    b = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0])
+    s = np.linspace(-1.0, 1.0, 2001)  # the gradient goes a·|s| → b·s
+    slowed = np.array(
+        [
+            slowed_feedback(feedback, (-x * a if x < 0 else x * b) * 0.5, R, 0.3)
+            for x in s
+        ]
+    )
+    steps = np.abs(np.diff(slowed, axis=0)).max(axis=1)
+    assert steps.max() < 1e-3  # no jump over 1e-3 steps in the gradient
+    # With no gradient the feedback is slowed whole; with a strong one the
+    # retreat is kept.
+    np.testing.assert_allclose(slowed[1000], 0.3 * feedback)
+    strong = 100.0 * RETREAT_GRADIENT_SCALE * b
+    assert slowed_feedback(feedback, strong, R, 0.3)[1] == pytest.approx(
+        feedback[1], rel=1e-3
+    )
 
 
 # ---------------------------------------------------------------------------

@@ -272,27 +272,40 @@ class ReachCommand(NamedTuple):
 
 def slowed_feedback(feedback, cost_gradient, R, proximity: float) -> np.ndarray:
     """The feedback slowed by `proximity` except its retreat from moving
-    obstacles: with z = R^{1/2}u and n the unit of ĝ_C = R^{-1/2}∇C_moving
-    (`cost_gradient`: the moving obstacles' part), the part of z along −n
-    (moving away from them) is kept, the rest scaled,
-    ``z' = s·z + (1 − s)·min(z·n, 0)·n``. Slowing that retreat would hold
-    the arm in the way of an obstacle that comes at it (measured: a
-    crossing sphere then came within 0.8 cm); a static obstacle does not
-    chase, so skirting it is slowed whole.
+    obstacles: with z = R^{1/2}u and g = R^{-1/2}∇C_moving (`cost_gradient`:
+    the moving obstacles' part), the part of z along −g (moving away from
+    them) is kept in proportion w = ‖g‖²/(‖g‖² + g₀²) (g₀ =
+    ``RETREAT_GRADIENT_SCALE``), the rest scaled,
+    ``z' = s·z + (1 − s)·min(z·g, 0)·g/(‖g‖² + g₀²)``. Slowing that retreat
+    would hold the arm in the way of an obstacle that comes at it
+    (measured: a crossing sphere then came within 0.8 cm); a static
+    obstacle does not chase, so skirting it is slowed whole. The weight w
+    makes the kept part continuous in g: keeping the projection on the unit
+    ĝ whole, the command jumped wherever the gradient passed near zero and
+    turned (the crossing sphere passing a link), up to 2 rad/s in one tick.
     """
     if proximity >= 1.0:
         return feedback
     sqrt_R = np.sqrt(R)
     z = sqrt_R * feedback
     g = cost_gradient / sqrt_R
-    g_norm = math.sqrt(float(g @ g))
     slowed = proximity * z
-    if g_norm > 0.0:
-        n = g / g_norm
-        along = float(z @ n)
-        if along < 0.0:
-            slowed = slowed + ((1.0 - proximity) * along) * n
+    along = float(z @ g)
+    if along < 0.0:
+        g_squared = float(g @ g)
+        slowed = (
+            slowed
+            + ((1.0 - proximity) * along / (g_squared + RETREAT_GRADIENT_SCALE**2)) * g
+        )
     return slowed / sqrt_R
+
+
+# ‖R^{-1/2}∇C_moving‖ at which half the retreat from moving obstacles is kept
+# whole by the slow-down (``slowed_feedback``). Chosen on the avoidance
+# benchmark's crossing sphere (seed 2024, no stage): the mean ANTC 49.4 with
+# the unit projection; 43.8, 43.1 and 42.7 with 1, 3 and 10; converged and
+# the closest clearance (2.0 cm) unchanged.
+RETREAT_GRADIENT_SCALE = 3.0
 
 
 # The braking cap keeps this fraction of the speed from which the
