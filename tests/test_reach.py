@@ -24,7 +24,9 @@ from hjb_drake.control.reach import (
     OBSTACLE_BRAKING_FLOOR,
     OBSTACLE_BRAKING_LEVER,
     RETREAT_GRADIENT_SCALE,
+    Braking,
     GoalMemory,
+    ReachCommand,
     braked_feedback,
     choose_goal,
     obstacle_braked_feedback,
@@ -395,6 +397,57 @@ def test_the_obstacle_braking_cap_is_the_stopping_speed():
     )
     slow = 0.1 * u / np.linalg.norm(u)
     assert obstacle_braked_feedback(slow, d, a) is slow
+
+
+def test_the_braking_caps_leave_a_retreat_alone():
+    # Behind the stage, 5 mm from a crossing sphere: the part of the
+    # feedback that retreats from it is sent whole; the part that does not
+    # is capped (obstacle cap, then the goal's).
+    R = np.array([0.5] * 3 + [1.0] * 3)
+    push = np.array([100.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # ∇C, far above g₀
+    braking = Braking(
+        joint_error=np.full(6, 0.001),
+        acceleration=1.4,
+        clearance=0.005,
+        obstacle_gradient=push,
+        moving_gradient=push,
+        R=R,
+    )
+    away = np.array([-2.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    sideways = np.array([0.0, 2.0, 0.0, 0.0, 0.0, 0.0])
+
+    def sent(feedback):
+        command = ReachCommand(None, np.zeros(6), 1.0, feedback, braking)
+        return command.sent_feedback(1.0)
+
+    assert sent(away)[0] == pytest.approx(away[0], rel=1e-3)
+    goal_cap = BRAKING_MARGIN * math.sqrt(2 * 1.4 * np.linalg.norm(np.full(6, 0.001)))
+    assert np.linalg.norm(sent(sideways)) == pytest.approx(goal_cap)
+    both = sent(away + sideways)
+    assert both[0] == pytest.approx(away[0], rel=1e-3)
+    assert abs(both[1]) == pytest.approx(goal_cap, rel=1e-3)
+    # A static obstacle's retreat is left alone by its own cap, not by the
+    # goal's.
+    static = braking._replace(moving_gradient=np.zeros(6))
+    command = ReachCommand(None, np.zeros(6), 1.0, away, static)
+    assert np.linalg.norm(command.sent_feedback(1.0)) == pytest.approx(goal_cap)
+
+
+@pytest.mark.parametrize("task_id", ["t05s3", "t24s0"])
+def test_behind_the_stage_the_arm_gets_out_of_the_crossing_spheres_way(
+    task_set, task_id
+):
+    # Seed 2024's crossing sphere behind the stage: with the braking caps
+    # on the retreat too, the arm was held at 0.17-0.4 rad/s in the
+    # sphere's way (t05s3 1.8 cm, t24s0 3.8 cm inside it).
+    case = "regulation_obstacle_moving"
+    index, task = _task(task_set, case, task_id)
+    scenario = episode_scenario(
+        case, task, index, 0, Protocol(command_stage=True), HjbReachConfig()
+    )
+    result = run_scenario(scenario, stop_when_settled=0.5)
+    assert result.min_clearance > 0.0
+    assert result.converged
 
 
 @pytest.mark.parametrize("case", ["regulation_obstacle", "regulation_obstacle_moving"])

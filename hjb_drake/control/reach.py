@@ -222,6 +222,22 @@ def fresh_escape(memory: EscapeMemory) -> EscapeMemory:
     )
 
 
+class Braking(NamedTuple):
+    """What the braking caps behind a command stage read (one tick)."""
+
+    # q − q*: the joint error to the goal pulled to (n,).
+    joint_error: np.ndarray
+    # The stage's acceleration limit (rad/s², its smallest joint's).
+    acceleration: float
+    # The arm's clearance to the obstacles (m, inf: none).
+    clearance: float
+    # ∇C of all the obstacles and of the moving ones (n,), and R (n,): the
+    # retreats the caps leave alone (``retreat``).
+    obstacle_gradient: np.ndarray
+    moving_gradient: np.ndarray
+    R: np.ndarray
+
+
 class ReachCommand(NamedTuple):
     """One tick of ``hjb_reach``, before the joint-velocity saturation."""
 
@@ -234,22 +250,31 @@ class ReachCommand(NamedTuple):
     # feedback it leaves (``slowed_feedback``; the feedback itself at 1).
     proximity: float
     slowed_feedback: np.ndarray
-    # Behind a command stage: the joint error to the goal pulled to, the
-    # stage's acceleration and the arm's clearance, for the braking caps
+    # Behind a command stage, what the braking caps read
     # (``braked_feedback``, ``obstacle_braked_feedback``); None without a
     # stage or a goal.
-    braking: tuple[np.ndarray, float, float] | None = None
+    braking: Braking | None = None
 
     def sent_feedback(self, scale: float) -> np.ndarray:
         """The feedback part of the command sent, at the saturation's
         scale s: s times the slowed feedback, then capped by the braking
-        (an absolute speed: after the saturation, not scaled by it)."""
+        (an absolute speed: after the saturation, not scaled by it). The
+        obstacle cap leaves the retreat from every obstacle alone, the
+        goal's cap the retreat from moving ones (``retreat``): capping them
+        held the arm at 0.17 rad/s in a crossing sphere's way (measured: 6
+        cm inside it)."""
         feedback = scale * self.slowed_feedback
-        if self.braking is None:
+        braking = self.braking
+        if braking is None:
             return feedback
-        joint_error, acceleration, clearance = self.braking
-        feedback = obstacle_braked_feedback(feedback, clearance, acceleration)
-        return braked_feedback(feedback, joint_error, acceleration)
+        away = retreat(feedback, braking.obstacle_gradient, braking.R)
+        feedback = away + obstacle_braked_feedback(
+            feedback - away, braking.clearance, braking.acceleration
+        )
+        fleeing = retreat(feedback, braking.moving_gradient, braking.R)
+        return fleeing + braked_feedback(
+            feedback - fleeing, braking.joint_error, braking.acceleration
+        )
 
     def velocity(self, velocity_limits) -> tuple[np.ndarray, float, np.ndarray]:
         """The command to send, the saturation's scale s and the feedback
@@ -270,41 +295,43 @@ class ReachCommand(NamedTuple):
         return velocity, scale, sent
 
 
+def retreat(feedback, cost_gradient, R) -> np.ndarray:
+    """The part of `feedback` that retreats from the obstacles of
+    `cost_gradient` (their ∇C), in proportion to how hard they push: with
+    z = R^{1/2}u and g = R^{-1/2}∇C, R^{-1/2}·min(z·g, 0)·g/(‖g‖² + g₀²)
+    (g₀ = ``RETREAT_GRADIENT_SCALE``): the projection of z on −ĝ times
+    w = ‖g‖²/(‖g‖² + g₀²). The weight keeps it continuous in g: on the
+    unit ĝ alone it jumped wherever the gradient passed near zero and
+    turned (a crossing sphere passing a link), up to 2 rad/s in one tick.
+    Zero where the feedback does not retreat."""
+    sqrt_R = np.sqrt(R)
+    g = cost_gradient / sqrt_R
+    along = float((sqrt_R * feedback) @ g)
+    if not along < 0.0:
+        return np.zeros_like(feedback)
+    return (along / (float(g @ g) + RETREAT_GRADIENT_SCALE**2)) * g / sqrt_R
+
+
 def slowed_feedback(feedback, cost_gradient, R, proximity: float) -> np.ndarray:
     """The feedback slowed by `proximity` except its retreat from moving
-    obstacles: with z = R^{1/2}u and g = R^{-1/2}∇C_moving (`cost_gradient`:
-    the moving obstacles' part), the part of z along −g (moving away from
-    them) is kept in proportion w = ‖g‖²/(‖g‖² + g₀²) (g₀ =
-    ``RETREAT_GRADIENT_SCALE``), the rest scaled,
-    ``z' = s·z + (1 − s)·min(z·g, 0)·g/(‖g‖² + g₀²)``. Slowing that retreat
-    would hold the arm in the way of an obstacle that comes at it
-    (measured: a crossing sphere then came within 0.8 cm); a static
-    obstacle does not chase, so skirting it is slowed whole. The weight w
-    makes the kept part continuous in g: keeping the projection on the unit
-    ĝ whole, the command jumped wherever the gradient passed near zero and
-    turned (the crossing sphere passing a link), up to 2 rad/s in one tick.
+    obstacles (``retreat`` of `cost_gradient`, the moving obstacles' part
+    of ∇C), ``u' = s·u + (1 − s)·retreat(u)``. Slowing that retreat would
+    hold the arm in the way of an obstacle that comes at it (measured: a
+    crossing sphere then came within 0.8 cm); a static obstacle does not
+    chase, so skirting it is slowed whole.
     """
     if proximity >= 1.0:
         return feedback
-    sqrt_R = np.sqrt(R)
-    z = sqrt_R * feedback
-    g = cost_gradient / sqrt_R
-    slowed = proximity * z
-    along = float(z @ g)
-    if along < 0.0:
-        g_squared = float(g @ g)
-        slowed = (
-            slowed
-            + ((1.0 - proximity) * along / (g_squared + RETREAT_GRADIENT_SCALE**2)) * g
-        )
-    return slowed / sqrt_R
+    return proximity * feedback + (1.0 - proximity) * retreat(
+        feedback, cost_gradient, R
+    )
 
 
-# ‖R^{-1/2}∇C_moving‖ at which half the retreat from moving obstacles is kept
-# whole by the slow-down (``slowed_feedback``). Chosen on the avoidance
-# benchmark's crossing sphere (seed 2024, no stage): the mean ANTC 49.4 with
-# the unit projection; 43.8, 43.1 and 42.7 with 1, 3 and 10; converged and
-# the closest clearance (2.0 cm) unchanged.
+# ‖R^{-1/2}∇C‖ at which half a retreat is kept whole (``retreat``). Chosen
+# on the avoidance benchmark's crossing sphere (seed 2024, no stage, the
+# slow-down's retreat): the mean ANTC 49.4 with the unit projection; 43.8,
+# 43.1 and 42.7 with 1, 3 and 10; converged and the closest clearance
+# (2.0 cm) unchanged.
 RETREAT_GRADIENT_SCALE = 3.0
 
 
@@ -457,5 +484,12 @@ def reach_velocity(
     slowed = slowed_feedback(command.feedback, command.moving_cost_gradient, R, slow)
     braking = None
     if braking_acceleration is not None and pull is not None:
-        braking = (q - pull, braking_acceleration, command.min_clearance)
+        braking = Braking(
+            q - pull,
+            braking_acceleration,
+            command.min_clearance,
+            command.obstacle_cost_gradient,
+            command.moving_cost_gradient,
+            R,
+        )
     return ReachCommand(command, feedforward, slow, slowed, braking)

@@ -83,6 +83,9 @@ class AvoidCommand:
     min_clearance: float
     # The moving obstacles' part of ∇C (n,), included in cost_gradient.
     moving_cost_gradient: np.ndarray
+    # ∇ of the obstacles' cost without the goal fade (n,): the direction
+    # of retreat from all of them.
+    obstacle_cost_gradient: np.ndarray
     # The local-minimum logic's memory for the next tick (status inside).
     memory: EscapeMemory = field(default_factory=EscapeMemory)
 
@@ -575,5 +578,6 @@ def hjb_avoid_velocity(
         residual=residual,
         min_clearance=min_clearance,
         moving_cost_gradient=clearance.moving_gradient,
+        obstacle_cost_gradient=clearance.gradient,
         memory=memory,
     )
