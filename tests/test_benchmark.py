@@ -15,7 +15,7 @@ from hjb_drake.benchmark.report import (
     write_report,
 )
 from hjb_drake.benchmark.tasks import SamplingConfig, TaskSet, generate_task_set
-from hjb_drake.control.configs import HjbConfig
+from hjb_drake.control.configs import HjbConfig, HjbReachConfig
 from hjb_drake.task_space import pose_error
 
 SMALL = SamplingConfig(seed=11, num_targets=3, num_starts=2, num_circles=4)
@@ -207,6 +207,51 @@ def test_an_interrupted_run_resumes_from_its_checkpoint(task_set, tmp_path):
     assert [s.trial for s in resumed] == [0, 0, 1, 1]
     assert len(load_checkpoint(checkpoint)) == 4
     assert first[0].task_id == resumed[0].task_id
+
+
+def test_forgetting_a_method_reruns_only_its_episodes(task_set, tmp_path):
+    from hjb_drake.benchmark.runner import (
+        forget_methods,
+        load_checkpoint,
+        make_jobs,
+        run_jobs,
+    )
+
+    protocol = Protocol(num_trials=1, regulation_duration=0.5)
+    methods = [Method("hjb", HjbConfig()), Method("hjb_reach", HjbReachConfig())]
+    jobs = make_jobs(methods, task_set, protocol, ["regulation"], max_tasks=1)
+    checkpoint = tmp_path / "episodes.partial.jsonl"
+    run_jobs(
+        methods,
+        task_set,
+        protocol,
+        jobs,
+        workers=1,
+        progress=False,
+        checkpoint=checkpoint,
+    )
+    with checkpoint.open("a") as f:
+        f.write('{"key": "hjb_reach/regul')  # a kill while writing
+    forget_methods(checkpoint, ["hjb"])
+    assert [key.split("/")[0] for key in load_checkpoint(checkpoint)] == ["hjb_reach"]
+    assert checkpoint.read_text().count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    "flags, message",
+    [
+        (["--rerun", "hjb"], "--rerun needs --resume"),
+        (["--resume", "--rerun", "hjb_rech"], "--rerun: hjb_rech not among --methods"),
+    ],
+)
+def test_a_bad_rerun_is_one_line_and_writes_nothing(tmp_path, capsys, flags, message):
+    from hjb_drake.benchmark.drivers import table1
+
+    output = tmp_path / "out"
+    assert table1.main(["--smoke", "--output-dir", str(output), *flags]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and err.startswith("error: ")
+    assert message in err and not output.exists()
 
 
 def test_calibration_file_round_trips_and_names_a_missing_method(tmp_path):

@@ -90,6 +90,32 @@ def load_checkpoint(path: Path | None) -> dict[str, dict]:
     return done
 
 
+def forget_methods(checkpoint: Path, methods: Iterable[str]) -> None:
+    """Rewrites `checkpoint` without the episodes of `methods` (by name),
+    so that a resumed run runs them again (and without an unfinished last
+    line, which a run appending to it would otherwise join)."""
+    path = Path(checkpoint)
+    if not path.exists():
+        return
+    names = set(methods)
+    kept = []
+    for line in path.read_text().splitlines():
+        method = _checkpoint_method(line)
+        if method is not None and method not in names:
+            kept.append(line)
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_text("".join(line + "\n" for line in kept))
+    temporary.replace(path)
+
+
+def _checkpoint_method(line: str) -> str | None:
+    """The method of a checkpoint line (None for an unfinished line)."""
+    try:
+        return json.loads(line)["summary"]["method"]
+    except (json.JSONDecodeError, KeyError, TypeError):
+        return None
+
+
 def finished_episodes(
     checkpoint: Path | None, previous: Iterable[EpisodeSummary] = ()
 ) -> dict[str, dict]:

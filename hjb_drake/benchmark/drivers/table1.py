@@ -46,6 +46,7 @@ from hjb_drake.benchmark.report import (
 )
 from hjb_drake.benchmark.runner import (
     finished_episodes,
+    forget_methods,
     job_key,
     make_jobs,
     run_jobs,
@@ -82,6 +83,12 @@ def parse_args(argv):
         "--resume",
         action="store_true",
         help="reuse the output directory's calibration and finished episodes",
+    )
+    parser.add_argument(
+        "--rerun",
+        default="",
+        help="with --resume, methods (comma-separated) whose episodes run "
+        "again (after a change to them; the others are reused)",
     )
     parser.add_argument(
         "--time-budget",
@@ -227,6 +234,16 @@ def run(args, cluster: Cluster | None) -> int:
     calibration_count = args.calibration_tasks or (2 if smoke else 8)
     protocol = Protocol(num_trials=trials, command_stage=stage, plant=args.plant)
     names = [n.strip() for n in args.methods.split(",") if n.strip()]
+    rerun = {name.strip() for name in args.rerun.split(",") if name.strip()}
+    if rerun and not args.resume:
+        print(
+            "error: --rerun needs --resume (it reruns part of a run)", file=sys.stderr
+        )
+        return 2
+    if not rerun <= set(names):
+        unknown = ", ".join(sorted(rerun - set(names)))
+        print(f"error: --rerun: {unknown} not among --methods", file=sys.stderr)
+        return 2
 
     kinematics = ArmKinematics(make_kinematics_plant())
     task_set = generate_task_set(
@@ -265,6 +282,9 @@ def run(args, cluster: Cluster | None) -> int:
         previous = load_summaries(output_dir / EPISODES_FILE)
     elif not args.resume:
         checkpoint.unlink(missing_ok=True)
+    if rerun:
+        previous = [s for s in previous if s.method not in rerun]
+        forget_methods(checkpoint, rerun)
     done = finished_episodes(checkpoint, previous)
     summaries = []
     ran = 0
