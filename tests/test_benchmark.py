@@ -360,3 +360,41 @@ def test_the_minimal_loop_yardstick_regulates_like_ours():
     kinematics = ArmKinematics(make_kinematics_plant())
     e = pose_error(kinematics.pose(q), X_r)
     assert np.linalg.norm(e) < 2e-3
+
+
+def test_the_bounds_line_counts_only_the_episodes_that_record_them():
+    from hjb_drake.benchmark.episodes import EpisodeSummary
+    from hjb_drake.benchmark.report import bounds_note
+
+    def episode(method, step, excess):
+        return EpisodeSummary(
+            method,
+            "regulation",
+            "t00s0",
+            0,
+            True,
+            1.0,
+            1.0,
+            np.inf,
+            False,
+            False,
+            1.0,
+            1.0,
+            1.0,
+            1e-4,
+            np.nan,
+            step,
+            excess,
+        )
+
+    note = bounds_note(
+        [
+            episode("hjb_reach", 1.0, 0.0),
+            episode("hjb_reach", 0.5, 0.002),
+            episode("hjb", np.nan, np.nan),
+        ],
+        ["hjb_reach", "hjb", "adp"],
+    )
+    assert "over the 2 episodes that record them" in note
+    assert "hjb_reach 1 / 2 mrad" in note
+    assert "Not recorded for hjb (" in note and "adp" not in note

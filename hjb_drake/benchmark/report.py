@@ -110,25 +110,41 @@ def cell_stats(
 
 def bounds_note(summaries: list[EpisodeSummary], methods: list[str]) -> str:
     """One line on the commands' steps and the joint positions over every
-    episode, per method: the command stage's guarantees, checked (or, with
-    the stage off, how far the commands are from them)."""
+    episode that records them, per method: the command stage's guarantees,
+    checked (or, with the stage off, how far the commands are from them).
+    Episodes run before these figures were recorded (nan) are named, not
+    counted."""
     parts = []
+    unrecorded = []
+    recorded = 0
     for method in methods:
         mine = [s for s in summaries if s.method == method]
-        steps = [s.peak_acceleration_ratio for s in mine]
-        excess = [s.position_limit_excess for s in mine]
-        if not mine or np.all(np.isnan(steps)):
+        steps = np.array([s.peak_acceleration_ratio for s in mine])
+        excess = np.array([s.position_limit_excess for s in mine])
+        if not mine:
             continue
+        if np.all(np.isnan(steps)):
+            unrecorded.append(method)
+            continue
+        recorded += int(np.sum(~np.isnan(steps)))
         parts.append(
             f"{method} {np.nanmax(steps):.3g} / {1e3 * np.nanmax(excess):.3g} mrad"
         )
-    return (
-        f"Bounds over all {len(summaries)} episodes, per method: the largest "
-        "command step against the acceleration limit, max |Δu_i| / (T a_i) "
+    if not parts:
+        return "The episodes do not record the command steps and joint positions."
+    text = (
+        f"Bounds over the {recorded} episodes that record them, per method: the "
+        "largest command step against the acceleration limit, max |Δu_i| / (T a_i) "
         "(from rest; a the stage's acceleration limits, 1.4 rad/s² by default; "
         "≤ 1 is within), and the "
         "farthest any joint went outside its position limits: " + ", ".join(parts) + "."
     )
+    if unrecorded:
+        text += (
+            f" Not recorded for {', '.join(unrecorded)} (episodes run before "
+            "these figures were)."
+        )
+    return text
 
 
 def both_ways_lines(
