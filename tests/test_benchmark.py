@@ -167,33 +167,11 @@ def test_smoke_benchmark_has_every_row_with_finite_numbers(tmp_path):
     assert again.read_bytes() == (tmp_path / EPISODES_FILE).read_bytes()
 
 
-def test_an_interrupted_run_resumes_from_its_checkpoint(task_set, tmp_path):
-    from hjb_drake.benchmark.runner import load_checkpoint, make_jobs, run_jobs
+def _run_to_checkpoint(methods, task_set, protocol, jobs, checkpoint):
+    """`jobs` in this process, every finished one appended to `checkpoint`."""
+    from hjb_drake.benchmark.runner import run_jobs
 
-    protocol = Protocol(num_trials=2, regulation_duration=1.0, tracking_duration=0.5)
-    methods = [Method("hjb", HjbConfig())]
-    jobs = make_jobs(methods, task_set, protocol, ["regulation"], max_tasks=2)
-    # Trial by trial: an interrupted run leaves whole trials behind it.
-    assert [job.trial for job in jobs] == [0, 0, 1, 1]
-    checkpoint = tmp_path / "episodes.partial.jsonl"
-    first = run_jobs(
-        methods,
-        task_set,
-        protocol,
-        jobs[:2],
-        workers=1,
-        progress=False,
-        checkpoint=checkpoint,
-    )
-    assert len(load_checkpoint(checkpoint)) == 2
-    # (A last line cut short by a kill is ignored, not an error.)
-    # Mark the stored episodes so a rerun can be told from a read.
-    records = [json.loads(line) for line in checkpoint.read_text().splitlines()[:2]]
-    for record in records:
-        record["summary"]["antc"] = -1.0
-    marked = [json.dumps(record) for record in records] + ['{"key": "hjb/regul']
-    checkpoint.write_text("\n".join(marked) + "\n")
-    resumed = run_jobs(
+    return run_jobs(
         methods,
         task_set,
         protocol,
@@ -202,6 +180,27 @@ def test_an_interrupted_run_resumes_from_its_checkpoint(task_set, tmp_path):
         progress=False,
         checkpoint=checkpoint,
     )
+
+
+def test_an_interrupted_run_resumes_from_its_checkpoint(task_set, tmp_path):
+    from hjb_drake.benchmark.runner import load_checkpoint, make_jobs
+
+    protocol = Protocol(num_trials=2, regulation_duration=1.0, tracking_duration=0.5)
+    methods = [Method("hjb", HjbConfig())]
+    jobs = make_jobs(methods, task_set, protocol, ["regulation"], max_tasks=2)
+    # Trial by trial: an interrupted run leaves whole trials behind it.
+    assert [job.trial for job in jobs] == [0, 0, 1, 1]
+    checkpoint = tmp_path / "episodes.partial.jsonl"
+    first = _run_to_checkpoint(methods, task_set, protocol, jobs[:2], checkpoint)
+    assert len(load_checkpoint(checkpoint)) == 2
+    # (A last line cut short by a kill is ignored, not an error.)
+    # Mark the stored episodes so a rerun can be told from a read.
+    records = [json.loads(line) for line in checkpoint.read_text().splitlines()[:2]]
+    for record in records:
+        record["summary"]["antc"] = -1.0
+    marked = [json.dumps(record) for record in records] + ['{"key": "hjb/regul']
+    checkpoint.write_text("\n".join(marked) + "\n")
+    resumed = _run_to_checkpoint(methods, task_set, protocol, jobs, checkpoint)
     assert [s.antc for s in resumed[:2]] == [-1.0, -1.0]
     assert all(s.antc > 0.0 for s in resumed[2:])
     assert [s.trial for s in resumed] == [0, 0, 1, 1]
@@ -214,22 +213,13 @@ def test_forgetting_a_method_reruns_only_its_episodes(task_set, tmp_path):
         forget_methods,
         load_checkpoint,
         make_jobs,
-        run_jobs,
     )
 
     protocol = Protocol(num_trials=1, regulation_duration=0.5)
     methods = [Method("hjb", HjbConfig()), Method("hjb_reach", HjbReachConfig())]
     jobs = make_jobs(methods, task_set, protocol, ["regulation"], max_tasks=1)
     checkpoint = tmp_path / "episodes.partial.jsonl"
-    run_jobs(
-        methods,
-        task_set,
-        protocol,
-        jobs,
-        workers=1,
-        progress=False,
-        checkpoint=checkpoint,
-    )
+    _run_to_checkpoint(methods, task_set, protocol, jobs, checkpoint)
     with checkpoint.open("a") as f:
         f.write('{"key": "hjb_reach/regul')  # a kill while writing
     forget_methods(checkpoint, ["hjb"])
@@ -237,18 +227,26 @@ def test_forgetting_a_method_reruns_only_its_episodes(task_set, tmp_path):
     assert checkpoint.read_text().count("\n") == 1
 
 
+@pytest.mark.parametrize("driver", ["table1", "avoidance"])
 @pytest.mark.parametrize(
     "flags, message",
     [
-        (["--rerun", "hjb"], "--rerun needs --resume"),
-        (["--resume", "--rerun", "hjb_rech"], "--rerun: hjb_rech not among --methods"),
+        (["--rerun", "hjb_reach"], "--rerun needs --resume"),
+        (
+            ["--resume", "--rerun", "hjb_rech"],
+            "--rerun: hjb_rech not among --methods",
+        ),
     ],
 )
-def test_a_bad_rerun_is_one_line_and_writes_nothing(tmp_path, capsys, flags, message):
-    from hjb_drake.benchmark.drivers import table1
+def test_a_bad_rerun_is_one_line_and_writes_nothing(
+    tmp_path, capsys, driver, flags, message
+):
+    import importlib
 
+    main = importlib.import_module(f"hjb_drake.benchmark.drivers.{driver}").main
     output = tmp_path / "out"
-    assert table1.main(["--smoke", "--output-dir", str(output), *flags]) == 2
+    smoke = ["--smoke"] if driver == "table1" else ["--max-tasks", "1"]
+    assert main([*smoke, "--output-dir", str(output), *flags]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and err.startswith("error: ")
     assert message in err and not output.exists()

@@ -3,6 +3,7 @@ joint goal, and the controller in closed loop on tasks the paper's law
 does not finish."""
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -405,19 +406,16 @@ def test_the_braking_caps_leave_a_retreat_alone():
     # is capped (obstacle cap, then the goal's).
     R = np.array([0.5] * 3 + [1.0] * 3)
     push = np.array([100.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # ∇C, far above g₀
-    braking = Braking(
-        joint_error=np.full(6, 0.001),
-        acceleration=1.4,
-        clearance=0.005,
-        obstacle_gradient=push,
-        moving_gradient=push,
-        R=R,
+    braking = Braking(joint_error=np.full(6, 0.001), acceleration=1.4, R=R)
+    # (What the caps read of the hjb_avoid command.)
+    crossing = SimpleNamespace(
+        min_clearance=0.005, obstacle_cost_gradient=push, moving_cost_gradient=push
     )
     away = np.array([-2.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     sideways = np.array([0.0, 2.0, 0.0, 0.0, 0.0, 0.0])
 
-    def sent(feedback):
-        command = ReachCommand(None, np.zeros(6), 1.0, feedback, braking)
+    def sent(feedback, avoid=crossing):
+        command = ReachCommand(avoid, np.zeros(6), 1.0, feedback, braking)
         return command.sent_feedback(1.0)
 
     assert sent(away)[0] == pytest.approx(away[0], rel=1e-3)
@@ -428,9 +426,8 @@ def test_the_braking_caps_leave_a_retreat_alone():
     assert abs(both[1]) == pytest.approx(goal_cap, rel=1e-3)
     # A static obstacle's retreat is left alone by its own cap, not by the
     # goal's.
-    static = braking._replace(moving_gradient=np.zeros(6))
-    command = ReachCommand(None, np.zeros(6), 1.0, away, static)
-    assert np.linalg.norm(command.sent_feedback(1.0)) == pytest.approx(goal_cap)
+    static = SimpleNamespace(**{**vars(crossing), "moving_cost_gradient": np.zeros(6)})
+    assert np.linalg.norm(sent(away, static)) == pytest.approx(goal_cap)
 
 
 @pytest.mark.parametrize("task_id", ["t05s3", "t24s0"])

@@ -119,10 +119,10 @@ def bounds_note(summaries: list[EpisodeSummary], methods: list[str]) -> str:
     recorded = 0
     for method in methods:
         mine = [s for s in summaries if s.method == method]
-        steps = np.array([s.peak_acceleration_ratio for s in mine])
-        excess = np.array([s.position_limit_excess for s in mine])
         if not mine:
             continue
+        steps = np.array([s.peak_acceleration_ratio for s in mine])
+        excess = np.array([s.position_limit_excess for s in mine])
         if np.all(np.isnan(steps)):
             unrecorded.append(method)
             continue

@@ -98,22 +98,38 @@ def forget_methods(checkpoint: Path, methods: Iterable[str]) -> None:
     if not path.exists():
         return
     names = set(methods)
-    kept = []
-    for line in path.read_text().splitlines():
-        method = _checkpoint_method(line)
-        if method is not None and method not in names:
-            kept.append(line)
+    kept = {
+        key: summary
+        for key, summary in load_checkpoint(path).items()
+        if summary["method"] not in names
+    }
     temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text("".join(line + "\n" for line in kept))
+    temporary.write_text(
+        "".join(_checkpoint_line(key, summary) for key, summary in kept.items())
+    )
     temporary.replace(path)
 
 
-def _checkpoint_method(line: str) -> str | None:
-    """The method of a checkpoint line (None for an unfinished line)."""
-    try:
-        return json.loads(line)["summary"]["method"]
-    except (json.JSONDecodeError, KeyError, TypeError):
-        return None
+def _checkpoint_line(key: str, summary: dict) -> str:
+    """One checkpoint record, as ``load_checkpoint`` reads it back."""
+    return json.dumps({"key": key, "summary": summary}) + "\n"
+
+
+def comma_separated(text: str) -> list[str]:
+    """The stripped, non-empty items of a comma-separated flag value."""
+    return [item.strip() for item in text.split(",") if item.strip()]
+
+
+def rerun_error(rerun: Iterable[str], methods: Iterable[str], resume: bool):
+    """What is wrong with a ``--rerun`` of the method names `rerun` in a run
+    of `methods` (one line for the command line), or None."""
+    rerun = set(rerun)
+    if rerun and not resume:
+        return "--rerun needs --resume (it reruns part of a run)"
+    unknown = rerun - set(methods)
+    if unknown:
+        return f"--rerun: {', '.join(sorted(unknown))} not among --methods"
+    return None
 
 
 def finished_episodes(
@@ -170,11 +186,9 @@ def run_jobs(
         def finish(i: int, result: dict) -> None:
             results[i] = result
             if sink is not None:
-                record = {
-                    "key": job_key(methods, task_set, jobs[i]),
-                    "summary": result,
-                }
-                sink.write(json.dumps(record) + "\n")
+                sink.write(
+                    _checkpoint_line(job_key(methods, task_set, jobs[i]), result)
+                )
                 sink.flush()
             if bar:
                 bar.update()

@@ -229,12 +229,9 @@ class Braking(NamedTuple):
     joint_error: np.ndarray
     # The stage's acceleration limit (rad/s², its smallest joint's).
     acceleration: float
-    # The arm's clearance to the obstacles (m, inf: none).
-    clearance: float
-    # ∇C of all the obstacles and of the moving ones (n,), and R (n,): the
-    # retreats the caps leave alone (``retreat``).
-    obstacle_gradient: np.ndarray
-    moving_gradient: np.ndarray
+    # diag(R) (n,), the metric of the retreats the caps leave alone
+    # (``retreat``; the clearance and the gradients are the hjb_avoid
+    # command's).
     R: np.ndarray
 
 
@@ -267,11 +264,12 @@ class ReachCommand(NamedTuple):
         braking = self.braking
         if braking is None:
             return feedback
-        away = retreat(feedback, braking.obstacle_gradient, braking.R)
+        avoid = self.avoid
+        away = retreat(feedback, avoid.obstacle_cost_gradient, braking.R)
         feedback = away + obstacle_braked_feedback(
-            feedback - away, braking.clearance, braking.acceleration
+            feedback - away, avoid.min_clearance, braking.acceleration
         )
-        fleeing = retreat(feedback, braking.moving_gradient, braking.R)
+        fleeing = retreat(feedback, avoid.moving_cost_gradient, braking.R)
         return fleeing + braked_feedback(
             feedback - fleeing, braking.joint_error, braking.acceleration
         )
@@ -484,12 +482,5 @@ def reach_velocity(
     slowed = slowed_feedback(command.feedback, command.moving_cost_gradient, R, slow)
     braking = None
     if braking_acceleration is not None and pull is not None:
-        braking = Braking(
-            q - pull,
-            braking_acceleration,
-            command.min_clearance,
-            command.obstacle_cost_gradient,
-            command.moving_cost_gradient,
-            R,
-        )
+        braking = Braking(q - pull, braking_acceleration, R)
     return ReachCommand(command, feedforward, slow, slowed, braking)

@@ -35,7 +35,12 @@ from hjb_drake.benchmark.report import (
     load_summaries,
     write_episodes_csv,
 )
-from hjb_drake.benchmark.runner import make_jobs, run_jobs
+from hjb_drake.benchmark.runner import (
+    comma_separated,
+    make_jobs,
+    rerun_error,
+    run_jobs,
+)
 from hjb_drake.benchmark.tasks import (
     OBSTACLE_VARIANTS,
     SamplingConfig,
@@ -110,18 +115,22 @@ def run(args, cluster: Cluster | None) -> int:
     # default.)
     stage = args.command_stage or args.plant == "dynamic"
     protocol = Protocol(num_trials=args.trials, command_stage=stage, plant=args.plant)
-    names = [n.strip() for n in args.methods.split(",") if n.strip()]
+    names = comma_separated(args.methods)
     unknown = [n for n in names if n not in METHODS]
     if unknown:
         print(f"error: --methods: unknown {', '.join(unknown)}", file=sys.stderr)
         return 2
+    rerun = set(comma_separated(args.rerun))
+    error = rerun_error(rerun, names, args.resume)
+    if error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     methods = [METHODS[name]() for name in names]
-    cases = [c.strip() for c in args.cases.split(",") if c.strip()]
+    cases = comma_separated(args.cases)
     jobs = make_jobs(methods, task_set, protocol, cases, args.max_tasks)
     previous = []
     episodes_csv = args.output_dir / "avoidance_episodes.csv"
     if args.resume and episodes_csv.exists():
-        rerun = {name.strip() for name in args.rerun.split(",") if name.strip()}
         previous = [s for s in load_summaries(episodes_csv) if s.method not in rerun]
     summaries = run_jobs(
         methods,

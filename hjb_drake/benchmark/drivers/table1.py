@@ -45,10 +45,12 @@ from hjb_drake.benchmark.report import (
     write_report,
 )
 from hjb_drake.benchmark.runner import (
+    comma_separated,
     finished_episodes,
     forget_methods,
     job_key,
     make_jobs,
+    rerun_error,
     run_jobs,
 )
 from hjb_drake.benchmark.tasks import CASES, SamplingConfig, generate_task_set
@@ -233,16 +235,11 @@ def run(args, cluster: Cluster | None) -> int:
     max_tasks = args.max_tasks or (2 if smoke else None)
     calibration_count = args.calibration_tasks or (2 if smoke else 8)
     protocol = Protocol(num_trials=trials, command_stage=stage, plant=args.plant)
-    names = [n.strip() for n in args.methods.split(",") if n.strip()]
-    rerun = {name.strip() for name in args.rerun.split(",") if name.strip()}
-    if rerun and not args.resume:
-        print(
-            "error: --rerun needs --resume (it reruns part of a run)", file=sys.stderr
-        )
-        return 2
-    if not rerun <= set(names):
-        unknown = ", ".join(sorted(rerun - set(names)))
-        print(f"error: --rerun: {unknown} not among --methods", file=sys.stderr)
+    names = comma_separated(args.methods)
+    rerun = set(comma_separated(args.rerun))
+    error = rerun_error(rerun, names, args.resume)
+    if error:
+        print(f"error: {error}", file=sys.stderr)
         return 2
 
     kinematics = ArmKinematics(make_kinematics_plant())
