@@ -364,7 +364,7 @@ def test_the_bounds_line_counts_only_the_episodes_that_record_them():
     from hjb_drake.benchmark.episodes import EpisodeSummary
     from hjb_drake.benchmark.report import bounds_note
 
-    def episode(method, step, excess):
+    def episode(method, step, excess, following=0.002):
         return EpisodeSummary(
             method,
             "regulation",
@@ -383,16 +383,27 @@ def test_the_bounds_line_counts_only_the_episodes_that_record_them():
             np.nan,
             step,
             excess,
+            following,
         )
 
     note = bounds_note(
         [
             episode("hjb_reach", 1.0, 0.0),
             episode("hjb_reach", 0.5, 0.002),
-            episode("hjb", np.nan, np.nan),
+            episode("hjb", np.nan, np.nan, np.nan),
+            # A contact pushed the arm 1.5 rad off its commands, and a joint
+            # 7.5 µrad past its limit: counted apart.
+            episode("rnn", 1.0, 7.5e-6, 1.5),
+            episode("rnn", 1.0, 0.0, 0.3),
+            episode("rnn", 1.0, 0.0),
         ],
-        ["hjb_reach", "hjb", "adp"],
+        ["hjb_reach", "hjb", "rnn", "adp"],
     )
-    assert "over the 2 episodes that record them" in note
-    assert "hjb_reach 1 / 2 mrad" in note
+    assert "over the 5 episodes that record them" in note
+    assert "hjb_reach 1 / 2 mrad" in note and "rnn 1 / 0 mrad" in note
+    assert (
+        "rnn 2 episodes (1 outside a limit, by up to 0.0075 mrad; following "
+        "error up to 1.5 rad)" in note
+    )
+    assert "hjb_reach 2 episodes" not in note
     assert "Not recorded for hjb (" in note and "adp" not in note

@@ -179,6 +179,39 @@ def test_no_joint_passes_its_limit_whatever_is_commanded(
     _drive(lambda _: u, q, np.clip(u_prev, -4, 4), limits)
 
 
+@ARBITRARY
+@given(
+    u=velocities,
+    u_prev=velocities,
+    q=joint_angles,
+    a=accelerations,
+    near=st.tuples(st.integers(0, 5), st.floats(0.0, 0.3), st.booleans()),
+    lag=st.floats(0.0, 1.0),
+)
+def test_neither_a_servos_reference_nor_its_lagging_joint_passes_a_limit(
+    kinematics, u, u_prev, q, a, near, lag
+):
+    # A servo tracking the commanded positions r (r += T u) with a lag of up
+    # to `lag` commands: the measured joint is behind r, so braking on the
+    # measurement alone would let r reach the limit at speed (cut off there
+    # by the servo, which the joint then overshoots). With r given as the
+    # reference, r stays inside, and with it the joint.
+    limits = _limits(kinematics, kinematics.velocity_limits(), a)
+    r = np.clip(q, limits.lower, limits.upper)
+    joint, distance, upper = near
+    r[joint] = (
+        limits.upper[joint] - distance if upper else limits.lower[joint] + distance
+    )
+    u_prev = _start_on_the_braking_curve(r, np.clip(u_prev, -4, 4), limits)
+    for _ in range(TICKS):
+        measured = r - lag * T * u_prev
+        sent = limit_command(u, u_prev, limits, q=measured, reference=r)
+        _within_bounds(sent, u_prev, limits)
+        r = r + T * sent.velocity
+        assert np.all(r >= limits.lower - 1e-9) and np.all(r <= limits.upper + 1e-9)
+        u_prev = sent.velocity
+
+
 @GUARANTEE
 @given(q=joint_angles, e=errors, Q=weights, R=weights, u_prev=velocities)
 def test_the_paper_law_through_the_stage_keeps_every_bound(
@@ -523,8 +556,13 @@ def test_the_braking_stops_a_joint_at_its_limit(scenarios_file, kinematics, plan
 
     result = run_scenario(scenario, controller_factory=make)
     q = result.q[:, joint]
+    # The commanded positions (the servo's reference on the dynamic plant)
+    # come to rest by the limit: braking on the lagging measurement alone,
+    # they reached it at speed and were cut off 1.5 mrad on.
+    commanded = result.q[0, joint] + T * np.cumsum(result.u[:, joint])
+    assert commanded.max() <= upper + 1e-12
     # Exactly on the kinematic plant; on the dynamic one the servo tracks
-    # the braked reference to within 1e-8 rad (measured: 6e-11).
+    # the braked reference to within 1e-8 rad (measured: 1e-9).
     assert q.max() <= upper + (0.0 if plant == "kinematic" else 1e-8)
     assert q[-1] > upper - 0.02  # it got there, and stopped
     assert np.all(_steps(result) <= plus_rounding(DEFAULT_ACCELERATION))

@@ -45,6 +45,19 @@ def test_peak_acceleration_ratio_counts_the_step_from_rest():
     assert metrics.peak_acceleration_ratio(np.zeros((0, 2)), T, [1.0, 1.0]) == 0.0
 
 
+def test_peak_following_error_is_the_arm_off_the_integral_of_its_commands():
+    T = 0.01
+    u = np.array([[1.0, -2.0], [1.0, -2.0], [0.0, 0.0]])
+    # An arm that follows exactly: q_k+1 = q_k + T u_k.
+    q = np.array([[0.5, 0.0], [0.51, -0.02], [0.52, -0.04]])
+    assert metrics.peak_following_error(q, u, T) == pytest.approx(0.0, abs=1e-15)
+    # Joint 1 held where it started (a contact): 0.04 rad off at the end.
+    held = q.copy()
+    held[:, 1] = 0.0
+    assert metrics.peak_following_error(held, u, T) == pytest.approx(0.04)
+    assert metrics.peak_following_error(q[:1], u[:1], T) == 0.0
+
+
 def test_position_limit_excess_is_the_farthest_outside():
     lower, upper = np.array([-1.0, -2.0]), np.array([1.0, 2.0])
     inside = np.array([[0.0, 0.0], [1.0, -2.0]])

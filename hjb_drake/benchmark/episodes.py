@@ -231,6 +231,9 @@ class EpisodeSummary:
     # EpisodeResult; nan in files written before they were recorded).
     peak_acceleration_ratio: float = float("nan")
     position_limit_excess: float = float("nan")
+    # How far the arm was from the integral of its commands, rad (a contact
+    # holding or pushing the arm on the dynamic plant; nan in older files).
+    peak_following_error: float = float("nan")
 
 
 def summarize(
@@ -264,6 +267,7 @@ def summarize(
         tracking_error=tracking_error,
         peak_acceleration_ratio=result.peak_acceleration_ratio,
         position_limit_excess=result.position_limit_excess,
+        peak_following_error=result.peak_following_error,
     )
 
 

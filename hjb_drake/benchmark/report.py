@@ -108,28 +108,52 @@ def cell_stats(
     )
 
 
+# The following error beyond which the arm is counted as held or pushed
+# off its commands (a contact), rad: the dynamic plant's servo lags by a few
+# mrad at full speed; the contacts measured hold it 0.3-9 rad off.
+CONTACT_FOLLOWING_ERROR = 0.05
+
+
 def bounds_note(summaries: list[EpisodeSummary], methods: list[str]) -> str:
     """One line on the commands' steps and the joint positions over every
     episode that records them, per method: the command stage's guarantees,
     checked (or, with the stage off, how far the commands are from them).
-    Episodes run before these figures were recorded (nan) are named, not
-    counted."""
+    The joint positions are counted apart where a contact held or pushed the
+    arm off its commands (following error above CONTACT_FOLLOWING_ERROR: no
+    command keeps a joint pushed by a contact inside its limits). Episodes
+    run before these figures were recorded (nan) are named, not counted."""
     parts = []
     unrecorded = []
     recorded = 0
+    pushed = []
     for method in methods:
         mine = [s for s in summaries if s.method == method]
         if not mine:
             continue
         steps = np.array([s.peak_acceleration_ratio for s in mine])
         excess = np.array([s.position_limit_excess for s in mine])
+        following = np.array([s.peak_following_error for s in mine])
         if np.all(np.isnan(steps)):
             unrecorded.append(method)
             continue
         recorded += int(np.sum(~np.isnan(steps)))
+        contact = following > CONTACT_FOLLOWING_ERROR
+        followed_excess = np.where(contact, 0.0, excess)
         parts.append(
-            f"{method} {np.nanmax(steps):.3g} / {1e3 * np.nanmax(excess):.3g} mrad"
+            f"{method} {np.nanmax(steps):.3g} / "
+            f"{1e3 * np.nanmax(followed_excess):.3g} mrad"
         )
+        if contact.any():
+            outside = contact & (excess > 0.0)
+            pushed.append(
+                (
+                    method,
+                    int(contact.sum()),
+                    int(outside.sum()),
+                    float(np.max(excess[contact])),
+                    float(np.max(following[contact])),
+                )
+            )
     if not parts:
         return "The episodes do not record the command steps and joint positions."
     text = (
@@ -137,8 +161,21 @@ def bounds_note(summaries: list[EpisodeSummary], methods: list[str]) -> str:
         "largest command step against the acceleration limit, max |Δu_i| / (T a_i) "
         "(from rest; a the stage's acceleration limits, 1.4 rad/s² by default; "
         "≤ 1 is within), and the "
-        "farthest any joint went outside its position limits: " + ", ".join(parts) + "."
+        "farthest any joint went outside its position limits while the arm "
+        "followed its commands: " + ", ".join(parts) + "."
     )
+    if pushed:
+        text += (
+            " A contact held or pushed the arm off its commands (following "
+            f"error above {1e3 * CONTACT_FOLLOWING_ERROR:.0f} mrad, "
+            "peak_following_error) in: "
+            + ", ".join(
+                f"{method} {count} episodes ({outside} outside a limit, by up "
+                f"to {1e3 * worst:.3g} mrad; following error up to {error:.2g} rad)"
+                for method, count, outside, worst, error in pushed
+            )
+            + "."
+        )
     if unrecorded:
         text += (
             f" Not recorded for {', '.join(unrecorded)} (episodes run before "

@@ -25,9 +25,15 @@ Guarantees (property-tested in tests/test_guarantees.py): |u_i| <= v_i and
 braking bound of the position it started from, a joint integrated exactly
 (q_{k+1} = q_k + T u_k) never passes its limit: the bound is recursively
 feasible (from speed u at distance d with u <= brake_speed(d), the next
-distance d - T u still allows u - a T, and from below a T a stop). A stop (``stop=True``: a stale
-target, a fault, Ctrl-C) is the same stage with a zero target: a ramp at
-the acceleration limit, never a step, and so is the resume.
+distance d - T u still allows u - a T, and from below a T a stop). The
+commanded positions (`reference`, the integral of the commands sent) are
+such a joint whatever the plant: a servo tracking them (the dynamic plant,
+a UR10 under ``speedj``) is given a reference that comes to rest by the
+limit, never one cut off there at speed, which is what drove the measured
+joint past it when the braking saw only the lagging measurement. A stop
+(``stop=True``: a stale target, a fault, Ctrl-C) is the same stage with a
+zero target: a ramp at the acceleration limit, never a step, and so is the
+resume.
 """
 
 from __future__ import annotations
@@ -146,6 +152,7 @@ def limit_command(
     limits: CommandLimits,
     *,
     q=None,
+    reference=None,
     previous_acceleration=None,
     stop: bool = False,
 ) -> StageOutput:
@@ -156,9 +163,14 @@ def limit_command(
         previous_velocity: the command sent at the previous tick (n,),
             within the velocity limits.
         limits: the stage's limits.
-        q: the joint positions the command starts from (n,), or None to
-            skip the position braking (a non-finite measurement: a stop from
-            a command that obeyed the bound stays inside the limits anyway).
+        q: the joint positions the command starts from (n,), or None (a
+            non-finite measurement: braking on `reference` alone, or none).
+        reference: the commanded positions (n,), the integral of the
+            commands sent (what a servo tracking ``speedj`` follows, ahead
+            of the measured `q` while the arm moves), or None. With both,
+            each joint brakes on whichever of the two is nearer the limit
+            it moves toward, so neither the servo's reference nor the
+            measured joint is driven past it.
         previous_acceleration: the previous tick's acceleration (n,), for
             the jerk limit (zero when None).
         stop: bring the arm to rest (the target is zero).
@@ -187,16 +199,24 @@ def limit_command(
     # the bound is above w wherever the distance to the nearer limit is at
     # least the stopping distance from w.
     bounds = None
+    if q is None:
+        q = reference
+        reference = None
     if q is not None:
-        q = np.asarray(q, dtype=float)
-        distance = limits._half_range - np.abs(q - limits._centre)
+        if reference is None:
+            q_low = q_high = np.asarray(q, dtype=float)
+            distance = limits._half_range - np.abs(q_low - limits._centre)
+        else:
+            q_low = np.minimum(q, reference)
+            q_high = np.maximum(q, reference)
+            distance = np.minimum(q_low - limits.lower, limits.upper - q_high)
         w = np.maximum(np.abs(target), np.abs(u_prev))
         stop_distance = (
             w * (w + limits._step) * limits._inverse_twice_acceleration
             + limits._stop_slack
         )
         if not (distance >= stop_distance).all():
-            bounds = _braking_bounds(q, limits)
+            bounds = _braking_bounds(q_low, q_high, limits)
             braked = np.clip(target, *bounds)
             limited = limited or not np.array_equal(braked, target)
             target = braked
@@ -246,11 +266,13 @@ def limit_command(
     return StageOutput(command, limited, acceleration)
 
 
-def _braking_bounds(q, limits: CommandLimits):
-    """The per-joint speed interval the position braking allows at `q`."""
+def _braking_bounds(q_low, q_high, limits: CommandLimits):
+    """The per-joint speed interval the position braking allows with the
+    joint at `q_high` as seen from its upper limit and at `q_low` from its
+    lower one (the same positions, or the nearer of two to each limit)."""
     a, T, velocity = limits.acceleration, limits.period, limits.velocity
-    upper = np.minimum(velocity, brake_speed(limits.upper - q, a, T))
-    lower = -np.minimum(velocity, brake_speed(q - limits.lower, a, T))
+    upper = np.minimum(velocity, brake_speed(limits.upper - q_high, a, T))
+    lower = -np.minimum(velocity, brake_speed(q_low - limits.lower, a, T))
     return lower, upper
 
 

@@ -78,7 +78,9 @@ class JointVelocityController(LeafSystem):
     diagram) the command then goes through
     ``hjb_drake.control.command_stage.limit_command`` in the same update
     (no second Python call per tick): acceleration-limited, within the
-    velocity limits, braking before the position limits; a fault, a stale
+    velocity limits, braking before the position limits (both the measured
+    joints' and the commanded positions', the integral of the commands sent,
+    which a servo tracks ahead of the measurement); a fault, a stale
     target (``target_stamp`` older than the timeout) or a stop request
     (``request_stop``) ramp the arm to rest at the acceleration limit, and
     it ramps back when they clear. Without one the command is the
@@ -172,6 +174,11 @@ class JointVelocityController(LeafSystem):
         self._stale_index = self.DeclareDiscreteState(1)
         self._acceleration_index = self.DeclareDiscreteState(n)
         self._stop_index = self.DeclareDiscreteState(1)
+        # The commanded positions, the integral of the commands sent (NaN
+        # until the first tick sets them to the measured positions): the
+        # servo's reference, which the position braking keeps inside the
+        # limits as well as the measured joints.
+        self._reference_index = self.DeclareDiscreteState(np.full(n, np.nan))
         # The last commands sent, oldest first (the latency predictor's).
         self._sent_index = self.DeclareDiscreteState(MAX_PREDICTED_PERIODS * n)
         # The latency estimate: [periods, mismatch of each candidate], and
@@ -285,6 +292,16 @@ class JointVelocityController(LeafSystem):
         if self._latency_periods is None:
             return int(context.get_discrete_state(self._latency_index).GetAtIndex(0))
         return self._latency_periods
+
+    def commanded_positions(self, context) -> np.ndarray | None:
+        """The commanded positions in `context`: the measured positions at
+        the first tick plus T times every command sent since (what the
+        position braking keeps inside the limits with the measurement);
+        None without a stage or before the first tick."""
+        if self._stage is None:
+            return None
+        reference = context.get_discrete_state(self._reference_index).get_value()
+        return reference.copy() if np.isfinite(reference).all() else None
 
     def stopping_time(self, context) -> float:
         """How long a stop from the command held in `context` takes, s
@@ -451,11 +468,17 @@ class JointVelocityController(LeafSystem):
         return self._send(context, discrete, _zeros(self._n), None, True)
 
     def _send(self, context, discrete, u, q, stop) -> np.ndarray:
+        reference = context.get_discrete_state(self._reference_index).get_value()
+        if not math.isfinite(float(reference.sum())):
+            # The first tick (or one after a fault at the first): the arm
+            # starts where it is measured.
+            reference = None if q is None else q
         sent = limit_command(
             u,
             context.get_discrete_state(self._u_index).get_value(),
             self._stage,
             q=q,
+            reference=reference,
             previous_acceleration=(
                 context.get_discrete_state(self._acceleration_index).get_value()
                 if self._stage.jerk is not None
@@ -466,6 +489,10 @@ class JointVelocityController(LeafSystem):
         if sent.acceleration is not None:
             discrete.set_value(self._acceleration_index, sent.acceleration)
         discrete.set_value(self._limited_index, _scalar(float(sent.limited)))
+        if reference is not None:
+            discrete.set_value(
+                self._reference_index, reference + self._period * sent.velocity
+            )
         if self._latency_periods != 0:
             history = context.get_discrete_state(self._sent_index).get_value()
             discrete.set_value(

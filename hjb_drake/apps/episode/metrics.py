@@ -99,6 +99,22 @@ def position_limit_excess(q, lower, upper) -> float:
     return float(max(np.max(below), np.max(above), 0.0))
 
 
+def peak_following_error(q, u, period: float) -> float:
+    """Returns max over steps and joints of |q_k - r_k|, rad: how far the
+    arm was from its commanded positions r_k = q_0 + T (u_0 + ... + u_k-1),
+    the integral of the commands sent (what a servo tracking ``speedj``
+    follows), with q (N, n) at the control instants and u (N, n) the
+    command held from each. About zero on the kinematic plant (inside the
+    limits), the servo's lag on the dynamic one (a few mrad at speed), and
+    far more when a contact holds the arm or pushes it."""
+    q = np.asarray(q, dtype=float)
+    u = np.asarray(u, dtype=float)
+    if q.shape[0] < 2:
+        return 0.0
+    commanded = q[0] + period * np.cumsum(u[:-1], axis=0)
+    return float(np.max(np.abs(q[1:] - commanded)))
+
+
 def sign_flips(u, *, tail_steps: int, tolerance: float = 1e-6) -> int:
     """Counts sign changes between consecutive commands, per joint, over the
     last `tail_steps` steps, ignoring components below `tolerance`: a settled

@@ -73,6 +73,9 @@ class EpisodeResult:
     peak_acceleration_ratio: float
     # How far any joint went outside its position limits, rad (0: never).
     position_limit_excess: float
+    # How far the arm ever was from the integral of its commands, rad
+    # (metrics.peak_following_error: a contact shows here).
+    peak_following_error: float
     # Whether every target pose was reachable (see preflight).
     reachable: bool
     # Sign changes of the command over its last second (0 when settled).
@@ -307,6 +310,7 @@ def _collect(
         position_limit_excess=metrics.position_limit_excess(
             q, *hjb.kinematics.position_limits()
         ),
+        peak_following_error=metrics.peak_following_error(q, u, period),
         reachable=preflight.reachable,
         final_sign_flips=metrics.sign_flips(u, tail_steps=tail),
         notes=list(preflight.messages),
