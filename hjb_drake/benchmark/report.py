@@ -161,8 +161,10 @@ def bounds_note(summaries: list[EpisodeSummary], methods: list[str]) -> str:
         "largest command step against the acceleration limit, max |Δu_i| / (T a_i) "
         "(from rest; a the stage's acceleration limits, 1.4 rad/s² by default; "
         "≤ 1 is within), and the "
-        "farthest any joint went outside its position limits while the arm "
-        "followed its commands: " + ", ".join(parts) + "."
+        "farthest any joint went outside its position limits (but where a "
+        "contact pushed the arm off its commands, counted next): "
+        + ", ".join(parts)
+        + "."
     )
     if pushed:
         text += (
