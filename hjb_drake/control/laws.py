@@ -406,7 +406,7 @@ class HjbLaw:
         velocity, scale = saturate_velocity(velocity, self.velocity_limits)
         if scale != 1.0:
             feedback = feedback * scale
-        if not math.isfinite(float(velocity.sum())):
+        if not math.isfinite(sum(velocity.tolist())):
             return _faulted_command(n)
         if magnitude_squared > 0.0:
             residual = (
