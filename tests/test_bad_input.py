@@ -221,6 +221,10 @@ def _one_line_error(err: str) -> str:
         ("  command_stage: {jerk_limits: [1, 2]}\n", "command_stage.jerk_limits"),
         ("  command_stage: {latency_periods: 9}\n", "command_stage.latency_periods"),
         ("  command_stage: {acceleration: 2}\n", "command_stage.acceleration"),
+        (
+            "  command_stage: {following_error_limit: -0.1}\n",
+            "command_stage.following_error_limit",
+        ),
     ],
     ids=[
         "target_in_obstacle",
@@ -232,6 +236,7 @@ def _one_line_error(err: str) -> str:
         "stage_jerk",
         "stage_latency",
         "stage_unknown_field",
+        "stage_following_error",
     ],
 )
 def test_run_exits_2_with_one_line(tmp_path, capsys, extra, named):
@@ -284,6 +289,16 @@ def _set(obj, dotted: str, value):
             "command_stage.position_margin",
             -0.1,
             "command_stage.position_margin: must be in [0, 0.5] rad",
+        ),
+        (
+            "command_stage.following_error_limit",
+            float("inf"),
+            "command_stage.following_error_limit: must be null or a positive",
+        ),
+        (
+            "command_stage.following_error_limit",
+            True,
+            "command_stage.following_error_limit: must be null or a positive",
         ),
     ],
 )

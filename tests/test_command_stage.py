@@ -32,7 +32,7 @@ from hjb_drake.control.command_stage import (
     command_limits,
     limit_command,
 )
-from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig
+from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig, HjbReachConfig
 from hjb_drake.control.latency import update_latency_estimate
 from hjb_drake.control.reach import GoalMemory, reach_velocity
 from hjb_drake.control.registry import FACTORIES
@@ -210,6 +210,42 @@ def test_neither_a_servos_reference_nor_its_lagging_joint_passes_a_limit(
         r = r + T * sent.velocity
         assert np.all(r >= limits.lower - 1e-9) and np.all(r <= limits.upper + 1e-9)
         u_prev = sent.velocity
+
+
+def test_the_protective_stop_ramps_the_arm_to_rest_while_it_is_off_track(
+    kinematics,
+):
+    limits = command_limits(
+        kinematics.velocity_limits(),
+        1.4,
+        kinematics.position_limits(),
+        T,
+        following_error=0.05,
+    )
+    u_prev = np.array([1.0, -0.5, 0.2, 0.0, 0.3, 0.0])
+    reference = np.array([0.1, -1.5, 1.5, -1.5, -1.5, 0.2])
+    # Within the limit (a servo's lag): the command goes through.
+    lagging = reference - 0.04 * np.sign(u_prev)
+    sent = limit_command(u_prev, u_prev, limits, q=lagging, reference=reference)
+    assert not sent.off_track and np.array_equal(sent.velocity, u_prev)
+    # A joint held 6 cm off its commanded position (a contact): a ramp to
+    # rest at the acceleration limit, whatever the law asks for, reported.
+    held = reference.copy()
+    held[2] -= 0.06
+    u = u_prev
+    for _ in range(200):
+        sent = limit_command(2.0 * u_prev, u, limits, q=held, reference=reference)
+        assert sent.off_track and sent.limited
+        _within_bounds(sent, u, limits)
+        assert np.all(np.abs(sent.velocity) <= np.abs(u) + 1e-15)
+        u = sent.velocity
+    assert np.array_equal(u, np.zeros(6))
+    # Without a limit, or without a reference, no protective stop.
+    plain = _limits(kinematics, kinematics.velocity_limits(), 1.4)
+    assert not limit_command(
+        u_prev, u_prev, plain, q=held, reference=reference
+    ).off_track
+    assert not limit_command(u_prev, u_prev, limits, q=held).off_track
 
 
 @GUARANTEE
@@ -568,6 +604,46 @@ def test_the_braking_stops_a_joint_at_its_limit(scenarios_file, kinematics, plan
     assert np.all(_steps(result) <= plus_rounding(DEFAULT_ACCELERATION))
     # (On the dynamic plant the servo settles the last micro-radians.)
     assert np.abs(result.u[-1, joint]) < 1e-6
+
+
+def test_the_protective_stop_brings_an_arm_held_by_a_contact_to_rest():
+    # Table I's task t07s4 starts with the wrist inside the forearm's
+    # collision geometry: on the dynamic plant the self-contact holds the
+    # arm while hjb_reach commands it on (the servo's reference runs away).
+    # With a following-error limit the stage ramps the arm to rest once a
+    # joint is 5 cm off its commanded position, and holds it there.
+    tasks = TaskSet.load(ROOT / "docs" / "results" / "tasks.json").case("regulation")
+    index = [task.task_id for task in tasks].index("t07s4")
+
+    def run(limit):
+        scenario = episode_scenario(
+            "regulation",
+            tasks[index],
+            index,
+            0,
+            Protocol(num_trials=1, command_stage=True, plant="dynamic"),
+            HjbReachConfig(),
+        )
+        scenario.duration = 3.0
+        scenario.command_stage.following_error_limit = limit
+        return run_scenario(scenario)
+
+    pressed = run(None)
+    assert pressed.protective_stop.size == 0
+    assert pressed.peak_following_error > 1.0  # measured: 3.4 rad
+    assert np.abs(pressed.u[-1]).max() > 0.5  # still driving into the contact
+    stopped = run(0.05)
+    flagged = stopped.protective_stop > 0.5
+    assert flagged.any()
+    first = int(np.argmax(flagged))
+    assert flagged[first:].all()  # held: the arm stays off its reference
+    # A ramp at the acceleration limit from there, to rest.
+    assert np.all(_steps(stopped) <= plus_rounding(DEFAULT_ACCELERATION))
+    speed = np.abs(stopped.u[first - 1 :]).max(axis=1)
+    assert np.all(np.diff(speed) <= 1e-12)
+    assert np.allclose(stopped.u[-1], 0.0)
+    assert stopped.peak_following_error < 0.5  # measured: 0.23 rad
+    assert "protective stop" in stopped.summary()
 
 
 def test_the_predictor_undoes_a_known_latency(scenarios_file):

@@ -67,6 +67,9 @@ class Protocol:
     # The plant: "kinematic" (the paper's protocol) or "dynamic" (the
     # servo-driven MultibodyPlant, on which the stage is on by default).
     plant: str = "kinematic"
+    # The command stage's protective stop on every method alike, rad
+    # (command_stage.following_error_limit; None: none, the default).
+    following_error_limit: float | None = None
 
 
 def _trial_rng(protocol: Protocol, case: str, task_index: int, trial: int):
@@ -184,6 +187,7 @@ def episode_scenario(
     scenario.plant.measurement_noise_std = protocol.measurement_noise_std
     if protocol.command_stage:
         scenario.command_stage.enabled = True
+    scenario.command_stage.following_error_limit = protocol.following_error_limit
     scenario.random_seed = int(rng.integers(2**31 - 1))
     scenario.start = StartConfig(joint_positions=q0.tolist())
     scenario.controller = copy.deepcopy(config)

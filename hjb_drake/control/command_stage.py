@@ -33,7 +33,11 @@ limit, never one cut off there at speed, which is what drove the measured
 joint past it when the braking saw only the lagging measurement. A stop
 (``stop=True``: a stale target, a fault, Ctrl-C) is the same stage with a
 zero target: a ramp at the acceleration limit, never a step, and so is the
-resume.
+resume. So is the optional protective stop (``following_error``): while a
+measured joint is farther than that from its commanded position, which only
+a contact holding or pushing the arm does, the arm is brought to rest (a
+command cannot keep a pushed joint inside its limits; stopping it from
+driving on against the contact does, measured on the dynamic plant).
 """
 
 from __future__ import annotations
@@ -67,6 +71,10 @@ class CommandLimits:
         lower, upper: the joint-position limits the braking keeps, rad (n,).
         period: T, the control period, s.
         jerk: the optional jerk limit, rad/s³ (n,), or None.
+        following_error: the protective stop's limit, rad, or None (none):
+            while any measured joint is farther than this from its commanded
+            position (a contact holding or pushing the arm), the stage
+            stops the arm as for ``stop``.
     """
 
     velocity: np.ndarray
@@ -75,6 +83,7 @@ class CommandLimits:
     upper: np.ndarray
     period: float
     jerk: np.ndarray | None = None
+    following_error: float | None = None
 
     def __post_init__(self):
         # Derived once (the stage runs at every tick): reciprocals, the
@@ -112,6 +121,9 @@ class StageOutput(NamedTuple):
     # Its acceleration (u - u_prev) / T, rad/s² (n,), the jerk limit's
     # memory: computed only with a jerk limit (None otherwise).
     acceleration: np.ndarray | None = None
+    # Whether the protective stop was stopping the arm (a measured joint
+    # farther than the following-error limit from its commanded position).
+    off_track: bool = False
 
 
 def brake_speed(distance, rate, period):
@@ -176,14 +188,26 @@ def limit_command(
         stop: bring the arm to rest (the target is zero).
 
     Returns:
-        The command, whether the stage changed `u`, and (with a jerk limit)
-        its acceleration.
+        The command, whether the stage changed `u`, (with a jerk limit) its
+        acceleration, and whether the protective stop was on.
     """
     # (The hot path: one call per control tick. Whole-array numpy calls,
     # and the per-joint bounds only where they can bind.)
     u = np.asarray(u, dtype=float)
     u_prev = np.asarray(previous_velocity, dtype=float)
     limited = False
+    off_track = False
+    if (
+        limits.following_error is not None
+        and q is not None
+        and reference is not None
+        and float(np.max(np.abs(np.subtract(q, reference)))) > limits.following_error
+    ):
+        # The protective stop: the arm is not where it was commanded to be
+        # (the UR10 stops on a collision; a contact is what holds or pushes
+        # a servo's joint this far off its reference).
+        off_track = True
+        stop = True
     if stop:
         limited = bool(u.any())
         target = np.zeros_like(u)
@@ -231,7 +255,7 @@ def limit_command(
     if limits.jerk is None and bounds is None:
         # Within the velocity and acceleration limits by construction (a
         # convex combination of u_prev and a target within them).
-        return StageOutput(command, limited)
+        return StageOutput(command, limited, None, off_track)
     if bounds is None:
         bounds = (-limits.velocity, limits.velocity)
     # 4. The jerk limit (soft: the hard bounds below win).
@@ -263,7 +287,7 @@ def limit_command(
     command = np.clip(command, low, high)
     limited = not np.array_equal(command, u)
     acceleration = (command - u_prev) / T if limits.jerk is not None else None
-    return StageOutput(command, limited, acceleration)
+    return StageOutput(command, limited, acceleration, off_track)
 
 
 def _braking_bounds(q_low, q_high, limits: CommandLimits):
@@ -284,10 +308,12 @@ def command_limits(
     *,
     jerk=None,
     position_margin: float = 0.0,
+    following_error: float | None = None,
 ) -> CommandLimits:
     """`CommandLimits` from per-joint arrays (or scalars broadcast to n):
     the velocity limits set n; the braking keeps `position_margin` rad inside
-    the `position_limits` pair (lower, upper)."""
+    the `position_limits` pair (lower, upper); `following_error` (rad, or
+    None) is the protective stop's limit."""
     velocity = np.asarray(velocity, dtype=float).reshape(-1)
     n = velocity.size
 
@@ -302,6 +328,7 @@ def command_limits(
         upper=upper - position_margin,
         period=float(period),
         jerk=None if jerk is None else per_joint(jerk),
+        following_error=None if following_error is None else float(following_error),
     )
 
 

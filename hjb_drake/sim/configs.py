@@ -136,6 +136,13 @@ class CommandStageConfig:
     # RTDE has about 1 to 2 periods, the simulated servo's lag adds about
     # 1); 0: no prediction.
     latency_periods: int | None = None
+    # The protective stop, rad (null: none): while any measured joint is
+    # farther than this from its commanded position (the integral of the
+    # commands sent), the stage ramps the arm to rest and holds it there, as
+    # a UR10 stops on a collision. Only a contact holds or pushes the arm
+    # that far (the dynamic plant's servo lags by a few mrad at full
+    # speed); under command latency the predicted positions are compared.
+    following_error_limit: float | None = None
 
     def is_on(self, plant: "PlantConfig") -> bool:
         """Whether the stage runs with `plant`."""
@@ -152,6 +159,7 @@ class CommandStageConfig:
             period,
             jerk=self.jerk_limits,
             position_margin=self.position_margin,
+            following_error=self.following_error_limit,
         )
 
 
@@ -348,6 +356,17 @@ def validate_command_stage(stage: CommandStageConfig) -> None:
     if not (math.isfinite(margin) and 0.0 <= margin <= 0.5):
         raise ScenarioError(
             f"command_stage.position_margin: must be in [0, 0.5] rad, got {margin}"
+        )
+    limit = stage.following_error_limit
+    if limit is not None and not (
+        isinstance(limit, (int, float))
+        and not isinstance(limit, bool)
+        and math.isfinite(limit)
+        and limit > 0.0
+    ):
+        raise ScenarioError(
+            "command_stage.following_error_limit: must be null or a positive "
+            f"number of rad, got {limit!r}"
         )
 
 

@@ -231,6 +231,8 @@ def add_control_loop(
     if collision_cost is not None:
         builder.Connect(collision_cost, controller.GetInputPort("collision_cost"))
     stage_signals = {}
+    if stage_on and command_stage.following_error_limit is not None:
+        stage_signals["protective_stop"] = controller.GetOutputPort("protective_stop")
     if stage_on and target_stamp is not None:
         # The stage stops the arm for a stale target itself, as a ramp.
         builder.Connect(target_stamp, controller.GetInputPort("target_stamp"))

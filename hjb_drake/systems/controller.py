@@ -41,6 +41,7 @@ class HjbController(JointVelocityController):
         - compute_time
         - command_limited
         - target_stale
+        - protective_stop
 
     Ports (see ``JointVelocityController``):
         estimated_state (2n): [q ; v] of the arm.
@@ -56,8 +57,9 @@ class HjbController(JointVelocityController):
         saturated (1): 1 when the command was scaled to the limits.
         fault (1): 1 when an input was non-finite (the command is then zero).
         compute_time (1): wall-clock seconds of the law at the last update.
-        target_stamp (1), command_limited (1), target_stale (1): the
-            command stage's (see ``JointVelocityController``).
+        target_stamp (1), command_limited (1), target_stale (1),
+            protective_stop (1): the command stage's (see
+            ``JointVelocityController``).
 
     Args:
         kinematics: pose and Jacobian of the end effector.

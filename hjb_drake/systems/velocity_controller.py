@@ -109,6 +109,9 @@ class JointVelocityController(LeafSystem):
             (always 0 without a stage).
         target_stale (1): 1 when the stage was stopping the arm for a
             stale target (always 0 without a stage or a timeout).
+        protective_stop (1): 1 when the stage was stopping the arm because
+            a measured joint was farther than the stage's following-error
+            limit from its commanded position (always 0 without one).
 
     Args:
         kinematics: pose and Jacobian of the end effector.
@@ -179,6 +182,9 @@ class JointVelocityController(LeafSystem):
         # servo's reference, which the position braking keeps inside the
         # limits as well as the measured joints.
         self._reference_index = self.DeclareDiscreteState(np.full(n, np.nan))
+        # 1 while the protective stop (a following-error limit) was stopping
+        # the arm.
+        self._off_track_index = self.DeclareDiscreteState(1)
         # The last commands sent, oldest first (the latency predictor's).
         self._sent_index = self.DeclareDiscreteState(MAX_PREDICTED_PERIODS * n)
         # The latency estimate: [periods, mismatch of each candidate], and
@@ -213,6 +219,7 @@ class JointVelocityController(LeafSystem):
         self.DeclareStateOutputPort("compute_time", self._time_index)
         self.DeclareStateOutputPort("command_limited", self._limited_index)
         self.DeclareStateOutputPort("target_stale", self._stale_index)
+        self.DeclareStateOutputPort("protective_stop", self._off_track_index)
 
     @property
     def period(self) -> float:
@@ -490,6 +497,8 @@ class JointVelocityController(LeafSystem):
         if sent.acceleration is not None:
             discrete.set_value(self._acceleration_index, sent.acceleration)
         discrete.set_value(self._limited_index, _scalar(float(sent.limited)))
+        if self._stage.following_error is not None:
+            discrete.set_value(self._off_track_index, _scalar(float(sent.off_track)))
         if reference is not None:
             discrete.set_value(
                 self._reference_index, reference + self._period * sent.velocity

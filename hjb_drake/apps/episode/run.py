@@ -89,6 +89,10 @@ class EpisodeResult:
     # 1 where the command stage changed the command of step k (N,; all 0
     # without a stage).
     command_limited: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    # 1 where the stage's protective stop (command_stage.
+    # following_error_limit) was stopping the arm at step k (N,; empty
+    # without one).
+    protective_stop: np.ndarray = field(default_factory=lambda: np.zeros(0))
     # The controller's own word on how it ended (hjb_avoid: free, escaping
     # or stalled), when it has one.
     controller_status: str | None = None
@@ -167,6 +171,13 @@ class EpisodeResult:
             lines.append(
                 "command stage: changed the command on "
                 f"{100 * float(np.mean(self.command_limited)):.0f} % of the steps"
+            )
+        if self.protective_stop.size and self.protective_stop.any():
+            first = int(np.argmax(self.protective_stop > 0.5))
+            lines.append(
+                "protective stop: an arm joint was off its commanded position by "
+                "more than command_stage.following_error_limit from t = "
+                f"{self.times[first]:.2f} s (a contact); the arm was brought to rest"
             )
         if self.controller_status:
             lines.append(self.controller_status)
@@ -317,6 +328,7 @@ def _collect(
         target_stale=logs.computed_or_empty("target_stale"),
         command_dropped=logs.computed_or_empty("command_dropped"),
         command_limited=logs.computed_or_empty("command_limited"),
+        protective_stop=logs.computed_or_empty("protective_stop"),
         controller_status=hjb.controller.status_text(
             hjb.controller.GetMyContextFromRoot(context)
         ),

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import time
@@ -111,8 +112,26 @@ def parse_args(argv):
         "paper's protocol; dynamic: the servo-driven MultibodyPlant, about "
         "10x the cost, with the command stage on)",
     )
+    parser.add_argument(
+        "--following-error-limit",
+        type=_positive_float,
+        metavar="RAD",
+        help="with the command stage, its protective stop on every method "
+        "alike: the arm is brought to rest while a joint is farther than RAD "
+        "from its commanded position (a contact; default: none)",
+    )
     add_cluster_argument(parser)
     return parser.parse_args(argv)
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
 
 
 def calibration_target(calibration_tasks, protocol, args) -> float:
@@ -223,8 +242,10 @@ def run(args, cluster: Cluster | None) -> int:
     # (The dynamic plant has the stage on, as every run on it does by
     # default.)
     stage = args.command_stage or args.plant == "dynamic"
-    suffix = ("_stage" if args.command_stage else "") + (
-        "_dynamic" if args.plant == "dynamic" else ""
+    suffix = (
+        ("_stage" if args.command_stage else "")
+        + ("_dynamic" if args.plant == "dynamic" else "")
+        + ("_protective" if args.following_error_limit is not None else "")
     )
     output_dir = args.output_dir or (
         Path("outputs/table1_smoke" + suffix)
@@ -234,7 +255,19 @@ def run(args, cluster: Cluster | None) -> int:
     trials = args.trials or (2 if smoke else 10)
     max_tasks = args.max_tasks or (2 if smoke else None)
     calibration_count = args.calibration_tasks or (2 if smoke else 8)
-    protocol = Protocol(num_trials=trials, command_stage=stage, plant=args.plant)
+    if args.following_error_limit is not None and not stage:
+        print(
+            "error: --following-error-limit: the protective stop is the command "
+            "stage's (add --command-stage, or --plant dynamic)",
+            file=sys.stderr,
+        )
+        return 2
+    protocol = Protocol(
+        num_trials=trials,
+        command_stage=stage,
+        plant=args.plant,
+        following_error_limit=args.following_error_limit,
+    )
     names = comma_separated(args.methods)
     rerun = set(comma_separated(args.rerun))
     error = rerun_error(rerun, names, args.resume)
@@ -330,6 +363,11 @@ def run(args, cluster: Cluster | None) -> int:
         + (" --smoke" if smoke else "")
         + (" --command-stage" if args.command_stage else "")
         + (f" --plant {args.plant}" if args.plant != "kinematic" else "")
+        + (
+            f" --following-error-limit {args.following_error_limit:g}"
+            if args.following_error_limit is not None
+            else ""
+        )
     )
     notes = [
         (
@@ -356,6 +394,11 @@ def run(args, cluster: Cluster | None) -> int:
         title="Table I, reproduced"
         + (" with the command stage on every method" if stage else "")
         + (" on the dynamic plant" if args.plant == "dynamic" else "")
+        + (
+            " with the protective stop"
+            if args.following_error_limit is not None
+            else ""
+        )
         + (" (smoke run)" if smoke else ""),
         notes=notes,
         appendix=appendix,
