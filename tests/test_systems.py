@@ -67,6 +67,7 @@ def test_controller_ports_and_no_feedthrough(kinematics):
         "compute_time",
         "command_limited",
         "target_stale",
+        "protective_stop",
     ]
     assert not controller.HasAnyDirectFeedthrough()
     assert controller.period == pytest.approx(0.008)
