@@ -8,6 +8,7 @@ field types at run time.)"""
 
 import dataclasses
 import math
+import numbers
 import types
 import typing
 from pathlib import Path
@@ -364,11 +365,17 @@ def check_vector(value, size: int, path: str, *, positive: bool = False) -> None
         raise ScenarioError(f"{path}: every element must be > 0, got {array.tolist()}")
 
 
+def _is_number(value) -> bool:
+    # (A bool is an int to Python, not a number to a scenario; a string set
+    # from Python would make math.isfinite raise.)
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
 def check_positive(value: float, path: str) -> None:
-    if not (math.isfinite(value) and value > 0.0):
-        raise ScenarioError(f"{path}: must be a positive number, got {value}")
+    if not (_is_number(value) and math.isfinite(value) and value > 0.0):
+        raise ScenarioError(f"{path}: must be a positive number, got {value!r}")
 
 
 def check_nonnegative(value: float, path: str) -> None:
-    if not (math.isfinite(value) and value >= 0.0):
-        raise ScenarioError(f"{path}: must be a number >= 0, got {value}")
+    if not (_is_number(value) and math.isfinite(value) and value >= 0.0):
+        raise ScenarioError(f"{path}: must be a number >= 0, got {value!r}")

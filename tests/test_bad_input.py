@@ -293,12 +293,12 @@ def _set(obj, dotted: str, value):
         (
             "command_stage.following_error_limit",
             float("inf"),
-            "command_stage.following_error_limit: must be null or a positive",
+            "command_stage.following_error_limit: must be a positive number",
         ),
         (
             "command_stage.following_error_limit",
             True,
-            "command_stage.following_error_limit: must be null or a positive",
+            "command_stage.following_error_limit: must be a positive number",
         ),
     ],
 )

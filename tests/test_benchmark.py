@@ -256,7 +256,8 @@ def test_a_bad_rerun_is_one_line_and_writes_nothing(
     "flags, message",
     [
         (["--following-error-limit", "0.05"], "the protective stop is the command"),
-        (["--following-error-limit", "-1"], "must be a positive number"),
+        (["--following-error-limit", "-1"], "must be a positive number, got -1"),
+        (["--following-error-limit", "nan"], "must be a positive number, got nan"),
     ],
 )
 def test_a_protective_stop_without_the_stage_is_one_line_and_writes_nothing(
@@ -265,14 +266,10 @@ def test_a_protective_stop_without_the_stage_is_one_line_and_writes_nothing(
     from hjb_drake.benchmark.drivers.table1 import main
 
     output = tmp_path / "out"
-    try:
-        code = main(["--smoke", "--output-dir", str(output), *flags])
-    except SystemExit as exit:  # (argparse's own exit on a bad value)
-        code = exit.code
-    assert code == 2
+    assert main(["--smoke", "--output-dir", str(output), *flags]) == 2
     err = capsys.readouterr().err
-    assert message in err.strip().splitlines()[-1]
-    assert not output.exists()
+    assert len(err.strip().splitlines()) == 1 and err.startswith("error: ")
+    assert message in err and not output.exists()
 
 
 def test_calibration_file_round_trips_and_names_a_missing_method(tmp_path):

@@ -86,12 +86,19 @@ def _start_on_the_braking_curve(q, u_prev, limits):
     return np.clip(u_prev, lower, upper)
 
 
-def _drive(law, q, u_prev, limits, ticks=TICKS):
+def _drive(law, q, u_prev, limits, ticks=TICKS, lag=None):
     """`ticks` ticks of `law(q)` through the stage on a kinematic joint
-    (q += T u), checking the bounds at each; returns the last command."""
+    (q += T u), checking the bounds at each; returns the last command. With
+    a `lag` (in commands), q is a servo's reference, given to the stage as
+    the commanded positions, and the stage measures a joint that far
+    behind it."""
     u_prev = _start_on_the_braking_curve(q, u_prev, limits)
     for _ in range(ticks):
-        sent = limit_command(law(q), u_prev, limits, q=q)
+        if lag is None:
+            sent = limit_command(law(q), u_prev, limits, q=q)
+        else:
+            measured = q - lag * T * u_prev
+            sent = limit_command(law(q), u_prev, limits, q=measured, reference=q)
         _within_bounds(sent, u_prev, limits)
         q = q + T * sent.velocity
         assert np.all(q >= limits.lower - 1e-9)
@@ -157,13 +164,23 @@ def test_the_stage_bounds_velocity_and_acceleration(
     assert sent.limited == (not np.array_equal(sent.velocity, u))
 
 
+near_a_limit = st.tuples(st.integers(0, 5), st.floats(0.0, 0.3), st.booleans())
+
+
+def _started_near_a_limit(q, limits, near):
+    """`q` inside the limits, with joint `near[0]` `near[1]` rad inside its
+    upper (`near[2]`) or lower limit."""
+    q = np.clip(q, limits.lower, limits.upper)
+    joint, distance, upper = near
+    q[joint] = (
+        limits.upper[joint] - distance if upper else limits.lower[joint] + distance
+    )
+    return q
+
+
 @ARBITRARY
 @given(
-    u=velocities,
-    u_prev=velocities,
-    q=joint_angles,
-    a=accelerations,
-    near=st.tuples(st.integers(0, 5), st.floats(0.0, 0.3), st.booleans()),
+    u=velocities, u_prev=velocities, q=joint_angles, a=accelerations, near=near_a_limit
 )
 def test_no_joint_passes_its_limit_whatever_is_commanded(
     kinematics, u, u_prev, q, a, near
@@ -171,11 +188,7 @@ def test_no_joint_passes_its_limit_whatever_is_commanded(
     # The worst case: the same arbitrary command every tick, a joint
     # started near a limit.
     limits = _limits(kinematics, kinematics.velocity_limits(), a)
-    q = np.clip(q, limits.lower, limits.upper)
-    joint, distance, upper = near
-    q[joint] = (
-        limits.upper[joint] - distance if upper else limits.lower[joint] + distance
-    )
+    q = _started_near_a_limit(q, limits, near)
     _drive(lambda _: u, q, np.clip(u_prev, -4, 4), limits)
 
 
@@ -185,7 +198,7 @@ def test_no_joint_passes_its_limit_whatever_is_commanded(
     u_prev=velocities,
     q=joint_angles,
     a=accelerations,
-    near=st.tuples(st.integers(0, 5), st.floats(0.0, 0.3), st.booleans()),
+    near=near_a_limit,
     lag=st.floats(0.0, 1.0),
 )
 def test_neither_a_servos_reference_nor_its_lagging_joint_passes_a_limit(
@@ -197,19 +210,8 @@ def test_neither_a_servos_reference_nor_its_lagging_joint_passes_a_limit(
     # by the servo, which the joint then overshoots). With r given as the
     # reference, r stays inside, and with it the joint.
     limits = _limits(kinematics, kinematics.velocity_limits(), a)
-    r = np.clip(q, limits.lower, limits.upper)
-    joint, distance, upper = near
-    r[joint] = (
-        limits.upper[joint] - distance if upper else limits.lower[joint] + distance
-    )
-    u_prev = _start_on_the_braking_curve(r, np.clip(u_prev, -4, 4), limits)
-    for _ in range(TICKS):
-        measured = r - lag * T * u_prev
-        sent = limit_command(u, u_prev, limits, q=measured, reference=r)
-        _within_bounds(sent, u_prev, limits)
-        r = r + T * sent.velocity
-        assert np.all(r >= limits.lower - 1e-9) and np.all(r <= limits.upper + 1e-9)
-        u_prev = sent.velocity
+    r = _started_near_a_limit(q, limits, near)
+    _drive(lambda _: u, r, np.clip(u_prev, -4, 4), limits, lag=lag)
 
 
 def test_the_protective_stop_ramps_the_arm_to_rest_while_it_is_off_track(
@@ -554,6 +556,16 @@ def test_ctrl_c_ramps_the_arm_to_rest(scenarios_file):
     assert np.all(steps <= plus_rounding(DEFAULT_ACCELERATION))
     assert np.allclose(u[-1], 0.0)
     assert np.abs(logs.at("estimated_state")[-1, 6:]).max() < 1e-2
+    # The stage's commanded positions: the measured start plus T times every
+    # command sent (none before the first tick).
+    controller = hjb.controller
+    assert controller.commanded_positions(controller.CreateDefaultContext()) is None
+    commanded = controller.commanded_positions(
+        controller.GetMyContextFromRoot(run.simulator.get_context())
+    )
+    q = logs.at("estimated_state")[:, :6]
+    assert np.allclose(commanded, q[0] + T * u.sum(axis=0), rtol=0.0, atol=1e-9)
+    assert np.abs(commanded - q[-1]).max() < 0.01  # the servo followed
 
 
 class _PushingController(HjbController):

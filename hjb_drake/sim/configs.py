@@ -357,16 +357,9 @@ def validate_command_stage(stage: CommandStageConfig) -> None:
         raise ScenarioError(
             f"command_stage.position_margin: must be in [0, 0.5] rad, got {margin}"
         )
-    limit = stage.following_error_limit
-    if limit is not None and not (
-        isinstance(limit, (int, float))
-        and not isinstance(limit, bool)
-        and math.isfinite(limit)
-        and limit > 0.0
-    ):
-        raise ScenarioError(
-            "command_stage.following_error_limit: must be null or a positive "
-            f"number of rad, got {limit!r}"
+    if stage.following_error_limit is not None:
+        check_positive(
+            stage.following_error_limit, "command_stage.following_error_limit"
         )
 
 

@@ -114,7 +114,7 @@ def parse_args(argv):
     )
     parser.add_argument(
         "--following-error-limit",
-        type=_positive_float,
+        type=float,
         metavar="RAD",
         help="with the command stage, its protective stop on every method "
         "alike: the arm is brought to rest while a joint is farther than RAD "
@@ -122,16 +122,6 @@ def parse_args(argv):
     )
     add_cluster_argument(parser)
     return parser.parse_args(argv)
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
 
 
 def calibration_target(calibration_tasks, protocol, args) -> float:
@@ -255,7 +245,14 @@ def run(args, cluster: Cluster | None) -> int:
     trials = args.trials or (2 if smoke else 10)
     max_tasks = args.max_tasks or (2 if smoke else None)
     calibration_count = args.calibration_tasks or (2 if smoke else 8)
-    if args.following_error_limit is not None and not stage:
+    limit = args.following_error_limit
+    if limit is not None and not (math.isfinite(limit) and limit > 0.0):
+        print(
+            f"error: --following-error-limit: must be a positive number, got {limit:g}",
+            file=sys.stderr,
+        )
+        return 2
+    if limit is not None and not stage:
         print(
             "error: --following-error-limit: the protective stop is the command "
             "stage's (add --command-stage, or --plant dynamic)",
