@@ -14,6 +14,7 @@ from hjb_drake.systems import (
     JointVelocityIntegrator,
 )
 from hjb_drake.systems.integrator import integration_config
+from hjb_drake.systems.velocity_controller import DIAGNOSTICS
 from hjb_drake.task_space import pose_error
 
 Q = np.array([100.0] * 3 + [10.0] * 3)
@@ -60,6 +61,7 @@ def test_controller_ports_and_no_feedthrough(kinematics):
     assert outputs == [
         "velocity_command",
         "pose_error",
+        "diagnostics",
         "value",
         "hjb_residual",
         "saturated",
@@ -94,6 +96,11 @@ def test_controller_matches_the_law(kinematics):
     assert controller.GetOutputPort("saturated").Eval(context)[0] == float(scale < 1.0)
     if scale == 1.0:
         assert abs(controller.GetOutputPort("hjb_residual").Eval(context)[0]) < 1e-9
+    # The diagnostics port holds the scalar ports, in DIAGNOSTICS order.
+    diagnostics = controller.GetOutputPort("diagnostics").Eval(context)
+    assert diagnostics.tolist() == [
+        controller.GetOutputPort(name).Eval(context)[0] for name in DIAGNOSTICS
+    ]
 
 
 def test_controller_tracking_feedforward(kinematics):

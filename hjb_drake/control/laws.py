@@ -396,7 +396,8 @@ class HjbLaw:
             if feedback_scale != 1.0:
                 feedback = feedback * feedback_scale
         velocity = feedback
-        if twist is not None and twist.any():
+        # (A list's `any`: numpy's costs more than the whole 6-vector.)
+        if twist is not None and any(twist.tolist()):
             J_pinv = damped_pseudoinverse(
                 J,
                 singular_value_threshold=self.singular_value_threshold,

@@ -12,7 +12,7 @@ row per control step t_0 .. t_{N-1} of either kind: ``computed(signal)``
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder, OutputPort
@@ -33,9 +33,18 @@ def add_loggers(
 
 
 class StepLogs:
-    """The logs of one run (in `context`), aligned to the control steps."""
+    """The logs of one run (in `context`), aligned to the control steps.
 
-    def __init__(self, loggers: Mapping[str, VectorLogSink], context):
+    `columns` names the columns of a signal logged as one vector (e.g. the
+    controller's ``diagnostics``: ``{"diagnostics": DIAGNOSTICS}``): each
+    column is then also a signal of its own, of width 1."""
+
+    def __init__(
+        self,
+        loggers: Mapping[str, VectorLogSink],
+        context,
+        columns: Mapping[str, Sequence[str]] | None = None,
+    ):
         # A run resumed after Ctrl-C (the smooth stop) logs the instant it
         # resumed at again, the same values: each logger keeps its first
         # row of each time. (Per logger: the interrupt can come between two
@@ -53,6 +62,17 @@ class StepLogs:
                     f"the log of '{signal}' is sampled at other times than the others'"
                 )
             self._data[signal] = log.data().T[first]
+        for signal, names in (columns or {}).items():
+            if signal not in self._data:
+                continue
+            data = self._data[signal]
+            if data.shape[1] != len(names):
+                raise ValueError(
+                    f"the log of '{signal}' has {data.shape[1]} columns, "
+                    f"not the {len(names)} named"
+                )
+            for column, name in enumerate(names):
+                self._data[name] = data[:, column : column + 1]
         # The last sample has no step computed after it.
         self.num_steps = sample_times.size - 1
         self.times = sample_times[: self.num_steps]

@@ -37,19 +37,13 @@ from hjb_drake.systems.faults import (
     StaleTargetGuard,
     TargetFault,
 )
-from hjb_drake.systems.velocity_controller import JointVelocityController
+from hjb_drake.systems.velocity_controller import DIAGNOSTICS, JointVelocityController
 
-# The controller's outputs every loop logs (all discrete state).
-CONTROLLER_SIGNALS = (
-    "velocity_command",
-    "pose_error",
-    "value",
-    "hjb_residual",
-    "saturated",
-    "fault",
-    "compute_time",
-    "command_limited",
-)
+# The controller's outputs every loop logs (all discrete state); the scalar
+# diagnostics as one vector, whose columns `LOGGED_COLUMNS` names (for
+# ``hjb_drake.sim.logs.StepLogs``).
+CONTROLLER_SIGNALS = ("velocity_command", "pose_error", "diagnostics")
+LOGGED_COLUMNS = {"diagnostics": DIAGNOSTICS}
 
 
 @dataclass

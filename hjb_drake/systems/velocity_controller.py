@@ -11,6 +11,7 @@ one diagram can run many episodes, one context each.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from typing import Any, NamedTuple
@@ -28,6 +29,17 @@ from hjb_drake.control.command_stage import (
 from hjb_drake.control.latency import update_latency_estimate
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.task_space import advance_pose, pose_error
+
+# The controller's scalar diagnostics, one output port each, held together
+# in the order of the ``diagnostics`` port (which the loops log).
+DIAGNOSTICS = (
+    "value",
+    "hjb_residual",
+    "saturated",
+    "fault",
+    "compute_time",
+    "command_limited",
+)
 
 
 class ControllerInput(NamedTuple):
@@ -107,6 +119,8 @@ class JointVelocityController(LeafSystem):
             update (a measurement, not part of the dynamics).
         command_limited (1): 1 when the command stage changed the command
             (always 0 without a stage).
+        diagnostics (6): the six above, from value to command_limited, in
+            the order of ``DIAGNOSTICS`` (one port to log them by).
         target_stale (1): 1 when the stage was stopping the arm for a
             stale target (always 0 without a stage or a timeout).
         protective_stop (1): 1 when the stage was stopping the arm because
@@ -166,14 +180,11 @@ class JointVelocityController(LeafSystem):
 
         self._u_index = self.DeclareDiscreteState(n)
         self._e_index = self.DeclareDiscreteState(6)
-        self._value_index = self.DeclareDiscreteState(1)
-        self._residual_index = self.DeclareDiscreteState(1)
-        self._saturated_index = self.DeclareDiscreteState(1)
-        self._fault_index = self.DeclareDiscreteState(1)
-        self._time_index = self.DeclareDiscreteState(1)
-        # The command stage's: what it did, the stale flag, the acceleration
-        # of the command sent (the jerk limit's memory) and a stop request.
-        self._limited_index = self.DeclareDiscreteState(1)
+        # The scalar diagnostics of every tick, in the order of DIAGNOSTICS
+        # (one state group, one write and one logger a tick, not six).
+        self._diagnostics_index = self.DeclareDiscreteState(len(DIAGNOSTICS))
+        # The command stage's: the stale flag, the acceleration of the
+        # command sent (the jerk limit's memory) and a stop request.
         self._stale_index = self.DeclareDiscreteState(1)
         self._acceleration_index = self.DeclareDiscreteState(n)
         self._stop_index = self.DeclareDiscreteState(1)
@@ -207,17 +218,28 @@ class JointVelocityController(LeafSystem):
             self._memory_index = self.DeclareAbstractState(
                 AbstractValue.Make(self._boxed(initial_memory))
             )
+        # An unrestricted update, also without memory: the Simulator handles
+        # those before the discrete updates of the same instant, so a
+        # discrete plant steps from t_k with the command computed at t_k,
+        # and every controller sees the noise sample of the measurement
+        # source (itself updated as an unrestricted update) alike. (A
+        # discrete update is about 5 µs a tick cheaper, and changes the
+        # dynamic plant's and the noisy runs' numbers: measured with
+        # `benchmarks/reproduce.py check`.)
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             period_sec=self._period, offset_sec=0.0, update=self._update
         )
         self.DeclareStateOutputPort("velocity_command", self._u_index)
         self.DeclareStateOutputPort("pose_error", self._e_index)
-        self.DeclareStateOutputPort("value", self._value_index)
-        self.DeclareStateOutputPort("hjb_residual", self._residual_index)
-        self.DeclareStateOutputPort("saturated", self._saturated_index)
-        self.DeclareStateOutputPort("fault", self._fault_index)
-        self.DeclareStateOutputPort("compute_time", self._time_index)
-        self.DeclareStateOutputPort("command_limited", self._limited_index)
+        self.DeclareStateOutputPort("diagnostics", self._diagnostics_index)
+        ticket = {self.discrete_state_ticket(self._diagnostics_index)}
+        for column, name in enumerate(DIAGNOSTICS):
+            self.DeclareVectorOutputPort(
+                name,
+                1,
+                functools.partial(self._calc_diagnostic, column=column),
+                prerequisites_of_calc=ticket,
+            )
         self.DeclareStateOutputPort("target_stale", self._stale_index)
         self.DeclareStateOutputPort("protective_stop", self._off_track_index)
 
@@ -340,6 +362,10 @@ class JointVelocityController(LeafSystem):
         """The controller's law for one tick (subclasses implement it)."""
         raise NotImplementedError
 
+    def _calc_diagnostic(self, context, output, column: int) -> None:
+        diagnostics = context.get_discrete_state(self._diagnostics_index)
+        output.SetAtIndex(0, diagnostics.GetAtIndex(column))
+
     def _update(self, context, state) -> None:
         # (The hot path of every simulation: one call per control period.
         # Few, whole-array numpy calls; scalars in plain floats.)
@@ -363,8 +389,8 @@ class JointVelocityController(LeafSystem):
         quaternion = X_r[3:]
         quaternion_norm = math.sqrt(float(quaternion @ quaternion))
         if not (math.isfinite(total) and quaternion_norm > 1e-9):
-            u = self._stop(context, discrete) if self._stage is not None else _zeros(n)
-            self._write(discrete, u, _zeros(6), 0.0, 0.0, 0.0, 1.0, 0.0)
+            u, limited = self._fault_command(context, discrete)
+            self._write(discrete, u, _zeros(6), (0.0, 0.0, 0.0, 1.0, 0.0, limited))
             return
         X_r[3:] = quaternion / quaternion_norm
         q = x[:n]
@@ -383,14 +409,15 @@ class JointVelocityController(LeafSystem):
         elapsed = time.perf_counter() - start
         u = np.asarray(result.velocity, dtype=float).reshape(n)
         if not math.isfinite(sum(u.tolist())):
-            u = self._stop(context, discrete) if self._stage is not None else _zeros(n)
-            self._write(discrete, u, e, 0.0, 0.0, 0.0, 1.0, elapsed)
+            u, limited = self._fault_command(context, discrete)
+            self._write(discrete, u, e, (0.0, 0.0, 0.0, 1.0, elapsed, limited))
             return
         scale = 1.0
         if not self.saturates_itself:
             u, scale = laws.saturate_velocity(u, self._velocity_limits)
+        limited = 0.0
         if self._stage is not None:
-            u = self._limit(context, discrete, u, q)
+            u, limited = self._limit(context, discrete, u, q)
         if self._memory_index is not None:
             state.get_mutable_abstract_state(self._memory_index).set_value(
                 self._boxed(result.memory)
@@ -399,11 +426,14 @@ class JointVelocityController(LeafSystem):
             discrete,
             u,
             e,
-            result.value,
-            result.residual,
-            float(scale < 1.0 or result.saturated),
-            0.0,
-            elapsed,
+            (
+                result.value,
+                result.residual,
+                float(scale < 1.0 or result.saturated),
+                0.0,
+                elapsed,
+                limited,
+            ),
         )
 
     def _predicted(self, context, discrete, q, X_r, twist):
@@ -460,8 +490,9 @@ class JointVelocityController(LeafSystem):
                 twist = twist + ahead * twist_rate
         return q, X_r, twist
 
-    def _limit(self, context, discrete, u, q) -> np.ndarray:
-        """The command stage on the law's command `u` at positions `q`."""
+    def _limit(self, context, discrete, u, q) -> tuple[np.ndarray, float]:
+        """The command stage on the law's command `u` at positions `q`: the
+        command sent, and 1.0 when the stage changed it (else 0.0)."""
         stop = bool(context.get_discrete_state(self._stop_index).GetAtIndex(0))
         if self._target_timeout is not None and self._stamp_port.HasValue(context):
             age = context.get_time() - float(self._stamp_port.Eval(context)[0])
@@ -470,12 +501,15 @@ class JointVelocityController(LeafSystem):
             stop = stop or stale
         return self._send(context, discrete, u, q, stop)
 
-    def _stop(self, context, discrete) -> np.ndarray:
-        """The command stage ramping the arm to rest (a fault: the
-        measurement is not used)."""
+    def _fault_command(self, context, discrete) -> tuple[np.ndarray, float]:
+        """The command at a fault, and whether the stage changed it: the
+        command stage ramping the arm to rest (the measurement is not
+        used), or zero at once without a stage."""
+        if self._stage is None:
+            return _zeros(self._n), 0.0
         return self._send(context, discrete, _zeros(self._n), None, True)
 
-    def _send(self, context, discrete, u, q, stop) -> np.ndarray:
+    def _send(self, context, discrete, u, q, stop) -> tuple[np.ndarray, float]:
         reference = context.get_discrete_state(self._reference_index).get_value()
         if not math.isfinite(sum(reference.tolist())):
             # The first tick (or one after a fault at the first): the arm
@@ -496,7 +530,6 @@ class JointVelocityController(LeafSystem):
         )
         if sent.acceleration is not None:
             discrete.set_value(self._acceleration_index, sent.acceleration)
-        discrete.set_value(self._limited_index, _scalar(float(sent.limited)))
         if self._stage.following_error is not None:
             discrete.set_value(self._off_track_index, _scalar(float(sent.off_track)))
         if reference is not None:
@@ -508,16 +541,14 @@ class JointVelocityController(LeafSystem):
             discrete.set_value(
                 self._sent_index, np.concatenate([history[self._n :], sent.velocity])
             )
-        return sent.velocity
+        return sent.velocity, float(sent.limited)
 
-    def _write(self, discrete, u, e, value, residual, saturated, fault, elapsed):
+    def _write(self, discrete, u, e, diagnostics) -> None:
+        """Holds the command `u`, the pose error `e` and the `diagnostics`
+        (in the order of DIAGNOSTICS) until the next tick."""
         discrete.set_value(self._u_index, u)
         discrete.set_value(self._e_index, e)
-        discrete.set_value(self._value_index, _scalar(value))
-        discrete.set_value(self._residual_index, _scalar(residual))
-        discrete.set_value(self._saturated_index, _scalar(saturated))
-        discrete.set_value(self._fault_index, _scalar(fault))
-        discrete.set_value(self._time_index, _scalar(elapsed))
+        discrete.set_value(self._diagnostics_index, np.array(diagnostics))
 
 
 class _SharedMemory(tuple):

@@ -18,7 +18,7 @@ from hjb_drake.apps.episode.scenario import (
     validate_scenario,
 )
 from hjb_drake.sim.logs import StepLogs
-from hjb_drake.sim.loop import random_seed
+from hjb_drake.sim.loop import LOGGED_COLUMNS, random_seed
 from hjb_drake.sim.run import simulate
 
 
@@ -274,7 +274,7 @@ def _collect(
     hjb: HjbDiagram, context, scenario: Scenario, preflight: Preflight
 ) -> EpisodeResult:
     period = scenario.control_period
-    logs = StepLogs(hjb.loggers, context)
+    logs = StepLogs(hjb.loggers, context, LOGGED_COLUMNS)
     times = logs.times
     n = hjb.kinematics.num_positions
     u = logs.computed("velocity_command")
