@@ -141,16 +141,13 @@ def pose_error(X, X_r) -> np.ndarray:
     Both poses are 7-vectors ``[x, y, z, qw, qx, qy, qz]``; their quaternions
     are normalized (unit quaternions are expected; see ``make_pose``).
     """
-    X = np.asarray(X, dtype=float)
-    X_r = np.asarray(X_r, dtype=float)
     # (Scalar arithmetic: this runs at every control step, and numpy's
     # per-call overhead on 4-vectors costs more than the arithmetic.)
-    rw, rx, ry, rz = _unit(X_r[3:].tolist())
-    relative = _quaternion_product(_unit(X[3:].tolist()), (rw, -rx, -ry, -rz))
-    e = np.empty(6)
-    e[:3] = X[:3] - X_r[:3]
-    e[3:] = _rotation_vector(*relative)
-    return e
+    x, y, z, *quaternion = np.asarray(X, dtype=float).reshape(7).tolist()
+    x_r, y_r, z_r, *quaternion_r = np.asarray(X_r, dtype=float).reshape(7).tolist()
+    rw, rx, ry, rz = _unit(quaternion_r)
+    relative = _quaternion_product(_unit(quaternion), (rw, -rx, -ry, -rz))
+    return np.array([x - x_r, y - y_r, z - z_r, *_rotation_vector(*relative)])
 
 
 def rms(e) -> float:

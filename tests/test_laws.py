@@ -80,6 +80,30 @@ def test_saturation_keeps_direction_and_limits(u, limits):
         assert np.isclose(np.max(np.abs(scaled) / limits), 1.0)
 
 
+@PROPERTY
+@given(
+    u=arrays(
+        np.float64,
+        6,
+        elements=st.floats(allow_nan=True, allow_infinity=True, width=64),
+    ),
+    limits=arrays(np.float64, 6, elements=st.floats(0.1, 5.0)),
+)
+def test_saturation_equals_its_numpy_definition(u, limits):
+    # The per-step Python-float path gives numpy's numbers bit for bit, and
+    # a non-finite command stays non-finite (the law's fault check sees it).
+    with np.errstate(all="ignore"):  # (inf / limit, inf * 0: as numpy gives)
+        peak = float((np.abs(u) / limits).max())
+        scale = 1.0 if peak <= 1.0 else 1.0 / peak
+        scaled, got = laws.saturate_velocity(u, limits)
+        expected = u if scale == 1.0 else u * scale
+    assert got == scale or (np.isnan(got) and np.isnan(scale))
+    assert np.array_equal(scaled, expected, equal_nan=True)
+    # A scalar limit (one for every joint) broadcasts as numpy does.
+    _, scalar_scale = laws.saturate_velocity(np.array([3.0, -1.0]), 2.0)
+    assert scalar_scale == 2.0 / 3.0
+
+
 def test_guards_give_zero_feedback_not_nan(kinematics):
     J = kinematics.jacobian(np.array([0.1, -1.2, 1.4, -1.7, -1.5, 0.3]))
     Q, R = np.full(6, 100.0), np.ones(6)

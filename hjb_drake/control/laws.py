@@ -179,7 +179,19 @@ def saturate_velocity(u, velocity_limits) -> tuple[np.ndarray, float]:
     u = np.asarray(u, dtype=float)
     if not u.size:
         return u, 1.0
-    peak_ratio = float((np.abs(u) / velocity_limits).max())
+    limits = np.asarray(velocity_limits, dtype=float)
+    if limits.shape == u.shape == (u.size,):
+        # (Python floats: this runs at every control step, and numpy's
+        # per-call cost on a 6-vector is most of it. The same ratios; a
+        # non-finite one takes numpy's max below, which propagates NaN.)
+        ratios = [
+            abs(value) / limit for value, limit in zip(u.tolist(), limits.tolist())
+        ]
+        peak_ratio = max(ratios)
+        if not math.isfinite(sum(ratios)):
+            peak_ratio = float((np.abs(u) / limits).max())
+    else:
+        peak_ratio = float((np.abs(u) / limits).max())
     if peak_ratio <= 1.0:
         return u, 1.0
     scale = 1.0 / peak_ratio

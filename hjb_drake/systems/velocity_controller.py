@@ -392,7 +392,8 @@ class JointVelocityController(LeafSystem):
             u, limited = self._fault_command(context, discrete)
             self._write(discrete, u, _zeros(6), (0.0, 0.0, 0.0, 1.0, 0.0, limited))
             return
-        X_r[3:] = quaternion / quaternion_norm
+        if quaternion_norm != 1.0:
+            X_r[3:] = quaternion / quaternion_norm
         q = x[:n]
         if self._latency_periods != 0:
             # The law acts on the prediction; the error reported is the
