@@ -99,9 +99,15 @@ def test_saturation_equals_its_numpy_definition(u, limits):
         expected = u if scale == 1.0 else u * scale
     assert got == scale or (np.isnan(got) and np.isnan(scale))
     assert np.array_equal(scaled, expected, equal_nan=True)
-    # A scalar limit (one for every joint) broadcasts as numpy does.
+    # A scalar limit (one for every joint) broadcasts as numpy does, and a
+    # zero limit gives numpy's inf ratio (the command scaled to zero).
     _, scalar_scale = laws.saturate_velocity(np.array([3.0, -1.0]), 2.0)
     assert scalar_scale == 2.0 / 3.0
+    with np.errstate(all="ignore"):
+        zeroed, zero_scale = laws.saturate_velocity(
+            np.array([0.5, 1.0]), np.array([1.0, 0.0])
+        )
+    assert zero_scale == 0.0 and np.array_equal(zeroed, np.zeros(2))
 
 
 def test_guards_give_zero_feedback_not_nan(kinematics):

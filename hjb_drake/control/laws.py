@@ -180,17 +180,20 @@ def saturate_velocity(u, velocity_limits) -> tuple[np.ndarray, float]:
     if not u.size:
         return u, 1.0
     limits = np.asarray(velocity_limits, dtype=float)
-    if limits.shape == u.shape == (u.size,):
+    peak_ratio = None
+    if u.ndim == 1 and limits.shape == u.shape:
         # (Python floats: this runs at every control step, and numpy's
-        # per-call cost on a 6-vector is most of it. The same ratios; a
-        # non-finite one takes numpy's max below, which propagates NaN.)
-        ratios = [
-            abs(value) / limit for value, limit in zip(u.tolist(), limits.tolist())
-        ]
-        peak_ratio = max(ratios)
-        if not math.isfinite(sum(ratios)):
-            peak_ratio = float((np.abs(u) / limits).max())
-    else:
+        # per-call cost on a 6-vector is most of it. The same ratios; numpy
+        # below where one is not finite or a limit not positive, for its
+        # NaN, inf and zero-division semantics.)
+        limit_values = limits.tolist()
+        if min(limit_values) > 0.0:
+            ratios = [
+                abs(value) / limit for value, limit in zip(u.tolist(), limit_values)
+            ]
+            if math.isfinite(sum(ratios)):
+                peak_ratio = max(ratios)
+    if peak_ratio is None:
         peak_ratio = float((np.abs(u) / limits).max())
     if peak_ratio <= 1.0:
         return u, 1.0
