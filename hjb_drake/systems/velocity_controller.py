@@ -83,8 +83,9 @@ class JointVelocityController(LeafSystem):
     non-finite-input guard, the velocity saturation and the command stage.
 
     Every ``period`` seconds it reads its inputs, calls ``compute`` and holds
-    the result; every output is discrete state, so there is no direct
-    feedthrough and no algebraic loop.
+    the result; every output is discrete state (or, for the six scalar
+    diagnostics, a slice of it), so there is no direct feedthrough and no
+    algebraic loop.
 
     With a command stage (``set_command_stage``, before the system joins a
     diagram) the command then goes through
