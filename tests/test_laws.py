@@ -99,6 +99,9 @@ def test_saturation_equals_its_numpy_definition(u, limits):
         expected = u if scale == 1.0 else u * scale
     assert got == scale or (np.isnan(got) and np.isnan(scale))
     assert np.array_equal(scaled, expected, equal_nan=True)
+
+
+def test_saturation_broadcasts_a_scalar_limit_and_takes_a_zero_one():
     # A scalar limit (one for every joint) broadcasts as numpy does, and a
     # zero limit gives numpy's inf ratio (the command scaled to zero).
     _, scalar_scale = laws.saturate_velocity(np.array([3.0, -1.0]), 2.0)

@@ -56,3 +56,22 @@ def test_a_resumed_run_has_one_row_per_step_in_every_log(clock_first):
     assert np.allclose(logs.times, PERIOD * np.arange(100))
     assert np.allclose(logs.at("t")[:, 0], logs.times)
     assert np.all(logs.at("c") == 3.0)
+
+
+def test_named_columns_of_a_logged_vector_are_signals():
+    builder = DiagramBuilder()
+    source = builder.AddSystem(ConstantVectorSource([1.0, 2.0, 3.0]))
+    loggers = add_loggers(builder, {"v": source.get_output_port()}, PERIOD)
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(0.1 + 0.5 * PERIOD)
+    context = simulator.get_context()
+    logs = StepLogs(loggers, context, {"v": ("a", "b", "c"), "absent": ("x",)})
+    assert logs.at("v").shape == (10, 3)
+    for column, name in enumerate("abc"):
+        assert logs.at(name).shape == (10, 1)
+        assert np.all(logs.at(name)[:, 0] == column + 1.0)
+    # A signal not logged is skipped (an optional logger); a wrong count of
+    # names is an error, not a silent misreading.
+    assert "x" not in logs
+    with pytest.raises(ValueError, match="has 3 columns, not the 2 named"):
+        StepLogs(loggers, context, {"v": ("a", "b")})

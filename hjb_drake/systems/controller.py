@@ -34,6 +34,7 @@ class HjbController(JointVelocityController):
         output_ports:
         - velocity_command
         - pose_error
+        - diagnostics
         - value
         - hjb_residual
         - saturated
@@ -57,6 +58,8 @@ class HjbController(JointVelocityController):
         saturated (1): 1 when the command was scaled to the limits.
         fault (1): 1 when an input was non-finite (the command is then zero).
         compute_time (1): wall-clock seconds of the law at the last update.
+        diagnostics (6): value, hjb_residual, saturated, fault, compute_time
+            and command_limited in one vector (``DIAGNOSTICS``).
         target_stamp (1), command_limited (1), target_stale (1),
             protective_stop (1): the command stage's (see
             ``JointVelocityController``).

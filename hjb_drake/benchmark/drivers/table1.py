@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import sys
 import time
@@ -56,6 +55,7 @@ from hjb_drake.benchmark.runner import (
 )
 from hjb_drake.benchmark.tasks import CASES, SamplingConfig, generate_task_set
 from hjb_drake.geometry.arm_spheres import make_arm_spheres
+from hjb_drake.loading import ScenarioError, check_positive
 from hjb_drake.model.arm import make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.sim.configs import PLANT_MODES
@@ -246,12 +246,13 @@ def run(args, cluster: Cluster | None) -> int:
     max_tasks = args.max_tasks or (2 if smoke else None)
     calibration_count = args.calibration_tasks or (2 if smoke else 8)
     limit = args.following_error_limit
-    if limit is not None and not (math.isfinite(limit) and limit > 0.0):
-        print(
-            f"error: --following-error-limit: must be a positive number, got {limit:g}",
-            file=sys.stderr,
-        )
-        return 2
+    if limit is not None:
+        # (The scenario field's own check, so both say the same.)
+        try:
+            check_positive(limit, "--following-error-limit")
+        except ScenarioError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
     if limit is not None and not stage:
         print(
             "error: --following-error-limit: the protective stop is the command "
