@@ -39,7 +39,7 @@ from hjb_drake.control.avoid.cost import (
 )
 from hjb_drake.control.avoid.escape import escape_direction, local_minimum_indicators
 from hjb_drake.control.avoid.feedforward import obstacle_feedforward
-from hjb_drake.control.avoid.filters import APPROACH_CREEP
+from hjb_drake.control.avoid.filters import APPROACH_CREEP, guard_mode_scales
 from hjb_drake.geometry.shapes import (
     BoxShape,
     CylinderShape,
@@ -265,6 +265,18 @@ def test_packed_obstacles_give_each_obstacle_its_own_distances():
         np.testing.assert_array_equal(d[o], d_o)
         np.testing.assert_array_equal(normals[o], normals_o)
     np.testing.assert_array_equal(some_normals, normals[some])
+    # The pairs' own normals (the law's watched pairs): the same numbers,
+    # every kind mixed, and each kind alone.
+    o, b = np.nonzero(rng.random(d.shape) < 0.3)
+    distances = packed.distances(points, t=0.3)
+    np.testing.assert_array_equal(distances.pair_normals(o, b), normals[o, b])
+    for kind in range(4):
+        alone = pack_obstacles(obstacles[kind::4])
+        d_alone, normals_alone = alone.signed_distances(points, t=0.3)
+        o, b = np.nonzero(rng.random(d_alone.shape) < 0.3)
+        np.testing.assert_array_equal(
+            alone.distances(points, t=0.3).pair_normals(o, b), normals_alone[o, b]
+        )
 
 
 def test_arm_sphere_jacobians_are_each_centres_own_and_of_their_q(spheres):
@@ -293,6 +305,50 @@ def test_arm_sphere_jacobians_are_each_centres_own_and_of_their_q(spheres):
                     context, JacobianWrtVariable.kV, frame, point, world, world
                 ),
             )
+
+
+def test_sphere_jacobians_of_some_spheres_are_those_of_all(spheres):
+    """A deferred SphereSet computes the Jacobians asked for alone (one
+    query per body that has one), the same numbers as all of them; once all
+    are computed they are indexed."""
+    for q in _configurations(13, 3):
+        at = spheres.at(q)
+        every = spheres.at(q).jacobians
+        for chosen in ([0], [5, 6, 30], [43], list(range(spheres.num_spheres))):
+            np.testing.assert_array_equal(at.jacobians_of(chosen), every[chosen])
+        np.testing.assert_array_equal(at.jacobians, every)
+        np.testing.assert_array_equal(at.jacobians_of([2, 40]), every[[2, 40]])
+
+
+def test_compact_support_cost_inside_the_zone_is_its_general_branch():
+    """Distances all inside (0, d_inf) take a short path: the same numbers
+    as the general one (taken here by one distance outside)."""
+    w, k, D = 5.0, 50.0, 0.1
+    d = np.random.default_rng(4).uniform(1e-6, D - 1e-6, 50)
+    inside = compact_support_cost(d, w, k, D)
+    general = compact_support_cost(np.append(d, -0.01), w, k, D)
+    for short, full in zip(inside, general, strict=True):
+        np.testing.assert_array_equal(short, full[:-1])
+
+
+def test_guard_mode_scales_slow_each_mode_past_the_step_fraction(recwarn):
+    """The guard's modes are Ĥ's eigenvectors and each mode above the step
+    fraction is scaled to it; a singular Ĥ (zero gains) leaves its null
+    modes alone, without a division warning."""
+    rng = np.random.default_rng(5)
+    A = rng.normal(size=(6, 3))
+    H_hat = A @ A.T  # rank 3: three zero eigenvalues
+    for floor in (1.0, 0.2):
+        scales, V = guard_mode_scales(H_hat, 2.0, 0.9, floor)
+        lambdas, modes = np.linalg.eigh(H_hat)
+        np.testing.assert_array_equal(V, modes)
+        lambdas = np.maximum(lambdas, floor * lambdas[-1])
+        gains = 2.0 * lambdas
+        expected = np.array([0.9 / g if g > 0.9 else 1.0 for g in gains])
+        np.testing.assert_array_equal(scales, expected)
+    scales, _ = guard_mode_scales(np.zeros((6, 6)), 2.0, 0.9, 1.0)
+    np.testing.assert_array_equal(scales, np.ones(6))
+    assert not recwarn.list
 
 
 def test_the_law_is_the_same_with_obstacles_packed_once(kinematics, spheres):

@@ -27,9 +27,10 @@ from hjb_drake.model.arm import make_arm_model
 class SphereSet:
     """Arm spheres at one configuration.
 
-    The Jacobians are given as an array or as a function returning it,
-    called on first use of ``jacobians`` (``ArmSpheres.at`` defers them: the
-    avoidance law needs none while no obstacle is near).
+    The Jacobians are given as an array or as a function of sphere indices
+    returning theirs (``ArmSpheres.at`` defers them: the avoidance law needs
+    none while no obstacle is near, and then only those of the spheres
+    near one: ``jacobians_of``).
     """
 
     # Centres in W (m, 3).
@@ -37,14 +38,24 @@ class SphereSet:
     # Radii (m,).
     radii: np.ndarray
     # Translational Jacobians of the centres, in W (m, 3, n), or a function
-    # of no arguments returning them.
-    jacobians_source: np.ndarray | Callable[[], np.ndarray]
+    # of sorted, unique sphere indices (k,) returning theirs (k, 3, n) (all
+    # of them for None).
+    jacobians_source: np.ndarray | Callable[[np.ndarray | None], np.ndarray]
 
     @cached_property
     def jacobians(self) -> np.ndarray:
         """Translational Jacobians of the centres, in W (m, 3, n)."""
         source = self.jacobians_source
-        return source() if callable(source) else source
+        return source(None) if callable(source) else source
+
+    def jacobians_of(self, spheres) -> np.ndarray:
+        """The Jacobians (k, 3, n) of the spheres `spheres` (sorted, unique
+        indices), the same numbers as ``jacobians[spheres]``; from a
+        deferred source only those are computed."""
+        source = self.jacobians_source
+        if callable(source) and "jacobians" not in self.__dict__:
+            return source(np.asarray(spheres, dtype=int))
+        return self.jacobians[spheres]
 
     def __reduce__(self):
         # Pickled (and copied) with the Jacobians themselves, not their source.
@@ -100,6 +111,19 @@ class ArmSpheres:
         self._fixed = [
             (spheres, *self._query(frame, points)) for frame, points, spheres in fixed
         ]
+        # Each sphere's group (a body's spheres), and each group's frame,
+        # points (3, k), spheres and, for a welded body, its Jacobians.
+        fixed_jacobians = {
+            chosen.start: jacobians for chosen, _, jacobians in self._fixed
+        }
+        groups = sorted(self._groups + fixed, key=lambda group: group[2].start)
+        self._group_of = np.empty(len(bodies), dtype=int)
+        self._by_group = []
+        for index, (frame, points, chosen) in enumerate(groups):
+            self._group_of[chosen] = index
+            self._by_group.append(
+                (frame, points, chosen, fixed_jacobians.get(chosen.start))
+            )
 
     @property
     def num_spheres(self) -> int:
@@ -144,30 +168,43 @@ class ArmSpheres:
 
     def at(self, q) -> SphereSet:
         """Centres, radii and centre Jacobians at q (the Jacobians computed
-        on first use, at this q)."""
+        on first use, at this q, and only those asked for:
+        ``SphereSet.jacobians_of``)."""
         q = np.array(q, dtype=float)  # kept for the deferred Jacobians
         self._plant.SetPositions(self._context, q)
         return SphereSet(
             self._centers_at_set_positions(),
             self._radii.copy(),
-            lambda: self._jacobians(q),
+            lambda spheres: self._jacobians(q, spheres),
         )
 
-    def _jacobians(self, q) -> np.ndarray:
-        """The centre Jacobians (m, 3, n) at q."""
+    def _jacobians(self, q, spheres=None) -> np.ndarray:
+        """The centre Jacobians at q of the spheres `spheres` (sorted,
+        unique indices; None: all), (k, 3, n): one Drake query per body
+        that has one of them (a point's Jacobian does not depend on the
+        other points queried with it)."""
         plant, context = self._plant, self._context
         plant.SetPositions(context, q)
         world = plant.world_frame()
         n = plant.num_velocities()
+        touched = None
+        if spheres is not None:
+            spheres = np.asarray(spheres, dtype=int).reshape(-1)
+            touched = set(self._group_of[spheres].tolist())
         jacobians = np.empty((self.num_spheres, 3, n))
-        for spheres, _, fixed_jacobians in self._fixed:
-            jacobians[spheres] = fixed_jacobians
-        for frame, points, spheres in self._groups:
-            # Rows [x_1, y_1, z_1, x_2, ...]: (3k, n) -> (k, 3, n).
-            jacobians[spheres] = plant.CalcJacobianTranslationalVelocity(
-                context, JacobianWrtVariable.kV, frame, points, world, world
-            ).reshape(-1, 3, n)
-        return jacobians
+        for group, (frame, points, chosen, fixed_jacobians) in enumerate(
+            self._by_group
+        ):
+            if touched is not None and group not in touched:
+                continue
+            if fixed_jacobians is not None:
+                jacobians[chosen] = fixed_jacobians
+            else:
+                # Rows [x_1, y_1, z_1, x_2, ...]: (3k, n) -> (k, 3, n).
+                jacobians[chosen] = plant.CalcJacobianTranslationalVelocity(
+                    context, JacobianWrtVariable.kV, frame, points, world, world
+                ).reshape(-1, 3, n)
+        return jacobians if spheres is None else jacobians[spheres]
 
     def clearances(self, q, centers, radii) -> np.ndarray:
         """Signed clearance of every arm sphere to every obstacle sphere, at q

@@ -38,14 +38,20 @@ def compact_support_cost(d, w: float, k: float, influence_distance: float):
     """
     d = np.asarray(d, dtype=float)
     D = float(influence_distance)
-    inside = d <= 0.0
-    active = (d > 0.0) & (d < D)
-    x = np.minimum(np.maximum(d, 0.0), D)  # clip, without np.clip's overhead
+    # Every d inside (0, d_inf), the avoidance law's watched pairs: the
+    # exponential branch alone (the general case below selects the same
+    # numbers).
+    all_active = d.size > 0 and float(d.min()) > 0.0 and float(d.max()) < D
+    x = d if all_active else np.minimum(np.maximum(d, 0.0), D)
     a = 1.0 - x / D
     exp = w * np.exp(-k * x)
     phi = exp * a * a
     dphi = -exp * a * (k * a + 2.0 / D)
     ddphi = exp * (k * k * a * a + 4.0 * k * a / D + 2.0 / (D * D))
+    if all_active:
+        return phi, dphi, ddphi
+    inside = d <= 0.0
+    active = (d > 0.0) & (d < D)
     slope0 = -w * (k + 2.0 / D)
     phi = np.where(active, phi, np.where(inside, w + slope0 * d, 0.0))
     dphi = np.where(active, dphi, np.where(inside, slope0, 0.0))
@@ -115,8 +121,10 @@ def clearance_cost_and_gradient(
         centers: arm sphere centres in W (m, 3).
         radii: their radii (m,).
         jacobians: translational Jacobians of the centres (m, 3, n), or a
-            function of no arguments returning them, called only if some
-            pair is watched (then give `num_joints`).
+            function of sphere indices (sorted, unique) returning theirs
+            (k, 3, n), called only if some pair is watched and only for the
+            watched spheres (then give `num_joints`; ``SphereSet.jacobians_of``
+            is one).
         obstacles: spheres (``center``, ``radius``), ``BoxShape`` or
             ``CylinderShape`` (``hjb_drake.geometry.shapes``), each with an
             optional ``velocity``; or those packed once into
@@ -140,51 +148,67 @@ def clearance_cost_and_gradient(
         jacobians = np.asarray(jacobians, dtype=float)
         num_joints = jacobians.shape[2]
     n = int(num_joints)
+    m = centers.shape[0]
     packed = as_obstacle_arrays(obstacles)
     # Every (obstacle o, sphere b) pair at once, obstacle-major (O, m).
     distances = packed.distances(centers, t)
     clearances = distances.values - radii
     d = clearances - margin
-    # The pairs that may be watched: d < d_inf, or, for a moving obstacle,
-    # d < d_inf + lookahead·‖v‖ (a bound on d_inf + lookahead·max(−∂d/∂t, 0)).
-    # Only their obstacles' normals are computed.
-    reach = influence_distance
-    any_moving = packed.any_moving
-    if any_moving:
+    if packed.any_moving:
+        # The pairs that may be watched: d < d_inf, or, for a moving
+        # obstacle, d < d_inf + lookahead·‖v‖ (a bound on d_inf +
+        # lookahead·max(−∂d/∂t, 0)). Their obstacles' normals give ∂d/∂t.
         speeds = np.sqrt(np.add.reduce(packed.velocities**2, axis=1))
         reach = (
             influence_distance
             + max(lookahead, 0.0) * speeds[:, None] * _REACH_BOUND_MARGIN
         )
-    candidates = d < reach
-    if not candidates.any():
-        return _no_pairs(clearances, n)
-    near = np.flatnonzero(candidates.any(axis=1))
-    normals = distances.normals(near)  # (K, m, 3), obstacles `near`
-    d_near = d[near]
-    rates = np.zeros_like(d_near)
-    watched = d_near < influence_distance
-    if any_moving:
+        candidates = d < reach
+        if not candidates.any():
+            return _no_pairs(clearances, n)
+        near = np.flatnonzero(candidates.any(axis=1))
+        normals = distances.normals(near)  # (K, m, 3), obstacles `near`
+        d_near = d[near]
+        rates = np.zeros_like(d_near)
         # ∂d/∂t = −nᵀv; zero for the static obstacles.
         v = packed.velocities[near]
         rows_moving = packed.moving[near]
         rates[rows_moving] = -(normals[rows_moving] @ v[rows_moving, :, None])[:, :, 0]
         watched = d_near < influence_distance + lookahead * np.maximum(-rates, 0.0)
-    # The watched pairs, obstacle by obstacle, spheres in order.
-    o_watched, b_watched = np.nonzero(watched)
-    if o_watched.size == 0:
-        return _no_pairs(clearances, n)
-    d_watched = d_near[o_watched, b_watched]
+        # The watched pairs, obstacle by obstacle, spheres in order.
+        o_watched, b_watched = np.nonzero(watched)
+        if o_watched.size == 0:
+            return _no_pairs(clearances, n)
+        d_watched = d_near[o_watched, b_watched]
+        pair_normals = normals[o_watched, b_watched]
+        rates_watched = rates[o_watched, b_watched]
+        moving = packed.moving[near][o_watched]
+    else:
+        # Static obstacles: the watched pairs are those inside d_inf, and
+        # only their normals are computed.
+        o_watched, b_watched = np.nonzero(d < influence_distance)
+        if o_watched.size == 0:
+            return _no_pairs(clearances, n)
+        d_watched = d[o_watched, b_watched]
+        pair_normals = distances.pair_normals(o_watched, b_watched)
+        rates_watched = np.zeros(o_watched.size)
+        moving = None
+    # ∂d/∂q = nᵀ J_b for each watched pair (p, n); the Jacobians of the
+    # watched spheres alone.
     if callable(jacobians):
-        jacobians = np.asarray(jacobians(), dtype=float)
-    # ∂d/∂q = nᵀ J_b for each watched pair (p, n).
-    g = np.einsum("pk,pkn->pn", normals[o_watched, b_watched], jacobians[b_watched])
+        watched_spheres = np.flatnonzero(np.bincount(b_watched, minlength=m))
+        sphere_rows = np.searchsorted(watched_spheres, b_watched)
+        pair_jacobians = np.asarray(jacobians(watched_spheres), dtype=float)[
+            sphere_rows
+        ]
+    else:
+        pair_jacobians = jacobians[b_watched]
+    g = np.einsum("pk,pkn->pn", pair_normals, pair_jacobians)
     phi, dphi, ddphi = compact_support_cost(d_watched, w, k, influence_distance)
     cost = float(np.sum(phi))
     gradient = dphi @ g
     hessian = (g * ddphi[:, None]).T @ g
-    moving = packed.moving[near][o_watched]
-    if any_moving and moving.any():
+    if moving is not None and moving.any():
         moving_cost = float(np.sum(phi[moving]))
         moving_gradient = dphi[moving] @ g[moving]
         moving_hessian = (g[moving] * ddphi[moving, None]).T @ g[moving]
@@ -222,7 +246,7 @@ def clearance_cost_and_gradient(
         clearances=clearances.T,
         rows=g,
         row_clearances=d_watched,
-        row_rates=rates[o_watched, b_watched],
+        row_rates=rates_watched,
     )
 
 

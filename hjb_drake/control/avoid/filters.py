@@ -14,6 +14,19 @@ import numpy as np
 # The approach-speed limit's floor, as a fraction of ξ (approach_speed_scale).
 APPROACH_CREEP = 0.02
 
+try:
+    # numpy's own LAPACK ufunc behind ``np.linalg.eigh`` (lower triangle),
+    # called directly as ``hjb_drake.control.laws`` does for the eigenvalues:
+    # the same routine and numbers, without the public wrapper's checks (the
+    # guard runs at every tick near an obstacle).
+    from numpy.linalg._umath_linalg import eigh_lo as _eigh_lo
+
+    def _eigh_lower(H):
+        return _eigh_lo(H, signature="d->dd")
+
+except ImportError:  # pragma: no cover (numpy without the private ufunc)
+    _eigh_lower = np.linalg.eigh
+
 
 def scaled_hessian(J, Q, R, extra_hessian) -> np.ndarray:
     """Ĥ = R^{-1/2}(JᵀQJ + extra)R^{-1/2}, symmetrized."""
@@ -46,11 +59,14 @@ def guard_mode_scales(
     Returns:
         ``(scales (n,), V (n, n))``.
     """
-    lambdas, V = np.linalg.eigh(H_hat)
+    lambdas, V = _eigh_lower(H_hat)
     lambdas = np.maximum(lambdas, floor * max(float(lambdas[-1]), 0.0))
     gains = loop_gain_per_lambda * lambdas
-    with np.errstate(divide="ignore", invalid="ignore"):
-        scales = np.where(gains > step_fraction, step_fraction / gains, 1.0)
+    # step_fraction / gain where the gain exceeds it, 1 elsewhere (no
+    # division by a zero gain).
+    scales = np.divide(
+        step_fraction, gains, out=np.ones_like(gains), where=gains > step_fraction
+    )
     return scales, V
 
 

@@ -225,8 +225,9 @@ def _potential_terms(
     clearance = clearance_cost_and_gradient(
         spheres.centers,
         spheres.radii,
-        # Read only if some pair is watched (ArmSpheres.at defers them).
-        lambda: spheres.jacobians,
+        # Asked for only if some pair is watched, and only the watched
+        # spheres' (ArmSpheres.at defers them).
+        spheres.jacobians_of,
         obstacles,
         w=config.w,
         k=config.k,
