@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -59,9 +59,9 @@ def compact_support_cost(d, w: float, k: float, influence_distance: float):
     return phi, dphi, ddphi
 
 
-@dataclass(frozen=True)
-class ClearanceTerms:
-    """The whole-arm collision cost at one configuration and time."""
+class ClearanceTerms(NamedTuple):
+    """The whole-arm collision cost at one configuration and time (a named
+    tuple: one is built at every tick)."""
 
     # C_obs = Σ φ(d_bo).
     cost: float
@@ -205,11 +205,11 @@ def clearance_cost_and_gradient(
         pair_jacobians = jacobians[b_watched]
     g = np.einsum("pk,pkn->pn", pair_normals, pair_jacobians)
     phi, dphi, ddphi = compact_support_cost(d_watched, w, k, influence_distance)
-    cost = float(np.sum(phi))
+    cost = float(phi.sum())
     gradient = dphi @ g
     hessian = (g * ddphi[:, None]).T @ g
     if moving is not None and moving.any():
-        moving_cost = float(np.sum(phi[moving]))
+        moving_cost = float(phi[moving].sum())
         moving_gradient = dphi[moving] @ g[moving]
         moving_hessian = (g[moving] * ddphi[moving, None]).T @ g[moving]
         static = ~moving
@@ -226,7 +226,7 @@ def clearance_cost_and_gradient(
     inside = depth < 0.0
     if inside.any():
         g_inside = g_static[inside]
-        penetration_cost = float(stiffness * np.sum(depth * depth))
+        penetration_cost = float(stiffness * (depth * depth).sum())
         penetration_gradient = (2.0 * stiffness * depth) @ g_static
         penetration_hessian = 2.0 * stiffness * (g_inside.T @ g_inside)
     else:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -48,10 +47,9 @@ def _norm(v) -> float:
     return math.sqrt(float(v.dot(v)))
 
 
-@dataclass(frozen=True)
-class AvoidCommand:
+class AvoidCommand(NamedTuple):
     """One step of ``hjb_avoid``: the command (before the joint-velocity
-    saturation) and why."""
+    saturation) and why (a named tuple: one is built at every tick)."""
 
     # u_fb + u_ff (n,): what to send, unsaturated.
     velocity: np.ndarray
@@ -87,15 +85,14 @@ class AvoidCommand:
     # of retreat from all of them.
     obstacle_cost_gradient: np.ndarray
     # The local-minimum logic's memory for the next tick (status inside).
-    memory: EscapeMemory = field(default_factory=EscapeMemory)
+    memory: EscapeMemory = EscapeMemory()
 
     @property
     def status(self) -> int:
         return self.memory.status
 
 
-@dataclass(frozen=True)
-class GoalFade:
+class GoalFade(NamedTuple):
     """The goal fade's scale s and its slope ds/dV at one pose error."""
 
     scale: float
@@ -397,7 +394,7 @@ def hjb_feedback(
         scales, V = guard_mode_scales(
             H_hat, loop_gain, config.step_fraction, config.guard_floor
         )
-        if np.any(scales < 1.0):
+        if float(scales.min()) < 1.0:
             z = -(magnitude / direction_norm) * (V @ (scales * (V.T @ direction)))
             feedback = inverse_sqrt_R * z
             guard_scale = _norm(z) / magnitude
