@@ -406,19 +406,25 @@ def test_the_bounds_line_counts_only_the_episodes_that_record_them():
             following,
         )
 
-    note = bounds_note(
-        [
-            episode("hjb_reach", 1.0, 0.0),
-            episode("hjb_reach", 0.5, 0.002),
-            episode("hjb", np.nan, np.nan, np.nan),
-            # A contact pushed the arm 1.5 rad off its commands, and a joint
-            # 7.5 µrad past its limit: counted apart.
-            episode("rnn", 1.0, 7.5e-6, 1.5),
-            episode("rnn", 1.0, 0.0, 0.3),
-            episode("rnn", 1.0, 0.0),
-        ],
-        ["hjb_reach", "hjb", "rnn", "adp"],
-    )
+    summaries = [
+        episode("hjb_reach", 1.0, 0.0),
+        episode("hjb_reach", 0.5, 0.002),
+        episode("hjb", np.nan, np.nan, np.nan),
+        # A contact pushed the arm 1.5 rad off its commands, and a joint
+        # 7.5 µrad past its limit: counted apart.
+        episode("rnn", 1.0, 7.5e-6, 1.5),
+        episode("rnn", 1.0, 0.0, 0.3),
+        episode("rnn", 1.0, 0.0),
+    ]
+    methods = ["hjb_reach", "hjb", "rnn", "adp"]
+    note = bounds_note(summaries, methods, "dynamic")
+    # The kinematic plant has no contacts: there the arm held a joint at
+    # its limit while the commands drove it on.
+    kinematic = bounds_note(summaries, methods, "kinematic")
+    assert "A contact held or pushed the arm" in note
+    assert "contact" not in kinematic
+    assert "The ideal arm held a joint at its position limit" in kinematic
+    assert kinematic.split(" (following error")[1] == note.split(" (following error")[1]
     assert "over the 5 episodes that record them" in note
     assert "hjb_reach 1 / 2 mrad" in note and "rnn 1 / 0 mrad" in note
     assert (

@@ -114,14 +114,19 @@ def cell_stats(
 CONTACT_FOLLOWING_ERROR = 0.05
 
 
-def bounds_note(summaries: list[EpisodeSummary], methods: list[str]) -> str:
+def bounds_note(
+    summaries: list[EpisodeSummary], methods: list[str], plant: str
+) -> str:
     """One line on the commands' steps and the joint positions over every
     episode that records them, per method: the command stage's guarantees,
     checked (or, with the stage off, how far the commands are from them).
-    The joint positions are counted apart where a contact held or pushed the
-    arm off its commands (following error above CONTACT_FOLLOWING_ERROR: no
-    command keeps a joint pushed by a contact inside its limits). Episodes
-    run before these figures were recorded (nan) are named, not counted."""
+    The joint positions are counted apart where the arm was held off its
+    commands (following error above CONTACT_FOLLOWING_ERROR): on the
+    ``dynamic`` plant a contact held or pushed it (no command keeps a joint
+    pushed by a contact inside its limits); on the ``kinematic`` plant,
+    which has no contacts, the ideal arm held a joint at its position limit
+    while the commands drove it on. Episodes run before these figures were
+    recorded (nan) are named, not counted."""
     parts = []
     unrecorded = []
     recorded = 0
@@ -161,14 +166,20 @@ def bounds_note(summaries: list[EpisodeSummary], methods: list[str]) -> str:
         "largest command step against the acceleration limit, max |Δu_i| / (T a_i) "
         "(from rest; a the stage's acceleration limits, 1.4 rad/s² by default; "
         "≤ 1 is within), and the "
-        "farthest any joint went outside its position limits (but where a "
-        "contact pushed the arm off its commands, counted next): "
+        "farthest any joint went outside its position limits (but where the "
+        "arm was held off its commands, counted next): "
         + ", ".join(parts)
         + "."
     )
     if pushed:
+        held = (
+            "The ideal arm held a joint at its position limit while the "
+            "commands drove it on"
+            if plant == "kinematic"
+            else "A contact held or pushed the arm off its commands"
+        )
         text += (
-            " A contact held or pushed the arm off its commands (following "
+            f" {held} (following "
             f"error above {1e3 * CONTACT_FOLLOWING_ERROR:.0f} mrad, "
             "peak_following_error) in: "
             + ", ".join(

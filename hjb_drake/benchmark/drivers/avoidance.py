@@ -209,7 +209,7 @@ def run(args, cluster: Cluster | None) -> int:
                 + f" | {np.median(np.where(np.isfinite(times), times, np.inf)):.2f} | "
                 f"{np.mean([s.antc for s in rows]):.4g} |"
             )
-    lines += ["", bounds_note(summaries, [m.name for m in methods])]
+    lines += ["", bounds_note(summaries, [m.name for m in methods], protocol.plant)]
     for name in ("hjb_avoid", BARE, REACH):
         if any(rows_of.get((name, c)) for c in cases):
             lines += ["", *goal_lines(rows_of, cases, name)]

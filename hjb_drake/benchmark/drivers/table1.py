@@ -379,7 +379,7 @@ def run(args, cluster: Cluster | None) -> int:
             f"convergence time on {len(calibration_tasks)} regulation tasks)."
         ),
         branch_note(kinematics, task_set),
-        bounds_note(summaries, names),
+        bounds_note(summaries, names, protocol.plant),
     ]
     appendix = []
     if args.command_stage:
