@@ -114,9 +114,7 @@ def cell_stats(
 CONTACT_FOLLOWING_ERROR = 0.05
 
 
-def bounds_note(
-    summaries: list[EpisodeSummary], methods: list[str], plant: str
-) -> str:
+def bounds_note(summaries: list[EpisodeSummary], methods: list[str], plant: str) -> str:
     """One line on the commands' steps and the joint positions over every
     episode that records them, per method: the command stage's guarantees,
     checked (or, with the stage off, how far the commands are from them).
@@ -167,9 +165,7 @@ def bounds_note(
         "(from rest; a the stage's acceleration limits, 1.4 rad/s² by default; "
         "≤ 1 is within), and the "
         "farthest any joint went outside its position limits (but where the "
-        "arm was held off its commands, counted next): "
-        + ", ".join(parts)
-        + "."
+        "arm was held off its commands, counted next): " + ", ".join(parts) + "."
     )
     if pushed:
         held = (

@@ -76,6 +76,7 @@ class ArmSpheres:
         self._plant = plant
         self._scene_graph = scene_graph
         self._context = plant.CreateDefaultContext()
+        self._positions_set = None
         inspector = scene_graph.model_inspector()
         bodies, points, radii = [], [], []
         for index in range(1, plant.num_bodies()):  # 0 is the world
@@ -139,8 +140,15 @@ class ArmSpheres:
 
     def centers(self, q) -> np.ndarray:
         """Sphere centres in W at q (m, 3)."""
-        self._plant.SetPositions(self._context, np.asarray(q, dtype=float))
+        self._set_positions(np.asarray(q, dtype=float))
         return self._centers_at_set_positions()
+
+    def _set_positions(self, q) -> None:
+        # The positions last set are remembered by identity: a SphereSet's
+        # deferred Jacobians, asked for before any other query, find their
+        # q already set (`at` keeps its own copy, never written).
+        self._plant.SetPositions(self._context, q)
+        self._positions_set = q
 
     def _query(self, frame, points) -> tuple[np.ndarray, np.ndarray]:
         """Centres (k, 3) and Jacobians (k, 3, n) of a body's points
@@ -171,7 +179,7 @@ class ArmSpheres:
         on first use, at this q, and only those asked for:
         ``SphereSet.jacobians_of``)."""
         q = np.array(q, dtype=float)  # kept for the deferred Jacobians
-        self._plant.SetPositions(self._context, q)
+        self._set_positions(q)
         return SphereSet(
             self._centers_at_set_positions(),
             self._radii.copy(),
@@ -184,7 +192,8 @@ class ArmSpheres:
         that has one of them (a point's Jacobian does not depend on the
         other points queried with it)."""
         plant, context = self._plant, self._context
-        plant.SetPositions(context, q)
+        if self._positions_set is not q:
+            self._set_positions(q)
         world = plant.world_frame()
         n = plant.num_velocities()
         touched = None

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -303,10 +304,10 @@ class ObstacleArrays:
         return distances.values, distances.normals(np.arange(self.count))
 
 
-@dataclass(frozen=True)
-class ObstacleDistances:
+class ObstacleDistances(NamedTuple):
     """Signed distances of P points to the O obstacles of an
-    ``ObstacleArrays`` (``ObstacleArrays.distances``)."""
+    ``ObstacleArrays`` (``ObstacleArrays.distances``; a named tuple: the
+    avoidance law makes one at every tick)."""
 
     # d (O, P), negative inside.
     values: np.ndarray
