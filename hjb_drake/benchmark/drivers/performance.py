@@ -49,7 +49,7 @@ from hjb_drake.apps.episode.scenario import load_scenario
 from hjb_drake.apps.episode.targets import target_path
 from hjb_drake.benchmark.episodes import Protocol
 from hjb_drake.benchmark.methods import make_method
-from hjb_drake.benchmark.minimal_loop import run_minimal_loop
+from hjb_drake.benchmark.minimal_loop import MinimalHjbController, run_minimal_loop
 from hjb_drake.benchmark.runner import make_jobs, run_jobs
 from hjb_drake.benchmark.tasks import SamplingConfig, generate_task_set
 from hjb_drake.control import laws
@@ -97,6 +97,12 @@ def sample_states(kinematics: ArmKinematics, count: int, seed: int = 3):
         if 0.05 <= distance <= 0.3:
             states.append((q, X_r))
     return states
+
+
+# The minimal loop's controller update on the machine where issue 15 set
+# the absolute per-update targets (35 µs there, with the HJB update at
+# 292 µs): what "≤ 40 µs" and "≤ 150 µs" are multiples of.
+ISSUE_MINIMAL_UPDATE_US = 35.0
 
 
 def percentiles(seconds) -> tuple[float, float]:
@@ -204,6 +210,9 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
     rows["DoDifferentialInverseKinematics alone (QP)"] = time_each(
         diffik, states, repeats
     )
+    rows["minimal loop's controller update (the yardstick)"] = _time_minimal_update(
+        kinematics, states, repeats
+    )
     hjb = make_hjb_controller(HjbConfig(), kinematics)
     rows["HJB controller update"] = time_controller(hjb, states, repeats)
     for name, config_type in BASELINE_CONFIGS.items():
@@ -237,6 +246,8 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
         )
     law = np.median(rows["HJB law alone (laws.hjb_command)"])
     p99 = percentiles(rows["HJB controller update"])[1]
+    minimal = percentiles(rows["minimal loop's controller update (the yardstick)"])[0]
+    avoid = percentiles(rows["hjb_avoid controller update, 1 obstacle midway"])[0]
     verdict = (
         f"HJB update against Drake's DiffIK: the DiffIK controller update takes "
         f"{diffik_update / hjb_update:.2f}× the HJB controller update, the bare "
@@ -244,8 +255,47 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
         f"The HJB update uses {100 * hjb_update / PERIOD:.1f} % of the 8 ms period "
         f"(p99: {100e-6 * p99 / PERIOD:.1f} %)."
     )
-    lines += ["", verdict]
+    # The issue's absolute targets were set on a machine where this
+    # yardstick took ISSUE_MINIMAL_UPDATE_US: read on this machine, as
+    # multiples of it.
+    yardstick = (
+        f"Against the yardstick (the minimal loop's update, {minimal:.0f} µs "
+        f"here): the HJB update {1e6 * hjb_update / minimal:.2f}×, hjb_avoid's "
+        f"{avoid / minimal:.2f}×. The targets of ≤ 40 µs and ≤ 150 µs were set "
+        f"where the yardstick took {ISSUE_MINIMAL_UPDATE_US:.0f} µs: "
+        f"{40 / ISSUE_MINIMAL_UPDATE_US:.2f}× and "
+        f"{150 / ISSUE_MINIMAL_UPDATE_US:.2f}× of it, {40 / ISSUE_MINIMAL_UPDATE_US * minimal:.0f} "
+        f"and {150 / ISSUE_MINIMAL_UPDATE_US * minimal:.0f} µs on this machine."
+    )
+    lines += ["", verdict, "", yardstick]
     return lines
+
+
+def _time_minimal_update(kinematics, states, repeats) -> np.ndarray:
+    """The minimal loop's controller update (``MinimalHjbController``: eq.
+    (16) and a saturation, nothing else) at each state, on a context of its
+    own: the machine's yardstick for the per-update figures."""
+    Q, R = resolve_gains("default")
+    updates = []
+    for q, X_r in states:
+        controller = MinimalHjbController(
+            kinematics.plant,
+            rigid_transform_from_pose(X_r),
+            Q,
+            R,
+            PERIOD,
+            kinematics.num_positions,
+        )
+        context = controller.CreateDefaultContext()
+        controller.get_input_port().FixValue(context, q)
+        updates.append((controller, context, context.get_mutable_discrete_state()))
+    times = []
+    for _ in range(repeats):
+        for controller, context, state in updates:
+            start = time.perf_counter()
+            controller._update(context, state)
+            times.append(time.perf_counter() - start)
+    return np.array(times)
 
 
 def _best_wall_time(run, repeats: int) -> float:
