@@ -94,37 +94,25 @@ class ArmSpheres:
         # The spheres of one body are consecutive: each body's centres and
         # Jacobians are one Drake query of all its points (p_BoBi_B, 3 x k).
         # A body welded to the world (the base) is queried once, here: its
-        # centres and (zero) Jacobians do not depend on q.
+        # centres and (zero) Jacobians do not depend on q. One group per
+        # body: (frame, points (3, k), its spheres (a slice), and for a
+        # welded body its (centres, Jacobians), else None); and each
+        # sphere's group.
         self._groups = []
-        fixed = []
+        self._group_of = np.empty(len(bodies), dtype=int)
         start = 0
         while start < len(bodies):
             end = start + 1
             while end < len(bodies) and bodies[end].index() == bodies[start].index():
                 end += 1
-            group = (
-                self._frames[start],
-                np.ascontiguousarray(self._points[start:end].T),
-                slice(start, end),
+            frame = self._frames[start]
+            points = np.ascontiguousarray(self._points[start:end].T)
+            fixed = (
+                self._query(frame, points) if plant.IsAnchored(bodies[start]) else None
             )
-            (fixed if plant.IsAnchored(bodies[start]) else self._groups).append(group)
+            self._group_of[start:end] = len(self._groups)
+            self._groups.append((frame, points, slice(start, end), fixed))
             start = end
-        self._fixed = [
-            (spheres, *self._query(frame, points)) for frame, points, spheres in fixed
-        ]
-        # Each sphere's group (a body's spheres), and each group's frame,
-        # points (3, k), spheres and, for a welded body, its Jacobians.
-        fixed_jacobians = {
-            chosen.start: jacobians for chosen, _, jacobians in self._fixed
-        }
-        groups = sorted(self._groups + fixed, key=lambda group: group[2].start)
-        self._group_of = np.empty(len(bodies), dtype=int)
-        self._by_group = []
-        for index, (frame, points, chosen) in enumerate(groups):
-            self._group_of[chosen] = index
-            self._by_group.append(
-                (frame, points, chosen, fixed_jacobians.get(chosen.start))
-            )
 
     @property
     def num_spheres(self) -> int:
@@ -166,12 +154,13 @@ class ArmSpheres:
         plant, context = self._plant, self._context
         world = plant.world_frame()
         centers = np.empty((self.num_spheres, 3))
-        for spheres, fixed_centers, _ in self._fixed:
-            centers[spheres] = fixed_centers
-        for frame, points, spheres in self._groups:
-            centers[spheres] = plant.CalcPointsPositions(
-                context, frame, points, world
-            ).T
+        for frame, points, spheres, fixed in self._groups:
+            if fixed is not None:
+                centers[spheres] = fixed[0]
+            else:
+                centers[spheres] = plant.CalcPointsPositions(
+                    context, frame, points, world
+                ).T
         return centers
 
     def at(self, q) -> SphereSet:
@@ -201,13 +190,11 @@ class ArmSpheres:
             spheres = np.asarray(spheres, dtype=int).reshape(-1)
             touched = set(self._group_of[spheres].tolist())
         jacobians = np.empty((self.num_spheres, 3, n))
-        for group, (frame, points, chosen, fixed_jacobians) in enumerate(
-            self._by_group
-        ):
+        for group, (frame, points, chosen, fixed) in enumerate(self._groups):
             if touched is not None and group not in touched:
                 continue
-            if fixed_jacobians is not None:
-                jacobians[chosen] = fixed_jacobians
+            if fixed is not None:
+                jacobians[chosen] = fixed[1]
             else:
                 # Rows [x_1, y_1, z_1, x_2, ...]: (3k, n) -> (k, 3, n).
                 jacobians[chosen] = plant.CalcJacobianTranslationalVelocity(
