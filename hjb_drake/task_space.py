@@ -151,9 +151,12 @@ def pose_error(X, X_r) -> np.ndarray:
 
 
 def rms(e) -> float:
-    """Root mean square of a pose error 6-vector (the convergence measure)."""
-    e = np.asarray(e, dtype=float)
-    return float(np.sqrt(np.mean(e * e)))
+    """Root mean square of a pose error 6-vector (the convergence measure):
+    ``metrics.rms_error``'s number for one row, in Python floats (the
+    settle check calls it after every simulator step; numpy sums a row this
+    short in the same order)."""
+    values = np.asarray(e, dtype=float).reshape(-1).tolist()
+    return math.sqrt(sum([value * value for value in values]) / len(values))
 
 
 def advance_pose(X, twist, dt: float) -> np.ndarray:

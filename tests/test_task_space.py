@@ -2,8 +2,12 @@ import warnings
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
+from hjb_drake.apps.episode.metrics import rms_error
 from hjb_drake.task_space import (
     InvalidQuaternionError,
     make_pose,
@@ -11,6 +15,7 @@ from hjb_drake.task_space import (
     pose_error,
     pose_from_rigid_transform,
     rigid_transform_from_pose,
+    rms,
     rotation_vector,
     wxyz_from_xyzw,
 )
@@ -85,3 +90,22 @@ def test_rotation_vector_small_angles():
         [quaternion.w(), quaternion.x(), quaternion.y(), quaternion.z()]
     )
     assert np.isclose(np.linalg.norm(rv), np.pi - 1e-6)
+
+
+@given(
+    arrays(
+        np.float64,
+        6,
+        elements=st.floats(allow_nan=True, allow_infinity=True, width=64),
+    )
+)
+def test_rms_of_one_error_is_the_logs_rms_error(e):
+    """The settle check's RMS (Python floats) is the number the scoring's
+    ``metrics.rms_error`` gives the same row, bit for bit, NaN and inf
+    included: a run stops where its score says it settled."""
+    with np.errstate(over="ignore"):
+        expected = rms_error(e[None, :])[0]
+    if np.isnan(expected):
+        assert np.isnan(rms(e))
+    else:
+        assert rms(e) == expected

@@ -20,6 +20,7 @@ from hjb_drake.apps.episode.scenario import (
 from hjb_drake.sim.logs import StepLogs
 from hjb_drake.sim.loop import LOGGED_COLUMNS, random_seed
 from hjb_drake.sim.run import simulate
+from hjb_drake.task_space import rms
 
 
 @dataclass
@@ -250,22 +251,38 @@ def run_scenario(
 
 def _settled_monitor(hjb: HjbDiagram, scenario: Scenario, settle_time: float):
     """A Simulator monitor ending the run once the controller's RMS pose
-    error has stayed below the convergence threshold for `settle_time`."""
+    error has stayed below the convergence threshold for `settle_time`.
+
+    It runs after every simulator step (every millisecond on the dynamic
+    plant), so it reads the error through the controller's context found
+    once and sums it in Python floats (``task_space.rms``: the same number
+    as ``metrics.rms_error``)."""
     port = hjb.controller.GetOutputPort("pose_error")
     threshold = scenario.convergence_threshold
-    below_since = [None]
+    period = hjb.controller.period
+    succeeded = EventStatus.Succeeded()
+    settled = EventStatus.ReachedTermination(hjb.controller, "settled")
+    below_since = None
+    contexts = {}
 
     def monitor(root_context):
-        context = hjb.controller.GetMyContextFromRoot(root_context)
-        e = port.Eval(context)
+        nonlocal below_since
         t = root_context.get_time()
-        if t < hjb.controller.period or metrics.rms_error(e[None, :])[0] >= threshold:
-            below_since[0] = None
-        elif below_since[0] is None:
-            below_since[0] = t
-        elif t - below_since[0] >= settle_time:
-            return EventStatus.ReachedTermination(hjb.controller, "settled")
-        return EventStatus.Succeeded()
+        if t < period:
+            below_since = None
+            return succeeded
+        context = contexts.get(id(root_context))
+        if context is None:
+            context = hjb.controller.GetMyContextFromRoot(root_context)
+            contexts.clear()
+            contexts[id(root_context)] = context
+        if rms(port.Eval(context)) >= threshold:
+            below_since = None
+        elif below_since is None:
+            below_since = t
+        elif t - below_since >= settle_time:
+            return settled
+        return succeeded
 
     return monitor
 
