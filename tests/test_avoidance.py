@@ -320,6 +320,26 @@ def test_sphere_jacobians_of_some_spheres_are_those_of_all(spheres):
         np.testing.assert_array_equal(at.jacobians_of([2, 40]), every[[2, 40]])
 
 
+def test_with_no_obstacle_the_law_asks_for_no_sphere(kinematics, spheres):
+    """With no obstacle the law needs neither the spheres' centres nor
+    their Jacobians (ArmSpheres.at defers both), and its command is the one
+    it gives with the centres computed; asked for later, the centres are
+    those at the set's own q."""
+    q, other = _configurations(14, 2)
+    X, J = kinematics.pose_and_jacobian(q)
+    e = pose_error(X, kinematics.pose(q + 0.2))
+    lazy = spheres.at(q)
+    eager = spheres.at(q)
+    eager.centers
+    spheres.centers(other)  # another query in between
+    first = _command(kinematics, q, J, e, lazy, [], period=PERIOD)
+    second = _command(kinematics, q, J, e, eager, [], period=PERIOD)
+    assert "centers" not in lazy.__dict__ and "jacobians" not in lazy.__dict__
+    np.testing.assert_array_equal(first.velocity, second.velocity)
+    assert first.min_clearance == math.inf
+    np.testing.assert_array_equal(lazy.centers, spheres.centers(q))
+
+
 def test_compact_support_cost_inside_the_zone_is_its_general_branch():
     """Distances all inside (0, d_inf) take a short path: the same numbers
     as the general one (taken here by one distance outside)."""

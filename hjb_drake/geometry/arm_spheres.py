@@ -27,14 +27,15 @@ from hjb_drake.model.arm import make_arm_model
 class SphereSet:
     """Arm spheres at one configuration.
 
-    The Jacobians are given as an array or as a function of sphere indices
-    returning theirs (``ArmSpheres.at`` defers them: the avoidance law needs
-    none while no obstacle is near, and then only those of the spheres
-    near one: ``jacobians_of``).
+    The centres and the Jacobians are each given as an array or as a
+    function computing them (``ArmSpheres.at`` defers both: the avoidance
+    law needs no centre while there is no obstacle, no Jacobian while no
+    obstacle is near, and then only those of the spheres near one:
+    ``jacobians_of``).
     """
 
-    # Centres in W (m, 3).
-    centers: np.ndarray
+    # Centres in W (m, 3), or a function of no arguments returning them.
+    centers_source: np.ndarray | Callable[[], np.ndarray]
     # Radii (m,).
     radii: np.ndarray
     # Translational Jacobians of the centres, in W (m, 3, n), or a function
@@ -43,10 +44,20 @@ class SphereSet:
     jacobians_source: np.ndarray | Callable[[np.ndarray | None], np.ndarray]
 
     @cached_property
+    def centers(self) -> np.ndarray:
+        """Centres in W (m, 3)."""
+        source = self.centers_source
+        return source() if callable(source) else source
+
+    @cached_property
     def jacobians(self) -> np.ndarray:
         """Translational Jacobians of the centres, in W (m, 3, n)."""
         source = self.jacobians_source
         return source(None) if callable(source) else source
+
+    @property
+    def num_spheres(self) -> int:
+        return self.radii.shape[0]
 
     def jacobians_of(self, spheres) -> np.ndarray:
         """The Jacobians (k, 3, n) of the spheres `spheres` (sorted, unique
@@ -58,7 +69,7 @@ class SphereSet:
         return self.jacobians[spheres]
 
     def __reduce__(self):
-        # Pickled (and copied) with the Jacobians themselves, not their source.
+        # Pickled (and copied) with the arrays themselves, not their sources.
         return (SphereSet, (self.centers, self.radii, self.jacobians))
 
 
@@ -133,8 +144,8 @@ class ArmSpheres:
 
     def _set_positions(self, q) -> None:
         # The positions last set are remembered by identity: a SphereSet's
-        # deferred Jacobians, asked for before any other query, find their
-        # q already set (`at` keeps its own copy, never written).
+        # deferred centres and Jacobians, asked for before any other query,
+        # find their q already set (`at` keeps its own copy, never written).
         self._plant.SetPositions(self._context, q)
         self._positions_set = q
 
@@ -164,16 +175,20 @@ class ArmSpheres:
         return centers
 
     def at(self, q) -> SphereSet:
-        """Centres, radii and centre Jacobians at q (the Jacobians computed
-        on first use, at this q, and only those asked for:
+        """Centres, radii and centre Jacobians at q, each computed on first
+        use, at this q (the Jacobians only for the spheres asked for:
         ``SphereSet.jacobians_of``)."""
-        q = np.array(q, dtype=float)  # kept for the deferred Jacobians
-        self._set_positions(q)
+        q = np.array(q, dtype=float)  # kept for the deferred queries
         return SphereSet(
-            self._centers_at_set_positions(),
+            lambda: self._centers_at(q),
             self._radii.copy(),
             lambda spheres: self._jacobians(q, spheres),
         )
+
+    def _centers_at(self, q) -> np.ndarray:
+        if self._positions_set is not q:
+            self._set_positions(q)
+        return self._centers_at_set_positions()
 
     def _jacobians(self, q, spheres=None) -> np.ndarray:
         """The centre Jacobians at q of the spheres `spheres` (sorted,

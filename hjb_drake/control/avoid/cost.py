@@ -255,6 +255,12 @@ def clearance_cost_and_gradient(
 _REACH_BOUND_MARGIN = 1.0 + 1e-9
 
 
+def no_clearance_terms(num_spheres: int, n: int) -> ClearanceTerms:
+    """The terms with no obstacle at all (what ``clearance_cost_and_gradient``
+    returns for none, without the spheres' centres): all zero."""
+    return _no_pairs(np.zeros((0, num_spheres)), n)
+
+
 def _no_pairs(clearances, n: int) -> ClearanceTerms:
     """The terms where no pair is watched: all zero, the clearances kept."""
     return ClearanceTerms(
