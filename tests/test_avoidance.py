@@ -330,7 +330,7 @@ def test_with_no_obstacle_the_law_asks_for_no_sphere(kinematics, spheres):
     e = pose_error(X, kinematics.pose(q + 0.2))
     lazy = spheres.at(q)
     eager = spheres.at(q)
-    eager.centers
+    eager_centers = eager.centers
     spheres.centers(other)  # another query in between
     first = _command(kinematics, q, J, e, lazy, [], period=PERIOD)
     second = _command(kinematics, q, J, e, eager, [], period=PERIOD)
@@ -338,6 +338,7 @@ def test_with_no_obstacle_the_law_asks_for_no_sphere(kinematics, spheres):
     np.testing.assert_array_equal(first.velocity, second.velocity)
     assert first.min_clearance == math.inf
     np.testing.assert_array_equal(lazy.centers, spheres.centers(q))
+    np.testing.assert_array_equal(eager_centers, lazy.centers)
 
 
 def test_compact_support_cost_inside_the_zone_is_its_general_branch():
