@@ -254,16 +254,14 @@ def _settled_monitor(hjb: HjbDiagram, scenario: Scenario, settle_time: float):
     error has stayed below the convergence threshold for `settle_time`.
 
     It runs after every simulator step (every millisecond on the dynamic
-    plant), so it reads the error through the controller's context found
-    once and sums it in Python floats (``task_space.rms``: the same number
-    as ``metrics.rms_error``)."""
+    plant), so it sums the error in Python floats (``task_space.rms``: the
+    same number as ``metrics.rms_error``) and returns prebuilt statuses."""
     port = hjb.controller.GetOutputPort("pose_error")
     threshold = scenario.convergence_threshold
     period = hjb.controller.period
     succeeded = EventStatus.Succeeded()
     settled = EventStatus.ReachedTermination(hjb.controller, "settled")
     below_since = None
-    contexts = {}
 
     def monitor(root_context):
         nonlocal below_since
@@ -271,11 +269,7 @@ def _settled_monitor(hjb: HjbDiagram, scenario: Scenario, settle_time: float):
         if t < period:
             below_since = None
             return succeeded
-        context = contexts.get(id(root_context))
-        if context is None:
-            context = hjb.controller.GetMyContextFromRoot(root_context)
-            contexts.clear()
-            contexts[id(root_context)] = context
+        context = hjb.controller.GetMyContextFromRoot(root_context)
         if rms(port.Eval(context)) >= threshold:
             below_since = None
         elif below_since is None:
