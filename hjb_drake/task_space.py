@@ -152,11 +152,13 @@ def pose_error(X, X_r) -> np.ndarray:
 
 def rms(e) -> float:
     """Root mean square of a pose error 6-vector (the convergence measure):
-    ``metrics.rms_error``'s number for one row, in Python floats (the
-    settle check calls it after every simulator step; numpy sums a row this
-    short in the same order)."""
-    values = np.asarray(e, dtype=float).reshape(-1).tolist()
-    return math.sqrt(sum([value * value for value in values]) / len(values))
+    ``metrics.rms_error``'s number for one row (numpy's own sum, whose
+    order differs between numpy versions; then a Python division and
+    square root, as ``np.mean`` and ``np.sqrt`` round them), without
+    ``np.mean``'s wrapper: the settle check calls it after every simulator
+    step."""
+    values = np.asarray(e, dtype=float).reshape(-1)
+    return math.sqrt(float((values * values).sum()) / values.size)
 
 
 def advance_pose(X, twist, dt: float) -> np.ndarray:

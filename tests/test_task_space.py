@@ -100,12 +100,14 @@ def test_rotation_vector_small_angles():
     )
 )
 def test_rms_of_one_error_is_the_logs_rms_error(e):
-    """The settle check's RMS (Python floats) is the number the scoring's
+    """The settle check's RMS is the number the scoring's
     ``metrics.rms_error`` gives the same row, bit for bit, NaN and inf
-    included: a run stops where its score says it settled."""
+    included, whatever order this numpy sums in: a run stops where its
+    score says it settled."""
     with np.errstate(over="ignore"):
         expected = rms_error(e[None, :])[0]
+        got = rms(e)
     if np.isnan(expected):
-        assert np.isnan(rms(e))
+        assert np.isnan(got)
     else:
-        assert rms(e) == expected
+        assert got == expected
