@@ -55,10 +55,6 @@ class SphereSet:
         source = self.jacobians_source
         return source(None) if callable(source) else source
 
-    @property
-    def num_spheres(self) -> int:
-        return self.radii.shape[0]
-
     def jacobians_of(self, spheres) -> np.ndarray:
         """The Jacobians (k, 3, n) of the spheres `spheres` (sorted, unique
         indices), the same numbers as ``jacobians[spheres]``; from a

@@ -246,7 +246,9 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
         )
     law = np.median(rows["HJB law alone (laws.hjb_command)"])
     p99 = percentiles(rows["HJB controller update"])[1]
+    # (Medians in µs, as the table prints them.)
     minimal = percentiles(rows["minimal loop's controller update (the yardstick)"])[0]
+    hjb_median = percentiles(rows["HJB controller update"])[0]
     avoid = percentiles(rows["hjb_avoid controller update, 1 obstacle midway"])[0]
     verdict = (
         f"HJB update against Drake's DiffIK: the DiffIK controller update takes "
@@ -260,7 +262,7 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
     # multiples of it.
     yardstick = (
         f"Against the yardstick (the minimal loop's update, {minimal:.0f} µs "
-        f"here): the HJB update {1e6 * hjb_update / minimal:.2f}×, hjb_avoid's "
+        f"here): the HJB update {hjb_median / minimal:.2f}×, hjb_avoid's "
         f"{avoid / minimal:.2f}×. The targets of ≤ 40 µs and ≤ 150 µs were set "
         f"where the yardstick took {ISSUE_MINIMAL_UPDATE_US:.0f} µs: "
         f"{40 / ISSUE_MINIMAL_UPDATE_US:.2f}× and "

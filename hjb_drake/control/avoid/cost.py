@@ -118,7 +118,9 @@ def clearance_cost_and_gradient(
     returned are the true d_bo.
 
     Args:
-        centers: arm sphere centres in W (m, 3).
+        centers: arm sphere centres in W (m, 3), or a function of no
+            arguments returning them, called only if there is an obstacle
+            (``ArmSpheres.at`` defers them).
         radii: their radii (m,).
         jacobians: translational Jacobians of the centres (m, 3, n), or a
             function of sphere indices (sorted, unique) returning theirs
@@ -142,14 +144,17 @@ def clearance_cost_and_gradient(
         The cost terms (``row_clearances`` are the inflated d − margin, as
         the feed-forward compares them with the influence distance).
     """
-    centers = np.asarray(centers, dtype=float).reshape(-1, 3)
     radii = np.asarray(radii, dtype=float).reshape(-1)
     if not callable(jacobians):
         jacobians = np.asarray(jacobians, dtype=float)
         num_joints = jacobians.shape[2]
     n = int(num_joints)
-    m = centers.shape[0]
     packed = as_obstacle_arrays(obstacles)
+    if packed.count == 0:
+        # No obstacle, no pair: no centre is needed.
+        return _no_pairs(np.zeros((0, radii.size)), n)
+    centers = np.asarray(centers() if callable(centers) else centers, dtype=float)
+    centers = centers.reshape(-1, 3)
     # Every (obstacle o, sphere b) pair at once, obstacle-major (O, m).
     distances = packed.distances(centers, t)
     clearances = distances.values - radii
@@ -196,8 +201,7 @@ def clearance_cost_and_gradient(
     # ∂d/∂q = nᵀ J_b for each watched pair (p, n); the Jacobians of the
     # watched spheres alone.
     if callable(jacobians):
-        watched_spheres = np.flatnonzero(np.bincount(b_watched, minlength=m))
-        sphere_rows = np.searchsorted(watched_spheres, b_watched)
+        watched_spheres, sphere_rows = np.unique(b_watched, return_inverse=True)
         pair_jacobians = np.asarray(jacobians(watched_spheres), dtype=float)[
             sphere_rows
         ]
@@ -253,12 +257,6 @@ def clearance_cost_and_gradient(
 # The candidate pairs of a moving obstacle are taken with this margin on
 # lookahead·‖v‖ (≥ lookahead·|nᵀv| up to rounding).
 _REACH_BOUND_MARGIN = 1.0 + 1e-9
-
-
-def no_clearance_terms(num_spheres: int, n: int) -> ClearanceTerms:
-    """The terms with no obstacle at all (what ``clearance_cost_and_gradient``
-    returns for none, without the spheres' centres): all zero."""
-    return _no_pairs(np.zeros((0, num_spheres)), n)
 
 
 def _no_pairs(clearances, n: int) -> ClearanceTerms:

@@ -20,7 +20,6 @@ from hjb_drake.control.avoid.cost import (
     ClearanceTerms,
     clearance_cost_and_gradient,
     joint_limit_cost_and_gradient,
-    no_clearance_terms,
 )
 from hjb_drake.control.avoid.escape import (
     EscapeMemory,
@@ -35,7 +34,6 @@ from hjb_drake.control.avoid.filters import (
     guard_mode_scales,
     scaled_hessian,
 )
-from hjb_drake.geometry.shapes import as_obstacle_arrays
 
 # The default parameters of hjb_avoid_velocity.
 DEFAULT_CONFIG = AvoidanceConfig()
@@ -221,29 +219,22 @@ def _potential_terms(
     J, e, Q, *, q, spheres, obstacles, position_limits, config, t
 ) -> PotentialTerms:
     n = J.shape[1]
-    packed = as_obstacle_arrays(obstacles)
-    if packed.count == 0:
-        # No obstacle: no pair, and no sphere centre needed (a SphereSet
-        # from ArmSpheres.at computes them only when asked).
-        clearance = no_clearance_terms(spheres.num_spheres, n)
-    else:
-        clearance = clearance_cost_and_gradient(
-            spheres.centers,
-            spheres.radii,
-            # Asked for only if some pair is watched, and only the watched
-            # spheres' (ArmSpheres.at defers them).
-            spheres.jacobians_of,
-            packed,
-            w=config.w,
-            k=config.k,
-            influence_distance=config.influence_distance,
-            t=t,
-            lookahead=(
-                config.feedforward_lookahead if config.obstacle_feedforward else 0.0
-            ),
-            margin=config.clearance_margin,
-            num_joints=n,
-        )
+    clearance = clearance_cost_and_gradient(
+        # Both asked for only when needed (ArmSpheres.at defers them): the
+        # centres if there is an obstacle, the Jacobians of the watched
+        # spheres alone if some pair is watched.
+        lambda: spheres.centers,
+        spheres.radii,
+        spheres.jacobians_of,
+        obstacles,
+        w=config.w,
+        k=config.k,
+        influence_distance=config.influence_distance,
+        t=t,
+        lookahead=config.feedforward_lookahead if config.obstacle_feedforward else 0.0,
+        margin=config.clearance_margin,
+        num_joints=n,
+    )
     if position_limits is not None:
         limit_cost, limit_gradient, limit_hessian = joint_limit_cost_and_gradient(
             q,
