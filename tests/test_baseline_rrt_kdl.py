@@ -9,6 +9,7 @@ from hjb_drake.apps.episode.diagram import build_diagram
 from hjb_drake.apps.episode.preflight import run_preflight
 from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import pose_vector
+from hjb_drake.control.baselines import planning
 from hjb_drake.control.baselines.planning import (
     SphereChain,
     densify_path,
@@ -160,6 +161,35 @@ def test_sphere_chain_matches_arm_spheres(kinematics, spheres):
         [spheres.clearances(q, [BLOCKING_OBSTACLE.center], [0.05])[:, 0] for q in Q]
     )
     np.testing.assert_allclose(chain.sphere_clearances(Q), clearances, atol=1e-12)
+
+
+def test_one_configurations_clearance_is_the_batchs_bit_for_bit(kinematics, spheres):
+    # The planner's validity check takes min_clearance_at; the figures and
+    # the plan depend on it giving min_clearance's number exactly.
+    obstacles = [
+        BLOCKING_OBSTACLE,
+        SphereObstacle(name="second", center=[0.4, 0.3, 0.5], radius=0.1),
+    ]
+    chain = SphereChain(kinematics.plant, spheres, obstacles)
+    rng = np.random.default_rng(11)
+    for q in rng.uniform(-3.0, 3.0, (200, 6)):
+        assert chain.min_clearance_at(q) == chain.min_clearance(q)[0]
+        assert chain.min_clearance_at(q) == chain.sphere_clearances(q).min()
+    # Inside an obstacle the clearance is negative.
+    q = np.zeros(6)
+    inside = SphereObstacle(
+        name="inside", center=spheres.centers(q)[3].tolist(), radius=0.05
+    )
+    assert SphereChain(kinematics.plant, spheres, [inside]).min_clearance_at(q) < 0.0
+    assert SphereChain(kinematics.plant, spheres, []).min_clearance_at(q) == np.inf
+
+
+def test_a_sphere_groups_rows_are_a_slice_only_when_consecutive():
+    centers = np.arange(18.0).reshape(6, 3)
+    for indices in ([2, 3, 4], [1, 3], [5]):
+        rows = planning._rows(np.array(indices))
+        assert isinstance(rows, slice) == (indices != [1, 3])
+        np.testing.assert_array_equal(centers[rows], centers[indices])
 
 
 def test_time_law_respects_limits_and_rests_at_both_ends():

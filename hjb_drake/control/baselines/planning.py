@@ -20,6 +20,7 @@ kinematics, for checking or costing many configurations at once),
 from __future__ import annotations
 
 import itertools
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -204,6 +205,16 @@ def _rotations_about(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
     return np.eye(3) + s * K + (1.0 - c) * (K @ K)
 
 
+def _rows(indices: np.ndarray):
+    """`indices` (sorted) as a slice when they are consecutive, else as
+    they are: the same rows either way."""
+    if indices.size and np.array_equal(
+        indices, np.arange(indices[0], indices[0] + indices.size)
+    ):
+        return slice(int(indices[0]), int(indices[0]) + indices.size)
+    return indices
+
+
 class SphereChain:
     """The arm's collision spheres (``ArmSpheres``) with a forward
     kinematics vectorized over many configurations.
@@ -311,12 +322,21 @@ class SphereChain:
         bodies = [
             body for body in dict.fromkeys(self._sphere_bodies) if body is not None
         ]
+        # (A group's rows are a slice where its spheres are consecutive, as
+        # ArmSpheres lists them link by link: a slice assigns faster.)
         self._groups = []
         for body in bodies:
             indices = np.array(
                 [b for b, owner in enumerate(self._sphere_bodies) if owner == body]
             )
-            self._groups.append((body, indices, self._sphere_points[indices].T.copy()))
+            self._groups.append(
+                (
+                    body,
+                    plant.get_body(body),
+                    _rows(indices),
+                    self._sphere_points[indices].T.copy(),
+                )
+            )
         self._fixed_indices = np.array(sorted(self._fixed_centers), dtype=int)
         self._fixed_points = np.array(
             [self._fixed_centers[b] for b in self._fixed_indices]
@@ -362,9 +382,9 @@ class SphereChain:
         poses = self._body_poses(Q)
         centers = np.empty((Q.shape[0], self._radii.size, 3))
         centers[:, self._fixed_indices] = self._fixed_points
-        for body, indices, points in self._groups:
+        for body, _, rows, points in self._groups:
             X = poses[body]
-            centers[:, indices] = (
+            centers[:, rows] = (
                 np.swapaxes(X[:, :3, :3] @ points, 1, 2) + X[:, None, :3, 3]
             )
         return centers
@@ -375,12 +395,18 @@ class SphereChain:
         self._plant.SetPositions(self._context, q)
         centers = np.empty((self._radii.size, 3))
         centers[self._fixed_indices] = self._fixed_points
-        for body, indices, points in self._groups:
-            X = self._plant.EvalBodyPoseInWorld(
-                self._context, self._plant.get_body(body)
-            ).GetAsMatrix34()
-            centers[indices] = (X[:, :3] @ points + X[:, 3:]).T
+        for _, body, rows, points in self._groups:
+            X = self._plant.EvalBodyPoseInWorld(self._context, body).GetAsMatrix34()
+            centers[rows] = (X[:, :3] @ points + X[:, 3:]).T
         return centers
+
+    def _pair_clearances(self, centers: np.ndarray) -> np.ndarray:
+        """The clearance of every sphere-obstacle pair (..., m, k) from the
+        sphere centres (..., m, 3): centre distance less both radii."""
+        offsets = centers[..., :, None, :] - self._obstacle_centers
+        # (np.linalg.norm's own arithmetic, without its wrapper.)
+        distances = np.sqrt(np.add.reduce(offsets * offsets, axis=-1))
+        return distances - self._radii[:, None] - self._obstacle_radii
 
     def sphere_clearances(self, Q) -> np.ndarray:
         """Each sphere's clearance to its nearest obstacle (B, m), m: the
@@ -389,16 +415,20 @@ class SphereChain:
         Q = np.asarray(Q, dtype=float).reshape(-1, self._n)
         if self.num_obstacles == 0:
             return np.full((Q.shape[0], self._radii.size), np.inf)
-        p = self.centers(Q)
-        distances = np.linalg.norm(
-            p[:, :, None, :] - self._obstacle_centers[None, None, :, :], axis=3
-        )
-        clearance = distances - self._radii[None, :, None] - self._obstacle_radii
-        return clearance.min(axis=2)
+        return self._pair_clearances(self.centers(Q)).min(axis=2)
 
     def min_clearance(self, Q) -> np.ndarray:
         """The arm's clearance (B,) at each configuration: min over spheres."""
         return self.sphere_clearances(Q).min(axis=1)
+
+    def min_clearance_at(self, q) -> float:
+        """``min_clearance`` of one configuration q (n,): the same number,
+        without the batch's overhead (a planner's validity check calls it
+        for every state it checks)."""
+        if self.num_obstacles == 0:
+            return math.inf
+        q = np.asarray(q, dtype=float).reshape(self._n)
+        return float(self._pair_clearances(self._centers_by_plant(q)).min())
 
 
 # --------------------------------------------------------------------------

@@ -209,11 +209,11 @@ class RrtKdlController(PlannedMotionController):
         config = self._config
         if chain.num_obstacles == 0:
             return lambda q: bool(np.all(q >= lower) and np.all(q <= upper))
-        start_clearance = float(chain.min_clearance(q_start)[0])
-        goal_clearance = float(chain.min_clearance(q_goal)[0])
+        start_clearance = chain.min_clearance_at(q_start)
+        goal_clearance = chain.min_clearance_at(q_goal)
 
         def is_valid(q: np.ndarray) -> bool:
-            if np.any(q < lower) or np.any(q > upper):
+            if (q < lower).any() or (q > upper).any():
                 return False
             floor = clearance_floor(
                 q,
@@ -224,7 +224,7 @@ class RrtKdlController(PlannedMotionController):
                 config.clearance_margin,
                 config.endpoint_relaxation_slope,
             )
-            return bool(chain.min_clearance(q)[0] >= floor)
+            return chain.min_clearance_at(q) >= floor
 
         return is_valid
 
