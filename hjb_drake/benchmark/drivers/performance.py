@@ -210,7 +210,7 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
     rows["DoDifferentialInverseKinematics alone (QP)"] = time_each(
         diffik, states, repeats
     )
-    rows["minimal loop's controller update (the yardstick)"] = _time_minimal_update(
+    rows["minimal loop's controller update (the yardstick)"] = time_minimal_update(
         kinematics, states, repeats
     )
     hjb = make_hjb_controller(HjbConfig(), kinematics)
@@ -273,7 +273,7 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
     return lines
 
 
-def _time_minimal_update(kinematics, states, repeats) -> np.ndarray:
+def time_minimal_update(kinematics, states, repeats) -> np.ndarray:
     """The minimal loop's controller update (``MinimalHjbController``: eq.
     (16) and a saturation, nothing else) at each state, on a context of its
     own: the machine's yardstick for the per-update figures."""
