@@ -11,6 +11,7 @@ from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import pose_vector
 from hjb_drake.control.baselines import planning
 from hjb_drake.control.baselines.planning import (
+    ClearanceCheck,
     SphereChain,
     densify_path,
     kdl_newton_raphson_ik,
@@ -182,6 +183,40 @@ def test_one_configurations_clearance_is_the_batchs_bit_for_bit(kinematics, sphe
     )
     assert SphereChain(kinematics.plant, spheres, [inside]).min_clearance_at(q) < 0.0
     assert SphereChain(kinematics.plant, spheres, []).min_clearance_at(q) == np.inf
+
+
+def test_no_sphere_moves_farther_than_its_joint_reach_allows(kinematics, spheres):
+    chain = SphereChain(kinematics.plant, spheres, [BLOCKING_OBSTACLE])
+    reach = chain.joint_reach
+    rng = np.random.default_rng(5)
+    # The base's spheres move with no joint; about the base joint the arm
+    # reaches out more than a metre.
+    assert (reach.max(axis=1) == 0.0).any() and reach[:, 0].max() > 1.0
+    tightest = 0.0
+    for _ in range(300):
+        q = rng.uniform(-3.0, 3.0, 6)
+        dq = rng.normal(0.0, 10.0 ** rng.uniform(-3.0, 0.0), 6)
+        moved = np.linalg.norm(spheres.centers(q + dq) - spheres.centers(q), axis=1)
+        bound = reach @ np.abs(dq)
+        assert (moved <= bound + 1e-12).all()
+        tightest = max(tightest, float((moved / np.maximum(bound, 1e-300)).max()))
+    # A bound, not a loose guess: some displacement comes near it.
+    assert tightest > 0.5
+
+
+def test_clearance_check_gives_the_computed_verdict(kinematics, spheres):
+    chain = SphereChain(kinematics.plant, spheres, [BLOCKING_OBSTACLE])
+    rng = np.random.default_rng(8)
+    q = np.zeros(6)
+    check = ClearanceCheck(chain, q)
+    for step in range(3000):
+        # Mostly small steps (an edge), some jumps (a new sample); floors
+        # near the clearance itself as well as far from it.
+        q = q + rng.normal(0.0, 0.3 if step % 50 == 0 else 0.005, 6)
+        clearance = chain.min_clearance_at(q)
+        for floor in (0.02, clearance, clearance - 1e-12, clearance + 0.01):
+            assert check(q, floor) == (clearance >= floor)
+    assert check.bounded > 0 and check.computed > 0
 
 
 def test_a_sphere_groups_rows_are_a_slice_only_when_consecutive():

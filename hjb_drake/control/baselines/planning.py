@@ -341,6 +341,7 @@ class SphereChain:
         self._fixed_points = np.array(
             [self._fixed_centers[b] for b in self._fixed_indices]
         ).reshape(-1, 3)
+        self._reach = self._joint_reach()
         for q_check in (q_ref, -0.7 * q_ref + 0.5):
             expected = spheres.centers(q_check)
             batch = np.repeat(q_check[None, :], _FEW_CONFIGURATIONS + 1, axis=0)
@@ -352,6 +353,31 @@ class SphereChain:
                 raise ValueError(
                     f"SphereChain does not reproduce ArmSpheres ({error.max():.3g} m)"
                 )
+
+    def _joint_reach(self) -> np.ndarray:
+        """ρ (m, n): a bound on sphere i's centre's distance from joint j's
+        axis at every configuration (0 where j does not move it): the
+        lengths of the fixed offsets from the joint's frame to the centre,
+        summed (the triangle inequality)."""
+        reach = np.zeros((self._radii.size, self._n))
+        by_child = {joint[2]: joint for joint in self._joints}
+        for b, body in enumerate(self._sphere_bodies):
+            length = float(np.linalg.norm(self._sphere_points[b]))
+            while body in by_child:
+                index, parent, _, X_PF, _, X_MC = by_child[body]
+                length += float(np.linalg.norm(X_MC[:3, 3]))
+                reach[b, index] = length
+                length += float(np.linalg.norm(X_PF[:3, 3]))
+                body = parent
+        return reach
+
+    @property
+    def joint_reach(self) -> np.ndarray:
+        """ρ (m, n): sphere i's centre is never farther than ρ_ij from joint
+        j's axis, so a joint motion Δq moves it by at most Σ_j ρ_ij |Δq_j|
+        (along the straight joint line) and its clearance changes by no
+        more than that."""
+        return self._reach.copy()
 
     @property
     def radii(self) -> np.ndarray:
@@ -421,6 +447,13 @@ class SphereChain:
         """The arm's clearance (B,) at each configuration: min over spheres."""
         return self.sphere_clearances(Q).min(axis=1)
 
+    def sphere_clearances_at(self, q) -> np.ndarray:
+        """``sphere_clearances`` of one configuration q (n,): (m,)."""
+        q = np.asarray(q, dtype=float).reshape(self._n)
+        if self.num_obstacles == 0:
+            return np.full(self._radii.size, np.inf)
+        return self._pair_clearances(self._centers_by_plant(q)).min(axis=1)
+
     def min_clearance_at(self, q) -> float:
         """``min_clearance`` of one configuration q (n,): the same number,
         without the batch's overhead (a planner's validity check calls it
@@ -429,6 +462,45 @@ class SphereChain:
             return math.inf
         q = np.asarray(q, dtype=float).reshape(self._n)
         return float(self._pair_clearances(self._centers_by_plant(q)).min())
+
+
+class ClearanceCheck:
+    """Whether a configuration keeps a clearance: ``chain.min_clearance_at(q)
+    >= floor``, the same verdict, mostly without computing the clearance.
+
+    It keeps the sphere clearances of the last configuration it computed
+    (the anchor, first `q_anchor`). A sphere's clearance changes by at most
+    its displacement, and that is at most ``Σ_j ρ_ij |Δq_j|``
+    (``SphereChain.joint_reach``); so when even the bounds from the anchor
+    leave the floor on one side (by more than `slack`, m, far above the
+    rounding of the computed clearance) that is the verdict, and otherwise
+    the clearance is computed and becomes the anchor. A planner checking
+    nearby states (along an edge, about a sample) mostly decides from the
+    bound.
+    """
+
+    def __init__(self, chain: SphereChain, q_anchor, slack: float = 1e-9):
+        self._chain = chain
+        self._reach = chain.joint_reach
+        self._slack = float(slack)
+        self._anchor = np.array(q_anchor, dtype=float)
+        self._clearances = chain.sphere_clearances_at(self._anchor)
+        # How many verdicts were computed, and how many came from the bound.
+        self.computed = 0
+        self.bounded = 0
+
+    def __call__(self, q: np.ndarray, floor: float) -> bool:
+        moved = self._reach @ np.abs(q - self._anchor)
+        if (self._clearances - moved).min() > floor + self._slack:
+            self.bounded += 1
+            return True
+        if (self._clearances + moved).min() < floor - self._slack:
+            self.bounded += 1
+            return False
+        self.computed += 1
+        self._anchor = np.array(q, dtype=float)
+        self._clearances = self._chain.sphere_clearances_at(self._anchor)
+        return float(self._clearances.min()) >= floor
 
 
 # --------------------------------------------------------------------------

@@ -16,7 +16,10 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from hjb_drake.control.baselines.configs import RrtKdlConfig
-from hjb_drake.control.baselines.planning import PlannedMotionController
+from hjb_drake.control.baselines.planning import (
+    ClearanceCheck,
+    PlannedMotionController,
+)
 from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.model.kinematics import ArmKinematics
@@ -211,6 +214,7 @@ class RrtKdlController(PlannedMotionController):
             return lambda q: bool(np.all(q >= lower) and np.all(q <= upper))
         start_clearance = chain.min_clearance_at(q_start)
         goal_clearance = chain.min_clearance_at(q_goal)
+        clears = ClearanceCheck(chain, q_start)
 
         def is_valid(q: np.ndarray) -> bool:
             if (q < lower).any() or (q > upper).any():
@@ -224,7 +228,7 @@ class RrtKdlController(PlannedMotionController):
                 config.clearance_margin,
                 config.endpoint_relaxation_slope,
             )
-            return chain.min_clearance_at(q) >= floor
+            return clears(q, floor)
 
         return is_valid
 
