@@ -6,7 +6,7 @@ from helpers import observer_diagram
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from hjb_drake.control import laws
-from hjb_drake.sim.configs import SphereObstacle
+from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle, SphereObstacle
 from hjb_drake.systems import (
     CircularTrajectorySource,
     FixedPoseSource,
@@ -250,6 +250,34 @@ def test_observer_cost_and_clearances():
     arm = observer.GetOutputPort("arm_clearance").Eval(observer_context)[0]
     # That centre is 2 cm deep in the wrist's collision cylinder.
     assert arm == pytest.approx(-0.02 - 0.01, abs=1e-9)
+
+
+def test_observer_end_effector_clearances_of_many_samples_are_its_ports():
+    # The clearances after a run take every sample at once; each row must
+    # be what the port gives at that time and state, bit for bit.
+    obstacles = [
+        SphereObstacle(name="fixed", center=[0.5, 0.2, 0.6], radius=0.05),
+        SphereObstacle(
+            name="moving", center=[0.3, -0.4, 0.5], radius=0.04, velocity=[0.1, 0, 0]
+        ),
+        BoxObstacle(name="box", center=[-0.4, 0.3, 0.4], size=[0.1, 0.2, 0.05]),
+        CylinderObstacle(name="post", center=[0.0, 0.6, 0.3], radius=0.05, length=0.4),
+    ]
+    diagram, plant, observer, _ = observer_diagram(obstacles)
+    context = diagram.CreateDefaultContext()
+    observer_context = observer.GetMyContextFromRoot(context)
+    port = observer.GetOutputPort("end_effector_clearance")
+    rng = np.random.default_rng(4)
+    q = Q0 + rng.normal(0.0, 0.5, (40, Q0.size))
+    times = np.arange(40) * 0.008
+    batch = observer.end_effector_clearances(times, q)
+    for t, q_k, row in zip(times, q, batch, strict=True):
+        context.SetTime(t)
+        plant.SetPositions(plant.GetMyMutableContextFromRoot(context), q_k)
+        np.testing.assert_array_equal(row, port.Eval(observer_context))
+    # At one q, only the moving sphere's distance changes with time.
+    still = observer.end_effector_clearances(times, np.repeat(Q0[None], 40, axis=0))
+    assert [len(np.unique(column)) for column in still.T] == [1, 40, 1, 1]
 
 
 def test_observer_without_obstacles():

@@ -11,7 +11,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from hjb_drake.control.laws import collision_cost
 from hjb_drake.geometry import obstacles as obstacle_geometry
-from hjb_drake.geometry.shapes import signed_distance_to_obstacle
+from hjb_drake.geometry.shapes import SphereShape, signed_distance_to_obstacle
 from hjb_drake.model.kinematics import ArmKinematics
 
 
@@ -146,10 +146,38 @@ class CollisionCostObserver(LeafSystem):
         if self.num_obstacles == 0:
             return
         p = self._end_effector_position(context).reshape(1, 3)
-        t = context.get_time()
-        output.SetFromVector(
-            [signed_distance_to_obstacle(p, o, t)[0][0] for o in self._law_obstacles]
-        )
+        output.SetFromVector(self._end_effector_distances(p, [context.get_time()])[0])
+
+    def end_effector_clearances(self, times, q) -> np.ndarray:
+        """The ``end_effector_clearance`` port at samples: (N, O) for joint
+        positions `q` (N, n) at `times` (N,), the port's numbers exactly
+        (each sample's end effector as the port computes it; a fixed
+        obstacle's distances for every sample in one call)."""
+        q = np.asarray(q, dtype=float).reshape(-1, self._n)
+        positions = np.array(
+            [self._kinematics.transform(q_k).translation() for q_k in q]
+        ).reshape(-1, 3)
+        return self._end_effector_distances(positions, times)
+
+    def _end_effector_distances(self, positions, times) -> np.ndarray:
+        """Signed distances (N, O) of end-effector `positions` (N, 3) at
+        `times` (N,) to each obstacle. (A fixed sphere's are elementwise
+        arithmetic, so all rows at once give each row's numbers; a box or
+        cylinder rotates the points by a matrix product, whose rounding may
+        depend on the number of rows, and a moving obstacle is where it is
+        at each time: those go row by row.)"""
+        distances = np.empty((len(positions), self.num_obstacles))
+        for j, (obstacle, shape) in enumerate(
+            zip(self._obstacles, self._law_obstacles, strict=True)
+        ):
+            if isinstance(shape, SphereShape) and not obstacle_geometry.is_moving(
+                obstacle
+            ):
+                distances[:, j] = signed_distance_to_obstacle(positions, shape)[0]
+                continue
+            for k, (p, t) in enumerate(zip(positions, times, strict=True)):
+                distances[k, j] = signed_distance_to_obstacle(p, shape, t)[0][0]
+        return distances
 
     def _arm_geometry_ids(self, query_object) -> list[GeometryId]:
         if self._arm_ids is None:

@@ -58,9 +58,11 @@ class HjbDiagram:
         positions `q` (N, n) at `times` (N,).
 
         Nothing in the loop reads them, so the run does not compute them at
-        every tick: this evaluates the observer's own output ports on a
-        scratch context after the run, exactly as a logger at t_k would
-        have (the arm's geometry at q_k, a moving obstacle at t_k)."""
+        every tick: this evaluates the observer's arm_clearance port on a
+        scratch context after the run, and its end-effector clearances
+        (``CollisionCostObserver.end_effector_clearances``, all samples at
+        once), exactly as a logger at t_k would have (the arm's geometry at
+        q_k, a moving obstacle at t_k)."""
         times = np.asarray(times, dtype=float)
         q = np.asarray(q, dtype=float)
         count = self.observer.num_obstacles
@@ -69,15 +71,12 @@ class HjbDiagram:
         context = self.diagram.CreateDefaultContext()
         observer_context = self.observer.GetMyContextFromRoot(context)
         arm_port = self.observer.GetOutputPort("arm_clearance")
-        end_effector_port = self.observer.GetOutputPort("end_effector_clearance")
         arm = np.empty(times.size)
-        end_effector = np.empty((times.size, count))
         for k, (t, q_k) in enumerate(zip(times, q, strict=True)):
             context.SetTime(t)
             self.station.set_initial_positions(self.diagram, context, q_k)
             arm[k] = arm_port.Eval(observer_context)[0]
-            end_effector[k] = end_effector_port.Eval(observer_context)
-        return arm, end_effector
+        return arm, self.observer.end_effector_clearances(times, q)
 
 
 def build_diagram(
