@@ -284,9 +284,11 @@ def run_episode_scenario(
     protocol: Protocol,
     *,
     stop_when_settled: float | None = None,
+    clearance_series: bool = True,
 ) -> EpisodeResult:
     """Runs one episode's scenario (its start taken as given: no preflight
-    IK) and returns the whole result."""
+    IK) and returns the whole result (`clearance_series`: as
+    ``run_scenario``'s)."""
     scenario = episode_scenario(case, task, task_index, trial, protocol, method.config)
     preflight = Preflight(
         q0=np.asarray(scenario.start.joint_positions),
@@ -297,7 +299,10 @@ def run_episode_scenario(
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return run_scenario(
-            scenario, preflight=preflight, stop_when_settled=stop_when_settled
+            scenario,
+            preflight=preflight,
+            stop_when_settled=stop_when_settled,
+            clearance_series=clearance_series,
         )
 
 
@@ -315,6 +320,8 @@ def run_episode(
         stop_when_settled=protocol.settle_time
         if isinstance(task, RegulationTask)
         else None,
+        # (The summary keeps the minimum clearance alone.)
+        clearance_series=False,
     )
     return summarize(method.name, case, task, trial, result)
 

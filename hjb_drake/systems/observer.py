@@ -121,6 +121,17 @@ class CollisionCostObserver(LeafSystem):
     def num_obstacles(self) -> int:
         return len(self._obstacles)
 
+    @property
+    def obstacle_speed(self) -> float:
+        """The fastest obstacle's speed, m/s (0 when none moves)."""
+        return max(
+            (
+                float(np.linalg.norm(obstacle_geometry.velocity(o)))
+                for o in self._obstacles
+            ),
+            default=0.0,
+        )
+
     def _centers_at(self, context) -> np.ndarray:
         if not self._moving:
             return self._centers

@@ -6,6 +6,8 @@ control loop (`hjb_drake.sim.loop`)."""
 
 from __future__ import annotations
 
+import functools
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -19,6 +21,7 @@ from hjb_drake.apps.episode.scenario import Scenario
 from hjb_drake.apps.episode.targets import TargetSource, make_target_source
 from hjb_drake.control.registry import ControllerContext, make_controller
 from hjb_drake.geometry.arm_spheres import ArmSpheres
+from hjb_drake.geometry.reach import geometry_reach
 from hjb_drake.model.arm import make_arm_model
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.sim.configs import SphereObstacle
@@ -65,18 +68,89 @@ class HjbDiagram:
         q_k, a moving obstacle at t_k)."""
         times = np.asarray(times, dtype=float)
         q = np.asarray(q, dtype=float)
-        count = self.observer.num_obstacles
-        if count == 0:
+        if self.observer.num_obstacles == 0:
             return np.full(times.size, np.inf), np.zeros((times.size, 0))
+        arm_clearance = self._arm_clearance_evaluator()
+        arm = np.array(
+            [arm_clearance(t, q_k) for t, q_k in zip(times, q, strict=True)]
+        ).reshape(times.size)
+        return arm, self.observer.end_effector_clearances(times, q)
+
+    def arm_clearance_minimum(self, times, q) -> tuple[float, np.ndarray]:
+        """The minimum over the samples of the whole arm's clearance (the
+        first of ``clearances``), the same number, and the samples it
+        evaluated (N,; NaN at the others).
+
+        Between two samples no point of the arm moves farther than
+        ``Σ_j ρ_gj |Δq_j|`` (``hjb_drake.geometry.reach``) and no obstacle
+        farther than its speed times Δt, so no clearance changes by more
+        than their sum. Every `_SURVEY_STRIDE`-th sample is evaluated first
+        (a minimum to beat); then a sample whose bounds from the evaluated
+        samples around it stay above the smallest clearance found, by more
+        than the distance queries' tolerance, cannot hold the minimum and is
+        not evaluated. (Every sample is, when the arm has a shape or joint
+        the bound does not cover.)"""
+        times = np.asarray(times, dtype=float)
+        q = np.asarray(q, dtype=float)
+        evaluated = np.full(times.size, np.nan)
+        if self.observer.num_obstacles == 0:
+            evaluated[:] = np.inf
+            return math.inf, evaluated
+        reach = self._arm_reach
+        speed = self.observer.obstacle_speed
+        arm_clearance = self._arm_clearance_evaluator()
+        survey = range(0, times.size, _SURVEY_STRIDE if reach is not None else 1)
+        for k in survey:
+            evaluated[k] = arm_clearance(times[k], q[k])
+        minimum = float(np.min(evaluated[survey])) if times.size else math.inf
+
+        def lowest(k: int, a: int) -> float:
+            # The least clearance sample k can have, from sample a's.
+            moved = float((reach @ np.abs(q[k] - q[a])).max())
+            return evaluated[a] - moved - speed * abs(times[k] - times[a])
+
+        previous = 0
+        for k in range(times.size):
+            if not math.isnan(evaluated[k]):
+                previous = k
+                continue
+            following = min(k - k % _SURVEY_STRIDE + _SURVEY_STRIDE, times.size - 1)
+            bound = max(lowest(k, previous), lowest(k, following))
+            if bound > minimum + _DISTANCE_QUERY_TOLERANCE:
+                continue
+            evaluated[k] = arm_clearance(times[k], q[k])
+            minimum = min(minimum, float(evaluated[k]))
+            previous = k
+        return minimum, evaluated
+
+    @functools.cached_property
+    def _arm_reach(self) -> np.ndarray | None:
+        plant = self.station.plant
+        return geometry_reach(
+            plant, self.station.scene_graph.model_inspector(), arm_geometry_ids(plant)
+        )
+
+    def _arm_clearance_evaluator(self) -> Callable[[float, np.ndarray], float]:
+        """The observer's arm_clearance port at (t, q), on a scratch
+        context of its own."""
         context = self.diagram.CreateDefaultContext()
         observer_context = self.observer.GetMyContextFromRoot(context)
-        arm_port = self.observer.GetOutputPort("arm_clearance")
-        arm = np.empty(times.size)
-        for k, (t, q_k) in enumerate(zip(times, q, strict=True)):
+        port = self.observer.GetOutputPort("arm_clearance")
+
+        def arm_clearance(t: float, q: np.ndarray) -> float:
             context.SetTime(t)
-            self.station.set_initial_positions(self.diagram, context, q_k)
-            arm[k] = arm_port.Eval(observer_context)[0]
-        return arm, self.observer.end_effector_clearances(times, q)
+            self.station.set_initial_positions(self.diagram, context, q)
+            return float(port.Eval(observer_context)[0])
+
+        return arm_clearance
+
+
+# The tolerance of SceneGraph's signed distances, m: far above the rounding
+# of the analytic pairs, and above the convex solvers' (GJK/EPA) between a
+# box or a cylinder and the arm's cylinders.
+_DISTANCE_QUERY_TOLERANCE = 1e-4
+# HjbDiagram.arm_clearance_minimum evaluates every this many samples first.
+_SURVEY_STRIDE = 16
 
 
 def build_diagram(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -43,7 +44,9 @@ class EpisodeResult:
     e: np.ndarray
     # The paper's collision cost C_o (N,).
     collision_cost: np.ndarray
-    # Whole-arm minimum signed distance to the obstacles (N,), m; inf if none.
+    # Whole-arm minimum signed distance to the obstacles (N,), m; inf if none
+    # (NaN at the samples not evaluated when run without the series: see
+    # run_scenario's clearance_series).
     clearance: np.ndarray
     # End-effector distance to each obstacle surface (N, O), m.
     end_effector_clearance: np.ndarray
@@ -196,6 +199,7 @@ def run_scenario(
     stop_when_settled: float | None = None,
     realtime_rate: float | None = None,
     progress: bool = False,
+    clearance_series: bool = True,
 ) -> EpisodeResult:
     """Simulates a scenario and scores it.
 
@@ -208,7 +212,12 @@ def run_scenario(
     ``hjb_drake.sim.viz.write_html_replay``. With a `realtime_rate` (for a
     person watching, never in tests or batch runs), the simulator is paced
     at that rate and the `meshcat` shows the run as it happens, not only the
-    recording afterwards.
+    recording afterwards. With `clearance_series` False (a benchmark that
+    keeps only the episode's minimum clearance), the whole arm's clearance
+    is evaluated only at the samples that could hold its minimum
+    (``HjbDiagram.arm_clearance_minimum``): ``min_clearance`` and
+    ``collided`` are the same, and ``clearance`` is NaN at the samples not
+    evaluated.
     """
     # (The scenario may have been changed in Python since it was loaded.)
     validate_scenario(scenario)
@@ -234,7 +243,9 @@ def run_scenario(
         progress=progress,
         controller=hjb.controller,
     )
-    result = _collect(hjb, run.simulator.get_context(), scenario, preflight)
+    result = _collect(
+        hjb, run.simulator.get_context(), scenario, preflight, clearance_series
+    )
     if run.interrupted_at is not None:
         result.interrupted_at = run.interrupted_at
         result.notes.append(
@@ -282,7 +293,11 @@ def _settled_monitor(hjb: HjbDiagram, scenario: Scenario, settle_time: float):
 
 
 def _collect(
-    hjb: HjbDiagram, context, scenario: Scenario, preflight: Preflight
+    hjb: HjbDiagram,
+    context,
+    scenario: Scenario,
+    preflight: Preflight,
+    clearance_series: bool = True,
 ) -> EpisodeResult:
     period = scenario.control_period
     logs = StepLogs(hjb.loggers, context, LOGGED_COLUMNS)
@@ -291,7 +306,16 @@ def _collect(
     u = logs.computed("velocity_command")
     e = logs.computed("pose_error")
     q = logs.at("estimated_state")[:, :n]
-    clearance, ee_clearance = hjb.clearances(times, q)
+    if clearance_series:
+        clearance, ee_clearance = hjb.clearances(times, q)
+        min_clearance = float(np.min(clearance)) if clearance.size else math.inf
+    else:
+        min_clearance, clearance = hjb.arm_clearance_minimum(times, q)
+        ee_clearance = (
+            hjb.observer.end_effector_clearances(times, q)
+            if hjb.observer.num_obstacles
+            else np.zeros((times.size, 0))
+        )
     collision_cost = (
         logs.at("collision_cost")[:, 0]
         if "collision_cost" in logs
@@ -323,8 +347,8 @@ def _collect(
         converged=converged,
         convergence_time=float(times[index]) if converged else float("nan"),
         antc=metrics.trajectory_cost(e, u, period, num_cost_steps),
-        min_clearance=float(np.min(clearance)) if clearance.size else float("inf"),
-        collided=bool(np.any(clearance < 0.0)),
+        min_clearance=min_clearance,
+        collided=min_clearance < 0.0,
         peak_velocity_ratio=metrics.peak_velocity_ratio(u, limits),
         peak_acceleration_ratio=metrics.peak_acceleration_ratio(
             u, period, scenario.command_stage.acceleration_limits

@@ -33,6 +33,7 @@ from pydrake.multibody.tree import JointIndex
 from hjb_drake.control import laws
 from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.geometry.arm_spheres import ArmSpheres
+from hjb_drake.geometry.reach import point_reach
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.systems.velocity_controller import (
@@ -355,28 +356,19 @@ class SphereChain:
                 )
 
     def _joint_reach(self) -> np.ndarray:
-        """ρ (m, n): a bound on sphere i's centre's distance from joint j's
-        axis at every configuration (0 where j does not move it): the
-        lengths of the fixed offsets from the joint's frame to the centre,
-        summed (the triangle inequality)."""
         reach = np.zeros((self._radii.size, self._n))
-        by_child = {joint[2]: joint for joint in self._joints}
         for b, body in enumerate(self._sphere_bodies):
-            length = float(np.linalg.norm(self._sphere_points[b]))
-            while body in by_child:
-                index, parent, _, X_PF, _, X_MC = by_child[body]
-                length += float(np.linalg.norm(X_MC[:3, 3]))
-                reach[b, index] = length
-                length += float(np.linalg.norm(X_PF[:3, 3]))
-                body = parent
+            if body is not None:
+                distance = float(np.linalg.norm(self._sphere_points[b]))
+                reach[b] = point_reach(self._plant, body, distance)
         return reach
 
     @property
     def joint_reach(self) -> np.ndarray:
         """ρ (m, n): sphere i's centre is never farther than ρ_ij from joint
-        j's axis, so a joint motion Δq moves it by at most Σ_j ρ_ij |Δq_j|
-        (along the straight joint line) and its clearance changes by no
-        more than that."""
+        j's axis (``hjb_drake.geometry.reach.point_reach``), so a joint
+        motion Δq moves it by at most Σ_j ρ_ij |Δq_j| (along the straight
+        joint line) and its clearance changes by no more than that."""
         return self._reach.copy()
 
     @property
