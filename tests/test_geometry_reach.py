@@ -122,3 +122,12 @@ def test_a_run_without_the_clearance_series_scores_the_same(obstacle_result):
     )
     assert np.isnan(summary_only.clearance).any()
     assert summary_only.antc == result.antc
+
+
+def test_the_minimum_of_one_sample_and_of_none(obstacle_result):
+    scenario, result = obstacle_result
+    hjb = build_diagram(scenario)
+    minimum, evaluated = hjb.arm_clearance_minimum(result.times[:1], result.q[:1])
+    assert minimum == result.clearance[0] and evaluated.tolist() == [minimum]
+    minimum, evaluated = hjb.arm_clearance_minimum([], np.zeros((0, 6)))
+    assert minimum == np.inf and evaluated.size == 0

@@ -89,20 +89,24 @@ class HjbDiagram:
         samples around it stay above the smallest clearance found, by more
         than the distance queries' tolerance, cannot hold the minimum and is
         not evaluated. (Every sample is, when the arm has a shape or joint
-        the bound does not cover.)"""
+        the bound does not cover.) The last sample is in the survey."""
         times = np.asarray(times, dtype=float)
         q = np.asarray(q, dtype=float)
         evaluated = np.full(times.size, np.nan)
         if self.observer.num_obstacles == 0:
             evaluated[:] = np.inf
             return math.inf, evaluated
+        if times.size == 0:
+            return math.inf, evaluated
         reach = self._arm_reach
         speed = self.observer.obstacle_speed
         arm_clearance = self._arm_clearance_evaluator()
-        survey = range(0, times.size, _SURVEY_STRIDE if reach is not None else 1)
+        # (The last sample too: every sample then has an evaluated one after.)
+        stride = _SURVEY_STRIDE if reach is not None else 1
+        survey = [*range(0, times.size - 1, stride), times.size - 1]
         for k in survey:
             evaluated[k] = arm_clearance(times[k], q[k])
-        minimum = float(np.min(evaluated[survey])) if times.size else math.inf
+        minimum = float(np.min(evaluated[survey]))
 
         def lowest(k: int, a: int) -> float:
             # The least clearance sample k can have, from sample a's.
