@@ -138,8 +138,12 @@ class CollisionCostObserver(LeafSystem):
         return obstacle_geometry.centers(self._obstacles, context.get_time())
 
     def _calc_end_effector_position(self, context, value) -> None:
-        q = self._state_port.Eval(context)[: self._n]
-        value.set_value(self._kinematics.transform(q).translation())
+        value.set_value(
+            self._end_effector_at(self._state_port.Eval(context)[: self._n])
+        )
+
+    def _end_effector_at(self, q) -> np.ndarray:
+        return self._kinematics.transform(q).translation()
 
     def _end_effector_position(self, context) -> np.ndarray:
         return self._end_effector_cache.Eval(context)
@@ -165,9 +169,7 @@ class CollisionCostObserver(LeafSystem):
         (each sample's end effector as the port computes it; a fixed
         obstacle's distances for every sample in one call)."""
         q = np.asarray(q, dtype=float).reshape(-1, self._n)
-        positions = np.array(
-            [self._kinematics.transform(q_k).translation() for q_k in q]
-        ).reshape(-1, 3)
+        positions = np.array([self._end_effector_at(q_k) for q_k in q]).reshape(-1, 3)
         return self._end_effector_distances(positions, times)
 
     def _end_effector_distances(self, positions, times) -> np.ndarray:

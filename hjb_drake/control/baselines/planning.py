@@ -20,7 +20,6 @@ kinematics, for checking or costing many configurations at once),
 from __future__ import annotations
 
 import itertools
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -360,7 +359,12 @@ class SphereChain:
         for b, body in enumerate(self._sphere_bodies):
             if body is not None:
                 distance = float(np.linalg.norm(self._sphere_points[b]))
-                reach[b] = point_reach(self._plant, body, distance)
+                row = point_reach(self._plant, body, distance)
+                if row is None:
+                    raise ValueError(
+                        "SphereChain: a joint is neither revolute nor welded"
+                    )
+                reach[b] = row
         return reach
 
     @property
@@ -448,12 +452,8 @@ class SphereChain:
 
     def min_clearance_at(self, q) -> float:
         """``min_clearance`` of one configuration q (n,): the same number,
-        without the batch's overhead (a planner's validity check calls it
-        for every state it checks)."""
-        if self.num_obstacles == 0:
-            return math.inf
-        q = np.asarray(q, dtype=float).reshape(self._n)
-        return float(self._pair_clearances(self._centers_by_plant(q)).min())
+        without the batch's overhead."""
+        return float(self.sphere_clearances_at(q).min())
 
 
 class ClearanceCheck:
