@@ -331,6 +331,20 @@ def test_a_long_duration_runs_when_allowed():
             [float("inf")] * 6,
             "command_stage.acceleration_limits: not finite",
         ),
+        # NaN compares false with everything: these passed a `< 0` check.
+        ("camera.latency", float("nan"), "camera.latency: must be a number >= 0"),
+        (
+            "camera.position_noise_std",
+            float("nan"),
+            "camera.position_noise_std: must be a number >= 0",
+        ),
+        (
+            "supervisor.approach_height",
+            float("nan"),
+            "supervisor.approach_height: must be a number >= 0",
+        ),
+        ("table.item_height", True, "table.item_height: must be a positive number"),
+        ("supervisor.home", [0.5, 0.0], "supervisor.home: expected 3 numbers, got 2"),
     ],
 )
 def test_run_warehouse_validates_a_scenario_changed_in_python(field, value, message):

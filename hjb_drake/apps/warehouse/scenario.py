@@ -9,8 +9,6 @@ annotations in this module.)
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from hjb_drake.apps.warehouse.config import (
     CameraConfig,
     ConveyorConfig,
@@ -25,7 +23,14 @@ from hjb_drake.control.configs import (
     validate_any_controller,
 )
 from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
-from hjb_drake.loading import ScenarioError, check_attributes, load_typed
+from hjb_drake.loading import (
+    ScenarioError,
+    check_attributes,
+    check_nonnegative,
+    check_positive,
+    check_vector,
+    load_typed,
+)
 from hjb_drake.sim.configs import (
     CollisionCostConfig,
     CommandStageConfig,
@@ -94,17 +99,6 @@ class WarehouseScenario:
     faults: FaultConfig = field(default_factory=FaultConfig)
 
 
-def _positive(value: float, path: str) -> None:
-    if not (np.isfinite(value) and value > 0):
-        raise ScenarioError(f"{path}: must be a positive number, got {value!r}")
-
-
-def _vector(value, size: int, path: str) -> None:
-    array = np.asarray(value, dtype=float).reshape(-1)
-    if array.size != size or not np.isfinite(array).all():
-        raise ScenarioError(f"{path}: expected {size} finite numbers, got {value!r}")
-
-
 def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
     """Raises ScenarioError naming the first invalid field (however the
     scenario was built: from a file, or changed in Python)."""
@@ -120,7 +114,7 @@ def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
     validate_collision_cost(scenario.collision_cost)
     validate_faults(scenario.faults)
     if scenario.start_positions is not None:
-        _vector(scenario.start_positions, 6, "start_positions")
+        check_vector(scenario.start_positions, 6, "start_positions")
     validate_duration(
         scenario.duration, scenario.control_period, scenario.allow_long_duration
     )
@@ -128,8 +122,8 @@ def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
         if not scenario.table.items:
             raise ScenarioError("table.items: no items to pick")
         for i, item in enumerate(scenario.table.items):
-            _vector(item.position, 3, f"table.items[{i}].position")
-        _positive(scenario.table.item_height, "table.item_height")
+            check_vector(item.position, 3, f"table.items[{i}].position")
+        check_positive(scenario.table.item_height, "table.item_height")
     else:
         conveyor = scenario.conveyor
         if conveyor.max_items <= 0:
@@ -138,23 +132,21 @@ def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
                 f"items (> 0), got {conveyor.max_items}"
             )
         for name in ("speed", "item_rate", "length", "item_height"):
-            _positive(getattr(conveyor, name), f"conveyor.{name}")
-        _vector(conveyor.start, 3, "conveyor.start")
-        _vector(conveyor.direction, 3, "conveyor.direction")
+            check_positive(getattr(conveyor, name), f"conveyor.{name}")
+        check_vector(conveyor.start, 3, "conveyor.start")
+        check_vector(conveyor.direction, 3, "conveyor.direction")
         low, high = conveyor.reach_window
         if not 0 <= low <= high <= conveyor.length:
             raise ScenarioError(
                 "conveyor.reach_window: must satisfy 0 <= from <= to <= length"
             )
     camera = scenario.camera
-    _positive(camera.rate_hz, "camera.rate_hz")
-    if camera.latency < 0:
-        raise ScenarioError(f"camera.latency: must be >= 0, got {camera.latency}")
-    if camera.position_noise_std < 0:
-        raise ScenarioError("camera.position_noise_std: must be >= 0")
+    check_positive(camera.rate_hz, "camera.rate_hz")
+    check_nonnegative(camera.latency, "camera.latency")
+    check_nonnegative(camera.position_noise_std, "camera.position_noise_std")
     if not 0.0 <= camera.dropout_probability <= 1.0:
         raise ScenarioError("camera.dropout_probability: must be in [0, 1]")
-    _positive(scenario.estimator.period, "estimator.period")
+    check_positive(scenario.estimator.period, "estimator.period")
     supervisor = scenario.supervisor
     for name in (
         "move_speed",
@@ -168,19 +160,18 @@ def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
         "reach_radius",
         "approach_tolerance",
     ):
-        _positive(getattr(supervisor, name), f"supervisor.{name}")
-    if supervisor.approach_height < 0:
-        raise ScenarioError("supervisor.approach_height: must be >= 0")
+        check_positive(getattr(supervisor, name), f"supervisor.{name}")
+    check_nonnegative(supervisor.approach_height, "supervisor.approach_height")
     if supervisor.max_grasp_attempts < 1:
         raise ScenarioError("supervisor.max_grasp_attempts: must be >= 1")
     if supervisor.box_floor is not None:
-        _vector(supervisor.box_floor, 3, "supervisor.box_floor")
+        check_vector(supervisor.box_floor, 3, "supervisor.box_floor")
     if not supervisor.box_slots:
         raise ScenarioError("supervisor.box_slots: at least one place is needed")
     for i, slot in enumerate(supervisor.box_slots):
-        _vector(slot, 2, f"supervisor.box_slots[{i}]")
+        check_vector(slot, 2, f"supervisor.box_slots[{i}]")
     if supervisor.home is not None:
-        _vector(supervisor.home, 3, "supervisor.home")
+        check_vector(supervisor.home, 3, "supervisor.home")
 
 
 def load_warehouse_scenario(path, name: str | None = None) -> WarehouseScenario:
