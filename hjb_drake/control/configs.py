@@ -19,6 +19,7 @@ from hjb_drake.control.baselines.configs import (
     StompConfig,
     SvfClikConfig,
 )
+from hjb_drake.control.baselines.validation import validate_baseline
 from hjb_drake.control.gains import GAIN_PRESETS
 from hjb_drake.loading import (
     ScenarioError,
@@ -225,3 +226,5 @@ def validate_any_controller(controller) -> None:
     check_positive(controller.gain, "controller.gain")
     if isinstance(controller, HjbLawConfig):
         validate_hjb(controller)
+    else:
+        validate_baseline(controller)
