@@ -7,6 +7,7 @@ checks the validators share. A problem is a `ScenarioError`, one line.
 field types at run time.)"""
 
 import dataclasses
+import functools
 import math
 import numbers
 import types
@@ -131,12 +132,22 @@ def _check_scalar(value, candidates, path: str) -> None:
     raise ScenarioError(f"{path}: expected {expected}, got {_describe(value)}")
 
 
-def field_types(schema) -> dict:
-    """The type of each field of a dataclass (its ClassVars are no fields)."""
+def field_types(schema) -> types.MappingProxyType:
+    """The type of each field of a dataclass (its ClassVars are no fields),
+    read-only: computed once per class (every validation reads it)."""
+    return _field_types(schema)
+
+
+@functools.cache
+def _field_types(schema) -> types.MappingProxyType:
     names = {f.name for f in dataclasses.fields(schema)}
-    return {
-        key: hint for key, hint in typing.get_type_hints(schema).items() if key in names
-    }
+    return types.MappingProxyType(
+        {
+            key: hint
+            for key, hint in typing.get_type_hints(schema).items()
+            if key in names
+        }
+    )
 
 
 def unknown_field(schema, key: str, where: str) -> ScenarioError:
@@ -165,8 +176,58 @@ def check_attributes(value, path: str = "") -> None:
     for key in vars(value):
         if key not in fields:
             raise unknown_field(type(value), key, prefix + key)
-    for name in fields:
-        check_attributes(getattr(value, name), prefix + name)
+    for name, kind in _field_kinds(type(value)):
+        item = getattr(value, name)
+        if kind is not None:
+            _check_kind(item, kind, prefix + name)
+        check_attributes(item, prefix + name)
+
+
+class _Kind(typing.NamedTuple):
+    # What a field's value set in Python must be, where nothing later says
+    # so: a flag, one of some configs, a list (of those).
+    classes: tuple = ()
+    flag: bool = False
+    is_list: bool = False
+
+
+@functools.cache
+def _field_kinds(schema) -> tuple[tuple[str, _Kind | None], ...]:
+    def kind_of(annotation) -> _Kind | None:
+        candidates = _unwrap_optional(annotation)
+        lists = [c for c in candidates if typing.get_origin(c) is list]
+        if lists:
+            (item_type,) = typing.get_args(lists[0])
+            return (kind_of(item_type) or _Kind())._replace(is_list=True)
+        classes = tuple(c for c in candidates if dataclasses.is_dataclass(c))
+        if classes:
+            return _Kind(classes=classes)
+        if candidates == [bool]:
+            return _Kind(flag=True)
+        return None
+
+    return tuple((name, kind_of(hint)) for name, hint in field_types(schema).items())
+
+
+def _check_kind(value, kind: _Kind, path: str) -> None:
+    """Raises ScenarioError when a value set in Python is not of its field's
+    kind (a file's values are typed on loading; numbers and vectors have
+    their own checks)."""
+    if value is None:
+        return
+    if kind.is_list:
+        if not isinstance(value, (list, tuple, np.ndarray)):
+            raise ScenarioError(f"{path}: expected a list, got {_describe(value)}")
+        item_kind = kind._replace(is_list=False)
+        if item_kind != _Kind():
+            for i, item in enumerate(value):
+                _check_kind(item, item_kind, f"{path}[{i}]")
+        return
+    if kind.classes and not isinstance(value, kind.classes):
+        names = ", ".join(c.__name__ for c in kind.classes)
+        raise ScenarioError(f"{path}: expected one of {names}, got {_describe(value)}")
+    if kind.flag and not isinstance(value, (bool, np.bool_)):
+        raise ScenarioError(f"{path}: expected true or false, got {_describe(value)}")
 
 
 def check_fields(value, annotation, path: str) -> None:
@@ -374,6 +435,18 @@ def _is_number(value) -> bool:
 def check_positive(value: float, path: str) -> None:
     if not (_is_number(value) and math.isfinite(value) and value > 0.0):
         raise ScenarioError(f"{path}: must be a positive number, got {value!r}")
+
+
+def check_count(value: int, path: str, minimum: int = 0) -> None:
+    """A whole number >= minimum (a seed, a number of steps)."""
+    if (
+        not isinstance(value, numbers.Integral)
+        or isinstance(value, bool)
+        or value < minimum
+    ):
+        raise ScenarioError(
+            f"{path}: must be a whole number >= {minimum}, got {value!r}"
+        )
 
 
 def check_nonnegative(value: float, path: str) -> None:

@@ -24,6 +24,7 @@ from hjb_drake.apps.episode.preflight import (
 )
 from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import load_scenario, validate_scenario
+from hjb_drake.apps.warehouse.config import Blackout
 from hjb_drake.apps.warehouse.run import run_warehouse
 from hjb_drake.apps.warehouse.scenario import (
     load_warehouse_scenario,
@@ -300,12 +301,40 @@ def _set(obj, dotted: str, value):
             True,
             "command_stage.following_error_limit: must be a positive number",
         ),
+        # A traceback from numpy's seeding before:
+        ("random_seed", -1, "random_seed: must be a whole number >= 0, got -1"),
+        ("random_seed", 1.5, "random_seed: must be a whole number >= 0"),
+        # Passed a '< 0' check (NaN) or went unchecked without a freeze time:
+        (
+            "faults.target_freeze_duration",
+            float("nan"),
+            "faults.target_freeze_duration: must be a number >= 0",
+        ),
+        (
+            "faults.command_latency_steps",
+            2.5,
+            "faults.command_latency_steps: must be a whole number >= 0",
+        ),
+        # Values of the wrong kind set in Python (a file's are typed on
+        # loading): an AttributeError deep in the checks, or kept silently.
+        ("obstacles", [float("nan")], "obstacles[0]: expected one of SphereObstacle"),
+        ("controller", SphereObstacle(), "controller: expected one of HjbConfig"),
+        ("allow_unreachable_target", 1, "allow_unreachable_target: expected true"),
+        ("plant.driver.gravity_compensation", "no", "gravity_compensation: expected"),
     ],
 )
 def test_run_scenario_validates_a_scenario_changed_in_python(field, value, message):
     scenario = load_scenario("scenarios.yaml", "regulation")
     _set(scenario, field, value)
     with pytest.raises(ScenarioError, match=re.escape(message)):
+        run_scenario(scenario)
+
+
+def test_a_circle_phase_that_is_not_finite_is_refused():
+    # (A Drake assertion from the preflight IK's constraint bounds before.)
+    scenario = load_scenario("scenarios.yaml", "tracking_circle")
+    scenario.target.phase = float("nan")
+    with pytest.raises(ScenarioError, match=re.escape("target.phase: not finite")):
         run_scenario(scenario)
 
 
@@ -345,6 +374,31 @@ def test_a_long_duration_runs_when_allowed():
         ),
         ("table.item_height", True, "table.item_height: must be a positive number"),
         ("supervisor.home", [0.5, 0.0], "supervisor.home: expected 3 numbers, got 2"),
+        # Unchecked before (ran with them, or a traceback from numpy):
+        ("estimator.stale_timeout", float("nan"), "estimator.stale_timeout: must be"),
+        (
+            "estimator.acceleration_noise_std",
+            -1.0,
+            "estimator.acceleration_noise_std: must be a number >= 0",
+        ),
+        ("supervisor.carry_height", float("inf"), "supervisor.carry_height: must be"),
+        ("supervisor.max_grasp_attempts", 1.5, "max_grasp_attempts: must be a whole"),
+        ("camera.random_seed", -1, "camera.random_seed: must be a whole number >= 0"),
+        ("random_seed", -1, "random_seed: must be a whole number >= 0"),
+        (
+            "table.grasp_quaternion_wxyz",
+            [0.0, 0.0, 0.0, 0.0],
+            "table.grasp_quaternion_wxyz",
+        ),
+        # The conveyor section is checked in a table scene too.
+        ("conveyor.reach_window", [0.5], "conveyor.reach_window: expected 2 numbers"),
+        ("conveyor.lateral_offsets", 0.1, "conveyor.lateral_offsets: expected a list"),
+        ("conveyor.first_spawn_time", float("nan"), "conveyor.first_spawn_time: must"),
+        (
+            "camera.blackouts",
+            [Blackout(start=2.0, end=1.0)],
+            "camera.blackouts[0]: ends (1.0) before it starts (2.0)",
+        ),
     ],
 )
 def test_run_warehouse_validates_a_scenario_changed_in_python(field, value, message):
@@ -362,6 +416,24 @@ def test_a_duration_of_one_control_period_exits_2(tmp_path, capsys, command):
     assert main([*arguments, "--output-dir", str(out)]) == 2
     message = _one_line_error(capsys.readouterr().err)
     assert "duration: must be longer than one control period" in message
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "command, override, message",
+    [
+        ("pick", "estimator.stale_timeout=-1", "estimator.stale_timeout: must be"),
+        ("pick", "conveyor.reach_window=[0.5]", "conveyor.reach_window: expected 2"),
+        ("run", "random_seed=-1", "random_seed: must be a whole number >= 0"),
+        ("run", "faults.target_freeze_duration=.nan", "target_freeze_duration: must"),
+    ],
+)
+def test_a_field_out_of_range_exits_2(tmp_path, capsys, command, override, message):
+    name = "regulation" if command == "run" else "table_pick"
+    out = tmp_path / "out"
+    arguments = [command, name, "--set", override, "--output-dir", str(out)]
+    assert main(arguments) == 2
+    assert message in _one_line_error(capsys.readouterr().err)
     assert not out.exists()
 
 

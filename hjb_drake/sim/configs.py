@@ -19,6 +19,8 @@ from hjb_drake.control.command_stage import (
 )
 from hjb_drake.loading import (
     ScenarioError,
+    check_count,
+    check_nonnegative,
     check_positive,
     check_vector,
 )
@@ -383,24 +385,17 @@ def validate_obstacle(obstacle, path: str) -> None:
 
 
 def validate_faults(faults: FaultConfig) -> None:
-    def non_negative(value, name):
-        if not (math.isfinite(value) and value >= 0.0):
-            raise ScenarioError(f"faults.{name}: must be >= 0, got {value}")
-
-    non_negative(faults.encoder_noise_std, "encoder_noise_std")
-    non_negative(faults.controller_jitter_std, "controller_jitter_std")
-    if faults.command_latency_steps < 0:
-        raise ScenarioError(
-            f"faults.command_latency_steps: must be >= 0, got "
-            f"{faults.command_latency_steps}"
-        )
+    check_nonnegative(faults.encoder_noise_std, "faults.encoder_noise_std")
+    check_nonnegative(faults.controller_jitter_std, "faults.controller_jitter_std")
+    check_count(faults.command_latency_steps, "faults.command_latency_steps")
     p = faults.command_dropout_probability
     if not (0.0 <= p <= 1.0):
         raise ScenarioError(f"faults.command_dropout_probability: not in [0, 1]: {p}")
     if faults.target_freeze_time is not None:
-        non_negative(faults.target_freeze_time, "target_freeze_time")
-        non_negative(faults.target_freeze_duration, "target_freeze_duration")
+        check_nonnegative(faults.target_freeze_time, "faults.target_freeze_time")
+    # (Checked with no freeze time too: a NaN left there is a mistake.)
+    check_nonnegative(faults.target_freeze_duration, "faults.target_freeze_duration")
     check_positive(faults.target_timeout, "faults.target_timeout")
     if faults.target_jump_time is not None:
-        non_negative(faults.target_jump_time, "target_jump_time")
+        check_nonnegative(faults.target_jump_time, "faults.target_jump_time")
     check_vector(faults.target_jump, 3, "faults.target_jump")

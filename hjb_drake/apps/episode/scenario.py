@@ -38,6 +38,7 @@ from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.loading import (
     ScenarioError,
     check_attributes,
+    check_count,
     check_fields,
     check_positive,
     check_vector,
@@ -267,6 +268,8 @@ def validate_scenario(scenario: Scenario) -> None:
         check_positive(target.radius, "target.radius")
         if not math.isfinite(target.angular_speed):
             raise ScenarioError("target.angular_speed: not finite")
+        if not math.isfinite(target.phase):
+            raise ScenarioError("target.phase: not finite")
         check_vector(target.normal, 3, "target.normal")
         if np.linalg.norm(target.normal) < 1e-9:
             raise ScenarioError("target.normal: must be nonzero")
@@ -291,6 +294,7 @@ def validate_scenario(scenario: Scenario) -> None:
     check_positive(scenario.convergence_threshold, "convergence_threshold")
     check_positive(scenario.reachability_tolerance, "reachability_tolerance")
     validate_faults(scenario.faults)
+    check_count(scenario.random_seed, "random_seed")
     if not (
         math.isfinite(scenario.singularity_threshold)
         and scenario.singularity_threshold >= 0.0

@@ -9,6 +9,8 @@ annotations in this module.)
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from hjb_drake.apps.warehouse.config import (
     CameraConfig,
     ConveyorConfig,
@@ -26,6 +28,7 @@ from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.loading import (
     ScenarioError,
     check_attributes,
+    check_count,
     check_nonnegative,
     check_positive,
     check_vector,
@@ -44,6 +47,7 @@ from hjb_drake.sim.configs import (
     validate_faults,
     validate_plant,
 )
+from hjb_drake.task_space import InvalidQuaternionError, normalized_quaternion
 
 
 def _kinematic_plant() -> PlantConfig:
@@ -113,41 +117,96 @@ def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
     validate_command_stage(scenario.command_stage)
     validate_collision_cost(scenario.collision_cost)
     validate_faults(scenario.faults)
+    check_count(scenario.random_seed, "random_seed")
     if scenario.start_positions is not None:
         check_vector(scenario.start_positions, 6, "start_positions")
     validate_duration(
         scenario.duration, scenario.control_period, scenario.allow_long_duration
     )
-    if scenario.scene == "table":
-        if not scenario.table.items:
-            raise ScenarioError("table.items: no items to pick")
-        for i, item in enumerate(scenario.table.items):
-            check_vector(item.position, 3, f"table.items[{i}].position")
-        check_positive(scenario.table.item_height, "table.item_height")
-    else:
-        conveyor = scenario.conveyor
-        if conveyor.max_items <= 0:
-            raise ScenarioError(
-                "conveyor.max_items: a pick scenario needs a finite number of "
-                f"items (> 0), got {conveyor.max_items}"
-            )
-        for name in ("speed", "item_rate", "length", "item_height"):
-            check_positive(getattr(conveyor, name), f"conveyor.{name}")
-        check_vector(conveyor.start, 3, "conveyor.start")
-        check_vector(conveyor.direction, 3, "conveyor.direction")
-        low, high = conveyor.reach_window
-        if not 0 <= low <= high <= conveyor.length:
-            raise ScenarioError(
-                "conveyor.reach_window: must satisfy 0 <= from <= to <= length"
-            )
-    camera = scenario.camera
+    # Every section is checked whichever scene runs (a value left wrong in
+    # the other one is a mistake too); what only one scene needs, for it.
+    _validate_table(scenario.table)
+    _validate_conveyor(scenario.conveyor)
+    if scenario.scene == "table" and not scenario.table.items:
+        raise ScenarioError("table.items: no items to pick")
+    if scenario.scene == "conveyor" and scenario.conveyor.max_items <= 0:
+        raise ScenarioError(
+            "conveyor.max_items: a pick scenario needs a finite number of "
+            f"items (> 0), got {scenario.conveyor.max_items}"
+        )
+    _validate_camera(scenario.camera)
+    _validate_estimator(scenario.estimator)
+    _validate_supervisor(scenario.supervisor)
+
+
+def _grasp_orientation(quaternion_wxyz, path: str) -> None:
+    check_vector(quaternion_wxyz, 4, path)
+    try:
+        normalized_quaternion(quaternion_wxyz, name=path, warn=False)
+    except InvalidQuaternionError as exc:
+        raise ScenarioError(str(exc)) from None
+
+
+def _validate_table(table) -> None:
+    for i, item in enumerate(table.items):
+        check_vector(item.position, 3, f"table.items[{i}].position")
+    check_positive(table.item_height, "table.item_height")
+    _grasp_orientation(table.grasp_quaternion_wxyz, "table.grasp_quaternion_wxyz")
+
+
+def _validate_conveyor(conveyor) -> None:
+    check_count(conveyor.max_items, "conveyor.max_items")
+    for name in ("speed", "item_rate", "length", "item_height"):
+        check_positive(getattr(conveyor, name), f"conveyor.{name}")
+    check_nonnegative(conveyor.first_spawn_time, "conveyor.first_spawn_time")
+    check_nonnegative(conveyor.approach_height, "conveyor.approach_height")
+    check_vector(conveyor.start, 3, "conveyor.start")
+    check_vector(conveyor.direction, 3, "conveyor.direction")
+    if np.linalg.norm(conveyor.direction) < 1e-9:
+        raise ScenarioError("conveyor.direction: must be nonzero")
+    if not conveyor.lateral_offsets:
+        raise ScenarioError(
+            "conveyor.lateral_offsets: at least one offset ([0] for none)"
+        )
+    check_vector(
+        conveyor.lateral_offsets,
+        len(conveyor.lateral_offsets),
+        "conveyor.lateral_offsets",
+    )
+    check_vector(conveyor.reach_window, 2, "conveyor.reach_window")
+    low, high = conveyor.reach_window
+    if not 0 <= low <= high <= conveyor.length:
+        raise ScenarioError(
+            "conveyor.reach_window: must satisfy 0 <= from <= to <= length"
+        )
+    _grasp_orientation(conveyor.grasp_quaternion_wxyz, "conveyor.grasp_quaternion_wxyz")
+
+
+def _validate_camera(camera) -> None:
     check_positive(camera.rate_hz, "camera.rate_hz")
+    check_count(camera.random_seed, "camera.random_seed")
     check_nonnegative(camera.latency, "camera.latency")
     check_nonnegative(camera.position_noise_std, "camera.position_noise_std")
     if not 0.0 <= camera.dropout_probability <= 1.0:
         raise ScenarioError("camera.dropout_probability: must be in [0, 1]")
-    check_positive(scenario.estimator.period, "estimator.period")
-    supervisor = scenario.supervisor
+    for i, blackout in enumerate(camera.blackouts):
+        check_nonnegative(blackout.start, f"camera.blackouts[{i}].start")
+        check_nonnegative(blackout.end, f"camera.blackouts[{i}].end")
+        if blackout.end < blackout.start:
+            raise ScenarioError(
+                f"camera.blackouts[{i}]: ends ({blackout.end}) before it starts "
+                f"({blackout.start})"
+            )
+
+
+def _validate_estimator(estimator) -> None:
+    for name in ("period", "measurement_noise_std", "stale_timeout", "reset_distance"):
+        check_positive(getattr(estimator, name), f"estimator.{name}")
+    for name in ("acceleration_noise_std", "initial_velocity_std"):
+        check_nonnegative(getattr(estimator, name), f"estimator.{name}")
+
+
+def _validate_supervisor(supervisor) -> None:
     for name in (
         "move_speed",
         "descend_speed",
@@ -161,9 +220,9 @@ def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
         "approach_tolerance",
     ):
         check_positive(getattr(supervisor, name), f"supervisor.{name}")
-    check_nonnegative(supervisor.approach_height, "supervisor.approach_height")
-    if supervisor.max_grasp_attempts < 1:
-        raise ScenarioError("supervisor.max_grasp_attempts: must be >= 1")
+    for name in ("approach_height", "carry_height", "release_gap"):
+        check_nonnegative(getattr(supervisor, name), f"supervisor.{name}")
+    check_count(supervisor.max_grasp_attempts, "supervisor.max_grasp_attempts", 1)
     if supervisor.box_floor is not None:
         check_vector(supervisor.box_floor, 3, "supervisor.box_floor")
     if not supervisor.box_slots:

@@ -11,7 +11,6 @@ field added without one is noticed.
 """
 
 import functools
-import numbers
 
 import numpy as np
 from pydrake.multibody.tree import BodyIndex, FrameIndex
@@ -27,6 +26,7 @@ from hjb_drake.control.baselines.configs import (
 )
 from hjb_drake.loading import (
     ScenarioError,
+    check_count,
     check_nonnegative,
     check_positive,
     check_vector,
@@ -54,15 +54,7 @@ def _fraction(config, name: str) -> None:
 
 
 def _count(config, name: str, minimum: int) -> None:
-    value = getattr(config, name)
-    if (
-        not isinstance(value, numbers.Integral)
-        or isinstance(value, bool)
-        or value < minimum
-    ):
-        raise ScenarioError(
-            f"{_path(name)}: must be a whole number >= {minimum}, got {value!r}"
-        )
+    check_count(getattr(config, name), _path(name), minimum)
 
 
 def _per_joint(config, name: str, *, allow_empty: bool, nonnegative: bool) -> None:
