@@ -253,6 +253,73 @@ def test_a_bad_rerun_is_one_line_and_writes_nothing(
 
 
 @pytest.mark.parametrize(
+    "driver, flags, message",
+    [
+        (
+            "table1",
+            ["--methods", "hjb,hjbb"],
+            "--methods: unknown hjbb (known: rrt_kdl",
+        ),
+        ("table1", ["--methods", ","], "--methods: none given"),
+        ("avoidance", ["--cases", "regulation,nope"], "--cases: unknown nope"),
+        (
+            "avoidance",
+            ["--methods", "hjb"],
+            "--methods: unknown hjb (known: hjb (paper",
+        ),
+    ],
+)
+def test_an_unknown_name_is_one_line_and_writes_nothing(
+    tmp_path, capsys, driver, flags, message
+):
+    import importlib
+
+    main = importlib.import_module(f"hjb_drake.benchmark.drivers.{driver}").main
+    output = tmp_path / "out"
+    smoke = ["--smoke"] if driver == "table1" else ["--max-tasks", "1"]
+    assert main([*smoke, "--output-dir", str(output), *flags]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and err.startswith("error: ")
+    assert message in err and not output.exists()
+
+
+@pytest.mark.parametrize(
+    "driver, flags, message",
+    [
+        # A traceback after the calibration before (numpy's seeding, an
+        # empty report), or a run of nothing:
+        ("table1", ["--trials", "-1"], "--trials: must be a whole number >= 1, got -1"),
+        ("table1", ["--seed", "-1"], "--seed: must be a whole number >= 0, got -1"),
+        ("table1", ["--max-tasks", "0"], "--max-tasks: must be a whole number >= 1"),
+        ("table1", ["--time-budget", "-5"], "--time-budget: must be a positive number"),
+        (
+            "table1",
+            ["--target-time", "nan"],
+            "--target-time: must be a positive number",
+        ),
+        ("avoidance", ["--workers", "0"], "--workers: must be a whole number >= 1"),
+        ("conveyor", ["--items", "0"], "--items: must be a whole number >= 1, got 0"),
+        ("faults", ["--duration", "inf"], "--duration: must be a positive number"),
+        ("reproduce", ["--workers", "-2"], "--workers: must be a whole number >= 1"),
+        ("scaling", ["--tasks", "x"], "--tasks: must be a whole number >= 1, got 'x'"),
+    ],
+)
+def test_a_bad_count_or_time_stops_the_program_before_it_starts(
+    tmp_path, capsys, monkeypatch, driver, flags, message
+):
+    import importlib
+
+    monkeypatch.chdir(tmp_path)
+    main = importlib.import_module(f"hjb_drake.benchmark.drivers.{driver}").main
+    with pytest.raises(SystemExit) as stop:
+        main(flags)
+    assert stop.value.code == 2
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    assert message in last and "error: argument" in last
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(
     "flags, message",
     [
         (["--following-error-limit", "0.05"], "the protective stop is the command"),

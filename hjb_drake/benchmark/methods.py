@@ -18,6 +18,8 @@ METHOD_NAMES = (
     "hjb_reach",
     "drake_diffik",
 )
+# Every name make_method takes.
+KNOWN_METHODS = (*METHOD_NAMES, *(n for n in BASELINE_CONFIGS if n not in METHOD_NAMES))
 
 
 def make_method(name: str, **config_fields) -> Method:
@@ -28,5 +30,5 @@ def make_method(name: str, **config_fields) -> Method:
     if name == "hjb_reach":
         return Method("hjb_reach", HjbReachConfig(**config_fields))
     if name not in BASELINE_CONFIGS:
-        raise ValueError(f"unknown method {name!r} (known: {', '.join(METHOD_NAMES)})")
+        raise ValueError(f"unknown method {name!r} (known: {', '.join(KNOWN_METHODS)})")
     return Method(name, BASELINE_CONFIGS[name](**config_fields))

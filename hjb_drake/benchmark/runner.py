@@ -120,6 +120,18 @@ def comma_separated(text: str) -> list[str]:
     return [item.strip() for item in text.split(",") if item.strip()]
 
 
+def names_error(flag: str, names: list[str], known: Iterable[str]):
+    """What is wrong with a comma-separated `flag` naming `names` of
+    `known` (one line for the command line), or None."""
+    known = list(known)
+    if not names:
+        return f"{flag}: none given (of: {', '.join(known)})"
+    unknown = [name for name in names if name not in known]
+    if unknown:
+        return f"{flag}: unknown {', '.join(unknown)} (known: {', '.join(known)})"
+    return None
+
+
 def rerun_error(rerun: Iterable[str], methods: Iterable[str], resume: bool):
     """What is wrong with a ``--rerun`` of the method names `rerun` in a run
     of `methods` (one line for the command line), or None."""

@@ -30,6 +30,7 @@ from hjb_drake.benchmark.cluster import Cluster, add_cluster_argument, run_with_
 from hjb_drake.benchmark.episodes import Method, Protocol
 from hjb_drake.benchmark.failures import branch_counts, explain_failure
 from hjb_drake.benchmark.methods import make_method
+from hjb_drake.benchmark.options import at_least_one, seed_number
 from hjb_drake.benchmark.report import (
     bounds_note,
     load_summaries,
@@ -38,6 +39,7 @@ from hjb_drake.benchmark.report import (
 from hjb_drake.benchmark.runner import (
     comma_separated,
     make_jobs,
+    names_error,
     rerun_error,
     run_jobs,
 )
@@ -58,9 +60,9 @@ CASES = ("regulation", "regulation_obstacle", *OBSTACLE_VARIANTS)
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--trials", type=int, default=1)
-    parser.add_argument("--max-tasks", type=int)
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--trials", type=at_least_one, default=1)
+    parser.add_argument("--max-tasks", type=at_least_one)
+    parser.add_argument("--workers", type=at_least_one, default=os.cpu_count() or 1)
     parser.add_argument("--output-dir", type=Path, default=Path("docs/results"))
     parser.add_argument("--cases", default=",".join(CASES))
     parser.add_argument(
@@ -70,7 +72,7 @@ def main(argv=None) -> int:
     )
     parser.add_argument(
         "--seed",
-        type=int,
+        type=seed_number,
         default=SamplingConfig().seed,
         help="task set seed (default: the benchmark's)",
     )
@@ -100,6 +102,16 @@ def main(argv=None) -> int:
     )
     add_cluster_argument(parser)
     args = parser.parse_args(argv)
+    error = (
+        names_error("--methods", comma_separated(args.methods), METHODS)
+        or names_error("--cases", comma_separated(args.cases), CASES)
+        or rerun_error(
+            comma_separated(args.rerun), args.methods.split(","), args.resume
+        )
+    )
+    if error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     return run_with_cluster(args, lambda cluster: run(args, cluster))
 
 
@@ -116,17 +128,9 @@ def run(args, cluster: Cluster | None) -> int:
     stage = args.command_stage or args.plant == "dynamic"
     protocol = Protocol(num_trials=args.trials, command_stage=stage, plant=args.plant)
     names = comma_separated(args.methods)
-    unknown = [n for n in names if n not in METHODS]
-    if unknown:
-        print(f"error: --methods: unknown {', '.join(unknown)}", file=sys.stderr)
-        return 2
-    rerun = set(comma_separated(args.rerun))
-    error = rerun_error(rerun, names, args.resume)
-    if error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
-    methods = [METHODS[name]() for name in names]
     cases = comma_separated(args.cases)
+    rerun = set(comma_separated(args.rerun))
+    methods = [METHODS[name]() for name in names]
     jobs = make_jobs(methods, task_set, protocol, cases, args.max_tasks)
     previous = []
     episodes_csv = args.output_dir / "avoidance_episodes.csv"

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hjb_drake.benchmark.options import at_least_one
 from hjb_drake.resources import WAREHOUSE_SCENARIOS
 from hjb_drake.versions import provenance_line
 
@@ -263,9 +264,9 @@ def _plot(table: list[dict], path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--items", type=int, default=10)
-    parser.add_argument("--seeds", type=int, default=1)
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--items", type=at_least_one, default=10)
+    parser.add_argument("--seeds", type=at_least_one, default=1)
+    parser.add_argument("--workers", type=at_least_one, default=os.cpu_count() or 1)
     parser.add_argument("--out", type=Path, default=Path("docs/results"))
     args = parser.parse_args(argv)
     jobs = [

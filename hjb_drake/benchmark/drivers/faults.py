@@ -26,6 +26,7 @@ import numpy as np
 
 from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import load_scenario, validate_scenario
+from hjb_drake.benchmark.options import at_least_one, positive_number
 from hjb_drake.control.configs import HjbConfig, HjbReachConfig
 from hjb_drake.resources import EPISODE_SCENARIOS
 from hjb_drake.versions import provenance_line
@@ -143,8 +144,12 @@ def degradation(rows: list[dict]) -> str:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=2, help="seeds of random faults")
-    parser.add_argument("--duration", type=float, default=5.0, help="simulated s")
+    parser.add_argument(
+        "--seeds", type=at_least_one, default=2, help="seeds of random faults"
+    )
+    parser.add_argument(
+        "--duration", type=positive_number, default=5.0, help="simulated s"
+    )
     parser.add_argument("--out", type=Path, default=Path("docs/results"))
     parser.add_argument(
         "--plants",

@@ -34,6 +34,7 @@ from hjb_drake.benchmark.drivers.scenarios import (
     TABLE_SCENARIOS,
     run_table_case,
 )
+from hjb_drake.benchmark.options import at_least_one
 from hjb_drake.sim.configs import PLANT_MODES
 from hjb_drake.versions import software_versions
 
@@ -219,7 +220,9 @@ def main(argv=None) -> int:
         help=f"default {DEFAULT_PATH} (under the working directory)",
     )
     parser.add_argument("--rtol", type=float, default=1e-9)
-    parser.add_argument("--workers", type=int, help="default: the machine's cores")
+    parser.add_argument(
+        "--workers", type=at_least_one, help="default: the machine's cores"
+    )
     add_cluster_argument(parser)
     args = parser.parse_args(argv)
     if args.action == "check" and not args.reference.is_file():

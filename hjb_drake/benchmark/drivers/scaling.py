@@ -37,6 +37,7 @@ from hjb_drake.benchmark.cluster import INSTALL_HINT, ClusterError, open_cluster
 from hjb_drake.benchmark.episodes import Protocol
 from hjb_drake.benchmark.jobs import Job, JobContext, run_job
 from hjb_drake.benchmark.methods import METHOD_NAMES, make_method
+from hjb_drake.benchmark.options import at_least_one
 from hjb_drake.benchmark.runner import make_jobs, run_jobs
 from hjb_drake.benchmark.tasks import CASES, SamplingConfig, generate_task_set
 from hjb_drake.geometry.arm_spheres import make_arm_spheres
@@ -324,7 +325,7 @@ def report(figures: dict) -> list[str]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument(
-        "--tasks", type=int, default=3, help="tasks per case in the sample"
+        "--tasks", type=at_least_one, default=3, help="tasks per case in the sample"
     )
     parser.add_argument(
         "--calibration",

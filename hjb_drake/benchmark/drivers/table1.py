@@ -36,7 +36,12 @@ from hjb_drake.benchmark.calibration import (
 from hjb_drake.benchmark.cluster import Cluster, add_cluster_argument, run_with_cluster
 from hjb_drake.benchmark.episodes import Protocol
 from hjb_drake.benchmark.failures import branch_counts
-from hjb_drake.benchmark.methods import METHOD_NAMES, make_method
+from hjb_drake.benchmark.methods import KNOWN_METHODS, METHOD_NAMES, make_method
+from hjb_drake.benchmark.options import (
+    at_least_one,
+    positive_number,
+    seed_number,
+)
 from hjb_drake.benchmark.report import (
     EPISODES_FILE,
     both_ways_lines,
@@ -50,6 +55,7 @@ from hjb_drake.benchmark.runner import (
     forget_methods,
     job_key,
     make_jobs,
+    names_error,
     rerun_error,
     run_jobs,
 )
@@ -68,20 +74,24 @@ def parse_args(argv):
     )
     parser.add_argument("--methods", default=",".join(METHOD_NAMES))
     parser.add_argument(
-        "--trials", type=int, help="trials per task (default 10; smoke 2)"
+        "--trials", type=at_least_one, help="trials per task (default 10; smoke 2)"
     )
-    parser.add_argument("--max-tasks", type=int, help="tasks per case (default all)")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    parser.add_argument("--calibration-tasks", type=int, help="default 8; smoke 2")
+    parser.add_argument(
+        "--max-tasks", type=at_least_one, help="tasks per case (default all)"
+    )
+    parser.add_argument("--workers", type=at_least_one, default=os.cpu_count() or 1)
+    parser.add_argument(
+        "--calibration-tasks", type=at_least_one, help="default 8; smoke 2"
+    )
     parser.add_argument(
         "--target-time",
-        type=float,
+        type=positive_number,
         help="median convergence time to calibrate to (default: the HJB law's at gain 1)",
     )
     parser.add_argument(
         "--output-dir", type=Path, help="default docs/results (smoke: outputs/)"
     )
-    parser.add_argument("--seed", type=int, default=SamplingConfig().seed)
+    parser.add_argument("--seed", type=seed_number, default=SamplingConfig().seed)
     parser.add_argument(
         "--resume",
         action="store_true",
@@ -95,8 +105,9 @@ def parse_args(argv):
     )
     parser.add_argument(
         "--time-budget",
-        type=float,
-        help="minutes after which no new trial starts (default: no limit)",
+        type=positive_number,
+        help="minutes after which no new trial starts (the first always "
+        "runs; default: no limit)",
     )
     parser.add_argument(
         "--command-stage",
@@ -217,8 +228,33 @@ def without_stage_lines(summaries, names, calibration, seed) -> list[str]:
     ]
 
 
+def flag_error(args) -> str | None:
+    """What is wrong with the flags (one line), or None: said before a
+    cluster starts or anything is written."""
+    limit = args.following_error_limit
+    if limit is not None:
+        # (The scenario field's own check, so both say the same.)
+        try:
+            check_positive(limit, "--following-error-limit")
+        except ScenarioError as error:
+            return str(error)
+        if not (args.command_stage or args.plant == "dynamic"):
+            return (
+                "--following-error-limit: the protective stop is the command "
+                "stage's (add --command-stage, or --plant dynamic)"
+            )
+    names = comma_separated(args.methods)
+    return names_error("--methods", names, KNOWN_METHODS) or rerun_error(
+        comma_separated(args.rerun), names, args.resume
+    )
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
+    error = flag_error(args)
+    if error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     # (Connected before calibrating: a bad --cluster fails in seconds.)
     return run_with_cluster(args, lambda cluster: run(args, cluster))
 
@@ -245,21 +281,6 @@ def run(args, cluster: Cluster | None) -> int:
     trials = args.trials or (2 if smoke else 10)
     max_tasks = args.max_tasks or (2 if smoke else None)
     calibration_count = args.calibration_tasks or (2 if smoke else 8)
-    limit = args.following_error_limit
-    if limit is not None:
-        # (The scenario field's own check, so both say the same.)
-        try:
-            check_positive(limit, "--following-error-limit")
-        except ScenarioError as error:
-            print(f"error: {error}", file=sys.stderr)
-            return 2
-    if limit is not None and not stage:
-        print(
-            "error: --following-error-limit: the protective stop is the command "
-            "stage's (add --command-stage, or --plant dynamic)",
-            file=sys.stderr,
-        )
-        return 2
     protocol = Protocol(
         num_trials=trials,
         command_stage=stage,
@@ -268,10 +289,6 @@ def run(args, cluster: Cluster | None) -> int:
     )
     names = comma_separated(args.methods)
     rerun = set(comma_separated(args.rerun))
-    error = rerun_error(rerun, names, args.resume)
-    if error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
 
     kinematics = ArmKinematics(make_kinematics_plant())
     task_set = generate_task_set(
@@ -328,7 +345,8 @@ def run(args, cluster: Cluster | None) -> int:
             job for job in jobs if job_key(calibrated, task_set, job) not in done
         ]
         minutes = (time.perf_counter() - start) / 60.0
-        if pending and args.time_budget is not None and minutes >= args.time_budget:
+        over_budget = args.time_budget is not None and minutes >= args.time_budget
+        if pending and over_budget and (summaries or done):
             # Trials already finished (an earlier run's) are still reported.
             print(f"time budget reached after {trial} trials ({minutes:.1f} min)")
             break
