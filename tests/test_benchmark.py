@@ -227,34 +227,20 @@ def test_forgetting_a_method_reruns_only_its_episodes(task_set, tmp_path):
     assert checkpoint.read_text().count("\n") == 1
 
 
-@pytest.mark.parametrize("driver", ["table1", "avoidance"])
-@pytest.mark.parametrize(
-    "flags, message",
-    [
-        (["--rerun", "hjb_reach"], "--rerun needs --resume"),
-        (
-            ["--resume", "--rerun", "hjb_rech"],
-            "--rerun: hjb_rech not among --methods",
-        ),
-    ],
-)
-def test_a_bad_rerun_is_one_line_and_writes_nothing(
-    tmp_path, capsys, driver, flags, message
-):
-    import importlib
-
-    main = importlib.import_module(f"hjb_drake.benchmark.drivers.{driver}").main
-    output = tmp_path / "out"
-    smoke = ["--smoke"] if driver == "table1" else ["--max-tasks", "1"]
-    assert main([*smoke, "--output-dir", str(output), *flags]) == 2
-    err = capsys.readouterr().err
-    assert len(err.strip().splitlines()) == 1 and err.startswith("error: ")
-    assert message in err and not output.exists()
+_RERUN_CASES = [
+    (["--rerun", "hjb_reach"], "--rerun needs --resume"),
+    (["--resume", "--rerun", "hjb_rech"], "--rerun: hjb_rech not among --methods"),
+]
 
 
 @pytest.mark.parametrize(
     "driver, flags, message",
     [
+        *[
+            (driver, *case)
+            for driver in ("table1", "avoidance")
+            for case in _RERUN_CASES
+        ],
         (
             "table1",
             ["--methods", "hjb,hjbb"],
@@ -269,7 +255,7 @@ def test_a_bad_rerun_is_one_line_and_writes_nothing(
         ),
     ],
 )
-def test_an_unknown_name_is_one_line_and_writes_nothing(
+def test_a_bad_rerun_or_name_is_one_line_and_writes_nothing(
     tmp_path, capsys, driver, flags, message
 ):
     import importlib
