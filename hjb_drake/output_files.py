@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import re
+import tempfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
@@ -30,7 +31,11 @@ def file_stem(name: str) -> str:
     return stem or "scenario"
 
 
-def _check_writable_file(path: Path, what: str) -> None:
+def check_output_file(path: Path, what: str) -> None:
+    """Raises OutputPathError, its message starting with `what` (the flag
+    that gave the path, or "output"), when `path` cannot be written; makes
+    its folder."""
+    path = Path(path)
     if path.is_dir():
         raise OutputPathError(f"{what} {path}: is a directory, not a file")
     parent = path.parent
@@ -42,8 +47,15 @@ def _check_writable_file(path: Path, what: str) -> None:
         raise OutputPathError(
             f"{what} {path}: cannot create {parent}: {exc.strerror}"
         ) from None
-    if not os.access(parent, os.W_OK):
-        raise OutputPathError(f"{what} {path}: {parent} is not writable")
+    # (A file made and removed there: permissions, read-only mounts and
+    # pseudo file systems alike; os.access says yes to root everywhere.)
+    try:
+        with tempfile.TemporaryFile(dir=parent):
+            pass
+    except OSError as exc:
+        raise OutputPathError(
+            f"{what} {path}: {parent} is not writable ({exc.strerror})"
+        ) from None
 
 
 def plan_output_files(
@@ -71,23 +83,28 @@ def plan_output_files(
     output_dir = Path(output_dir)
     if output_dir.exists() and not output_dir.is_dir():
         raise OutputPathError(f"--output-dir {output_dir}: is a file, not a directory")
-    try:
-        output_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputPathError(
-            f"--output-dir {output_dir}: cannot be created: {exc.strerror}"
-        ) from None
     overrides = overrides or {}
     flags = flags or {}
     stem = file_stem(name)
     paths = {}
-    for kind, suffix in suffixes.items():
+    # The explicit paths first: one that cannot be written leaves no output
+    # folder made for the others.
+    for kind in sorted(suffixes, key=lambda kind: overrides.get(kind) is None):
         given = overrides.get(kind)
-        path = Path(given) if given is not None else output_dir / f"{stem}{suffix}"
+        if given is None:
+            try:
+                output_dir.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise OutputPathError(
+                    f"--output-dir {output_dir}: cannot be created: {exc.strerror}"
+                ) from None
+        path = (
+            Path(given) if given is not None else output_dir / f"{stem}{suffixes[kind]}"
+        )
         what = flags.get(kind, f"--{kind}") if given is not None else "output"
-        _check_writable_file(path, what)
+        check_output_file(path, what)
         paths[kind] = path
-    return paths
+    return {kind: paths[kind] for kind in suffixes}
 
 
 def write_atomically(path, write: Callable[[Path], object]) -> Path:

@@ -646,6 +646,35 @@ def test_a_pick_output_dir_that_is_a_file_exits_2(tmp_path, capsys):
     assert "is a file, not a directory" in _one_line_error(capsys.readouterr().err)
 
 
+# A folder no file can be made in, even by root (os.access says yes to root
+# everywhere; these machines run the tests as root).
+_UNWRITABLE = Path("/proc")
+
+
+@pytest.mark.skipif(not _UNWRITABLE.is_dir(), reason="needs Linux's /proc")
+@pytest.mark.parametrize(
+    "arguments, flag",
+    [
+        (["run", "regulation", "--html", str(_UNWRITABLE / "r.html")], "--html"),
+        (["run", "regulation", "--plot", str(_UNWRITABLE / "r.png")], "--plot"),
+        (
+            ["pick", "table_pick", "--output-dir", str(_UNWRITABLE / "o")],
+            "--output-dir",
+        ),
+        (["schema", "--output", str(_UNWRITABLE / "schema.md")], "--output"),
+        (["diagram", "--output-dir", str(_UNWRITABLE / "d")], "--output-dir"),
+    ],
+)
+def test_an_output_that_cannot_be_written_exits_2_before_anything_runs(
+    tmp_path, capsys, monkeypatch, arguments, flag
+):
+    monkeypatch.chdir(tmp_path)
+    assert main(arguments) == 2
+    captured = capsys.readouterr()
+    assert _one_line_error(captured.err).startswith(f"error: {flag} ")
+    assert "wrote" not in captured.out and not list(tmp_path.iterdir())
+
+
 @pytest.mark.parametrize("name", ["../escaped", "../../x/y", "/abs/path", ".hidden"])
 def test_a_scenario_name_stays_a_file_name_inside_the_output_dir(tmp_path, name):
     out = tmp_path / "deep" / "out"

@@ -20,6 +20,7 @@ from pathlib import Path
 from hjb_drake.cli.common import load_any_scenario
 from hjb_drake.graphviz import stamped_graphviz
 from hjb_drake.loading import ScenarioError, resolve_scenario_file
+from hjb_drake.output_files import plan_output_files, write_atomically
 from hjb_drake.resources import PACKAGED_SCENARIO_FILES
 from hjb_drake.scenario_files import scenario_names
 
@@ -83,12 +84,15 @@ def execute(args: argparse.Namespace) -> int:
     for file in args.files:
         try:
             sources = scenario_graphviz(file)
+            # (An OutputPathError is a ScenarioError: one line, exit 2.)
+            paths = {
+                name: plan_output_files(args.output_dir, name, {"dot": ".dot"})["dot"]
+                for name in sources
+            }
         except ScenarioError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
-        folder = args.output_dir
-        folder.mkdir(parents=True, exist_ok=True)
-        _write(sources, folder, dot)
+        _write(sources, paths, dot)
     if dot is None:
         print(
             "warning: Graphviz's `dot` is not installed, so only the .dot files were "
@@ -98,10 +102,10 @@ def execute(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write(sources: dict[str, str], folder: Path, dot: str | None) -> None:
+def _write(sources: dict[str, str], paths: dict[str, Path], dot: str | None) -> None:
     for name, source in sources.items():
-        dot_path = folder / f"{name}.dot"
-        dot_path.write_text(source)
+        dot_path = paths[name]
+        write_atomically(dot_path, lambda path, source=source: path.write_text(source))
         print(f"wrote {dot_path}")
         if dot is not None:
             svg_path = dot_path.with_suffix(".svg")

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Union
 
 from hjb_drake.apps.episode.scenario import Scenario
+from hjb_drake.output_files import OutputPathError, check_output_file, write_atomically
 
 # The repository's committed reference, under the working directory.
 DEFAULT_OUTPUT = Path("docs/scenario_schema.md")
@@ -260,7 +261,11 @@ def execute(args: argparse.Namespace) -> int:
     if str(args.output) == "-":
         sys.stdout.write(text)
         return 0
-    args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(text)
+    try:
+        check_output_file(args.output, "--output")
+    except OutputPathError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    write_atomically(args.output, lambda path: path.write_text(text))
     print(f"wrote {args.output}")
     return 0
