@@ -321,6 +321,17 @@ def _set(obj, dotted: str, value):
         ("controller", SphereObstacle(), "controller: expected one of HjbConfig"),
         ("allow_unreachable_target", 1, "allow_unreachable_target: expected true"),
         ("plant.driver.gravity_compensation", "no", "gravity_compensation: expected"),
+        # A Drake assertion from SceneGraph's distance query before:
+        (
+            "obstacles",
+            [SphereObstacle(center=[1e300, 0.0, 0.0], radius=1e300)],
+            "obstacles[0].center: must be within 1e+06 m",
+        ),
+        (
+            "obstacles",
+            [SphereObstacle(center=[0.5, 0.0, 0.5], velocity=[0.0, 1e4, 0.0])],
+            "obstacles[0].velocity: must be within 1000 m/s",
+        ),
     ],
 )
 def test_run_scenario_validates_a_scenario_changed_in_python(field, value, message):

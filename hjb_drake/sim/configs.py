@@ -6,6 +6,7 @@ collision cost and the injected faults, each with its validator.
 dataclass field types at run time.)"""
 
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -371,15 +372,40 @@ def validate_collision_cost(cost: CollisionCostConfig) -> None:
     check_positive(cost.k, "collision_cost.k")
 
 
+# The largest coordinate or size of an obstacle, m, and its largest speed,
+# m/s: far beyond any scene (the UR10 reaches 1.3 m), a guard against the
+# overflow of SceneGraph's distance queries (a 1e300 m sphere fails a Drake
+# assertion; 1e10 m still works).
+OBSTACLE_LENGTH_LIMIT = 1e6
+OBSTACLE_SPEED_LIMIT = 1e3
+
+
+def _within(values, limit: float, unit: str, path: str) -> None:
+    # (Called once the values are known to be finite numbers.)
+    if (
+        max(
+            abs(float(v))
+            for v in ([values] if isinstance(values, numbers.Real) else values)
+        )
+        > limit
+    ):
+        raise ScenarioError(f"{path}: must be within {limit:g} {unit}, got {values}")
+
+
 def validate_obstacle(obstacle, path: str) -> None:
     check_vector(obstacle.center, 3, f"{path}.center")
+    _within(obstacle.center, OBSTACLE_LENGTH_LIMIT, "m", f"{path}.center")
     check_vector(obstacle.velocity, 3, f"{path}.velocity")
+    _within(obstacle.velocity, OBSTACLE_SPEED_LIMIT, "m/s", f"{path}.velocity")
     if isinstance(obstacle, BoxObstacle):
         check_vector(obstacle.size, 3, f"{path}.size", positive=True)
+        _within(obstacle.size, OBSTACLE_LENGTH_LIMIT, "m", f"{path}.size")
     else:
         check_positive(obstacle.radius, f"{path}.radius")
+        _within(obstacle.radius, OBSTACLE_LENGTH_LIMIT, "m", f"{path}.radius")
     if isinstance(obstacle, CylinderObstacle):
         check_positive(obstacle.length, f"{path}.length")
+        _within(obstacle.length, OBSTACLE_LENGTH_LIMIT, "m", f"{path}.length")
     if not isinstance(obstacle, SphereObstacle):
         check_vector(obstacle.rpy_deg, 3, f"{path}.rpy_deg")
 
