@@ -341,6 +341,33 @@ def test_run_scenario_validates_a_scenario_changed_in_python(field, value, messa
         run_scenario(scenario)
 
 
+@pytest.mark.parametrize(
+    "arguments, message",
+    [
+        # Ran as if not given before (Drake ignores a rate <= 0; a settle
+        # time <= 0 stops nothing; a bad LCM URL prints and publishes nothing).
+        ({"realtime_rate": -1.0}, "realtime_rate: must be a positive number"),
+        ({"realtime_rate": float("nan")}, "realtime_rate: must be a positive number"),
+        ({"stop_when_settled": 0.0}, "stop_when_settled: must be a positive number"),
+        ({"meldis": "bogus://x"}, "meldis: 'bogus://x' is no LCM URL"),
+    ],
+)
+def test_run_scenario_refuses_a_bad_argument(arguments, message):
+    scenario = load_scenario("scenarios.yaml", "regulation")
+    scenario.duration = 0.1
+    with pytest.raises(ValueError, match=re.escape(message)):
+        run_scenario(scenario, **arguments)
+
+
+def test_a_bad_meldis_url_exits_2(tmp_path, capsys):
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as stop:
+        main(["run", "regulation", "--meldis", "bogus://x", "--output-dir", str(out)])
+    assert stop.value.code == 2
+    assert "--meldis: 'bogus://x' is no LCM URL" in capsys.readouterr().err
+    assert not out.exists()
+
+
 def test_a_circle_phase_that_is_not_finite_is_refused():
     # (A Drake assertion from the preflight IK's constraint bounds before.)
     scenario = load_scenario("scenarios.yaml", "tracking_circle")

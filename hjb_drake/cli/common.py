@@ -24,6 +24,7 @@ from hjb_drake.loading import ScenarioError, resolve_scenario_file
 from hjb_drake.model.ik import UnreachableTargetError
 from hjb_drake.scenario_files import file_kind, resolve_spec
 from hjb_drake.sim.configs import PLANT_MODES
+from hjb_drake.sim.viz import check_lcm_url
 
 
 def episode_argument_parser(
@@ -63,6 +64,13 @@ def add_set_argument(
     )
 
 
+def _lcm_url(text: str) -> str:
+    try:
+        return check_lcm_url(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("meldis: ")) from None
+
+
 def add_episode_run_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags of every command that runs one episode scenario
     (``hjb-drake run`` and the examples): ``--set``, ``--plant``,
@@ -84,6 +92,7 @@ def add_episode_run_arguments(parser: argparse.ArgumentParser) -> None:
         const=True,
         default=False,
         metavar="LCM_URL",
+        type=_lcm_url,
         help="publish to Meldis over LCM (run `python -m pydrake.visualization.meldis "
         "-w` first); LCM_URL, when given, replaces Drake's default LCM",
     )

@@ -109,6 +109,14 @@ def simulate(
     rest (the station's ``simulator_config()`` by default, which integrates
     the held command exactly); `realtime_rate` overrides its
     ``target_realtime_rate``."""
+    if realtime_rate is not None and not (
+        np.isfinite(realtime_rate) and realtime_rate > 0.0
+    ):
+        raise ValueError(
+            f"realtime_rate: must be a positive number, got {realtime_rate!r}"
+        )
+    if not (np.isfinite(duration) and duration > 0.0):
+        raise ValueError(f"duration: must be a positive number, got {duration!r}")
     simulator = Simulator(diagram)
     config = copy.copy(simulator_config or station.simulator_config())
     if realtime_rate is not None:

@@ -43,6 +43,24 @@ VALUE_RANGE = (-8.0, 8.0)
 CLEARANCE_RANGE_CM = (-10.0, 100.0)
 
 
+# The URL schemes LCM has providers for (a URL of any other scheme makes a
+# DrakeLcm that prints an error and publishes nothing).
+LCM_PROVIDERS = ("udpm", "mpudpm", "memq", "file", "tcpq")
+
+
+def check_lcm_url(url: str) -> str:
+    """Returns `url` when it names an LCM provider; raises ValueError naming
+    it otherwise."""
+    scheme, separator, _ = str(url).partition("://")
+    if not separator or scheme not in LCM_PROVIDERS:
+        raise ValueError(
+            f"meldis: {url!r} is no LCM URL (one of "
+            f"{', '.join(p + '://' for p in LCM_PROVIDERS)}, e.g. "
+            "udpm://239.255.76.67:7667 or memq://)"
+        )
+    return url
+
+
 def meldis_lcm(meldis: bool | str | DrakeLcmInterface) -> DrakeLcmInterface | None:
     """The LCM a ``meldis`` argument names: None for False, Drake's default
     LCM (UDP multicast, what Meldis listens to) for True, ``DrakeLcm(url)``
@@ -53,7 +71,7 @@ def meldis_lcm(meldis: bool | str | DrakeLcmInterface) -> DrakeLcmInterface | No
     if meldis is True:
         return DrakeLcm()
     if isinstance(meldis, str):
-        return DrakeLcm(meldis)
+        return DrakeLcm(check_lcm_url(meldis))
     return meldis
 
 

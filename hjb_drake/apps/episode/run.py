@@ -221,6 +221,13 @@ def run_scenario(
     """
     # (The scenario may have been changed in Python since it was loaded.)
     validate_scenario(scenario)
+    if stop_when_settled is not None and not (
+        np.isfinite(stop_when_settled) and stop_when_settled > 0.0
+    ):
+        raise ValueError(
+            f"stop_when_settled: must be a positive number of seconds, got "
+            f"{stop_when_settled!r}"
+        )
     if preflight is None:
         preflight = run_preflight(scenario)
     hjb = build_diagram(
