@@ -48,7 +48,7 @@ def test_no_point_of_the_arms_geometry_moves_farther_than_its_reach():
     add_ur10_model(plant)
     plant.Finalize()
     inspector = scene_graph.model_inspector()
-    ids = arm_geometry_ids(plant)
+    ids = arm_geometry_ids(plant, scene_graph)
     reach = geometry_reach(plant, inspector, ids)
     assert reach.shape == (len(ids), plant.num_positions())
     # About the base joint the arm reaches out more than a metre.

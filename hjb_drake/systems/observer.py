@@ -13,6 +13,7 @@ from hjb_drake.control.laws import collision_cost
 from hjb_drake.geometry import obstacles as obstacle_geometry
 from hjb_drake.geometry.shapes import SphereShape, signed_distance_to_obstacle
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.systems.callbacks import weak_method
 
 
 class CollisionCostObserver(LeafSystem):
@@ -96,14 +97,16 @@ class CollisionCostObserver(LeafSystem):
         )
         state_and_time = {self._state_port.ticket(), self.time_ticket()}
         # p_E, once per state for both outputs that need it.
-        self._end_effector_cache = self.DeclareCacheEntry(
+        # (Its index is kept, not the entry: a held CacheEntry keeps the
+        # system, and its diagram, alive; see hjb_drake.systems.callbacks.)
+        self._end_effector_cache_index = self.DeclareCacheEntry(
             "end_effector_position",
             ValueProducer(
                 allocate=AbstractValue.Make(np.zeros(3)).Clone,
-                calc=self._calc_end_effector_position,
+                calc=weak_method(self._calc_end_effector_position),
             ),
             {self._state_port.ticket()},
-        )
+        ).cache_index()
         self.DeclareVectorOutputPort(
             "collision_cost", BasicVector(1), self._calc_cost, state_and_time
         )
@@ -146,7 +149,7 @@ class CollisionCostObserver(LeafSystem):
         return self._kinematics.transform(q).translation()
 
     def _end_effector_position(self, context) -> np.ndarray:
-        return self._end_effector_cache.Eval(context)
+        return self.get_cache_entry(self._end_effector_cache_index).Eval(context)
 
     def _calc_cost(self, context, output) -> None:
         if self.num_obstacles == 0:

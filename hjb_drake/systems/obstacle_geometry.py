@@ -21,6 +21,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
 from hjb_drake.geometry import obstacles as obstacle_geometry
+from hjb_drake.systems.callbacks import weak_method
 
 OBSTACLE_RGBA = Rgba(0.9, 0.25, 0.2, 0.55)
 
@@ -92,7 +93,8 @@ class ObstacleGeometry(LeafSystem):
         self.DeclareAbstractOutputPort(
             "geometry_pose",
             lambda: AbstractValue.Make(FramePoseVector()),
-            self._calc_poses,
+            # (Not the bound method itself: it would keep the diagram alive.)
+            weak_method(self._calc_poses),
             {self.time_ticket()},
         )
 

@@ -131,7 +131,9 @@ class HjbDiagram:
     def _arm_reach(self) -> np.ndarray | None:
         plant = self.station.plant
         return geometry_reach(
-            plant, self.station.scene_graph.model_inspector(), arm_geometry_ids(plant)
+            plant,
+            self.station.scene_graph.model_inspector(),
+            arm_geometry_ids(plant, self.station.scene_graph),
         )
 
     def _arm_clearance_evaluator(self) -> Callable[[float, np.ndarray], float]:
@@ -216,7 +218,7 @@ def build_diagram(
             w=scenario.collision_cost.w,
             k=scenario.collision_cost.k,
             obstacle_geometry_ids=station.obstacles.geometry_ids,
-            arm_geometry_ids=arm_geometry_ids(station.plant),
+            arm_geometry_ids=arm_geometry_ids(station.plant, station.scene_graph),
         ),
     )
     builder.Connect(station.estimated_state, observer.GetInputPort("estimated_state"))

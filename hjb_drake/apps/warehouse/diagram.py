@@ -184,8 +184,8 @@ def build_warehouse_diagram(
     clearance = builder.AddNamedSystem(
         "scene_clearance",
         SceneClearanceObserver(
-            arm_geometry_ids(plant),
-            scene_geometry_ids(plant),
+            arm_geometry_ids(plant, station.scene_graph),
+            scene_geometry_ids(plant, station.scene_graph),
             max_distance=CLEARANCE_CUTOFF,
         ),
     )

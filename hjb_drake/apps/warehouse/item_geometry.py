@@ -17,6 +17,8 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
+from hjb_drake.systems.callbacks import weak_method
+
 ITEM_RGBA = Rgba(0.95, 0.6, 0.1, 1.0)
 
 
@@ -74,7 +76,8 @@ class ItemGeometry(LeafSystem):
         self.DeclareAbstractOutputPort(
             "geometry_pose",
             lambda: AbstractValue.Make(FramePoseVector()),
-            self._calc_poses,
+            # (Not the bound method itself: it would keep the diagram alive.)
+            weak_method(self._calc_poses),
             {self._poses_port.ticket()},
         )
 

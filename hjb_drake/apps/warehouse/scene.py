@@ -10,7 +10,7 @@ Everything resolves through the ``hjb_drake_models`` package, offline.
 from __future__ import annotations
 
 import numpy as np
-from pydrake.geometry import Box, Cylinder, Sphere
+from pydrake.geometry import Box, Cylinder, SceneGraph, Sphere
 from pydrake.math import RollPitchYaw
 from pydrake.multibody.parsing import (
     ModelInstanceInfo,
@@ -21,6 +21,7 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from hjb_drake.model.arm import add_directives
 from hjb_drake.resources import MODELS_DIR
 from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle, SphereObstacle
+from hjb_drake.sim.station import detached_geometry_ids
 
 # Tool centre point of the suction gripper (the cup's face) in tool0, metres:
 # the controlled point, ``ArmKinematics(plant, p_TE=TCP_OFFSET)``. The model's
@@ -122,24 +123,32 @@ def _collision_geometries(plant: MultibodyPlant, model_names) -> list:
     return ids
 
 
-def arm_geometry_ids(plant: MultibodyPlant) -> list:
+def arm_geometry_ids(plant: MultibodyPlant, scene_graph: SceneGraph) -> list:
     """The collision geometries that move with the arm: the UR10's links
-    (not its base, which is welded to the world) and the gripper's."""
+    (not its base, which is welded to the world) and the gripper's (detached
+    from the plant: ``hjb_drake.sim.station.detached_geometry_ids``)."""
     base = plant.GetBodyByName("base", plant.GetModelInstanceByName("ur10"))
     excluded = set(plant.GetCollisionGeometriesForBody(base))
-    return [g for g in _collision_geometries(plant, ARM_MODELS) if g not in excluded]
+    return detached_geometry_ids(
+        scene_graph,
+        [g for g in _collision_geometries(plant, ARM_MODELS) if g not in excluded],
+    )
 
 
-def scene_geometry_ids(plant: MultibodyPlant) -> list:
-    """The scene's collision geometries: every one not of the arm's models."""
+def scene_geometry_ids(plant: MultibodyPlant, scene_graph: SceneGraph) -> list:
+    """The scene's collision geometries: every one not of the arm's models
+    (detached from the plant, as ``arm_geometry_ids``)."""
     arm = set(_collision_geometries(plant, ARM_MODELS))
-    return [
-        g
-        for name in _model_names(plant)
-        if name not in ARM_MODELS
-        for g in _collision_geometries(plant, [name])
-        if g not in arm
-    ]
+    return detached_geometry_ids(
+        scene_graph,
+        [
+            g
+            for name in _model_names(plant)
+            if name not in ARM_MODELS
+            for g in _collision_geometries(plant, [name])
+            if g not in arm
+        ],
+    )
 
 
 def _model_names(plant: MultibodyPlant) -> list[str]:

@@ -24,6 +24,7 @@ from hjb_drake.apps.warehouse.pick_place import (
 from hjb_drake.control import laws
 from hjb_drake.control.laws import collision_cost
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.systems.callbacks import weak_method
 from hjb_drake.task_space import normalized_quaternion
 
 
@@ -151,24 +152,26 @@ class PickPlaceSupervisor(LeafSystem):
         state_only = {self.abstract_state_ticket(self._state_index)}
         # The tool's kinematics (one pose and Jacobian per arm state) and the
         # reference (one per evaluation of the inputs), shared by the outputs.
-        self._tool_cache = self.DeclareCacheEntry(
+        # (Their indices are kept, not the entries: a held CacheEntry keeps
+        # the system, and its diagram, alive; see hjb_drake.systems.callbacks.)
+        self._tool_cache_index = self.DeclareCacheEntry(
             "tool",
             ValueProducer(
                 allocate=AbstractValue.Make(
                     _Tool(np.zeros(3), np.eye(3), np.zeros(3))
                 ).Clone,
-                calc=self._calc_tool,
+                calc=weak_method(self._calc_tool),
             ),
             {self._state_port.ticket()},
-        )
-        self._reference_cache = self.DeclareCacheEntry(
+        ).cache_index()
+        self._reference_cache_index = self.DeclareCacheEntry(
             "reference",
             ValueProducer(
                 allocate=AbstractValue.Make((np.zeros(3), np.zeros(3))).Clone,
-                calc=self._calc_reference,
+                calc=weak_method(self._calc_reference),
             ),
             {self.all_sources_ticket()},
-        )
+        ).cache_index()
         self.DeclareVectorOutputPort(
             "desired_pose", BasicVector(7), self._calc_desired_pose
         )
@@ -218,7 +221,7 @@ class PickPlaceSupervisor(LeafSystem):
         )
 
     def _tool(self, context) -> _Tool:
-        return self._tool_cache.Eval(context)
+        return self.get_cache_entry(self._tool_cache_index).Eval(context)
 
     def observe(self, context) -> Observation:
         """What the supervisor reads from its inputs at the context's time."""
@@ -255,11 +258,11 @@ class PickPlaceSupervisor(LeafSystem):
         )
 
     def _calc_desired_pose(self, context, output) -> None:
-        position, _ = self._reference_cache.Eval(context)
+        position, _ = self.get_cache_entry(self._reference_cache_index).Eval(context)
         output.SetFromVector(np.concatenate([position, self._quaternion]))
 
     def _calc_desired_twist(self, context, output) -> None:
-        _, velocity = self._reference_cache.Eval(context)
+        _, velocity = self.get_cache_entry(self._reference_cache_index).Eval(context)
         output.SetFromVector(np.concatenate([velocity, np.zeros(3)]))
 
     def _calc_collision_cost(self, context, output) -> None:

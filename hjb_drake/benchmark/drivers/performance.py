@@ -434,7 +434,7 @@ def growth_row(kinematics, spheres, states, count, repeats) -> tuple[float, ...]
             ArmKinematics(plant),
             obstacles,
             obstacle_geometry_ids=geometry.geometry_ids,
-            arm_geometry_ids=arm_geometry_ids(plant),
+            arm_geometry_ids=arm_geometry_ids(plant, scene_graph),
         )
     )
     builder.Connect(
