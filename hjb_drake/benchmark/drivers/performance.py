@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import gc
 import io
 import os
 import pstats
@@ -48,6 +49,7 @@ from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import load_scenario
 from hjb_drake.apps.episode.targets import target_path
 from hjb_drake.benchmark.episodes import Protocol
+from hjb_drake.benchmark.jobs import Job, JobContext, run_job
 from hjb_drake.benchmark.methods import make_method
 from hjb_drake.benchmark.minimal_loop import MinimalHjbController, run_minimal_loop
 from hjb_drake.benchmark.runner import make_jobs, run_jobs
@@ -504,6 +506,58 @@ def throughput_table(episodes: int) -> list[str]:
     return lines
 
 
+def _resident_megabytes() -> float:
+    # (Linux's current resident size; elsewhere the peak, which a growth
+    # shows as well.)
+    try:
+        with open("/proc/self/statm") as statm:
+            return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+    except OSError:
+        import resource
+
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        return peak / (2**20 if sys.platform == "darwin" else 2**10)
+
+
+def _diagrams_alive() -> int:
+    gc.collect()
+    return sum(type(o).__name__ == "Diagram" for o in gc.get_objects())
+
+
+def memory_table(warmup: int, episodes: int) -> list[str]:
+    """What one process keeps of each benchmark episode: its resident memory
+    after `warmup` episodes (which fill the module caches and the
+    allocator's arenas) and after `episodes` more, and the diagrams left
+    alive by those."""
+    kinematics = ArmKinematics(make_kinematics_plant())
+    task_set = generate_task_set(kinematics, make_arm_spheres(), SamplingConfig())
+    protocol = Protocol(num_trials=1)
+    lines = [
+        (
+            f"| method | case | resident after {warmup} episodes (MB) "
+            f"| after {warmup} + {episodes} (MB) | kept / episode (MB) "
+            f"| diagrams left alive by the {episodes} |"
+        ),
+        "|---|---|---|---|---|---|",
+    ]
+    for name, case in (("hjb", "regulation"), ("hjb_reach", "regulation_obstacle")):
+        context = JobContext([make_method(name)], task_set, protocol)
+        count = len(task_set.case(case))
+        jobs = [Job(0, case, i % count, 0) for i in range(warmup + episodes)]
+        for job in jobs[:warmup]:
+            run_job(context, job)
+        diagrams, resident = _diagrams_alive(), _resident_megabytes()
+        for job in jobs[warmup:]:
+            run_job(context, job)
+        after = _resident_megabytes()
+        left = _diagrams_alive() - diagrams
+        lines.append(
+            f"| {name} | {case} | {resident:.0f} | {after:.0f} "
+            f"| {(after - resident) / episodes:.2f} | {left} |"
+        )
+    return lines
+
+
 def profile_lines(top: int = 12) -> list[str]:
     scenario = load_scenario(EPISODE_SCENARIOS, "regulation")
     scenario.plant.mode = "kinematic"
@@ -550,6 +604,10 @@ def main(argv=None) -> int:
             ),
         ),
         ("Benchmark throughput", throughput_table(4 if args.quick else 16)),
+        (
+            "Memory: what a process keeps of each episode",
+            memory_table(*((2, 3) if args.quick else (10, 40))),
+        ),
         (
             "Where one regulation episode's time goes (cProfile, top functions)",
             profile_lines(),
