@@ -126,8 +126,12 @@ def rrt_connect_path(
         lambda state: bool(is_valid(np.array([state[i] for i in range(n)])))
     )
     information = setup.getSpaceInformation()
+    # (OMPL takes it as a fraction of the box's extent, which must be in
+    # (0, 1): a box of no extent, start and goal equal with no sampling
+    # margin, is checked at half its extent.)
+    extent = space.getMaximumExtent()
     information.setStateValidityCheckingResolution(
-        resolution / space.getMaximumExtent()
+        min(resolution / extent, 0.5) if extent > 0.0 else 0.5
     )
     start, goal = space.allocState(), space.allocState()
     for i in range(n):

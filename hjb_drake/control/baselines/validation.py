@@ -139,8 +139,7 @@ def _rrt_kdl(config: RrtKdlConfig) -> None:
     _planned_motion(config)
     for name in ("clearance_margin", "endpoint_relaxation_slope", "sampling_margin"):
         _nonnegative(config, name)
-    # OMPL takes the resolution as a fraction of the space's extent, which is
-    # more than a radian for any joint box the arm's limits allow.
+    # (At most a radian: edges are checked every few millimetres of motion.)
     _fraction(config, "edge_resolution")
     _positive(config, "planning_time")
     _nonnegative(config, "planner_range")
