@@ -20,6 +20,7 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from hjb_drake.resources import packaged_file
+from hjb_drake.task_space import InvalidQuaternionError, normalized_quaternion
 
 
 class ScenarioError(ValueError):
@@ -132,14 +133,10 @@ def _check_scalar(value, candidates, path: str) -> None:
     raise ScenarioError(f"{path}: expected {expected}, got {_describe(value)}")
 
 
+@functools.cache
 def field_types(schema) -> types.MappingProxyType:
     """The type of each field of a dataclass (its ClassVars are no fields),
     read-only: computed once per class (every validation reads it)."""
-    return _field_types(schema)
-
-
-@functools.cache
-def _field_types(schema) -> types.MappingProxyType:
     names = {f.name for f in dataclasses.fields(schema)}
     return types.MappingProxyType(
         {
@@ -447,6 +444,17 @@ def check_count(value: int, path: str, minimum: int = 0) -> None:
         raise ScenarioError(
             f"{path}: must be a whole number >= {minimum}, got {value!r}"
         )
+
+
+def unit_quaternion(quaternion_wxyz, path: str, *, warn: bool = True) -> np.ndarray:
+    """The unit quaternion (w, x, y, z) of four numbers at `path`
+    (``task_space.normalized_quaternion``, which warns of a norm far from 1
+    when `warn`); ScenarioError naming `path` for anything else."""
+    check_vector(quaternion_wxyz, 4, path)
+    try:
+        return normalized_quaternion(quaternion_wxyz, name=path, warn=warn)
+    except InvalidQuaternionError as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 def check_nonnegative(value: float, path: str) -> None:

@@ -8,45 +8,35 @@ import argparse
 from hjb_drake.loading import ScenarioError, check_count, check_positive
 
 
-def whole_number(minimum: int):
-    """An argparse ``type``: a whole number >= `minimum`."""
+def _option_type(convert, check, wording: str):
+    """An argparse ``type``: `convert` the text, then `check` the value (a
+    loading check, raising ScenarioError); either failing is `wording`."""
 
-    def parse(text: str) -> int:
+    def parse(text: str):
         try:
-            value = int(text)
+            value = convert(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"must be a whole number >= {minimum}, got {text!r}"
-            ) from None
+            raise argparse.ArgumentTypeError(f"{wording}, got {text!r}") from None
         try:
-            check_count(value, "value", minimum)
+            check(value, "value")
         except ScenarioError:
-            raise argparse.ArgumentTypeError(
-                f"must be a whole number >= {minimum}, got {text}"
-            ) from None
+            raise argparse.ArgumentTypeError(f"{wording}, got {text}") from None
         return value
 
-    parse.__name__ = f"whole number >= {minimum}"
     return parse
 
 
-def positive_number(text: str) -> float:
-    """An argparse ``type``: a positive finite number."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"must be a positive number, got {text!r}"
-        ) from None
-    try:
-        check_positive(value, "value")
-    except ScenarioError:
-        raise argparse.ArgumentTypeError(
-            f"must be a positive number, got {text}"
-        ) from None
-    return value
+def whole_number(minimum: int):
+    """An argparse ``type``: a whole number >= `minimum`."""
+    return _option_type(
+        int,
+        lambda value, path: check_count(value, path, minimum),
+        f"must be a whole number >= {minimum}",
+    )
 
 
+# A positive finite number.
+positive_number = _option_type(float, check_positive, "must be a positive number")
 # The counts every program takes.
 at_least_one = whole_number(1)
 seed_number = whole_number(0)

@@ -6,7 +6,6 @@ collision cost and the injected faults, each with its validator.
 dataclass field types at run time.)"""
 
 import math
-import numbers
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -382,13 +381,7 @@ OBSTACLE_SPEED_LIMIT = 1e3
 
 def _within(values, limit: float, unit: str, path: str) -> None:
     # (Called once the values are known to be finite numbers.)
-    if (
-        max(
-            abs(float(v))
-            for v in ([values] if isinstance(values, numbers.Real) else values)
-        )
-        > limit
-    ):
+    if max(abs(float(v)) for v in values) > limit:
         raise ScenarioError(f"{path}: must be within {limit:g} {unit}, got {values}")
 
 
@@ -402,10 +395,10 @@ def validate_obstacle(obstacle, path: str) -> None:
         _within(obstacle.size, OBSTACLE_LENGTH_LIMIT, "m", f"{path}.size")
     else:
         check_positive(obstacle.radius, f"{path}.radius")
-        _within(obstacle.radius, OBSTACLE_LENGTH_LIMIT, "m", f"{path}.radius")
+        _within([obstacle.radius], OBSTACLE_LENGTH_LIMIT, "m", f"{path}.radius")
     if isinstance(obstacle, CylinderObstacle):
         check_positive(obstacle.length, f"{path}.length")
-        _within(obstacle.length, OBSTACLE_LENGTH_LIMIT, "m", f"{path}.length")
+        _within([obstacle.length], OBSTACLE_LENGTH_LIMIT, "m", f"{path}.length")
     if not isinstance(obstacle, SphereObstacle):
         check_vector(obstacle.rpy_deg, 3, f"{path}.rpy_deg")
 

@@ -23,6 +23,7 @@ from pydrake.systems.analysis import (
 )
 from pydrake.systems.framework import Diagram, EventStatus
 
+from hjb_drake.loading import check_positive
 from hjb_drake.sim.station import Ur10Station
 from hjb_drake.systems.velocity_controller import JointVelocityController
 
@@ -109,14 +110,10 @@ def simulate(
     rest (the station's ``simulator_config()`` by default, which integrates
     the held command exactly); `realtime_rate` overrides its
     ``target_realtime_rate``."""
-    if realtime_rate is not None and not (
-        np.isfinite(realtime_rate) and realtime_rate > 0.0
-    ):
-        raise ValueError(
-            f"realtime_rate: must be a positive number, got {realtime_rate!r}"
-        )
-    if not (np.isfinite(duration) and duration > 0.0):
-        raise ValueError(f"duration: must be a positive number, got {duration!r}")
+    # (A ScenarioError is a ValueError naming the argument.)
+    if realtime_rate is not None:
+        check_positive(realtime_rate, "realtime_rate")
+    check_positive(duration, "duration")
     simulator = Simulator(diagram)
     config = copy.copy(simulator_config or station.simulator_config())
     if realtime_rate is not None:

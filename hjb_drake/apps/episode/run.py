@@ -18,6 +18,7 @@ from hjb_drake.apps.episode.scenario import (
     Scenario,
     validate_scenario,
 )
+from hjb_drake.loading import check_positive
 from hjb_drake.sim.logs import StepLogs
 from hjb_drake.sim.loop import LOGGED_COLUMNS, random_seed
 from hjb_drake.sim.run import simulate
@@ -221,13 +222,8 @@ def run_scenario(
     """
     # (The scenario may have been changed in Python since it was loaded.)
     validate_scenario(scenario)
-    if stop_when_settled is not None and not (
-        np.isfinite(stop_when_settled) and stop_when_settled > 0.0
-    ):
-        raise ValueError(
-            f"stop_when_settled: must be a positive number of seconds, got "
-            f"{stop_when_settled!r}"
-        )
+    if stop_when_settled is not None:
+        check_positive(stop_when_settled, "stop_when_settled")
     if preflight is None:
         preflight = run_preflight(scenario)
     hjb = build_diagram(

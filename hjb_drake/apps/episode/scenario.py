@@ -44,6 +44,7 @@ from hjb_drake.loading import (
     check_vector,
     load_typed,
     raw_loader,
+    unit_quaternion,
 )
 from hjb_drake.sim.configs import (
     CollisionCostConfig,
@@ -61,8 +62,6 @@ from hjb_drake.sim.configs import (
     validate_plant,
 )
 from hjb_drake.task_space import (
-    InvalidQuaternionError,
-    normalized_quaternion,
     wxyz_from_xyzw,
 )
 
@@ -224,12 +223,9 @@ def orientation_wxyz(quaternion_xyzw, rpy_deg, path: str) -> np.ndarray:
         raise ScenarioError(f"{path}: give exactly one of quaternion_xyzw and rpy_deg")
     if quaternion_xyzw is not None:
         check_vector(quaternion_xyzw, 4, f"{path}.quaternion_xyzw")
-        try:
-            return normalized_quaternion(
-                wxyz_from_xyzw(quaternion_xyzw), name=f"{path}.quaternion_xyzw"
-            )
-        except InvalidQuaternionError as exc:
-            raise ScenarioError(str(exc)) from None
+        return unit_quaternion(
+            wxyz_from_xyzw(quaternion_xyzw), f"{path}.quaternion_xyzw"
+        )
     check_vector(rpy_deg, 3, f"{path}.rpy_deg")
     quaternion = RotationMatrix(RollPitchYaw(np.radians(rpy_deg))).ToQuaternion()
     return np.array([quaternion.w(), quaternion.x(), quaternion.y(), quaternion.z()])

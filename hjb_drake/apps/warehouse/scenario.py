@@ -33,6 +33,7 @@ from hjb_drake.loading import (
     check_positive,
     check_vector,
     load_typed,
+    unit_quaternion,
 )
 from hjb_drake.sim.configs import (
     CollisionCostConfig,
@@ -47,7 +48,6 @@ from hjb_drake.sim.configs import (
     validate_faults,
     validate_plant,
 )
-from hjb_drake.task_space import InvalidQuaternionError, normalized_quaternion
 
 
 def _kinematic_plant() -> PlantConfig:
@@ -139,19 +139,14 @@ def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
     _validate_supervisor(scenario.supervisor)
 
 
-def _grasp_orientation(quaternion_wxyz, path: str) -> None:
-    check_vector(quaternion_wxyz, 4, path)
-    try:
-        normalized_quaternion(quaternion_wxyz, name=path, warn=False)
-    except InvalidQuaternionError as exc:
-        raise ScenarioError(str(exc)) from None
-
-
 def _validate_table(table) -> None:
     for i, item in enumerate(table.items):
         check_vector(item.position, 3, f"table.items[{i}].position")
     check_positive(table.item_height, "table.item_height")
-    _grasp_orientation(table.grasp_quaternion_wxyz, "table.grasp_quaternion_wxyz")
+    # (Not warned of here: the systems that use it warn of its norm.)
+    unit_quaternion(
+        table.grasp_quaternion_wxyz, "table.grasp_quaternion_wxyz", warn=False
+    )
 
 
 def _validate_conveyor(conveyor) -> None:
@@ -179,7 +174,9 @@ def _validate_conveyor(conveyor) -> None:
         raise ScenarioError(
             "conveyor.reach_window: must satisfy 0 <= from <= to <= length"
         )
-    _grasp_orientation(conveyor.grasp_quaternion_wxyz, "conveyor.grasp_quaternion_wxyz")
+    unit_quaternion(
+        conveyor.grasp_quaternion_wxyz, "conveyor.grasp_quaternion_wxyz", warn=False
+    )
 
 
 def _validate_camera(camera) -> None:
