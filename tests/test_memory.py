@@ -2,74 +2,75 @@
 it alive (a held CacheEntry, a bound method as an abstract port's or a
 cache entry's calc, a GeometryId returned by the plant each did, on pydrake
 1.58: 2.1 MB an episode). Where pydrake itself keeps every Python system
-alive (drake 1.51), there is nothing to test."""
+alive (drake 1.51), there is nothing to test.
 
-import gc
+The counts come from a process of their own (tests/memory_probe.py): in the
+test process, what earlier tests left behind (module caches, fixtures,
+threads) decides what else is alive, and a count there says nothing of the
+episode (CI saw one more diagram a run in a full suite on one machine, and
+none on another, nor in any process of its own)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
-from hjb_drake.apps.episode.run import run_scenario
-from hjb_drake.apps.episode.scenario import load_scenario
-from hjb_drake.apps.warehouse.run import run_warehouse
-from hjb_drake.apps.warehouse.scenario import load_warehouse_scenario
-from hjb_drake.control.configs import HjbAvoidConfig
-
-
-class _Probe(LeafSystem):
-    pass
-
-
-def _build_a_probe() -> None:
-    builder = DiagramBuilder()
-    builder.AddSystem(_Probe())
-    builder.Build()
+PROBE = Path(__file__).with_name("memory_probe.py")
+CASES = [
+    "regulation",
+    "regulation_obstacle",
+    "regulation_obstacle_hjb_avoid",
+    "tracking_circle",
+    "table_pick",
+    "conveyor_pick",
+]
 
 
-def _pydrake_frees_python_systems() -> bool:
-    _build_a_probe()
-    gc.collect()
-    return not any(type(o) is _Probe for o in gc.get_objects())
+@pytest.fixture(scope="module")
+def counts() -> dict:
+    done = subprocess.run(
+        [sys.executable, str(PROBE), *CASES],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stderr[-4000:]
+    result = json.loads(done.stdout.splitlines()[-1])
+    if not result["pydrake_frees_python_systems"]:
+        pytest.skip(
+            "this pydrake keeps every Python-defined system alive (drake < 1.58)"
+        )
+    return result["cases"]
 
 
-pytestmark = pytest.mark.skipif(
-    not _pydrake_frees_python_systems(),
-    reason="this pydrake keeps every Python-defined system alive (drake < 1.58)",
-)
+@pytest.mark.parametrize("case", CASES)
+def test_an_episode_frees_its_diagram(counts, case):
+    count = counts[case]
+    # Two more runs after the warm-up leave no more diagrams alive (on
+    # failure, the message says what refers to the ones left).
+    assert count["after"] == count["before"], json.dumps(count, indent=1)
 
 
-def _diagrams_alive() -> int:
-    gc.collect()
-    return sum(type(o).__name__ == "Diagram" for o in gc.get_objects())
-
-
-def _runs_leave_nothing(run) -> None:
-    run()  # (the first run fills the module-level caches)
-    before = _diagrams_alive()
-    run()
-    run()
-    assert _diagrams_alive() == before
-
-
-@pytest.mark.parametrize(
-    "name, controller",
-    [
-        ("regulation", None),
-        ("regulation_obstacle", None),
-        ("regulation_obstacle", HjbAvoidConfig()),
-        ("tracking_circle", None),
-    ],
-)
-def test_an_episode_frees_its_diagram(name, controller):
-    scenario = load_scenario("scenarios.yaml", name)
-    scenario.duration = 0.1
-    if controller is not None:
-        scenario.controller = controller
-    _runs_leave_nothing(lambda: run_scenario(scenario))
-
-
-@pytest.mark.parametrize("name", ["table_pick", "conveyor_pick"])
-def test_a_pick_and_place_run_frees_its_diagram(name):
-    scenario = load_warehouse_scenario("warehouse.yaml", name)
-    scenario.duration = 0.2
-    _runs_leave_nothing(lambda: run_warehouse(scenario))
+def test_the_probe_sees_a_diagram_kept_alive():
+    # The count can fail: a diagram the probe's process keeps is counted.
+    code = (
+        "import sys; sys.path.insert(0, %r)\n"
+        "import memory_probe\n"
+        "from pydrake.systems.framework import DiagramBuilder\n"
+        "from pydrake.systems.primitives import ConstantVectorSource\n"
+        "kept = []\n"
+        "def build():\n"
+        "    builder = DiagramBuilder()\n"
+        "    builder.AddSystem(ConstantVectorSource([1.0]))\n"
+        "    kept.append(builder.Build())\n"
+        "before = len(memory_probe._diagrams())\n"
+        "build(); build()\n"
+        "print(len(memory_probe._diagrams()) - before)\n"
+    ) % str(PROBE.parent)
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 0, done.stderr[-4000:]
+    assert done.stdout.split()[-1] == "2"

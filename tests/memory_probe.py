@@ -1,0 +1,120 @@
+"""Counts the Drake diagrams an episode leaves alive, in a process of its own
+(tests/test_memory.py runs it): nothing an earlier test left in the test
+process (its module caches, fixtures, threads) can then keep or free a
+diagram in its place.
+
+    python tests/memory_probe.py CASE [CASE ...]
+
+prints one JSON object: for each case, the diagrams alive after a warm-up
+run (which fills the module-level caches) and after two more, and, where
+that grew, what refers to each diagram left alive (types, two levels up)."""
+
+import gc
+import json
+import sys
+import warnings
+
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.apps.episode.scenario import load_scenario
+from hjb_drake.apps.warehouse.run import run_warehouse
+from hjb_drake.apps.warehouse.scenario import load_warehouse_scenario
+from hjb_drake.control.configs import HjbAvoidConfig
+
+
+class _Probe(LeafSystem):
+    pass
+
+
+def _collect() -> None:
+    # Until a pass finds nothing more (a finalizer or a weak reference's
+    # callback can leave garbage for the next pass).
+    for _ in range(10):
+        if gc.collect() == 0:
+            return
+
+
+def pydrake_frees_python_systems() -> bool:
+    builder = DiagramBuilder()
+    builder.AddSystem(_Probe())
+    builder.Build()
+    del builder
+    _collect()
+    return not any(type(o) is _Probe for o in gc.get_objects())
+
+
+def _diagrams() -> list:
+    _collect()
+    return [o for o in gc.get_objects() if type(o).__name__ == "Diagram"]
+
+
+def _referrers(obj, ignore: set, depth: int = 3) -> list:
+    """The types of what refers to `obj`, `depth` levels up (the probe's
+    own lists and frames, `ignore`, left out)."""
+    found = []
+    referrers = gc.get_referrers(obj)
+    ignore = ignore | {id(referrers)}
+    for referrer in referrers:
+        if id(referrer) in ignore or type(referrer).__name__ == "frame":
+            continue
+        entry = {"type": type(referrer).__qualname__}
+        if isinstance(referrer, dict):
+            entry["keys"] = [str(k) for k in list(referrer)[:8]]
+        if depth > 1:
+            entry["referred_by"] = _referrers(referrer, ignore, depth - 1)
+        found.append(entry)
+    return found
+
+
+def _episode(name: str, controller=None):
+    scenario = load_scenario("scenarios.yaml", name)
+    scenario.duration = 0.1
+    if controller is not None:
+        scenario.controller = controller
+    return lambda: run_scenario(scenario)
+
+
+def _pick(name: str):
+    scenario = load_warehouse_scenario("warehouse.yaml", name)
+    scenario.duration = 0.2
+    return lambda: run_warehouse(scenario)
+
+
+CASES = {
+    "regulation": lambda: _episode("regulation"),
+    "regulation_obstacle": lambda: _episode("regulation_obstacle"),
+    "regulation_obstacle_hjb_avoid": lambda: _episode(
+        "regulation_obstacle", HjbAvoidConfig()
+    ),
+    "tracking_circle": lambda: _episode("tracking_circle"),
+    "table_pick": lambda: _pick("table_pick"),
+    "conveyor_pick": lambda: _pick("conveyor_pick"),
+}
+
+
+def measure(case: str) -> dict:
+    run = CASES[case]()
+    run()
+    before = {id(d) for d in _diagrams()}
+    run()
+    run()
+    left = [d for d in _diagrams() if id(d) not in before]
+    return {
+        "before": len(before),
+        "after": len(before) + len(left),
+        "referrers": [_referrers(d, {id(left)}) for d in left[:1]],
+    }
+
+
+def main(cases: list[str]) -> None:
+    warnings.simplefilter("ignore")
+    if not pydrake_frees_python_systems():
+        print(json.dumps({"pydrake_frees_python_systems": False}))
+        return
+    results = {case: measure(case) for case in cases}
+    print(json.dumps({"pydrake_frees_python_systems": True, "cases": results}))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
