@@ -81,7 +81,21 @@ def _pick(name: str):
     return lambda: run_warehouse(scenario)
 
 
+_KEPT = []
+
+
+def _keeping():
+    # A run that keeps its diagram (the probe's own check that it can fail).
+    def run():
+        builder = DiagramBuilder()
+        builder.AddSystem(_Probe())
+        _KEPT.append(builder.Build())
+
+    return run
+
+
 CASES = {
+    "kept_alive": _keeping,
     "regulation": lambda: _episode("regulation"),
     "regulation_obstacle": lambda: _episode("regulation_obstacle"),
     "regulation_obstacle_hjb_avoid": lambda: _episode(

@@ -28,10 +28,10 @@ CASES = [
 ]
 
 
-@pytest.fixture(scope="module")
-def counts() -> dict:
+def _probe(cases: list[str]) -> dict:
     done = subprocess.run(
-        [sys.executable, str(PROBE), *CASES],
+        [sys.executable, str(PROBE), *cases],
+        check=False,
         capture_output=True,
         text=True,
         timeout=600,
@@ -45,6 +45,11 @@ def counts() -> dict:
     return result["cases"]
 
 
+@pytest.fixture(scope="module")
+def counts() -> dict:
+    return _probe(CASES)
+
+
 @pytest.mark.parametrize("case", CASES)
 def test_an_episode_frees_its_diagram(counts, case):
     count = counts[case]
@@ -53,24 +58,8 @@ def test_an_episode_frees_its_diagram(counts, case):
     assert count["after"] == count["before"], json.dumps(count, indent=1)
 
 
-def test_the_probe_sees_a_diagram_kept_alive():
-    # The count can fail: a diagram the probe's process keeps is counted.
-    code = (
-        "import sys; sys.path.insert(0, %r)\n"
-        "import memory_probe\n"
-        "from pydrake.systems.framework import DiagramBuilder\n"
-        "from pydrake.systems.primitives import ConstantVectorSource\n"
-        "kept = []\n"
-        "def build():\n"
-        "    builder = DiagramBuilder()\n"
-        "    builder.AddSystem(ConstantVectorSource([1.0]))\n"
-        "    kept.append(builder.Build())\n"
-        "before = len(memory_probe._diagrams())\n"
-        "build(); build()\n"
-        "print(len(memory_probe._diagrams()) - before)\n"
-    ) % str(PROBE.parent)
-    done = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300
-    )
-    assert done.returncode == 0, done.stderr[-4000:]
-    assert done.stdout.split()[-1] == "2"
+def test_the_probe_counts_a_diagram_kept_alive():
+    # The count can fail: two runs that each keep their diagram count two.
+    count = _probe(["kept_alive"])["kept_alive"]
+    assert count["after"] - count["before"] == 2
+    assert count["referrers"], "no referrer reported"
