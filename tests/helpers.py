@@ -1,6 +1,8 @@
 """Helpers the test files share (imported as `helpers`: pytest puts tests/
 on the path)."""
 
+import dataclasses
+
 import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
@@ -102,3 +104,18 @@ def observer_diagram(obstacles):
         scene_graph.get_query_output_port(), observer.GetInputPort("query_object")
     )
     return builder.Build(), plant, observer, kinematics
+
+
+# Wall-clock figures of a benchmark episode: the only fields allowed to
+# differ between two runs of it.
+TIMING_FIELDS = {"mean_compute_time", "first_compute_time"}
+
+
+def comparable(summary) -> dict:
+    """An episode summary without its timings, each value as its repr:
+    exact for floats, and NaN (a run that never converged) equals itself."""
+    return {
+        name: repr(value)
+        for name, value in dataclasses.asdict(summary).items()
+        if name not in TIMING_FIELDS
+    }

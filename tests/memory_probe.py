@@ -21,6 +21,7 @@ from hjb_drake.apps.episode.scenario import load_scenario
 from hjb_drake.apps.warehouse.run import run_warehouse
 from hjb_drake.apps.warehouse.scenario import load_warehouse_scenario
 from hjb_drake.control.configs import HjbAvoidConfig
+from hjb_drake.systems.callbacks import pydrake_frees_python_systems
 
 
 class _Probe(LeafSystem):
@@ -33,15 +34,6 @@ def _collect() -> None:
     for _ in range(10):
         if gc.collect() == 0:
             return
-
-
-def pydrake_frees_python_systems() -> bool:
-    builder = DiagramBuilder()
-    builder.AddSystem(_Probe())
-    builder.Build()
-    del builder
-    _collect()
-    return not any(type(o) is _Probe for o in gc.get_objects())
 
 
 def _diagrams() -> list:

@@ -1,6 +1,7 @@
 """The Table I protocol: task sets, episodes, calibration and the report."""
 
 import dataclasses
+import functools
 import json
 
 import numpy as np
@@ -206,6 +207,34 @@ def test_an_interrupted_run_resumes_from_its_checkpoint(task_set, tmp_path):
     assert [s.trial for s in resumed] == [0, 0, 1, 1]
     assert len(load_checkpoint(checkpoint)) == 4
     assert first[0].task_id == resumed[0].task_id
+
+
+def test_recycled_worker_processes_give_the_same_episodes(task_set, monkeypatch):
+    from helpers import comparable
+
+    from hjb_drake.benchmark import runner
+
+    pools = []
+
+    class CountedPool(runner.ProcessPoolExecutor):
+        def __init__(self, *args, **kwargs):
+            pools.append(kwargs["max_workers"])
+            super().__init__(*args, **kwargs)
+
+    protocol = Protocol(num_trials=1, regulation_duration=0.5)
+    methods = [Method("hjb", HjbConfig()), Method("hjb_reach", HjbReachConfig())]
+    jobs = runner.make_jobs(methods, task_set, protocol, ["regulation"], max_tasks=3)
+    run = functools.partial(
+        runner.run_jobs, methods, task_set, protocol, jobs, progress=False
+    )
+    alone = run(workers=1)
+    monkeypatch.setattr(runner, "ProcessPoolExecutor", CountedPool)
+    recycled = run(workers=2, episodes_per_process=2)
+    # 6 jobs, 2 processes of 2 episodes a pool: 2 pools, the second fresh.
+    assert pools == [2, 2]
+    assert [comparable(s) for s in recycled] == [comparable(s) for s in alone]
+    with pytest.raises(ValueError, match="episodes_per_process: must be a whole"):
+        run(workers=2, episodes_per_process=0)
 
 
 def test_forgetting_a_method_reruns_only_its_episodes(task_set, tmp_path):

@@ -3,12 +3,12 @@ cluster of two worker processes gives the process pool's episodes and
 resumes its checkpoint; without the extra, or with a bad address, the
 command says so in one line and exits 2."""
 
-import dataclasses
 import json
 import subprocess
 import sys
 
 import pytest
+from helpers import comparable
 
 from hjb_drake.benchmark.cluster import ClusterError, _check_workers, open_cluster
 from hjb_drake.benchmark.episodes import Method, Protocol
@@ -17,19 +17,6 @@ from hjb_drake.benchmark.runner import load_checkpoint, make_jobs, run_jobs
 from hjb_drake.benchmark.tasks import CASES, SamplingConfig, generate_task_set
 from hjb_drake.cli import main as hjb_drake_main
 from hjb_drake.control.configs import HjbConfig
-
-# Wall-clock figures of an episode: the only fields allowed to differ.
-TIMING_FIELDS = {"mean_compute_time", "first_compute_time"}
-
-
-def comparable(summary) -> dict:
-    # repr: exact for floats, and NaN (a run that never converged) equals
-    # itself.
-    return {
-        name: repr(value)
-        for name, value in dataclasses.asdict(summary).items()
-        if name not in TIMING_FIELDS
-    }
 
 
 def local_cluster():

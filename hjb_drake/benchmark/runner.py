@@ -23,10 +23,29 @@ from typing import TYPE_CHECKING
 from hjb_drake.benchmark.episodes import EpisodeSummary, Method, Protocol
 from hjb_drake.benchmark.jobs import Job, JobContext, run_job
 from hjb_drake.benchmark.tasks import CASES, TaskSet
+from hjb_drake.loading import check_count
 from hjb_drake.progress import Progress
+from hjb_drake.systems.callbacks import pydrake_frees_python_systems
 
 if TYPE_CHECKING:
     from hjb_drake.benchmark.cluster import Cluster
+
+
+# Where pydrake keeps every episode's diagram alive (drake 1.51: 2.1 MB an
+# episode), a worker process is replaced after this many episodes, which
+# bounds what it holds to about 0.85 GB more than a fresh one (measured, 500
+# episodes a worker: 1212 MB at most unbounded, 342 MB replaced every 100).
+LEAKY_PYDRAKE_EPISODES_PER_PROCESS = 400
+
+
+def default_episodes_per_process() -> int | None:
+    """How many episodes a local worker process runs before a fresh one
+    replaces it: as many as the run has (None) where pydrake frees each
+    episode's diagram, ``LEAKY_PYDRAKE_EPISODES_PER_PROCESS`` where it does
+    not."""
+    if pydrake_frees_python_systems():
+        return None
+    return LEAKY_PYDRAKE_EPISODES_PER_PROCESS
 
 
 # The process pool's worker state: the run's context, set once per process
@@ -167,10 +186,18 @@ def run_jobs(
     checkpoint: Path | None = None,
     previous: Iterable[EpisodeSummary] = (),
     cluster: Cluster | None = None,
+    episodes_per_process: int | None = None,
 ) -> list[EpisodeSummary]:
     """Runs the jobs over `workers` processes (the machine's cores by
     default), or on `cluster`'s workers when given (`workers` is then
     ignored), with a progress bar; returns the summaries in job order.
+
+    Local worker processes are replaced by fresh ones after
+    `episodes_per_process` episodes each (``default_episodes_per_process()``
+    when None: only where pydrake keeps every diagram alive): the jobs go to
+    one pool after another, each of `workers` processes for at most
+    `workers` x `episodes_per_process` jobs. An episode's result does not
+    depend on which process runs it.
 
     With a `checkpoint` file, jobs it already holds are not run again and
     every finished job is appended to it as it arrives (in the order they
@@ -213,15 +240,24 @@ def run_jobs(
             for i in pending:
                 finish(i, run_job(context, jobs[i]))
         elif pending:
-            pool = stack.enter_context(
-                ProcessPoolExecutor(
+            if episodes_per_process is None:
+                episodes_per_process = default_episodes_per_process()
+            else:
+                check_count(episodes_per_process, "episodes_per_process", minimum=1)
+            per_pool = len(pending)
+            if episodes_per_process is not None:
+                per_pool = workers * episodes_per_process
+            for first in range(0, len(pending), per_pool):
+                batch = pending[first : first + per_pool]
+                with ProcessPoolExecutor(
                     max_workers=workers,
                     initializer=_init_worker,
                     initargs=(context,),
-                )
-            )
-            chunk = max(1, min(16, len(pending) // (8 * workers) or 1))
-            todo = [jobs[i] for i in pending]
-            for i, result in zip(pending, pool.map(_run_job, todo, chunksize=chunk)):
-                finish(i, result)
+                ) as pool:
+                    chunk = max(1, min(16, len(batch) // (8 * workers) or 1))
+                    todo = [jobs[i] for i in batch]
+                    for i, result in zip(
+                        batch, pool.map(_run_job, todo, chunksize=chunk)
+                    ):
+                        finish(i, result)
     return [EpisodeSummary(**r) for r in results]

@@ -7,13 +7,18 @@ the garbage collector's sight, and the system keeps its whole diagram (the
 plant, SceneGraph, the contexts) alive. Measured: 2.1 MB an episode kept in
 a benchmark worker, every episode. ``weak_method`` breaks that reference.
 (drake 1.51 keeps every Python system alive whatever its callbacks: nothing
-here can free those.)
+here can free those; ``pydrake_frees_python_systems`` tells which pydrake
+runs.)
 """
 
 from __future__ import annotations
 
+import functools
+import gc
 import weakref
 from collections.abc import Callable
+
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 
 def weak_method(method) -> Callable:
@@ -28,3 +33,23 @@ def weak_method(method) -> Callable:
     call.__name__ = method.__name__
     call.__qualname__ = method.__qualname__
     return call
+
+
+class _Probe(LeafSystem):
+    pass
+
+
+@functools.cache
+def pydrake_frees_python_systems() -> bool:
+    """Whether this pydrake frees a diagram's Python-defined systems once
+    nothing refers to the diagram (drake 1.58 does; 1.51 keeps every one
+    alive, and with it the whole diagram). Found by building one: about a
+    millisecond, once per process."""
+    builder = DiagramBuilder()
+    builder.AddSystem(_Probe())
+    builder.Build()
+    del builder
+    for _ in range(10):
+        if gc.collect() == 0:
+            break
+    return not any(type(o) is _Probe for o in gc.get_objects())
