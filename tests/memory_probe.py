@@ -21,7 +21,7 @@ from hjb_drake.apps.episode.scenario import load_scenario
 from hjb_drake.apps.warehouse.run import run_warehouse
 from hjb_drake.apps.warehouse.scenario import load_warehouse_scenario
 from hjb_drake.control.configs import HjbAvoidConfig
-from hjb_drake.systems.callbacks import pydrake_frees_python_systems
+from hjb_drake.systems.callbacks import pydrake_frees_episode_diagrams
 
 
 class _Probe(LeafSystem):
@@ -115,11 +115,12 @@ def measure(case: str) -> dict:
 
 def main(cases: list[str]) -> None:
     warnings.simplefilter("ignore")
-    if not pydrake_frees_python_systems():
-        print(json.dumps({"pydrake_frees_python_systems": False}))
-        return
     results = {case: measure(case) for case in cases}
-    print(json.dumps({"pydrake_frees_python_systems": True, "cases": results}))
+    print(
+        json.dumps(
+            {"frees_diagrams": pydrake_frees_episode_diagrams(), "cases": results}
+        )
+    )
 
 
 if __name__ == "__main__":

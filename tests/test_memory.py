@@ -1,14 +1,12 @@
 """An episode's diagram is freed once the run is over: nothing of ours keeps
 it alive (a held CacheEntry, a bound method as an abstract port's or a
-cache entry's calc, a GeometryId returned by the plant each did, on pydrake
-1.58: 2.1 MB an episode). Where pydrake itself keeps every Python system
-alive (drake 1.51), there is nothing to test.
+cache entry's calc, a GeometryId returned by the plant each did, on drake
+1.58: 2.1 MB an episode). On drake 1.51 an episode's diagram stays alive
+whatever we do (hjb_drake.systems.callbacks.FIRST_DRAKE_FREEING_DIAGRAMS):
+there is nothing to test.
 
-The counts come from a process of their own (tests/memory_probe.py): in the
-test process, what earlier tests left behind (module caches, fixtures,
-threads) decides what else is alive, and a count there says nothing of the
-episode (CI saw one more diagram a run in a full suite on one machine, and
-none on another, nor in any process of its own)."""
+The counts come from a process of their own (tests/memory_probe.py), so
+that what earlier tests of the suite left alive does not count."""
 
 import json
 import subprocess
@@ -28,7 +26,8 @@ CASES = [
 ]
 
 
-def _probe(cases: list[str]) -> dict:
+def _probe(cases: list[str]) -> tuple[bool, dict]:
+    """Whether this Drake frees episode diagrams, and the probe's counts."""
     done = subprocess.run(
         [sys.executable, str(PROBE), *cases],
         check=False,
@@ -38,16 +37,18 @@ def _probe(cases: list[str]) -> dict:
     )
     assert done.returncode == 0, done.stderr[-4000:]
     result = json.loads(done.stdout.splitlines()[-1])
-    if not result["pydrake_frees_python_systems"]:
-        pytest.skip(
-            "this pydrake keeps every Python-defined system alive (drake < 1.58)"
-        )
-    return result["cases"]
+    return result["frees_diagrams"], result["cases"]
 
 
 @pytest.fixture(scope="module")
 def counts() -> dict:
-    return _probe(CASES)
+    frees, counts = _probe(CASES)
+    if not frees:
+        pytest.skip(
+            "drake < 1.58 keeps an episode's diagram alive whatever we do "
+            "(hjb_drake.systems.callbacks.FIRST_DRAKE_FREEING_DIAGRAMS)"
+        )
+    return counts
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -60,6 +61,6 @@ def test_an_episode_frees_its_diagram(counts, case):
 
 def test_the_probe_counts_a_diagram_kept_alive():
     # The count can fail: two runs that each keep their diagram count two.
-    count = _probe(["kept_alive"])["kept_alive"]
+    count = _probe(["kept_alive"])[1]["kept_alive"]
     assert count["after"] - count["before"] == 2
     assert count["referrers"], "no referrer reported"

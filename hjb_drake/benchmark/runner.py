@@ -25,7 +25,7 @@ from hjb_drake.benchmark.jobs import Job, JobContext, run_job
 from hjb_drake.benchmark.tasks import CASES, TaskSet
 from hjb_drake.loading import check_count
 from hjb_drake.progress import Progress
-from hjb_drake.systems.callbacks import pydrake_frees_python_systems
+from hjb_drake.systems.callbacks import pydrake_frees_episode_diagrams
 
 if TYPE_CHECKING:
     from hjb_drake.benchmark.cluster import Cluster
@@ -40,10 +40,10 @@ LEAKY_PYDRAKE_EPISODES_PER_PROCESS = 400
 
 def default_episodes_per_process() -> int | None:
     """How many episodes a local worker process runs before a fresh one
-    replaces it: as many as the run has (None) where pydrake frees each
+    replaces it: as many as the run has (None) where Drake frees each
     episode's diagram, ``LEAKY_PYDRAKE_EPISODES_PER_PROCESS`` where it does
-    not."""
-    if pydrake_frees_python_systems():
+    not (drake < 1.58)."""
+    if pydrake_frees_episode_diagrams():
         return None
     return LEAKY_PYDRAKE_EPISODES_PER_PROCESS
 

@@ -6,19 +6,17 @@ the system itself: the port's calc then holds the system through C++, out of
 the garbage collector's sight, and the system keeps its whole diagram (the
 plant, SceneGraph, the contexts) alive. Measured: 2.1 MB an episode kept in
 a benchmark worker, every episode. ``weak_method`` breaks that reference.
-(drake 1.51 keeps every Python system alive whatever its callbacks: nothing
-here can free those; ``pydrake_frees_python_systems`` tells which pydrake
-runs.)
+(drake 1.51 keeps an episode's diagram alive whatever its callbacks:
+nothing here frees those; ``pydrake_frees_episode_diagrams`` tells which
+Drake runs.)
 """
 
 from __future__ import annotations
 
-import functools
-import gc
 import weakref
 from collections.abc import Callable
 
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from hjb_drake.versions import drake_version
 
 
 def weak_method(method) -> Callable:
@@ -35,21 +33,22 @@ def weak_method(method) -> Callable:
     return call
 
 
-class _Probe(LeafSystem):
-    pass
+# The oldest Drake whose bindings free an episode's diagram of Python systems
+# once nothing of ours refers to it. Measured on drake 1.51.1: on Python 3.11
+# a bare LeafSystem() in a built diagram is never freed; on 3.10 a bare one
+# is, but a system whose vector output port computes with a bound method (a
+# path 1.58 frees) keeps its diagram, and an episode's diagram stays alive
+# whatever our callbacks are wrapped in. On 1.58 none is kept (tests/
+# test_memory.py).
+FIRST_DRAKE_FREEING_DIAGRAMS = (1, 58)
 
 
-@functools.cache
-def pydrake_frees_python_systems() -> bool:
-    """Whether this pydrake frees a diagram's Python-defined systems once
-    nothing refers to the diagram (drake 1.58 does; 1.51 keeps every one
-    alive, and with it the whole diagram). Found by building one: about a
-    millisecond, once per process."""
-    builder = DiagramBuilder()
-    builder.AddSystem(_Probe())
-    builder.Build()
-    del builder
-    for _ in range(10):
-        if gc.collect() == 0:
-            break
-    return not any(type(o) is _Probe for o in gc.get_objects())
+def pydrake_frees_episode_diagrams() -> bool:
+    """Whether this Drake frees an episode's diagram once the run is over
+    (drake >= 1.58; an unknown version, e.g. a source build, counts as
+    not)."""
+    try:
+        release = tuple(int(part) for part in drake_version().split(".")[:2])
+    except ValueError:
+        return False
+    return release >= FIRST_DRAKE_FREEING_DIAGRAMS
