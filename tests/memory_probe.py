@@ -21,7 +21,7 @@ from hjb_drake.apps.episode.scenario import load_scenario
 from hjb_drake.apps.warehouse.run import run_warehouse
 from hjb_drake.apps.warehouse.scenario import load_warehouse_scenario
 from hjb_drake.control.configs import HjbAvoidConfig
-from hjb_drake.systems.callbacks import pydrake_frees_episode_diagrams
+from hjb_drake.systems.callbacks import pydrake_frees_python_systems
 
 
 class _Probe(LeafSystem):
@@ -117,9 +117,7 @@ def main(cases: list[str]) -> None:
     warnings.simplefilter("ignore")
     results = {case: measure(case) for case in cases}
     print(
-        json.dumps(
-            {"frees_diagrams": pydrake_frees_episode_diagrams(), "cases": results}
-        )
+        json.dumps({"frees_diagrams": pydrake_frees_python_systems(), "cases": results})
     )
 
 

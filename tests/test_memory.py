@@ -1,9 +1,9 @@
 """An episode's diagram is freed once the run is over: nothing of ours keeps
 it alive (a held CacheEntry, a bound method as an abstract port's or a
-cache entry's calc, a GeometryId returned by the plant each did, on drake
-1.58: 2.1 MB an episode). On drake 1.51 an episode's diagram stays alive
-whatever we do (hjb_drake.systems.callbacks.FIRST_DRAKE_FREEING_DIAGRAMS):
-there is nothing to test.
+cache entry's calc, a GeometryId returned by the plant each did on drake
+1.58, 2.1 MB an episode; on drake 1.51 with Python 3.10, a bound method as
+a vector output port's calc too). Where pydrake keeps even a bare Python
+system alive (drake 1.51 on Python 3.11), there is nothing to test.
 
 The counts come from a process of their own (tests/memory_probe.py), so
 that what earlier tests of the suite left alive does not count."""
@@ -45,8 +45,8 @@ def counts() -> dict:
     frees, counts = _probe(CASES)
     if not frees:
         pytest.skip(
-            "drake < 1.58 keeps an episode's diagram alive whatever we do "
-            "(hjb_drake.systems.callbacks.FIRST_DRAKE_FREEING_DIAGRAMS)"
+            "this pydrake keeps every Python-defined system alive "
+            "(hjb_drake.systems.callbacks.pydrake_frees_python_systems)"
         )
     return counts
 

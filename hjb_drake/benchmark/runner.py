@@ -25,25 +25,26 @@ from hjb_drake.benchmark.jobs import Job, JobContext, run_job
 from hjb_drake.benchmark.tasks import CASES, TaskSet
 from hjb_drake.loading import check_count
 from hjb_drake.progress import Progress
-from hjb_drake.systems.callbacks import pydrake_frees_episode_diagrams
+from hjb_drake.systems.callbacks import pydrake_frees_python_systems
 
 if TYPE_CHECKING:
     from hjb_drake.benchmark.cluster import Cluster
 
 
-# Where pydrake keeps every episode's diagram alive (drake 1.51: 2.1 MB an
-# episode), a worker process is replaced after this many episodes, which
-# bounds what it holds to about 0.85 GB more than a fresh one (measured, 500
-# episodes a worker: 1212 MB at most unbounded, 342 MB replaced every 100).
+# Where pydrake keeps every episode's diagram alive (drake 1.51 on Python
+# 3.11: 2.1 MB an episode), a worker process is replaced after this many
+# episodes, which bounds what it holds to about 0.85 GB more than a fresh
+# one (measured, 500 episodes a worker: 1212 MB at most unbounded, 342 MB
+# replaced every 100).
 LEAKY_PYDRAKE_EPISODES_PER_PROCESS = 400
 
 
 def default_episodes_per_process() -> int | None:
     """How many episodes a local worker process runs before a fresh one
-    replaces it: as many as the run has (None) where Drake frees each
-    episode's diagram, ``LEAKY_PYDRAKE_EPISODES_PER_PROCESS`` where it does
-    not (drake < 1.58)."""
-    if pydrake_frees_episode_diagrams():
+    replaces it: as many as the run has (None) where pydrake frees each
+    episode's diagram, ``LEAKY_PYDRAKE_EPISODES_PER_PROCESS`` where it
+    keeps every Python system alive (drake 1.51 on Python 3.11)."""
+    if pydrake_frees_python_systems():
         return None
     return LEAKY_PYDRAKE_EPISODES_PER_PROCESS
 

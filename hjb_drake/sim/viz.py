@@ -30,6 +30,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 
 from hjb_drake.output_files import write_atomically
+from hjb_drake.systems.callbacks import weak_method
 
 TARGET_RGBA = Rgba(0.1, 0.7, 0.2, 0.8)
 PATH_RGBA = Rgba(0.1, 0.3, 0.9, 1.0)
@@ -194,8 +195,10 @@ class MeshcatOverlay(LeafSystem):
         self._value_port = self.DeclareVectorInputPort("value", 1)
         self._clearance_port = self.DeclareVectorInputPort("arm_clearance", 1)
         self._trail: list[np.ndarray] = []
-        self.DeclareInitializationPublishEvent(self._initialize)
-        self.DeclarePeriodicPublishEvent(publish_period, 0.0, self._publish)
+        self.DeclareInitializationPublishEvent(weak_method(self._initialize))
+        self.DeclarePeriodicPublishEvent(
+            publish_period, 0.0, weak_method(self._publish)
+        )
 
     def _initialize(self, context) -> None:
         self._trail = []

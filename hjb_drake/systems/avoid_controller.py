@@ -21,6 +21,7 @@ from hjb_drake.control.gains import resolve_gains
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.geometry.shapes import pack_obstacles
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.systems.callbacks import weak_method
 from hjb_drake.systems.velocity_controller import (
     ControllerInput,
     ControllerOutput,
@@ -178,7 +179,7 @@ class HjbAvoidController(JointVelocityController):
         self.DeclareVectorOutputPort(
             "avoidance_status",
             BasicVector(len(AVOIDANCE_STATUS_FIELDS)),
-            self._calc_status,
+            weak_method(self._calc_status),
             prerequisites_of_calc={
                 self.abstract_state_ticket(self._memory_state_index)
             },

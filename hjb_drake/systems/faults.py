@@ -19,6 +19,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from hjb_drake.systems.callbacks import weak_method
+
 
 class TargetFault(LeafSystem):
     """A target stream that stops updating for a while, and/or jumps.
@@ -70,14 +72,22 @@ class TargetFault(LeafSystem):
         self._jump = np.asarray(jump, dtype=float).reshape(3)
         self._pose_port = self.DeclareVectorInputPort("desired_pose", 7)
         self._twist_port = self.DeclareVectorInputPort("desired_twist", 6)
-        self.DeclareVectorOutputPort("desired_pose", BasicVector(7), self._calc_pose)
-        self.DeclareVectorOutputPort("desired_twist", BasicVector(6), self._calc_twist)
-        self.DeclareVectorOutputPort("target_stamp", BasicVector(1), self._calc_stamp)
+        self.DeclareVectorOutputPort(
+            "desired_pose", BasicVector(7), weak_method(self._calc_pose)
+        )
+        self.DeclareVectorOutputPort(
+            "desired_twist", BasicVector(6), weak_method(self._calc_twist)
+        )
+        self.DeclareVectorOutputPort(
+            "target_stamp", BasicVector(1), weak_method(self._calc_stamp)
+        )
         # The input at the freeze instant, kept by an event at that instant.
         self._held_index = self.DeclareDiscreteState(13)
         if self._freeze is not None:
             self.DeclarePeriodicUnrestrictedUpdateEvent(
-                period_sec=1e6, offset_sec=self._freeze[0], update=self._hold
+                period_sec=1e6,
+                offset_sec=self._freeze[0],
+                update=weak_method(self._hold),
             )
 
     def stale(self, t: float) -> bool:
@@ -155,10 +165,10 @@ class StaleTargetGuard(LeafSystem):
         self._stale_index = self.DeclareDiscreteState(1)
         # Unrestricted (see CommandJitter): reads the pre-update context.
         self.DeclarePeriodicUnrestrictedUpdateEvent(
-            period_sec=float(period), offset_sec=0.0, update=self._check
+            period_sec=float(period), offset_sec=0.0, update=weak_method(self._check)
         )
         self.DeclareVectorOutputPort(
-            "velocity_command", BasicVector(self._n), self._calc_command
+            "velocity_command", BasicVector(self._n), weak_method(self._calc_command)
         )
         self.DeclareStateOutputPort("target_stale", self._stale_index)
 
@@ -218,10 +228,10 @@ class CommandJitter(LeafSystem):
         # one instant read the same pre-update context, so this one sees the
         # controller's previous command u_{k-1}.
         self.DeclarePeriodicUnrestrictedUpdateEvent(
-            period_sec=self._period, offset_sec=0.0, update=self._remember
+            period_sec=self._period, offset_sec=0.0, update=weak_method(self._remember)
         )
         self.DeclareVectorOutputPort(
-            "velocity_command", BasicVector(self._n), self._calc_command
+            "velocity_command", BasicVector(self._n), weak_method(self._calc_command)
         )
 
     def _remember(self, context, state) -> None:
@@ -280,12 +290,14 @@ class CommandDropout(LeafSystem):
         self._last_index = self.DeclareDiscreteState(self._n)
         # Unrestricted (see CommandJitter): reads the pre-update context.
         self.DeclarePeriodicUnrestrictedUpdateEvent(
-            period_sec=float(period), offset_sec=0.0, update=self._remember
+            period_sec=float(period), offset_sec=0.0, update=weak_method(self._remember)
         )
         self.DeclareVectorOutputPort(
-            "velocity_command", BasicVector(self._n), self._calc_command
+            "velocity_command", BasicVector(self._n), weak_method(self._calc_command)
         )
-        self.DeclareVectorOutputPort("dropped", BasicVector(1), self._calc_dropped)
+        self.DeclareVectorOutputPort(
+            "dropped", BasicVector(1), weak_method(self._calc_dropped)
+        )
 
     def _dropped(self, context) -> bool:
         return self._sample_port.Eval(context)[0] < self._probability
@@ -342,12 +354,12 @@ class CommandLatency(LeafSystem):
         self._command_port = self.DeclareVectorInputPort("velocity_command", self._n)
         self._buffer_index = self.DeclareDiscreteState(self._steps * self._n)
         self.DeclarePeriodicUnrestrictedUpdateEvent(
-            period_sec=float(period), offset_sec=0.0, update=self._push
+            period_sec=float(period), offset_sec=0.0, update=weak_method(self._push)
         )
         self.DeclareVectorOutputPort(
             "velocity_command",
             BasicVector(self._n),
-            self._calc_command,
+            weak_method(self._calc_command),
             prerequisites_of_calc={self.xd_ticket()},
         )
 

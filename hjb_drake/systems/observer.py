@@ -108,16 +108,19 @@ class CollisionCostObserver(LeafSystem):
             {self._state_port.ticket()},
         ).cache_index()
         self.DeclareVectorOutputPort(
-            "collision_cost", BasicVector(1), self._calc_cost, state_and_time
+            "collision_cost",
+            BasicVector(1),
+            weak_method(self._calc_cost),
+            state_and_time,
         )
         self.DeclareVectorOutputPort(
             "end_effector_clearance",
             BasicVector(len(self._obstacles)),
-            self._calc_end_effector_clearance,
+            weak_method(self._calc_end_effector_clearance),
             state_and_time,
         )
         self.DeclareVectorOutputPort(
-            "arm_clearance", BasicVector(1), self._calc_arm_clearance
+            "arm_clearance", BasicVector(1), weak_method(self._calc_arm_clearance)
         )
 
     @property

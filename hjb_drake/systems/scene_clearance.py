@@ -10,6 +10,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import GeometryId, QueryObject
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from hjb_drake.systems.callbacks import weak_method
+
 
 class SceneClearanceObserver(LeafSystem):
     """The smallest signed distance between the arm's collision geometry
@@ -57,7 +59,7 @@ class SceneClearanceObserver(LeafSystem):
             "query_object", AbstractValue.Make(QueryObject())
         )
         self.DeclareVectorOutputPort(
-            "arm_clearance", BasicVector(1), self._calc_clearance
+            "arm_clearance", BasicVector(1), weak_method(self._calc_clearance)
         )
 
     @property

@@ -7,6 +7,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from hjb_drake.geometry.paths import CirclePath, FixedPath
+from hjb_drake.systems.callbacks import weak_method
 
 
 class FixedPoseSource(LeafSystem):
@@ -32,10 +33,16 @@ class FixedPoseSource(LeafSystem):
         self._path = FixedPath(X_r)
         self._X_r = self._path.pose()
         self.DeclareVectorOutputPort(
-            "desired_pose", BasicVector(7), self._calc_pose, {self.nothing_ticket()}
+            "desired_pose",
+            BasicVector(7),
+            weak_method(self._calc_pose),
+            {self.nothing_ticket()},
         )
         self.DeclareVectorOutputPort(
-            "desired_twist", BasicVector(6), self._calc_twist, {self.nothing_ticket()}
+            "desired_twist",
+            BasicVector(6),
+            weak_method(self._calc_twist),
+            {self.nothing_ticket()},
         )
 
     @property
@@ -77,10 +84,16 @@ class CircularTrajectorySource(LeafSystem):
             center, radius, angular_speed, normal, quaternion_wxyz, phase
         )
         self.DeclareVectorOutputPort(
-            "desired_pose", BasicVector(7), self._calc_pose, {self.time_ticket()}
+            "desired_pose",
+            BasicVector(7),
+            weak_method(self._calc_pose),
+            {self.time_ticket()},
         )
         self.DeclareVectorOutputPort(
-            "desired_twist", BasicVector(6), self._calc_twist, {self.time_ticket()}
+            "desired_twist",
+            BasicVector(6),
+            weak_method(self._calc_twist),
+            {self.time_ticket()},
         )
 
     @property

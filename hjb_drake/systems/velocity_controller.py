@@ -28,6 +28,7 @@ from hjb_drake.control.command_stage import (
 )
 from hjb_drake.control.latency import update_latency_estimate
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.systems.callbacks import weak_method
 from hjb_drake.task_space import advance_pose, pose_error
 
 # The controller's scalar diagnostics, one output port each, held together
@@ -228,7 +229,7 @@ class JointVelocityController(LeafSystem):
         # dynamic plant's and the noisy runs' numbers: measured with
         # `benchmarks/reproduce.py check`.)
         self.DeclarePeriodicUnrestrictedUpdateEvent(
-            period_sec=self._period, offset_sec=0.0, update=self._update
+            period_sec=self._period, offset_sec=0.0, update=weak_method(self._update)
         )
         self.DeclareStateOutputPort("velocity_command", self._u_index)
         self.DeclareStateOutputPort("pose_error", self._e_index)
@@ -238,7 +239,7 @@ class JointVelocityController(LeafSystem):
             self.DeclareVectorOutputPort(
                 name,
                 1,
-                functools.partial(self._calc_diagnostic, column=column),
+                functools.partial(weak_method(self._calc_diagnostic), column=column),
                 prerequisites_of_calc=ticket,
             )
         self.DeclareStateOutputPort("target_stale", self._stale_index)

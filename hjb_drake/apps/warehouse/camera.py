@@ -17,6 +17,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from hjb_drake.apps.warehouse.config import CameraConfig, EstimatorConfig
+from hjb_drake.systems.callbacks import weak_method
 
 _NO_TIME = -1.0
 _IDENTITY_POSE = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
@@ -87,17 +88,17 @@ class ItemCamera(LeafSystem):
         # newest); slots 1..: frames in flight, oldest first.
         self._state_index = self.DeclareDiscreteState(initial)
         self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=self._period, offset_sec=0.0, update=self._capture
+            period_sec=self._period, offset_sec=0.0, update=weak_method(self._capture)
         )
         depends = {self.time_ticket(), self.xd_ticket()}
         self.DeclareVectorOutputPort(
-            "measured_pose", BasicVector(7), self._calc_pose, depends
+            "measured_pose", BasicVector(7), weak_method(self._calc_pose), depends
         )
         self.DeclareVectorOutputPort(
-            "measurement_time", BasicVector(1), self._calc_time, depends
+            "measurement_time", BasicVector(1), weak_method(self._calc_time), depends
         )
         self.DeclareVectorOutputPort(
-            "measurement_valid", BasicVector(1), self._calc_valid, depends
+            "measurement_valid", BasicVector(1), weak_method(self._calc_valid), depends
         )
 
     @property
@@ -232,24 +233,32 @@ class ConstantVelocityKalmanFilter(LeafSystem):
         initial[_Q] = [1.0, 0.0, 0.0, 0.0]
         self._state_index = self.DeclareDiscreteState(initial)
         self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=self._config.period, offset_sec=0.0, update=self._update
+            period_sec=self._config.period,
+            offset_sec=0.0,
+            update=weak_method(self._update),
         )
         self.DeclareVectorOutputPort(
             "desired_pose",
             BasicVector(7),
-            self._calc_pose,
+            weak_method(self._calc_pose),
             {self.time_ticket(), self.xd_ticket()},
         )
         self.DeclareVectorOutputPort(
-            "desired_twist", BasicVector(6), self._calc_twist, {self.xd_ticket()}
+            "desired_twist",
+            BasicVector(6),
+            weak_method(self._calc_twist),
+            {self.xd_ticket()},
         )
         self.DeclareVectorOutputPort(
-            "covariance_trace", BasicVector(1), self._calc_trace, {self.xd_ticket()}
+            "covariance_trace",
+            BasicVector(1),
+            weak_method(self._calc_trace),
+            {self.xd_ticket()},
         )
         self.DeclareVectorOutputPort(
             "stale",
             BasicVector(1),
-            self._calc_stale,
+            weak_method(self._calc_stale),
             {self.time_ticket(), self.xd_ticket()},
         )
 

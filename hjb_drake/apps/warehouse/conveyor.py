@@ -32,6 +32,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from hjb_drake.apps.warehouse.config import ConveyorConfig
+from hjb_drake.systems.callbacks import weak_method
 from hjb_drake.task_space import normalized_quaternion
 
 _UP = np.array([0.0, 0.0, 1.0])
@@ -227,36 +228,45 @@ class ConveyorTargetSource(LeafSystem):
             self._approach_port.ticket(),
         }
         self.DeclareVectorOutputPort(
-            "desired_pose", BasicVector(7), self._calc_desired_pose, depends
+            "desired_pose",
+            BasicVector(7),
+            weak_method(self._calc_desired_pose),
+            depends,
         )
         self.DeclareVectorOutputPort(
-            "desired_twist", BasicVector(6), self._calc_desired_twist, depends
+            "desired_twist",
+            BasicVector(6),
+            weak_method(self._calc_desired_twist),
+            depends,
         )
         self.DeclareVectorOutputPort(
-            "item_pose", BasicVector(7), self._calc_item_pose, depends
+            "item_pose", BasicVector(7), weak_method(self._calc_item_pose), depends
         )
         self.DeclareVectorOutputPort(
-            "item_twist", BasicVector(6), self._calc_desired_twist, depends
+            "item_twist", BasicVector(6), weak_method(self._calc_desired_twist), depends
         )
         self.DeclareVectorOutputPort(
-            "target_index", BasicVector(1), self._calc_target_index, depends
+            "target_index",
+            BasicVector(1),
+            weak_method(self._calc_target_index),
+            depends,
         )
         self.DeclareVectorOutputPort(
-            "in_reach", BasicVector(1), self._calc_in_reach, depends
+            "in_reach", BasicVector(1), weak_method(self._calc_in_reach), depends
         )
         self.DeclareVectorOutputPort(
-            "in_view", BasicVector(1), self._calc_in_view, depends
+            "in_view", BasicVector(1), weak_method(self._calc_in_view), depends
         )
         self.DeclareVectorOutputPort(
             "item_poses",
             BasicVector(7 * capacity),
-            self._calc_item_poses,
+            weak_method(self._calc_item_poses),
             {self.time_ticket()},
         )
         self.DeclareVectorOutputPort(
             "item_indices",
             BasicVector(capacity),
-            self._calc_item_indices,
+            weak_method(self._calc_item_indices),
             {self.time_ticket()},
         )
 

@@ -147,7 +147,7 @@ class PickPlaceSupervisor(LeafSystem):
             AbstractValue.Make(PickPlaceState())
         )
         self.DeclarePeriodicUnrestrictedUpdateEvent(
-            period_sec=self._period, offset_sec=0.0, update=self._update
+            period_sec=self._period, offset_sec=0.0, update=weak_method(self._update)
         )
         state_only = {self.abstract_state_ticket(self._state_index)}
         # The tool's kinematics (one pose and Jacobian per arm state) and the
@@ -173,30 +173,33 @@ class PickPlaceSupervisor(LeafSystem):
             {self.all_sources_ticket()},
         ).cache_index()
         self.DeclareVectorOutputPort(
-            "desired_pose", BasicVector(7), self._calc_desired_pose
+            "desired_pose", BasicVector(7), weak_method(self._calc_desired_pose)
         )
         self.DeclareVectorOutputPort(
-            "desired_twist", BasicVector(6), self._calc_desired_twist
+            "desired_twist", BasicVector(6), weak_method(self._calc_desired_twist)
         )
         self.DeclareVectorOutputPort(
             "collision_cost",
             BasicVector(1),
-            self._calc_collision_cost,
+            weak_method(self._calc_collision_cost),
             {self._state_port.ticket(), *state_only},
         )
         self.DeclareVectorOutputPort(
-            "done_through", BasicVector(1), self._calc_done_through, state_only
+            "done_through",
+            BasicVector(1),
+            weak_method(self._calc_done_through),
+            state_only,
         )
         self.DeclareVectorOutputPort(
-            "phase", BasicVector(1), self._calc_phase, state_only
+            "phase", BasicVector(1), weak_method(self._calc_phase), state_only
         )
         self.DeclareVectorOutputPort(
-            "carried", BasicVector(1), self._calc_carried, state_only
+            "carried", BasicVector(1), weak_method(self._calc_carried), state_only
         )
         self.DeclareVectorOutputPort(
             "item_poses",
             BasicVector(7 * self._plan.num_items),
-            self._calc_item_poses,
+            weak_method(self._calc_item_poses),
             {self.time_ticket(), self._state_port.ticket(), *state_only},
         )
 

@@ -6,6 +6,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from hjb_drake.apps.warehouse.items import TableLayout
+from hjb_drake.systems.callbacks import weak_method
 from hjb_drake.task_space import normalized_quaternion
 
 
@@ -54,19 +55,25 @@ class TableItemSource(LeafSystem):
         self._done_port = self.DeclareVectorInputPort("done_through", 1)
         depends = {self._done_port.ticket()}
         self.DeclareVectorOutputPort(
-            "item_pose", BasicVector(7), self._calc_item_pose, depends
+            "item_pose", BasicVector(7), weak_method(self._calc_item_pose), depends
         )
         self.DeclareVectorOutputPort(
-            "item_twist", BasicVector(6), self._calc_item_twist, {self.nothing_ticket()}
+            "item_twist",
+            BasicVector(6),
+            weak_method(self._calc_item_twist),
+            {self.nothing_ticket()},
         )
         self.DeclareVectorOutputPort(
-            "target_index", BasicVector(1), self._calc_target_index, depends
+            "target_index",
+            BasicVector(1),
+            weak_method(self._calc_target_index),
+            depends,
         )
         self.DeclareVectorOutputPort(
-            "in_reach", BasicVector(1), self._calc_in_reach, depends
+            "in_reach", BasicVector(1), weak_method(self._calc_in_reach), depends
         )
         self.DeclareVectorOutputPort(
-            "in_view", BasicVector(1), self._calc_in_reach, depends
+            "in_view", BasicVector(1), weak_method(self._calc_in_reach), depends
         )
 
     @property
