@@ -8,6 +8,7 @@ system alive (drake 1.51 on Python 3.11), there is nothing to test.
 The counts come from a process of their own (tests/memory_probe.py), so
 that what earlier tests of the suite left alive does not count."""
 
+import ast
 import json
 import subprocess
 import sys
@@ -64,3 +65,68 @@ def test_the_probe_counts_a_diagram_kept_alive():
     count = _probe(["kept_alive"])[1]["kept_alive"]
     assert count["after"] - count["before"] == 2
     assert count["referrers"], "no referrer reported"
+
+
+# The yardstick of benchmarks/performance.py, which is no product code.
+_STRONG_CALLBACKS_ALLOWED = {"hjb_drake/benchmark/minimal_loop.py"}
+
+
+def _method_names(paths: list[Path]) -> set[str]:
+    """The names of the methods the classes of `paths` define."""
+    return {
+        item.name
+        for path in paths
+        for node in ast.walk(ast.parse(path.read_text()))
+        if isinstance(node, ast.ClassDef)
+        for item in node.body
+        if isinstance(item, ast.FunctionDef)
+    }
+
+
+def _strong_callbacks(path: Path, methods: set[str]) -> list[str]:
+    """The Declare*Output*/Declare*Event*/Declare*Cache* calls in `path` that
+    hand Drake a bound method of `self` (one of `methods`), or a
+    functools.partial of one, rather than a ``weak_method``."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if not (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Attribute)
+            and node.func.attr.startswith("Declare")
+            and any(kind in node.func.attr for kind in ("Output", "Event", "Cache"))
+        ):
+            continue
+        for argument in [*node.args, *(k.value for k in node.keywords)]:
+            if isinstance(argument, ast.Call) and ast.unparse(argument.func) in (
+                "functools.partial",
+                "partial",
+            ):
+                argument = argument.args[0]
+            if (
+                isinstance(argument, ast.Attribute)
+                and isinstance(argument.value, ast.Name)
+                and argument.value.id == "self"
+                and argument.attr in methods
+            ):
+                found.append(f"{path}:{node.lineno}: {ast.unparse(argument)}")
+    return found
+
+
+def test_every_system_hands_drake_weak_methods():
+    # A bound method as a port's calc or an event's handler keeps the
+    # system, and its diagram, alive on some pydrake (see above); the memory
+    # probe covers the shipped scenes, this every system.
+    root = Path(__file__).resolve().parents[1]
+    paths = sorted((root / "hjb_drake").rglob("*.py"))
+    methods = _method_names(paths)
+    found = [
+        line
+        for path in paths
+        if str(path.relative_to(root)) not in _STRONG_CALLBACKS_ALLOWED
+        for line in _strong_callbacks(path, methods)
+    ]
+    assert not found, "\n".join(found)
+    # (The check can fail: the yardstick hands Drake its own bound method.)
+    yardstick = root / "hjb_drake/benchmark/minimal_loop.py"
+    strong = _strong_callbacks(yardstick, methods)
+    assert [line.rpartition(": ")[2] for line in strong] == ["self._update"]
