@@ -233,6 +233,12 @@ def test_recycled_worker_processes_give_the_same_episodes(task_set, monkeypatch)
     # 6 jobs, 2 processes of 2 episodes a pool: 2 pools, the second fresh.
     assert pools == [2, 2]
     assert [comparable(s) for s in recycled] == [comparable(s) for s in alone]
+    # One worker, more jobs than its share: pools of one process, not this
+    # process.
+    pools.clear()
+    one = run(workers=1, episodes_per_process=4)
+    assert pools == [1, 1]
+    assert [comparable(s) for s in one] == [comparable(s) for s in alone]
     with pytest.raises(ValueError, match="episodes_per_process: must be a whole"):
         run(workers=2, episodes_per_process=0)
 

@@ -4,6 +4,7 @@ resumes its checkpoint; without the extra, or with a bad address, the
 command says so in one line and exits 2."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -54,6 +55,35 @@ def test_smoke_protocol_on_a_local_cluster_gives_the_process_pool_episodes(
             methods, benchmark_tasks, protocol, jobs, progress=False, cluster=cluster
         )
     assert [comparable(s) for s in dask] == [comparable(s) for s in pool]
+
+
+def test_restarted_cluster_workers_give_the_same_episodes(benchmark_tasks):
+    # What the runner does where pydrake keeps every episode's diagram:
+    # batches of `episodes_per_process` a worker, the workers replaced
+    # between two.
+    protocol = Protocol(num_trials=1, regulation_duration=0.5)
+    methods = [Method("hjb", HjbConfig())]
+    jobs = make_jobs(methods, benchmark_tasks, protocol, ["regulation"], max_tasks=5)
+    serial = run_jobs(
+        methods, benchmark_tasks, protocol, jobs, workers=1, progress=False
+    )
+    with local_cluster() as cluster:
+        before = set(cluster._client.run(os.getpid).values())
+        restarted = run_jobs(
+            methods,
+            benchmark_tasks,
+            protocol,
+            jobs,
+            progress=False,
+            cluster=cluster,
+            episodes_per_process=2,
+        )
+        after = set(cluster._client.run(os.getpid).values())
+        # 5 jobs on 2 workers, 2 episodes a worker: 2 batches, 1 restart.
+        assert cluster.restarts == 1
+        assert cluster.worker_threads() == [1, 1]
+    assert not before & after
+    assert [comparable(s) for s in restarted] == [comparable(s) for s in serial]
 
 
 def test_a_cluster_run_resumes_from_its_checkpoint(benchmark_tasks, tmp_path):

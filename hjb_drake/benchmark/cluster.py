@@ -34,6 +34,9 @@ if TYPE_CHECKING:
 LOCAL = "local"
 # Seconds to wait for a scheduler to answer, and then for a first worker.
 CONNECT_TIMEOUT = 10.0
+# Seconds to wait for the workers to come back from a restart (each imports
+# pydrake again).
+RESTART_TIMEOUT = 120.0
 INSTALL_HINT = (
     'pip install "hjb-drake[cluster]" (from a checkout: pip install -e ".[cluster]")'
 )
@@ -196,6 +199,8 @@ class Cluster:
     def __init__(self, client: Client, name: str):
         self._client = client
         self._name = name
+        # How many times `restart_workers` replaced the workers.
+        self.restarts = 0
 
     def worker_threads(self) -> list[int]:
         """The thread count of each worker connected now."""
@@ -207,19 +212,66 @@ class Cluster:
         threads = self.worker_threads()
         return f"{self._name}: {len(threads)} workers, {sum(threads)} threads"
 
-    def run(self, context: JobContext, jobs: list[Job]) -> Iterator[tuple[int, dict]]:
+    def restart_workers(self) -> None:
+        """Replaces every worker process by a fresh one (their nannies
+        restart them; Dask's ``Client.restart_workers``). Raises
+        ClusterError when a worker cannot be restarted (one started without
+        a nanny, ``dask worker --no-nanny``)."""
+        workers = list(self._client.scheduler_info()["workers"])
+        try:
+            status = self._client.restart_workers(workers, timeout=RESTART_TIMEOUT)
+        except Exception as exc:  # noqa: BLE001 (Dask raises several kinds)
+            raise ClusterError(
+                f"{self._name}: could not restart the workers "
+                f"({type(exc).__name__}: {exc}); start them with a nanny (the "
+                "default of `dask worker`); the finished episodes are kept in "
+                "the checkpoint"
+            ) from None
+        failed = sorted(w for w, result in status.items() if result != "OK")
+        if failed:
+            raise ClusterError(
+                f"{self._name}: workers {', '.join(failed)} did not restart; "
+                "the finished episodes are kept in the checkpoint"
+            )
+        self.restarts += 1
+
+    def run(
+        self,
+        context: JobContext,
+        jobs: list[Job],
+        *,
+        episodes_per_worker: int | None = None,
+    ) -> Iterator[tuple[int, dict]]:
         """Runs `jobs` on the workers; yields ``(index in jobs, summary)``
         as each finishes. The context goes to each worker once per call
         (scattered, not sent with every job); jobs are prioritized in their
         order, so the cluster works through them trial by trial. Leaving
-        early cancels the jobs not finished."""
+        early cancels the jobs not finished.
+
+        With `episodes_per_worker`, the jobs go in batches of that many per
+        worker, and every worker process is replaced by a fresh one between
+        two batches (`restart_workers`): what the runner does where pydrake
+        keeps every episode's diagram alive in the process that ran it."""
+        first = 0
+        while first < len(jobs):
+            count = len(jobs) - first
+            if episodes_per_worker is not None:
+                if first:
+                    self.restart_workers()
+                workers = max(1, len(self.worker_threads()))
+                count = min(count, episodes_per_worker * workers)
+            for k, result in self._run_batch(context, jobs[first : first + count]):
+                yield first + k, result
+            first += count
+
+    def _run_batch(
+        self, context: JobContext, jobs: list[Job]
+    ) -> Iterator[tuple[int, dict]]:
         from distributed import as_completed
         from distributed.scheduler import KilledWorker
 
         from hjb_drake.benchmark.jobs import run_job
 
-        if not jobs:
-            return
         client = self._client
         shared = client.scatter(context, broadcast=True, hash=False)
         futures = [

@@ -40,8 +40,8 @@ LEAKY_PYDRAKE_EPISODES_PER_PROCESS = 400
 
 
 def default_episodes_per_process() -> int | None:
-    """How many episodes a local worker process runs before a fresh one
-    replaces it: as many as the run has (None) where pydrake frees each
+    """How many episodes a worker process (local, or a cluster's) runs
+    before a fresh one replaces it: as many as the run has (None) where pydrake frees each
     episode's diagram, ``LEAKY_PYDRAKE_EPISODES_PER_PROCESS`` where it
     keeps every Python system alive (drake 1.51 on Python 3.11)."""
     if pydrake_frees_python_systems():
@@ -193,18 +193,26 @@ def run_jobs(
     default), or on `cluster`'s workers when given (`workers` is then
     ignored), with a progress bar; returns the summaries in job order.
 
-    Local worker processes are replaced by fresh ones after
-    `episodes_per_process` episodes each (``default_episodes_per_process()``
-    when None: only where pydrake keeps every diagram alive): the jobs go to
-    one pool after another, each of `workers` processes for at most
-    `workers` x `episodes_per_process` jobs. An episode's result does not
-    depend on which process runs it.
+    Worker processes are replaced by fresh ones after `episodes_per_process`
+    episodes each (``default_episodes_per_process()`` when None: only where
+    pydrake keeps every diagram alive): locally the jobs go to one pool
+    after another, each of `workers` processes for at most `workers` x
+    `episodes_per_process` jobs (with one worker, the jobs run in this
+    process when they are no more than `episodes_per_process`); on a
+    cluster they go in batches of `episodes_per_process` a worker, and the
+    cluster's workers are restarted between two batches
+    (``Cluster.restart_workers``: they need nannies, Dask's default). An
+    episode's result does not depend on which process runs it.
 
     With a `checkpoint` file, jobs it already holds are not run again and
     every finished job is appended to it as it arrives (in the order they
     finish). Episodes in `previous` (an earlier run's summaries) count as
     done too."""
     workers = workers or os.cpu_count() or 1
+    if episodes_per_process is None:
+        episodes_per_process = default_episodes_per_process()
+    else:
+        check_count(episodes_per_process, "episodes_per_process", minimum=1)
     context = JobContext(methods, task_set, protocol)
     done = finished_episodes(checkpoint, previous)
     results: list[dict | None] = [
@@ -235,16 +243,16 @@ def run_jobs(
 
         if cluster is not None:
             todo = [jobs[i] for i in pending]
-            for k, result in cluster.run(context, todo):
+            for k, result in cluster.run(
+                context, todo, episodes_per_worker=episodes_per_process
+            ):
                 finish(pending[k], result)
-        elif workers == 1:
+        elif workers == 1 and (
+            episodes_per_process is None or len(pending) <= episodes_per_process
+        ):
             for i in pending:
                 finish(i, run_job(context, jobs[i]))
         elif pending:
-            if episodes_per_process is None:
-                episodes_per_process = default_episodes_per_process()
-            else:
-                check_count(episodes_per_process, "episodes_per_process", minimum=1)
             per_pool = len(pending)
             if episodes_per_process is not None:
                 per_pool = workers * episodes_per_process
