@@ -19,7 +19,11 @@ from hjb_drake.control.baselines.planning import (
     time_parameterize,
     truncated_pseudoinverse,
 )
-from hjb_drake.control.baselines.rrt_kdl import RrtKdlConfig, make_controller
+from hjb_drake.control.baselines.rrt_kdl import (
+    RrtKdlConfig,
+    make_controller,
+    rrt_connect_path,
+)
 from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.task_space import pose_error
 
@@ -258,3 +262,73 @@ def test_planning_is_deterministic_for_a_seed(scenarios_file, kinematics, sphere
     ]
     np.testing.assert_array_equal(plans[0].waypoints, plans[1].waypoints)
     np.testing.assert_array_equal(plans[0].path.times, plans[1].path.times)
+
+
+def _plan_across_a_wall(gap_halfwidth: float, max_checks: int, **options):
+    """RRT-Connect in a 2-D box [-1, 1]² from (-0.5, 0) to (0.5, 0), a wall
+    at |q₀| <= 0.1 in between, with a gap of that half-width around
+    q₁ = 0.8 (0: none), a minute of time budget."""
+
+    def valid(q):
+        return abs(q[0]) > 0.1 or abs(q[1] - 0.8) < gap_halfwidth
+
+    return rrt_connect_path(
+        [-0.5, 0.0],
+        [0.5, 0.0],
+        valid,
+        -np.ones(2),
+        np.ones(2),
+        time_limit=60.0,
+        seed=3,
+        max_checks=max_checks,
+        **options,
+    )
+
+
+def test_a_check_budget_ends_a_search_that_cannot_succeed_the_same_way_each_time():
+    # No edge crosses a wall without a gap: only a budget ends the search.
+    results = [_plan_across_a_wall(0.0, 2000, resolution=0.01) for _ in range(2)]
+    assert results[0].waypoints is None
+    assert results[0].status.endswith("its 2000 validity checks spent")
+    # (The search stops at the end of the iteration that reached it.)
+    assert 2000 <= results[0].checks < 2100
+    assert results[1].checks == results[0].checks
+
+
+def test_a_check_budget_cuts_a_long_search_and_leaves_a_shorter_one_unchanged():
+    # Through a narrow gap: many iterations of short extensions before the
+    # trees meet.
+    def plan(max_checks):
+        return _plan_across_a_wall(
+            0.01, max_checks, resolution=0.002, planner_range=0.05
+        )
+
+    unbounded = plan(0)
+    assert unbounded.waypoints is not None and unbounded.checks > 2000
+    same = plan(unbounded.checks + 1)
+    np.testing.assert_array_equal(same.waypoints, unbounded.waypoints)
+    assert same.checks == unbounded.checks
+    cut = plan(unbounded.checks // 4)
+    assert cut.waypoints is None
+    assert "validity checks spent" in cut.status
+
+
+def test_the_controller_plans_within_its_check_budget(
+    scenarios_file, kinematics, spheres
+):
+    scenario = _scenario(scenarios_file, "regulation_obstacle")
+    scenario.obstacles = [BLOCKING_OBSTACLE]
+    q0 = run_preflight(scenario, kinematics).q0
+    X_r = pose_vector(scenario.target.pose, "target")
+
+    def plan(planning_checks):
+        config = RrtKdlConfig(seed=7, planning_checks=planning_checks)
+        controller = make_controller(config, kinematics, scenario.obstacles, spheres)
+        return controller.plan_motion(q0, X_r)
+
+    default = plan(RrtKdlConfig().planning_checks)
+    checks = default.details["validity_checks"]
+    assert default.status.startswith("Exact") and checks > 100
+    unbounded = plan(0)
+    np.testing.assert_array_equal(unbounded.waypoints, default.waypoints)
+    assert unbounded.details["validity_checks"] == checks

@@ -82,6 +82,10 @@ def test_every_field_has_a_rule(method, field, kind):
             "controller.planning_time: must be a positive number",
         ),
         (
+            BASELINE_CONFIGS["rrt_kdl"](planning_checks=-5),
+            "controller.planning_checks: must be a whole number >= 0, got -5",
+        ),
+        (
             BASELINE_CONFIGS["stomp"](noise_std=[0.3, 0.3]),
             "controller.noise_std: expected 1 or 6 numbers",
         ),

@@ -41,8 +41,15 @@ class RrtKdlConfig:
     # Distance between the states checked along an edge, rad (Euclidean in
     # joint space; a sphere 1.3 m from the base moves at most 6.5 mm).
     edge_resolution: float = 0.005
-    # RRT-Connect's time budget, s (it stops at its first solution).
-    planning_time: float = 5.0
+    # RRT-Connect's budget in state validity checks, the states checked
+    # along its edges included (it stops at its first solution): counted,
+    # not timed, so a plan does not depend on the machine's speed. 0: none.
+    # (Table I's hardest plan took 106704, in 3.4 s on a 2-core AMD EPYC;
+    # its median about 1500.)
+    planning_checks: int = 250_000
+    # RRT-Connect's time budget, s: the search stops at whichever budget
+    # runs out first (a bound for a slow machine, well beyond the checks').
+    planning_time: float = 60.0
     # Half-width added around the start and goal to the sampling box, rad
     # (clipped to the joint limits).
     sampling_margin: float = 1.5

@@ -9,6 +9,7 @@ velocity and acceleration limits and followed at the control rate.
 
 import contextlib
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 from ompl import base as ob
@@ -76,6 +77,18 @@ def sampling_bounds(
     return low, high
 
 
+class RrtResult(NamedTuple):
+    """What ``rrt_connect_path`` found."""
+
+    # The joint waypoints (M, n) from start to goal; None without an exact
+    # solution.
+    waypoints: np.ndarray | None
+    # OMPL's planner status ("Exact solution", "Timeout", ...).
+    status: str
+    # The search's state validity checks (the simplifier's not counted).
+    checks: int
+
+
 def rrt_connect_path(
     q_start,
     q_goal,
@@ -87,7 +100,8 @@ def rrt_connect_path(
     time_limit: float,
     seed: int,
     planner_range: float = 0.0,
-) -> tuple[np.ndarray | None, str]:
+    max_checks: int = 0,
+) -> RrtResult:
     """Plans a joint path with OMPL's RRT-Connect and simplifies it.
 
     The state space is OMPL's ``RealVectorStateSpace`` bounded by [lower,
@@ -106,10 +120,15 @@ def rrt_connect_path(
         time_limit: planning budget, s.
         seed: seeds OMPL (``seed_ompl``) before any OMPL object is made.
         planner_range: RRT-Connect's range, rad; 0 keeps OMPL's default.
+        max_checks: planning budget in calls of `is_valid` (the states along
+            the edges included); the search stops at whichever budget runs
+            out first. Counted, not timed, it plans the same on every
+            machine; 0: no such budget.
 
     Returns:
-        (waypoints (M, n) from q_start to q_goal, status), or (None, status)
-        when no exact solution was found.
+        An ``RrtResult``: the waypoints (M, n) from q_start to q_goal, or
+        None when no exact solution was found; OMPL's status; and how many
+        checks the search made.
     """
     q_start = np.asarray(q_start, dtype=float)
     q_goal = np.asarray(q_goal, dtype=float)
@@ -122,9 +141,13 @@ def rrt_connect_path(
         bounds.setHigh(i, float(upper[i]))
     space.setBounds(bounds)
     setup = og.SimpleSetup(space)
-    setup.setStateValidityChecker(
-        lambda state: bool(is_valid(np.array([state[i] for i in range(n)])))
-    )
+    checks = [0]
+
+    def check(state) -> bool:
+        checks[0] += 1
+        return bool(is_valid(np.array([state[i] for i in range(n)])))
+
+    setup.setStateValidityChecker(check)
     information = setup.getSpaceInformation()
     # (OMPL takes it as a fraction of the box's extent, which must be in
     # (0, 1): a box of no extent, start and goal equal with no sampling
@@ -142,10 +165,19 @@ def rrt_connect_path(
     if planner_range > 0.0:
         planner.setRange(planner_range)
     setup.setPlanner(planner)
+    termination = ob.timedPlannerTerminationCondition(float(time_limit))
+    if max_checks > 0:
+        termination = ob.plannerOrTerminationCondition(
+            termination,
+            ob.PlannerTerminationCondition(lambda: checks[0] >= max_checks),
+        )
     with _ompl_log_level(ou.LOG_WARN):
-        status = setup.solve(time_limit)
+        status = setup.solve(termination)
+        search_checks = checks[0]
         if not setup.haveExactSolutionPath():
-            return None, status.asString()
+            return RrtResult(
+                None, _status_text(status, search_checks, max_checks), search_checks
+            )
         path = setup.getSolutionPath()
         raw = _states(path, n)
         simplifier = og.PathSimplifier(information)
@@ -153,7 +185,14 @@ def rrt_connect_path(
         simplifier.smoothBSpline(path, 7)
         simplified = _states(path, n)
         valid = path.check()
-    return (simplified if valid else raw), status.asString()
+    return RrtResult(simplified if valid else raw, status.asString(), search_checks)
+
+
+def _status_text(status, checks: int, max_checks: int) -> str:
+    text = status.asString()
+    if max_checks > 0 and checks >= max_checks:
+        return f"{text}: its {max_checks} validity checks spent"
+    return text
 
 
 def _states(path, n: int) -> np.ndarray:
@@ -242,7 +281,7 @@ class RrtKdlController(PlannedMotionController):
         low, high = sampling_bounds(
             q_start, q_goal, lower, upper, config.sampling_margin
         )
-        waypoints, status = rrt_connect_path(
+        result = rrt_connect_path(
             q_start,
             q_goal,
             self.validity_checker(q_start, q_goal),
@@ -252,14 +291,16 @@ class RrtKdlController(PlannedMotionController):
             time_limit=config.planning_time,
             seed=config.seed,
             planner_range=config.planner_range,
+            max_checks=config.planning_checks,
         )
-        if waypoints is None:
+        details = {"validity_checks": result.checks}
+        if result.waypoints is None:
             return (
                 np.array([q_start, q_goal]),
-                f"fallback: straight line ({status})",
-                {},
+                f"fallback: straight line ({result.status})",
+                details,
             )
-        return waypoints, status, {}
+        return result.waypoints, result.status, details
 
 
 def make_controller(

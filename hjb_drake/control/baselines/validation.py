@@ -142,6 +142,7 @@ def _rrt_kdl(config: RrtKdlConfig) -> None:
     # (At most a radian: edges are checked every few millimetres of motion.)
     _fraction(config, "edge_resolution")
     _positive(config, "planning_time")
+    _count(config, "planning_checks", 0)
     _nonnegative(config, "planner_range")
 
 
