@@ -521,3 +521,20 @@ def test_the_bounds_line_counts_only_the_episodes_that_record_them():
     )
     assert "hjb_reach 2 episodes" not in note
     assert "Not recorded for hjb (" in note and "adp" not in note
+
+
+def test_the_time_shares_time_each_baselines_own_algorithm(task_set):
+    from hjb_drake.benchmark.methods import make_method
+    from hjb_drake.benchmark.runner import make_jobs
+    from hjb_drake.benchmark.time_shares import ALGORITHMS, time_jobs
+
+    protocol = Protocol(num_trials=1, regulation_duration=0.3)
+    methods = [make_method(name) for name, *_ in ALGORITHMS]
+    jobs = make_jobs(methods, task_set, protocol, ["regulation_obstacle"], max_tasks=1)
+    before = [getattr(owner, name) for _, _, owner, name in ALGORITHMS]
+    wall, algorithm = time_jobs(methods, task_set, protocol, jobs)
+    # Every algorithm is where its controller looks it up: each was timed.
+    assert all(algorithm[method.name] > 0.0 for method in methods), algorithm
+    assert all(0.0 < algorithm[name] < wall[name] for name in algorithm)
+    # And every one is put back.
+    assert [getattr(owner, name) for _, _, owner, name in ALGORITHMS] == before

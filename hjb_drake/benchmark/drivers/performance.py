@@ -23,6 +23,9 @@ What is timed:
   end-effector cost, the observer's whole-arm SceneGraph query and the
   hjb_avoid law;
 - benchmark throughput (episodes per second) with 1 and 2 workers;
+- where Table I's time goes: each method's share of a sample of its
+  episodes in Table I's proportions, and the baselines' own algorithms'
+  (``hjb_drake.benchmark.time_shares``);
 - a profile of one regulation episode: where its time goes.
 """
 
@@ -54,6 +57,7 @@ from hjb_drake.benchmark.methods import make_method
 from hjb_drake.benchmark.minimal_loop import MinimalHjbController, run_minimal_loop
 from hjb_drake.benchmark.runner import make_jobs, run_jobs
 from hjb_drake.benchmark.tasks import SamplingConfig, generate_task_set
+from hjb_drake.benchmark.time_shares import time_share_lines
 from hjb_drake.control import laws
 from hjb_drake.control.avoid import AvoidanceConfig, hjb_avoid_velocity
 from hjb_drake.control.baselines import BASELINE_CONFIGS
@@ -604,6 +608,10 @@ def main(argv=None) -> int:
             ),
         ),
         ("Benchmark throughput", throughput_table(4 if args.quick else 16)),
+        (
+            "Where Table I's time goes",
+            time_share_lines(2 if args.quick else 10),
+        ),
         (
             "Memory: what a process keeps of each episode",
             memory_table(*((2, 3) if args.quick else (10, 40))),
