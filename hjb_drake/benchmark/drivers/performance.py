@@ -625,12 +625,14 @@ def main(argv=None) -> int:
         ),
         ("Benchmark throughput", throughput_table(4 if args.quick else 16)),
         (
-            "Where Table I's time goes",
-            time_share_lines(2 if args.quick else 10),
-        ),
-        (
             "Memory: what a process keeps of each episode",
             memory_table(*((2, 3) if args.quick else (10, 40))),
+        ),
+        # (After the memory table: its episodes stay alive where pydrake
+        # keeps them.)
+        (
+            "Where Table I's time goes",
+            time_share_lines(2 if args.quick else 10),
         ),
         (
             "Where one regulation episode's time goes (cProfile, top functions)",
