@@ -11,7 +11,12 @@ import sys
 import pytest
 from helpers import comparable
 
-from hjb_drake.benchmark.cluster import ClusterError, _check_workers, open_cluster
+from hjb_drake.benchmark.cluster import (
+    Cluster,
+    ClusterError,
+    _check_workers,
+    open_cluster,
+)
 from hjb_drake.benchmark.episodes import Method, Protocol
 from hjb_drake.benchmark.methods import METHOD_NAMES, make_method
 from hjb_drake.benchmark.runner import load_checkpoint, make_jobs, run_jobs
@@ -177,3 +182,33 @@ def test_the_drivers_do_not_import_dask():
         "assert 'distributed' not in sys.modules and 'dask' not in sys.modules\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+class _Scheduler:
+    """A client whose one worker restarts as `restart` says."""
+
+    def __init__(self, restart):
+        self.restart = restart
+
+    def scheduler_info(self):
+        return {"workers": {"tcp://10.0.0.7:4000": {}}}
+
+    def restart_workers(self, workers, timeout):
+        return self.restart(workers)
+
+
+def _no_nanny(workers):
+    raise ValueError("Not all workers responded positively: no nanny")
+
+
+def test_workers_that_cannot_be_restarted_stop_the_run_in_one_line():
+    name = "the Dask scheduler at tcp://10.0.0.7:8786"
+    cluster = Cluster(_Scheduler(_no_nanny), name)
+    with pytest.raises(ClusterError, match=r"could not restart .*start them with a"):
+        cluster.restart_workers()
+    cluster = Cluster(_Scheduler(lambda ws: dict.fromkeys(ws, "timed out")), name)
+    with pytest.raises(ClusterError, match=r"tcp://10.0.0.7:4000 did not restart"):
+        cluster.restart_workers()
+    restarted = Cluster(_Scheduler(lambda ws: dict.fromkeys(ws, "OK")), name)
+    restarted.restart_workers()
+    assert restarted.restarts == 1

@@ -41,9 +41,10 @@ LEAKY_PYDRAKE_EPISODES_PER_PROCESS = 400
 
 def default_episodes_per_process() -> int | None:
     """How many episodes a worker process (local, or a cluster's) runs
-    before a fresh one replaces it: as many as the run has (None) where pydrake frees each
-    episode's diagram, ``LEAKY_PYDRAKE_EPISODES_PER_PROCESS`` where it
-    keeps every Python system alive (drake 1.51 on Python 3.11)."""
+    before a fresh one replaces it: as many as the run has (None) where
+    pydrake frees each episode's diagram,
+    ``LEAKY_PYDRAKE_EPISODES_PER_PROCESS`` where it keeps every Python
+    system alive (drake 1.51 on Python 3.11)."""
     if pydrake_frees_python_systems():
         return None
     return LEAKY_PYDRAKE_EPISODES_PER_PROCESS
