@@ -35,6 +35,15 @@ BLOCKING_OBSTACLE = SphereObstacle(
 )
 
 
+def _blocked_regulation(scenarios_file, kinematics):
+    """regulation_obstacle with BLOCKING_OBSTACLE: (scenario, start q0,
+    target pose X_r)."""
+    scenario = _scenario(scenarios_file, "regulation_obstacle")
+    scenario.obstacles = [BLOCKING_OBSTACLE]
+    q0 = run_preflight(scenario, kinematics).q0
+    return scenario, q0, pose_vector(scenario.target.pose, "target")
+
+
 def _run(scenario, config=None):
     config = config or RrtKdlConfig()
     return run_scenario(
@@ -87,10 +96,7 @@ def test_regulation_obstacle_reports_clearance(scenarios_file):
 def test_plan_is_collision_free_where_the_straight_line_collides(
     scenarios_file, kinematics, spheres
 ):
-    scenario = _scenario(scenarios_file, "regulation_obstacle")
-    scenario.obstacles = [BLOCKING_OBSTACLE]
-    q0 = run_preflight(scenario, kinematics).q0
-    X_r = pose_vector(scenario.target.pose, "target")
+    scenario, q0, X_r = _blocked_regulation(scenarios_file, kinematics)
     config = RrtKdlConfig()
     controller = make_controller(config, kinematics, scenario.obstacles, spheres)
     plan = controller.plan_motion(q0, X_r)
@@ -250,10 +256,7 @@ def test_time_law_respects_limits_and_rests_at_both_ends():
 
 
 def test_planning_is_deterministic_for_a_seed(scenarios_file, kinematics, spheres):
-    scenario = _scenario(scenarios_file, "regulation_obstacle")
-    scenario.obstacles = [BLOCKING_OBSTACLE]
-    q0 = run_preflight(scenario, kinematics).q0
-    X_r = pose_vector(scenario.target.pose, "target")
+    scenario, q0, X_r = _blocked_regulation(scenarios_file, kinematics)
     plans = [
         make_controller(
             RrtKdlConfig(seed=7), kinematics, scenario.obstacles, spheres
@@ -316,10 +319,7 @@ def test_a_check_budget_cuts_a_long_search_and_leaves_a_shorter_one_unchanged():
 def test_the_controller_plans_within_its_check_budget(
     scenarios_file, kinematics, spheres
 ):
-    scenario = _scenario(scenarios_file, "regulation_obstacle")
-    scenario.obstacles = [BLOCKING_OBSTACLE]
-    q0 = run_preflight(scenario, kinematics).q0
-    X_r = pose_vector(scenario.target.pose, "target")
+    scenario, q0, X_r = _blocked_regulation(scenarios_file, kinematics)
 
     def plan(planning_checks):
         config = RrtKdlConfig(seed=7, planning_checks=planning_checks)

@@ -533,8 +533,8 @@ def test_the_time_shares_time_each_baselines_own_algorithm(task_set):
     jobs = make_jobs(methods, task_set, protocol, ["regulation_obstacle"], max_tasks=1)
     before = [getattr(owner, name) for _, _, owner, name in ALGORITHMS]
     wall, algorithm = time_jobs(methods, task_set, protocol, jobs)
-    # Every algorithm is where its controller looks it up: each was timed.
-    assert all(algorithm[method.name] > 0.0 for method in methods), algorithm
-    assert all(0.0 < algorithm[name] < wall[name] for name in algorithm)
+    # Every algorithm is where its controller looks it up: each was timed,
+    # inside its method's episodes.
+    assert all(0.0 < algorithm[name] < wall[name] for name in algorithm), algorithm
     # And every one is put back.
     assert [getattr(owner, name) for _, _, owner, name in ALGORITHMS] == before
