@@ -320,6 +320,41 @@ def test_sphere_jacobians_of_some_spheres_are_those_of_all(spheres):
         np.testing.assert_array_equal(at.jacobians_of([2, 40]), every[[2, 40]])
 
 
+def test_the_terms_from_deferred_jacobians_are_those_from_all_of_them(spheres):
+    """The clearance terms with the watched spheres' Jacobians alone (one
+    obstacle: each watched sphere once, in order; several: a sphere may be
+    watched by more than one) are the terms with every sphere's, bit for
+    bit."""
+    for q in _configurations(15, 3):
+        at = spheres.at(q)
+        near = at.centers[[10, 25, 40]]
+        for obstacles in (
+            [SphereObstacle(name="a", center=near[0].tolist(), radius=0.05)],
+            [
+                SphereObstacle(name=f"o{i}", center=c.tolist(), radius=0.05)
+                for i, c in enumerate(near)
+            ],
+        ):
+            options = {"w": 1.0, "k": 10.0, "influence_distance": 0.3, "margin": 0.01}
+            deferred = spheres.at(q)
+            terms = clearance_cost_and_gradient(
+                lambda d=deferred: d.centers,
+                deferred.radii,
+                deferred.jacobians_of,
+                obstacles,
+                num_joints=6,
+                **options,
+            )
+            every = clearance_cost_and_gradient(
+                at.centers, at.radii, at.jacobians, obstacles, **options
+            )
+            assert terms.rows.shape[0] > 0
+            assert terms.cost == every.cost
+            np.testing.assert_array_equal(terms.gradient, every.gradient)
+            np.testing.assert_array_equal(terms.hessian, every.hessian)
+            np.testing.assert_array_equal(terms.rows, every.rows)
+
+
 def test_with_no_obstacle_the_law_asks_for_no_sphere(kinematics, spheres):
     """With no obstacle the law needs neither the spheres' centres nor
     their Jacobians (ArmSpheres.at defers both), and its command is the one

@@ -255,6 +255,25 @@ def test_time_law_respects_limits_and_rests_at_both_ends():
     assert slow.duration == pytest.approx(2.0 * path.duration, rel=1e-9)
 
 
+def test_a_path_sampled_at_one_time_gives_the_batchs_numbers_bit_for_bit():
+    # (The follower samples one time at a time, in Python floats; a batch of
+    # times goes through numpy. Every segment, both ends, a vertex, a
+    # repeated vertex (a zero-length segment) and times outside the path.)
+    rng = np.random.default_rng(7)
+    waypoints = np.cumsum(rng.normal(size=(6, 6)), axis=0)
+    waypoints[3] = waypoints[2]
+    path = time_parameterize(waypoints, np.full(6, 0.7), np.full(6, 1.5), max_step=0.05)
+    times = np.concatenate(
+        [[-1.0, 0.0, path.duration, path.duration + 1.0], path.times[1:-1]]
+    )
+    times = np.concatenate([times, rng.uniform(0.0, path.duration, 200)])
+    batch = path.sample(times)
+    for t, q in zip(times, batch, strict=True):
+        np.testing.assert_array_equal(path.sample(float(t)), q)
+        np.testing.assert_array_equal(path.sample(np.float64(t)), q)
+    assert path.sample(0.5).shape == (6,)
+
+
 def test_planning_is_deterministic_for_a_seed(scenarios_file, kinematics, spheres):
     scenario, q0, X_r = _blocked_regulation(scenarios_file, kinematics)
     plans = [

@@ -173,6 +173,18 @@ def test_collision_cost_is_the_exponential_form():
     assert np.isclose(far / near, np.exp(-5.0))
 
 
+def test_collision_cost_with_scalar_weights_is_the_per_obstacle_weights_bit_for_bit():
+    rng = np.random.default_rng(3)
+    for count in (1, 2, 5, 17):
+        centers = rng.normal(size=(count, 3))
+        p = rng.normal(size=3)
+        scalar = laws.collision_cost(p, centers, 5.0, 50.0)
+        per_obstacle = laws.collision_cost(
+            p, centers, np.full(count, 5.0), np.full(count, 50.0)
+        )
+        assert scalar == per_obstacle
+
+
 @PROPERTY
 @given(q=joint_angles, e=errors, scale_q=st.floats(1.0, 1e6))
 def test_sampled_data_guard_bounds_the_loop_gain(kinematics, q, e, scale_q):

@@ -81,9 +81,13 @@ def collision_cost(p, centers, w, k) -> float:
     centers = np.asarray(centers, dtype=float).reshape(-1, 3)
     if centers.shape[0] == 0:
         return 0.0
-    distances = np.linalg.norm(
-        centers - np.asarray(p, dtype=float).reshape(1, 3), axis=1
-    )
+    offsets = centers - np.asarray(p, dtype=float).reshape(1, 3)
+    # (The observer calls this at every control step of an obstacle episode:
+    # `np.linalg.norm(offsets, axis=1)`'s own arithmetic, and scalar weights
+    # as Python floats, without the wrappers; the same numbers.)
+    distances = np.sqrt(np.add.reduce(offsets * offsets, axis=1))
+    if isinstance(w, float) and isinstance(k, float):
+        return float((w * np.exp(-k * distances)).sum())
     w = np.broadcast_to(np.asarray(w, dtype=float), distances.shape)
     k = np.broadcast_to(np.asarray(k, dtype=float), distances.shape)
     return float(np.sum(w * np.exp(-k * distances)))

@@ -10,6 +10,7 @@ look-ahead) go past their distance.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from typing import NamedTuple
@@ -201,10 +202,17 @@ def clearance_cost_and_gradient(
     # ∂d/∂q = nᵀ J_b for each watched pair (p, n); the Jacobians of the
     # watched spheres alone.
     if callable(jacobians):
-        watched_spheres, sphere_rows = np.unique(b_watched, return_inverse=True)
-        pair_jacobians = np.asarray(jacobians(watched_spheres), dtype=float)[
-            sphere_rows
-        ]
+        spheres = b_watched.tolist()
+        if all(a < b for a, b in itertools.pairwise(spheres)):
+            # Each watched sphere once, in order (always so with one
+            # obstacle): `np.unique` would return them as they are, and the
+            # identity as the rows.
+            pair_jacobians = np.asarray(jacobians(b_watched), dtype=float)
+        else:
+            watched_spheres, sphere_rows = np.unique(b_watched, return_inverse=True)
+            pair_jacobians = np.asarray(jacobians(watched_spheres), dtype=float)[
+                sphere_rows
+            ]
     else:
         pair_jacobians = jacobians[b_watched]
     g = np.einsum("pk,pkn->pn", pair_normals, pair_jacobians)

@@ -137,7 +137,8 @@ def obstacle_features(
     centers = np.asarray(centers, dtype=float).reshape(-1, 3)
     radii = np.asarray(radii, dtype=float).reshape(-1)
     offsets = sphere_set.centers[:, None, :] - centers[None, :, :]  # (m, O, 3)
-    distances = np.linalg.norm(offsets, axis=2)
+    # (`np.linalg.norm(offsets, axis=2)`'s arithmetic, without its wrapper.)
+    distances = np.sqrt(np.add.reduce(offsets * offsets, axis=2))
     normals = offsets / np.maximum(distances, 1e-12)[:, :, None]
     clearances = distances - sphere_set.radii[:, None] - radii[None, :]
     exponentials = np.exp(-k * clearances)  # (m, O)
@@ -235,7 +236,10 @@ def integrate_critic(
     first = critic_weight_rate(W, Phi, J, e, Q, R, collision_cost, learning_rate)
     sigma = Phi @ first.velocity
     sigma_squared = float(sigma @ sigma)
-    curvature = float(np.linalg.norm(Phi / np.sqrt(R), 2)) ** 2
+    # ‖Φ R^{-1/2}‖₂²: the largest singular value, which LAPACK returns first
+    # (`np.linalg.norm(·, 2)`'s number without its axis handling: this runs
+    # at every control step).
+    curvature = float(np.linalg.svd(Phi / np.sqrt(R), compute_uv=False)[0]) ** 2
     stiffness = (sigma_squared + 0.5 * abs(first.delta) * curvature) / (
         1.0 + sigma_squared
     ) ** 2

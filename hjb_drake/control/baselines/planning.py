@@ -19,6 +19,8 @@ kinematics, for checking or costing many configurations at once),
 
 from __future__ import annotations
 
+import bisect
+import functools
 import itertools
 import time
 from collections.abc import Callable
@@ -526,9 +528,17 @@ class TimedPath:
     def end(self) -> np.ndarray:
         return self.positions[-1].copy()
 
+    @functools.cached_property
+    def _vertex_lists(self) -> tuple[list, list]:
+        # The vertex times and speeds as Python floats, for `sample` at one
+        # time (a follower samples the path twice a control step).
+        return self.times.tolist(), self.speeds.tolist()
+
     def sample(self, t) -> np.ndarray:
         """q at each time in t ((K,) -> (K, n); a scalar -> (n,)), held at the
         ends outside [0, duration]."""
+        if isinstance(t, float | int) and self.positions.shape[0] > 1:
+            return self._sample_at(float(t))
         scalar = np.ndim(t) == 0
         t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration)
         if self.positions.shape[0] == 1:
@@ -548,6 +558,24 @@ class TimedPath:
         fraction = np.where(length > 0, s / np.where(length > 0, length, 1.0), 0.0)
         q = self.positions[j] + np.clip(fraction, 0.0, 1.0)[:, None] * delta
         return q[0] if scalar else q
+
+    def _sample_at(self, t: float) -> np.ndarray:
+        """`sample` at one time, in Python floats where the array path works
+        on one-element arrays: the same operations in the same order, so the
+        same numbers (tests/test_baseline_planning.py compares them)."""
+        times, speeds = self._vertex_lists
+        t = min(max(t, 0.0), times[-1])
+        j = min(max(bisect.bisect_right(times, t) - 1, 0), len(times) - 2)
+        dt = times[j + 1] - times[j]
+        tau = t - times[j]
+        accel = (speeds[j + 1] - speeds[j]) / dt if dt > 0 else 0.0
+        s = speeds[j] * tau + 0.5 * accel * tau * tau
+        # (The segment as a one-row array: its length is the array path's
+        # row reduction.)
+        delta = self.positions[j + 1 : j + 2] - self.positions[j : j + 1]
+        length = float(np.sqrt(np.add.reduce(delta * delta, axis=1))[0])
+        fraction = s / length if length > 0 else 0.0
+        return self.positions[j] + min(max(fraction, 0.0), 1.0) * delta[0]
 
 
 def densify_path(waypoints, max_step: float) -> np.ndarray:

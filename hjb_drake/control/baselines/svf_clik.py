@@ -218,6 +218,10 @@ class SvfClikController(JointVelocityController):
         spheres: the arm's collision spheres (needed when obstacles exist).
     """
 
+    # (No memory: the context then holds no abstract state for the
+    # simulator to copy at every tick.)
+    carries_memory = False
+
     def __init__(
         self,
         kinematics: ArmKinematics,
