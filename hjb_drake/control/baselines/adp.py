@@ -372,7 +372,7 @@ class AdpController(JointVelocityController):
             config.learning_rate,
         )
         velocity = now.velocity
-        if np.any(step.twist != 0.0):
+        if any(step.twist.tolist()):  # (numpy's `any` costs more than the 6-vector)
             J_pinv = laws.damped_pseudoinverse(
                 step.J,
                 singular_value_threshold=config.singular_value_threshold,

@@ -877,13 +877,18 @@ class PlannedMotionController(JointVelocityController):
         )
 
     def compute(self, step: ControllerInput, memory) -> ControllerOutput:
-        if np.any(step.twist != 0.0):
+        # (A list's `any`: numpy's costs more than the 6-vector.)
+        if any(step.twist.tolist()):
             u = tracking_velocity(step.J, step.e, step.twist, self._tracking_gain)
             return ControllerOutput(
                 velocity=u, memory=None, value=0.5 * float(step.e @ step.e)
             )
+        # A target that moved more than the tolerance is planned for anew
+        # (the target the plan was made for, the same numbers: no error to
+        # compute at every tick).
         if memory is None or (
-            np.linalg.norm(pose_error(step.X_r, memory.plan.X_r))
+            step.X_r.tolist() != memory.plan.X_r.tolist()
+            and np.linalg.norm(pose_error(step.X_r, memory.plan.X_r))
             > self._replan_tolerance
         ):
             memory = FollowerMemory(self.plan_motion(step.q, step.X_r), step.t)
