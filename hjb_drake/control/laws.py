@@ -36,6 +36,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hjb_drake.geometry.shapes import norms
+
 try:
     # numpy's own LAPACK ufunc behind ``np.linalg.eigvalsh`` (lower triangle),
     # called directly: the public wrapper's checks and error-state context
@@ -81,11 +83,10 @@ def collision_cost(p, centers, w, k) -> float:
     centers = np.asarray(centers, dtype=float).reshape(-1, 3)
     if centers.shape[0] == 0:
         return 0.0
-    offsets = centers - np.asarray(p, dtype=float).reshape(1, 3)
     # (The observer calls this at every control step of an obstacle episode:
-    # `np.linalg.norm(offsets, axis=1)`'s own arithmetic, and scalar weights
-    # as Python floats, without the wrappers; the same numbers.)
-    distances = np.sqrt(np.add.reduce(offsets * offsets, axis=1))
+    # numpy's wrappers cost more than the arithmetic, so the norms without
+    # np.linalg.norm's and scalar weights as Python floats; the same numbers.)
+    distances = norms(centers - np.asarray(p, dtype=float).reshape(1, 3))
     if isinstance(w, float) and isinstance(k, float):
         return float((w * np.exp(-k * distances)).sum())
     w = np.broadcast_to(np.asarray(w, dtype=float), distances.shape)

@@ -91,9 +91,10 @@ def obstacle_center(obstacle, t: float = 0.0) -> np.ndarray:
     ) * float(t)
 
 
-def _norms(vectors: np.ndarray) -> np.ndarray:
+def norms(vectors: np.ndarray) -> np.ndarray:
     """Norms along the last axis, as ``np.linalg.norm(vectors, axis=-1)``
-    computes them."""
+    computes them (the same numbers, without its wrapper: the per-step
+    laws call it on small arrays)."""
     return np.sqrt(np.add.reduce(vectors * vectors, axis=-1))
 
 
@@ -142,7 +143,7 @@ def _box_distances(points, centers, rotations, half_sizes):
     p = (points[None, :, :] - centers[:, None, :]) @ rotations  # in O
     excess = np.abs(p) - half_sizes[:, None, :]
     outside = np.maximum(excess, 0.0)
-    outside_norm = _norms(outside)
+    outside_norm = norms(outside)
     distance = np.where(outside_norm > 0.0, outside_norm, np.max(excess, axis=-1))
     return distance, (p, excess, outside, outside_norm)
 
@@ -169,12 +170,12 @@ def _cylinder_distances(points, centers, rotations, radii, half_lengths):
     p = (points[None, :, :] - centers[:, None, :]) @ rotations  # in O
     planar = p.copy()
     planar[..., 2] = 0.0
-    r = _norms(planar)
+    r = norms(planar)
     excess = np.stack(
         [r - radii[:, None], np.abs(p[..., 2]) - half_lengths[:, None]], axis=-1
     )
     outside = np.maximum(excess, 0.0)
-    outside_norm = _norms(outside)
+    outside_norm = norms(outside)
     distance = np.where(outside_norm > 0.0, outside_norm, np.max(excess, axis=-1))
     return distance, (p, planar, r, excess, outside, outside_norm)
 

@@ -48,6 +48,7 @@ from hjb_drake.control import laws
 from hjb_drake.control.baselines.configs import AdpConfig
 from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.geometry.arm_spheres import ArmSpheres, SphereSet
+from hjb_drake.geometry.shapes import norms
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.systems.velocity_controller import (
@@ -137,8 +138,7 @@ def obstacle_features(
     centers = np.asarray(centers, dtype=float).reshape(-1, 3)
     radii = np.asarray(radii, dtype=float).reshape(-1)
     offsets = sphere_set.centers[:, None, :] - centers[None, :, :]  # (m, O, 3)
-    # (`np.linalg.norm(offsets, axis=2)`'s arithmetic, without its wrapper.)
-    distances = np.sqrt(np.add.reduce(offsets * offsets, axis=2))
+    distances = norms(offsets)
     normals = offsets / np.maximum(distances, 1e-12)[:, :, None]
     clearances = distances - sphere_set.radii[:, None] - radii[None, :]
     exponentials = np.exp(-k * clearances)  # (m, O)

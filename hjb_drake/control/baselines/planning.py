@@ -562,7 +562,7 @@ class TimedPath:
     def _sample_at(self, t: float) -> np.ndarray:
         """`sample` at one time, in Python floats where the array path works
         on one-element arrays: the same operations in the same order, so the
-        same numbers (tests/test_baseline_planning.py compares them)."""
+        same numbers (tests/test_baseline_rrt_kdl.py compares them)."""
         times, speeds = self._vertex_lists
         t = min(max(t, 0.0), times[-1])
         j = min(max(bisect.bisect_right(times, t) - 1, 0), len(times) - 2)
