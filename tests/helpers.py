@@ -2,6 +2,8 @@
 on the path)."""
 
 import dataclasses
+import signal
+import subprocess
 
 import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
@@ -119,3 +121,21 @@ def comparable(summary) -> dict:
         for name, value in dataclasses.asdict(summary).items()
         if name not in TIMING_FIELDS
     }
+
+
+def start_interruptible(command) -> subprocess.Popen:
+    """Starts `command` (text pipes for stdout and stderr) with SIGINT
+    caught, as a terminal starts it, whatever this process inherited: a
+    shell's background job starts with SIGINT ignored, a child inherits an
+    ignored signal, and Python then leaves Ctrl-C ignored. (A caught signal
+    is reset to its default in the child.)"""
+    ignored = signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+    if ignored:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        return subprocess.Popen(
+            command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+    finally:
+        if ignored:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)

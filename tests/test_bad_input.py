@@ -5,13 +5,13 @@ the fault flag while the simulation goes on."""
 
 import re
 import signal
-import subprocess
 import sys
 import textwrap
 from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import start_interruptible
 from pydrake.systems.analysis import Simulator
 
 from hjb_drake.apps.episode.outputs import episode_output_files
@@ -852,9 +852,7 @@ def test_a_long_run_says_so_and_ctrl_c_keeps_what_was_done(tmp_path):
         *("run", "regulation", "--plant", "kinematic", "--duration", "3000"),
         *("--output-dir", str(out)),
     ]
-    process = subprocess.Popen(
-        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
+    process = start_interruptible(command)
     # The progress line comes once the run has taken a few seconds.
     first = process.stderr.readline()
     assert first.startswith("simulated "), first

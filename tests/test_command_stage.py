@@ -6,13 +6,12 @@ position-limit braking on both plants; the latency predictor."""
 
 import re
 import signal
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import kinematic_scenario, plus_rounding
+from helpers import kinematic_scenario, plus_rounding, start_interruptible
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -750,9 +749,7 @@ def test_a_real_ctrl_c_ramps_the_arm_to_rest_and_keeps_the_run(tmp_path):
         *("run", "tracking_circle", "--duration", "3000"),
         *("--output-dir", str(out)),
     ]
-    process = subprocess.Popen(
-        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
+    process = start_interruptible(command)
     first = process.stderr.readline()
     assert first.startswith("simulated "), first
     process.send_signal(signal.SIGINT)
