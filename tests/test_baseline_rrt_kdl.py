@@ -351,3 +351,37 @@ def test_the_controller_plans_within_its_check_budget(
     unbounded = plan(0)
     np.testing.assert_array_equal(unbounded.waypoints, default.waypoints)
     assert unbounded.details["validity_checks"] == checks
+
+
+def test_the_follower_plans_again_only_when_its_target_moves_past_the_tolerance(
+    kinematics, spheres
+):
+    config = RrtKdlConfig(replan_tolerance=1e-3)
+    controller = make_controller(config, kinematics, [], spheres)
+    context = controller.CreateDefaultContext()
+    state = context.get_mutable_state()
+    q0 = np.array([0.1, -1.2, 1.4, -1.8, -1.5, 0.3])
+    X_r = kinematics.pose(q0 + 0.2)
+    plans = []
+    plan_motion = controller.plan_motion
+
+    def counted(q, target):
+        plans.append(np.array(target))
+        return plan_motion(q, target)
+
+    controller.plan_motion = counted
+    controller.GetInputPort("estimated_state").FixValue(
+        context, np.concatenate([q0, np.zeros(6)])
+    )
+    controller.GetInputPort("desired_twist").FixValue(context, np.zeros(6))
+    controller.GetInputPort("collision_cost").FixValue(context, [0.0])
+    for target, planned in (
+        (X_r, 1),  # the first tick plans
+        (X_r, 1),  # the same target: no new plan
+        (X_r + [5e-4, 0, 0, 0, 0, 0, 0], 1),  # moved within the tolerance
+        (X_r + [5e-3, 0, 0, 0, 0, 0, 0], 2),  # moved past it
+    ):
+        controller.GetInputPort("desired_pose").FixValue(context, target)
+        controller._update(context, state)
+        assert len(plans) == planned
+    np.testing.assert_array_equal(plans[-1], X_r + [5e-3, 0, 0, 0, 0, 0, 0])
