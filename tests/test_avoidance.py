@@ -349,6 +349,12 @@ def test_the_terms_from_deferred_jacobians_are_those_from_all_of_them(spheres):
                 at.centers, at.radii, at.jacobians, obstacles, **options
             )
             assert terms.rows.shape[0] > 0
+            # The case each obstacle list is there for: watched spheres in
+            # order (one obstacle), or a sphere watched by more than one.
+            watched = (
+                every.clearances - options["margin"] < options["influence_distance"]
+            )
+            assert (watched.sum(axis=1) > 1).any() == (len(obstacles) > 1)
             assert terms.cost == every.cost
             np.testing.assert_array_equal(terms.gradient, every.gradient)
             np.testing.assert_array_equal(terms.hessian, every.hessian)

@@ -87,11 +87,11 @@ def collision_cost(p, centers, w, k) -> float:
     # numpy's wrappers cost more than the arithmetic, so the norms without
     # np.linalg.norm's and scalar weights as Python floats; the same numbers.)
     distances = norms(centers - np.asarray(p, dtype=float).reshape(1, 3))
-    if isinstance(w, float) and isinstance(k, float):
-        return float((w * np.exp(-k * distances)).sum())
-    w = np.broadcast_to(np.asarray(w, dtype=float), distances.shape)
-    k = np.broadcast_to(np.asarray(k, dtype=float), distances.shape)
-    return float(np.sum(w * np.exp(-k * distances)))
+    if not (isinstance(w, float) and isinstance(k, float)):
+        # One per obstacle: checked against the obstacles.
+        w = np.broadcast_to(np.asarray(w, dtype=float), distances.shape)
+        k = np.broadcast_to(np.asarray(k, dtype=float), distances.shape)
+    return float((w * np.exp(-k * distances)).sum())
 
 
 def _feedback_velocity(J, e, Q, R, magnitude_squared, feedback_threshold):
