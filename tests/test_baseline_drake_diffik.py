@@ -5,6 +5,9 @@ import numpy as np
 import pytest
 from helpers import assert_equal_to_rounding, baseline_factory
 from helpers import kinematic_scenario as _scenario
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from pydrake.multibody.inverse_kinematics import (
     DifferentialInverseKinematicsStatus,
     DoDifferentialInverseKinematics,
@@ -209,3 +212,46 @@ def test_regulation_obstacle_runs(scenarios_file):
     assert np.isfinite(result.min_clearance)
     assert np.all(np.isfinite(result.u))
     assert result.converged
+
+
+_ANY_FLOAT = st.floats(allow_nan=True, allow_infinity=True, width=64)
+
+
+def _same_bits(a, b) -> bool:
+    # (Every value and sign the same; NaN wherever the other has NaN.)
+    a, b = np.asarray(a), np.asarray(b)
+    nan = np.isnan(a)
+    return bool(
+        np.array_equal(nan, np.isnan(b))
+        and np.array_equal(a[~nan], b[~nan])
+        and np.array_equal(np.signbit(a[~nan]), np.signbit(b[~nan]))
+    )
+
+
+@given(
+    arrays(float, 6, elements=_ANY_FLOAT),
+    arrays(float, 6, elements=_ANY_FLOAT),
+    st.floats(0.0, 100.0),
+    st.floats(0.0, 100.0),
+)
+def test_desired_spatial_velocity_is_numpys_expression_bit_for_bit(
+    e, twist, position_gain, orientation_gain
+):
+    with np.errstate(all="ignore"):
+        expected = np.concatenate(
+            [-orientation_gain * e[3:] + twist[3:], -position_gain * e[:3] + twist[:3]]
+        )
+    got = drake_diffik.desired_spatial_velocity(
+        e, twist, position_gain, orientation_gain
+    )
+    assert got.shape == (6,)
+    assert _same_bits(got, expected)
+
+
+@given(arrays(float, 6, elements=_ANY_FLOAT), arrays(float, 3, elements=_ANY_FLOAT))
+def test_shifted_spatial_velocity_is_numpys_cross_bit_for_bit(V_WE, p_TE_W):
+    with np.errstate(all="ignore"):
+        expected = np.concatenate([V_WE[:3], V_WE[3:] - np.cross(V_WE[:3], p_TE_W)])
+    got = drake_diffik.shift_spatial_velocity(V_WE, p_TE_W)
+    assert got.shape == (6,)
+    assert _same_bits(got, expected)

@@ -62,19 +62,41 @@ def desired_spatial_velocity(e, twist, position_gain: float, orientation_gain: f
         twist: target twist Ẋ_r = [v ; ω] (6,).
         position_gain, orientation_gain: K on the two halves, 1/s.
     """
-    e = np.asarray(e, dtype=float).reshape(6)
-    twist = np.asarray(twist, dtype=float).reshape(6)
-    v = -position_gain * e[:3] + twist[:3]
-    w = -orientation_gain * e[3:] + twist[3:]
-    return np.concatenate([w, v])
+    # (In Python floats, as numpy would form them, −K times each component
+    # plus the twist's: this runs once or twice a tick, where numpy's
+    # per-call cost on 3-vectors is most of the work.)
+    e0, e1, e2, e3, e4, e5 = np.asarray(e, dtype=float).reshape(6).tolist()
+    t0, t1, t2, t3, t4, t5 = np.asarray(twist, dtype=float).reshape(6).tolist()
+    kp, kw = -float(position_gain), -float(orientation_gain)
+    return np.array(
+        (
+            kw * e3 + t3,
+            kw * e4 + t4,
+            kw * e5 + t5,
+            kp * e0 + t0,
+            kp * e1 + t1,
+            kp * e2 + t2,
+        )
+    )
 
 
 def shift_spatial_velocity(V_WE, p_TE_W) -> np.ndarray:
     """Returns the spatial velocity [ω ; v] of a point T given that of E,
     with ``p_TE_W`` the vector from T to E in W: ``v_T = v_E - ω × p_TE``."""
-    V_WE = np.asarray(V_WE, dtype=float).reshape(6)
-    w, v = V_WE[:3], V_WE[3:]
-    return np.concatenate([w, v - np.cross(w, np.asarray(p_TE_W, dtype=float))])
+    # (ω × p in Python floats, the products and differences np.cross forms,
+    # in its order: a tenth of its cost on one pair of 3-vectors, every tick.)
+    wx, wy, wz, vx, vy, vz = np.asarray(V_WE, dtype=float).reshape(6).tolist()
+    px, py, pz = np.asarray(p_TE_W, dtype=float).reshape(3).tolist()
+    return np.array(
+        (
+            wx,
+            wy,
+            wz,
+            vx - (wy * pz - wz * py),
+            vy - (wz * px - wx * pz),
+            vz - (wx * py - wy * px),
+        )
+    )
 
 
 def make_parameters(
