@@ -168,3 +168,24 @@ def test_deterministic(scenarios_file):
     second = run_scenario(scenario, controller_factory=_factory(adp.AdpConfig()))
     assert np.array_equal(first.u, second.u)
     assert np.array_equal(first.value, second.value)
+
+
+def test_the_rate_handed_to_the_integration_is_the_one_it_would_compute(kinematics):
+    # (The controller hands integrate_critic the rate it computed for its
+    # command: the weights must be those integrate_critic computes alone,
+    # bit for bit, over one substep and over several.)
+    J = kinematics.jacobian(Q0)
+    e = np.array([0.05, -0.02, 0.03, 0.01, -0.02, 0.015])
+    _, gradient = adp.quadratic_features(e)
+    Phi = gradient @ J
+    for W, learning_rate in (
+        (adp.quadratic_weights(10.0 * np.eye(6)), 10.0),
+        (-adp.quadratic_weights(np.eye(6)), 5e4),
+    ):
+        first = adp.critic_weight_rate(W, Phi, J, e, Q, R, 0.0, learning_rate)
+        alone = adp.integrate_critic(W, Phi, J, e, Q, R, 0.0, learning_rate, 0.008)
+        handed = adp.integrate_critic(
+            W, Phi, J, e, Q, R, 0.0, learning_rate, 0.008, first=first
+        )
+        assert alone[0].tobytes() == handed[0].tobytes()
+        assert alone[1] == handed[1]

@@ -219,6 +219,7 @@ def integrate_critic(
     *,
     substep_fraction: float = 0.25,
     max_substeps: int = 50,
+    first: CriticRate | None = None,
 ) -> tuple[np.ndarray, bool]:
     """Integrates the critic update over ``duration`` with e and J held.
 
@@ -226,6 +227,9 @@ def integrate_critic(
     bound on the update's stiffness stays below ``substep_fraction``: the
     Jacobian of the gradient term is at most
     ``(σᵀσ + |δ| λ_max(Φ R⁻¹ Φᵀ)/2)/(1 + σᵀσ)²`` (∂σ/∂Ŵ = -½ Φ R⁻¹ Φᵀ).
+    `first`, when the caller has it, is ``critic_weight_rate`` at `weights`
+    with these arguments (the controller's, computed for its command), not
+    computed again.
 
     Returns:
         The weights at the end and whether the Lyapunov term was ever on.
@@ -233,7 +237,8 @@ def integrate_critic(
     W = np.asarray(weights, dtype=float).copy()
     Phi = np.asarray(feature_gradient, dtype=float)
     R = np.asarray(R, dtype=float)
-    first = critic_weight_rate(W, Phi, J, e, Q, R, collision_cost, learning_rate)
+    if first is None:
+        first = critic_weight_rate(W, Phi, J, e, Q, R, collision_cost, learning_rate)
     sigma = Phi @ first.velocity
     sigma_squared = float(sigma @ sigma)
     # ‖Φ R^{-1/2}‖₂²: the largest singular value, which LAPACK returns first
@@ -391,6 +396,7 @@ class AdpController(JointVelocityController):
             self.period,
             substep_fraction=config.substep_fraction,
             max_substeps=config.max_substeps,
+            first=now,
         )
         if not np.all(np.isfinite(W_next)):
             W_next = W
