@@ -133,6 +133,19 @@ def time_each(call, items, repeats: int) -> np.ndarray:
     return np.array(times)
 
 
+def alternated_rounds(passes: dict, rounds: int) -> dict[str, np.ndarray]:
+    """Runs every pass (a callable timing something once over its items and
+    returning those times) `rounds` times, round after round with the passes
+    one after the other inside each; returns each pass's times of all
+    rounds, by name. Compared figures timed so share the machine's slow and
+    fast moments."""
+    times = {name: [] for name in passes}
+    for _ in range(rounds):
+        for name, run in passes.items():
+            times[name].append(run())
+    return {name: np.concatenate(each) for name, each in times.items()}
+
+
 def controller_update_timer(controller):
     """A callable timing one update of a JointVelocityController at a state:
     the inputs are fixed on a context of its own and the update callback
@@ -200,12 +213,6 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
     for q, X_r in states:
         X, J = kinematics.pose_and_jacobian(q)
         law_inputs.append((J, pose_error(X, X_r)))
-    rows = {}
-    rows["HJB law alone (laws.hjb_command)"] = time_each(
-        lambda item: laws.hjb_command(item[0], item[1], Q, R, limits, period=PERIOD),
-        law_inputs,
-        repeats,
-    )
     plant = kinematics.plant
     plant_context = plant.CreateDefaultContext()
     frame = plant.GetFrameByName("tool0")
@@ -218,24 +225,57 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
         V = desired_spatial_velocity(pose_error(X, X_r), np.zeros(6), 3.0, 3.0)
         DoDifferentialInverseKinematics(plant, plant_context, V, frame, parameters)
 
-    rows["DoDifferentialInverseKinematics alone (QP)"] = time_each(
-        diffik, states, repeats
-    )
-    rows["minimal loop's controller update (the yardstick)"] = time_minimal_update(
-        kinematics, states, repeats
-    )
-    hjb = make_hjb_controller(HjbConfig(), kinematics)
-    rows["HJB controller update"] = time_controller(hjb, states, repeats)
-    for name, config_type in BASELINE_CONFIGS.items():
-        context = ControllerContext(
-            kinematics, [], CollisionCostConfig(), lambda: spheres
+    controllers = {
+        name: make_controller(
+            config_type(),
+            ControllerContext(kinematics, [], CollisionCostConfig(), lambda: spheres),
         )
-        controller = make_controller(config_type(), context)
+        for name, config_type in BASELINE_CONFIGS.items()
+    }
+    hjb = make_hjb_controller(HjbConfig(), kinematics)
+    # The rows the ratios below compare, in alternated rounds (a pass of each
+    # over the states, then the next round): a machine that slows down for a
+    # while slows them alike.
+    compared = alternated_rounds(
+        {
+            "HJB law alone (laws.hjb_command)": lambda: time_each(
+                lambda item: laws.hjb_command(
+                    item[0], item[1], Q, R, limits, period=PERIOD
+                ),
+                law_inputs,
+                1,
+            ),
+            "DoDifferentialInverseKinematics alone (QP)": lambda: time_each(
+                diffik, states, 1
+            ),
+            "minimal loop's controller update (the yardstick)": lambda: (
+                time_minimal_update(kinematics, states, 1)
+            ),
+            "HJB controller update": lambda: time_controller(hjb, states, 1),
+            "drake_diffik controller update": lambda: time_controller(
+                controllers["drake_diffik"], states, 1
+            ),
+        },
+        repeats,
+    )
+    rows = {
+        name: compared[name]
+        for name in (
+            "HJB law alone (laws.hjb_command)",
+            "DoDifferentialInverseKinematics alone (QP)",
+            "minimal loop's controller update (the yardstick)",
+            "HJB controller update",
+        )
+    }
+    for name, controller in controllers.items():
         # Planners (RRT, STOMP) plan at their first tick for a target; every
         # state here has its own target, so what is timed for them is a plan
         # plus a tick. Their per-tick cost while following is in Table I's
         # compute-time column.
-        rows[f"{name} controller update"] = time_controller(controller, states, 1)
+        key = f"{name} controller update"
+        rows[key] = (
+            compared[key] if key in compared else time_controller(controller, states, 1)
+        )
     for name, config in (
         ("hjb_avoid", HjbAvoidConfig()),
         ("hjb_reach", HjbReachConfig()),
@@ -311,15 +351,17 @@ def time_minimal_update(kinematics, states, repeats) -> np.ndarray:
     return np.array(times)
 
 
-def _best_wall_time(run, repeats: int) -> float:
-    """The shortest of `repeats` wall times of `run()` (the least disturbed
-    by the rest of a shared machine)."""
-    times = []
+def _best_wall_times(runs: dict, repeats: int) -> dict[str, float]:
+    """The shortest of `repeats` wall times of each of `runs` (name ->
+    callable), alternated: one run of each, then the next round (the least
+    disturbed by the rest of a shared machine, and disturbed alike)."""
+    times = {name: [] for name in runs}
     for _ in range(repeats):
-        start = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - start)
-    return min(times)
+        for name, run in runs.items():
+            start = time.perf_counter()
+            run()
+            times[name].append(time.perf_counter() - start)
+    return {name: min(each) for name, each in times.items()}
 
 
 def loop_table(duration: float, repeats: int) -> list[str]:
@@ -352,24 +394,27 @@ def loop_table(duration: float, repeats: int) -> list[str]:
                 law = type(scenario.controller).__name__
                 stage = "on" if scenario.command_stage.is_on(scenario.plant) else "off"
                 preflight = run_preflight(scenario)
-                ours = _best_wall_time(
-                    lambda s=scenario, p=preflight: run_scenario(s, preflight=p),
-                    repeats,
-                )
+                runs = {
+                    "ours": lambda s=scenario, p=preflight: run_scenario(s, preflight=p)
+                }
+                compared = name == "regulation" and like_minimal
+                if compared:
+                    X_WR = rigid_transform_from_pose(
+                        target_path(scenario.target).pose()
+                    )
+                    runs["minimal"] = lambda m=mode, q0=preflight.q0, X=X_WR: (
+                        run_minimal_loop(m, q0, X, Q, R, PERIOD, duration)
+                    )
+                    runs["build"] = lambda s=scenario: build_diagram(s)
+                best = _best_wall_times(runs, repeats)
+                ours = best["ours"]
                 row = f"| {name} | {law} | {mode} | {stage} | {duration:g} | "
                 row += f"{ours:.3f} | {duration / ours:.1f}× |"
-                if name != "regulation" or not like_minimal:
+                if not compared:
                     lines.append(row + " | | | |")
                     continue
-                X_WR = rigid_transform_from_pose(target_path(scenario.target).pose())
-                minimal = _best_wall_time(
-                    lambda m=mode, q0=preflight.q0, X=X_WR: run_minimal_loop(
-                        m, q0, X, Q, R, PERIOD, duration
-                    ),
-                    repeats,
-                )
-                build = _best_wall_time(lambda s=scenario: build_diagram(s), repeats)
-                build_share.append((mode, build, ours))
+                minimal = best["minimal"]
+                build_share.append((mode, best["build"], ours))
                 lines.append(
                     row + f" {minimal:.3f} | {duration / minimal:.1f}× "
                     f"| {minimal / ours:.2f} | {targets[mode]} |"
