@@ -138,10 +138,13 @@ def alternated_rounds(passes: dict, rounds: int) -> dict[str, np.ndarray]:
     returning those times) `rounds` times, round after round with the passes
     one after the other inside each; returns each pass's times of all
     rounds, by name. Compared figures timed so share the machine's slow and
-    fast moments."""
+    fast moments. Each timed pass follows an untimed one of its own, so
+    every figure is timed warm (its code and data in the caches), not after
+    another pass's."""
     times = {name: [] for name in passes}
     for _ in range(rounds):
         for name, run in passes.items():
+            run()
             times[name].append(run())
     return {name: np.concatenate(each) for name, each in times.items()}
 
