@@ -138,9 +138,9 @@ def main(argv=None) -> int:
     from hjb_drake.apps.episode.targets import target_path
     from hjb_drake.benchmark.drivers.performance import (
         PERIOD,
+        controller_pass,
+        minimal_update_pass,
         sample_states,
-        time_controller,
-        time_minimal_update,
     )
     from hjb_drake.benchmark.minimal_loop import run_minimal_loop
     from hjb_drake.control.baselines import BASELINE_CONFIGS
@@ -217,14 +217,15 @@ def main(argv=None) -> int:
         ControllerContext(kinematics, [], CollisionCostConfig(), lambda: None),
     )
 
-    updates = {"numpy law": [], "compiled law": [], "yardstick": [], "diffik": []}
+    passes = {
+        "numpy law": controller_pass(numpy_law, states),
+        "compiled law": controller_pass(compiled_law, states),
+        "yardstick": minimal_update_pass(kinematics, states),
+        "diffik": controller_pass(diffik, states),
+    }
+    updates = {name: [] for name in passes}
     for _ in range(args.rounds):
-        for name, run in (
-            ("numpy law", lambda: time_controller(numpy_law, states, 1)),
-            ("compiled law", lambda: time_controller(compiled_law, states, 1)),
-            ("yardstick", lambda: time_minimal_update(kinematics, states, 1)),
-            ("diffik", lambda: time_controller(diffik, states, 1)),
-        ):
+        for name, run in passes.items():
             updates[name].append(1e6 * float(np.median(run())))
 
     scenario = load_scenario(EPISODE_SCENARIOS, "regulation")

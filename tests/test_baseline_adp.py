@@ -170,22 +170,37 @@ def test_deterministic(scenarios_file):
     assert np.array_equal(first.value, second.value)
 
 
-def test_the_rate_handed_to_the_integration_is_the_one_it_would_compute(kinematics):
+def test_the_rate_handed_to_the_integration_is_the_one_it_would_compute(
+    kinematics, monkeypatch
+):
     # (The controller hands integrate_critic the rate it computed for its
     # command: the weights must be those integrate_critic computes alone,
-    # bit for bit, over one substep and over several.)
+    # bit for bit, over one substep and over several, and the handed rate
+    # is not computed again.)
     J = kinematics.jacobian(Q0)
     e = np.array([0.05, -0.02, 0.03, 0.01, -0.02, 0.015])
     _, gradient = adp.quadratic_features(e)
     Phi = gradient @ J
-    for W, learning_rate in (
-        (adp.quadratic_weights(10.0 * np.eye(6)), 10.0),
-        (-adp.quadratic_weights(np.eye(6)), 5e4),
+    calls = []
+    rate = adp.critic_weight_rate
+
+    def counted(*args):
+        calls.append(1)
+        return rate(*args)
+
+    monkeypatch.setattr(adp, "critic_weight_rate", counted)
+    for W, learning_rate, substeps in (
+        (adp.quadratic_weights(10.0 * np.eye(6)), 10.0, 1),
+        (-adp.quadratic_weights(np.eye(6)), 5e4, 13),
     ):
-        first = adp.critic_weight_rate(W, Phi, J, e, Q, R, 0.0, learning_rate)
+        first = rate(W, Phi, J, e, Q, R, 0.0, learning_rate)
+        calls.clear()
         alone = adp.integrate_critic(W, Phi, J, e, Q, R, 0.0, learning_rate, 0.008)
+        assert len(calls) == substeps
+        calls.clear()
         handed = adp.integrate_critic(
             W, Phi, J, e, Q, R, 0.0, learning_rate, 0.008, first=first
         )
+        assert len(calls) == substeps - 1
         assert alone[0].tobytes() == handed[0].tobytes()
         assert alone[1] == handed[1]

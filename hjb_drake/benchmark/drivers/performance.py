@@ -39,6 +39,7 @@ import os
 import pstats
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -180,16 +181,26 @@ def controller_update_timer(controller):
     return prepare, update
 
 
-def time_controller(controller, states, repeats) -> np.ndarray:
+def controller_pass(controller, states) -> Callable[[], np.ndarray]:
+    """A pass timing one update of `controller` at each of `states` (its
+    context is built once, here; each call of the pass returns the times)."""
     prepare, update = controller_update_timer(controller)
-    times = []
-    for _ in range(repeats):
+
+    def run() -> np.ndarray:
+        times = []
         for item in states:
             prepare(item)
             start = time.perf_counter()
             update(item)
             times.append(time.perf_counter() - start)
-    return np.array(times)
+        return np.array(times)
+
+    return run
+
+
+def time_controller(controller, states, repeats) -> np.ndarray:
+    run = controller_pass(controller, states)
+    return np.concatenate([run() for _ in range(repeats)])
 
 
 def _time_midway(config, kinematics, spheres, states, repeats) -> np.ndarray:
@@ -251,12 +262,13 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
             "DoDifferentialInverseKinematics alone (QP)": lambda: time_each(
                 diffik, states, 1
             ),
-            "minimal loop's controller update (the yardstick)": lambda: (
-                time_minimal_update(kinematics, states, 1)
+            # (Each pass's controllers and contexts built once, not per round.)
+            "minimal loop's controller update (the yardstick)": minimal_update_pass(
+                kinematics, states
             ),
-            "HJB controller update": lambda: time_controller(hjb, states, 1),
-            "drake_diffik controller update": lambda: time_controller(
-                controllers["drake_diffik"], states, 1
+            "HJB controller update": controller_pass(hjb, states),
+            "drake_diffik controller update": controller_pass(
+                controllers["drake_diffik"], states
             ),
         },
         repeats,
@@ -327,10 +339,11 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
     return lines
 
 
-def time_minimal_update(kinematics, states, repeats) -> np.ndarray:
-    """The minimal loop's controller update (``MinimalHjbController``: eq.
-    (16) and a saturation, nothing else) at each state, on a context of its
-    own: the machine's yardstick for the per-update figures."""
+def minimal_update_pass(kinematics, states) -> Callable[[], np.ndarray]:
+    """A pass timing the minimal loop's controller update
+    (``MinimalHjbController``: eq. (16) and a saturation, nothing else) at
+    each state, each on a controller and context of its own, built once
+    here: the machine's yardstick for the per-update figures."""
     Q, R = resolve_gains("default")
     updates = []
     for q, X_r in states:
@@ -345,13 +358,16 @@ def time_minimal_update(kinematics, states, repeats) -> np.ndarray:
         context = controller.CreateDefaultContext()
         controller.get_input_port().FixValue(context, q)
         updates.append((controller, context, context.get_mutable_discrete_state()))
-    times = []
-    for _ in range(repeats):
+
+    def run() -> np.ndarray:
+        times = []
         for controller, context, state in updates:
             start = time.perf_counter()
             controller._update(context, state)
             times.append(time.perf_counter() - start)
-    return np.array(times)
+        return np.array(times)
+
+    return run
 
 
 def _best_wall_times(runs: dict, repeats: int) -> dict[str, float]:

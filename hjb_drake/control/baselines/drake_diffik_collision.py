@@ -294,13 +294,18 @@ class DrakeDiffIkCollisionController(JointVelocityController):
             twist: target twist Ẋ_r = [v ; ω] (6,).
             t: time, s (where the moving obstacles are).
         """
+        V_WE = desired_spatial_velocity(
+            e, twist, self._position_gain, self._orientation_gain
+        )
+        return self._solve_for(q, X, V_WE, t)
+
+    def _solve_for(self, q, X, V_WE, t: float) -> np.ndarray:
+        """`solve` for the desired spatial velocity V_WE ([ω ; v], at the
+        end effector) already formed."""
         q = np.asarray(q, dtype=float)
         self._place_moving_obstacles(t)
         plant, plant_context = self._checker_plant, self._plant_context
         plant.SetPositions(plant_context, q)
-        V_WE = desired_spatial_velocity(
-            e, twist, self._position_gain, self._orientation_gain
-        )
         p_WT = self._frame.CalcPoseInWorld(plant_context).translation()
         V_WT = shift_spatial_velocity(V_WE, np.asarray(X, dtype=float)[:3] - p_WT)
         self._bus.Set(self._frame_name, AbstractValue.Make(SpatialVelocity(V_WT)))
@@ -317,10 +322,10 @@ class DrakeDiffIkCollisionController(JointVelocityController):
     def compute(
         self, step: ControllerInput, memory: DiffIkCollisionMemory
     ) -> ControllerOutput:
-        velocity = self.solve(step.q, step.X, step.e, step.twist, step.t)
         V = desired_spatial_velocity(
             step.e, step.twist, self._position_gain, self._orientation_gain
         )
+        velocity = self._solve_for(step.q, step.X, V, step.t)
         failed = bool(np.all(velocity == 0.0) and np.any(V != 0.0))
         if self._acceleration is not None:
             previous = (
