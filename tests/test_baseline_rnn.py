@@ -4,6 +4,8 @@ obstacle inequalities in one tick, and episodes."""
 import numpy as np
 from helpers import baseline_factory
 from helpers import kinematic_scenario as _scenario
+from hypothesis import given
+from hypothesis import strategies as st
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
 
 from hjb_drake.apps.episode.run import run_scenario
@@ -12,6 +14,7 @@ from hjb_drake.control.baselines.obstacle_terms import closest_pairs, obstacle_a
 from hjb_drake.control.baselines.rnn import (
     RnnConfig,
     assemble_qp,
+    integrate_network,
     network_residual,
     solve_qp_rnn,
 )
@@ -155,6 +158,48 @@ def test_the_network_equals_the_qp_solution(kinematics, spheres):
     # The QPs did exercise both kinds of constraint.
     assert obstacle_active >= 3
     assert box_active >= 3
+
+
+def _network_as_written(M, c, lo, hi, y, alpha, steps, tolerance):
+    # The substeps as the docstring writes them, in fresh arrays.
+    residual = np.inf
+    for taken in range(steps + 1):
+        z = M @ y + c
+        rate = np.maximum(np.minimum(z - y, hi), lo) - z
+        if taken % 4 == 0 or taken == steps:
+            residual = float(np.abs(rate).max())
+            if residual < tolerance or taken == steps:
+                break
+        y = y + alpha * rate
+    return taken, residual, y
+
+
+@given(
+    st.integers(0, 2**32 - 1),
+    st.integers(1, 12),
+    st.integers(0, 400),
+    st.sampled_from([0.0, 1e-9, 1e-4]),
+)
+def test_the_in_place_substeps_are_the_written_ones_bit_for_bit(
+    seed, size, steps, tolerance
+):
+    rng = np.random.default_rng(seed)
+    root = rng.normal(size=(size, size))
+    M = root @ root.T
+    M /= np.linalg.eigvalsh(M)[-1]
+    c = rng.normal(size=size)
+    lo = np.where(rng.random(size) < 0.3, -np.inf, rng.uniform(-2.0, 0.0, size))
+    hi = rng.uniform(0.0, 2.0, size)
+    y0 = rng.normal(size=size) * rng.choice([0.0, 1.0])
+    alpha = float(rng.uniform(0.05, 1.0))
+    y = y0.copy()
+    taken, residual = integrate_network(M, c, lo, hi, y, alpha, steps, tolerance)
+    expected_taken, expected_residual, expected_y = _network_as_written(
+        M, c, lo, hi, y0, alpha, steps, tolerance
+    )
+    assert (taken, residual) == (expected_taken, expected_residual)
+    assert np.array_equal(y, expected_y)
+    assert taken <= steps
 
 
 def test_obstacle_constraints_hold_to_first_order_in_a_tick(kinematics, spheres):

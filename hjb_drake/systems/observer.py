@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import GeometryId, QueryObject, Role
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 from hjb_drake.control.laws import collision_cost
 from hjb_drake.geometry import obstacles as obstacle_geometry
@@ -96,17 +96,10 @@ class CollisionCostObserver(LeafSystem):
             "query_object", AbstractValue.Make(QueryObject())
         )
         state_and_time = {self._state_port.ticket(), self.time_ticket()}
-        # p_E, once per state for both outputs that need it.
-        # (Its index is kept, not the entry: a held CacheEntry keeps the
-        # system, and its diagram, alive; see hjb_drake.systems.callbacks.)
-        self._end_effector_cache_index = self.DeclareCacheEntry(
-            "end_effector_position",
-            ValueProducer(
-                allocate=AbstractValue.Make(np.zeros(3)).Clone,
-                calc=weak_method(self._calc_end_effector_position),
-            ),
-            {self._state_port.ticket()},
-        ).cache_index()
+        # (p_E is computed by each output that needs it, not kept in a cache
+        # entry: a loop evaluates collision_cost alone, at every tick, and a
+        # Python cache entry's evaluation cost several times the forward
+        # kinematics it would save.)
         self.DeclareVectorOutputPort(
             "collision_cost",
             BasicVector(1),
@@ -143,16 +136,11 @@ class CollisionCostObserver(LeafSystem):
             return self._centers
         return obstacle_geometry.centers(self._obstacles, context.get_time())
 
-    def _calc_end_effector_position(self, context, value) -> None:
-        value.set_value(
-            self._end_effector_at(self._state_port.Eval(context)[: self._n])
-        )
-
     def _end_effector_at(self, q) -> np.ndarray:
         return self._kinematics.transform(q).translation()
 
     def _end_effector_position(self, context) -> np.ndarray:
-        return self.get_cache_entry(self._end_effector_cache_index).Eval(context)
+        return self._end_effector_at(self._state_port.Eval(context)[: self._n])
 
     def _calc_cost(self, context, output) -> None:
         if self.num_obstacles == 0:

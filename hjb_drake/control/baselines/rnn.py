@@ -183,26 +183,48 @@ def solve_qp_rnn(
     if not np.all(np.isfinite(y)):
         y = np.zeros(k + n)
     alpha = min((duration / steps) / eps, 1.0)
-    taken, residual = 0, np.inf
-    for taken in range(steps + 1):
-        z = M @ y
-        z += c
-        rate = z - y
-        np.minimum(rate, hi_s, out=rate)
-        np.maximum(rate, lo_s, out=rate)
-        rate -= z
-        # The equilibrium test is cheap but not free: every few substeps.
-        if taken % _CHECK_EVERY == 0 or taken == steps:
-            residual = float(np.abs(rate).max())
-            if residual < tolerance or taken == steps:
-                break
-        y += alpha * rate
+    taken, residual = integrate_network(M, c, lo_s, hi_s, y, alpha, steps, tolerance)
     if info is not None:
         info["steps"] = taken
         info["residual"] = residual
     state = row_scale * y
     u = G @ state + u_free
     return u, state
+
+
+def integrate_network(M, c, lo, hi, y, alpha: float, steps: int, tolerance: float):
+    """Runs the scaled network's Euler substeps on the dual state `y` in
+    place: ``z = M y + c; rate = P_[lo, hi](z − y) − z; y += α rate``,
+    testing ``‖rate‖∞ < tolerance`` every ``_CHECK_EVERY`` substeps and after
+    the last. Returns (the substeps run, the last residual tested).
+
+    (The substeps are most of this baseline's time, and numpy's per-call
+    cost most of theirs: every array is written in place into buffers
+    allocated once, and the ufuncs are called directly; the same
+    operations in the same order, so the same numbers.)"""
+    size = y.shape[0]
+    z = np.empty(size)
+    rate = np.empty(size)
+    magnitude = np.empty(size)
+    matmul, add, subtract, multiply = np.matmul, np.add, np.subtract, np.multiply
+    minimum, maximum, absolute = np.minimum, np.maximum, np.absolute
+    largest_of = np.maximum.reduce
+    taken, residual = 0, np.inf
+    for taken in range(steps + 1):
+        matmul(M, y, out=z)
+        add(z, c, out=z)
+        subtract(z, y, out=rate)
+        minimum(rate, hi, out=rate)
+        maximum(rate, lo, out=rate)
+        subtract(rate, z, out=rate)
+        # The equilibrium test is cheap but not free: every few substeps.
+        if taken % _CHECK_EVERY == 0 or taken == steps:
+            residual = float(largest_of(absolute(rate, out=magnitude)))
+            if residual < tolerance or taken == steps:
+                break
+        multiply(rate, alpha, out=rate)
+        add(y, rate, out=y)
+    return taken, residual
 
 
 def _cholesky_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
