@@ -166,7 +166,7 @@ def _network_as_written(M, c, lo, hi, y, alpha, steps, tolerance):
     for taken in range(steps + 1):
         z = M @ y + c
         rate = np.maximum(np.minimum(z - y, hi), lo) - z
-        if taken % 4 == 0 or taken == steps:
+        if taken % rnn._CHECK_EVERY == 0 or taken == steps:
             residual = float(np.abs(rate).max())
             if residual < tolerance or taken == steps:
                 break
