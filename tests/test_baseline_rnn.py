@@ -174,6 +174,30 @@ def _network_as_written(M, c, lo, hi, y, alpha, steps, tolerance):
     return taken, residual, y
 
 
+def _network_case(seed, size):
+    # A scaled network as solve_qp_rnn builds one: M symmetric positive
+    # semidefinite of unit norm, some rows without a lower bound.
+    rng = np.random.default_rng(seed)
+    root = rng.normal(size=(size, size))
+    M = root @ root.T
+    M /= np.linalg.eigvalsh(M)[-1]
+    c = rng.normal(size=size)
+    lo = np.where(rng.random(size) < 0.3, -np.inf, rng.uniform(-2.0, 0.0, size))
+    hi = rng.uniform(0.0, 2.0, size)
+    return M, c, lo, hi, rng
+
+
+def _assert_substeps_as_written(M, c, lo, hi, y0, alpha, steps, tolerance):
+    y = y0.copy()
+    taken, residual = integrate_network(M, c, lo, hi, y, alpha, steps, tolerance)
+    expected_taken, expected_residual, expected_y = _network_as_written(
+        M, c, lo, hi, y0, alpha, steps, tolerance
+    )
+    assert (taken, residual) == (expected_taken, expected_residual)
+    assert np.array_equal(y, expected_y)
+    return taken
+
+
 @given(
     st.integers(0, 2**32 - 1),
     st.integers(1, 12),
@@ -183,23 +207,25 @@ def _network_as_written(M, c, lo, hi, y, alpha, steps, tolerance):
 def test_the_in_place_substeps_are_the_written_ones_bit_for_bit(
     seed, size, steps, tolerance
 ):
-    rng = np.random.default_rng(seed)
-    root = rng.normal(size=(size, size))
-    M = root @ root.T
-    M /= np.linalg.eigvalsh(M)[-1]
-    c = rng.normal(size=size)
-    lo = np.where(rng.random(size) < 0.3, -np.inf, rng.uniform(-2.0, 0.0, size))
-    hi = rng.uniform(0.0, 2.0, size)
+    M, c, lo, hi, rng = _network_case(seed, size)
     y0 = rng.normal(size=size) * rng.choice([0.0, 1.0])
     alpha = float(rng.uniform(0.05, 1.0))
-    y = y0.copy()
-    taken, residual = integrate_network(M, c, lo, hi, y, alpha, steps, tolerance)
-    expected_taken, expected_residual, expected_y = _network_as_written(
-        M, c, lo, hi, y0, alpha, steps, tolerance
-    )
-    assert (taken, residual) == (expected_taken, expected_residual)
-    assert np.array_equal(y, expected_y)
+    taken = _assert_substeps_as_written(M, c, lo, hi, y0, alpha, steps, tolerance)
     assert taken <= steps
+
+
+def test_the_in_place_substeps_stop_where_the_written_ones_do():
+    # The controller's settings (tolerance 1e-9, 3000 substeps, cold start):
+    # the networks stop at once, part way, or run out, and in every case
+    # after the same substeps, at the same state.
+    outcomes = set()
+    for seed in range(20):
+        M, c, lo, hi, _ = _network_case(seed, 6)
+        taken = _assert_substeps_as_written(M, c, lo, hi, np.zeros(6), 1.0, 3000, 1e-9)
+        outcomes.add(
+            "at once" if taken == 0 else "ran out" if taken == 3000 else "part"
+        )
+    assert outcomes == {"at once", "part", "ran out"}
 
 
 def test_obstacle_constraints_hold_to_first_order_in_a_tick(kinematics, spheres):

@@ -24,10 +24,22 @@ def test_alternated_rounds_warm_each_pass_and_interleave_them():
     assert times["b"].tolist() == [4.0, 8.0, 12.0]
 
 
-def test_best_wall_times_alternate_the_runs_and_keep_each_ones_shortest():
+def test_best_wall_times_alternate_the_runs_and_keep_each_ones_shortest(
+    monkeypatch,
+):
     calls = []
     runs = {"ours": lambda: calls.append("ours"), "minimal": lambda: calls.append("m")}
+    # A clock whose readings make ours take 3, 1, 2, 4 s and the minimal loop
+    # 5, 6, 2, 7 s, round after round.
+    durations = iter([3.0, 5.0, 1.0, 6.0, 2.0, 2.0, 4.0, 7.0])
+    readings = []
+    for duration in durations:
+        start = readings[-1] + 1.0 if readings else 0.0
+        readings += [start, start + duration]
+    clock = iter(readings)
+    monkeypatch.setattr(
+        performance, "time", type("Clock", (), {"perf_counter": lambda: next(clock)})
+    )
     best = performance._best_wall_times(runs, 4)
     assert calls == ["ours", "m"] * 4
-    assert set(best) == {"ours", "minimal"}
-    assert all(value >= 0.0 for value in best.values())
+    assert best == {"ours": 1.0, "minimal": 2.0}
