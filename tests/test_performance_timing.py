@@ -1,6 +1,8 @@
 """How benchmarks/performance.py times what its ratios compare: alternated,
 each timed pass after an untimed one of its own (no timing asserted)."""
 
+import types
+
 import numpy as np
 
 from hjb_drake.benchmark.drivers import performance
@@ -38,7 +40,7 @@ def test_best_wall_times_alternate_the_runs_and_keep_each_ones_shortest(
         readings += [start, start + duration]
     clock = iter(readings)
     monkeypatch.setattr(
-        performance, "time", type("Clock", (), {"perf_counter": lambda: next(clock)})
+        performance, "time", types.SimpleNamespace(perf_counter=lambda: next(clock))
     )
     best = performance._best_wall_times(runs, 4)
     assert calls == ["ours", "m"] * 4
