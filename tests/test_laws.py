@@ -5,7 +5,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from hjb_drake.control import laws
+from hjb_drake.control import hjb_kernel, laws
 
 finite = st.floats(-1.0, 1.0, allow_nan=False)
 joint_angles = arrays(np.float64, 6, elements=st.floats(-np.pi, np.pi))
@@ -251,14 +251,19 @@ def test_sampled_data_scale_matches_the_eigenvalue_definition():
     assert 50 < active < 250  # both branches were exercised
 
 
-def test_the_guard_eigenvalue_is_numpys():
-    # The sampled-data guard calls numpy's eigvalsh ufunc directly: the same
-    # number as the public function, to the bit.
+def test_the_guard_eigenvalue_is_lapacks():
+    # The guard's λ_max (compiled Jacobi rotations) against LAPACK's, over
+    # scales, ranks and repeated eigenvalues.
     rng = np.random.default_rng(7)
-    for _ in range(50):
-        A = rng.normal(size=(6, 6))
-        M = A @ A.T
-        assert laws._largest_eigenvalue(M) == float(np.linalg.eigvalsh(M)[-1])
+    cases = [np.zeros((6, 6)), np.eye(6), np.diag([3.0, 1, 1, 1, 1, 3.0])]
+    for scale in (1e-8, 1e-3, 1.0, 1e3, 1e8):
+        for rank in (1, 3, 6):
+            A = rng.normal(size=(6, rank)) * scale
+            cases.append(A @ A.T)
+    for M in cases:
+        expected = float(np.linalg.eigvalsh(M)[-1])
+        got = hjb_kernel.largest_eigenvalue(M)
+        assert abs(got - expected) <= 1e-13 * max(abs(expected), 1e-300)
 
 
 def test_hjb_law_checks_its_weights_once():

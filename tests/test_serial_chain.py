@@ -1,5 +1,4 @@
-"""The compiled chain against Drake's kinematics (issue 15, branch
-compiled-tick)."""
+"""The compiled serial chain against Drake's kinematics."""
 
 import numpy as np
 import pytest

@@ -1,8 +1,10 @@
-"""The paper's control laws and costs, as pure numpy functions.
+"""The paper's control laws and costs, as pure functions.
 
 Nothing here knows about Drake systems: every function maps arrays to arrays,
 so it can be tested alone and reused by the controller, the baselines and the
-benchmark.
+benchmark. The HJB law's per-step arithmetic (eq. (16), the sampled-data
+guard, the saturation, the residual) is compiled in ``hjb_kernel``, which
+``HjbLaw`` and ``sampled_data_scale`` call; the rest is numpy.
 
 Notation (paper sections II-IV, typos fixed as in ARCHITECTURE.md):
     e      pose error X ⊖ X_r (6,), translational part first, in W
@@ -36,24 +38,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hjb_drake.control import hjb_kernel
 from hjb_drake.geometry.shapes import norms
-
-try:
-    # numpy's own LAPACK ufunc behind ``np.linalg.eigvalsh`` (lower triangle),
-    # called directly: the public wrapper's checks and error-state context
-    # cost more than the 6×6 eigenvalue problem the guard solves at every
-    # control step. Same routine, same numbers; the public function where a
-    # numpy lacks it.
-    from numpy.linalg._umath_linalg import eigvalsh_lo as _eigvalsh_lower
-
-    def _largest_eigenvalue(M) -> float:
-        return float(_eigvalsh_lower(M, signature="d->d")[-1])
-
-except ImportError:  # pragma: no cover (numpy without the private ufunc)
-
-    def _largest_eigenvalue(M) -> float:
-        return float(np.linalg.eigvalsh(M)[-1])
-
 
 # ‖Jᵀe‖ below this (units of J times e) means "no feedback direction": at the
 # goal, or with e in the left null space of J at a singularity.
@@ -231,40 +217,10 @@ def sampled_data_scale(J, e, Q, R, period, step_fraction, collision_cost=0.0) ->
     magnitude_squared = max(
         float(e @ (np.asarray(Q, dtype=float) * e)) + collision_cost, 0.0
     )
-    return _sampled_data_scale(
-        J,
-        np.asarray(R, dtype=float),
-        gradient_norm,
-        magnitude_squared,
-        period,
-        step_fraction,
+    R = np.asarray(R, dtype=float)
+    return hjb_kernel.guard_scale(
+        J, R**-0.25, gradient_norm, magnitude_squared, period, step_fraction
     )
-
-
-def _sampled_data_scale(
-    J, R, gradient_norm, magnitude_squared, period, step_fraction
-) -> float:
-    return _sampled_data_scale_weighted(
-        J * (R**-0.25), gradient_norm, magnitude_squared, period, step_fraction
-    )
-
-
-def _sampled_data_scale_weighted(
-    weighted, gradient_norm, magnitude_squared, period, step_fraction
-) -> float:
-    """`sampled_data_scale` from ``J R^{-1/4}``."""
-    gain_per_lambda = period * math.sqrt(magnitude_squared) / gradient_norm
-    # λ_max of J R^{-1/2} Jᵀ is at most its trace ‖J R^{-1/4}‖_F²: when even
-    # that bound leaves the loop inside the margin, the guard is inactive and
-    # the eigenvalue problem is skipped (this runs at every control step).
-    if not gain_per_lambda * float(np.vdot(weighted, weighted)) > step_fraction:
-        return 1.0
-    # λ_max of J R^{-1/2} Jᵀ: the largest eigenvalue of a 6×6 symmetric matrix.
-    lambda_max = _largest_eigenvalue(weighted @ weighted.T)
-    loop_gain = gain_per_lambda * lambda_max
-    if not loop_gain > step_fraction:
-        return 1.0
-    return step_fraction / loop_gain
 
 
 def potential(e, Q, collision_cost=0.0) -> float:
@@ -370,6 +326,12 @@ class HjbLaw:
             self.period is not None and self.step_fraction is not None,
         )
 
+    @property
+    def has_finite_weights(self) -> bool:
+        """Whether Q, R and the limits are finite (else every command is a
+        fault)."""
+        return self._finite_weights
+
     def __call__(self, J, e, collision_cost=0.0, xdot_r=None) -> HjbCommand:
         """The command at one step: `J` (6, n), `e` (6,), C_o, and the target
         twist Ẋ_r (6,) or None."""
@@ -393,28 +355,22 @@ class HjbLaw:
         n = J.shape[1]
         if not self._finite_weights:
             return _faulted_command(n)
-        # The quantities every part shares, computed once per step: Jᵀe,
-        # ‖Jᵀe‖ and eᵀQe + C_o.
-        gradient = J.T @ e
-        gradient_norm = math.sqrt(float(gradient @ gradient))
-        error_cost = float(e @ (self.Q * e))
-        magnitude_squared = max(error_cost + C_o, 0.0)
-        if gradient_norm > self.feedback_threshold:
-            magnitude = math.sqrt(magnitude_squared)
-            feedback = gradient * (-magnitude / gradient_norm) / self._sqrt_R
-        else:
-            feedback = np.zeros(n)
-        feedback_scale = 1.0
-        if self._guarded and gradient_norm > 0.0:
-            feedback_scale = _sampled_data_scale_weighted(
-                J * self._R_quarter_inverse,
-                gradient_norm,
-                magnitude_squared,
-                self.period,
-                self.step_fraction,
+        # Eq. (16) and the guard, compiled (``hjb_kernel``; its arithmetic
+        # is the law's one definition).
+        feedback, feedback_scale, error_cost, magnitude_squared = (
+            hjb_kernel.hjb_feedback(
+                J,
+                e,
+                C_o,
+                self.Q,
+                self._sqrt_R,
+                self._R_quarter_inverse,
+                self._guarded,
+                self.period if self._guarded else 0.0,
+                self.step_fraction if self._guarded else 0.0,
+                self.feedback_threshold,
             )
-            if feedback_scale != 1.0:
-                feedback = feedback * feedback_scale
+        )
         velocity = feedback
         # (A list's `any`: numpy's costs more than the whole 6-vector.)
         if twist is not None and any(twist.tolist()):
@@ -424,17 +380,11 @@ class HjbLaw:
                 max_damping=self.max_damping,
             )
             velocity = feedback + J_pinv @ twist
-        velocity, scale = saturate_velocity(velocity, self.velocity_limits)
-        if scale != 1.0:
-            feedback = feedback * scale
-        if not math.isfinite(sum(velocity.tolist())):
+        velocity, feedback, scale, residual, finite = hjb_kernel.saturated_command(
+            velocity, feedback, self.velocity_limits, self.R, magnitude_squared
+        )
+        if not finite:
             return _faulted_command(n)
-        if magnitude_squared > 0.0:
-            residual = (
-                float(feedback @ (self.R * feedback)) - magnitude_squared
-            ) / magnitude_squared
-        else:
-            residual = 0.0
         return HjbCommand(
             velocity=velocity,
             feedback=feedback,

@@ -12,6 +12,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
+from hjb_drake.model.serial_chain import SerialChain
 from hjb_drake.task_space import pose_from_rigid_transform
 
 # The rows of a spatial-velocity Jacobian, translational first.
@@ -57,6 +58,16 @@ class ArmKinematics:
     def p_TE(self) -> np.ndarray:
         """The end effector's offset from the flange, in the flange frame."""
         return self._p_TE.copy()
+
+    def serial_chain(self) -> SerialChain:
+        """The chain from W to E as arrays, for the compiled per-tick path
+        (``SerialChain``: the same pose and Jacobian to rounding).
+
+        Raises:
+            ValueError: when the plant's chain to E is not revolute joints
+                and welds.
+        """
+        return SerialChain.from_plant(self._plant, self._frame_T, self._p_TE)
 
     def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
         return (

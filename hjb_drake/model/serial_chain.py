@@ -1,7 +1,7 @@
 """The arm's kinematic chain as arrays, and its pose and Jacobian compiled.
 
-Work in progress for issue 15 (branch ``compiled-tick``): the per-tick
-path of the controllers in one compiled call. ``SerialChain`` reads a
+For the controllers' per-tick path in one compiled call (issue 15;
+``hjb_drake.control.hjb_kernel``). ``SerialChain`` reads a
 plant's chain from the world to a frame once (each joint's fixed
 transforms, its axis, its velocity index); ``pose_and_jacobian`` is the
 forward kinematics and the geometric Jacobian of that chain, compiled with
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JointIndex
+from pydrake.multibody.tree import Frame, JointIndex
 
 
 @dataclass(frozen=True)
@@ -37,18 +37,25 @@ class SerialChain:
     velocity: np.ndarray
     X_CE: np.ndarray
 
-    @property
-    def num_velocities(self) -> int:
-        return int((self.velocity >= 0).sum())
-
     @staticmethod
     def from_plant(
-        plant: MultibodyPlant, end_frame_name: str = "tool0", p_TE=(0.0, 0.0, 0.0)
+        plant: MultibodyPlant, end_frame: Frame | str = "tool0", p_TE=(0.0, 0.0, 0.0)
     ) -> SerialChain:
-        """Reads the chain to `end_frame_name` (translated by `p_TE`, in
-        that frame) from a finalized plant whose joints on it are revolute
-        joints and welds."""
-        end_frame = plant.GetFrameByName(end_frame_name)
+        """Reads the chain to `end_frame` (a frame or its name; translated
+        by `p_TE`, in that frame) from a finalized plant whose joints on it
+        are revolute joints and welds, each revolute joint's position at its
+        velocity's index.
+
+        Raises:
+            ValueError: naming the joint the chain cannot take.
+        """
+        if isinstance(end_frame, str):
+            end_frame = plant.GetFrameByName(end_frame)
+        if plant.num_positions() != plant.num_velocities():
+            raise ValueError(
+                "SerialChain needs as many positions as velocities, got "
+                f"{plant.num_positions()} and {plant.num_velocities()}"
+            )
         joint_of = {}
         for index in range(plant.num_joints()):
             joint = plant.get_joint(JointIndex(index))
@@ -74,6 +81,11 @@ class SerialChain:
                 .GetAsMatrix4()
             )
             if joint.type_name() == "revolute":
+                if joint.position_start() != joint.velocity_start():
+                    raise ValueError(
+                        f"SerialChain needs {joint.name()}'s position and velocity "
+                        "at one index"
+                    )
                 axes[j] = joint.revolute_axis()
                 velocity[j] = joint.velocity_start()
             elif joint.num_velocities() != 0:
@@ -89,7 +101,7 @@ class SerialChain:
         """Returns (X, J) at q: X = [p ; quaternion wxyz] (7,), J = [Jv ; Jw]
         (6, n) in W, as ``ArmKinematics.pose_and_jacobian``."""
         X = np.empty(7)
-        J = np.empty((6, self.num_velocities))
+        J = np.zeros((6, len(q)))
         pose_and_jacobian(
             np.asarray(q, dtype=float),
             self.fixed,
@@ -102,7 +114,7 @@ class SerialChain:
         return X, J
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _times(A, B):
     # A @ B for 4 x 4 transforms (numba's `@` would need scipy's BLAS).
     C = np.empty((4, 4))
@@ -117,7 +129,7 @@ def _times(A, B):
     return C
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _rotation(axis, angle):
     # The rotation by `angle` about the unit `axis` (Rodrigues), as 4 x 4.
     c, s = math.cos(angle), math.sin(angle)
@@ -137,7 +149,7 @@ def _rotation(axis, angle):
     return T
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _quaternion(T, out):
     # The unit quaternion (w, x, y, z) of T's rotation block, w >= 0
     # (Shepperd's branches: the largest of the four candidates).
@@ -171,14 +183,14 @@ def _quaternion(T, out):
     out[0], out[1], out[2], out[3] = w, x, y, z
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def pose_and_jacobian(q, fixed, axes, velocity, X_CE, X_out, J_out):
     """Writes the end frame's pose [p ; wxyz] (7,) into `X_out` and its
-    geometric Jacobian [Jv ; Jw] (6, n), in W, into `J_out`, at q (the
-    arrays of a ``SerialChain``)."""
-    n = J_out.shape[1]
+    geometric Jacobian [Jv ; Jw] (6, n), in W, into the chain's columns of
+    `J_out` (the others are left as they are: give zeros), at q (the arrays
+    of a ``SerialChain``)."""
     T = np.eye(4)
-    origins = np.empty((n, 3))
+    origins = np.zeros((fixed.shape[0], 3))
     for j in range(fixed.shape[0]):
         T = _times(T, fixed[j, 0])
         v = velocity[j]
@@ -187,17 +199,20 @@ def pose_and_jacobian(q, fixed, axes, velocity, X_CE, X_out, J_out):
                 J_out[3 + i, v] = (
                     T[i, 0] * axes[j, 0] + T[i, 1] * axes[j, 1] + T[i, 2] * axes[j, 2]
                 )
-                origins[v, i] = T[i, 3]
+                origins[j, i] = T[i, 3]
             T = _times(T, _rotation(axes[j], q[v]))
         T = _times(T, fixed[j, 1])
     T = _times(T, X_CE)
-    for v in range(n):
+    # A revolute joint's column: [ω × (p_E − o) ; ω], ω its axis in W
+    # through its origin o.
+    for j in range(fixed.shape[0]):
+        v = velocity[j]
+        if v < 0:
+            continue
         wx, wy, wz = J_out[3, v], J_out[4, v], J_out[5, v]
-        rx, ry, rz = (
-            T[0, 3] - origins[v, 0],
-            T[1, 3] - origins[v, 1],
-            T[2, 3] - origins[v, 2],
-        )
+        rx = T[0, 3] - origins[j, 0]
+        ry = T[1, 3] - origins[j, 1]
+        rz = T[2, 3] - origins[j, 2]
         J_out[0, v] = wy * rz - wz * ry
         J_out[1, v] = wz * rx - wx * rz
         J_out[2, v] = wx * ry - wy * rx

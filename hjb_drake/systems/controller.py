@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
-from hjb_drake.control import laws
+from hjb_drake.control import hjb_kernel, laws
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.systems.velocity_controller import (
     ControllerInput,
@@ -106,6 +108,36 @@ class HjbController(JointVelocityController):
             max_damping=max_damping,
         )
 
+        # The regulation tick's arrays (``hjb_kernel.regulation_tick``): the
+        # arm's chain and the law's weights, limits and options; None when
+        # the chain is not one the kernel takes (the general update then).
+        try:
+            chain = kinematics.serial_chain()
+        except ValueError:
+            self._tick_arrays = None
+        else:
+            law = self._law
+            self._tick_arrays = (
+                chain.fixed,
+                chain.axes,
+                chain.velocity,
+                chain.X_CE,
+                np.array(law.Q),
+                np.sqrt(law.R),
+                law.R**-0.25,
+                np.array(law.R),
+                np.array(law.velocity_limits),
+                np.array(
+                    [
+                        float(law.period is not None and law.step_fraction is not None),
+                        law.period or 0.0,
+                        law.step_fraction or 0.0,
+                        law.feedback_threshold,
+                    ]
+                ),
+            )
+        self._tick_out = np.empty(n + 9)
+
     @property
     def law(self) -> laws.HjbLaw:
         return self._law
@@ -117,6 +149,55 @@ class HjbController(JointVelocityController):
     @property
     def R(self) -> np.ndarray:
         return self._law.R.copy()
+
+    def _update(self, context, state) -> None:
+        # A regulation tick is one compiled call (the input check, the pose
+        # and Jacobian, the pose error and the law: ``hjb_kernel``), then
+        # the command stage if any; tracking (a nonzero target twist),
+        # latency compensation, non-finite weights and a chain the kernel
+        # does not take run the general update (``compute``).
+        if (
+            self._tick_arrays is None
+            or self._latency_periods != 0
+            or not self._law.has_finite_weights
+            or (
+                self._twist_port.HasValue(context)
+                and any(self._twist_port.Eval(context).tolist())
+            )
+        ):
+            super()._update(context, state)
+            return
+        n = self._n
+        x = self._state_port.Eval(context)
+        X_r = self._pose_port.Eval(context)
+        cost = (
+            float(self._cost_port.Eval(context)[0])
+            if self._cost_port.HasValue(context)
+            else 0.0
+        )
+        out = self._tick_out
+        start = time.perf_counter()
+        code = hjb_kernel.regulation_tick(x, X_r, cost, *self._tick_arrays, out)
+        elapsed = time.perf_counter() - start
+        discrete = state.get_mutable_discrete_state()
+        if code != hjb_kernel.TICK_OK:
+            u, limited = self._fault_command(context, discrete)
+            if code == hjb_kernel.TICK_BAD_INPUT:
+                e, elapsed = np.zeros(6), 0.0
+            else:
+                e = out[n : n + 6]
+            self._write(discrete, u, e, (0.0, 0.0, 0.0, 1.0, elapsed, limited))
+            return
+        u = out[:n]
+        limited = 0.0
+        if self._stage is not None:
+            u, limited = self._limit(context, discrete, u.copy(), x[:n])
+        self._write(
+            discrete,
+            u,
+            out[n : n + 6],
+            (out[n + 6], out[n + 7], out[n + 8], 0.0, elapsed, limited),
+        )
 
     def compute(self, step: ControllerInput, memory) -> ControllerOutput:
         # (The base class checked the measurements: J and e are finite.)
