@@ -136,7 +136,6 @@ class HjbController(JointVelocityController):
                     ]
                 ),
             )
-        self._tick_out = np.empty(n + 9)
 
     @property
     def law(self) -> laws.HjbLaw:
@@ -175,7 +174,8 @@ class HjbController(JointVelocityController):
             if self._cost_port.HasValue(context)
             else 0.0
         )
-        out = self._tick_out
+        # (A buffer of its own per call: contexts may be updated on threads.)
+        out = np.empty(n + 9)
         start = time.perf_counter()
         code = hjb_kernel.regulation_tick(x, X_r, cost, *self._tick_arrays, out)
         elapsed = time.perf_counter() - start
