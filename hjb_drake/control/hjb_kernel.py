@@ -8,20 +8,18 @@ sampled-data guard, the saturation and the HJB residual. Per-call numpy
 overhead on 6-vectors was most of the controller's update (issue 15): this
 module is what lets the update run at the minimal pydrake loop's floor.
 
-Every kernel follows numpy's floating-point semantics (``error_model
-="numpy"``: a division by zero gives inf or NaN, never an exception).
+Every kernel follows numpy's floating-point semantics (a division by zero
+gives inf or NaN, never an exception: ``hjb_drake.compiled``).
 """
 
 from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from hjb_drake.compiled import compiled
 from hjb_drake.model.serial_chain import pose_and_jacobian
-
-_compiled = numba.njit(cache=True, error_model="numpy")
 
 # The result codes of `regulation_tick`.
 TICK_OK = 0
@@ -29,7 +27,7 @@ TICK_BAD_INPUT = 1
 TICK_BAD_COMMAND = 2
 
 
-@_compiled
+@compiled
 def largest_eigenvalue(M) -> float:
     """λ_max of a small symmetric matrix: cyclic Jacobi rotations until the
     off-diagonal part is at rounding relative to the whole."""
@@ -69,7 +67,7 @@ def largest_eigenvalue(M) -> float:
     return largest
 
 
-@_compiled
+@compiled
 def guard_scale(
     J, R_quarter_inverse, gradient_norm, magnitude_squared, period, step_fraction
 ):
@@ -101,7 +99,7 @@ def guard_scale(
     return step_fraction / loop_gain
 
 
-@_compiled
+@compiled
 def hjb_feedback(
     J, e, C_o, Q, sqrt_R, R_quarter_inverse, guarded, period, step_fraction, threshold
 ):
@@ -146,7 +144,7 @@ def hjb_feedback(
     return feedback, feedback_scale, error_cost, magnitude_squared
 
 
-@_compiled
+@compiled
 def saturated_command(velocity, feedback, limits, R, magnitude_squared):
     """The whole command scaled to the joint-velocity limits, its direction
     kept (``laws.saturate_velocity``), and the HJB residual of the feedback
@@ -175,7 +173,7 @@ def saturated_command(velocity, feedback, limits, R, magnitude_squared):
     return sent, kept, scale, residual, True
 
 
-@_compiled
+@compiled
 def _end_effector_quaternion_error(X, X_r, e):
     # e[3:] = rotvec(q ⊗ q_r*) of unit quaternions (``task_space.pose_error``).
     w, x, y, z = X[3], X[4], X[5], X[6]
@@ -195,7 +193,7 @@ def _end_effector_quaternion_error(X, X_r, e):
     e[3], e[4], e[5] = px * factor, py * factor, pz * factor
 
 
-@_compiled
+@compiled
 def regulation_tick(
     x,
     X_r,

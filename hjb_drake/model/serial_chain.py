@@ -15,10 +15,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JointIndex
+
+from hjb_drake.compiled import compiled
 
 
 @dataclass(frozen=True)
@@ -114,7 +115,7 @@ class SerialChain:
         return X, J
 
 
-@numba.njit(cache=True, error_model="numpy")
+@compiled
 def _times(A, B):
     # A @ B for 4 x 4 transforms (numba's `@` would need scipy's BLAS).
     C = np.empty((4, 4))
@@ -129,7 +130,7 @@ def _times(A, B):
     return C
 
 
-@numba.njit(cache=True, error_model="numpy")
+@compiled
 def _rotation(axis, angle):
     # The rotation by `angle` about the unit `axis` (Rodrigues), as 4 x 4.
     c, s = math.cos(angle), math.sin(angle)
@@ -149,7 +150,7 @@ def _rotation(axis, angle):
     return T
 
 
-@numba.njit(cache=True, error_model="numpy")
+@compiled
 def _quaternion(T, out):
     # The unit quaternion (w, x, y, z) of T's rotation block, w >= 0
     # (Shepperd's branches: the largest of the four candidates).
@@ -183,7 +184,7 @@ def _quaternion(T, out):
     out[0], out[1], out[2], out[3] = w, x, y, z
 
 
-@numba.njit(cache=True, error_model="numpy")
+@compiled
 def pose_and_jacobian(q, fixed, axes, velocity, X_CE, X_out, J_out):
     """Writes the end frame's pose [p ; wxyz] (7,) into `X_out` and its
     geometric Jacobian [Jv ; Jw] (6, n), in W, into the chain's columns of

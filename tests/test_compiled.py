@@ -1,0 +1,63 @@
+"""``hjb_drake.compiled``: the kernels' numba decorator, cached where numba
+can cache and compiled in the process where it cannot."""
+
+import types
+import warnings
+
+import numpy as np
+import pytest
+
+from hjb_drake import compiled as compiled_module
+from hjb_drake.compiled import KernelCacheWarning, compiled
+
+
+def _scaled_sum(x, s):
+    total = 0.0
+    for value in x:
+        total += value
+    return total / s
+
+
+def _function_without_a_source_file():
+    # numba caches a function beside its source file or under the user's
+    # cache directory, named after that file: the same function with no
+    # file has no cache location, as on a read-only install.
+    code = _scaled_sum.__code__.replace(co_filename="<no source file>")
+    return types.FunctionType(code, _scaled_sum.__globals__, "scaled_sum")
+
+
+def test_a_kernel_numba_cannot_cache_is_compiled_in_the_process_with_one_warning(
+    monkeypatch,
+):
+    monkeypatch.setattr(compiled_module, "_warned", False)
+    with pytest.warns(KernelCacheWarning, match="NUMBA_CACHE_DIR"):
+        kernel = compiled(_function_without_a_source_file())
+    assert kernel(np.array([1.0, 2.0, 3.0]), 2.0) == 3.0
+    # numpy's floating-point semantics: no ZeroDivisionError.
+    assert kernel(np.array([1.0]), 0.0) == np.inf
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        again = compiled(_function_without_a_source_file())
+    assert again(np.array([4.0]), 4.0) == 1.0
+
+
+def test_the_package_kernels_are_cached_without_a_warning(monkeypatch):
+    monkeypatch.setattr(compiled_module, "_warned", False)
+
+    def double(x):
+        return 2.0 * x
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        kernel = compiled(double)
+    assert kernel(1.5) == 3.0
+    assert not compiled_module._warned
+
+
+def test_other_numba_errors_are_not_hidden(monkeypatch):
+    def refuse(**options):
+        raise RuntimeError("something else")
+
+    monkeypatch.setattr(compiled_module.numba, "njit", refuse)
+    with pytest.raises(RuntimeError, match="something else"):
+        compiled(lambda x: x)
