@@ -2,6 +2,7 @@
 obstacle inequalities in one tick, and episodes."""
 
 import numpy as np
+import pytest
 from helpers import baseline_factory
 from helpers import kinematic_scenario as _scenario
 from hypothesis import given
@@ -188,33 +189,42 @@ def _network_case(seed, size):
 
 
 def _assert_substeps_as_written(M, c, lo, hi, y0, alpha, steps, tolerance):
+    # The compiled substeps sum M y in row order, numpy's BLAS in its own:
+    # the same network to rounding, stopped after the same substeps.
     y = y0.copy()
     taken, residual = integrate_network(M, c, lo, hi, y, alpha, steps, tolerance)
     expected_taken, expected_residual, expected_y = _network_as_written(
         M, c, lo, hi, y0, alpha, steps, tolerance
     )
-    assert (taken, residual) == (expected_taken, expected_residual)
-    assert np.array_equal(y, expected_y)
+    assert taken == expected_taken
+    scale = 1.0 + np.abs(expected_y).max() + np.abs(c).max()
+    assert residual == pytest.approx(expected_residual, rel=1e-9, abs=1e-12 * scale)
+    np.testing.assert_allclose(y, expected_y, rtol=0, atol=1e-12 * scale)
     return taken
 
 
-@given(
-    st.integers(0, 2**32 - 1),
-    st.integers(1, 12),
-    st.integers(0, 400),
-    st.sampled_from([0.0, 1e-9, 1e-4]),
-)
-def test_the_in_place_substeps_are_the_written_ones_bit_for_bit(
-    seed, size, steps, tolerance
-):
+@given(st.integers(0, 2**32 - 1), st.integers(1, 12), st.integers(0, 400))
+def test_the_compiled_substeps_are_the_written_ones(seed, size, steps):
+    # (Every substep run: an early stop at a tolerance is tested below, on
+    # fixed cases, where no residual lands within rounding of it.)
     M, c, lo, hi, rng = _network_case(seed, size)
     y0 = rng.normal(size=size) * rng.choice([0.0, 1.0])
     alpha = float(rng.uniform(0.05, 1.0))
-    taken = _assert_substeps_as_written(M, c, lo, hi, y0, alpha, steps, tolerance)
-    assert taken <= steps
+    taken = _assert_substeps_as_written(M, c, lo, hi, y0, alpha, steps, 0.0)
+    assert taken == steps
 
 
-def test_the_in_place_substeps_stop_where_the_written_ones_do():
+def test_the_compiled_substeps_keep_numpys_nan():
+    # A NaN in the state spreads as numpy's minimum and maximum spread it:
+    # the residual is NaN, so the network never reads as settled.
+    M, c, lo, hi, _ = _network_case(1, 4)
+    y = np.array([0.0, np.nan, 0.0, 0.0])
+    taken, residual = integrate_network(M, c, lo, hi, y, 1.0, 8, 1e-9)
+    assert taken == 8
+    assert np.isnan(residual)
+
+
+def test_the_compiled_substeps_stop_where_the_written_ones_do():
     # The controller's settings (tolerance 1e-9, 3000 substeps, cold start):
     # the networks stop at once, part way, or run out, and in every case
     # after the same substeps, at the same state.

@@ -16,10 +16,12 @@ No ``from __future__ import annotations`` here: pydrake's YAML loader reads
 the config's field types at run time.
 """
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from hjb_drake.compiled import compiled
 from hjb_drake.control.baselines.configs import RnnConfig
 from hjb_drake.control.baselines.obstacle_terms import closest_pairs, obstacle_arrays
 from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
@@ -192,38 +194,48 @@ def solve_qp_rnn(
     return u, state
 
 
+@compiled
 def integrate_network(M, c, lo, hi, y, alpha: float, steps: int, tolerance: float):
     """Runs the scaled network's Euler substeps on the dual state `y` in
     place: ``z = M y + c; rate = P_[lo, hi](z − y) − z; y += α rate``,
     testing ``‖rate‖∞ < tolerance`` every ``_CHECK_EVERY`` substeps and after
     the last. Returns (the substeps run, the last residual tested).
 
-    (The substeps are most of this baseline's time, and numpy's per-call
-    cost most of theirs: every array is written in place into buffers
-    allocated once, and the ufuncs are called directly; the same
-    operations in the same order, so the same numbers.)"""
+    (Compiled: the substeps are most of this baseline's time, and were
+    numpy's per-call cost on arrays of a dozen entries. The bounds and the
+    norm keep numpy's NaN semantics; the product M y is summed in row
+    order, so it may round differently from numpy's BLAS.)"""
     size = y.shape[0]
     z = np.empty(size)
     rate = np.empty(size)
-    magnitude = np.empty(size)
-    matmul, add, subtract, multiply = np.matmul, np.add, np.subtract, np.multiply
-    minimum, maximum, absolute = np.minimum, np.maximum, np.absolute
-    largest_of = np.maximum.reduce
     taken, residual = 0, np.inf
     for taken in range(steps + 1):
-        matmul(M, y, out=z)
-        add(z, c, out=z)
-        subtract(z, y, out=rate)
-        minimum(rate, hi, out=rate)
-        maximum(rate, lo, out=rate)
-        subtract(rate, z, out=rate)
+        for i in range(size):
+            total = 0.0
+            for j in range(size):
+                total += M[i, j] * y[j]
+            z[i] = total + c[i]
+        for i in range(size):
+            value = z[i] - y[i]
+            # np.minimum / np.maximum: NaN if either is NaN.
+            if value > hi[i] or math.isnan(hi[i]):
+                value = hi[i]
+            if value < lo[i] or math.isnan(lo[i]):
+                value = lo[i]
+            rate[i] = value - z[i]
         # The equilibrium test is cheap but not free: every few substeps.
         if taken % _CHECK_EVERY == 0 or taken == steps:
-            residual = float(largest_of(absolute(rate, out=magnitude)))
+            residual = 0.0
+            for i in range(size):
+                magnitude = abs(rate[i])
+                if math.isnan(magnitude):
+                    residual = magnitude
+                    break
+                residual = max(residual, magnitude)
             if residual < tolerance or taken == steps:
                 break
-        multiply(rate, alpha, out=rate)
-        add(y, rate, out=y)
+        for i in range(size):
+            y[i] += rate[i] * alpha
     return taken, residual
 
 
