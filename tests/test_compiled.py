@@ -41,7 +41,7 @@ def test_a_kernel_numba_cannot_cache_is_compiled_in_the_process_with_one_warning
     assert again(np.array([4.0]), 4.0) == 1.0
 
 
-def test_the_package_kernels_are_cached_without_a_warning(monkeypatch):
+def test_a_kernel_with_a_cache_location_compiles_without_a_warning(monkeypatch):
     monkeypatch.setattr(compiled_module, "_warned", False)
 
     def double(x):
@@ -52,6 +52,22 @@ def test_the_package_kernels_are_cached_without_a_warning(monkeypatch):
         kernel = compiled(double)
     assert kernel(1.5) == 3.0
     assert not compiled_module._warned
+    # numba's on-disk cache, not its no-cache stand-in (NullCache).
+    assert type(kernel._cache).__name__ == "FunctionCache"
+
+
+def test_the_package_kernels_keep_their_machine_code_on_disk():
+    from hjb_drake.control import hjb_kernel
+    from hjb_drake.control.baselines import rnn
+    from hjb_drake.model import serial_chain
+
+    for kernel in (
+        hjb_kernel.regulation_tick,
+        hjb_kernel.hjb_feedback,
+        serial_chain.pose_and_jacobian,
+        rnn.integrate_network,
+    ):
+        assert type(kernel._cache).__name__ == "FunctionCache", kernel
 
 
 def test_other_numba_errors_are_not_hidden(monkeypatch):
