@@ -194,6 +194,17 @@ def _end_effector_quaternion_error(X, X_r, e):
 
 
 @compiled
+def pose_jacobian_and_error(q, X_r, fixed, axes, velocity, X_CE, X, J, e):
+    """Writes the end effector's pose X (7,), Jacobian J (6, n; give
+    zeros) and pose error e = X ⊖ X_r (6,, ``task_space.pose_error``) at q
+    (the arrays of a ``SerialChain``)."""
+    pose_and_jacobian(q, fixed, axes, velocity, X_CE, X, J)
+    for i in range(3):
+        e[i] = X[i] - X_r[i]
+    _end_effector_quaternion_error(X, X_r, e)
+
+
+@compiled
 def regulation_tick(
     x,
     X_r,
@@ -239,11 +250,8 @@ def regulation_tick(
         return TICK_BAD_INPUT
     X = np.empty(7)
     J = np.zeros((6, n))
-    pose_and_jacobian(x[:n], fixed, axes, velocity, X_CE, X, J)
     e = np.empty(6)
-    for i in range(3):
-        e[i] = X[i] - X_r[i]
-    _end_effector_quaternion_error(X, X_r, e)
+    pose_jacobian_and_error(x[:n], X_r, fixed, axes, velocity, X_CE, X, J, e)
     for i in range(6):
         out[n + i] = e[i]
     feedback, _, error_cost, magnitude_squared = hjb_feedback(

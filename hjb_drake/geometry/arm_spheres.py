@@ -21,6 +21,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable
 
 from hjb_drake.model.arm import make_arm_model
+from hjb_drake.model.serial_chain import SerialChain, points_and_jacobians
 
 
 @dataclass(frozen=True)
@@ -120,6 +121,29 @@ class ArmSpheres:
             self._group_of[start:end] = len(self._groups)
             self._groups.append((frame, points, slice(start, end), fixed))
             start = end
+        self._chain, self._links = self._read_chain()
+
+    def _read_chain(self) -> tuple[SerialChain | None, np.ndarray | None]:
+        """The chain that carries every sphere's body, and each sphere's
+        link on it (``at(q, compiled=True)``); (None, None) when the arm is
+        not one chain of revolute joints and welds."""
+        chains = []
+        for index in sorted({body.index() for body in self._bodies}):
+            try:
+                chains.append(
+                    SerialChain.from_plant(
+                        self._plant, self._plant.get_body(index).body_frame()
+                    )
+                )
+            except ValueError:
+                return None, None
+        chain = max(chains, key=lambda c: c.bodies.size, default=None)
+        if chain is None:
+            return None, None
+        links = np.array([chain.link_of(body.index()) for body in self._bodies])
+        if (links < 0).any():
+            return None, None
+        return chain, links.astype(np.int64)
 
     @property
     def num_spheres(self) -> int:
@@ -170,10 +194,38 @@ class ArmSpheres:
                 ).T
         return centers
 
-    def at(self, q) -> SphereSet:
-        """Centres, radii and centre Jacobians at q, each computed on first
-        use, at this q (the Jacobians only for the spheres asked for:
-        ``SphereSet.jacobians_of``)."""
+    @property
+    def has_compiled_chain(self) -> bool:
+        """Whether ``at(q, compiled=True)`` uses the compiled chain (every
+        sphere's body on one chain of revolute joints and welds)."""
+        return self._chain is not None
+
+    def at(self, q, *, compiled: bool = False) -> SphereSet:
+        """Centres, radii and centre Jacobians at q.
+
+        By default from Drake's queries, each computed on first use, at
+        this q (the Jacobians only for the spheres asked for:
+        ``SphereSet.jacobians_of``). With `compiled`, all of them at once
+        from the compiled chain (``serial_chain.points_and_jacobians``: the
+        same numbers to rounding, in one call); Drake's queries where the
+        arm has no such chain (``has_compiled_chain``).
+        """
+        if compiled and self._chain is not None:
+            chain = self._chain
+            q = np.asarray(q, dtype=float).reshape(-1)
+            centers = np.empty((self.num_spheres, 3))
+            jacobians = np.zeros((self.num_spheres, 3, q.size))
+            points_and_jacobians(
+                q,
+                chain.fixed,
+                chain.axes,
+                chain.velocity,
+                self._links,
+                self._points,
+                centers,
+                jacobians,
+            )
+            return SphereSet(centers, self._radii.copy(), jacobians)
         q = np.array(q, dtype=float)  # kept for the deferred queries
         return SphereSet(
             lambda: self._centers_at(q),

@@ -28,15 +28,16 @@ class SerialChain:
 
     Per joint j from the world out: ``fixed[j] = (X_PF, X_MC)`` (J, 2, 4,
     4), the joint's frame F on its parent body P and the child body C in
-    the joint's frame M; ``axes[j]`` its axis in F (zeros for a weld) and
-    ``velocity[j]`` its velocity index (-1 for a weld). ``X_CE`` (4, 4) is
-    E in the last body.
+    the joint's frame M; ``axes[j]`` its axis in F (zeros for a weld),
+    ``velocity[j]`` its velocity index (-1 for a weld) and ``bodies[j]``
+    the index of its child body C. ``X_CE`` (4, 4) is E in the last body.
     """
 
     fixed: np.ndarray
     axes: np.ndarray
     velocity: np.ndarray
     X_CE: np.ndarray
+    bodies: np.ndarray
 
     @staticmethod
     def from_plant(
@@ -71,6 +72,7 @@ class SerialChain:
         fixed = np.empty((len(joints), 2, 4, 4))
         axes = np.zeros((len(joints), 3))
         velocity = np.full(len(joints), -1, dtype=np.int64)
+        bodies = np.array([int(joint.child_body().index()) for joint in joints])
         for j, joint in enumerate(joints):
             fixed[j, 0] = (
                 joint.frame_on_parent().GetFixedPoseInBodyFrame().GetAsMatrix4()
@@ -96,7 +98,14 @@ class SerialChain:
                 )
         X_CE = end_frame.GetFixedPoseInBodyFrame().GetAsMatrix4()
         X_CE[:3, 3] += X_CE[:3, :3] @ np.asarray(p_TE, dtype=float).reshape(3)
-        return SerialChain(fixed, axes, velocity, X_CE)
+        return SerialChain(fixed, axes, velocity, X_CE, bodies.astype(np.int64))
+
+    def link_of(self, body_index) -> int:
+        """The position on the chain of the joint whose child is the body
+        `body_index` (an int or ``BodyIndex``), -1 if the body is not on
+        the chain."""
+        found = np.flatnonzero(self.bodies == int(body_index))
+        return int(found[0]) if found.size else -1
 
     def pose_and_jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
         """Returns (X, J) at q: X = [p ; quaternion wxyz] (7,), J = [Jv ; Jw]
@@ -219,3 +228,49 @@ def pose_and_jacobian(q, fixed, axes, velocity, X_CE, X_out, J_out):
         J_out[2, v] = wx * ry - wy * rx
     X_out[0], X_out[1], X_out[2] = T[0, 3], T[1, 3], T[2, 3]
     _quaternion(T, X_out[3:])
+
+
+@compiled
+def points_and_jacobians(q, fixed, axes, velocity, links, points, centers_out, J_out):
+    """Writes the positions in W (m, 3) of points fixed to the chain's
+    bodies into `centers_out` and their translational Jacobians (m, 3, n),
+    in W, into the chain's columns of `J_out` (give zeros), at q: point i
+    is ``points[i]`` (3,) in the child body of the chain's joint
+    ``links[i]`` (``SerialChain.link_of``). The arrays are a
+    ``SerialChain``'s."""
+    count = fixed.shape[0]
+    # Each body's pose in W, and each revolute joint's axis and origin in W.
+    bodies = np.empty((count, 4, 4))
+    joint_axes = np.zeros((count, 3))
+    origins = np.zeros((count, 3))
+    T = np.eye(4)
+    for j in range(count):
+        T = _times(T, fixed[j, 0])
+        v = velocity[j]
+        if v >= 0:
+            for i in range(3):
+                joint_axes[j, i] = (
+                    T[i, 0] * axes[j, 0] + T[i, 1] * axes[j, 1] + T[i, 2] * axes[j, 2]
+                )
+                origins[j, i] = T[i, 3]
+            T = _times(T, _rotation(axes[j], q[v]))
+        T = _times(T, fixed[j, 1])
+        bodies[j] = T
+    for b in range(points.shape[0]):
+        B = bodies[links[b]]
+        x, y, z = points[b, 0], points[b, 1], points[b, 2]
+        for i in range(3):
+            centers_out[b, i] = B[i, 0] * x + B[i, 1] * y + B[i, 2] * z + B[i, 3]
+        # A revolute joint inboard of the body moves the point along
+        # ω × (p − o), ω its axis in W through its origin o.
+        for j in range(links[b] + 1):
+            v = velocity[j]
+            if v < 0:
+                continue
+            wx, wy, wz = joint_axes[j, 0], joint_axes[j, 1], joint_axes[j, 2]
+            rx = centers_out[b, 0] - origins[j, 0]
+            ry = centers_out[b, 1] - origins[j, 1]
+            rz = centers_out[b, 2] - origins[j, 2]
+            J_out[b, 0, v] = wy * rz - wz * ry
+            J_out[b, 1, v] = wz * rx - wx * rz
+            J_out[b, 2, v] = wx * ry - wy * rx

@@ -128,6 +128,7 @@ class HjbAvoidController(JointVelocityController):
     """
 
     saturates_itself = True
+    compiled_kinematics = True
     # (EscapeMemory is a NamedTuple, replaced at each tick; hjb_reach's
     # ReachMemory and GoalMemory are NamedTuples.)
     memory_is_immutable = True
@@ -241,7 +242,7 @@ class HjbAvoidController(JointVelocityController):
         )
 
     def compute(self, step: ControllerInput, memory) -> ControllerOutput:
-        spheres = self._spheres.at(step.q)
+        spheres = self._spheres.at(step.q, compiled=True)
         command = hjb_avoid_velocity(
             step.J,
             step.e,

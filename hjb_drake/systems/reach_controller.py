@@ -100,7 +100,7 @@ class HjbReachController(HjbAvoidController):
         the obstacles at time t, m (for the goal's choice)."""
 
         def clearance(q) -> float:
-            spheres = self._spheres.at(q)
+            spheres = self._spheres.at(q, compiled=True)
             distances = self._obstacle_arrays.distances(spheres.centers, t)
             return float(np.min(distances.values - spheres.radii))
 
@@ -161,7 +161,7 @@ class HjbReachController(HjbAvoidController):
             self._Q,
             self._R,
             q=step.q,
-            spheres=self._spheres.at(step.q),
+            spheres=self._spheres.at(step.q, compiled=True),
             obstacles=self._obstacle_arrays,
             joint_weights=self._joint_weights,
             goal=goal,

@@ -26,6 +26,7 @@ from hjb_drake.control.command_stage import (
     CommandLimits,
     limit_command,
 )
+from hjb_drake.control.hjb_kernel import pose_jacobian_and_error
 from hjb_drake.control.latency import update_latency_estimate
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.systems.callbacks import weak_method
@@ -153,6 +154,12 @@ class JointVelocityController(LeafSystem):
     # (and says so in ``ControllerOutput.saturated``): the common
     # saturation is then not repeated.
     saturates_itself = False
+    # Whether the tick's pose, Jacobian and pose error come from the arm's
+    # compiled chain (``hjb_kernel.pose_jacobian_and_error``: the same
+    # numbers as Drake's to rounding, in one call; Drake's where the chain
+    # is not one the kernel takes). The baselines keep Drake's queries, so
+    # that their episodes stay the reference set's to the last digit.
+    compiled_kinematics = False
 
     def __init__(
         self,
@@ -173,6 +180,12 @@ class JointVelocityController(LeafSystem):
             else velocity_limits,
             dtype=float,
         ).reshape(n)
+        self._chain = None
+        if self.compiled_kinematics:
+            try:
+                self._chain = kinematics.serial_chain()
+            except ValueError:
+                pass
 
         self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
         self._pose_port = self.DeclareVectorInputPort("desired_pose", 7)
@@ -402,8 +415,11 @@ class JointVelocityController(LeafSystem):
             # measured one.
             measured_error = pose_error(self._kinematics.pose(q), X_r)
             q, X_r, twist = self._predicted(context, discrete, q, X_r, twist)
-        X, J = self._kinematics.pose_and_jacobian(q)
-        e = pose_error(X, X_r)
+        if self._chain is not None:
+            X, J, e = self._chain_pose_and_error(q, X_r)
+        else:
+            X, J = self._kinematics.pose_and_jacobian(q)
+            e = pose_error(X, X_r)
         step = ControllerInput(context.get_time(), q, x[n:], X, J, X_r, twist, e, cost)
         if self._latency_periods != 0:
             e = measured_error
@@ -438,6 +454,16 @@ class JointVelocityController(LeafSystem):
                 limited,
             ),
         )
+
+    def _chain_pose_and_error(self, q, X_r):
+        chain = self._chain
+        X = np.empty(7)
+        J = np.zeros((6, self._n))
+        e = np.empty(6)
+        pose_jacobian_and_error(
+            q, X_r, chain.fixed, chain.axes, chain.velocity, chain.X_CE, X, J, e
+        )
+        return X, J, e
 
     def _predicted(self, context, discrete, q, X_r, twist):
         """The positions, the target and its twist the latency's ticks on

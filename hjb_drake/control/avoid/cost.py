@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hjb_drake.control.avoid.clearance_kernel import pair_terms, watched_pairs
 from hjb_drake.geometry.shapes import as_obstacle_arrays
 
 
@@ -153,52 +154,35 @@ def clearance_cost_and_gradient(
     packed = as_obstacle_arrays(obstacles)
     if packed.count == 0:
         # No obstacle, no pair: no centre is needed.
-        return _no_pairs(np.zeros((0, radii.size)), n)
+        return _no_pairs(np.zeros((radii.size, 0)), n)
     centers = np.asarray(centers() if callable(centers) else centers, dtype=float)
-    centers = centers.reshape(-1, 3)
-    # Every (obstacle o, sphere b) pair at once, obstacle-major (O, m).
-    distances = packed.distances(centers, t)
-    clearances = distances.values - radii
-    d = clearances - margin
-    if packed.any_moving:
-        # The pairs that may be watched: d < d_inf, or, for a moving
-        # obstacle, d < d_inf + lookahead·‖v‖ (a bound on d_inf +
-        # lookahead·max(−∂d/∂t, 0)). Their obstacles' normals give ∂d/∂t.
-        speeds = np.sqrt(np.add.reduce(packed.velocities**2, axis=1))
-        reach = (
-            influence_distance
-            + max(lookahead, 0.0) * speeds[:, None] * _REACH_BOUND_MARGIN
+    centers = np.ascontiguousarray(centers.reshape(-1, 3))
+    # Every (obstacle o, sphere b) pair, and the watched ones, obstacle by
+    # obstacle (compiled: clearance_kernel).
+    clearances, o_watched, b_watched, d_watched, pair_normals, rates_watched = (
+        watched_pairs(
+            centers,
+            radii,
+            packed.kinds,
+            packed.positions,
+            packed.centers_at(t),
+            packed.velocities,
+            packed.moving,
+            packed.any_moving,
+            packed.sphere_radii,
+            packed.box_rotations,
+            packed.box_half_sizes,
+            packed.cylinder_rotations,
+            packed.cylinder_radii,
+            packed.cylinder_half_lengths,
+            float(influence_distance),
+            float(lookahead),
+            float(margin),
+            _REACH_BOUND_MARGIN,
         )
-        candidates = d < reach
-        if not candidates.any():
-            return _no_pairs(clearances, n)
-        near = np.flatnonzero(candidates.any(axis=1))
-        normals = distances.normals(near)  # (K, m, 3), obstacles `near`
-        d_near = d[near]
-        rates = np.zeros_like(d_near)
-        # ∂d/∂t = −nᵀv; zero for the static obstacles.
-        v = packed.velocities[near]
-        rows_moving = packed.moving[near]
-        rates[rows_moving] = -(normals[rows_moving] @ v[rows_moving, :, None])[:, :, 0]
-        watched = d_near < influence_distance + lookahead * np.maximum(-rates, 0.0)
-        # The watched pairs, obstacle by obstacle, spheres in order.
-        o_watched, b_watched = np.nonzero(watched)
-        if o_watched.size == 0:
-            return _no_pairs(clearances, n)
-        d_watched = d_near[o_watched, b_watched]
-        pair_normals = normals[o_watched, b_watched]
-        rates_watched = rates[o_watched, b_watched]
-        moving = packed.moving[near][o_watched]
-    else:
-        # Static obstacles: the watched pairs are those inside d_inf, and
-        # only their normals are computed.
-        o_watched, b_watched = np.nonzero(d < influence_distance)
-        if o_watched.size == 0:
-            return _no_pairs(clearances, n)
-        d_watched = d[o_watched, b_watched]
-        pair_normals = distances.pair_normals(o_watched, b_watched)
-        rates_watched = np.zeros(o_watched.size)
-        moving = None
+    )
+    if b_watched.size == 0:
+        return _no_pairs(clearances, n)
     # ∂d/∂q = nᵀ J_b for each watched pair (p, n); the Jacobians of the
     # watched spheres alone.
     if callable(jacobians):
@@ -215,36 +199,28 @@ def clearance_cost_and_gradient(
             ]
     else:
         pair_jacobians = jacobians[b_watched]
-    g = np.einsum("pk,pkn->pn", pair_normals, pair_jacobians)
-    phi, dphi, ddphi = compact_support_cost(d_watched, w, k, influence_distance)
-    cost = float(phi.sum())
-    gradient = dphi @ g
-    hessian = (g * ddphi[:, None]).T @ g
-    if moving is not None and moving.any():
-        moving_cost = float(phi[moving].sum())
-        moving_gradient = dphi[moving] @ g[moving]
-        moving_hessian = (g[moving] * ddphi[moving, None]).T @ g[moving]
-        static = ~moving
-        g_static, d_static = g[static], d_watched[static]
-    else:
-        moving_cost, moving_gradient, moving_hessian = (
-            0.0,
-            np.zeros(n),
-            np.zeros((n, n)),
-        )
-        g_static, d_static = g, d_watched
-    stiffness = penetration_stiffness(w, k, influence_distance, margin)
-    depth = np.minimum(d_static, 0.0)
-    inside = depth < 0.0
-    if inside.any():
-        g_inside = g_static[inside]
-        penetration_cost = float(stiffness * (depth * depth).sum())
-        penetration_gradient = (2.0 * stiffness * depth) @ g_static
-        penetration_hessian = 2.0 * stiffness * (g_inside.T @ g_inside)
-    else:
-        penetration_cost = 0.0
-        penetration_gradient = np.zeros(n)
-        penetration_hessian = np.zeros((n, n))
+    moving = packed.moving[o_watched]
+    (
+        g,
+        cost,
+        gradient,
+        hessian,
+        moving_cost,
+        moving_gradient,
+        moving_hessian,
+        penetration_cost,
+        penetration_gradient,
+        penetration_hessian,
+    ) = pair_terms(
+        pair_normals,
+        np.ascontiguousarray(pair_jacobians),
+        d_watched,
+        moving,
+        float(w),
+        float(k),
+        float(influence_distance),
+        penetration_stiffness(w, k, influence_distance, margin),
+    )
     return ClearanceTerms(
         cost=cost,
         gradient=gradient,
@@ -255,7 +231,7 @@ def clearance_cost_and_gradient(
         penetration_cost=penetration_cost,
         penetration_gradient=penetration_gradient,
         penetration_hessian=penetration_hessian,
-        clearances=clearances.T,
+        clearances=clearances,
         rows=g,
         row_clearances=d_watched,
         row_rates=rates_watched,
@@ -268,7 +244,8 @@ _REACH_BOUND_MARGIN = 1.0 + 1e-9
 
 
 def _no_pairs(clearances, n: int) -> ClearanceTerms:
-    """The terms where no pair is watched: all zero, the clearances kept."""
+    """The terms where no pair is watched: all zero, the clearances (m, O)
+    kept."""
     return ClearanceTerms(
         cost=0.0,
         gradient=np.zeros(n),
@@ -279,7 +256,7 @@ def _no_pairs(clearances, n: int) -> ClearanceTerms:
         penetration_cost=0.0,
         penetration_gradient=np.zeros(n),
         penetration_hessian=np.zeros((n, n)),
-        clearances=clearances.T,
+        clearances=clearances,
         rows=np.zeros((0, n)),
         row_clearances=np.zeros(0),
         row_rates=np.zeros(0),
