@@ -394,20 +394,23 @@ def test_compact_support_cost_inside_the_zone_is_its_general_branch():
 
 
 def test_guard_mode_scales_slow_each_mode_past_the_step_fraction(recwarn):
-    """The guard's modes are Ĥ's eigenvectors and each mode above the step
+    """The guard's modes are Ĥ's eigenvectors, in ascending order of their
+    eigenvalues (LAPACK's, to rounding), and each mode above the step
     fraction is scaled to it; a singular Ĥ (zero gains) leaves its null
     modes alone, without a division warning."""
     rng = np.random.default_rng(5)
     A = rng.normal(size=(6, 3))
     H_hat = A @ A.T  # rank 3: three zero eigenvalues
+    lambdas, _ = np.linalg.eigh(H_hat)
     for floor in (1.0, 0.2):
         scales, V = guard_mode_scales(H_hat, 2.0, 0.9, floor)
-        lambdas, modes = np.linalg.eigh(H_hat)
-        np.testing.assert_array_equal(V, modes)
-        lambdas = np.maximum(lambdas, floor * lambdas[-1])
-        gains = 2.0 * lambdas
+        np.testing.assert_allclose(V.T @ V, np.eye(6), atol=1e-13)
+        modes = V.T @ H_hat @ V
+        np.testing.assert_allclose(modes, np.diag(np.diag(modes)), atol=1e-13)
+        np.testing.assert_allclose(np.diag(modes), lambdas, atol=1e-13)
+        gains = 2.0 * np.maximum(lambdas, floor * lambdas[-1])
         expected = np.array([0.9 / g if g > 0.9 else 1.0 for g in gains])
-        np.testing.assert_array_equal(scales, expected)
+        np.testing.assert_allclose(scales, expected, rtol=1e-13)
     scales, _ = guard_mode_scales(np.zeros((6, 6)), 2.0, 0.9, 1.0)
     np.testing.assert_array_equal(scales, np.ones(6))
     assert not recwarn.list

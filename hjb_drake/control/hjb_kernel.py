@@ -28,9 +28,11 @@ TICK_BAD_COMMAND = 2
 
 
 @compiled
-def largest_eigenvalue(M) -> float:
-    """λ_max of a small symmetric matrix: cyclic Jacobi rotations until the
-    off-diagonal part is at rounding relative to the whole."""
+def jacobi_eigen(M, V, vectors):
+    """The eigenvalues of a small symmetric matrix M (n,), unsorted, by
+    cyclic Jacobi rotations until the off-diagonal part is at rounding
+    relative to the whole; with `vectors`, V (n, n; give the identity)
+    is turned into the eigenvectors (column i for eigenvalue i)."""
     A = M.copy()
     n = A.shape[0]
     size = 0.0
@@ -61,9 +63,24 @@ def largest_eigenvalue(M) -> float:
                     a_pk, a_qk = A[p, k], A[q, k]
                     A[p, k] = c * a_pk - s * a_qk
                     A[q, k] = s * a_pk + c * a_qk
-    largest = A[0, 0]
-    for i in range(1, n):
-        largest = max(largest, A[i, i])
+                if vectors:
+                    for k in range(n):
+                        v_kp, v_kq = V[k, p], V[k, q]
+                        V[k, p] = c * v_kp - s * v_kq
+                        V[k, q] = s * v_kp + c * v_kq
+    eigenvalues = np.empty(n)
+    for i in range(n):
+        eigenvalues[i] = A[i, i]
+    return eigenvalues
+
+
+@compiled
+def largest_eigenvalue(M) -> float:
+    """λ_max of a small symmetric matrix (``jacobi_eigen``)."""
+    eigenvalues = jacobi_eigen(M, np.empty((0, 0)), False)
+    largest = eigenvalues[0]
+    for i in range(1, eigenvalues.shape[0]):
+        largest = max(largest, eigenvalues[i])
     return largest
 
 

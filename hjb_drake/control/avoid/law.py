@@ -29,11 +29,7 @@ from hjb_drake.control.avoid.escape import (
     next_memory,
 )
 from hjb_drake.control.avoid.feedforward import obstacle_feedforward
-from hjb_drake.control.avoid.filters import (
-    approach_speed_scale,
-    guard_mode_scales,
-    scaled_hessian,
-)
+from hjb_drake.control.avoid.filters import approach_speed_scale, guarded_feedback
 
 # The default parameters of hjb_avoid_velocity.
 DEFAULT_CONFIG = AvoidanceConfig()
@@ -367,39 +363,21 @@ def hjb_feedback(
     before and after the sampled-data guard (``guard_mode_scales``, on when
     `period` and ``config.step_fraction`` are set), and the guard's speed
     ratio; zero where ‖G‖ or the magnitude vanishes (no 0/0)."""
-    inverse_sqrt_R = 1.0 / np.sqrt(R)
-    direction_norm = _norm(direction)
-    if direction_norm > config.feedback_threshold and magnitude > 0.0:
-        z = -(direction / direction_norm) * magnitude  # z = R^{1/2} u
-        feedback_unguarded = inverse_sqrt_R * z
-    else:
-        feedback_unguarded = np.zeros(J.shape[1])
-    feedback = feedback_unguarded
-    guard_scale = 1.0
-    if (
-        period is not None
-        and config.step_fraction is not None
-        and direction_norm > config.feedback_threshold
-        and magnitude > 0.0
-    ):
-        H_hat = scaled_hessian(J, Q, R, cost_hessian)
-        loop_gain = period * magnitude / direction_norm
-        # Every |λ_i| <= ‖Ĥ‖_F: where T·c·‖Ĥ‖_F is below the step fraction
-        # (with a margin far above eigh's rounding), no mode can be scaled
-        # (λ'_i <= λ_max for a floor <= 1) and the eigendecomposition is
-        # skipped.
-        if config.guard_floor <= 1.0 and loop_gain * math.sqrt(
-            float(np.vdot(H_hat, H_hat))
-        ) <= (config.step_fraction * _GUARD_BOUND_MARGIN):
-            return feedback_unguarded, feedback, guard_scale
-        scales, V = guard_mode_scales(
-            H_hat, loop_gain, config.step_fraction, config.guard_floor
-        )
-        if float(scales.min()) < 1.0:
-            z = -(magnitude / direction_norm) * (V @ (scales * (V.T @ direction)))
-            feedback = inverse_sqrt_R * z
-            guard_scale = _norm(z) / magnitude
-    return feedback_unguarded, feedback, guard_scale
+    guarded = period is not None and config.step_fraction is not None
+    return guarded_feedback(
+        np.asarray(direction, dtype=float),
+        float(magnitude),
+        J,
+        Q,
+        R,
+        np.ascontiguousarray(cost_hessian, dtype=float),
+        float(config.feedback_threshold),
+        guarded,
+        float(period) if guarded else 0.0,
+        float(config.step_fraction) if guarded else 0.0,
+        float(config.guard_floor),
+        _GUARD_BOUND_MARGIN,
+    )
 
 
 def feedforward_term(
