@@ -180,10 +180,10 @@ class JointVelocityController(LeafSystem):
             else velocity_limits,
             dtype=float,
         ).reshape(n)
-        self._chain = None
+        self._kinematics_chain = None
         if self.compiled_kinematics:
             try:
-                self._chain = kinematics.serial_chain()
+                self._kinematics_chain = kinematics.serial_chain()
             except ValueError:
                 pass
 
@@ -415,7 +415,7 @@ class JointVelocityController(LeafSystem):
             # measured one.
             measured_error = pose_error(self._kinematics.pose(q), X_r)
             q, X_r, twist = self._predicted(context, discrete, q, X_r, twist)
-        if self._chain is not None:
+        if self._kinematics_chain is not None:
             X, J, e = self._chain_pose_and_error(q, X_r)
         else:
             X, J = self._kinematics.pose_and_jacobian(q)
@@ -456,7 +456,7 @@ class JointVelocityController(LeafSystem):
         )
 
     def _chain_pose_and_error(self, q, X_r):
-        chain = self._chain
+        chain = self._kinematics_chain
         X = np.empty(7)
         J = np.zeros((6, self._n))
         e = np.empty(6)

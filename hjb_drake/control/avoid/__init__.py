@@ -1,4 +1,4 @@
-"""Obstacle-aware HJB regulation (``hjb_avoid``), as pure numpy functions.
+"""Obstacle-aware HJB regulation (``hjb_avoid``), as pure functions.
 
 The paper's law (16) keeps the direction Jᵀe and lets the collision cost C_o
 change only the speed, so an obstacle on the way is approached faster, not

@@ -3,9 +3,10 @@
 The compact-support exponential φ, the whole-arm clearance cost C_obs (every
 arm sphere against every obstacle, with its gradient, Gauss-Newton Hessian,
 moving and penetration parts), the penetration stiffness, and the
-joint-limit cost C_lim. Pure numpy: the (obstacle, sphere) pairs are arrays,
-and only the pairs inside the influence distance (or reaching it within the
-look-ahead) go past their distance.
+joint-limit cost C_lim. The clearance cost's pairs are computed by the
+compiled ``clearance_kernel`` (every pair's clearance; the normals and
+rows only of the pairs inside the influence distance, or reaching it
+within the look-ahead); the rest is numpy.
 """
 
 from __future__ import annotations

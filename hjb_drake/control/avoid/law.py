@@ -4,7 +4,8 @@ The command and its diagnostics (``AvoidCommand``), the goal fade
 (``goal_fade``), and the law as named steps: the potential P and its
 derivatives, the direction (with the escape term), the HJB feedback and
 its guard, the moving-obstacle feed-forward and the approach-speed limit.
-See ``hjb_drake.control.avoid`` for the design. Pure numpy.
+See ``hjb_drake.control.avoid`` for the design. Pure functions: numpy,
+and the compiled kernels of ``clearance_kernel`` and ``filters``.
 """
 
 from __future__ import annotations
