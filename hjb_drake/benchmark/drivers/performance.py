@@ -537,7 +537,8 @@ def growth_row(kinematics, spheres, states, count, repeats) -> tuple[float, ...]
     def avoid(item):
         q, X_r = item
         X, J = kinematics.pose_and_jacobian(q)
-        at = spheres.at(q)
+        # (The spheres as the controller takes them: the compiled chain.)
+        at = spheres.at(q, compiled=True)
         hjb_avoid_velocity(
             J,
             pose_error(X, X_r),
