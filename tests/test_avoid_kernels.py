@@ -11,12 +11,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hjb_drake.control.avoid.clearance_kernel import watched_pairs
 from hjb_drake.control.avoid.cost import (
     clearance_cost_and_gradient,
     compact_support_cost,
     penetration_stiffness,
 )
+from hjb_drake.control.avoid.cost_kernel import watched_pairs
 from hjb_drake.control.avoid.filters import guarded_feedback
 from hjb_drake.geometry.shapes import (
     BoxShape,
@@ -25,8 +25,6 @@ from hjb_drake.geometry.shapes import (
     pack_obstacles,
 )
 from hjb_drake.task_space import pose_error
-
-TOLERANCE = 1e-12
 
 
 @settings(max_examples=60, deadline=None)

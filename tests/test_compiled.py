@@ -58,7 +58,7 @@ def test_a_kernel_with_a_cache_location_compiles_without_a_warning(monkeypatch):
 
 def test_the_package_kernels_keep_their_machine_code_on_disk():
     from hjb_drake.control import hjb_kernel
-    from hjb_drake.control.avoid import clearance_kernel, filters
+    from hjb_drake.control.avoid import cost_kernel, filters
     from hjb_drake.control.baselines import rnn
     from hjb_drake.model import serial_chain
 
@@ -67,8 +67,8 @@ def test_the_package_kernels_keep_their_machine_code_on_disk():
         hjb_kernel.hjb_feedback,
         serial_chain.pose_and_jacobian,
         serial_chain.points_and_jacobians,
-        clearance_kernel.watched_pairs,
-        clearance_kernel.pair_terms,
+        cost_kernel.watched_pairs,
+        cost_kernel.pair_terms,
         filters.guarded_feedback,
         filters.approach_speed_scale,
         rnn.integrate_network,

@@ -203,21 +203,35 @@ def time_controller(controller, states, repeats) -> np.ndarray:
     return np.concatenate([run() for _ in range(repeats)])
 
 
-def _time_midway(config, kinematics, spheres, states, repeats) -> np.ndarray:
-    """An obstacle-aware controller's update (`config`: hjb_avoid's or
-    hjb_reach's) with one 5 cm sphere midway between the end effector and
-    the target (the benchmark's obstacle case: the law's full path, the
-    obstacle watched), one controller per state."""
-    times = []
+def midway_pass(config, kinematics, spheres, states) -> Callable[[], np.ndarray]:
+    """A pass timing an obstacle-aware controller's update (`config`:
+    hjb_avoid's or hjb_reach's) with one 5 cm sphere midway between the
+    end effector and the target (the benchmark's obstacle case: the law's
+    full path, the obstacle watched), one controller per state, each built
+    once, here."""
+    timers = []
     for q, X_r in states:
         midpoint = 0.5 * (kinematics.pose(q)[:3] + X_r[:3])
         obstacle = SphereObstacle(name="midway", center=midpoint.tolist(), radius=0.05)
         context = ControllerContext(
             kinematics, [obstacle], CollisionCostConfig(), lambda: spheres
         )
-        controller = make_controller(config, context)
-        times.append(time_controller(controller, [(q, X_r)], repeats))
-    return np.concatenate(times)
+        prepare, update = controller_update_timer(make_controller(config, context))
+        prepare((q, X_r))
+        timers.append(update)
+
+    def run() -> np.ndarray:
+        times = []
+        for update in timers:
+            start = time.perf_counter()
+            update(None)
+            times.append(time.perf_counter() - start)
+        return np.array(times)
+
+    return run
+
+
+AVOID_ROW = "hjb_avoid controller update, 1 obstacle midway"
 
 
 def step_table(kinematics, spheres, states, repeats) -> list[str]:
@@ -247,6 +261,7 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
         for name, config_type in BASELINE_CONFIGS.items()
     }
     hjb = make_hjb_controller(HjbConfig(), kinematics)
+    midway = states[: max(2, len(states) // 10)]
     # The rows the ratios below compare, in alternated rounds (a pass of each
     # over the states, then the next round): a machine that slows down for a
     # while slows them alike.
@@ -270,6 +285,8 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
             "drake_diffik controller update": controller_pass(
                 controllers["drake_diffik"], states
             ),
+            # (A tenth of the states: a controller each.)
+            AVOID_ROW: midway_pass(HjbAvoidConfig(), kinematics, spheres, midway),
         },
         repeats,
     )
@@ -291,13 +308,11 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
         rows[key] = (
             compared[key] if key in compared else time_controller(controller, states, 1)
         )
-    for name, config in (
-        ("hjb_avoid", HjbAvoidConfig()),
-        ("hjb_reach", HjbReachConfig()),
-    ):
-        rows[f"{name} controller update, 1 obstacle midway"] = _time_midway(
-            config, kinematics, spheres, states[: max(2, len(states) // 10)], repeats
-        )
+    rows[AVOID_ROW] = compared[AVOID_ROW]
+    reach = midway_pass(HjbReachConfig(), kinematics, spheres, midway)
+    rows["hjb_reach controller update, 1 obstacle midway"] = np.concatenate(
+        [reach() for _ in range(repeats)]
+    )
     diffik_update = np.median(rows["drake_diffik controller update"])
     diffik_qp = np.median(rows["DoDifferentialInverseKinematics alone (QP)"])
     hjb_update = np.median(rows["HJB controller update"])
@@ -315,7 +330,7 @@ def step_table(kinematics, spheres, states, repeats) -> list[str]:
     # (Medians in µs, as the table prints them.)
     minimal = percentiles(rows["minimal loop's controller update (the yardstick)"])[0]
     hjb_median = percentiles(rows["HJB controller update"])[0]
-    avoid = percentiles(rows["hjb_avoid controller update, 1 obstacle midway"])[0]
+    avoid = percentiles(rows[AVOID_ROW])[0]
     verdict = (
         f"HJB update against Drake's DiffIK: the DiffIK controller update takes "
         f"{diffik_update / hjb_update:.2f}× the HJB controller update, the bare "

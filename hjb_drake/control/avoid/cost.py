@@ -4,7 +4,7 @@ The compact-support exponential φ, the whole-arm clearance cost C_obs (every
 arm sphere against every obstacle, with its gradient, Gauss-Newton Hessian,
 moving and penetration parts), the penetration stiffness, and the
 joint-limit cost C_lim. The clearance cost's pairs are computed by the
-compiled ``clearance_kernel`` (every pair's clearance; the normals and
+compiled ``cost_kernel`` (every pair's clearance; the normals and
 rows only of the pairs inside the influence distance, or reaching it
 within the look-ahead); the rest is numpy.
 """
@@ -18,7 +18,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hjb_drake.control.avoid.clearance_kernel import pair_terms, watched_pairs
+from hjb_drake.control.avoid.cost_kernel import (
+    compact_support_values,
+    joint_limit_terms,
+    pair_terms,
+    watched_pairs,
+)
 from hjb_drake.geometry.shapes import as_obstacle_arrays
 
 
@@ -40,26 +45,13 @@ def compact_support_cost(d, w: float, k: float, influence_distance: float):
         floor and beyond d_inf).
     """
     d = np.asarray(d, dtype=float)
-    D = float(influence_distance)
-    # Every d inside (0, d_inf), the avoidance law's watched pairs: the
-    # exponential branch alone (the general case below selects the same
-    # numbers).
-    all_active = d.size > 0 and float(d.min()) > 0.0 and float(d.max()) < D
-    x = d if all_active else np.minimum(np.maximum(d, 0.0), D)
-    a = 1.0 - x / D
-    exp = w * np.exp(-k * x)
-    phi = exp * a * a
-    dphi = -exp * a * (k * a + 2.0 / D)
-    ddphi = exp * (k * k * a * a + 4.0 * k * a / D + 2.0 / (D * D))
-    if all_active:
-        return phi, dphi, ddphi
-    inside = d <= 0.0
-    active = (d > 0.0) & (d < D)
-    slope0 = -w * (k + 2.0 / D)
-    phi = np.where(active, phi, np.where(inside, w + slope0 * d, 0.0))
-    dphi = np.where(active, dphi, np.where(inside, slope0, 0.0))
-    ddphi = np.where(active, ddphi, 0.0)
-    return phi, dphi, ddphi
+    phi, dphi, ddphi = compact_support_values(
+        np.ascontiguousarray(d.reshape(-1)),
+        float(w),
+        float(k),
+        float(influence_distance),
+    )
+    return phi.reshape(d.shape), dphi.reshape(d.shape), ddphi.reshape(d.shape)
 
 
 class ClearanceTerms(NamedTuple):
@@ -159,7 +151,7 @@ def clearance_cost_and_gradient(
     centers = np.asarray(centers() if callable(centers) else centers, dtype=float)
     centers = np.ascontiguousarray(centers.reshape(-1, 3))
     # Every (obstacle o, sphere b) pair, and the watched ones, obstacle by
-    # obstacle (compiled: clearance_kernel).
+    # obstacle (compiled: cost_kernel).
     clearances, o_watched, b_watched, d_watched, pair_normals, rates_watched = (
         watched_pairs(
             centers,
@@ -313,21 +305,12 @@ def joint_limit_cost_and_gradient(
     Returns:
         ``(cost, gradient (n,), hessian (n, n))``.
     """
-    q = np.asarray(q, dtype=float)
-    lower = np.asarray(lower, dtype=float)
-    upper = np.asarray(upper, dtype=float)
-    if margin > 0.0 and (np.minimum(q - lower, upper - q) >= margin).all():
-        # Every joint at least `margin` from its limits (the usual case):
-        # nothing to add, as the general path below would find.
-        return 0.0, np.zeros(q.size), np.zeros((q.size, q.size))
-    to_lower = np.where(np.isfinite(lower), q - lower, np.inf)
-    to_upper = np.where(np.isfinite(upper), upper - q, np.inf)
-    phi_l, dphi_l, ddphi_l = compact_support_cost(
-        np.where(np.isfinite(to_lower), to_lower, 2 * margin), w, k, margin
+    cost, gradient, hessian_diagonal = joint_limit_terms(
+        np.asarray(q, dtype=float),
+        np.asarray(lower, dtype=float),
+        np.asarray(upper, dtype=float),
+        float(w),
+        float(k),
+        float(margin),
     )
-    phi_u, dphi_u, ddphi_u = compact_support_cost(
-        np.where(np.isfinite(to_upper), to_upper, 2 * margin), w, k, margin
-    )
-    cost = float(np.sum(phi_l) + np.sum(phi_u))
-    gradient = dphi_l - dphi_u
-    return cost, gradient, np.diag(ddphi_l + ddphi_u)
+    return cost, gradient, np.diag(hessian_diagonal)

@@ -5,7 +5,7 @@ The command and its diagnostics (``AvoidCommand``), the goal fade
 derivatives, the direction (with the escape term), the HJB feedback and
 its guard, the moving-obstacle feed-forward and the approach-speed limit.
 See ``hjb_drake.control.avoid`` for the design. Pure functions: numpy,
-and the compiled kernels of ``clearance_kernel`` and ``filters``.
+and the compiled kernels of ``cost_kernel`` and ``filters``.
 """
 
 from __future__ import annotations
@@ -17,10 +17,11 @@ from typing import NamedTuple
 import numpy as np
 
 from hjb_drake.control.avoid.config import AvoidanceConfig
-from hjb_drake.control.avoid.cost import (
-    ClearanceTerms,
-    clearance_cost_and_gradient,
-    joint_limit_cost_and_gradient,
+from hjb_drake.control.avoid.cost import ClearanceTerms, clearance_cost_and_gradient
+from hjb_drake.control.avoid.cost_kernel import (
+    goal_fade_terms,
+    joint_limit_terms,
+    potential,
 )
 from hjb_drake.control.avoid.escape import (
     EscapeMemory,
@@ -111,13 +112,9 @@ def goal_fade(goal_error: float, Q, radius: float) -> GoalFade:
     such a goal is approached with less warning. radius = 0 gives s = 1 (no
     fade).
     """
-    if radius <= 0.0:
-        return GoalFade(1.0, 0.0)
-    Q = np.asarray(Q, dtype=float)
-    # The mean of the position weights, summed in np.mean's order.
-    epsilon_squared = radius * radius * (float(Q[0] + Q[1] + Q[2]) / 3.0)
-    total = goal_error + epsilon_squared
-    return GoalFade(goal_error / total, epsilon_squared / (total * total))
+    return GoalFade(
+        *goal_fade_terms(float(goal_error), np.asarray(Q, dtype=float), float(radius))
+    )
 
 
 class JointGoal(NamedTuple):
@@ -233,70 +230,56 @@ def _potential_terms(
         num_joints=n,
     )
     if position_limits is not None:
-        limit_cost, limit_gradient, limit_hessian = joint_limit_cost_and_gradient(
-            q,
-            position_limits[0],
-            position_limits[1],
-            w=config.joint_limit_w,
-            k=config.joint_limit_k,
-            margin=config.joint_limit_margin,
+        limit_cost, limit_gradient, limit_hessian_diagonal = joint_limit_terms(
+            np.asarray(q, dtype=float),
+            np.asarray(position_limits[0], dtype=float),
+            np.asarray(position_limits[1], dtype=float),
+            float(config.joint_limit_w),
+            float(config.joint_limit_k),
+            float(config.joint_limit_margin),
         )
     else:
-        limit_cost, limit_gradient, limit_hessian = 0.0, np.zeros(n), np.zeros((n, n))
-    Qe = Q * e
-    goal_error = float(e @ Qe)
-    fade = goal_fade(goal_error, Q, config.goal_fade_radius)
-    if (
-        clearance.rows.shape[0] == 0
-        and math.isfinite(fade.scale)
-        and math.isfinite(fade.slope)
-    ):
-        # No pair watched: every obstacle term is zero, C = C_lim, and the
-        # general expressions below reduce to these.
-        return PotentialTerms(
-            goal_error=goal_error,
-            value=0.5 * goal_error + (0.0 + limit_cost),
-            cost=0.0 + limit_cost,
-            collision_cost=0.0,
-            joint_limit_cost=limit_cost,
-            goal_gradient=J.T @ Qe,
-            cost_gradient=limit_gradient,
-            cost_hessian=limit_hessian,
-            clearance=clearance,
+        limit_cost, limit_gradient, limit_hessian_diagonal = (
+            0.0,
+            np.zeros(n),
+            np.zeros(n),
         )
     # The fade takes the static obstacles' cost A to their penetration term
     # Ψ: C = s·A + (1 − s)·Ψ + C_moving + C_lim. A moving obstacle keeps its
     # whole cost (it may come to the arm at rest at its goal), Ψ keeps a
     # sphere inside an inflated static obstacle from staying there, and the
     # joint limits keep theirs (a joint backs off a limit at the goal too).
-    s = fade.scale
-    faded = clearance.cost - clearance.moving_cost
-    penetration = clearance.penetration_cost
-    collision_cost_faded = s * faded + (1.0 - s) * penetration + clearance.moving_cost
-    cost = collision_cost_faded + limit_cost
-    # ∇C = s∇A + (1 − s)∇Ψ + ∇C_moving + (A − Ψ)·(ds/dV)·2JᵀQe, the last
-    # part along the goal pull.
-    pull = 2.0 * (faded - penetration) * fade.slope
-    goal_gradient = J.T @ Qe * (1.0 + pull)
-    cost_gradient = (
-        s * (clearance.gradient - clearance.moving_gradient)
-        + (1.0 - s) * clearance.penetration_gradient
-        + clearance.moving_gradient
-        + limit_gradient
+    (
+        goal_error,
+        value,
+        cost,
+        collision_cost,
+        goal_gradient,
+        cost_gradient,
+        cost_hessian,
+    ) = potential(
+        J,
+        e,
+        Q,
+        float(config.goal_fade_radius),
+        float(clearance.cost),
+        clearance.gradient,
+        clearance.hessian,
+        float(clearance.moving_cost),
+        clearance.moving_gradient,
+        clearance.moving_hessian,
+        float(clearance.penetration_cost),
+        clearance.penetration_gradient,
+        clearance.penetration_hessian,
+        float(limit_cost),
+        limit_gradient,
+        limit_hessian_diagonal,
     )
-    cost_hessian = (
-        s * (clearance.hessian - clearance.moving_hessian)
-        + (1.0 - s) * clearance.penetration_hessian
-        + clearance.moving_hessian
-        + limit_hessian
-    )
-    if not pull <= 0.0:  # (a zero term otherwise)
-        cost_hessian = cost_hessian + max(pull, 0.0) * ((J.T * Q) @ J)
     return PotentialTerms(
         goal_error=goal_error,
-        value=0.5 * goal_error + cost,
+        value=value,
         cost=cost,
-        collision_cost=collision_cost_faded,
+        collision_cost=collision_cost,
         joint_limit_cost=limit_cost,
         goal_gradient=goal_gradient,
         cost_gradient=cost_gradient,

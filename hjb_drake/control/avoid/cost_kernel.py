@@ -1,20 +1,24 @@
-"""The whole-arm clearance cost's per-tick arithmetic, compiled (issue 15).
+"""The avoidance law's cost and potential, compiled (issue 15).
 
-``cost.clearance_cost_and_gradient`` in two compiled calls, with the
-Jacobians of the watched spheres asked for between them:
+The one definition of the per-tick arithmetic of ``cost`` and of the
+potential P in ``law`` (numba: they run at every tick):
 
+* ``compact_support``: the compact-support exponential φ, φ', φ'' at one
+  distance (``cost.compact_support_cost`` maps it over an array);
 * ``watched_pairs``: the clearance of every (arm sphere, obstacle) pair,
   and the pairs the law watches (inside the influence distance, or for a
   moving obstacle reaching it within the look-ahead), with their unit
   normals and ∂d/∂t, obstacle by obstacle, spheres in order;
-* ``pair_terms``: the watched pairs' rows ∂d/∂q = nᵀJ_b and the cost φ,
-  its gradient and Gauss-Newton Hessian, the moving obstacles' part and
-  the static ones' penetration term.
+* ``pair_terms``: the watched pairs' rows ∂d/∂q = nᵀJ_b and the cost, its
+  gradient and Gauss-Newton Hessian, the moving obstacles' part and the
+  static ones' penetration term;
+* ``joint_limit_terms``: the joint-limit cost C_lim and its derivatives;
+* ``goal_fade_terms`` and ``potential``: the goal fade, and P = ½eᵀQe + C
+  assembled from the terms above with its gradient parts and Hessian.
 
-The signed distances are those of ``hjb_drake.geometry.shapes`` (the
-definition, numpy, which the observer and the tests use), point by point:
-the same formulas, the same numbers to rounding (tests/test_avoidance.py
-holds the two together).
+The signed distances are those of ``hjb_drake.geometry.shapes`` (numpy,
+which the observer uses), point by point: the same formulas, the same
+numbers to rounding (tests/test_avoid_kernels.py holds the two together).
 """
 
 from __future__ import annotations
@@ -287,20 +291,34 @@ def watched_pairs(
 
 
 @compiled
-def _compact_support(d, w, k, influence_distance):
-    # φ, φ', φ'' of cost.compact_support_cost at one d.
+def compact_support(d, w, k, influence_distance):
+    """φ(d), φ'(d), φ''(d) of the compact-support exponential
+    (``cost.compact_support_cost``); a NaN distance gives zeros, as beyond
+    d_inf."""
     D = influence_distance
+    if d > 0.0 and d < D:
+        a = 1.0 - d / D
+        exp = w * math.exp(-k * d)
+        return (
+            exp * a * a,
+            -exp * a * (k * a + 2.0 / D),
+            exp * (k * k * a * a + 4.0 * k * a / D + 2.0 / (D * D)),
+        )
     if d <= 0.0:
-        return w - w * (k + 2.0 / D) * d, -w * (k + 2.0 / D), 0.0
-    if d >= D:
-        return 0.0, 0.0, 0.0
-    a = 1.0 - d / D
-    exp = w * math.exp(-k * d)
-    return (
-        exp * a * a,
-        -exp * a * (k * a + 2.0 / D),
-        exp * (k * k * a * a + 4.0 * k * a / D + 2.0 / (D * D)),
-    )
+        slope = -w * (k + 2.0 / D)
+        return w + slope * d, slope, 0.0
+    return 0.0, 0.0, 0.0
+
+
+@compiled
+def compact_support_values(d, w, k, influence_distance):
+    """``compact_support`` over a 1-D array: (φ, φ', φ'') arrays."""
+    phi = np.empty(d.shape[0])
+    dphi = np.empty(d.shape[0])
+    ddphi = np.empty(d.shape[0])
+    for i in range(d.shape[0]):
+        phi[i], dphi[i], ddphi[i] = compact_support(d[i], w, k, influence_distance)
+    return phi, dphi, ddphi
 
 
 @compiled
@@ -329,7 +347,7 @@ def pair_terms(
                 + normals[i, 1] * jacobians[i, 1, c]
                 + normals[i, 2] * jacobians[i, 2, c]
             )
-        phi, dphi, ddphi = _compact_support(clearances[i], w, k, influence_distance)
+        phi, dphi, ddphi = compact_support(clearances[i], w, k, influence_distance)
         cost += phi
         for a in range(n):
             gradient[a] += dphi * rows[i, a]
@@ -364,4 +382,118 @@ def pair_terms(
         stiffness * penetration_cost,
         penetration_gradient,
         penetration_hessian,
+    )
+
+
+@compiled
+def joint_limit_terms(q, lower, upper, w, k, margin):
+    """C_lim = Σ_i φ(q_i − lower_i) + φ(upper_i − q_i) (φ of width
+    `margin`), its gradient and the diagonal of its Hessian (n,); an
+    infinite limit (or a distance that is not finite) contributes
+    nothing."""
+    n = q.shape[0]
+    lower_cost, upper_cost = 0.0, 0.0
+    gradient = np.empty(n)
+    hessian_diagonal = np.empty(n)
+    for i in range(n):
+        to_lower = q[i] - lower[i] if math.isfinite(lower[i]) else math.inf
+        to_upper = upper[i] - q[i] if math.isfinite(upper[i]) else math.inf
+        if not math.isfinite(to_lower):
+            to_lower = 2.0 * margin
+        if not math.isfinite(to_upper):
+            to_upper = 2.0 * margin
+        phi_l, dphi_l, ddphi_l = compact_support(to_lower, w, k, margin)
+        phi_u, dphi_u, ddphi_u = compact_support(to_upper, w, k, margin)
+        lower_cost += phi_l
+        upper_cost += phi_u
+        gradient[i] = dphi_l - dphi_u
+        hessian_diagonal[i] = ddphi_l + ddphi_u
+    return lower_cost + upper_cost, gradient, hessian_diagonal
+
+
+@compiled
+def goal_fade_terms(goal_error, Q, radius):
+    """The goal fade's scale s = V/(V + ε²) and slope ds/dV at V =
+    `goal_error`, ε² = radius²·(the mean of Q's position weights);
+    (1, 0) for radius <= 0 (``law.goal_fade``)."""
+    if radius <= 0.0:
+        return 1.0, 0.0
+    epsilon_squared = radius * radius * ((Q[0] + Q[1] + Q[2]) / 3.0)
+    total = goal_error + epsilon_squared
+    return goal_error / total, epsilon_squared / (total * total)
+
+
+@compiled
+def potential(
+    J,
+    e,
+    Q,
+    fade_radius,
+    cost,
+    gradient,
+    hessian,
+    moving_cost,
+    moving_gradient,
+    moving_hessian,
+    penetration_cost,
+    penetration_gradient,
+    penetration_hessian,
+    limit_cost,
+    limit_gradient,
+    limit_hessian_diagonal,
+):
+    """P = ½eᵀQe + C with C = s·A + (1 − s)·Ψ + C_moving + C_lim (A the
+    static obstacles' cost, Ψ their penetration term, s the goal fade):
+    returns eᵀQe, P, C, the obstacles' part of C (faded), ∇P's pose part
+    JᵀQe·(1 + pull) and cost part ∇C (n,), and C's Gauss-Newton Hessian
+    (n, n) with the fade's pull along JᵀQJ (``law.potential_terms``), from
+    the clearance terms (``pair_terms``) and the joint-limit terms."""
+    rows, n = J.shape[0], J.shape[1]
+    Qe = np.empty(rows)
+    goal_error = 0.0
+    for i in range(rows):
+        Qe[i] = Q[i] * e[i]
+        goal_error += e[i] * Qe[i]
+    s, slope = goal_fade_terms(goal_error, Q, fade_radius)
+    faded = cost - moving_cost
+    collision_cost = s * faded + (1.0 - s) * penetration_cost + moving_cost
+    total_cost = collision_cost + limit_cost
+    # ∇C's part along the goal pull: (A − Ψ)·(ds/dV)·2JᵀQe.
+    pull = 2.0 * (faded - penetration_cost) * slope
+    goal_gradient = np.empty(n)
+    cost_gradient = np.empty(n)
+    cost_hessian = np.empty((n, n))
+    for a in range(n):
+        pulled = 0.0
+        for i in range(rows):
+            pulled += J[i, a] * Qe[i]
+        goal_gradient[a] = pulled * (1.0 + pull)
+        cost_gradient[a] = (
+            s * (gradient[a] - moving_gradient[a])
+            + (1.0 - s) * penetration_gradient[a]
+            + moving_gradient[a]
+            + limit_gradient[a]
+        )
+        for c in range(n):
+            cost_hessian[a, c] = (
+                s * (hessian[a, c] - moving_hessian[a, c])
+                + (1.0 - s) * penetration_hessian[a, c]
+                + moving_hessian[a, c]
+            )
+        cost_hessian[a, a] += limit_hessian_diagonal[a]
+    if not pull <= 0.0:  # (a zero term otherwise; NaN stays NaN)
+        for a in range(n):
+            for c in range(n):
+                weighted = 0.0
+                for i in range(rows):
+                    weighted += J[i, a] * Q[i] * J[i, c]
+                cost_hessian[a, c] += pull * weighted
+    return (
+        goal_error,
+        0.5 * goal_error + total_cost,
+        total_cost,
+        collision_cost,
+        goal_gradient,
+        cost_gradient,
+        cost_hessian,
     )
