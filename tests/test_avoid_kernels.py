@@ -121,7 +121,7 @@ def test_the_kernels_pairs_are_the_shapes_distances(spheres, seed):
         packed, centers, at.radii, t, D, lookahead, margin
     )
     sd, sd_normals = packed.signed_distances(centers, t)
-    np.testing.assert_allclose(clearances, (sd - at.radii).T, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(clearances, sd - at.radii, rtol=0, atol=1e-12)
     np.testing.assert_allclose(normals, sd_normals[o, b], rtol=0, atol=1e-12)
     expected_rates = -np.einsum("opk,ok->op", sd_normals, packed.velocities)
     np.testing.assert_allclose(rates, expected_rates[o, b], rtol=0, atol=1e-12)

@@ -174,6 +174,7 @@ def clearance_cost_and_gradient(
             _REACH_BOUND_MARGIN,
         )
     )
+    clearances = clearances.T  # (m, O)
     if b_watched.size == 0:
         return _no_pairs(clearances, n)
     # ∂d/∂q = nᵀ J_b for each watched pair (p, n); the Jacobians of the

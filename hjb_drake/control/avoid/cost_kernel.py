@@ -173,7 +173,7 @@ def watched_pairs(
     margin,
     reach_margin,
 ):
-    """Returns the clearances d_bo = sd_o(p_b) − r_b (m, O) of the arm
+    """Returns the clearances d_bo = sd_o(p_b) − r_b (O, m) of the arm
     spheres (`points` (m, 3), `radii`) to the obstacles (an
     ``ObstacleArrays``' arrays, `centers` at the tick's time), and the
     watched pairs: obstacle and sphere indices, inflated clearances
@@ -185,7 +185,8 @@ def watched_pairs(
     with a pair below d_inf + max(lookahead, 0)·‖v‖·`reach_margin`.
     """
     m, count = points.shape[0], centers.shape[0]
-    clearances = np.empty((m, count))
+    # Obstacle-major (O, m), as the loops run.
+    clearances = np.empty((count, m))
     # Rates ∂d/∂t of the pairs of moving obstacles (0 for a static one).
     rates = np.zeros((count, m))
     normal = np.empty((1, 3))
@@ -194,32 +195,42 @@ def watched_pairs(
     for o in range(count):
         kind, k = kinds[o], positions[o]
         cx, cy, cz = centers[o, 0], centers[o, 1], centers[o, 2]
-        for b in range(m):
-            clearances[b, o] = (
-                _distance_and_normal(
-                    kind,
-                    k,
-                    points[b, 0] - cx,
-                    points[b, 1] - cy,
-                    points[b, 2] - cz,
-                    sphere_radii,
-                    box_rotations,
-                    box_half_sizes,
-                    cylinder_rotations,
-                    cylinder_radii,
-                    cylinder_half_lengths,
-                    normal,
-                    -1,
+        if kind == _SPHERE:
+            # (The common kind, inline: a call per pair costs more than
+            # its arithmetic.)
+            radius = sphere_radii[k]
+            for b in range(m):
+                dx, dy, dz = points[b, 0] - cx, points[b, 1] - cy, points[b, 2] - cz
+                clearances[o, b] = (
+                    math.sqrt(dx * dx + dy * dy + dz * dz) - radius
+                ) - radii[b]
+        else:
+            for b in range(m):
+                clearances[o, b] = (
+                    _distance_and_normal(
+                        kind,
+                        k,
+                        points[b, 0] - cx,
+                        points[b, 1] - cy,
+                        points[b, 2] - cz,
+                        sphere_radii,
+                        box_rotations,
+                        box_half_sizes,
+                        cylinder_rotations,
+                        cylinder_radii,
+                        cylinder_half_lengths,
+                        normal,
+                        -1,
+                    )
+                    - radii[b]
                 )
-                - radii[b]
-            )
         if any_moving:
             vx, vy, vz = velocities[o, 0], velocities[o, 1], velocities[o, 2]
             speed = math.sqrt(vx * vx + vy * vy + vz * vz)
             reach = influence_distance + max(lookahead, 0.0) * speed * reach_margin
             near = False
             for b in range(m):
-                if clearances[b, o] - margin < reach:
+                if clearances[o, b] - margin < reach:
                     near = True
                     break
             if not near:
@@ -247,7 +258,7 @@ def watched_pairs(
                         normal[0, 0] * vx + normal[0, 1] * vy + normal[0, 2] * vz
                     )
                 threshold = influence_distance + lookahead * max(-rates[o, b], 0.0)
-            if clearances[b, o] - margin < threshold:
+            if clearances[o, b] - margin < threshold:
                 watched[o, b] = True
                 total += 1
     obstacle_index = np.empty(total, dtype=np.int64)
@@ -277,7 +288,7 @@ def watched_pairs(
             )
             obstacle_index[i] = o
             sphere_index[i] = b
-            pair_clearances[i] = clearances[b, o] - margin
+            pair_clearances[i] = clearances[o, b] - margin
             pair_rates[i] = rates[o, b]
             i += 1
     return (
