@@ -265,18 +265,6 @@ def test_packed_obstacles_give_each_obstacle_its_own_distances():
         np.testing.assert_array_equal(d[o], d_o)
         np.testing.assert_array_equal(normals[o], normals_o)
     np.testing.assert_array_equal(some_normals, normals[some])
-    # The pairs' own normals (the law's watched pairs): the same numbers,
-    # every kind mixed, and each kind alone.
-    o, b = np.nonzero(rng.random(d.shape) < 0.3)
-    distances = packed.distances(points, t=0.3)
-    np.testing.assert_array_equal(distances.pair_normals(o, b), normals[o, b])
-    for kind in range(4):
-        alone = pack_obstacles(obstacles[kind::4])
-        d_alone, normals_alone = alone.signed_distances(points, t=0.3)
-        o, b = np.nonzero(rng.random(d_alone.shape) < 0.3)
-        np.testing.assert_array_equal(
-            alone.distances(points, t=0.3).pair_normals(o, b), normals_alone[o, b]
-        )
 
 
 def test_arm_sphere_jacobians_are_each_centres_own_and_of_their_q(spheres):

@@ -344,36 +344,6 @@ class ObstacleDistances(NamedTuple):
                 )
         return normals
 
-    def pair_normals(self, obstacle_index, point_index) -> np.ndarray:
-        """Returns the unit outward gradients ∂d/∂p (p, 3) in W of the pairs
-        (``obstacle_index[i]``, ``point_index[i]``), the same numbers as
-        ``normals(obstacle_index)[i, point_index[i]]`` at the cost of the
-        pairs alone for spheres (a box's or a cylinder's come from
-        ``normals`` of its obstacles)."""
-        obstacle_index = np.asarray(obstacle_index, dtype=int).reshape(-1)
-        point_index = np.asarray(point_index, dtype=int).reshape(-1)
-        packed = self.obstacles
-        normals = np.empty((obstacle_index.size, 3))
-        one_kind = len(self.aux) == 1
-        for kind, aux in self.aux.items():
-            if one_kind:
-                chosen = slice(None)
-            else:
-                chosen = packed.kinds[obstacle_index] == kind
-                if not chosen.any():
-                    continue
-            obstacles, points = obstacle_index[chosen], point_index[chosen]
-            if kind == _SPHERE:
-                centers, norms = aux
-                k = packed.positions[obstacles]
-                normals[chosen] = _units(
-                    self.points[points] - centers[k], norms[k, points], _Z_AXIS
-                )
-            else:
-                used, row = np.unique(obstacles, return_inverse=True)
-                normals[chosen] = self.normals(used)[row, points]
-        return normals
-
 
 def pack_obstacles(obstacles: Sequence) -> ObstacleArrays:
     """Returns the obstacles as ``ObstacleArrays``: ``BoxShape``,
