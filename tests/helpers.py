@@ -139,3 +139,18 @@ def start_interruptible(command) -> subprocess.Popen:
     finally:
         if ignored:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def read_until_progress(process: subprocess.Popen) -> list[str]:
+    """Reads `process`'s stderr up to and including the run's first progress
+    line ("simulated ..."), and returns the lines before it. Those can only
+    be other libraries' notices (matplotlib says "building the font cache"
+    when a cold machine takes over 5 s to scan its fonts); a traceback or
+    the end of the output before the progress line fails the test."""
+    before = []
+    for line in process.stderr:
+        if line.startswith("simulated "):
+            assert not any("Traceback" in b for b in before), before
+            return before
+        before.append(line)
+    raise AssertionError(f"no progress line; stderr: {''.join(before)!r}")

@@ -15,8 +15,8 @@ from hjb_drake.control.avoid.cost import (
     clearance_cost_and_gradient,
     compact_support_cost,
     penetration_stiffness,
+    watched_pair_arrays,
 )
-from hjb_drake.control.avoid.cost_kernel import watched_pairs
 from hjb_drake.control.avoid.filters import guarded_feedback
 from hjb_drake.geometry.shapes import (
     BoxShape,
@@ -79,29 +79,6 @@ def _scene(rng, points, count):
     return obstacles
 
 
-def _watched(packed, centers, radii, t, influence_distance, lookahead, margin):
-    return watched_pairs(
-        centers,
-        radii,
-        packed.kinds,
-        packed.positions,
-        packed.centers_at(t),
-        packed.velocities,
-        packed.moving,
-        packed.any_moving,
-        packed.sphere_radii,
-        packed.box_rotations,
-        packed.box_half_sizes,
-        packed.cylinder_rotations,
-        packed.cylinder_radii,
-        packed.cylinder_half_lengths,
-        influence_distance,
-        lookahead,
-        margin,
-        1.0 + 1e-9,
-    )
-
-
 @pytest.mark.parametrize("seed", range(6))
 def test_the_kernels_pairs_are_the_shapes_distances(spheres, seed):
     """The clearance kernel's clearances, watched pairs, normals and rates
@@ -117,11 +94,17 @@ def test_the_kernels_pairs_are_the_shapes_distances(spheres, seed):
         centers[b] = np.asarray(obstacle.center, dtype=float)
     packed = pack_obstacles(obstacles)
     t, D, lookahead, margin = 0.4, 0.15, 0.3, 0.01
-    clearances, o, b, d, normals, rates = _watched(
-        packed, centers, at.radii, t, D, lookahead, margin
+    clearances, o, b, d, normals, rates = watched_pair_arrays(
+        packed,
+        centers,
+        at.radii,
+        t=t,
+        influence_distance=D,
+        lookahead=lookahead,
+        margin=margin,
     )
     sd, sd_normals = packed.signed_distances(centers, t)
-    np.testing.assert_allclose(clearances, sd - at.radii, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(clearances, (sd - at.radii).T, rtol=0, atol=1e-12)
     np.testing.assert_allclose(normals, sd_normals[o, b], rtol=0, atol=1e-12)
     expected_rates = -np.einsum("opk,ok->op", sd_normals, packed.velocities)
     np.testing.assert_allclose(rates, expected_rates[o, b], rtol=0, atol=1e-12)
@@ -250,9 +233,20 @@ def test_the_avoid_controllers_compiled_pose_is_drakes(kinematics, spheres):
     """hjb_avoid's tick takes X, J and e from the compiled chain
     (compiled_kinematics): Drake's pose, Jacobian and task_space's pose
     error to rounding."""
+    from hjb_drake.control.baselines import BASELINE_CONFIGS
+    from hjb_drake.control.configs import HjbConfig, HjbReachConfig
+    from hjb_drake.control.registry import ControllerContext, make_controller
+    from hjb_drake.sim.configs import CollisionCostConfig
     from hjb_drake.systems.avoid_controller import make_hjb_avoid_controller
 
     controller = make_hjb_avoid_controller(kinematics, [], spheres)
+    # The HJB laws with obstacles tick on the chain; the paper's law (its
+    # own compiled tick aside) and the baselines on Drake's queries.
+    context = ControllerContext(kinematics, [], CollisionCostConfig(), lambda: spheres)
+    for config in (HjbReachConfig(), HjbConfig(), BASELINE_CONFIGS["svf_clik"]()):
+        chained = make_controller(config, context)._kinematics_chain is not None
+        assert chained == isinstance(config, HjbReachConfig), config
+    assert controller._kinematics_chain is not None
     rng = np.random.default_rng(3)
     for _ in range(50):
         q = rng.uniform(-2 * np.pi, 2 * np.pi, 6)

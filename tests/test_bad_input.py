@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import start_interruptible
+from helpers import read_until_progress, start_interruptible
 from pydrake.systems.analysis import Simulator
 
 from hjb_drake.apps.episode.outputs import episode_output_files
@@ -854,8 +854,7 @@ def test_a_long_run_says_so_and_ctrl_c_keeps_what_was_done(tmp_path):
     ]
     process = start_interruptible(command)
     # The progress line comes once the run has taken a few seconds.
-    first = process.stderr.readline()
-    assert first.startswith("simulated "), first
+    read_until_progress(process)
     process.send_signal(signal.SIGINT)
     stdout, stderr = process.communicate(timeout=120)
     assert process.returncode == 130, stderr

@@ -11,7 +11,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import kinematic_scenario, plus_rounding, start_interruptible
+from helpers import (
+    kinematic_scenario,
+    plus_rounding,
+    read_until_progress,
+    start_interruptible,
+)
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -750,8 +755,8 @@ def test_a_real_ctrl_c_ramps_the_arm_to_rest_and_keeps_the_run(tmp_path):
         *("--output-dir", str(out)),
     ]
     process = start_interruptible(command)
-    first = process.stderr.readline()
-    assert first.startswith("simulated "), first
+    # The progress line comes once the run has taken a few seconds.
+    read_until_progress(process)
     process.send_signal(signal.SIGINT)
     stdout, stderr = process.communicate(timeout=120)
     assert process.returncode == 130, stderr

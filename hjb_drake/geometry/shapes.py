@@ -240,6 +240,21 @@ class ObstacleArrays:
     def count(self) -> int:
         return self.centers.shape[0]
 
+    @property
+    def shape_arrays(self) -> tuple[np.ndarray, ...]:
+        """The kinds' own parameters, as the compiled clearance kernel
+        takes them (``control.avoid.cost_kernel``): (sphere radii, box
+        rotations, box half sizes, cylinder rotations, cylinder radii,
+        cylinder half lengths)."""
+        return (
+            self.sphere_radii,
+            self.box_rotations,
+            self.box_half_sizes,
+            self.cylinder_rotations,
+            self.cylinder_radii,
+            self.cylinder_half_lengths,
+        )
+
     def centers_at(self, t: float = 0.0) -> np.ndarray:
         """The centres at time t, ``c0 + v·t`` (O, 3)."""
         if not self.any_moving:

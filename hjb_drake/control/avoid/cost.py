@@ -24,7 +24,7 @@ from hjb_drake.control.avoid.cost_kernel import (
     pair_terms,
     watched_pairs,
 )
-from hjb_drake.geometry.shapes import as_obstacle_arrays
+from hjb_drake.geometry.shapes import ObstacleArrays, as_obstacle_arrays
 
 
 def compact_support_cost(d, w: float, k: float, influence_distance: float):
@@ -149,32 +149,17 @@ def clearance_cost_and_gradient(
         # No obstacle, no pair: no centre is needed.
         return _no_pairs(np.zeros((radii.size, 0)), n)
     centers = np.asarray(centers() if callable(centers) else centers, dtype=float)
-    centers = np.ascontiguousarray(centers.reshape(-1, 3))
-    # Every (obstacle o, sphere b) pair, and the watched ones, obstacle by
-    # obstacle (compiled: cost_kernel).
     clearances, o_watched, b_watched, d_watched, pair_normals, rates_watched = (
-        watched_pairs(
+        watched_pair_arrays(
+            packed,
             centers,
             radii,
-            packed.kinds,
-            packed.positions,
-            packed.centers_at(t),
-            packed.velocities,
-            packed.moving,
-            packed.any_moving,
-            packed.sphere_radii,
-            packed.box_rotations,
-            packed.box_half_sizes,
-            packed.cylinder_rotations,
-            packed.cylinder_radii,
-            packed.cylinder_half_lengths,
-            float(influence_distance),
-            float(lookahead),
-            float(margin),
-            _REACH_BOUND_MARGIN,
+            t=t,
+            influence_distance=influence_distance,
+            lookahead=lookahead,
+            margin=margin,
         )
     )
-    clearances = clearances.T  # (m, O)
     if b_watched.size == 0:
         return _no_pairs(clearances, n)
     # ∂d/∂q = nᵀ J_b for each watched pair (p, n); the Jacobians of the
@@ -193,43 +178,57 @@ def clearance_cost_and_gradient(
             ]
     else:
         pair_jacobians = jacobians[b_watched]
-    moving = packed.moving[o_watched]
-    (
-        g,
-        cost,
-        gradient,
-        hessian,
-        moving_cost,
-        moving_gradient,
-        moving_hessian,
-        penetration_cost,
-        penetration_gradient,
-        penetration_hessian,
-    ) = pair_terms(
+    # The rows, then the sums in ClearanceTerms' order (cost_kernel).
+    rows, *sums = pair_terms(
         pair_normals,
         np.ascontiguousarray(pair_jacobians),
         d_watched,
-        moving,
+        packed.moving[o_watched],
         float(w),
         float(k),
         float(influence_distance),
         penetration_stiffness(w, k, influence_distance, margin),
     )
     return ClearanceTerms(
-        cost=cost,
-        gradient=gradient,
-        hessian=hessian,
-        moving_cost=moving_cost,
-        moving_gradient=moving_gradient,
-        moving_hessian=moving_hessian,
-        penetration_cost=penetration_cost,
-        penetration_gradient=penetration_gradient,
-        penetration_hessian=penetration_hessian,
+        *sums,
         clearances=clearances,
-        rows=g,
+        rows=rows,
         row_clearances=d_watched,
         row_rates=rates_watched,
     )
+
+
+def watched_pair_arrays(
+    packed: ObstacleArrays,
+    centers,
+    radii,
+    *,
+    t: float,
+    influence_distance: float,
+    lookahead: float,
+    margin: float,
+):
+    """Every (arm sphere, obstacle) pair's clearance (m, O) and the watched
+    pairs (``cost_kernel.watched_pairs``, one compiled call): their
+    obstacle and sphere indices, inflated clearances, unit normals (p, 3)
+    and ∂d/∂t, obstacle by obstacle, spheres in order; the spheres' centres
+    (m, 3) and radii (m,) at time `t`."""
+    clearances, *pairs = watched_pairs(
+        np.ascontiguousarray(np.asarray(centers, dtype=float).reshape(-1, 3)),
+        np.asarray(radii, dtype=float).reshape(-1),
+        packed.kinds,
+        packed.positions,
+        packed.centers_at(t),
+        packed.velocities,
+        packed.moving,
+        packed.any_moving,
+        packed.shape_arrays,
+        float(influence_distance),
+        float(lookahead),
+        float(margin),
+        _REACH_BOUND_MARGIN,
+    )
+    return (clearances.T, *pairs)  # (m, O): as ClearanceTerms keeps them
 
 
 # The candidate pairs of a moving obstacle are taken with this margin on

@@ -58,20 +58,24 @@ def _distance_and_normal(
     dx,
     dy,
     dz,
-    sphere_radii,
-    box_rotations,
-    box_half_sizes,
-    cylinder_rotations,
-    cylinder_radii,
-    cylinder_half_lengths,
+    shapes,
     normals,
     row,
 ):
     """The signed distance to obstacle k of its kind of the point at
     (dx, dy, dz) from its centre, in W, and, when `row` >= 0, its unit
     outward gradient in W written into ``normals[row]``
-    (``shapes.signed_distance_to_obstacle``'s conventions and fallbacks).
-    Scalars and indices only: it runs for every pair."""
+    (``shapes.signed_distance_to_obstacle``'s conventions and fallbacks;
+    `shapes`: ``ObstacleArrays.shape_arrays``). Scalars and indices only:
+    it runs for every pair."""
+    (
+        sphere_radii,
+        box_rotations,
+        box_half_sizes,
+        cylinder_rotations,
+        cylinder_radii,
+        cylinder_half_lengths,
+    ) = shapes
     want_normal = row >= 0
     if kind == _SPHERE:
         norm = math.sqrt(dx * dx + dy * dy + dz * dz)
@@ -153,6 +157,21 @@ def _distance_and_normal(
 
 
 @compiled
+def _pair(o, b, points, centers, kinds, positions, shapes, normals, row):
+    # _distance_and_normal of sphere centre b to obstacle o.
+    return _distance_and_normal(
+        kinds[o],
+        positions[o],
+        points[b, 0] - centers[o, 0],
+        points[b, 1] - centers[o, 1],
+        points[b, 2] - centers[o, 2],
+        shapes,
+        normals,
+        row,
+    )
+
+
+@compiled
 def watched_pairs(
     points,
     radii,
@@ -162,12 +181,7 @@ def watched_pairs(
     velocities,
     moving,
     any_moving,
-    sphere_radii,
-    box_rotations,
-    box_half_sizes,
-    cylinder_rotations,
-    cylinder_radii,
-    cylinder_half_lengths,
+    shapes,
     influence_distance,
     lookahead,
     margin,
@@ -175,7 +189,8 @@ def watched_pairs(
 ):
     """Returns the clearances d_bo = sd_o(p_b) − r_b (O, m) of the arm
     spheres (`points` (m, 3), `radii`) to the obstacles (an
-    ``ObstacleArrays``' arrays, `centers` at the tick's time), and the
+    ``ObstacleArrays``' arrays, `centers` at the tick's time, `shapes` its
+    ``shape_arrays``), and the
     watched pairs: obstacle and sphere indices, inflated clearances
     d − `margin`, unit normals (p, 3) and ∂d/∂t = −nᵀv (p,), obstacle by
     obstacle, spheres in order.
@@ -193,12 +208,11 @@ def watched_pairs(
     watched = np.zeros((count, m), dtype=np.bool_)
     total = 0
     for o in range(count):
-        kind, k = kinds[o], positions[o]
-        cx, cy, cz = centers[o, 0], centers[o, 1], centers[o, 2]
-        if kind == _SPHERE:
+        if kinds[o] == _SPHERE:
             # (The common kind, inline: a call per pair costs more than
             # its arithmetic.)
-            radius = sphere_radii[k]
+            radius = shapes[0][positions[o]]
+            cx, cy, cz = centers[o, 0], centers[o, 1], centers[o, 2]
             for b in range(m):
                 dx, dy, dz = points[b, 0] - cx, points[b, 1] - cy, points[b, 2] - cz
                 clearances[o, b] = (
@@ -207,21 +221,7 @@ def watched_pairs(
         else:
             for b in range(m):
                 clearances[o, b] = (
-                    _distance_and_normal(
-                        kind,
-                        k,
-                        points[b, 0] - cx,
-                        points[b, 1] - cy,
-                        points[b, 2] - cz,
-                        sphere_radii,
-                        box_rotations,
-                        box_half_sizes,
-                        cylinder_rotations,
-                        cylinder_radii,
-                        cylinder_half_lengths,
-                        normal,
-                        -1,
-                    )
+                    _pair(o, b, points, centers, kinds, positions, shapes, normal, -1)
                     - radii[b]
                 )
         if any_moving:
@@ -239,21 +239,7 @@ def watched_pairs(
             threshold = influence_distance
             if any_moving:
                 if moving[o]:
-                    _distance_and_normal(
-                        kind,
-                        k,
-                        points[b, 0] - cx,
-                        points[b, 1] - cy,
-                        points[b, 2] - cz,
-                        sphere_radii,
-                        box_rotations,
-                        box_half_sizes,
-                        cylinder_rotations,
-                        cylinder_radii,
-                        cylinder_half_lengths,
-                        normal,
-                        0,
-                    )
+                    _pair(o, b, points, centers, kinds, positions, shapes, normal, 0)
                     rates[o, b] = -(
                         normal[0, 0] * vx + normal[0, 1] * vy + normal[0, 2] * vz
                     )
@@ -271,21 +257,7 @@ def watched_pairs(
         for b in range(m):
             if not watched[o, b]:
                 continue
-            _distance_and_normal(
-                kinds[o],
-                positions[o],
-                points[b, 0] - centers[o, 0],
-                points[b, 1] - centers[o, 1],
-                points[b, 2] - centers[o, 2],
-                sphere_radii,
-                box_rotations,
-                box_half_sizes,
-                cylinder_rotations,
-                cylinder_radii,
-                cylinder_half_lengths,
-                pair_normals,
-                i,
-            )
+            _pair(o, b, points, centers, kinds, positions, shapes, pair_normals, i)
             obstacle_index[i] = o
             sphere_index[i] = b
             pair_clearances[i] = clearances[o, b] - margin
@@ -341,7 +313,8 @@ def pair_terms(
     obstacle moves (p,)): the rows g = nᵀJ_b (p, n); C = Σ φ(d), ∇C = Σ
     φ'(d)·g and Σ φ''(d)·g gᵀ; the same three over the moving pairs; and
     the penetration term κ·Σ min(d, 0)², its gradient and Hessian, over the
-    static pairs (κ = `stiffness`)."""
+    static pairs (κ = `stiffness`): the rows, then the nine sums in the
+    order of ``cost.ClearanceTerms``' first fields."""
     p, n = jacobians.shape[0], jacobians.shape[2]
     rows = np.empty((p, n))
     cost, moving_cost, penetration_cost = 0.0, 0.0, 0.0
