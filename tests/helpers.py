@@ -27,6 +27,14 @@ from hjb_drake.systems import CollisionCostObserver
 ROUNDING = 1e-9
 
 
+def is_half_turn(e, tol=1e-9) -> bool:
+    """Whether a pose error's rotation (e[3:], angle-axis) is within `tol`
+    of a half turn. There r and -r are the same rotation, and which one a
+    computation gives is the sign of its quaternion's w, which is rounding
+    (±0): two computations of the same pose can give either."""
+    return abs(float(np.linalg.norm(np.asarray(e, dtype=float)[3:6])) - np.pi) < tol
+
+
 def plus_rounding(bound, rel=ROUNDING):
     """`bound` raised by `rel` of its magnitude: ``x <= plus_rounding(b)``
     is ``x <= b`` up to rounding (element-wise for arrays)."""

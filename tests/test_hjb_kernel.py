@@ -5,7 +5,8 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from helpers import is_half_turn
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hjb_drake.control import hjb_kernel, laws
@@ -115,14 +116,31 @@ def _tick(q, X_r, C_o=0.0):
 
 @settings(max_examples=100, deadline=None)
 @given(q=angles, q_target=angles, C_o=st.sampled_from([0.0, 2.0]))
+# A half turn between the pose and the target (found by hypothesis on
+# drake 1.58: there the kernel's rotation error came out as -r of Drake's r).
+@example(
+    q=np.array([np.pi, 0.0, 0.0, 1.0, np.pi - 1.0, 2.0]),
+    q_target=np.array([1.0, 0.0, 0.0, 1.0, np.pi, 3.0]),
+    C_o=0.0,
+)
 def test_the_tick_is_drakes_kinematics_and_the_law(q, q_target, C_o):
     X_r = KINEMATICS.pose(q_target)
     code, out = _tick(q, X_r, C_o)
     assert code == hjb_kernel.TICK_OK
     X, J = KINEMATICS.pose_and_jacobian(q)
     e = pose_error(X, X_r)
+    e_tick = out[6:12].copy()
+    if is_half_turn(e):
+        # The same rotation either way: the law is then checked on the
+        # tick's own choice of the two.
+        assert np.abs(e_tick[:3] - e[:3]).max() < 1e-12
+        assert (
+            min(np.abs(e_tick[3:] - e[3:]).max(), np.abs(e_tick[3:] + e[3:]).max())
+            < 1e-12
+        )
+        e = e_tick
+    assert np.abs(e_tick - e).max() < 1e-12
     command = laws.HjbLaw(Q, R, LIMITS, period=PERIOD)(J, e, C_o)
-    assert np.abs(out[6:12] - e).max() < 1e-12
     assert np.abs(out[:6] - command.velocity).max() < 1e-9 * max(
         1.0, np.abs(command.velocity).max()
     )

@@ -5,6 +5,7 @@ general update."""
 
 import numpy as np
 import pytest
+from helpers import is_half_turn
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -83,6 +84,9 @@ def test_the_compiled_tick_is_the_general_update(q, q_target, C_o, stage):
     # between exactly zero and not: the residual's 0/0 is taken as 0, its
     # 0/ε as -1. Compared there below.)
     assume(np.abs(expected["pose_error"]).max() > 1e-9)
+    # (At a half turn the rotation error's sign is rounding's, either of
+    # the same rotation: test_hjb_kernel checks the tick there.)
+    assume(not is_half_turn(expected["pose_error"]))
     assert got.keys() == expected.keys()
     for name in expected:
         scale = max(1.0, float(np.abs(expected[name]).max()))
