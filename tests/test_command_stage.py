@@ -4,8 +4,10 @@ law, hjb_avoid and hjb_reach (10 000 cases each); in every controller's path; sm
 stops (stale target, fault, Ctrl-C) as ramps on the dynamic plant; the
 position-limit braking on both plants; the latency predictor."""
 
+import json
 import re
 import signal
+import subprocess
 import sys
 from pathlib import Path
 
@@ -42,7 +44,7 @@ from hjb_drake.control.reach import GoalMemory, reach_velocity
 from hjb_drake.control.registry import FACTORIES
 from hjb_drake.sim.configs import CommandStageConfig, PlantConfig
 from hjb_drake.sim.logs import StepLogs
-from hjb_drake.sim.run import simulate
+from hjb_drake.sim.run import is_interrupt, simulate
 from hjb_drake.systems import HjbController
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -570,6 +572,37 @@ def test_ctrl_c_ramps_the_arm_to_rest(scenarios_file):
     q = logs.at("estimated_state")[:, :6]
     assert np.allclose(commanded, q[0] + T * u.sum(axis=0), rtol=0.0, atol=1e-9)
     assert np.abs(commanded - q[-1]).max() < 0.01  # the servo followed
+
+
+def test_a_ctrl_c_inside_a_compiled_kernel_is_a_ctrl_c():
+    # A compiled kernel calls back into Python to box the arrays it returns
+    # (numba's _numba_unpickle); a SIGINT landing there comes out of the
+    # kernel as a SystemError caused by the KeyboardInterrupt (seen in CI:
+    # `hjb-drake run` printed a traceback and exited 1). numba's C helper
+    # keeps the function it first calls, so the probe hooks it in a process
+    # of its own, before any kernel runs.
+    probe = Path(__file__).with_name("kernel_interrupt_probe.py")
+    done = subprocess.run(
+        [sys.executable, str(probe)],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stderr
+    cases = json.loads(done.stdout.splitlines()[-1])
+    for plant in ("kinematic", "dynamic"):
+        case = cases[plant]
+        assert case["hooked_calls"] > case["raised_at_call"], case
+        assert 0.0 < case["interrupted_at"] < case["duration"], case
+        assert case["last_logged"] >= case["interrupted_at"] - T, case
+    # The dynamic plant's stage ramped the arm to rest after it, through the
+    # same compiled law.
+    assert cases["dynamic"]["notes_say_ramped"], cases["dynamic"]
+    # An error of the kernel's that no Ctrl-C caused propagates as it is.
+    assert cases["not_an_interrupt"] == {"raised": "SystemError", "is_interrupt": False}
+    assert not is_interrupt(SystemError("boxing"))
+    assert is_interrupt(KeyboardInterrupt())
 
 
 class _PushingController(HjbController):

@@ -140,7 +140,9 @@ def simulate(
     interrupted_at = stopped_at = None
     try:
         simulator.AdvanceTo(duration + 0.5 * period)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemError) as error:
+        if not is_interrupt(error):
+            raise
         interrupted_at = context.get_time()
         if controller is not None and controller.command_stage is not None:
             stopped_at = _stop_smoothly(simulator, controller, period)
@@ -166,9 +168,25 @@ def _stop_smoothly(simulator, controller: JointVelocityController, period: float
         simulator.AdvanceTo(
             context.get_time() + ramp + STOP_MARGIN_PERIODS * period + 0.5 * period
         )
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemError) as error:
+        if not is_interrupt(error):
+            raise
         return None
     return context.get_time()
+
+
+def is_interrupt(error: BaseException) -> bool:
+    """Whether `error` is Ctrl-C: a KeyboardInterrupt, or an error it caused.
+    A compiled kernel (numba) calls back into Python (to box the arrays it
+    returns); a Ctrl-C that lands there comes out of the kernel as a
+    SystemError whose cause is the KeyboardInterrupt."""
+    seen = set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, KeyboardInterrupt):
+            return True
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return False
 
 
 def _first_not_succeeded(monitors):
