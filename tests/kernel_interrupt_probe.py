@@ -9,8 +9,8 @@ kernel runs, and one hook serves every case.
 
     python tests/kernel_interrupt_probe.py
 
-prints one JSON object: for hjb_reach's regulation on each plant, where the
-interrupt was raised and where the run says it stopped; and what an error
+prints one JSON object: for hjb_reach's regulation on each plant, whether
+the interrupt was raised and where the run says it stopped; and what an error
 of the kernel's that no Ctrl-C caused does."""
 
 import json
@@ -18,15 +18,20 @@ import json
 from numba.core import serialize
 
 _unpickle = serialize._numba_unpickle
-_hook = {"calls": 0, "raise_at": None, "error": None}
+_hook = {"calls": 0, "raise_at": None, "error": None, "raised": False}
 
 
 def _hooked(*args):
     _hook["calls"] += 1
     if _hook["raise_at"] is not None and _hook["calls"] >= _hook["raise_at"]:
-        _hook["raise_at"] = None
+        _hook["raise_at"], _hook["raised"] = None, True
         raise _hook["error"]
     return _unpickle(*args)
+
+
+def _arm(raise_at: int, error: BaseException) -> None:
+    # The next run's `raise_at`-th call raises `error`, once.
+    _hook.update(calls=0, raise_at=raise_at, error=error, raised=False)
 
 
 serialize._numba_unpickle = _hooked
@@ -56,13 +61,11 @@ def _scenario(plant: str, duration: float):
 
 def _interrupted(plant: str) -> dict:
     scenario = _scenario(plant, DURATION)
-    _hook["calls"] = 0
-    _hook["raise_at"], _hook["error"] = RAISE_AFTER, KeyboardInterrupt()
+    _arm(RAISE_AFTER, KeyboardInterrupt())
     result = run_scenario(scenario)
     return {
         "duration": DURATION,
-        "raised_at_call": RAISE_AFTER,
-        "hooked_calls": _hook["calls"],
+        "raised": _hook["raised"],
         "interrupted_at": result.interrupted_at,
         "last_logged": float(result.times[-1]),
         "notes_say_ramped": any("ramped to rest" in note for note in result.notes),
@@ -71,13 +74,12 @@ def _interrupted(plant: str) -> dict:
 
 def _not_an_interrupt() -> dict:
     scenario = _scenario("kinematic", 1.0)
-    _hook["calls"] = 0
-    _hook["raise_at"], _hook["error"] = 50, ValueError("not an interrupt")
+    _arm(50, ValueError("not an interrupt"))
     try:
         run_scenario(scenario)
     except SystemError as error:  # what a kernel's error reaches the caller as
         return {"raised": type(error).__name__, "is_interrupt": is_interrupt(error)}
-    return {"raised": None, "is_interrupt": None}
+    return {"raised": None, "hook_raised": _hook["raised"]}
 
 
 def main() -> None:

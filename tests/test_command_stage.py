@@ -593,7 +593,7 @@ def test_a_ctrl_c_inside_a_compiled_kernel_is_a_ctrl_c():
     cases = json.loads(done.stdout.splitlines()[-1])
     for plant in ("kinematic", "dynamic"):
         case = cases[plant]
-        assert case["hooked_calls"] > case["raised_at_call"], case
+        assert case["raised"], case
         assert 0.0 < case["interrupted_at"] < case["duration"], case
         assert case["last_logged"] >= case["interrupted_at"] - T, case
     # The dynamic plant's stage ramped the arm to rest after it, through the

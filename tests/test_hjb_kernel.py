@@ -131,15 +131,13 @@ def test_the_tick_is_drakes_kinematics_and_the_law(q, q_target, C_o):
     e = pose_error(X, X_r)
     e_tick = out[6:12].copy()
     if is_half_turn(e):
-        # The same rotation either way: the law is then checked on the
-        # tick's own choice of the two.
-        assert np.abs(e_tick[:3] - e[:3]).max() < 1e-12
-        assert (
-            min(np.abs(e_tick[3:] - e[3:]).max(), np.abs(e_tick[3:] + e[3:]).max())
-            < 1e-12
-        )
+        # r and -r are the same rotation: the tick may give either, and the
+        # law is then checked on its choice.
+        flipped = np.concatenate([e[:3], -e[3:]])
+        assert min(np.abs(e_tick - e).max(), np.abs(e_tick - flipped).max()) < 1e-12
         e = e_tick
-    assert np.abs(e_tick - e).max() < 1e-12
+    else:
+        assert np.abs(e_tick - e).max() < 1e-12
     command = laws.HjbLaw(Q, R, LIMITS, period=PERIOD)(J, e, C_o)
     assert np.abs(out[:6] - command.velocity).max() < 1e-9 * max(
         1.0, np.abs(command.velocity).max()
