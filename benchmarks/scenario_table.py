@@ -1,5 +1,6 @@
 """Runs the paper's three scenarios in both plant modes with the default and
-the paper's gains, and writes the table to docs/results/scenarios.md.
+the paper's gains, and writes the table to outputs/scenarios.md (the
+committed page: ``--output docs/results/scenarios.md``).
 
 The program is `hjb_drake.benchmark.drivers.scenarios` (`hjb-drake benchmark scenarios`
 runs the same); `--help` lists its flags."""

@@ -15,8 +15,10 @@ says so and how to give them a cache.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 
 import numba
+from numba.core import event
 
 
 class KernelCacheWarning(RuntimeWarning):
@@ -51,3 +53,34 @@ def _warn_once() -> None:
         KernelCacheWarning,
         stacklevel=3,
     )
+
+
+class _FirstCompileListener(event.Listener):
+    """Calls `announce` when the first of this package's kernels starts to
+    compile in this process (numba emits ``numba:compile`` only for a real
+    compilation: a kernel loaded from the on-disk cache emits nothing)."""
+
+    def __init__(self, announce: Callable[[str], None]):
+        self._announce = announce
+        self._done = False
+
+    def on_start(self, ev) -> None:
+        dispatcher = ev.data.get("dispatcher") if ev.data else None
+        module = getattr(getattr(dispatcher, "py_func", None), "__module__", "")
+        if self._done or not str(module).startswith("hjb_drake."):
+            return
+        self._done = True
+        self._announce(
+            "compiling hjb_drake's kernels for this machine (numba: once, "
+            "about 20-40 s; later runs load them from numba's cache)"
+        )
+
+    def on_end(self, ev) -> None:
+        pass
+
+
+def announce_first_compilation(announce: Callable[[str], None]) -> None:
+    """Has `announce` called with one line when this process first compiles
+    one of the package's kernels (the CLI prints it: the first run would
+    otherwise sit at 0 % while numba compiles)."""
+    event.register("numba:compile", _FirstCompileListener(announce))

@@ -16,11 +16,11 @@ import pytest
 from hjb_drake.apps.episode.diagram import build_diagram
 from hjb_drake.apps.episode.scenario import load_scenario
 from hjb_drake.cli.diagram import (
-    DEFAULT_FOLDER,
+    COMMITTED_FOLDER,
     diagram_graphviz,
     scenario_graphviz,
 )
-from hjb_drake.cli.schema import DEFAULT_OUTPUT, schema_markdown
+from hjb_drake.cli.schema import COMMITTED_OUTPUT, schema_markdown
 from hjb_drake.graphviz import (
     graphviz_structure,
     normalize_graphviz,
@@ -31,7 +31,7 @@ from hjb_drake.versions import drake_version, provenance_line
 
 # The repository checkout the tests run in.
 ROOT = Path(__file__).resolve().parents[1]
-RENDERED = ROOT / DEFAULT_FOLDER
+RENDERED = ROOT / COMMITTED_FOLDER
 
 
 @pytest.fixture(scope="module")
@@ -61,13 +61,16 @@ def test_rendered_diagrams_are_up_to_date(fresh_renderings):
         if differences:
             stale.append(f"{name}: {'; '.join(differences[:5])}")
     assert not stale, (
-        f"{RENDERED}: the diagrams changed ({stale}): run `hjb-drake diagram` "
-        "and commit diagrams/rendered/"
+        f"{RENDERED}: the diagrams changed ({stale}): run `hjb-drake diagram "
+        "--output-dir diagrams/rendered` and commit diagrams/rendered/"
     )
     extra = sorted({p.stem for p in RENDERED.glob("*.dot")} - set(fresh_renderings))
     assert not extra, f"{RENDERED}: renderings of no scenario: {extra}"
     missing_svg = [n for n in fresh_renderings if not (RENDERED / f"{n}.svg").is_file()]
-    assert not missing_svg, f"no SVG for {missing_svg}: run `hjb-drake diagram`"
+    assert not missing_svg, (
+        f"no SVG for {missing_svg}: run `hjb-drake diagram --output-dir "
+        "diagrams/rendered`"
+    )
 
 
 def test_graphviz_normalization_is_deterministic(scenarios_file):
@@ -132,9 +135,10 @@ def test_structure_changes_when_the_diagram_does(scenarios_file):
 
 
 def test_scenario_schema_is_up_to_date():
-    path = ROOT / DEFAULT_OUTPUT
+    path = ROOT / COMMITTED_OUTPUT
     assert path.read_text() == schema_markdown(), (
-        f"{path} is out of date: run `hjb-drake schema` and commit it"
+        f"{path} is out of date: run `hjb-drake schema --output "
+        f"{COMMITTED_OUTPUT}` and commit it"
     )
 
 

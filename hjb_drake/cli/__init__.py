@@ -19,6 +19,7 @@ import sys
 
 from hjb_drake import __version__
 from hjb_drake.cli import benchmark, diagram, listing, pick, run, schema
+from hjb_drake.compiled import announce_first_compilation
 
 SUBCOMMANDS = (run, pick, listing, benchmark, diagram, schema)
 
@@ -41,6 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     """Runs ``hjb-drake`` with `argv` (default: the process's arguments);
     returns the exit code (2 for a bad command line or scenario)."""
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
+    announce_first_compilation(lambda line: print(line, file=sys.stderr, flush=True))
     try:
         return args.func(args)
     except BrokenPipeError:

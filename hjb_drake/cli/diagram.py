@@ -20,13 +20,15 @@ from pathlib import Path
 from hjb_drake.cli.common import load_any_scenario
 from hjb_drake.graphviz import stamped_graphviz
 from hjb_drake.loading import ScenarioError, resolve_scenario_file
-from hjb_drake.output_files import plan_output_files, write_atomically
+from hjb_drake.output_files import OUTPUTS, plan_output_files, write_atomically
 from hjb_drake.resources import PACKAGED_SCENARIO_FILES
 from hjb_drake.scenario_files import scenario_names
 
-# Where the renderings go, under the working directory (the repository's
-# committed ones when run from its root).
-DEFAULT_FOLDER = Path("diagrams/rendered")
+# Where the renderings go when not told, under the working directory.
+DEFAULT_FOLDER = OUTPUTS / "diagrams"
+# The repository's committed renderings (``hjb-drake diagram --output-dir
+# diagrams/rendered`` from its root regenerates them).
+COMMITTED_FOLDER = Path("diagrams/rendered")
 # Nesting depth of the rendered diagrams.
 MAX_DEPTH = 1
 

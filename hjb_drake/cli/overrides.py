@@ -6,7 +6,9 @@ checks the value's type against the dataclass field exactly as it does for a
 scenario file. A field holding one of several config types (``controller``,
 ``target``) keeps its current type: the snippet carries its ``!Tag``; a
 tagged value replaces it with another (``controller=!HjbAvoidConfig {}``).
-A list is replaced whole (``obstacles=[{center: [0, 0, 0.5]}]``).
+A list is replaced whole (``obstacles=[{center: [0, 0, 0.5]}]``). Setting
+one of two alternatives (a pose's ``rpy_deg``) clears the other
+(``quaternion_xyzw``).
 """
 
 from __future__ import annotations
@@ -14,12 +16,13 @@ from __future__ import annotations
 import dataclasses
 import types
 import typing
+from collections.abc import Callable
 from typing import Union
 
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
-from hjb_drake.apps.episode.scenario import validate_scenario
+from hjb_drake.apps.episode.scenario import unused_fields, validate_scenario
 from hjb_drake.loading import (
     ScenarioError,
     check_fields,
@@ -104,30 +107,74 @@ def apply_override(scenario, text: str):
         problem = str(exc).removeprefix(f"{key}: ")
         raise ScenarioError(f"--set {key}={value_text}: {problem}") from None
     try:
-        return yaml_load_typed(schema=type(scenario), data=document, defaults=scenario)
+        changed = yaml_load_typed(
+            schema=type(scenario), data=document, defaults=scenario
+        )
     except Exception as exc:  # noqa: BLE001 (pydrake raises RuntimeError, TypeError, ...)
         problem = " ".join(str(exc).split())
         raise ScenarioError(f"--set {key}={value_text}: {problem}") from None
+    _clear_alternatives(changed, key.split("."))
+    return changed
 
 
-def apply_overrides(scenario, overrides: list[str], validate=validate_scenario):
+def _clear_alternatives(scenario, keys: list[str]) -> None:
+    """Where the field set is one of a group its dataclass takes exactly one
+    of (``one_of_fields``: a pose's ``quaternion_xyzw`` and ``rpy_deg``),
+    and it was set to a value, clears the others: the value given replaces
+    the inherited one rather than contradicting it."""
+    parent = scenario
+    for key in keys[:-1]:
+        parent = getattr(parent, key)
+    name = keys[-1]
+    if getattr(parent, name) is None:
+        return
+    for group in getattr(type(parent), "one_of_fields", ()):
+        if name in group:
+            for other in group:
+                if other != name:
+                    setattr(parent, other, None)
+
+
+def apply_overrides(
+    scenario,
+    overrides: list[str],
+    validate=validate_scenario,
+    unused: Callable[[object], dict[str, str]] = unused_fields,
+):
     """Applies ``key.sub=value`` overrides in order and validates the result
     with `validate` (any scenario dataclass: a ``Scenario`` by default, a
     ``WarehouseScenario`` with its validator).
 
     Validation comes after the last override, so that several overrides can
-    change related fields together (``target.pose.rpy_deg=[180, 0, 0]
-    target.pose.quaternion_xyzw=null``).
+    change related fields together (``start.pose=null
+    start.joint_positions=[...]``).
+
+    `unused` names the fields the resulting scenario does not read (with
+    why): an override of one of them, or inside one, is refused, since it
+    would change nothing.
 
     Raises:
         ScenarioError: naming the key of the first override that cannot be
-            applied, or the field the overrides left invalid.
+            applied, that sets a field the scenario does not read, or the
+            field the overrides left invalid.
     """
     for text in overrides:
         scenario = apply_override(scenario, text)
+    _refuse_unused(scenario, overrides, unused(scenario))
     if overrides:
         try:
             validate(scenario)
         except ScenarioError as exc:
             raise ScenarioError(f"after --set {' '.join(overrides)}: {exc}") from None
     return scenario
+
+
+def _refuse_unused(scenario, overrides: list[str], unused: dict[str, str]) -> None:
+    for text in overrides:
+        key, _ = parse_override(text)
+        for field_path, why in unused.items():
+            if key == field_path or key.startswith(field_path + "."):
+                raise ScenarioError(
+                    f"--set {key}: {getattr(scenario, 'name', 'the scenario')} "
+                    f"does not read it: {why}"
+                )

@@ -23,10 +23,18 @@ from pathlib import Path
 from typing import Union
 
 from hjb_drake.apps.episode.scenario import Scenario
-from hjb_drake.output_files import OutputPathError, check_output_file, write_atomically
+from hjb_drake.output_files import (
+    OUTPUTS,
+    OutputPathError,
+    check_output_file,
+    write_atomically,
+)
 
-# The repository's committed reference, under the working directory.
-DEFAULT_OUTPUT = Path("docs/scenario_schema.md")
+# Where the reference goes when not told, under the working directory.
+DEFAULT_OUTPUT = OUTPUTS / "scenario_schema.md"
+# The repository's committed page (``hjb-drake schema --output
+# docs/scenario_schema.md`` from its root regenerates it).
+COMMITTED_OUTPUT = Path("docs/scenario_schema.md")
 
 HEADER = """\
 # Scenario file reference

@@ -10,6 +10,7 @@ dataclass field types at run time.)"""
 from dataclasses import dataclass
 from typing import ClassVar
 
+from hjb_drake.control.baselines import BASELINE_CONFIGS
 from hjb_drake.control.baselines.configs import (
     AdpConfig,
     DrakeDiffIkCollisionConfig,
@@ -147,12 +148,13 @@ class HjbReachConfig(AvoidLawConfig):
     proximity_floor: float = 0.3
 
 
-# Any controller a scenario may name: the HJB laws (untagged: the paper's)
-# or a baseline, by tag.
+# Any controller a scenario may name: the HJB laws or a baseline, by tag.
+# An untagged entry is the union's first type (pydrake's YAML rule):
+# hjb_reach, the law that reaches; the paper's law is ``!HjbConfig``.
 ControllerConfig = (
-    HjbConfig
+    HjbReachConfig
+    | HjbConfig
     | HjbAvoidConfig
-    | HjbReachConfig
     | RrtKdlConfig
     | SvfClikConfig
     | StompConfig
@@ -161,6 +163,23 @@ ControllerConfig = (
     | DrakeDiffIkConfig
     | DrakeDiffIkCollisionConfig
 )
+
+
+# The method names of the HJB laws' configs (the baselines' are
+# hjb_drake.control.baselines.BASELINE_CONFIGS's keys).
+HJB_LAW_NAMES = {
+    HjbReachConfig: "hjb_reach",
+    HjbConfig: "hjb (the paper's law)",
+    HjbAvoidConfig: "hjb_avoid",
+}
+
+
+def controller_label(config) -> str:
+    """How a summary names the controller a config describes, with its tag:
+    ``hjb_reach (!HjbReachConfig)``."""
+    names = {**HJB_LAW_NAMES, **{t: n for n, t in BASELINE_CONFIGS.items()}}
+    name = names.get(type(config), type(config).__name__)
+    return f"{name} (!{type(config).__name__})"
 
 
 def validate_hjb(controller: HjbLawConfig) -> None:

@@ -2,15 +2,18 @@
 
 Everything drawn by this module lives under the Meshcat path ``hjb/``: the
 target (``hjb/target``, its frame ``hjb/target_frame``, a circle's path
-``hjb/target_path``), the end-effector path (``hjb/end_effector_path``) and,
-from `hjb_drake.apps.episode.drawing`, the obstacles' influence spheres
-(``hjb/obstacle_influence/<name>``). The arm and the obstacles themselves come from
-SceneGraph through the MeshcatVisualizer.
+``hjb/target_path``), the end-effector path (``hjb/end_effector_path``) and
+the obstacles' influence zones (``hjb/obstacle_influence/<i>_<name>``, each
+an `InfluenceHalo`, moving with its obstacle; their shapes come from
+`hjb_drake.apps.episode.drawing`). The arm and the obstacles themselves
+come from SceneGraph through the MeshcatVisualizer.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
@@ -23,6 +26,7 @@ from pydrake.geometry import (
     MeshcatVisualizerParams,
     Rgba,
     SceneGraph,
+    Shape,
     Sphere,
 )
 from pydrake.lcm import DrakeLcm, DrakeLcmInterface
@@ -33,6 +37,7 @@ from hjb_drake.output_files import write_atomically
 from hjb_drake.systems.callbacks import weak_method
 
 TARGET_RGBA = Rgba(0.1, 0.7, 0.2, 0.8)
+INFLUENCE_RGBA = Rgba(0.9, 0.3, 0.1, 0.15)
 PATH_RGBA = Rgba(0.1, 0.3, 0.9, 1.0)
 # Length and radius of the target frame's axes, m.
 TRIAD_LENGTH = 0.1
@@ -169,11 +174,37 @@ def draw_target_frame(meshcat: Meshcat, pose, time_in_recording=None) -> None:
     meshcat.SetTransform("hjb/target_frame", pose_transform(pose), time_in_recording)
 
 
+class InfluenceHalo(NamedTuple):
+    """A translucent shape drawn around an obstacle: where its cost is felt.
+
+    Its pose at time t is ``X_WO`` translated by ``velocity·t`` (obstacles
+    move by translation at constant velocity)."""
+
+    # Meshcat path, under ``hjb/obstacle_influence/``.
+    path: str
+    # The zone, in the obstacle's frame O.
+    shape: Shape
+    # X_WO at t = 0.
+    X_WO: RigidTransform
+    # The obstacle's velocity in W, m/s (3,).
+    velocity: np.ndarray
+
+    def pose(self, t: float) -> RigidTransform:
+        return RigidTransform(
+            self.X_WO.rotation(), self.X_WO.translation() + self.velocity * t
+        )
+
+    @property
+    def moves(self) -> bool:
+        return bool(np.any(self.velocity != 0.0))
+
+
 class MeshcatOverlay(LeafSystem):
     """Draws, while a diagram runs, what SceneGraph does not show: the target
     frame (moving with the target, also into a Meshcat recording), the
-    end-effector trail so far, and the controller's value and the arm's
-    clearance on two Meshcat sliders (shown, not read back).
+    obstacles' influence zones (`InfluenceHalo`, moving with their
+    obstacles), the end-effector trail so far, and the controller's value
+    and the arm's clearance on two Meshcat sliders (shown, not read back).
 
     Input ports:
         desired_pose (7): the target pose [p ; q_wxyz].
@@ -187,9 +218,16 @@ class MeshcatOverlay(LeafSystem):
     initialization, like a MeshcatVisualizer's).
     """
 
-    def __init__(self, meshcat: Meshcat, *, publish_period: float = 1.0 / 32.0):
+    def __init__(
+        self,
+        meshcat: Meshcat,
+        *,
+        publish_period: float = 1.0 / 32.0,
+        halos: Sequence[InfluenceHalo] = (),
+    ):
         super().__init__()
         self._meshcat = meshcat
+        self._halos = tuple(halos)
         self._desired_pose_port = self.DeclareVectorInputPort("desired_pose", 7)
         self._pose_error_port = self.DeclareVectorInputPort("pose_error", 6)
         self._value_port = self.DeclareVectorInputPort("value", 1)
@@ -203,6 +241,10 @@ class MeshcatOverlay(LeafSystem):
     def _initialize(self, context) -> None:
         self._trail = []
         meshcat = self._meshcat
+        meshcat.Delete("hjb/obstacle_influence")
+        for halo in self._halos:
+            meshcat.SetObject(halo.path, halo.shape, INFLUENCE_RGBA)
+            meshcat.SetTransform(halo.path, halo.pose(context.get_time()))
         for name, (low, high), step in [
             (VALUE_SLIDER, VALUE_RANGE, 0.01),
             (CLEARANCE_SLIDER, CLEARANCE_RANGE_CM, 0.01),
@@ -215,6 +257,9 @@ class MeshcatOverlay(LeafSystem):
         time = context.get_time()
         X_r = self._desired_pose_port.Eval(context)
         draw_target_frame(meshcat, X_r, time_in_recording=time)
+        for halo in self._halos:
+            if halo.moves or time == 0.0:
+                meshcat.SetTransform(halo.path, halo.pose(time), time)
         if time > 0.0:
             # (The controller's outputs hold nothing before its first update.)
             self._trail.append(X_r[:3] + self._pose_error_port.Eval(context)[:3])
@@ -239,11 +284,13 @@ def add_meshcat_overlay(
     ports: dict[str, OutputPort],
     *,
     publish_period: float = 1.0 / 32.0,
+    halos: Sequence[InfluenceHalo] = (),
 ) -> MeshcatOverlay:
     """Adds a `MeshcatOverlay` named ``meshcat_overlay`` fed from `ports`
-    (by its input port names)."""
+    (by its input port names), drawing `halos` too."""
     overlay = builder.AddNamedSystem(
-        "meshcat_overlay", MeshcatOverlay(meshcat, publish_period=publish_period)
+        "meshcat_overlay",
+        MeshcatOverlay(meshcat, publish_period=publish_period, halos=halos),
     )
     for name, port in ports.items():
         builder.Connect(port, overlay.GetInputPort(name))

@@ -249,6 +249,7 @@ def build_diagram(
     loggers = {**loop.loggers, **add_loggers(builder, logged, period)}
 
     if meshcat is not None or meldis:
+        from hjb_drake.apps.episode.drawing import influence_halos
         from hjb_drake.sim.viz import add_meshcat_overlay, add_visualization
 
         add_visualization(builder, station.scene_graph, meshcat=meshcat, meldis=meldis)
@@ -262,6 +263,7 @@ def build_diagram(
                     "value": controller.GetOutputPort("value"),
                     "arm_clearance": observer.GetOutputPort("arm_clearance"),
                 },
+                halos=influence_halos(scenario),
             )
 
     diagram = builder.Build()

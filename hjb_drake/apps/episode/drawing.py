@@ -1,54 +1,84 @@
-"""What an episode scenario draws in Meshcat before it runs: the obstacles'
-influence spheres and the target frame (the rest is `hjb_drake.sim.viz`)."""
+"""What an episode scenario draws in Meshcat besides SceneGraph's geometry:
+the obstacles' influence zones (drawn by the diagram's ``meshcat_overlay``,
+moving with their obstacles) and the target frame before the run starts
+(the rest is `hjb_drake.sim.viz`)."""
 
 from __future__ import annotations
 
 import numpy as np
-from pydrake.geometry import Meshcat, Rgba, Sphere
-from pydrake.math import RigidTransform
+from pydrake.geometry import Box, Cylinder, Meshcat, Shape, Sphere
 
 from hjb_drake.apps.episode.scenario import Scenario
 from hjb_drake.apps.episode.targets import target_path
 from hjb_drake.control.configs import AvoidLawConfig
-from hjb_drake.sim.viz import draw_target_frame
+from hjb_drake.geometry import obstacles as obstacle_geometry
+from hjb_drake.geometry.reach import bounding_radius
+from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle
+from hjb_drake.sim.viz import InfluenceHalo, draw_target_frame
 
-INFLUENCE_RGBA = Rgba(0.9, 0.3, 0.1, 0.15)
 # The paper's collision cost w·exp(-k d) is drawn out to where it has fallen
 # to this fraction of w.
 COST_FRACTION_SHOWN = 0.01
 
 
-def influence_radius(scenario: Scenario, obstacle) -> float:
-    """The radius, about the obstacle's centre, inside which the scenario's
-    collision cost is felt: for ``law: hjb_avoid``, the obstacle's radius
-    plus its ``clearance_margin`` and ``influence_distance`` (the cost,
-    taken on the obstacle inflated by the margin, is exactly zero beyond);
-    for
-    the paper's C_o = w exp(-k ‖p - p_j‖), the distance from the centre at
-    which it has fallen to COST_FRACTION_SHOWN of w."""
+def influence_distance(scenario: Scenario) -> float | None:
+    """How far beyond an obstacle's surface the scenario's controller feels
+    it, m, for the obstacle-aware laws (``clearance_margin`` +
+    ``influence_distance``: the cost, taken on the obstacle inflated by the
+    margin, is exactly zero beyond); None for the paper's point cost."""
     controller = scenario.controller
     if isinstance(controller, AvoidLawConfig):
-        return (
-            obstacle.radius
-            + controller.clearance_margin
-            + controller.influence_distance
-        )
+        return controller.clearance_margin + controller.influence_distance
+    return None
+
+
+def point_cost_radius(scenario: Scenario) -> float:
+    """The distance from an obstacle's centre at which the paper's
+    C_o = w exp(-k ‖p - p_j‖) has fallen to COST_FRACTION_SHOWN of w, m."""
     return float(np.log(1.0 / COST_FRACTION_SHOWN) / scenario.collision_cost.k)
 
 
-def draw_obstacle_influence(meshcat: Meshcat, scenario: Scenario) -> None:
-    """Draws a translucent sphere around each obstacle out to its
-    `influence_radius` (the obstacles themselves are SceneGraph geometry)."""
-    meshcat.Delete("hjb/obstacle_influence")
+def influence_shape(scenario: Scenario, obstacle) -> Shape | None:
+    """The zone, in the obstacle's frame, inside which the scenario's
+    collision cost is felt: for the obstacle-aware laws the obstacle grown
+    by `influence_distance` (a box's sides and a cylinder's radius and
+    length alike: the box drawn contains the rounded zone); for the paper's
+    point cost, the sphere of `point_cost_radius` about the centre. None
+    when that sphere lies inside the obstacle (nothing to draw)."""
+    grow = influence_distance(scenario)
+    if grow is None:
+        radius = point_cost_radius(scenario)
+        shape = obstacle_geometry.shape(obstacle)
+        return Sphere(radius) if radius > bounding_radius(shape) else None
+    if isinstance(obstacle, BoxObstacle):
+        return Box(*(np.asarray(obstacle.size, dtype=float) + 2.0 * grow))
+    if isinstance(obstacle, CylinderObstacle):
+        return Cylinder(
+            float(obstacle.radius) + grow, float(obstacle.length) + 2.0 * grow
+        )
+    return Sphere(float(obstacle.radius) + grow)
+
+
+def influence_halos(scenario: Scenario) -> list[InfluenceHalo]:
+    """The obstacles' influence zones as the overlay draws them (one per
+    obstacle that has one), in the scenario's order."""
+    halos = []
     for i, obstacle in enumerate(scenario.obstacles):
-        path = f"hjb/obstacle_influence/{i}_{obstacle.name}"
-        radius = max(influence_radius(scenario, obstacle), obstacle.radius)
-        meshcat.SetObject(path, Sphere(radius), INFLUENCE_RGBA)
-        meshcat.SetTransform(path, RigidTransform(np.asarray(obstacle.center, float)))
+        shape = influence_shape(scenario, obstacle)
+        if shape is None:
+            continue
+        halos.append(
+            InfluenceHalo(
+                path=f"hjb/obstacle_influence/{i}_{obstacle.name}",
+                shape=shape,
+                X_WO=obstacle_geometry.pose(obstacle),
+                velocity=obstacle_geometry.velocity(obstacle),
+            )
+        )
+    return halos
 
 
 def draw_scenario(meshcat: Meshcat, scenario: Scenario) -> None:
-    """Draws what a scenario fixes before it runs: the obstacles' influence
-    spheres and, for a fixed target, the target frame."""
-    draw_obstacle_influence(meshcat, scenario)
+    """Draws what a scenario fixes before it runs: for a fixed target, the
+    target frame (the influence zones come with the diagram's overlay)."""
     draw_target_frame(meshcat, target_path(scenario.target).pose(0.0))

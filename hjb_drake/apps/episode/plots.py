@@ -12,9 +12,11 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from hjb_drake.apps.episode.run import EpisodeResult
+from hjb_drake.geometry import obstacles as obstacle_geometry
 from hjb_drake.model.arm import make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.output_files import write_atomically
+from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle
 
 FIGURE_SIZE = (14.0, 9.0)
 DPI = 110
@@ -129,6 +131,68 @@ def _sphere_surface(center, radius: float, resolution: int = 24):
     return x, y, z
 
 
+def _in_world(X_WO, points_O: np.ndarray):
+    """(3, m, n) grids of points in O, as x, y, z grids in W."""
+    R = X_WO.rotation().matrix()
+    p = X_WO.translation()
+    points_W = np.einsum("ij,jmn->imn", R, points_O) + p[:, None, None]
+    return points_W[0], points_W[1], points_W[2]
+
+
+def _box_surfaces(X_WO, size) -> list:
+    """The six faces of a box of full side lengths `size`, posed at X_WO."""
+    half = 0.5 * np.asarray(size, dtype=float)
+    s = np.array([-1.0, 1.0])
+    faces = []
+    for axis in range(3):
+        u_axis, v_axis = [a for a in range(3) if a != axis]
+        u, v = np.meshgrid(s * half[u_axis], s * half[v_axis], indexing="ij")
+        for side in s:
+            grid = np.zeros((3, 2, 2))
+            grid[axis] = side * half[axis]
+            grid[u_axis] = u
+            grid[v_axis] = v
+            faces.append(_in_world(X_WO, grid))
+    return faces
+
+
+def _cylinder_surfaces(X_WO, radius: float, length: float, resolution=32) -> list:
+    """A cylinder's side and its two caps, along O's z axis, posed at X_WO."""
+    phi = np.linspace(0.0, 2.0 * np.pi, resolution)
+    z = np.array([-0.5, 0.5]) * length
+    side = np.stack(
+        [
+            radius * np.outer(np.ones(2), np.cos(phi)),
+            radius * np.outer(np.ones(2), np.sin(phi)),
+            np.outer(z, np.ones_like(phi)),
+        ]
+    )
+    surfaces = [_in_world(X_WO, side)]
+    rho = np.array([0.0, radius])
+    for height in z:
+        cap = np.stack(
+            [
+                np.outer(rho, np.cos(phi)),
+                np.outer(rho, np.sin(phi)),
+                np.full((2, phi.size), height),
+            ]
+        )
+        surfaces.append(_in_world(X_WO, cap))
+    return surfaces
+
+
+def obstacle_surfaces(obstacle, t: float = 0.0) -> list:
+    """An obstacle's surface at time t as (x, y, z) grids in W, for
+    ``plot_surface``: a sphere, a box's six faces or a cylinder's side and
+    caps."""
+    X_WO = obstacle_geometry.pose(obstacle, t)
+    if isinstance(obstacle, BoxObstacle):
+        return _box_surfaces(X_WO, obstacle.size)
+    if isinstance(obstacle, CylinderObstacle):
+        return _cylinder_surfaces(X_WO, float(obstacle.radius), float(obstacle.length))
+    return [_sphere_surface(X_WO.translation(), float(obstacle.radius))]
+
+
 def _plot_path_3d(ax, result: EpisodeResult, positions: np.ndarray) -> None:
     # Draw in the order given (obstacles, target, path, markers) rather than
     # by depth, so the end-effector path stays visible over the target path.
@@ -147,16 +211,24 @@ def _plot_path_3d(ax, result: EpisodeResult, positions: np.ndarray) -> None:
             lw=6,
             label=f"{len(obstacles)} obstacles",
         )
+    end_time = float(result.times[-1]) if len(result.times) else 0.0
     for obstacle in obstacles:
-        center = np.asarray(obstacle.center, dtype=float)
-        radius = float(obstacle.radius)
-        ax.plot_surface(
-            *_sphere_surface(center, radius),
-            color="tab:red",
-            alpha=0.25,
-            linewidth=0.0,
-            zorder=1,
-        )
+        # A moving obstacle is drawn where it starts and, fainter, where it
+        # is at the end.
+        moving = obstacle_geometry.is_moving(obstacle)
+        for t, alpha in [(0.0, 0.25)] + ([(end_time, 0.1)] if moving else []):
+            for surface in obstacle_surfaces(obstacle, t):
+                ax.plot_surface(
+                    *surface, color="tab:red", alpha=alpha, linewidth=0.0, zorder=1
+                )
+                extents.append(
+                    np.array(
+                        [
+                            [surface[i].min() for i in range(3)],
+                            [surface[i].max() for i in range(3)],
+                        ]
+                    )
+                )
         if not many:
             # A proxy artist, as surfaces do not appear in legends.
             ax.plot(
@@ -167,7 +239,6 @@ def _plot_path_3d(ax, result: EpisodeResult, positions: np.ndarray) -> None:
                 lw=6,
                 label=f"obstacle '{obstacle.name}'",
             )
-        extents.append(np.array([center - radius, center + radius]))
     fixed_target = bool(target.size) and bool(np.ptp(target, axis=0).max() < 1e-9)
     if target.size and not fixed_target:
         extents.append(target)

@@ -18,6 +18,7 @@ from hjb_drake.apps.episode.scenario import (
     Scenario,
     validate_scenario,
 )
+from hjb_drake.control.configs import controller_label
 from hjb_drake.loading import check_positive
 from hjb_drake.sim.logs import StepLogs
 from hjb_drake.sim.loop import LOGGED_COLUMNS, random_seed
@@ -103,6 +104,9 @@ class EpisodeResult:
     controller_status: str | None = None
     # Where Ctrl-C stopped the run, s (None: it ran to the end).
     interrupted_at: float | None = None
+    # The controller that ran, as the summary names it: the scenario's
+    # (``hjb_reach (!HjbReachConfig)``) or a controller_factory's system.
+    controller: str = ""
 
     @property
     def rms_error(self) -> np.ndarray:
@@ -147,7 +151,8 @@ class EpisodeResult:
         lines = [
             f"scenario: {self.scenario.name} ({self.scenario.plant.mode} plant"
             + (", command stage" if stage else "")
-            + ")"
+            + ")",
+            f"controller: {self.controller}",
         ]
         if self.converged:
             lines.append(
@@ -248,6 +253,11 @@ def run_scenario(
     )
     result = _collect(
         hjb, run.simulator.get_context(), scenario, preflight, clearance_series
+    )
+    result.controller = (
+        controller_label(scenario.controller)
+        if controller_factory is None
+        else f"{type(hjb.controller).__name__} (from controller_factory)"
     )
     if run.interrupted_at is not None:
         result.interrupted_at = run.interrupted_at

@@ -23,6 +23,7 @@ field.
 
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 import yaml
@@ -31,7 +32,7 @@ from pydrake.math import RollPitchYaw, RotationMatrix
 
 from hjb_drake.control.configs import (
     ControllerConfig,
-    HjbConfig,
+    HjbReachConfig,
     validate_any_controller,
 )
 from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
@@ -65,9 +66,15 @@ from hjb_drake.task_space import (
     wxyz_from_xyzw,
 )
 
+# The two ways to give an orientation: a scenario gives exactly one, and a
+# ``--set`` of one clears the other (hjb_drake.cli.overrides).
+ORIENTATION_FIELDS = ("quaternion_xyzw", "rpy_deg")
+
 
 @dataclass
 class PoseConfig:
+    one_of_fields: ClassVar[tuple[tuple[str, ...], ...]] = (ORIENTATION_FIELDS,)
+
     # Position of the end effector in W (the UR base frame), metres.
     position: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Orientation as a quaternion in (x, y, z, w) order: the ROS order, and how
@@ -88,6 +95,8 @@ class FixedTarget:
 class CircularTarget:
     """A target moving on a circle at constant angular speed with a fixed
     orientation (the paper's Case II)."""
+
+    one_of_fields: ClassVar[tuple[tuple[str, ...], ...]] = (ORIENTATION_FIELDS,)
 
     # Centre of the circle in W, metres.
     center: list[float] = field(default_factory=lambda: [-0.8, 0.0, 0.5])
@@ -124,14 +133,14 @@ class Scenario:
     # One line saying what this scenario is.
     description: str = ""
     plant: PlantConfig = field(default_factory=PlantConfig)
-    # The controller, by tag: !HjbConfig (the paper's law; untagged, the
-    # default), !HjbAvoidConfig (the obstacle-aware law), !HjbReachConfig
-    # (the law that reaches every reachable goal: the packaged scenarios'
-    # and the warehouse's) or a baseline:
+    # The controller, by tag: !HjbReachConfig (the law that reaches every
+    # reachable goal; the default, and what an untagged entry is),
+    # !HjbConfig (the paper's law, eq. 16/17), !HjbAvoidConfig (the
+    # obstacle-aware law without the joint goal) or a baseline:
     # !RrtKdlConfig, !SvfClikConfig, !StompConfig, !RnnConfig, !AdpConfig,
     # !DrakeDiffIkConfig, !DrakeDiffIkCollisionConfig (fields in
     # hjb_drake/control/baselines/configs.py).
-    controller: ControllerConfig = field(default_factory=HjbConfig)
+    controller: ControllerConfig = field(default_factory=HjbReachConfig)
     # The control period, s: every controller runs at it (125 Hz is the
     # UR10's real-time interface).
     control_period: float = DEFAULT_CONTROL_PERIOD
@@ -236,6 +245,18 @@ def pose_vector(pose: PoseConfig, path: str) -> np.ndarray:
     check_vector(pose.position, 3, f"{path}.position")
     q = orientation_wxyz(pose.quaternion_xyzw, pose.rpy_deg, path)
     return np.concatenate([np.asarray(pose.position, dtype=float), q])
+
+
+def unused_fields(scenario: Scenario) -> dict[str, str]:
+    """The fields this scenario does not read, each with why (a ``--set``
+    of one would change nothing: `hjb_drake.cli.overrides` refuses it)."""
+    unused = {}
+    if scenario.start.joint_positions is not None:
+        for name in ("pose", "ik_seed"):
+            unused[f"start.{name}"] = (
+                "start.joint_positions is given (the start IK runs only without it)"
+            )
+    return unused
 
 
 def validate_scenario(scenario: Scenario) -> None:

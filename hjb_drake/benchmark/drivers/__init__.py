@@ -2,8 +2,11 @@
 ``hjb-drake benchmark NAME`` runs and what the repository's scripts
 (``benchmarks/*.py``, ``examples/run_table_benchmark.py``) call.
 
-Each writes its results under the working directory (``docs/results/`` by
-default, the repository's committed results when run from its root)."""
+Each writes its results under the working directory: under ``outputs/``
+when not told where (`hjb_drake.output_files.OUTPUTS`), never over the
+repository's committed pages; a maintainer regenerates those by naming them
+(``--output-dir docs/results``, ``--out docs/results``, ``--output
+docs/performance.md``: each driver's ``--help`` says which)."""
 
 # Benchmark name (its module here, hjb_drake.benchmark.drivers.<name>) ->
 # the repository script that calls it.

@@ -52,6 +52,7 @@ from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig, HjbReachConfig
 from hjb_drake.geometry.arm_spheres import make_arm_spheres
 from hjb_drake.model.arm import make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.output_files import OUTPUTS
 from hjb_drake.sim.configs import PLANT_MODES
 from hjb_drake.versions import provenance_line
 
@@ -63,7 +64,12 @@ def main(argv=None) -> int:
     parser.add_argument("--trials", type=at_least_one, default=1)
     parser.add_argument("--max-tasks", type=at_least_one)
     parser.add_argument("--workers", type=at_least_one, default=os.cpu_count() or 1)
-    parser.add_argument("--output-dir", type=Path, default=Path("docs/results"))
+    parser.add_argument(
+        "--output-dir",
+        type=Path,
+        default=OUTPUTS / "avoidance",
+        help="default: outputs/avoidance (the committed page: docs/results)",
+    )
     parser.add_argument("--cases", default=",".join(CASES))
     parser.add_argument(
         "--methods",

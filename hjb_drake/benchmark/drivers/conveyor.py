@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from hjb_drake.benchmark.options import at_least_one
+from hjb_drake.output_files import OUTPUTS
 from hjb_drake.resources import WAREHOUSE_SCENARIOS
 from hjb_drake.versions import provenance_line
 
@@ -267,7 +268,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--items", type=at_least_one, default=10)
     parser.add_argument("--seeds", type=at_least_one, default=1)
     parser.add_argument("--workers", type=at_least_one, default=os.cpu_count() or 1)
-    parser.add_argument("--out", type=Path, default=Path("docs/results"))
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=OUTPUTS / "conveyor",
+        help="default: outputs/conveyor (the committed page: docs/results)",
+    )
     args = parser.parse_args(argv)
     jobs = [
         {**case, "items": args.items, "seed": seed}

@@ -28,6 +28,7 @@ from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import load_scenario, validate_scenario
 from hjb_drake.benchmark.options import at_least_one, positive_number
 from hjb_drake.control.configs import HjbConfig, HjbReachConfig
+from hjb_drake.output_files import OUTPUTS
 from hjb_drake.resources import EPISODE_SCENARIOS
 from hjb_drake.versions import provenance_line
 
@@ -150,7 +151,12 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--duration", type=positive_number, default=5.0, help="simulated s"
     )
-    parser.add_argument("--out", type=Path, default=Path("docs/results"))
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=OUTPUTS / "faults",
+        help="default: outputs/faults (the committed page: docs/results)",
+    )
     parser.add_argument(
         "--plants",
         default=",".join(PLANTS),
@@ -212,7 +218,7 @@ def main(argv=None) -> int:
         flags += f" --plants {','.join(plants)}"
     if args.law != "hjb_reach":
         flags += f" --law {args.law}"
-    if args.out != Path("docs/results"):
+    if args.out != OUTPUTS / "faults":
         flags += f" --out {args.out}"
     lines = [
         "# Fault sweeps",

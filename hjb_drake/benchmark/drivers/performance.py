@@ -1,7 +1,7 @@
 """Performance, measured: the control step against Drake's differential IK
 and the baselines, simulation speed, growth with obstacles and workers.
 
-    python benchmarks/performance.py            # writes docs/performance.md
+    python benchmarks/performance.py --output docs/performance.md
     python benchmarks/performance.py --quick    # fewer samples, same tables
 
 Run by hand on a quiet machine; every figure of one table comes from the
@@ -82,6 +82,7 @@ from hjb_drake.geometry.arm_spheres import make_arm_spheres
 from hjb_drake.geometry.shapes import pack_obstacles
 from hjb_drake.model.arm import add_ur10_model, make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.output_files import OUTPUTS
 from hjb_drake.resources import EPISODE_SCENARIOS
 from hjb_drake.sim.configs import CollisionCostConfig, SphereObstacle
 from hjb_drake.sim.station import add_obstacle_geometry, arm_geometry_ids
@@ -680,7 +681,13 @@ def profile_lines(top: int = 12) -> list[str]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="fewer samples")
-    parser.add_argument("--output", type=Path, default=Path("docs/performance.md"))
+    parser.add_argument(
+        "--output",
+        type=Path,
+        default=OUTPUTS / "performance.md",
+        help="default: outputs/performance.md (the committed page: "
+        "docs/performance.md)",
+    )
     args = parser.parse_args(argv)
     started = time.perf_counter()
     kinematics = ArmKinematics(make_kinematics_plant())

@@ -43,6 +43,7 @@ from hjb_drake.benchmark.tasks import CASES, SamplingConfig, generate_task_set
 from hjb_drake.geometry.arm_spheres import make_arm_spheres
 from hjb_drake.model.arm import make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.output_files import OUTPUTS
 from hjb_drake.versions import provenance_line
 
 # The full protocol's trials and calibration set size (table1's defaults).
@@ -333,7 +334,13 @@ def main(argv=None) -> int:
         default=Path("docs/results/calibration.json"),
         help="the gains to run with (default gains when missing)",
     )
-    parser.add_argument("--output", type=Path, default=Path("docs/results/scaling.md"))
+    parser.add_argument(
+        "--output",
+        type=Path,
+        default=OUTPUTS / "scaling.md",
+        help="default: outputs/scaling.md (the committed page: "
+        "docs/results/scaling.md)",
+    )
     args = parser.parse_args(argv)
     if importlib.util.find_spec("distributed") is None:
         print(

@@ -18,6 +18,7 @@ import numpy as np
 from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import load_scenario
 from hjb_drake.control.configs import HjbConfig
+from hjb_drake.output_files import OUTPUTS
 from hjb_drake.resources import EPISODE_SCENARIOS
 from hjb_drake.sim.configs import PLANT_MODES
 from hjb_drake.versions import provenance_line
@@ -81,8 +82,9 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--output",
         type=Path,
-        default=Path("docs/results/scenarios.md"),
-        help="default: docs/results/scenarios.md (under the working directory)",
+        default=OUTPUTS / "scenarios.md",
+        help="default: outputs/scenarios.md, under the working directory (the "
+        "committed page: docs/results/scenarios.md)",
     )
     output = parser.parse_args(argv).output
     lines = [

@@ -64,6 +64,7 @@ from hjb_drake.geometry.arm_spheres import make_arm_spheres
 from hjb_drake.loading import ScenarioError, check_positive
 from hjb_drake.model.arm import make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
+from hjb_drake.output_files import OUTPUTS
 from hjb_drake.sim.configs import PLANT_MODES
 
 
@@ -89,7 +90,10 @@ def parse_args(argv):
         help="median convergence time to calibrate to (default: the HJB law's at gain 1)",
     )
     parser.add_argument(
-        "--output-dir", type=Path, help="default docs/results (smoke: outputs/)"
+        "--output-dir",
+        type=Path,
+        help="default: outputs/table1 (smoke: outputs/table1_smoke); the "
+        "committed pages: docs/results",
     )
     parser.add_argument("--seed", type=seed_number, default=SamplingConfig().seed)
     parser.add_argument(
@@ -274,9 +278,7 @@ def run(args, cluster: Cluster | None) -> int:
         + ("_protective" if args.following_error_limit is not None else "")
     )
     output_dir = args.output_dir or (
-        Path("outputs/table1_smoke" + suffix)
-        if smoke
-        else Path("docs/results" + (f"/table1{suffix}" if suffix else ""))
+        OUTPUTS / ("table1_smoke" + suffix) if smoke else OUTPUTS / ("table1" + suffix)
     )
     trials = args.trials or (2 if smoke else 10)
     max_tasks = args.max_tasks or (2 if smoke else None)
