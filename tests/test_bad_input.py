@@ -7,6 +7,7 @@ import re
 import signal
 import sys
 import textwrap
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -159,9 +160,14 @@ def test_start_in_collision_is_refused_unless_allowed(tmp_path, kinematics):
     with pytest.raises(StartConfigurationError, match="start configuration is in coll"):
         run_preflight(scenario, kinematics)
     scenario.allow_start_in_collision = True
-    with pytest.warns(UserWarning, match="is .* mm inside obstacle 'ball'"):
+    # Allowed, it is a note, not a Python warning: the scenario said so.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
         preflight = run_preflight(scenario, kinematics)
-    assert any("in collision" in m for m in preflight.messages)
+    assert any(
+        re.search(r"in collision: .* mm inside obstacle 'ball'", m)
+        for m in preflight.messages
+    ), preflight.messages
 
 
 def test_target_inside_an_obstacle_is_refused_unless_allowed(tmp_path, kinematics):

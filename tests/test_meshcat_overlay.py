@@ -53,9 +53,7 @@ def test_influence_shapes(scenarios_file):
     scenario.controller = HjbConfig()
     # The paper's C_o = w exp(-k d) about the centre falls to 1 % of w at
     # ln(100)/k (9.2 cm), whatever the shape...
-    assert influence_shape(scenario, sphere).radius() == pytest.approx(
-        np.log(100) / 50
-    )
+    assert influence_shape(scenario, sphere).radius() == pytest.approx(np.log(100) / 50)
     # ... and a zone inside the obstacle is not drawn (the box's half
     # diagonal is 18.7 cm).
     assert influence_shape(scenario, box) is None
@@ -64,9 +62,7 @@ def test_influence_shapes(scenarios_file):
         # The obstacle-aware laws: the shape grown by the 1 cm margin and
         # the 10 cm influence distance.
         grow = 0.01 + 0.1
-        assert influence_shape(scenario, sphere).radius() == pytest.approx(
-            0.05 + grow
-        )
+        assert influence_shape(scenario, sphere).radius() == pytest.approx(0.05 + grow)
         zone = influence_shape(scenario, box)
         assert [zone.width(), zone.depth(), zone.height()] == pytest.approx(
             [0.1 + 2 * grow, 0.2 + 2 * grow, 0.3 + 2 * grow]

@@ -9,7 +9,11 @@ warns:
 - start outside the joint limits: ``StartConfigurationError``, always;
 - start in collision (the end effector, or any sphere of the arm's
   collision-sphere cover, inside a static obstacle): ``StartConfigurationError``
-  unless ``allow_start_in_collision``, then a warning;
+  unless ``allow_start_in_collision``, then a note (the scenario says it
+  knows: no Python warning; the run's summary prints it). The depth is the
+  sphere cover's, which the controllers use; the summary's start clearance
+  is SceneGraph's exact geometry, so the two differ by a fraction of a
+  millimetre;
 - start at a singularity (σ_min(J_WE) < ``singularity_threshold``): a warning
   only. The controllers are guarded there (no 0/0 where ‖Jᵀe‖ → 0, a damped
   J⁺ for the feed-forward), and Jᵀe generally moves the arm out of it; a
@@ -18,7 +22,7 @@ warns:
   ``allow_unreachable_target``;
 - a target whose IK configuration puts the end effector or the arm inside a
   static obstacle: ``TargetInCollisionError`` unless
-  ``allow_target_in_collision``. (IK picks one configuration; another branch
+  ``allow_target_in_collision``, then a note, as for the start. (IK picks one configuration; another branch
   might be clear. Moving obstacles are not checked: where they are when the
   arm arrives is not known here.)
 
@@ -76,9 +80,10 @@ class Penetration:
     clearance: float
 
     def describe(self) -> str:
+        cover = "" if self.part == "end effector" else " (its collision-sphere cover)"
         return (
-            f"the {self.part} is {-self.clearance * 1e3:.1f} mm inside obstacle "
-            f"{self.obstacle!r}"
+            f"the {self.part}{cover} is {-self.clearance * 1e3:.1f} mm inside "
+            f"obstacle {self.obstacle!r}"
         )
 
 
@@ -147,11 +152,12 @@ def target_twists(scenario: Scenario) -> np.ndarray:
     return np.array([path.twist(t) for t in _sample_times(scenario)]).reshape(-1, 6)
 
 
-def _refuse_or_warn(error_type, message, allowed, flag, messages) -> None:
+def _refuse_or_note(error_type, message, allowed, flag, messages) -> None:
+    """Refuses what the scenario does not allow; notes what it allows (the
+    scenario said it knows, so no Python warning: the summary prints it)."""
     if not allowed:
         raise error_type(f"{message} (set {flag}: true to run it anyway)")
-    warnings.warn(message, stacklevel=3)
-    messages.append(message)
+    messages.append(f"{message} ({flag})")
 
 
 def run_preflight(
@@ -217,7 +223,7 @@ def run_preflight(
     if spheres is not None:
         penetration = deepest_penetration(q0, kinematics, spheres, scenario.obstacles)
         if penetration is not None:
-            _refuse_or_warn(
+            _refuse_or_note(
                 StartConfigurationError,
                 f"{scenario.name}: the start configuration is in collision: "
                 f"{penetration.describe()}",
@@ -267,7 +273,7 @@ def run_preflight(
     reachable = worst.residual <= tolerance
     if in_collision is not None:
         X_r, penetration = in_collision
-        _refuse_or_warn(
+        _refuse_or_note(
             TargetInCollisionError,
             f"{scenario.name}: at the target pose {pose_text(X_r)} "
             f"(its IK configuration) {penetration.describe()}",

@@ -123,7 +123,7 @@ class EpisodeResult:
         clearance = self.clearance
         start = float(clearance[0])
         lines = [
-            f"clearance at the start (whole arm): {start * 100:.2f} cm"
+            f"clearance at the start (whole arm, exact geometry): {start * 100:.2f} cm"
             + ("  IN COLLISION at the start" if start < 0.0 else "")
         ]
         clear = np.flatnonzero(clearance >= 0.0)
