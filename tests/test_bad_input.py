@@ -176,9 +176,11 @@ def test_target_inside_an_obstacle_is_refused_unless_allowed(tmp_path, kinematic
     with pytest.raises(TargetInCollisionError, match=r"is \d+\.\d mm inside obstacle"):
         run_preflight(scenario, kinematics)
     scenario.allow_target_in_collision = True
-    with pytest.warns(UserWarning, match="target pose"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
         preflight = run_preflight(scenario, kinematics)
     assert preflight.reachable
+    assert any("at the target pose" in m for m in preflight.messages)
     # A ball beside the arm's path, clear of start and goal, passes.
     scenario.allow_target_in_collision = False
     scenario.obstacles = [_ball_at([0.6, -0.6, 0.9])]
@@ -324,7 +326,7 @@ def _set(obj, dotted: str, value):
         # Values of the wrong kind set in Python (a file's are typed on
         # loading): an AttributeError deep in the checks, or kept silently.
         ("obstacles", [float("nan")], "obstacles[0]: expected one of SphereObstacle"),
-        ("controller", SphereObstacle(), "controller: expected one of HjbConfig"),
+        ("controller", SphereObstacle(), "controller: expected one of HjbReachConfig"),
         ("allow_unreachable_target", 1, "allow_unreachable_target: expected true"),
         ("plant.driver.gravity_compensation", "no", "gravity_compensation: expected"),
         # A Drake assertion from SceneGraph's distance query before:
@@ -474,6 +476,9 @@ def test_a_duration_of_one_control_period_exits_2(tmp_path, capsys, command):
 )
 def test_a_field_out_of_range_exits_2(tmp_path, capsys, command, override, message):
     name = "regulation" if command == "run" else "table_pick"
+    if override.startswith("conveyor."):
+        # (table_pick does not read conveyor.*: test_newcomer.py.)
+        name = "conveyor_pick"
     out = tmp_path / "out"
     arguments = [command, name, "--set", override, "--output-dir", str(out)]
     assert main(arguments) == 2

@@ -16,13 +16,12 @@ from __future__ import annotations
 import dataclasses
 import types
 import typing
-from collections.abc import Callable
 from typing import Union
 
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
-from hjb_drake.apps.episode.scenario import unused_fields, validate_scenario
+from hjb_drake.apps.episode.scenario import validate_scenario
 from hjb_drake.loading import (
     ScenarioError,
     check_fields,
@@ -135,12 +134,7 @@ def _clear_alternatives(scenario, keys: list[str]) -> None:
                     setattr(parent, other, None)
 
 
-def apply_overrides(
-    scenario,
-    overrides: list[str],
-    validate=validate_scenario,
-    unused: Callable[[object], dict[str, str]] = unused_fields,
-):
+def apply_overrides(scenario, overrides: list[str], validate=validate_scenario):
     """Applies ``key.sub=value`` overrides in order and validates the result
     with `validate` (any scenario dataclass: a ``Scenario`` by default, a
     ``WarehouseScenario`` with its validator).
@@ -149,9 +143,9 @@ def apply_overrides(
     change related fields together (``start.pose=null
     start.joint_positions=[...]``).
 
-    `unused` names the fields the resulting scenario does not read (with
-    why): an override of one of them, or inside one, is refused, since it
-    would change nothing.
+    An override of a field the resulting scenario does not read (its
+    ``unused_fields()``), or of one inside it, is refused, since it would
+    change nothing.
 
     Raises:
         ScenarioError: naming the key of the first override that cannot be
@@ -160,7 +154,8 @@ def apply_overrides(
     """
     for text in overrides:
         scenario = apply_override(scenario, text)
-    _refuse_unused(scenario, overrides, unused(scenario))
+    unused = scenario.unused_fields() if hasattr(scenario, "unused_fields") else {}
+    _refuse_unused(scenario, overrides, unused)
     if overrides:
         try:
             validate(scenario)

@@ -12,7 +12,6 @@ from pathlib import Path
 from hjb_drake.apps.warehouse.scenario import (
     WarehouseScenario,
     load_warehouse_scenario,
-    unused_warehouse_fields,
     validate_warehouse_scenario,
 )
 from hjb_drake.cli.common import (
@@ -70,12 +69,7 @@ def scenario_from_args(
 ) -> WarehouseScenario:
     path, name = resolve_spec(args.scenario)
     scenario = load_warehouse_scenario(path, name)
-    scenario = apply_overrides(
-        scenario,
-        args.set,
-        validate=validate_warehouse_scenario,
-        unused=unused_warehouse_fields,
-    )
+    scenario = apply_overrides(scenario, args.set, validate=validate_warehouse_scenario)
     if args.plant:
         scenario.plant.mode = args.plant
     if args.duration is not None:

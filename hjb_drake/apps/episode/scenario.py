@@ -182,6 +182,18 @@ class Scenario:
     # jumping target); off by default.
     faults: FaultConfig = field(default_factory=FaultConfig)
 
+    def unused_fields(self) -> dict[str, str]:
+        """The fields this scenario does not read, each with why (a
+        ``--set`` of one would change nothing: `hjb_drake.cli.overrides`
+        refuses it)."""
+        unused = {}
+        if self.start.joint_positions is not None:
+            for name in ("pose", "ik_seed"):
+                unused[f"start.{name}"] = (
+                    "start.joint_positions is given (the start IK runs only without it)"
+                )
+        return unused
+
 
 # ---------------------------------------------------------------------------
 # Loading.
@@ -245,18 +257,6 @@ def pose_vector(pose: PoseConfig, path: str) -> np.ndarray:
     check_vector(pose.position, 3, f"{path}.position")
     q = orientation_wxyz(pose.quaternion_xyzw, pose.rpy_deg, path)
     return np.concatenate([np.asarray(pose.position, dtype=float), q])
-
-
-def unused_fields(scenario: Scenario) -> dict[str, str]:
-    """The fields this scenario does not read, each with why (a ``--set``
-    of one would change nothing: `hjb_drake.cli.overrides` refuses it)."""
-    unused = {}
-    if scenario.start.joint_positions is not None:
-        for name in ("pose", "ik_seed"):
-            unused[f"start.{name}"] = (
-                "start.joint_positions is given (the start IK runs only without it)"
-            )
-    return unused
 
 
 def validate_scenario(scenario: Scenario) -> None:

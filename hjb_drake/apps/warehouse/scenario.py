@@ -102,25 +102,25 @@ class WarehouseScenario:
     # dropout, stale or jumping reference), as in an episode; off by default.
     faults: FaultConfig = field(default_factory=FaultConfig)
 
-
-def unused_warehouse_fields(scenario: WarehouseScenario) -> dict[str, str]:
-    """The sections this scenario does not read, each with why (a ``--set``
-    of one would change nothing: `hjb_drake.cli.overrides` refuses it)."""
-    unused = {}
-    if scenario.scene != "table":
-        unused["table"] = (
-            f"scene is {scenario.scene!r} (table.* is read by scene: table)"
-        )
-    if scenario.scene != "conveyor":
-        unused["conveyor"] = (
-            f"scene is {scenario.scene!r} (conveyor.* is read by scene: conveyor)"
-        )
-    if not scenario.use_camera:
-        for section in ("camera", "estimator"):
-            unused[section] = (
-                f"use_camera is false ({section}.* is read with the camera)"
+    def unused_fields(self) -> dict[str, str]:
+        """The sections this scenario does not read, each with why (a
+        ``--set`` of one would change nothing: `hjb_drake.cli.overrides`
+        refuses it)."""
+        unused = {}
+        if self.scene != "table":
+            unused["table"] = (
+                f"scene is {self.scene!r} (table.* is read by scene: table)"
             )
-    return unused
+        if self.scene != "conveyor":
+            unused["conveyor"] = (
+                f"scene is {self.scene!r} (conveyor.* is read by scene: conveyor)"
+            )
+        if not self.use_camera:
+            for section in ("camera", "estimator"):
+                unused[section] = (
+                    f"use_camera is false ({section}.* is read with the camera)"
+                )
+        return unused
 
 
 def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
