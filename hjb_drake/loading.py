@@ -147,6 +147,14 @@ def field_types(schema) -> types.MappingProxyType:
     )
 
 
+def schema_types_changed() -> None:
+    """Forgets the field types read so far: a schema's field type changed
+    (the controller registry widens the ``controller`` unions when a
+    controller is registered)."""
+    field_types.cache_clear()
+    _field_kinds.cache_clear()
+
+
 def unknown_field(schema, key: str, where: str) -> ScenarioError:
     """The error for `key`, no field of `schema`: where it went, when the
     schema says (its ``moved_fields``), else the fields it has."""

@@ -10,10 +10,9 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
 from hjb_drake.apps.episode.scenario import Scenario, load_scenario
-from hjb_drake.control.registry import ControllerContext, make_controller
+from hjb_drake.control.registry import make_controller
 from hjb_drake.model.arm import add_ur10_model
 from hjb_drake.model.kinematics import ArmKinematics
-from hjb_drake.sim.configs import CollisionCostConfig
 from hjb_drake.sim.station import add_obstacle_geometry
 from hjb_drake.systems import CollisionCostObserver
 
@@ -79,13 +78,20 @@ def baseline_factory(config):
     """A `controller_factory` building the baseline a config names (through
     the registry, as a scenario naming it would)."""
 
-    def factory(kinematics, obstacles, spheres):
-        context = ControllerContext(
-            kinematics, obstacles, CollisionCostConfig(), lambda: spheres
-        )
-        return make_controller(config, context)
+    return lambda context: make_controller(config, context)
 
-    return factory
+
+def positional_factory(make, **options):
+    """A `controller_factory` from ``make(kinematics, obstacles, spheres,
+    period=..., **options)`` (a system module's own builder), given the
+    context's control period."""
+    return lambda context: make(
+        context.kinematics,
+        context.obstacles,
+        context.spheres,
+        period=context.period,
+        **options,
+    )
 
 
 def observer_diagram(obstacles):

@@ -6,12 +6,11 @@ observer's (exact geometry) for static obstacles, and the arm spheres'
 (``ArmSpheres``) for the moving obstacle, which SceneGraph does not see.
 """
 
-import functools
 import math
 
 import numpy as np
 import pytest
-from helpers import plus_rounding
+from helpers import plus_rounding, positional_factory
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
@@ -802,7 +801,9 @@ def test_regulation_obstacle_keeps_clear_and_rests_short_of_its_blocked_goal(sph
     assert np.min(goal_clearance) < 0.01
 
     result = run_scenario(
-        scenario, preflight=preflight, controller_factory=make_hjb_avoid_controller
+        scenario,
+        preflight=preflight,
+        controller_factory=positional_factory(make_hjb_avoid_controller),
     )
     assert _after(result, 0.3) >= 0.01
     assert not result.converged
@@ -820,7 +821,9 @@ def test_regulation_obstacle_with_a_clear_goal_converges_around_the_sphere():
     scenario.target.pose.position = [0.0, -0.3, 0.45]
     preflight = run_preflight(scenario)
     result = run_scenario(
-        scenario, preflight=preflight, controller_factory=make_hjb_avoid_controller
+        scenario,
+        preflight=preflight,
+        controller_factory=positional_factory(make_hjb_avoid_controller),
     )
     assert result.converged and result.convergence_time < 5.0
     assert _after(result, 0.3) >= 0.01
@@ -847,14 +850,16 @@ def test_goal_inside_the_influence_zone_is_reached_with_the_goal_fade(spheres):
     assert np.min(spheres.clearances(q_goal, [center], [0.04])) == pytest.approx(0.04)
     scenario = _kinematic("regulation", obstacles=[obstacle], duration=6.0)
     faded = run_scenario(
-        scenario, preflight=preflight, controller_factory=make_hjb_avoid_controller
+        scenario,
+        preflight=preflight,
+        controller_factory=positional_factory(make_hjb_avoid_controller),
     )
     assert faded.converged and faded.final_sign_flips == 0
     assert faded.min_clearance > 0.01
     held = run_scenario(
         scenario,
         preflight=preflight,
-        controller_factory=functools.partial(
+        controller_factory=positional_factory(
             make_hjb_avoid_controller, goal_fade_radius=0.0
         ),
     )
@@ -865,7 +870,8 @@ def test_regulation_without_obstacles_converges_within_5_s():
     """(f) ``regulation``: nothing in range, the law is the weighted-gradient
     HJB law."""
     result = run_scenario(
-        _kinematic("regulation"), controller_factory=make_hjb_avoid_controller
+        _kinematic("regulation"),
+        controller_factory=positional_factory(make_hjb_avoid_controller),
     )
     assert result.converged and result.convergence_time < 5.0
     assert result.final_sign_flips == 0
@@ -942,7 +948,7 @@ def test_local_minimum_without_escape_stalls_and_says_so(kinematics):
     controller reports the stall."""
     scenario = _local_minimum_scenario(kinematics)
     scenario.duration = 6.0
-    factory = functools.partial(make_hjb_avoid_controller, escape=False)
+    factory = positional_factory(make_hjb_avoid_controller, escape=False)
     _times, e, u, clearance, memory = _simulate(scenario, factory)
     assert memory.status == STATUS_STALLED and memory.first_stall_time < 2.0
     assert memory.escape_onsets == 0
@@ -971,8 +977,11 @@ def test_moving_obstacle_feedforward_keeps_clearance(spheres):
     obstacle = SphereShape(center=c0.tolist(), radius=0.05, velocity=velocity.tolist())
 
     def min_clearance(feedforward: bool) -> float:
-        factory = lambda kinematics, obstacles, arm: make_hjb_avoid_controller(
-            kinematics, [obstacle], arm, obstacle_feedforward=feedforward
+        factory = lambda context: make_hjb_avoid_controller(
+            context.kinematics,
+            [obstacle],
+            context.spheres,
+            obstacle_feedforward=feedforward,
         )
         result = run_scenario(scenario, controller_factory=factory)
         return min(

@@ -21,8 +21,8 @@ Q0 = np.array([0.1, -1.2, 1.4, -1.7, -1.5, 0.3])
 
 def _factory(config=CONFIG):
     # Not through the registry: the module is not registered yet.
-    return lambda kinematics, obstacles, spheres: dic.make_controller(
-        config, kinematics, obstacles, spheres
+    return lambda context: dic.make_controller(
+        config, context.kinematics, context.obstacles, context.spheres
     )
 
 

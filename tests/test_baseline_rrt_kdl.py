@@ -48,7 +48,9 @@ def _run(scenario, config=None):
     config = config or RrtKdlConfig()
     return run_scenario(
         scenario,
-        controller_factory=lambda k, o, s: make_controller(config, k, o, s),
+        controller_factory=lambda c: make_controller(
+            config, c.kinematics, c.obstacles, c.spheres
+        ),
     )
 
 

@@ -41,7 +41,7 @@ from hjb_drake.control.command_stage import (
 from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig, HjbReachConfig
 from hjb_drake.control.latency import update_latency_estimate
 from hjb_drake.control.reach import GoalMemory, reach_velocity
-from hjb_drake.control.registry import FACTORIES
+from hjb_drake.control.registry import controllers
 from hjb_drake.sim.configs import CommandStageConfig, PlantConfig
 from hjb_drake.sim.logs import StepLogs
 from hjb_drake.sim.run import is_interrupt, simulate
@@ -412,7 +412,9 @@ def test_off_the_stage_leaves_the_command_alone(scenarios_file):
     assert result.peak_velocity_ratio == pytest.approx(1.0)
 
 
-@pytest.mark.parametrize("config_type", list(FACTORIES), ids=lambda t: t.__name__)
+@pytest.mark.parametrize(
+    "config_type", [s.config_type for s in controllers()], ids=lambda t: t.__name__
+)
 def test_the_stage_is_in_every_controllers_path(
     scenarios_file, kinematics, config_type
 ):
@@ -498,9 +500,9 @@ class _FailingController(HjbController):
 
 
 def _failing_factory(fail_at):
-    def make(kinematics, obstacles, spheres):
+    def make(context):
         return _FailingController(
-            kinematics, np.full(6, 1e3), np.ones(6), period=T, fail_at=fail_at
+            context.kinematics, np.full(6, 1e3), np.ones(6), period=T, fail_at=fail_at
         )
 
     return make
@@ -634,9 +636,9 @@ def test_the_braking_stops_a_joint_at_its_limit(scenarios_file, kinematics, plan
     scenario.start.joint_positions = q0.tolist()
     scenario.start.pose = None
 
-    def make(kinematics, obstacles, spheres):
+    def make(context):
         return _PushingController(
-            kinematics, np.full(6, 1e3), np.ones(6), period=T, joint=joint
+            context.kinematics, np.full(6, 1e3), np.ones(6), period=T, joint=joint
         )
 
     result = run_scenario(scenario, controller_factory=make)

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from hjb_drake.control.command_stage import CommandLimits
 from hjb_drake.control.configs import HjbConfig
-from hjb_drake.control.registry import make_hjb_controller
+from hjb_drake.control.ours import make_hjb_controller
 from hjb_drake.model.arm import make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
 

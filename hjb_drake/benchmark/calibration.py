@@ -1,6 +1,21 @@
 """Fair comparison (paper V-D): scale each method's gain so that all reach
 the same median convergence time on a calibration set.
 
+The protocol, for any method (ours or a registered one), is
+`calibrate_methods` with a `CalibrationProtocol`:
+
+- the calibration set: `calibration_tasks`, ``num_tasks`` regulation tasks
+  spread over the task set's regulation case (every len/num_tasks-th, one
+  start per target), each run once (trial 0) under the episode protocol;
+- the target: the median convergence time of the reference method (the
+  paper's law, ``hjb``) at gain 1 on that set, unless a target is given;
+- each method's ``gain`` field: searched (`calibrate_gain`, up to
+  ``max_evaluations`` medians) until its median is within ``tolerance``
+  of the target, else the closest found.
+
+Table I uses ``CalibrationProtocol()`` (8 tasks, 10 evaluations) and, with
+``--smoke``, ``SMOKE_CALIBRATION`` (2 tasks, 4 evaluations).
+
 Convergence time falls roughly as 1/gain, so the search multiplies the gain
 by (median time / target) and repeats (a secant step in log-log), with
 bisection once the target is bracketed. A method whose median does not move
@@ -94,6 +109,74 @@ def calibrate_gain(
             break  # the median does not respond to the gain
     gain, median, _, fraction = best
     return CalibrationResult(method.name, gain, median, target_time, fraction, history)
+
+
+@dataclass(frozen=True)
+class CalibrationProtocol:
+    """How every method's gain is calibrated (see the module docstring)."""
+
+    # Regulation tasks in the calibration set.
+    num_tasks: int = 8
+    # Median convergence times evaluated per method, at most.
+    max_evaluations: int = 10
+    # Relative distance to the target that ends the search.
+    tolerance: float = 0.05
+    # The method whose median at gain 1 is the target (when none is given).
+    reference_method: str = "hjb"
+    # The target median convergence time, s (None: the reference's).
+    target_time: float | None = None
+
+
+# The smoke runs' protocol.
+SMOKE_CALIBRATION = CalibrationProtocol(num_tasks=2, max_evaluations=4)
+
+
+def calibration_tasks(task_set, num_tasks: int) -> list[RegulationTask]:
+    """The calibration set: `num_tasks` regulation tasks spread over the
+    task set's regulation case (every len/num_tasks-th from the first)."""
+    regulation = task_set.regulation
+    return regulation[:: max(1, len(regulation) // num_tasks)][:num_tasks]
+
+
+def calibration_target(
+    calibration: CalibrationProtocol, tasks: list[RegulationTask], protocol: Protocol
+) -> float:
+    """The median convergence time every gain is calibrated to: the
+    protocol's target, else the reference method's at gain 1."""
+    if calibration.target_time is not None:
+        return calibration.target_time
+    from hjb_drake.benchmark.methods import make_method
+
+    target, _ = median_convergence_time(
+        make_method(calibration.reference_method), tasks, protocol
+    )
+    return target
+
+
+def calibrate_methods(
+    methods: list[Method],
+    tasks: list[RegulationTask],
+    protocol: Protocol,
+    calibration: CalibrationProtocol,
+    target_time: float,
+    report=None,
+) -> list[CalibrationResult]:
+    """Calibrates every method's gain to `target_time` on `tasks` (see the
+    module docstring); `report(method, result)` is called after each."""
+    results = []
+    for method in methods:
+        result = calibrate_gain(
+            method,
+            tasks,
+            protocol,
+            target_time,
+            tolerance=calibration.tolerance,
+            max_evaluations=calibration.max_evaluations,
+        )
+        results.append(result)
+        if report is not None:
+            report(method, result)
+    return results
 
 
 def load_calibration(path, methods: list[str]) -> list[CalibrationResult]:

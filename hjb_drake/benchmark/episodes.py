@@ -20,23 +20,32 @@ from hjb_drake.apps.episode.scenario import (
     StartConfig,
 )
 from hjb_drake.benchmark.tasks import ALL_CASES, RegulationTask, TrackingTask
+from hjb_drake.control.registry import spec_for
 from hjb_drake.geometry.arm_spheres import ArmSpheres, make_arm_spheres
 from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle, SphereObstacle
 
 
 @dataclass(frozen=True)
 class Method:
-    """A controller under test: a name and its scenario `controller` entry
-    (HjbConfig or a baseline's config), whose `gain` the
-    calibration scales."""
+    """A controller under test: a name (its row on the pages) and its
+    scenario `controller` entry (any registered controller's config), whose
+    `gain` the calibration scales. `spec` is its registry entry (looked up
+    from the config's type when not given); a worker process registers it
+    again where it is not registered (a process that did not inherit the
+    registry)."""
 
     name: str
     config: Any
+    spec: Any = None
+
+    def __post_init__(self):
+        if self.spec is None:
+            object.__setattr__(self, "spec", spec_for(self.config))
 
     def with_gain(self, gain: float) -> Method:
         config = copy.deepcopy(self.config)
         config.gain = float(gain)
-        return Method(self.name, config)
+        return Method(self.name, config, self.spec)
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ from dataclasses import asdict, dataclass
 
 from hjb_drake.benchmark.episodes import Method, Protocol, run_episode
 from hjb_drake.benchmark.tasks import TaskSet
+from hjb_drake.control.registry import register_controller
 
 
 @dataclass(frozen=True)
@@ -32,6 +33,7 @@ def run_job(context: JobContext, job: Job) -> dict:
     """Runs one job's episode; returns its summary as a dict (what the
     checkpoint stores)."""
     method = context.methods[job.method_index]
+    register_controller(method.spec)
     task = context.task_set.case(job.case)[job.task_index]
     summary = run_episode(
         method, job.case, task, job.task_index, job.trial, context.protocol

@@ -1,13 +1,14 @@
-"""The methods of the comparison, by name: the HJB law and the baselines."""
+"""The methods of the comparison, by name: any registered controller
+(`hjb_drake.controllers`: ours, an installed package's entry points) or a
+``module:attribute`` naming a ControllerSpec."""
 
 from __future__ import annotations
 
 from hjb_drake.benchmark.episodes import Method
-from hjb_drake.control.baselines import BASELINE_CONFIGS
-from hjb_drake.control.configs import HjbConfig, HjbReachConfig
+from hjb_drake.control.registry import controller_names, resolve_controller
 
-# Table I's order, our law that reaches every reachable goal, then the peer
-# a Drake user would reach for.
+# Table I's default rows: its order, our law that reaches every reachable
+# goal, then the peer a Drake user would reach for.
 METHOD_NAMES = (
     "rrt_kdl",
     "svf_clik",
@@ -18,17 +19,42 @@ METHOD_NAMES = (
     "hjb_reach",
     "drake_diffik",
 )
-# Every name make_method takes.
-KNOWN_METHODS = (*METHOD_NAMES, *(n for n in BASELINE_CONFIGS if n not in METHOD_NAMES))
+
+
+def known_methods() -> tuple[str, ...]:
+    """Every registered method name (a module:attribute is taken too)."""
+    return controller_names()
 
 
 def make_method(name: str, **config_fields) -> Method:
-    """Returns the method `name` with its default config (fields overridden
-    by `config_fields`)."""
-    if name == "hjb":
-        return Method("hjb", HjbConfig(**config_fields))
-    if name == "hjb_reach":
-        return Method("hjb_reach", HjbReachConfig(**config_fields))
-    if name not in BASELINE_CONFIGS:
-        raise ValueError(f"unknown method {name!r} (known: {', '.join(KNOWN_METHODS)})")
-    return Method(name, BASELINE_CONFIGS[name](**config_fields))
+    """Returns the method `name` (a registered name or module:attribute)
+    with its default config (fields overridden by `config_fields`).
+
+    Raises:
+        ValueError: one line naming `name` when it names no controller.
+    """
+    spec = resolve_controller(name)
+    return Method(spec.name, spec.config_type(**config_fields), spec)
+
+
+def method_error(names: list[str], flag: str = "--methods", also=()) -> str | None:
+    """What is wrong with a list of method names (one line), or None: each
+    a registered name, a module:attribute, or one of `also` (a driver's own
+    variants)."""
+    if not names:
+        return f"{flag}: no method given"
+    for name in names:
+        if name in also:
+            continue
+        try:
+            resolve_controller(name)
+        except ValueError as exc:
+            return f"{flag}: {exc}"
+    return None
+
+
+def methods_line(methods: list[Method]) -> str:
+    """The methods of a page with their tags and origins (package and
+    version, or module)."""
+    parts = [f"{m.name} (!{type(m.config).__name__}, {m.spec.origin})" for m in methods]
+    return "Methods: " + "; ".join(parts) + "."

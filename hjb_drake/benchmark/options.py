@@ -4,6 +4,8 @@ naming the option (usage, one error line, exit 2) before anything runs or
 is written, as a badly formed number is."""
 
 import argparse
+import shlex
+import sys
 
 from hjb_drake.loading import ScenarioError, check_count, check_positive
 
@@ -40,3 +42,13 @@ positive_number = _option_type(float, check_positive, "must be a positive number
 # The counts every program takes.
 at_least_one = whole_number(1)
 seed_number = whole_number(0)
+
+
+def invocation(argv: list[str]) -> str:
+    """The command line that ran a benchmark, for its page: the program
+    (``hjb-drake benchmark NAME``, or ``python SCRIPT``) and `argv`,
+    quoted as a shell would need."""
+    program = sys.argv[0] if sys.argv and sys.argv[0] else "python -m hjb_drake"
+    if program.endswith(".py"):
+        program = f"python {program}"
+    return " ".join([program, *map(shlex.quote, argv)])

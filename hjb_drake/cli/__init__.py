@@ -3,6 +3,7 @@
     hjb-drake run regulation --set duration=2
     hjb-drake pick conveyor_pick
     hjb-drake list
+    hjb-drake list-controllers
     hjb-drake benchmark table1 --smoke
     hjb-drake diagram
     hjb-drake schema
@@ -18,10 +19,10 @@ import argparse
 import sys
 
 from hjb_drake import __version__
-from hjb_drake.cli import benchmark, diagram, listing, pick, run, schema
+from hjb_drake.cli import benchmark, controllers, diagram, listing, pick, run, schema
 from hjb_drake.compiled import announce_first_compilation
 
-SUBCOMMANDS = (run, pick, listing, benchmark, diagram, schema)
+SUBCOMMANDS = (run, pick, listing, controllers, benchmark, diagram, schema)
 
 
 def build_parser() -> argparse.ArgumentParser:

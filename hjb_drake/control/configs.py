@@ -1,8 +1,9 @@
 """The controller configs a scenario names, and their validation: the HJB
 laws' configs here, the baselines' in `hjb_drake.control.baselines.configs`.
 Each config's type is its tag in a scenario file (``controller:
-!HjbAvoidConfig {...}``; untagged: `HjbConfig`); the control period is the
-scenario's own (``control_period``), not a controller's.
+!HjbAvoidConfig {...}``; untagged: `HjbReachConfig`, the first registered
+in `hjb_drake.control.ours`); the control period is the scenario's own
+(``control_period``), not a controller's.
 
 (No ``from __future__ import annotations``: pydrake.common.yaml reads the
 dataclass field types at run time.)"""
@@ -10,16 +11,6 @@ dataclass field types at run time.)"""
 from dataclasses import dataclass
 from typing import ClassVar
 
-from hjb_drake.control.baselines import BASELINE_CONFIGS
-from hjb_drake.control.baselines.configs import (
-    AdpConfig,
-    DrakeDiffIkCollisionConfig,
-    DrakeDiffIkConfig,
-    RnnConfig,
-    RrtKdlConfig,
-    StompConfig,
-    SvfClikConfig,
-)
 from hjb_drake.control.baselines.validation import validate_baseline
 from hjb_drake.control.gains import GAIN_PRESETS
 from hjb_drake.loading import (
@@ -50,9 +41,6 @@ class HjbLawConfig:
     """The fields every closed-form HJB law has (the base of HjbConfig,
     HjbAvoidConfig and HjbReachConfig; not a scenario tag itself)."""
 
-    # The HJB laws take obstacles of any shape, moving or not (a controller
-    # config without this attribute is one written for static spheres).
-    handles_any_obstacle: ClassVar[bool] = True
     moved_fields: ClassVar[dict] = _MOVED_HJB_FIELDS
 
     # Named gain preset (see hjb_drake.control.gains.GAIN_PRESETS): "default",
@@ -146,40 +134,6 @@ class HjbReachConfig(AvoidLawConfig):
     # surface (1: off).
     proximity_distance: float = 0.2
     proximity_floor: float = 0.3
-
-
-# Any controller a scenario may name: the HJB laws or a baseline, by tag.
-# An untagged entry is the union's first type (pydrake's YAML rule):
-# hjb_reach, the law that reaches; the paper's law is ``!HjbConfig``.
-ControllerConfig = (
-    HjbReachConfig
-    | HjbConfig
-    | HjbAvoidConfig
-    | RrtKdlConfig
-    | SvfClikConfig
-    | StompConfig
-    | RnnConfig
-    | AdpConfig
-    | DrakeDiffIkConfig
-    | DrakeDiffIkCollisionConfig
-)
-
-
-# The method names of the HJB laws' configs (the baselines' are
-# hjb_drake.control.baselines.BASELINE_CONFIGS's keys).
-HJB_LAW_NAMES = {
-    HjbReachConfig: "hjb_reach",
-    HjbConfig: "hjb (the paper's law)",
-    HjbAvoidConfig: "hjb_avoid",
-}
-
-
-def controller_label(config) -> str:
-    """How a summary names the controller a config describes, with its tag:
-    ``hjb_reach (!HjbReachConfig)``."""
-    names = {**HJB_LAW_NAMES, **{t: n for n, t in BASELINE_CONFIGS.items()}}
-    name = names.get(type(config), type(config).__name__)
-    return f"{name} (!{type(config).__name__})"
 
 
 def validate_hjb(controller: HjbLawConfig) -> None:

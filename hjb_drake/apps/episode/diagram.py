@@ -19,12 +19,15 @@ from pydrake.systems.primitives import VectorLogSink
 
 from hjb_drake.apps.episode.scenario import Scenario
 from hjb_drake.apps.episode.targets import TargetSource, make_target_source
-from hjb_drake.control.registry import ControllerContext, make_controller
+from hjb_drake.control.registry import (
+    ControllerContext,
+    check_controller_period,
+    make_controller,
+)
 from hjb_drake.geometry.arm_spheres import ArmSpheres
 from hjb_drake.geometry.reach import geometry_reach
 from hjb_drake.model.arm import make_arm_model
 from hjb_drake.model.kinematics import ArmKinematics
-from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.sim.logs import add_loggers
 from hjb_drake.sim.loop import add_control_loop
 from hjb_drake.sim.station import (
@@ -35,11 +38,10 @@ from hjb_drake.sim.station import (
 from hjb_drake.systems import CollisionCostObserver
 from hjb_drake.systems.velocity_controller import JointVelocityController
 
-# Builds a controller from the end-effector kinematics, the obstacles and the
-# arm's collision spheres (to run a controller no scenario names).
-ControllerFactory = Callable[
-    [ArmKinematics, list[SphereObstacle], ArmSpheres], JointVelocityController
-]
+# Builds a controller from what it is built against (the kinematics, the
+# obstacles, the spheres, the control period: a ControllerContext), to run
+# a controller no scenario names.
+ControllerFactory = Callable[[ControllerContext], JointVelocityController]
 
 
 @dataclass
@@ -185,8 +187,11 @@ def build_diagram(
             an LCM URL or a DrakeLcm publishes there instead (see
             ``hjb_drake.sim.viz.meldis_lcm``).
         controller_factory: when given, builds the controller instead of the
-            scenario's ``controller`` entry, from the end-effector kinematics,
-            the scenario's obstacles and the arm's collision spheres.
+            scenario's ``controller`` entry: ``controller_factory(context)``
+            with a `hjb_drake.control.registry.ControllerContext` (the
+            end-effector kinematics, the scenario's obstacles, the arm's
+            collision spheres, the control period); the controller must run
+            at ``context.period`` (ValueError otherwise).
     """
     builder = DiagramBuilder()
     period = scenario.control_period
@@ -202,13 +207,13 @@ def build_diagram(
         collision_cost=scenario.collision_cost,
         make_spheres=lambda: ArmSpheres(arm.plant, arm.scene_graph),
         period=period,
+        random_seed=scenario.random_seed,
     )
     if controller_factory is None:
         controller_system = make_controller(scenario.controller, context)
     else:
-        controller_system = controller_factory(
-            kinematics, scenario.obstacles, context.spheres
-        )
+        controller_system = controller_factory(context)
+        check_controller_period(controller_system, period, "controller_factory")
     target = builder.AddNamedSystem("target", make_target_source(scenario.target))
     observer = builder.AddNamedSystem(
         "collision_observer",

@@ -124,3 +124,25 @@ def sign_flips(u, *, tail_steps: int, tolerance: float = 1e-6) -> int:
     signs = np.sign(tail) * significant
     flips = (signs[1:] * signs[:-1]) < 0
     return int(np.sum(flips))
+
+
+def after_start_contact(clearance: np.ndarray) -> tuple[int | None, float]:
+    """Where the run is the controller's doing: (the first sample after a
+    contact present at the start, 1 when the start is clear, None when the
+    arm never leaves that contact; the minimum clearance from that sample
+    on, m, NaN-samples ignored). A start already in contact is the
+    scenario's doing; a contact after it has been left is the controller's.
+    """
+    clearance = np.asarray(clearance, dtype=float)
+    if clearance.size == 0:
+        return None, np.inf
+    if not clearance[0] < 0.0:
+        first = 1
+    else:
+        clear = np.flatnonzero(clearance >= 0.0)
+        if not clear.size:
+            return None, float(np.nanmin(clearance))
+        first = int(clear[0])
+    after = clearance[first:] if first < clearance.size else clearance[-1:]
+    finite = after[~np.isnan(after)]
+    return first, float(np.min(finite)) if finite.size else np.inf

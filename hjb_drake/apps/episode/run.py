@@ -16,9 +16,10 @@ from hjb_drake.apps.episode.preflight import Preflight, run_preflight
 from hjb_drake.apps.episode.scenario import (
     CircularTarget,
     Scenario,
+    unhandled_lines,
     validate_scenario,
 )
-from hjb_drake.control.configs import controller_label
+from hjb_drake.control.registry import controller_label
 from hjb_drake.loading import check_positive
 from hjb_drake.sim.logs import StepLogs
 from hjb_drake.sim.loop import LOGGED_COLUMNS, random_seed
@@ -30,13 +31,18 @@ from hjb_drake.task_space import rms
 class EpisodeResult:
     """What happened in one simulated episode, one row per control step.
 
-    The logs are sampled at the control instants t_k = k T; row k holds the
-    command u_k the controller computed at t_k, the error e_k it computed it
-    from, and the state q_k it read.
+    The logs are sampled at the control instants t_k = k T (T the
+    scenario's control_period, s); row k holds the command u_k the
+    controller computed at t_k, the error e_k it computed it from, and the
+    state q_k it read. N is the number of steps, n the arm's joints (6), O
+    the obstacles. Lengths in m, angles in rad, times in s (the summary
+    prints clearances in cm). Every per-step series is (N,) or (N, k), also
+    when the signal was not in the run (all False, all zero); flags are
+    booleans.
     """
 
     scenario: Scenario
-    # Control instants (N,), seconds.
+    # Control instants (N,), s.
     times: np.ndarray
     # Joint positions (N, n), rad.
     q: np.ndarray
@@ -44,33 +50,39 @@ class EpisodeResult:
     u: np.ndarray
     # Pose errors (N, 6): [m ; rad].
     e: np.ndarray
-    # The paper's collision cost C_o (N,).
+    # The paper's collision cost C_o (N,), dimensionless (0 without
+    # obstacles).
     collision_cost: np.ndarray
     # Whole-arm minimum signed distance to the obstacles (N,), m; inf if none
     # (NaN at the samples not evaluated when run without the series: see
     # run_scenario's clearance_series).
     clearance: np.ndarray
-    # End-effector distance to each obstacle surface (N, O), m.
+    # End-effector distance to each obstacle surface (N, O), m ((N, 0)
+    # without obstacles).
     end_effector_clearance: np.ndarray
-    # Target pose (N, 7).
+    # Target pose (N, 7): [m ; unit quaternion w, x, y, z].
     desired_pose: np.ndarray
-    # Controller diagnostics (N,): ½eᵀQe + C_o, HJB residual, 0/1 flags.
+    # Controller diagnostics (N,): its value ½eᵀQe + C_o and HJB residual
+    # (NaN for a controller without them), and whether the command was
+    # scaled to the velocity limits / zeroed for a non-finite input (bool).
     value: np.ndarray
     hjb_residual: np.ndarray
     saturated: np.ndarray
     fault: np.ndarray
-    # Wall-clock seconds the controller's law took at each step (N,).
+    # Wall-clock seconds the controller's law took at each step (N,), s.
     compute_time: np.ndarray
     # Whether the RMS error ended below the threshold and stayed there.
     converged: bool
-    # First time from which the RMS error stays below the threshold (nan if
-    # it never does).
+    # First time from which the RMS error stays below the threshold, s (nan
+    # if it never does).
     convergence_time: float
-    # This episode's normalized trajectory cost C_i (its ANTC alone).
+    # This episode's normalized trajectory cost C_i (its ANTC alone; units
+    # mixed as the metric is: see hjb_drake.apps.episode.metrics).
     antc: float
     # Minimum of `clearance` over the episode, m.
     min_clearance: float
-    # Whether any link was ever inside an obstacle (clearance < 0).
+    # Whether any link was ever inside an obstacle (clearance < 0), a
+    # contact present at the start included.
     collided: bool
     # max |u_i| / limit_i over the episode.
     peak_velocity_ratio: float
@@ -87,26 +99,31 @@ class EpisodeResult:
     # Sign changes of the command over its last second (0 when settled).
     final_sign_flips: int
     notes: list[str] = field(default_factory=list)
-    # Fault signals (N,), present when the scenario injects those faults;
-    # row k is about the command of step k (held over [t_k, t_k+1)): 1 when
-    # the stale-target guard stopped it, 1 when it was lost.
-    target_stale: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    command_dropped: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    # 1 where the command stage changed the command of step k (N,; all 0
-    # without a stage).
-    command_limited: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    # 1 where the stage's protective stop (command_stage.
-    # following_error_limit) was stopping the arm at step k (N,; empty
-    # without one).
-    protective_stop: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    # Fault signals (N,) bool; row k is about the command of step k (held
+    # over [t_k, t_k+1)): the stale-target guard stopped it, it was lost
+    # (all False when the scenario injects no such fault).
+    target_stale: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    command_dropped: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    # Where the command stage changed the command of step k (N,) bool (all
+    # False without a stage).
+    command_limited: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    # Where the stage's protective stop (command_stage.
+    # following_error_limit) was stopping the arm at step k (N,) bool (all
+    # False without one).
+    protective_stop: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     # The controller's own word on how it ended (hjb_avoid: free, escaping
     # or stalled), when it has one.
     controller_status: str | None = None
     # Where Ctrl-C stopped the run, s (None: it ran to the end).
     interrupted_at: float | None = None
-    # The controller that ran, as the summary names it: the scenario's
-    # (``hjb_reach (!HjbReachConfig)``) or a controller_factory's system.
+    # The controller that ran, as the summary names it: its display name
+    # and tag (``hjb_reach (!HjbReachConfig)``, from the registry) or a
+    # controller_factory's system class.
     controller: str = ""
+    # Whether the arm was inside an obstacle after it had left any contact
+    # present at the start (`collided` without the scenario's own start
+    # contact; an arm that never leaves that contact counts).
+    collided_after_start: bool = False
 
     @property
     def rms_error(self) -> np.ndarray:
@@ -126,13 +143,10 @@ class EpisodeResult:
             f"clearance at the start (whole arm, exact geometry): {start * 100:.2f} cm"
             + ("  IN COLLISION at the start" if start < 0.0 else "")
         ]
-        clear = np.flatnonzero(clearance >= 0.0)
-        if start < 0.0 and not clear.size:
+        first, minimum = metrics.after_start_contact(clearance)
+        if first is None:
             lines.append("the arm never leaves the start's contact  COLLISION")
             return lines
-        first = int(clear[0]) if start < 0.0 else 1
-        after = clearance[first:] if first < clearance.size else clearance[-1:]
-        minimum = float(np.min(after))
         left = (
             f" (left the start's contact at t = {self.times[first]:.3f} s)"
             if start < 0.0
@@ -224,6 +238,29 @@ def run_scenario(
     (``HjbDiagram.arm_clearance_minimum``): ``min_clearance`` and
     ``collided`` are the same, and ``clearance`` is NaN at the samples not
     evaluated.
+
+    Args:
+        scenario: the episode (validated here).
+        meshcat, meldis: visualization (see `build_diagram`).
+        preflight: the scenario's preflight, when already run.
+        controller_factory: runs a controller no scenario entry names:
+            ``controller_factory(context) -> JointVelocityController``, with
+            the `hjb_drake.control.registry.ControllerContext` the
+            scenario's own controller would get (kinematics, obstacles,
+            collision cost, spheres, ``period`` = the scenario's
+            control_period, which the controller must run at: ValueError
+            otherwise). The scenario's ``controller`` entry is then unused,
+            and the result names the system's class. To run it from
+            scenario files, the CLI and the benchmarks, register it instead
+            (`hjb_drake.controllers`).
+        stop_when_settled: end the run once the RMS error stayed below the
+            convergence threshold this long, s.
+        realtime_rate, progress, clearance_series: see above.
+
+    Returns:
+        The EpisodeResult (its ``controller`` names what ran; its notes
+        warn of obstacles or a moving target the controller does not
+        handle).
     """
     # (The scenario may have been changed in Python since it was loaded.)
     validate_scenario(scenario)
@@ -254,11 +291,11 @@ def run_scenario(
     result = _collect(
         hjb, run.simulator.get_context(), scenario, preflight, clearance_series
     )
-    result.controller = (
-        controller_label(scenario.controller)
-        if controller_factory is None
-        else f"{type(hjb.controller).__name__} (from controller_factory)"
-    )
+    if controller_factory is None:
+        result.controller = controller_label(scenario.controller)
+        result.notes.extend(unhandled_lines(scenario))
+    else:
+        result.controller = f"{type(hjb.controller).__name__} (from controller_factory)"
     if run.interrupted_at is not None:
         result.interrupted_at = run.interrupted_at
         result.notes.append(
@@ -324,6 +361,11 @@ def _collect(
         min_clearance = float(np.min(clearance)) if clearance.size else math.inf
     else:
         min_clearance, clearance = hjb.arm_clearance_minimum(times, q)
+        if clearance.size and clearance[0] < 0.0:
+            # (A start in contact: whether the arm touches again after
+            # leaving it needs every sample, not only those that could
+            # hold the minimum.)
+            clearance = hjb.clearances(times, q)[0]
         ee_clearance = (
             hjb.observer.end_effector_clearances(times, q)
             if hjb.observer.num_obstacles
@@ -354,14 +396,15 @@ def _collect(
         desired_pose=logs.at("desired_pose"),
         value=logs.computed("value")[:, 0],
         hjb_residual=logs.computed("hjb_residual")[:, 0],
-        saturated=logs.computed("saturated")[:, 0],
-        fault=logs.computed("fault")[:, 0],
+        saturated=logs.computed("saturated")[:, 0] > 0.5,
+        fault=logs.computed("fault")[:, 0] > 0.5,
         compute_time=logs.computed("compute_time")[:, 0],
         converged=converged,
         convergence_time=float(times[index]) if converged else float("nan"),
         antc=metrics.trajectory_cost(e, u, period, num_cost_steps),
         min_clearance=min_clearance,
         collided=min_clearance < 0.0,
+        collided_after_start=_collided_after_start(clearance),
         peak_velocity_ratio=metrics.peak_velocity_ratio(u, limits),
         peak_acceleration_ratio=metrics.peak_acceleration_ratio(
             u, period, scenario.command_stage.acceleration_limits
@@ -373,11 +416,24 @@ def _collect(
         reachable=preflight.reachable,
         final_sign_flips=metrics.sign_flips(u, tail_steps=tail),
         notes=list(preflight.messages),
-        target_stale=logs.computed_or_empty("target_stale"),
-        command_dropped=logs.computed_or_empty("command_dropped"),
-        command_limited=logs.computed_or_empty("command_limited"),
-        protective_stop=logs.computed_or_empty("protective_stop"),
+        target_stale=_flags(logs, "target_stale"),
+        command_dropped=_flags(logs, "command_dropped"),
+        command_limited=_flags(logs, "command_limited"),
+        protective_stop=_flags(logs, "protective_stop"),
         controller_status=hjb.controller.status_text(
             hjb.controller.GetMyContextFromRoot(context)
         ),
     )
+
+
+def _flags(logs: StepLogs, signal: str) -> np.ndarray:
+    """A logged 0/1 signal as (N,) booleans (all False when not logged)."""
+    values = logs.computed_or_empty(signal)
+    if not values.size:
+        return np.zeros(logs.num_steps, dtype=bool)
+    return values > 0.5
+
+
+def _collided_after_start(clearance: np.ndarray) -> bool:
+    first, minimum = metrics.after_start_contact(clearance)
+    return first is None or minimum < 0.0

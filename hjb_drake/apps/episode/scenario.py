@@ -30,12 +30,14 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.math import RollPitchYaw, RotationMatrix
 
-from hjb_drake.control.configs import (
-    ControllerConfig,
-    HjbReachConfig,
-    validate_any_controller,
-)
+from hjb_drake.control.configs import HjbReachConfig
 from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
+from hjb_drake.control.registry import (
+    controller_union,
+    declare_controller_field,
+    spec_for,
+    validate_controller,
+)
 from hjb_drake.loading import (
     ScenarioError,
     check_attributes,
@@ -53,7 +55,6 @@ from hjb_drake.sim.configs import (
     FaultConfig,
     Obstacle,
     PlantConfig,
-    SphereObstacle,
     validate_collision_cost,
     validate_command_stage,
     validate_control_period,
@@ -136,11 +137,12 @@ class Scenario:
     # The controller, by tag: !HjbReachConfig (the law that reaches every
     # reachable goal; the default, and what an untagged entry is),
     # !HjbConfig (the paper's law, eq. 16/17), !HjbAvoidConfig (the
-    # obstacle-aware law without the joint goal) or a baseline:
-    # !RrtKdlConfig, !SvfClikConfig, !StompConfig, !RnnConfig, !AdpConfig,
-    # !DrakeDiffIkConfig, !DrakeDiffIkCollisionConfig (fields in
-    # hjb_drake/control/baselines/configs.py).
-    controller: ControllerConfig = field(default_factory=HjbReachConfig)
+    # obstacle-aware law without the joint goal), a baseline
+    # (!RrtKdlConfig, !SvfClikConfig, !StompConfig, !RnnConfig, !AdpConfig,
+    # !DrakeDiffIkConfig, !DrakeDiffIkCollisionConfig: fields in
+    # hjb_drake/control/baselines/configs.py) or any registered
+    # controller's (`hjb-drake list-controllers`; hjb_drake.controllers).
+    controller: controller_union() = field(default_factory=HjbReachConfig)
     # The control period, s: every controller runs at it (125 Hz is the
     # UR10's real-time interface).
     control_period: float = DEFAULT_CONTROL_PERIOD
@@ -181,6 +183,10 @@ class Scenario:
     # Fault injection (encoder noise, latency, jitter, dropout, stale or
     # jumping target); off by default.
     faults: FaultConfig = field(default_factory=FaultConfig)
+
+
+# (Its controller field holds every registered config type.)
+declare_controller_field(Scenario)
 
 
 # ---------------------------------------------------------------------------
@@ -259,12 +265,45 @@ def unused_fields(scenario: Scenario) -> dict[str, str]:
     return unused
 
 
+def unhandled_obstacles(scenario: Scenario) -> list[tuple[int, str]]:
+    """The obstacles the scenario's controller does not handle (its spec's
+    `Handles`), each as (index, what it is: ``a !BoxObstacle``, ``a moving
+    !SphereObstacle``)."""
+    handles = spec_for(scenario.controller).handles
+    found = []
+    for i, obstacle in enumerate(scenario.obstacles):
+        kind = type(obstacle).__name__
+        moving = any(v != 0.0 for v in obstacle.velocity)
+        if kind not in handles.obstacle_kinds or (
+            moving and not handles.moving_obstacles
+        ):
+            found.append((i, f"a {'moving ' if moving else ''}!{kind}"))
+    return found
+
+
+def unhandled_lines(scenario: Scenario) -> list[str]:
+    """One warning line about what the scenario asks of its controller that
+    the controller does not handle (obstacles, a moving target), or none."""
+    spec = spec_for(scenario.controller)
+    missing = [kind for _, kind in unhandled_obstacles(scenario)]
+    if isinstance(scenario.target, CircularTarget) and not spec.handles.tracking:
+        missing.append("a moving target")
+    if not missing:
+        return []
+    line = (
+        f"{spec.label} does not handle {', '.join(dict.fromkeys(missing))} "
+        f"of this scenario (it handles {spec.handles.describe()}): it runs "
+        "blind to it"
+    )
+    return [line]
+
+
 def validate_scenario(scenario: Scenario) -> None:
     """Raises ScenarioError naming the first field that cannot be used
     (however the scenario was built: from a file, or changed in Python)."""
     check_attributes(scenario)
     validate_control_period(scenario.control_period)
-    validate_any_controller(scenario.controller)
+    validate_controller(scenario.controller)
     validate_plant(scenario.plant, scenario.control_period)
     validate_command_stage(scenario.command_stage)
 
@@ -294,14 +333,12 @@ def validate_scenario(scenario: Scenario) -> None:
 
     for i, obstacle in enumerate(scenario.obstacles):
         validate_obstacle(obstacle, f"obstacles[{i}]")
-        moving = any(v != 0.0 for v in obstacle.velocity)
-        limited = not getattr(scenario.controller, "handles_any_obstacle", False)
-        if limited and (moving or not isinstance(obstacle, SphereObstacle)):
-            kind = "a moving obstacle" if moving else f"a !{type(obstacle).__name__}"
+    spec = spec_for(scenario.controller)
+    if spec.handles.refuses_unhandled_obstacles:
+        for i, kind in unhandled_obstacles(scenario):
             raise ScenarioError(
-                f"obstacles[{i}]: {kind}, but the "
-                f"!{type(scenario.controller).__name__} baseline handles static "
-                "spheres only (the HJB laws and the DiffIK baselines take any)"
+                f"obstacles[{i}]: {kind}, but {spec.label} cannot run with it: "
+                f"it handles {spec.handles.describe()}"
             )
     validate_collision_cost(scenario.collision_cost)
     check_vector(scenario.tool_offset, 3, "tool_offset")

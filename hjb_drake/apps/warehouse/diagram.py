@@ -152,6 +152,7 @@ def build_warehouse_diagram(
         collision_cost=scenario.collision_cost,
         make_spheres=lambda: ArmSpheres(arm.plant, arm.scene_graph),
         period=period,
+        random_seed=scenario.random_seed,
     )
     controller_system = make_controller(scenario.controller, context)
     items = _add_items(builder, scenario)

@@ -19,12 +19,13 @@ from hjb_drake.apps.warehouse.config import (
     TableConfig,
 )
 from hjb_drake.apps.warehouse.scene import SCENE_FILES
-from hjb_drake.control.configs import (
-    ControllerConfig,
-    HjbReachConfig,
-    validate_any_controller,
-)
+from hjb_drake.control.configs import HjbReachConfig
 from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
+from hjb_drake.control.registry import (
+    controller_union,
+    declare_controller_field,
+    validate_controller,
+)
 from hjb_drake.loading import (
     ScenarioError,
     check_attributes,
@@ -71,7 +72,7 @@ class WarehouseScenario:
     # every pick and steers around the scene's clutter, masts and box
     # walls), !HjbConfig (the paper's eq. 17, with the collision cost of
     # eq. 16 on while carrying), !HjbAvoidConfig or a baseline.
-    controller: ControllerConfig = field(default_factory=HjbReachConfig)
+    controller: controller_union() = field(default_factory=HjbReachConfig)
     # The control period, s (the supervisor runs at it too).
     control_period: float = DEFAULT_CONTROL_PERIOD
     # The command stage between the controller and the arm: acceleration
@@ -103,6 +104,10 @@ class WarehouseScenario:
     faults: FaultConfig = field(default_factory=FaultConfig)
 
 
+# (Its controller field holds every registered config type.)
+declare_controller_field(WarehouseScenario)
+
+
 def unused_warehouse_fields(scenario: WarehouseScenario) -> dict[str, str]:
     """The sections this scenario does not read, each with why (a ``--set``
     of one would change nothing: `hjb_drake.cli.overrides` refuses it)."""
@@ -132,7 +137,7 @@ def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
             f"scene: unknown scene {scenario.scene!r} (one of {list(SCENE_FILES)})"
         )
     validate_control_period(scenario.control_period)
-    validate_any_controller(scenario.controller)
+    validate_controller(scenario.controller)
     validate_plant(scenario.plant, scenario.control_period)
     validate_command_stage(scenario.command_stage)
     validate_collision_cost(scenario.collision_cost)

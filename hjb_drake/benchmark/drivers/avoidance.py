@@ -29,7 +29,7 @@ import numpy as np
 from hjb_drake.benchmark.cluster import Cluster, add_cluster_argument, run_with_cluster
 from hjb_drake.benchmark.episodes import Method, Protocol
 from hjb_drake.benchmark.failures import branch_counts, explain_failure
-from hjb_drake.benchmark.methods import make_method
+from hjb_drake.benchmark.methods import make_method, method_error, methods_line
 from hjb_drake.benchmark.options import at_least_one, seed_number
 from hjb_drake.benchmark.report import (
     bounds_note,
@@ -74,7 +74,9 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--methods",
         default=",".join(METHODS),
-        help=f"comma-separated, of: {', '.join(METHODS)}",
+        help=f"comma-separated, of: {', '.join(METHODS)}; or any registered "
+        "controller (hjb-drake list-controllers) or module:attribute naming a "
+        "ControllerSpec",
     )
     parser.add_argument(
         "--seed",
@@ -109,7 +111,7 @@ def main(argv=None) -> int:
     add_cluster_argument(parser)
     args = parser.parse_args(argv)
     error = (
-        names_error("--methods", comma_separated(args.methods), METHODS)
+        method_error(comma_separated(args.methods), also=METHODS)
         or names_error("--cases", comma_separated(args.cases), CASES)
         or rerun_error(
             comma_separated(args.rerun), args.methods.split(","), args.resume
@@ -136,7 +138,7 @@ def run(args, cluster: Cluster | None) -> int:
     names = comma_separated(args.methods)
     cases = comma_separated(args.cases)
     rerun = set(comma_separated(args.rerun))
-    methods = [METHODS[name]() for name in names]
+    methods = [avoidance_method(name) for name in names]
     jobs = make_jobs(methods, task_set, protocol, cases, args.max_tasks)
     previous = []
     episodes_csv = args.output_dir / "avoidance_episodes.csv"
@@ -189,6 +191,8 @@ def run(args, cluster: Cluster | None) -> int:
         provenance_line(),
         "",
         intro,
+        "",
+        methods_line(methods),
         "",
         header,
         "|---|---|---|---|---|---|---|---|---|---|",
@@ -252,6 +256,12 @@ METHODS = {
     "drake_diffik": lambda: make_method("drake_diffik"),
     "drake_diffik_collision": lambda: make_method("drake_diffik_collision"),
 }
+
+
+def avoidance_method(name: str) -> Method:
+    """The page's method `name` (one of METHODS, or any registered
+    controller with its defaults: `make_method`)."""
+    return METHODS[name]() if name in METHODS else make_method(name)
 
 
 def command_flags(args) -> list[str]:

@@ -73,11 +73,8 @@ from hjb_drake.control.baselines.drake_diffik import (
 from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig, HjbReachConfig
 from hjb_drake.control.gains import resolve_gains
 from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
-from hjb_drake.control.registry import (
-    ControllerContext,
-    make_controller,
-    make_hjb_controller,
-)
+from hjb_drake.control.ours import make_hjb_controller
+from hjb_drake.control.registry import ControllerContext, make_controller
 from hjb_drake.geometry.arm_spheres import make_arm_spheres
 from hjb_drake.geometry.shapes import pack_obstacles
 from hjb_drake.model.arm import add_ur10_model, make_kinematics_plant

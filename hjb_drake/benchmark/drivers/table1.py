@@ -21,6 +21,7 @@ the trials finished so far (the table says how many).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -29,16 +30,25 @@ from dataclasses import asdict
 from pathlib import Path
 
 from hjb_drake.benchmark.calibration import (
-    calibrate_gain,
+    SMOKE_CALIBRATION,
+    CalibrationProtocol,
+    calibrate_methods,
+    calibration_target,
     load_calibration,
-    median_convergence_time,
 )
+from hjb_drake.benchmark.calibration import calibration_tasks as calibration_set
 from hjb_drake.benchmark.cluster import Cluster, add_cluster_argument, run_with_cluster
 from hjb_drake.benchmark.episodes import Protocol
 from hjb_drake.benchmark.failures import branch_counts
-from hjb_drake.benchmark.methods import KNOWN_METHODS, METHOD_NAMES, make_method
+from hjb_drake.benchmark.methods import (
+    METHOD_NAMES,
+    make_method,
+    method_error,
+    methods_line,
+)
 from hjb_drake.benchmark.options import (
     at_least_one,
+    invocation,
     positive_number,
     seed_number,
 )
@@ -55,7 +65,6 @@ from hjb_drake.benchmark.runner import (
     forget_methods,
     job_key,
     make_jobs,
-    names_error,
     rerun_error,
     run_jobs,
 )
@@ -73,7 +82,13 @@ def parse_args(argv):
     parser.add_argument(
         "--smoke", action="store_true", help="2 tasks per case, 2 trials"
     )
-    parser.add_argument("--methods", default=",".join(METHOD_NAMES))
+    parser.add_argument(
+        "--methods",
+        default=",".join(METHOD_NAMES),
+        help="comma-separated: registered controllers (hjb-drake "
+        "list-controllers) or module:attribute naming a ControllerSpec "
+        f"(default: {','.join(METHOD_NAMES)})",
+    )
     parser.add_argument(
         "--trials", type=at_least_one, help="trials per task (default 10; smoke 2)"
     )
@@ -136,41 +151,31 @@ def parse_args(argv):
         "from its commanded position (a contact; default: none)",
     )
     add_cluster_argument(parser)
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
+    return args
 
 
-def calibration_target(calibration_tasks, protocol, args) -> float:
-    """The median convergence time every gain is calibrated to: --target-time,
-    else the HJB law's at gain 1."""
-    if args.target_time is not None:
-        return args.target_time
-    target, _ = median_convergence_time(make_method("hjb"), calibration_tasks, protocol)
-    print(f"calibration target: the HJB law's median convergence time, {target:.2f} s")
-    return target
+def calibration_protocol(args) -> CalibrationProtocol:
+    """The calibration protocol the flags say (``calibration``'s own; the
+    smoke run's with --smoke)."""
+    base = SMOKE_CALIBRATION if args.smoke else CalibrationProtocol()
+    return dataclasses.replace(
+        base,
+        num_tasks=args.calibration_tasks or base.num_tasks,
+        target_time=args.target_time,
+    )
 
 
-def calibrate(methods, calibration_tasks, protocol, target, smoke):
-    """Calibrates every method's gain to the median convergence time
-    `target`."""
-    calibration = []
-    for method in methods:
-        result = calibrate_gain(
-            method,
-            calibration_tasks,
-            protocol,
-            target,
-            max_evaluations=4 if smoke else 10,
-        )
-        calibration.append(result)
-        print(
-            f"  {method.name:13s} gain {result.gain:8.4g}  median {result.median_time:6.2f} s"
-            f"  ({len(result.history)} evaluations)",
-            flush=True,
-        )
-    return calibration
+def _print_calibration(method, result) -> None:
+    print(
+        f"  {method.name:13s} gain {result.gain:8.4g}  median {result.median_time:6.2f} s"
+        f"  ({len(result.history)} evaluations)",
+        flush=True,
+    )
 
 
-def resumed_calibration(path: Path, methods, calibration_tasks, protocol, smoke):
+def resumed_calibration(path: Path, methods, tasks, protocol, calibration):
     """The calibration of `methods` from an earlier run's file; a method the
     file lacks (one added since) is calibrated to the file's target and
     added to it."""
@@ -182,7 +187,9 @@ def resumed_calibration(path: Path, methods, calibration_tasks, protocol, smoke)
     if missing:
         target = records[0]["target_time"]
         print(f"calibrating {', '.join(m.name for m in missing)} to {target:.2f} s")
-        for result in calibrate(missing, calibration_tasks, protocol, target, smoke):
+        for result in calibrate_methods(
+            missing, tasks, protocol, calibration, target, _print_calibration
+        ):
             loaded[result.method] = result
             records.append(asdict(result))
         path.write_text(json.dumps(records, indent=1))
@@ -248,9 +255,11 @@ def flag_error(args) -> str | None:
                 "stage's (add --command-stage, or --plant dynamic)"
             )
     names = comma_separated(args.methods)
-    return names_error("--methods", names, KNOWN_METHODS) or rerun_error(
-        comma_separated(args.rerun), names, args.resume
-    )
+    error = method_error(names)
+    if error:
+        return error
+    names = [make_method(name).name for name in names]
+    return rerun_error(comma_separated(args.rerun), names, args.resume)
 
 
 def main(argv=None) -> int:
@@ -282,40 +291,45 @@ def run(args, cluster: Cluster | None) -> int:
     )
     trials = args.trials or (2 if smoke else 10)
     max_tasks = args.max_tasks or (2 if smoke else None)
-    calibration_count = args.calibration_tasks or (2 if smoke else 8)
     protocol = Protocol(
         num_trials=trials,
         command_stage=stage,
         plant=args.plant,
         following_error_limit=args.following_error_limit,
     )
-    names = comma_separated(args.methods)
+    methods = [make_method(name) for name in comma_separated(args.methods)]
+    names = [method.name for method in methods]
     rerun = set(comma_separated(args.rerun))
+    calibration_rules = calibration_protocol(args)
 
     kinematics = ArmKinematics(make_kinematics_plant())
     task_set = generate_task_set(
         kinematics, make_arm_spheres(), SamplingConfig(seed=args.seed)
     )
     task_set.save(output_dir / "tasks.json")
-    # The calibration set: regulation tasks not used for scoring would be
-    # ideal, but the paper calibrates on its own tasks; we take a spread-out
-    # subset of the regulation set (one start per target).
-    calibration_tasks = task_set.regulation[
-        :: max(1, len(task_set.regulation) // calibration_count)
-    ]
-    calibration_tasks = calibration_tasks[:calibration_count]
-
-    methods = [make_method(name) for name in names]
+    calibration_tasks = calibration_set(task_set, calibration_rules.num_tasks)
     calibration_path = output_dir / "calibration.json"
     if args.resume and calibration_path.exists():
         print(f"resuming: gains from {calibration_path}")
         calibration = resumed_calibration(
-            calibration_path, methods, calibration_tasks, protocol, smoke
+            calibration_path, methods, calibration_tasks, protocol, calibration_rules
         )
         target = calibration[0].target_time
     else:
-        target = calibration_target(calibration_tasks, protocol, args)
-        calibration = calibrate(methods, calibration_tasks, protocol, target, smoke)
+        target = calibration_target(calibration_rules, calibration_tasks, protocol)
+        if calibration_rules.target_time is None:
+            print(
+                f"calibration target: the {calibration_rules.reference_method} "
+                f"method's median convergence time, {target:.2f} s"
+            )
+        calibration = calibrate_methods(
+            methods,
+            calibration_tasks,
+            protocol,
+            calibration_rules,
+            target,
+            _print_calibration,
+        )
         calibration_path.write_text(
             json.dumps([asdict(r) for r in calibration], indent=1)
         )
@@ -376,17 +390,7 @@ def run(args, cluster: Cluster | None) -> int:
         if reused
         else ""
     )
-    command = (
-        "python examples/run_table_benchmark.py"
-        + (" --smoke" if smoke else "")
-        + (" --command-stage" if args.command_stage else "")
-        + (f" --plant {args.plant}" if args.plant != "kinematic" else "")
-        + (
-            f" --following-error-limit {args.following_error_limit:g}"
-            if args.following_error_limit is not None
-            else ""
-        )
-    )
+    command = invocation(args.argv)
     notes = [
         (
             f"Generated by `{command}`: {ran} episodes run in {elapsed / 60:.1f} min "
@@ -398,6 +402,11 @@ def run(args, cluster: Cluster | None) -> int:
             f"plant at 125 Hz; calibration target {target:.2f} s (median "
             f"convergence time on {len(calibration_tasks)} regulation tasks)."
         ),
+        (
+            f"Calibration: {json.dumps(asdict(calibration_rules))} "
+            "(hjb_drake.benchmark.calibration.calibrate_methods)."
+        ),
+        methods_line(methods),
         branch_note(kinematics, task_set),
         bounds_note(summaries, names, protocol.plant),
     ]

@@ -7,7 +7,6 @@ pydrake.common.yaml reads the field types at run time.
 """
 
 from dataclasses import dataclass, field
-from typing import ClassVar
 
 from hjb_drake.control import laws
 
@@ -150,10 +149,6 @@ class AdpConfig:
 class DrakeDiffIkConfig:
     """Parameters of the Drake differential-IK baseline."""
 
-    # Takes obstacles of any shape, moving or not (see
-    # hjb_drake.apps.episode.scenario.validate_scenario).
-    handles_any_obstacle: ClassVar[bool] = True
-
     # Scales the feedback gains: V = -gain K e + Ẋ_r, so the error decays
     # gain times faster (until a limit scales V down).
     gain: float = 1.0
@@ -262,10 +257,6 @@ class RnnConfig:
 class DrakeDiffIkCollisionConfig:
     """Parameters of the Drake differential-IK-with-collision baseline
     (``hjb_drake.control.baselines.drake_diffik_collision``)."""
-
-    # Takes obstacles of any shape, moving or not (see
-    # hjb_drake.apps.episode.scenario.validate_scenario).
-    handles_any_obstacle: ClassVar[bool] = True
 
     # Scales the feedback gains: V = -gain K e + Ẋ_r.
     gain: float = 1.0
