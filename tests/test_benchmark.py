@@ -279,14 +279,18 @@ _RERUN_CASES = [
         (
             "table1",
             ["--methods", "hjb,hjbb"],
-            "--methods: unknown hjbb (known: rrt_kdl",
+            "--methods: unknown hjbb (known: hjb_reach, hjb, hjb_avoid, rrt_kdl",
         ),
         ("table1", ["--methods", ","], "--methods: none given"),
         ("avoidance", ["--cases", "regulation,nope"], "--cases: unknown nope"),
         (
             "avoidance",
-            ["--methods", "hjb"],
-            "--methods: unknown hjb (known: hjb (paper",
+            ["--methods", "hjb (paper law),hjbb"],
+            (
+                "--methods: unknown hjbb (known: hjb (paper law), hjb_avoid, "
+                "hjb_avoid (bare), hjb_reach, drake_diffik, drake_diffik_collision, "
+                "hjb,"
+            ),
         ),
     ],
 )

@@ -42,10 +42,16 @@ def method_error(names: list[str], flag: str = "--methods", also=()) -> str | No
     a registered name, a module:attribute, or one of `also` (a driver's own
     variants)."""
     if not names:
-        return f"{flag}: no method given"
+        return f"{flag}: none given"
     for name in names:
         if name in also:
             continue
+        if ":" not in name and name not in known_methods():
+            known = ", ".join(dict.fromkeys([*also, *known_methods()]))
+            return (
+                f"{flag}: unknown {name} (known: {known}; or module:attribute "
+                "naming a ControllerSpec)"
+            )
         try:
             resolve_controller(name)
         except ValueError as exc:
