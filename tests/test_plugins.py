@@ -336,3 +336,80 @@ def test_the_example_law_is_damped_least_squares():
     np.testing.assert_allclose(J @ u, twist - 2.0 * e, atol=1e-9)
     damped = module.dls_velocity(J, e, twist, 2.0, 0.5)
     assert np.linalg.norm(damped) < np.linalg.norm(u)
+
+
+# ---------------------------------------------------------------------------
+# Honest results: what ran, at which period, with which shapes.
+
+
+def _kinematic(name, duration):
+    from hjb_drake.apps.episode.scenario import load_scenario
+
+    scenario = load_scenario("scenarios.yaml", name)
+    scenario.plant.mode = "kinematic"
+    scenario.duration = duration
+    return scenario
+
+
+def test_controller_factory_gets_the_control_period_and_must_keep_it():
+    from hjb_drake.apps.episode.run import run_scenario
+    from hjb_drake.control.configs import HjbConfig
+    from hjb_drake.control.ours import make_hjb_controller
+
+    scenario = _kinematic("regulation", 0.1)
+    scenario.control_period = 0.004
+    periods = []
+
+    def factory(context):
+        periods.append(context.period)
+        return make_hjb_controller(HjbConfig(), context.kinematics, context.period)
+
+    result = run_scenario(scenario, controller_factory=factory)
+    assert periods == [0.004]
+    assert result.times.shape == (25,)
+    assert result.controller == "HjbController (from controller_factory)"
+    # A controller built at another period is refused, naming both.
+    with pytest.raises(ValueError, match=r"period 0\.008 s.*control_period is 0\.004"):
+        run_scenario(
+            scenario,
+            controller_factory=lambda context: make_hjb_controller(
+                HjbConfig(), context.kinematics
+            ),
+        )
+
+
+def test_every_per_step_series_has_a_row_per_step_and_flags_are_booleans():
+    from hjb_drake.apps.episode.run import run_scenario
+
+    result = run_scenario(_kinematic("regulation", 0.2))
+    n = result.times.size
+    assert result.controller == "hjb_reach (!HjbReachConfig)"
+    for name in (
+        "saturated",
+        "fault",
+        "target_stale",
+        "command_dropped",
+        "command_limited",
+        "protective_stop",
+    ):
+        series = getattr(result, name)
+        assert series.shape == (n,) and series.dtype == bool, name
+    for name in ("collision_cost", "clearance", "value", "compute_time"):
+        assert getattr(result, name).shape == (n,), name
+    assert result.u.shape == (n, 6) and result.desired_pose.shape == (n, 7)
+
+
+def test_a_contact_present_at_the_start_and_left_is_no_collision_after_it():
+    from hjb_drake.apps.episode.metrics import after_start_contact
+
+    assert after_start_contact([-0.001, -0.0005, 0.01, 0.02]) == (2, 0.01)
+    assert after_start_contact([-0.001, 0.01, -0.002])[1] == -0.002
+    assert after_start_contact([-0.1, -0.1]) == (None, -0.1)
+    assert after_start_contact([0.05, -0.01, float("nan")]) == (1, -0.01)
+
+    from hjb_drake.apps.episode.run import run_scenario
+
+    # regulation_obstacle starts 0.09 cm inside its sphere; hjb_reach
+    # leaves and keeps clear.
+    result = run_scenario(_kinematic("regulation_obstacle", 1.0))
+    assert result.collided and not result.collided_after_start

@@ -25,7 +25,6 @@ import importlib
 import importlib.metadata
 import re
 import sys
-import typing
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -411,8 +410,3 @@ def _update_controller_fields() -> None:
     for schema, name in _CONTROLLER_FIELDS:
         _set_field_type(schema, name, union)
     schema_types_changed()
-
-
-def union_types(annotation) -> tuple[type, ...]:
-    """The config types of a union annotation (for tests and listings)."""
-    return typing.get_args(annotation) or (annotation,)

@@ -286,9 +286,11 @@ def make_hjb_avoid_controller(
     R=None,
     **options,
 ) -> HjbAvoidController:
-    """Returns an ``HjbAvoidController``; the signature fits
-    ``run_scenario(..., controller_factory=...)`` (bind options with
-    ``functools.partial``).
+    """Returns an ``HjbAvoidController`` from the gain preset's Q and R
+    (``run_scenario(..., controller_factory=lambda context:
+    make_hjb_avoid_controller(context.kinematics, context.obstacles,
+    context.spheres, period=context.period))`` runs one no scenario entry
+    describes).
 
     Args:
         kinematics: pose and Jacobian of the end effector.

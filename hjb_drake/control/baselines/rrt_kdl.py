@@ -310,6 +310,6 @@ def make_controller(
     spheres: ArmSpheres,
     period: float = DEFAULT_CONTROL_PERIOD,
 ) -> RrtKdlController:
-    """Returns the RRT + KDL controller (a ``ControllerFactory`` once the
-    config is bound)."""
+    """Returns the RRT + KDL controller (what its registry factory,
+    `hjb_drake.control.ours`, calls with the context's fields)."""
     return RrtKdlController(config, kinematics, obstacles, spheres, period=period)

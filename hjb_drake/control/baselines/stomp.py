@@ -294,6 +294,6 @@ def make_controller(
     spheres: ArmSpheres,
     period: float = DEFAULT_CONTROL_PERIOD,
 ) -> StompController:
-    """Returns the STOMP controller (a ``ControllerFactory`` once the config
-    is bound)."""
+    """Returns the STOMP controller (what its registry factory,
+    `hjb_drake.control.ours`, calls with the context's fields)."""
     return StompController(config, kinematics, obstacles, spheres, period=period)
