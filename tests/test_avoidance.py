@@ -928,7 +928,9 @@ def test_local_minimum_is_detected_and_escaped(kinematics):
     approach-speed limit slows the arm before the sphere; under 1 s without.)"""
     scenario = _local_minimum_scenario(kinematics)
     scenario.duration = 9.0
-    times, e, u, clearance, memory = _simulate(scenario, make_hjb_avoid_controller)
+    times, e, u, clearance, memory = _simulate(
+        scenario, positional_factory(make_hjb_avoid_controller)
+    )
     assert memory.escape_onsets >= 1 and memory.first_escape_time < 2.0
     # The escape term fades in: over the 0.3 s after the onset the command
     # changes by under 1 rad/s per tick (measured 0.77; switched on at once
