@@ -381,9 +381,13 @@ def test_controller_factory_gets_the_control_period_and_must_keep_it():
 def test_every_per_step_series_has_a_row_per_step_and_flags_are_booleans():
     from hjb_drake.apps.episode.run import run_scenario
 
-    result = run_scenario(_kinematic("regulation", 0.2))
+    from hjb_drake.control.configs import HjbConfig
+
+    scenario = _kinematic("regulation", 0.2)
+    scenario.controller = HjbConfig()
+    result = run_scenario(scenario)
     n = result.times.size
-    assert result.controller == "hjb_reach (!HjbReachConfig)"
+    assert result.controller == "hjb (the paper's law) (!HjbConfig)"
     for name in (
         "saturated",
         "fault",
