@@ -13,17 +13,22 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from hjb_drake.apps.episode.metrics import after_start_contact
+from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import (
     Scenario,
     dump_scenario,
+    load_scenario,
     load_scenario_text,
     validate_scenario,
 )
 from hjb_drake.benchmark.calibration import calibration_tasks
 from hjb_drake.benchmark.methods import make_method, method_error
-from hjb_drake.control.configs import HjbReachConfig
+from hjb_drake.control.configs import HjbConfig, HjbReachConfig
+from hjb_drake.control.ours import make_hjb_controller
 from hjb_drake.control.registry import (
     ControllerSpec,
     controller_names,
@@ -327,7 +332,6 @@ def test_the_example_law_is_damped_least_squares():
     # (Only its pure law, loaded without registering it.)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    import numpy as np
 
     rng = np.random.default_rng(0)
     J = rng.normal(size=(6, 6))
@@ -343,7 +347,6 @@ def test_the_example_law_is_damped_least_squares():
 
 
 def _kinematic(name, duration):
-    from hjb_drake.apps.episode.scenario import load_scenario
 
     scenario = load_scenario("scenarios.yaml", name)
     scenario.plant.mode = "kinematic"
@@ -352,9 +355,6 @@ def _kinematic(name, duration):
 
 
 def test_controller_factory_gets_the_control_period_and_must_keep_it():
-    from hjb_drake.apps.episode.run import run_scenario
-    from hjb_drake.control.configs import HjbConfig
-    from hjb_drake.control.ours import make_hjb_controller
 
     scenario = _kinematic("regulation", 0.1)
     scenario.control_period = 0.004
@@ -379,9 +379,6 @@ def test_controller_factory_gets_the_control_period_and_must_keep_it():
 
 
 def test_every_per_step_series_has_a_row_per_step_and_flags_are_booleans():
-    from hjb_drake.apps.episode.run import run_scenario
-
-    from hjb_drake.control.configs import HjbConfig
 
     scenario = _kinematic("regulation", 0.2)
     scenario.controller = HjbConfig()
@@ -404,16 +401,33 @@ def test_every_per_step_series_has_a_row_per_step_and_flags_are_booleans():
 
 
 def test_a_contact_present_at_the_start_and_left_is_no_collision_after_it():
-    from hjb_drake.apps.episode.metrics import after_start_contact
 
     assert after_start_contact([-0.001, -0.0005, 0.01, 0.02]) == (2, 0.01)
     assert after_start_contact([-0.001, 0.01, -0.002])[1] == -0.002
     assert after_start_contact([-0.1, -0.1]) == (None, -0.1)
     assert after_start_contact([0.05, -0.01, float("nan")]) == (1, -0.01)
 
-    from hjb_drake.apps.episode.run import run_scenario
-
     # regulation_obstacle starts 0.09 cm inside its sphere; hjb_reach
     # leaves and keeps clear.
     result = run_scenario(_kinematic("regulation_obstacle", 1.0))
     assert result.collided and not result.collided_after_start
+
+
+def test_a_broken_entry_point_is_named_and_the_others_still_load(tmp_path):
+    # A package whose entry point names a module that does not import.
+    dist = tmp_path / "site" / "broken_plugin-1.0.dist-info"
+    dist.mkdir(parents=True)
+    (dist / "METADATA").write_text(
+        "Metadata-Version: 2.1\nName: broken-plugin\nVersion: 1.0\n"
+    )
+    (dist / "entry_points.txt").write_text(
+        "[hjb_drake.controllers]\nbroken = no_such_plugin_module:SPEC\n"
+    )
+    done = _hjb_drake(
+        ["list-controllers"], _env(tmp_path / "site"), tmp_path, check=False
+    )
+    assert done.returncode == 2
+    assert "hjb_reach " in done.stdout  # ours are listed
+    (line,) = [x for x in done.stdout.splitlines() if x.startswith("broken ")]
+    assert "broken-plugin 1.0" in line and "no_such_plugin_module" in line
+    assert "Traceback" not in done.stderr

@@ -131,6 +131,9 @@ class ControllerSpec:
             write the base's tag): share fields through a base that is no
             registered type.
         factory: ``factory(config, context) -> JointVelocityController``.
+            (An entry point's module is imported while the scenario schemas
+            are being defined: import `hjb_drake.controllers` and the
+            systems there, not ``hjb_drake.apps`` at module level.)
         display_name: how summaries and pages name it (default: `name`).
         handles: what it takes into account (see `Handles`).
         validate: ``validate(config)`` raising ScenarioError naming the
