@@ -324,7 +324,11 @@ def _set(obj, dotted: str, value):
         # Values of the wrong kind set in Python (a file's are typed on
         # loading): an AttributeError deep in the checks, or kept silently.
         ("obstacles", [float("nan")], "obstacles[0]: expected one of SphereObstacle"),
-        ("controller", SphereObstacle(), "controller: expected one of HjbConfig"),
+        (
+            "controller",
+            SphereObstacle(),
+            "controller: expected one of HjbReachConfig, HjbConfig",
+        ),
         ("allow_unreachable_target", 1, "allow_unreachable_target: expected true"),
         ("plant.driver.gravity_compensation", "no", "gravity_compensation: expected"),
         # A Drake assertion from SceneGraph's distance query before:

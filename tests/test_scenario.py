@@ -13,7 +13,7 @@ from hjb_drake.apps.episode.scenario import (
     load_scenario,
     load_scenario_text,
 )
-from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig
+from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig, HjbReachConfig
 from hjb_drake.loading import ScenarioError
 from hjb_drake.model.ik import UnreachableTargetError
 
@@ -206,10 +206,13 @@ def test_each_law_is_its_own_tagged_config(tmp_path):
     assert controller.influence_distance == 0.12
     # Its defaults are defined once: the shared ones are the paper law's.
     assert controller.step_fraction == HjbConfig().step_fraction
+    # An untagged entry is the default law, hjb_reach (the registry's first).
     path = _write(tmp_path, BASE + "  controller: {gain: 0.5}\n")
-    assert type(load_scenario(path, "case").controller) is HjbConfig
+    assert type(load_scenario(path, "case").controller) is HjbReachConfig
     # The paper law's config has no avoidance fields.
-    path = _write(tmp_path, BASE + "  controller: {influence_distance: 0.1}\n")
+    path = _write(
+        tmp_path, BASE + "  controller: !HjbConfig {influence_distance: 0.1}\n"
+    )
     with pytest.raises(ScenarioError, match=r"controller\.influence_distance: unknown"):
         load_scenario(path, "case")
 
