@@ -98,7 +98,7 @@ def test_the_summary_names_the_controller(tmp_path, capsys):
     assert "controller: hjb_reach (!HjbReachConfig)" in capsys.readouterr().out
     paper = [*args, "--set", "controller=!HjbConfig {}", "--output-dir", str(out)]
     assert main(paper) == 0
-    assert "controller: hjb (the paper's law) (!HjbConfig)" in capsys.readouterr().out
+    assert "controller: hjb, the paper's law (!HjbConfig)" in capsys.readouterr().out
 
 
 def test_set_rpy_deg_replaces_the_inherited_quaternion(tmp_path, capsys):
