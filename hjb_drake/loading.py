@@ -411,16 +411,77 @@ def load_typed(
     return loaded
 
 
-def check_vector(value, size: int, path: str, *, positive: bool = False) -> None:
+def interval_text(
+    lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False
+) -> str:
+    """``[lo, hi]``, ``(lo, hi]``, ...: how a range reads in a message (and
+    in the field comments, which state every field's range so)."""
+    return f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+
+
+def check_range(
+    value,
+    lo: float,
+    hi: float,
+    path: str,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    unit: str = "",
+    integer: bool = False,
+) -> None:
+    """Raises ScenarioError naming `path` unless `value` is a number (a
+    whole number when `integer`) in the range from `lo` to `hi` (each end
+    included unless `lo_open` / `hi_open`): ``path: must be in (0, 100],
+    got 1e+308``. NaN, infinities, bools and strings are refused; every
+    numeric field of a scenario has such a range, stated in the comment
+    above it."""
+    text = interval_text(lo, hi, lo_open=lo_open, hi_open=hi_open)
+    what = "a whole number" if integer else "a number"
+    suffix = f" {unit}" if unit else ""
+    ok = isinstance(value, numbers.Integral) if integer else _is_number(value)
+    # (A huge int is compared exactly; no float conversion to overflow.)
+    if ok and not isinstance(value, bool) and (integer or math.isfinite(value)):
+        above = value > lo if lo_open else value >= lo
+        below = value < hi if hi_open else value <= hi
+        if above and below:
+            return
+    raise ScenarioError(f"{path}: must be {what} in {text}{suffix}, got {value!r}")
+
+
+def check_vector(
+    value,
+    size: int | tuple[int, ...],
+    path: str,
+    *,
+    positive: bool = False,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+    unit: str = "",
+) -> None:
+    """Raises ScenarioError naming `path` unless `value` holds `size`
+    finite numbers (`size` a tuple: any of those counts) and, with `lo` and
+    `hi`, each in that range (``path[i]: must be in ...``)."""
     if value is None:
         raise ScenarioError(f"{path}: missing")
-    array = np.asarray(value, dtype=float).reshape(-1)
-    if array.size != size:
-        raise ScenarioError(f"{path}: expected {size} numbers, got {array.size}")
+    sizes = size if isinstance(size, tuple) else (size,)
+    try:
+        array = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError, OverflowError):
+        raise ScenarioError(
+            f"{path}: expected a list of numbers, got {value!r}"
+        ) from None
+    if array.size not in sizes:
+        expected = " or ".join(str(n) for n in sizes)
+        raise ScenarioError(f"{path}: expected {expected} numbers, got {array.size}")
     if not np.all(np.isfinite(array)):
         raise ScenarioError(f"{path}: not finite: {array.tolist()}")
     if positive and not np.all(array > 0.0):
         raise ScenarioError(f"{path}: every element must be > 0, got {array.tolist()}")
+    if lo is not None and hi is not None:
+        for i, element in enumerate(array.tolist()):
+            check_range(element, lo, hi, f"{path}[{i}]", lo_open=lo_open, unit=unit)
 
 
 def _is_number(value) -> bool:

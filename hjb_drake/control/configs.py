@@ -21,12 +21,7 @@ from hjb_drake.control.baselines.configs import (
 )
 from hjb_drake.control.baselines.validation import validate_baseline
 from hjb_drake.control.gains import GAIN_PRESETS
-from hjb_drake.loading import (
-    ScenarioError,
-    check_nonnegative,
-    check_positive,
-    check_vector,
-)
+from hjb_drake.loading import ScenarioError, check_range, check_vector
 
 # Fields the HJB config had before 0.2, and where they went (the loader says
 # so when a file still names them).
@@ -58,20 +53,24 @@ class HjbLawConfig:
     # "paper" or "paper_obstacle".
     gains: str = "default"
     # Explicit diag(Q) (6) and diag(R) (6); each overrides the preset's.
+    # Range: each of q_diag in (0, 1e7], of r_diag in [1e-3, 1e3].
     q_diag: list[float] | None = None
     r_diag: list[float] | None = None
     # Speed scale: Q is multiplied by gain², so the feedback speed
-    # sqrt(eᵀQe/R) by gain (the benchmark's calibration sets it).
+    # sqrt(eᵀQe/R) by gain (the benchmark's calibration sets it). Range:
+    # (0, 100] (every controller's gain).
     gain: float = 1.0
     # Sampled-data guard: the feedback is scaled so that one control period
     # removes at most this fraction of any error mode (see
     # hjb_drake.control.laws.sampled_data_scale); 0 turns it off (the paper's
     # law as written, which chatters at 125 Hz with large gains or near
-    # singularities).
+    # singularities). Range: [0, 1].
     step_fraction: float = 0.9
-    # Below this ‖Jᵀe‖ the feedback term is zero (no 0/0).
+    # Below this ‖Jᵀe‖ the feedback term is zero (no 0/0). Range:
+    # [1e-15, 1].
     feedback_threshold: float = 1e-9
-    # Damped pseudo-inverse of the tracking feed-forward.
+    # Damped pseudo-inverse of the tracking feed-forward. Range: each in
+    # [1e-6, 1].
     singular_value_threshold: float = 0.05
     max_damping: float = 0.05
 
@@ -88,22 +87,25 @@ class AvoidLawConfig(HjbLawConfig):
     and HjbReachConfig; not a scenario tag itself). They use
     collision_cost.w and .k on the clearance of every arm sphere."""
 
-    # Clearance beyond which the collision cost is exactly zero, m.
+    # Clearance beyond which the collision cost is exactly zero, m. Range:
+    # [1e-3, 1].
     influence_distance: float = 0.1
-    # Distance to a joint limit where its cost starts, rad.
+    # Distance to a joint limit where its cost starts, rad. Range:
+    # [1e-3, 3.1].
     joint_limit_margin: float = 0.2
     # Escape local minima tangentially (else stall and say so).
     escape: bool = True
     # Safety margin, m: the cost treats every obstacle as inflated by it (0:
-    # the bare geometry).
+    # the bare geometry). Range: [0, influence_distance).
     clearance_margin: float = 0.01
     # Goal fade, m: the cost of static obstacles and joint limits fades out
     # within about this position error of the goal, so the arm rests at a
     # goal inside an obstacle's influence zone (0: off, the arm stops short
-    # of such a goal).
+    # of such a goal). Range: [0, 1].
     goal_fade_radius: float = 0.03
     # Approach-speed limit, m/s: no part of the arm closes on an obstacle
     # faster than this times (clearance - margin)/influence_distance (0: off).
+    # Range: [0, 10].
     approach_speed_limit: float = 1.0
 
 
@@ -124,25 +126,27 @@ class HjbReachConfig(AvoidLawConfig):
     kinematic local minima). Needs a UR-type arm."""
 
     # diag(Q_q) (6), the joint goal's weights; None: joint_weight on every
-    # joint. Scaled by gain², as Q is.
+    # joint. Scaled by gain², as Q is. Range: each in (0, 1e7].
     joint_q_diag: list[float] | None = None
     joint_weight: float = 10.0
     # (hjb_avoid's, with other defaults: a stall switches the goal's branch
     # instead of escaping tangentially; the arm moves faster in free space,
-    # so the approach budget at the zone's edge is higher, m/s.)
+    # so the approach budget at the zone's edge is higher, m/s; [0, 10].)
     escape: bool = False
     approach_speed_limit: float = 2.0
     # β in [0, 1]: the weight of ½eᵀQe in the potential beside the joint
     # goal (1: both steer; 0: the joint goal steers, eᵀQe sets the speed).
+    # Range: [0, 1].
     pose_weight: float = 0.0
     # On a stall at an obstacle, give up the goal's IK branch and take the
     # nearest solution on another; the goal moves there over
-    # switch_ramp_time, s (a smoothstep: no jump in the command).
+    # switch_ramp_time, s (a smoothstep: no jump in the command). Range of
+    # the ramp time: [0, 10] s.
     switch_branches: bool = True
     switch_ramp_time: float = 0.5
     # Proximity slow-down: within proximity_distance (m) of an obstacle the
     # feedback is slowed smoothly, to proximity_floor at the inflated
-    # surface (1: off).
+    # surface (1: off). Range: the distance [1e-3, 1] m, the floor (0, 1].
     proximity_distance: float = 0.2
     proximity_floor: float = 0.3
 
@@ -163,6 +167,15 @@ ControllerConfig = (
 )
 
 
+# Every controller's speed scale: at most 100 times its default speed (the
+# gains grow as gain or gain²; the sampled loop and the arm's limits bind
+# long before). With q_diag (and joint_q_diag) at most 1e7, Q gain² stays
+# below 1e11, and sqrt(eᵀQe/R) with R >= 1e-3 far from overflow.
+MAX_GAIN = 100.0
+MAX_Q = 1e7
+MIN_R, MAX_R = 1e-3, 1e3
+
+
 def validate_hjb(controller: HjbLawConfig) -> None:
     """Raises ScenarioError naming the first invalid field of an HJB
     controller entry (either law)."""
@@ -172,58 +185,101 @@ def validate_hjb(controller: HjbLawConfig) -> None:
             f"(known: {', '.join(GAIN_PRESETS)})"
         )
     if controller.q_diag is not None:
-        check_vector(controller.q_diag, 6, "controller.q_diag", positive=True)
-    if controller.r_diag is not None:
-        check_vector(controller.r_diag, 6, "controller.r_diag", positive=True)
-    if not (0.0 <= controller.step_fraction <= 1.0):
-        raise ScenarioError(
-            f"controller.step_fraction: must be in [0, 1], got {controller.step_fraction}"
+        check_vector(
+            controller.q_diag, 6, "controller.q_diag", lo=0.0, hi=MAX_Q, lo_open=True
         )
-    check_positive(controller.feedback_threshold, "controller.feedback_threshold")
-    check_positive(
-        controller.singular_value_threshold, "controller.singular_value_threshold"
+    if controller.r_diag is not None:
+        check_vector(controller.r_diag, 6, "controller.r_diag", lo=MIN_R, hi=MAX_R)
+    check_range(controller.step_fraction, 0.0, 1.0, "controller.step_fraction")
+    check_range(
+        controller.feedback_threshold, 1e-15, 1.0, "controller.feedback_threshold"
     )
-    check_positive(controller.max_damping, "controller.max_damping")
+    check_range(
+        controller.singular_value_threshold,
+        1e-6,
+        1.0,
+        "controller.singular_value_threshold",
+    )
+    check_range(controller.max_damping, 1e-6, 1.0, "controller.max_damping")
     if isinstance(controller, AvoidLawConfig):
         _validate_avoid(controller)
     if isinstance(controller, HjbReachConfig):
-        check_positive(controller.joint_weight, "controller.joint_weight")
-        check_nonnegative(controller.switch_ramp_time, "controller.switch_ramp_time")
-        check_positive(controller.proximity_distance, "controller.proximity_distance")
-        if not (0.0 < controller.proximity_floor <= 1.0):
-            raise ScenarioError(
-                "controller.proximity_floor: must be in (0, 1], got "
-                f"{controller.proximity_floor}"
-            )
-        if not (0.0 <= controller.pose_weight <= 1.0):
-            raise ScenarioError(
-                "controller.pose_weight: must be in [0, 1], got "
-                f"{controller.pose_weight}"
-            )
+        check_range(
+            controller.joint_weight, 0.0, MAX_Q, "controller.joint_weight", lo_open=True
+        )
+        check_range(
+            controller.switch_ramp_time,
+            0.0,
+            10.0,
+            "controller.switch_ramp_time",
+            unit="s",
+        )
+        check_range(
+            controller.proximity_distance,
+            1e-3,
+            1.0,
+            "controller.proximity_distance",
+            unit="m",
+        )
+        check_range(
+            controller.proximity_floor,
+            0.0,
+            1.0,
+            "controller.proximity_floor",
+            lo_open=True,
+        )
+        check_range(controller.pose_weight, 0.0, 1.0, "controller.pose_weight")
         if controller.joint_q_diag is not None:
             check_vector(
-                controller.joint_q_diag, 6, "controller.joint_q_diag", positive=True
+                controller.joint_q_diag,
+                6,
+                "controller.joint_q_diag",
+                lo=0.0,
+                hi=MAX_Q,
+                lo_open=True,
             )
 
 
 def _validate_avoid(controller: AvoidLawConfig) -> None:
-    check_positive(controller.influence_distance, "controller.influence_distance")
-    check_positive(controller.joint_limit_margin, "controller.joint_limit_margin")
-    for name in ("clearance_margin", "goal_fade_radius", "approach_speed_limit"):
-        check_nonnegative(getattr(controller, name), f"controller.{name}")
-    if controller.clearance_margin >= controller.influence_distance:
-        raise ScenarioError(
-            "controller.clearance_margin: must be less than "
-            f"controller.influence_distance ({controller.influence_distance}), "
-            f"got {controller.clearance_margin}"
-        )
+    check_range(
+        controller.influence_distance,
+        1e-3,
+        1.0,
+        "controller.influence_distance",
+        unit="m",
+    )
+    check_range(
+        controller.joint_limit_margin,
+        1e-3,
+        3.1,
+        "controller.joint_limit_margin",
+        unit="rad",
+    )
+    check_range(
+        controller.goal_fade_radius, 0.0, 1.0, "controller.goal_fade_radius", unit="m"
+    )
+    check_range(
+        controller.approach_speed_limit,
+        0.0,
+        10.0,
+        "controller.approach_speed_limit",
+        unit="m/s",
+    )
+    check_range(
+        controller.clearance_margin,
+        0.0,
+        controller.influence_distance,
+        "controller.clearance_margin",
+        hi_open=True,
+        unit="m (less than controller.influence_distance)",
+    )
 
 
 def validate_any_controller(controller) -> None:
     """Raises ScenarioError naming the first invalid field of any
     controller entry (the fields every controller has, then the HJB
     configs' own)."""
-    check_positive(controller.gain, "controller.gain")
+    check_range(controller.gain, 0.0, MAX_GAIN, "controller.gain", lo_open=True)
     if isinstance(controller, HjbLawConfig):
         validate_hjb(controller)
     else:

@@ -19,9 +19,7 @@ from hjb_drake.control.command_stage import (
 )
 from hjb_drake.loading import (
     ScenarioError,
-    check_count,
-    check_nonnegative,
-    check_positive,
+    check_range,
     check_vector,
 )
 
@@ -33,7 +31,8 @@ class VelocityServoDriver:
     (Drake's ``desired_state`` input) tracking the integral of the velocity
     command, plus gravity compensation, within the effort limits."""
 
-    # Joint PD servo gains (N m/rad, N m s/rad).
+    # Joint PD servo gains (N m/rad, N m s/rad). Range: each of kp in
+    # (0, 1e6], of kd in (0, 1e5].
     kp: list[float] = field(
         default_factory=lambda: [8000.0, 8000.0, 4000.0, 500.0, 500.0, 200.0]
     )
@@ -79,13 +78,15 @@ class PlantConfig:
     )
     # Drake's MultibodyPlantConfig of the simulated plant; its time_step is
     # the servo-driven plant's discrete step, s (it must divide the control
-    # period).
+    # period). Range: time_step [1e-5, control_period], penetration_allowance
+    # and stiction_tolerance (0, 1], sap_near_rigid_threshold [0, 1e3].
     multibody_plant: MultibodyPlantConfig = field(
         default_factory=_default_multibody_plant
     )
     # Standard deviation of Gaussian joint-position measurement noise seen
     # by the controller (rad), sampled at the control period from
     # `random_seed`; 0 for none. The observer and the logs see the truth.
+    # Range: [0, 1].
     measurement_noise_std: float = 0.0
 
     @property
@@ -120,15 +121,18 @@ class CommandStageConfig:
     # Per-joint acceleration limits, rad/s²; the command's change is scaled
     # as a whole to them (speedj's a, of the leading axis). Default: 1.4,
     # URScript's default joint acceleration (see
-    # hjb_drake.control.command_stage.DEFAULT_ACCELERATION).
+    # hjb_drake.control.command_stage.DEFAULT_ACCELERATION). Range: each in
+    # [1e-3, 1e3].
     acceleration_limits: list[float] = field(default_factory=_default_accelerations)
     # Optional per-joint jerk limits, rad/s³ (null: none); they yield to the
-    # velocity, acceleration and position-limit bounds.
+    # velocity, acceleration and position-limit bounds. Range: each in
+    # [1e-3, 1e5].
     jerk_limits: list[float] | None = None
     # Per-joint velocity limits, rad/s; null: the arm model's (the UR10's
-    # 2.09 / 3.14 rad/s).
+    # 2.09 / 3.14 rad/s). Range: each in [1e-3, 10].
     velocity_limits: list[float] | None = None
     # The braking stops every joint this far inside its position limits, rad.
+    # Range: [0, 0.5].
     position_margin: float = 0.0
     # The command latency the controller predicts across, control periods:
     # it computes on the positions the arm will have when the command acts
@@ -136,7 +140,7 @@ class CommandStageConfig:
     # ahead. null (the default): estimated at every tick from how the arm
     # moved and the commands sent (hjb_drake.control.latency; a UR10 behind
     # RTDE has about 1 to 2 periods, the simulated servo's lag adds about
-    # 1); 0: no prediction.
+    # 1); 0: no prediction. Range: null or a whole number in [0, 7].
     latency_periods: int | None = None
     # The protective stop, rad (null: none): while any measured joint is
     # farther than this from its commanded position (the integral of the
@@ -144,6 +148,7 @@ class CommandStageConfig:
     # a UR10 stops on a collision. Only a contact holds or pushes the arm
     # that far (the dynamic plant's servo lags by a few mrad at full
     # speed); under command latency the predicted positions are compared.
+    # Range: null or [1e-4, 6.3].
     following_error_limit: float | None = None
 
     def is_on(self, plant: "PlantConfig") -> bool:
@@ -172,11 +177,13 @@ class SphereObstacle:
     # Name used in visualization and reports.
     name: str = "obstacle"
     # Centre in W at t = 0, metres: the paper's virtual collision point p_j.
+    # Range: each coordinate in [-100, 100].
     center: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Radius, metres (for clearance and visualization; the paper's C_o uses
-    # the distance to the centre).
+    # the distance to the centre). Range: [1e-4, 100].
     radius: float = 0.05
     # Constant velocity in W, m/s: the centre is center + velocity * t.
+    # Range: each component in [-10, 10].
     velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
 
@@ -185,13 +192,15 @@ class BoxObstacle:
     """A box (``!BoxObstacle``), its sides along its own frame's axes."""
 
     name: str = "box"
-    # Centre in W at t = 0, metres.
+    # Centre in W at t = 0, metres. Range: each coordinate in [-100, 100].
     center: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    # Full side lengths along the box frame's x, y, z, metres.
+    # Full side lengths along the box frame's x, y, z, metres. Range: each
+    # in [1e-4, 100].
     size: list[float] = field(default_factory=lambda: [0.1, 0.1, 0.1])
-    # Orientation of the box frame in W, roll-pitch-yaw, degrees.
+    # Orientation of the box frame in W, roll-pitch-yaw, degrees. Range:
+    # each in [-360, 360].
     rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    # Constant velocity in W, m/s.
+    # Constant velocity in W, m/s. Range: each component in [-10, 10].
     velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
 
@@ -200,14 +209,16 @@ class CylinderObstacle:
     """A solid cylinder (``!CylinderObstacle``) along its frame's z axis."""
 
     name: str = "cylinder"
-    # Centre in W at t = 0, metres.
+    # Centre in W at t = 0, metres. Range: each coordinate in [-100, 100].
     center: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Radius, metres. Range: [1e-4, 100].
     radius: float = 0.05
-    # Full length along the axis, metres.
+    # Full length along the axis, metres. Range: [1e-4, 100].
     length: float = 0.2
     # Orientation of the cylinder frame in W, roll-pitch-yaw, degrees.
+    # Range: each in [-360, 360].
     rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    # Constant velocity in W, m/s.
+    # Constant velocity in W, m/s. Range: each component in [-10, 10].
     velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
 
@@ -217,7 +228,8 @@ Obstacle = SphereObstacle | BoxObstacle | CylinderObstacle
 
 @dataclass
 class CollisionCostConfig:
-    # C_o = Σ w exp(-k ‖p - p_j‖); the paper uses w = 5, k = 50.
+    # C_o = Σ w exp(-k ‖p - p_j‖); the paper uses w = 5, k = 50. Range: w
+    # in [0, 1e3], k in [1e-3, 1e3] 1/m.
     w: float = 5.0
     k: float = 50.0
 
@@ -230,31 +242,35 @@ class FaultConfig:
     # Joint-position encoder noise, rad (std of a Gaussian per control
     # period on what the controller measures). The same mechanism as
     # plant.measurement_noise_std; when both are set their variances add.
+    # Range: [0, 1].
     encoder_noise_std: float = 0.0
     # Command latency: k control periods between the controller's output
-    # and the plant.
+    # and the plant. Range: a whole number in [0, 1000].
     command_latency_steps: int = 0
     # Controller timing jitter, s: each tick's command arrives |N(0, σ²)|
     # late (at most one period), the previous command held meanwhile; the
     # plant gets the time average over the period (exact for the kinematic
     # plant at the control instants, an approximation for the dynamic one).
+    # Range: [0, 1].
     controller_jitter_std: float = 0.0
-    # Probability that a tick's command is lost.
+    # Probability that a tick's command is lost. Range: [0, 1].
     command_dropout_probability: float = 0.0
     # A lost tick: the plant keeps the last command it received (true, as a
     # UR controller keeps the last speedj) or gets zero (false).
     dropout_holds_last_command: bool = True
     # Stale target: from this time (s) the target stops updating for
     # target_freeze_duration seconds (the controller sees the last pose and
-    # twist received); null for never.
+    # twist received); null for never. Range: null or [0, 1e6] s, the
+    # duration [0, 1e6] s.
     target_freeze_time: float | None = None
     target_freeze_duration: float = 0.0
     # With a stale target, the arm is stopped (zero command) once the target
     # is older than this, s (MoveIt Servo's incoming-command timeout is
-    # 0.1 s), and resumes when it is fresh again.
+    # 0.1 s), and resumes when it is fresh again. Range: [1e-3, 1e6].
     target_timeout: float = 0.1
     # Target jump: from this time (s) the target position is offset by
-    # target_jump (m, in W); null for never.
+    # target_jump (m, in W); null for never. Range: the time null or
+    # [0, 1e6] s, each component of the jump in [-10, 10] m.
     target_jump_time: float | None = None
     target_jump: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
@@ -285,25 +301,72 @@ MAX_CONTROL_PERIOD = 0.1
 # The longest simulated duration a scenario runs without `allow_long_duration`,
 # s: an hour of simulated time (minutes of wall time at least).
 MAX_DURATION = 3600.0
+# The longest with it, s (about 11.6 days): the bound of every time field
+# too (a fault's start, a timeout).
+MAX_LONG_DURATION = 1e6
+# The seeds a scenario may give: what every random generator (Drake's, the
+# controllers', OMPL's after +1) takes.
+MAX_SEED = 2**31 - 2
+# Joint angles a scenario may give, rad: two turns either way (the UR10's
+# limits are ±2π; preflight names a joint outside them).
+JOINT_ANGLE_LIMIT = 4.0 * math.pi
+# Positions a scenario may give in W, m: far beyond the UR10's 1.3 m reach
+# (a target out there is refused as unreachable).
+WORKSPACE_LIMIT = 10.0
+# Roll-pitch-yaw angles, degrees; quaternion elements (normalized on use).
+ANGLE_LIMIT_DEG = 360.0
+QUATERNION_ELEMENT_LIMIT = 2.0
+
+
+def check_seed(value, path: str) -> None:
+    check_range(value, 0, MAX_SEED, path, integer=True)
+
+
+def check_time(value, path: str, *, positive: bool = False) -> None:
+    """A time (s) in [0, MAX_LONG_DURATION] ((0, ...] when `positive`)."""
+    check_range(value, 0.0, MAX_LONG_DURATION, path, lo_open=positive, unit="s")
+
+
+def check_position(value, path: str, size: int = 3) -> None:
+    """A point in W within WORKSPACE_LIMIT m in every coordinate."""
+    check_vector(value, size, path, lo=-WORKSPACE_LIMIT, hi=WORKSPACE_LIMIT, unit="m")
+
+
+def check_joint_angles(value, path: str) -> None:
+    check_vector(
+        value, 6, path, lo=-JOINT_ANGLE_LIMIT, hi=JOINT_ANGLE_LIMIT, unit="rad"
+    )
+
+
+def check_rpy_deg(value, path: str) -> None:
+    check_vector(value, 3, path, lo=-ANGLE_LIMIT_DEG, hi=ANGLE_LIMIT_DEG, unit="deg")
+
+
+def check_quaternion_elements(value, path: str) -> None:
+    check_vector(
+        value, 4, path, lo=-QUATERNION_ELEMENT_LIMIT, hi=QUATERNION_ELEMENT_LIMIT
+    )
 
 
 def validate_control_period(control_period: float) -> None:
     """Raises ScenarioError unless the control period is a number of seconds
     in [MIN_CONTROL_PERIOD, MAX_CONTROL_PERIOD]."""
-    check_positive(control_period, "control_period")
-    if not MIN_CONTROL_PERIOD <= control_period <= MAX_CONTROL_PERIOD:
-        raise ScenarioError(
-            f"control_period: must be between {MIN_CONTROL_PERIOD:g} and "
-            f"{MAX_CONTROL_PERIOD:g} s, got {control_period:g}"
-        )
+    check_range(
+        control_period,
+        MIN_CONTROL_PERIOD,
+        MAX_CONTROL_PERIOD,
+        "control_period",
+        unit="s",
+    )
 
 
 def validate_duration(
     duration: float, control_period: float, allow_long_duration: bool
 ) -> None:
     """Raises ScenarioError unless the duration is longer than one control
-    period and, without `allow_long_duration`, at most MAX_DURATION."""
-    check_positive(duration, "duration")
+    period and at most MAX_DURATION (MAX_LONG_DURATION with
+    `allow_long_duration`)."""
+    check_time(duration, "duration", positive=True)
     if not duration > control_period:
         raise ScenarioError(
             f"duration: must be longer than one control period "
@@ -316,105 +379,176 @@ def validate_duration(
         )
 
 
+# The discrete plant's smallest time step, s.
+MIN_TIME_STEP = 1e-5
+
+
 def validate_plant(plant: PlantConfig, control_period: float) -> None:
     """Raises ScenarioError naming the first invalid ``plant`` field."""
     driver = plant.driver
     if isinstance(driver, VelocityServoDriver):
-        check_vector(driver.kp, 6, "plant.driver.kp", positive=True)
-        check_vector(driver.kd, 6, "plant.driver.kd", positive=True)
+        check_vector(driver.kp, 6, "plant.driver.kp", lo=0.0, hi=1e6, lo_open=True)
+        check_vector(driver.kd, 6, "plant.driver.kd", lo=0.0, hi=1e5, lo_open=True)
         time_step = plant.multibody_plant.time_step
-        check_positive(time_step, "plant.multibody_plant.time_step")
+        check_range(
+            time_step,
+            MIN_TIME_STEP,
+            control_period,
+            "plant.multibody_plant.time_step",
+            unit="s (at most control_period)",
+        )
         steps = control_period / time_step
         if abs(steps - round(steps)) > 1e-9:
             raise ScenarioError(
                 "plant.multibody_plant.time_step: must divide control_period "
                 f"({control_period} / {time_step} = {steps:.4g})"
             )
-    if not (
-        math.isfinite(plant.measurement_noise_std) and plant.measurement_noise_std >= 0
-    ):
-        raise ScenarioError("plant.measurement_noise_std: must be >= 0")
+    multibody = plant.multibody_plant
+    for name in ("penetration_allowance", "stiction_tolerance"):
+        check_range(
+            getattr(multibody, name),
+            0.0,
+            1.0,
+            f"plant.multibody_plant.{name}",
+            lo_open=True,
+        )
+    check_range(
+        multibody.sap_near_rigid_threshold,
+        0.0,
+        1e3,
+        "plant.multibody_plant.sap_near_rigid_threshold",
+    )
+    check_range(
+        plant.measurement_noise_std, 0.0, 1.0, "plant.measurement_noise_std", unit="rad"
+    )
 
 
 def validate_command_stage(stage: CommandStageConfig) -> None:
     """Raises ScenarioError naming the first invalid ``command_stage``
     field."""
     check_vector(
-        stage.acceleration_limits, 6, "command_stage.acceleration_limits", positive=True
+        stage.acceleration_limits,
+        6,
+        "command_stage.acceleration_limits",
+        lo=1e-3,
+        hi=1e3,
+        unit="rad/s²",
     )
     if stage.jerk_limits is not None:
-        check_vector(stage.jerk_limits, 6, "command_stage.jerk_limits", positive=True)
+        check_vector(
+            stage.jerk_limits,
+            6,
+            "command_stage.jerk_limits",
+            lo=1e-3,
+            hi=1e5,
+            unit="rad/s³",
+        )
     if stage.velocity_limits is not None:
         check_vector(
-            stage.velocity_limits, 6, "command_stage.velocity_limits", positive=True
+            stage.velocity_limits,
+            6,
+            "command_stage.velocity_limits",
+            lo=1e-3,
+            hi=10.0,
+            unit="rad/s",
         )
-    latency = stage.latency_periods
-    if latency is not None and not 0 <= latency <= MAX_PREDICTED_PERIODS - 1:
-        raise ScenarioError(
-            f"command_stage.latency_periods: must be null or an integer in "
-            f"[0, {MAX_PREDICTED_PERIODS - 1}], got {latency}"
+    if stage.latency_periods is not None:
+        check_range(
+            stage.latency_periods,
+            0,
+            MAX_PREDICTED_PERIODS - 1,
+            "command_stage.latency_periods",
+            integer=True,
         )
-    margin = stage.position_margin
-    if not (math.isfinite(margin) and 0.0 <= margin <= 0.5):
-        raise ScenarioError(
-            f"command_stage.position_margin: must be in [0, 0.5] rad, got {margin}"
-        )
+    check_range(
+        stage.position_margin, 0.0, 0.5, "command_stage.position_margin", unit="rad"
+    )
     if stage.following_error_limit is not None:
-        check_positive(
-            stage.following_error_limit, "command_stage.following_error_limit"
+        check_range(
+            stage.following_error_limit,
+            1e-4,
+            6.3,
+            "command_stage.following_error_limit",
+            unit="rad",
         )
 
 
 def validate_collision_cost(cost: CollisionCostConfig) -> None:
-    if cost.w < 0.0 or not math.isfinite(cost.w):
-        raise ScenarioError("collision_cost.w: must be >= 0")
-    check_positive(cost.k, "collision_cost.k")
+    check_range(cost.w, 0.0, 1e3, "collision_cost.w")
+    check_range(cost.k, 1e-3, 1e3, "collision_cost.k", unit="1/m")
 
 
 # The largest coordinate or size of an obstacle, m, and its largest speed,
-# m/s: far beyond any scene (the UR10 reaches 1.3 m), a guard against the
-# overflow of SceneGraph's distance queries (a 1e300 m sphere fails a Drake
-# assertion; 1e10 m still works).
-OBSTACLE_LENGTH_LIMIT = 1e6
-OBSTACLE_SPEED_LIMIT = 1e3
-
-
-def _within(values, limit: float, unit: str, path: str) -> None:
-    # (Called once the values are known to be finite numbers.)
-    if max(abs(float(v)) for v in values) > limit:
-        raise ScenarioError(f"{path}: must be within {limit:g} {unit}, got {values}")
+# m/s: far beyond any scene (the UR10 reaches 1.3 m); an obstacle at its
+# largest speed for the longest run stays within what SceneGraph's distance
+# queries compute (a 1e300 m sphere fails a Drake assertion).
+OBSTACLE_LENGTH_LIMIT = 100.0
+OBSTACLE_SPEED_LIMIT = 10.0
+# The smallest size of an obstacle, m.
+MIN_OBSTACLE_SIZE = 1e-4
 
 
 def validate_obstacle(obstacle, path: str) -> None:
-    check_vector(obstacle.center, 3, f"{path}.center")
-    _within(obstacle.center, OBSTACLE_LENGTH_LIMIT, "m", f"{path}.center")
-    check_vector(obstacle.velocity, 3, f"{path}.velocity")
-    _within(obstacle.velocity, OBSTACLE_SPEED_LIMIT, "m/s", f"{path}.velocity")
+    limit = OBSTACLE_LENGTH_LIMIT
+    check_vector(obstacle.center, 3, f"{path}.center", lo=-limit, hi=limit, unit="m")
+    speed = OBSTACLE_SPEED_LIMIT
+    check_vector(
+        obstacle.velocity, 3, f"{path}.velocity", lo=-speed, hi=speed, unit="m/s"
+    )
     if isinstance(obstacle, BoxObstacle):
-        check_vector(obstacle.size, 3, f"{path}.size", positive=True)
-        _within(obstacle.size, OBSTACLE_LENGTH_LIMIT, "m", f"{path}.size")
+        check_vector(
+            obstacle.size, 3, f"{path}.size", lo=MIN_OBSTACLE_SIZE, hi=limit, unit="m"
+        )
     else:
-        check_positive(obstacle.radius, f"{path}.radius")
-        _within([obstacle.radius], OBSTACLE_LENGTH_LIMIT, "m", f"{path}.radius")
+        check_range(
+            obstacle.radius, MIN_OBSTACLE_SIZE, limit, f"{path}.radius", unit="m"
+        )
     if isinstance(obstacle, CylinderObstacle):
-        check_positive(obstacle.length, f"{path}.length")
-        _within([obstacle.length], OBSTACLE_LENGTH_LIMIT, "m", f"{path}.length")
+        check_range(
+            obstacle.length, MIN_OBSTACLE_SIZE, limit, f"{path}.length", unit="m"
+        )
     if not isinstance(obstacle, SphereObstacle):
-        check_vector(obstacle.rpy_deg, 3, f"{path}.rpy_deg")
+        check_rpy_deg(obstacle.rpy_deg, f"{path}.rpy_deg")
 
 
 def validate_faults(faults: FaultConfig) -> None:
-    check_nonnegative(faults.encoder_noise_std, "faults.encoder_noise_std")
-    check_nonnegative(faults.controller_jitter_std, "faults.controller_jitter_std")
-    check_count(faults.command_latency_steps, "faults.command_latency_steps")
-    p = faults.command_dropout_probability
-    if not (0.0 <= p <= 1.0):
-        raise ScenarioError(f"faults.command_dropout_probability: not in [0, 1]: {p}")
+    check_range(
+        faults.encoder_noise_std, 0.0, 1.0, "faults.encoder_noise_std", unit="rad"
+    )
+    check_range(
+        faults.controller_jitter_std, 0.0, 1.0, "faults.controller_jitter_std", unit="s"
+    )
+    check_range(
+        faults.command_latency_steps,
+        0,
+        1000,
+        "faults.command_latency_steps",
+        integer=True,
+    )
+    check_range(
+        faults.command_dropout_probability,
+        0.0,
+        1.0,
+        "faults.command_dropout_probability",
+    )
     if faults.target_freeze_time is not None:
-        check_nonnegative(faults.target_freeze_time, "faults.target_freeze_time")
+        check_time(faults.target_freeze_time, "faults.target_freeze_time")
     # (Checked with no freeze time too: a NaN left there is a mistake.)
-    check_nonnegative(faults.target_freeze_duration, "faults.target_freeze_duration")
-    check_positive(faults.target_timeout, "faults.target_timeout")
+    check_time(faults.target_freeze_duration, "faults.target_freeze_duration")
+    check_range(
+        faults.target_timeout,
+        1e-3,
+        MAX_LONG_DURATION,
+        "faults.target_timeout",
+        unit="s",
+    )
     if faults.target_jump_time is not None:
-        check_nonnegative(faults.target_jump_time, "faults.target_jump_time")
-    check_vector(faults.target_jump, 3, "faults.target_jump")
+        check_time(faults.target_jump_time, "faults.target_jump_time")
+    check_vector(
+        faults.target_jump,
+        3,
+        "faults.target_jump",
+        lo=-WORKSPACE_LIMIT,
+        hi=WORKSPACE_LIMIT,
+        unit="m",
+    )

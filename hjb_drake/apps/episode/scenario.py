@@ -21,7 +21,6 @@ wrong length, a bad quaternion) is a ``ScenarioError`` naming the file and the
 field.
 """
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,9 +37,8 @@ from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.loading import (
     ScenarioError,
     check_attributes,
-    check_count,
     check_fields,
-    check_positive,
+    check_range,
     check_vector,
     load_typed,
     raw_loader,
@@ -53,6 +51,11 @@ from hjb_drake.sim.configs import (
     Obstacle,
     PlantConfig,
     SphereObstacle,
+    check_joint_angles,
+    check_position,
+    check_quaternion_elements,
+    check_rpy_deg,
+    check_seed,
     validate_collision_cost,
     validate_command_stage,
     validate_control_period,
@@ -69,11 +72,14 @@ from hjb_drake.task_space import (
 @dataclass
 class PoseConfig:
     # Position of the end effector in W (the UR base frame), metres.
+    # Range: each coordinate in [-10, 10] m.
     position: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Orientation as a quaternion in (x, y, z, w) order: the ROS order, and how
     # the paper's numbers read. Give exactly one of this and rpy_deg.
+    # Range: each element in [-2, 2], not all zero.
     quaternion_xyzw: list[float] | None = None
     # Orientation as Drake roll-pitch-yaw (fixed axes X, Y, Z), degrees.
+    # Range: each in [-360, 360].
     rpy_deg: list[float] | None = None
 
 
@@ -90,16 +96,22 @@ class CircularTarget:
     orientation (the paper's Case II)."""
 
     # Centre of the circle in W, metres.
+    # Range: each coordinate in [-10, 10] m.
     center: list[float] = field(default_factory=lambda: [-0.8, 0.0, 0.5])
     # Radius, metres.
+    # Range: [1e-4, 2] m.
     radius: float = 0.2
     # Angular speed, rad/s (the sign gives the direction about `normal`).
+    # Range: [-10, 10] rad/s.
     angular_speed: float = 1.5
     # Normal of the circle's plane in W (normalized on use).
+    # Range: each element in [-1e3, 1e3], not all zero.
     normal: list[float] = field(default_factory=lambda: [0.0, 0.0, 1.0])
     # Phase at t = 0, radians, measured from the plane's first axis.
+    # Range: [-100, 100] rad.
     phase: float = 0.0
     # The fixed orientation of the target: one of these two.
+    # Range: each element in [-2, 2], rpy_deg each in [-360, 360].
     quaternion_xyzw: list[float] | None = None
     rpy_deg: list[float] | None = None
 
@@ -108,10 +120,12 @@ class CircularTarget:
 class StartConfig:
     # Start joint positions, rad. When absent, they are solved from `pose`
     # with Drake's InverseKinematics from `ik_seed`.
+    # Range: each in [-4π, 4π] rad.
     joint_positions: list[float] | None = None
     # Start pose of the end effector.
     pose: PoseConfig | None = None
     # Seed of the start IK; it picks the branch (shoulder, elbow, wrist).
+    # Range: each in [-4π, 4π] rad.
     ik_seed: list[float] = field(
         default_factory=lambda: [0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0]
     )
@@ -134,6 +148,7 @@ class Scenario:
     controller: ControllerConfig = field(default_factory=HjbConfig)
     # The control period, s: every controller runs at it (125 Hz is the
     # UR10's real-time interface).
+    # Range: [0.001, 0.1] s.
     control_period: float = DEFAULT_CONTROL_PERIOD
     # The command stage between the controller and the arm: acceleration
     # and velocity limits and position-limit braking, smooth stops (on by
@@ -145,15 +160,19 @@ class Scenario:
     obstacles: list[Obstacle] = field(default_factory=list)
     collision_cost: CollisionCostConfig = field(default_factory=CollisionCostConfig)
     # Tool offset from the tool0 flange to the controlled point, in tool0, m.
+    # Range: each in [-1, 1] m.
     tool_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Simulated time, seconds.
+    # Range: (control_period, 3600] s; up to 1e6 s with allow_long_duration.
     duration: float = 5.0
     # Run a duration over an hour of simulated time (refused otherwise).
     allow_long_duration: bool = False
     # RMS pose error (m and rad mixed, see README) counted as converged.
+    # Range: [1e-9, 1].
     convergence_threshold: float = 1e-3
     # Largest IK pose residual (norm of the 6-vector error) for a target to be
     # called reachable.
+    # Range: [1e-12, 1].
     reachability_tolerance: float = 1e-4
     # Run anyway when the target is not reachable (the error becomes a
     # warning and the result records it).
@@ -166,8 +185,10 @@ class Scenario:
     allow_start_in_collision: bool = False
     # Smallest singular value of the start Jacobian J_WE below which
     # preflight warns that the start is (near) singular.
+    # Range: [0, 10].
     singularity_threshold: float = 0.02
     # Seed of any randomness in the run.
+    # Range: a whole number in [0, 2147483646].
     random_seed: int = 0
     # Fault injection (encoder noise, latency, jitter, dropout, stale or
     # jumping target); off by default.
@@ -222,25 +243,33 @@ def orientation_wxyz(quaternion_xyzw, rpy_deg, path: str) -> np.ndarray:
     if (quaternion_xyzw is None) == (rpy_deg is None):
         raise ScenarioError(f"{path}: give exactly one of quaternion_xyzw and rpy_deg")
     if quaternion_xyzw is not None:
-        check_vector(quaternion_xyzw, 4, f"{path}.quaternion_xyzw")
+        check_quaternion_elements(quaternion_xyzw, f"{path}.quaternion_xyzw")
         return unit_quaternion(
             wxyz_from_xyzw(quaternion_xyzw), f"{path}.quaternion_xyzw"
         )
-    check_vector(rpy_deg, 3, f"{path}.rpy_deg")
+    check_rpy_deg(rpy_deg, f"{path}.rpy_deg")
     quaternion = RotationMatrix(RollPitchYaw(np.radians(rpy_deg))).ToQuaternion()
     return np.array([quaternion.w(), quaternion.x(), quaternion.y(), quaternion.z()])
 
 
 def pose_vector(pose: PoseConfig, path: str) -> np.ndarray:
     """Returns the 7-vector [p ; q_wxyz] of a PoseConfig."""
-    check_vector(pose.position, 3, f"{path}.position")
+    check_position(pose.position, f"{path}.position")
     q = orientation_wxyz(pose.quaternion_xyzw, pose.rpy_deg, path)
     return np.concatenate([np.asarray(pose.position, dtype=float), q])
 
 
+# The largest tool offset, m, and circle of a target, m, and its angular
+# speed, rad/s (0.2 m at 10 rad/s is 2 m/s, beyond what the UR10 follows).
+MAX_TOOL_OFFSET = 1.0
+MAX_CIRCLE_RADIUS = 2.0
+MAX_ANGULAR_SPEED = 10.0
+
+
 def validate_scenario(scenario: Scenario) -> None:
     """Raises ScenarioError naming the first field that cannot be used
-    (however the scenario was built: from a file, or changed in Python)."""
+    (however the scenario was built: from a file, or changed in Python).
+    Every numeric field has a range (stated in the comment above it)."""
     check_attributes(scenario)
     validate_control_period(scenario.control_period)
     validate_any_controller(scenario.controller)
@@ -251,22 +280,26 @@ def validate_scenario(scenario: Scenario) -> None:
     if start.joint_positions is None and start.pose is None:
         raise ScenarioError("start: give joint_positions or pose")
     if start.joint_positions is not None:
-        check_vector(start.joint_positions, 6, "start.joint_positions")
+        check_joint_angles(start.joint_positions, "start.joint_positions")
     if start.pose is not None:
         pose_vector(start.pose, "start.pose")
-    check_vector(start.ik_seed, 6, "start.ik_seed")
+    check_joint_angles(start.ik_seed, "start.ik_seed")
 
     target = scenario.target
     if isinstance(target, FixedTarget):
         pose_vector(target.pose, "target.pose")
     else:
-        check_vector(target.center, 3, "target.center")
-        check_positive(target.radius, "target.radius")
-        if not math.isfinite(target.angular_speed):
-            raise ScenarioError("target.angular_speed: not finite")
-        if not math.isfinite(target.phase):
-            raise ScenarioError("target.phase: not finite")
-        check_vector(target.normal, 3, "target.normal")
+        check_position(target.center, "target.center")
+        check_range(target.radius, 1e-4, MAX_CIRCLE_RADIUS, "target.radius", unit="m")
+        check_range(
+            target.angular_speed,
+            -MAX_ANGULAR_SPEED,
+            MAX_ANGULAR_SPEED,
+            "target.angular_speed",
+            unit="rad/s",
+        )
+        check_range(target.phase, -100.0, 100.0, "target.phase", unit="rad")
+        check_vector(target.normal, 3, "target.normal", lo=-1e3, hi=1e3)
         if np.linalg.norm(target.normal) < 1e-9:
             raise ScenarioError("target.normal: must be nonzero")
         orientation_wxyz(target.quaternion_xyzw, target.rpy_deg, "target")
@@ -283,16 +316,19 @@ def validate_scenario(scenario: Scenario) -> None:
                 "spheres only (the HJB laws and the DiffIK baselines take any)"
             )
     validate_collision_cost(scenario.collision_cost)
-    check_vector(scenario.tool_offset, 3, "tool_offset")
+    check_vector(
+        scenario.tool_offset,
+        3,
+        "tool_offset",
+        lo=-MAX_TOOL_OFFSET,
+        hi=MAX_TOOL_OFFSET,
+        unit="m",
+    )
     validate_duration(
         scenario.duration, scenario.control_period, scenario.allow_long_duration
     )
-    check_positive(scenario.convergence_threshold, "convergence_threshold")
-    check_positive(scenario.reachability_tolerance, "reachability_tolerance")
+    check_range(scenario.convergence_threshold, 1e-9, 1.0, "convergence_threshold")
+    check_range(scenario.reachability_tolerance, 1e-12, 1.0, "reachability_tolerance")
     validate_faults(scenario.faults)
-    check_count(scenario.random_seed, "random_seed")
-    if not (
-        math.isfinite(scenario.singularity_threshold)
-        and scenario.singularity_threshold >= 0.0
-    ):
-        raise ScenarioError("singularity_threshold: must be >= 0")
+    check_seed(scenario.random_seed, "random_seed")
+    check_range(scenario.singularity_threshold, 0.0, 10.0, "singularity_threshold")

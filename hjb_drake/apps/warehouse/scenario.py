@@ -28,19 +28,23 @@ from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
 from hjb_drake.loading import (
     ScenarioError,
     check_attributes,
-    check_count,
-    check_nonnegative,
-    check_positive,
+    check_range,
     check_vector,
     load_typed,
     unit_quaternion,
 )
 from hjb_drake.sim.configs import (
+    MAX_LONG_DURATION,
+    QUATERNION_ELEMENT_LIMIT,
     CollisionCostConfig,
     CommandStageConfig,
     FaultConfig,
     IdealVelocityDriver,
     PlantConfig,
+    check_joint_angles,
+    check_position,
+    check_seed,
+    check_time,
     validate_collision_cost,
     validate_command_stage,
     validate_control_period,
@@ -73,6 +77,7 @@ class WarehouseScenario:
     # eq. 16 on while carrying), !HjbAvoidConfig or a baseline.
     controller: ControllerConfig = field(default_factory=HjbReachConfig)
     # The control period, s (the supervisor runs at it too).
+    # Range: [0.001, 0.1] s.
     control_period: float = DEFAULT_CONTROL_PERIOD
     # The command stage between the controller and the arm: acceleration
     # and velocity limits and position-limit braking, smooth stops (on by
@@ -80,6 +85,7 @@ class WarehouseScenario:
     command_stage: CommandStageConfig = field(default_factory=CommandStageConfig)
     collision_cost: CollisionCostConfig = field(default_factory=CollisionCostConfig)
     # Start joint positions, rad; null for the scene's nominal configuration.
+    # Range: null or each in [-4π, 4π] rad.
     start_positions: list[float] | None = None
     # The table case's items.
     table: TableConfig = field(default_factory=TableConfig)
@@ -93,10 +99,12 @@ class WarehouseScenario:
     supervisor: SupervisorConfig = field(default_factory=SupervisorConfig)
     # Simulated time, s: the run also ends once every item is placed or
     # skipped.
+    # Range: (control_period, 3600] s; up to 1e6 s with allow_long_duration.
     duration: float = 60.0
     # Run a duration over an hour of simulated time (refused otherwise).
     allow_long_duration: bool = False
     # Seed of any randomness of the loop (measurement noise, random faults).
+    # Range: a whole number in [0, 2147483646].
     random_seed: int = 0
     # Fault injection in the control loop (encoder noise, latency, jitter,
     # dropout, stale or jumping reference), as in an episode; off by default.
@@ -105,7 +113,8 @@ class WarehouseScenario:
 
 def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
     """Raises ScenarioError naming the first invalid field (however the
-    scenario was built: from a file, or changed in Python)."""
+    scenario was built: from a file, or changed in Python). Every numeric
+    field has a range (stated in the comment above it)."""
     check_attributes(scenario)
     if scenario.scene not in SCENE_FILES:
         raise ScenarioError(
@@ -117,9 +126,9 @@ def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
     validate_command_stage(scenario.command_stage)
     validate_collision_cost(scenario.collision_cost)
     validate_faults(scenario.faults)
-    check_count(scenario.random_seed, "random_seed")
+    check_seed(scenario.random_seed, "random_seed")
     if scenario.start_positions is not None:
-        check_vector(scenario.start_positions, 6, "start_positions")
+        check_joint_angles(scenario.start_positions, "start_positions")
     validate_duration(
         scenario.duration, scenario.control_period, scenario.allow_long_duration
     )
@@ -139,56 +148,69 @@ def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
     _validate_supervisor(scenario.supervisor)
 
 
+def _grasp_quaternion(value, path: str) -> None:
+    check_vector(
+        value, 4, path, lo=-QUATERNION_ELEMENT_LIMIT, hi=QUATERNION_ELEMENT_LIMIT
+    )
+    # (Not warned of here: the systems that use it warn of its norm.)
+    unit_quaternion(value, path, warn=False)
+
+
 def _validate_table(table) -> None:
     for i, item in enumerate(table.items):
-        check_vector(item.position, 3, f"table.items[{i}].position")
-    check_positive(table.item_height, "table.item_height")
-    # (Not warned of here: the systems that use it warn of its norm.)
-    unit_quaternion(
-        table.grasp_quaternion_wxyz, "table.grasp_quaternion_wxyz", warn=False
-    )
+        check_position(item.position, f"table.items[{i}].position")
+    check_range(table.item_height, 1e-3, 1.0, "table.item_height", unit="m")
+    _grasp_quaternion(table.grasp_quaternion_wxyz, "table.grasp_quaternion_wxyz")
 
 
 def _validate_conveyor(conveyor) -> None:
-    check_count(conveyor.max_items, "conveyor.max_items")
-    for name in ("speed", "item_rate", "length", "item_height"):
-        check_positive(getattr(conveyor, name), f"conveyor.{name}")
-    check_nonnegative(conveyor.first_spawn_time, "conveyor.first_spawn_time")
-    check_nonnegative(conveyor.approach_height, "conveyor.approach_height")
-    check_vector(conveyor.start, 3, "conveyor.start")
-    check_vector(conveyor.direction, 3, "conveyor.direction")
+    check_range(conveyor.max_items, 0, 10_000, "conveyor.max_items", integer=True)
+    check_range(conveyor.length, 1e-3, 10.0, "conveyor.length", unit="m")
+    check_range(conveyor.speed, 1e-3, 5.0, "conveyor.speed", unit="m/s")
+    check_range(conveyor.item_rate, 1e-3, 100.0, "conveyor.item_rate", unit="1/s")
+    check_range(conveyor.item_height, 1e-3, 1.0, "conveyor.item_height", unit="m")
+    check_time(conveyor.first_spawn_time, "conveyor.first_spawn_time")
+    check_range(
+        conveyor.approach_height, 0.0, 1.0, "conveyor.approach_height", unit="m"
+    )
+    check_position(conveyor.start, "conveyor.start")
+    check_vector(conveyor.direction, 3, "conveyor.direction", lo=-1e3, hi=1e3)
     if np.linalg.norm(conveyor.direction) < 1e-9:
         raise ScenarioError("conveyor.direction: must be nonzero")
-    if not conveyor.lateral_offsets:
+    offsets = conveyor.lateral_offsets
+    if not offsets:
         raise ScenarioError(
             "conveyor.lateral_offsets: at least one offset ([0] for none)"
         )
     check_vector(
-        conveyor.lateral_offsets,
-        len(conveyor.lateral_offsets),
+        offsets,
+        tuple(range(1, 101)) if isinstance(offsets, list) else 1,
         "conveyor.lateral_offsets",
+        lo=-1.0,
+        hi=1.0,
+        unit="m",
     )
     check_vector(conveyor.reach_window, 2, "conveyor.reach_window")
     low, high = conveyor.reach_window
     if not 0 <= low <= high <= conveyor.length:
         raise ScenarioError(
-            "conveyor.reach_window: must satisfy 0 <= from <= to <= length"
+            "conveyor.reach_window: must satisfy 0 <= from <= to <= length "
+            f"({conveyor.length:g} m), got {list(conveyor.reach_window)}"
         )
-    unit_quaternion(
-        conveyor.grasp_quaternion_wxyz, "conveyor.grasp_quaternion_wxyz", warn=False
-    )
+    _grasp_quaternion(conveyor.grasp_quaternion_wxyz, "conveyor.grasp_quaternion_wxyz")
 
 
 def _validate_camera(camera) -> None:
-    check_positive(camera.rate_hz, "camera.rate_hz")
-    check_count(camera.random_seed, "camera.random_seed")
-    check_nonnegative(camera.latency, "camera.latency")
-    check_nonnegative(camera.position_noise_std, "camera.position_noise_std")
-    if not 0.0 <= camera.dropout_probability <= 1.0:
-        raise ScenarioError("camera.dropout_probability: must be in [0, 1]")
+    check_range(camera.rate_hz, 0.1, 1000.0, "camera.rate_hz", unit="Hz")
+    check_seed(camera.random_seed, "camera.random_seed")
+    check_range(camera.latency, 0.0, 10.0, "camera.latency", unit="s")
+    check_range(
+        camera.position_noise_std, 0.0, 1.0, "camera.position_noise_std", unit="m"
+    )
+    check_range(camera.dropout_probability, 0.0, 1.0, "camera.dropout_probability")
     for i, blackout in enumerate(camera.blackouts):
-        check_nonnegative(blackout.start, f"camera.blackouts[{i}].start")
-        check_nonnegative(blackout.end, f"camera.blackouts[{i}].end")
+        check_time(blackout.start, f"camera.blackouts[{i}].start")
+        check_time(blackout.end, f"camera.blackouts[{i}].end")
         if blackout.end < blackout.start:
             raise ScenarioError(
                 f"camera.blackouts[{i}]: ends ({blackout.end}) before it starts "
@@ -197,37 +219,77 @@ def _validate_camera(camera) -> None:
 
 
 def _validate_estimator(estimator) -> None:
-    for name in ("period", "measurement_noise_std", "stale_timeout", "reset_distance"):
-        check_positive(getattr(estimator, name), f"estimator.{name}")
-    for name in ("acceleration_noise_std", "initial_velocity_std"):
-        check_nonnegative(getattr(estimator, name), f"estimator.{name}")
+    check_range(estimator.period, 1e-3, 1.0, "estimator.period", unit="s")
+    check_range(
+        estimator.measurement_noise_std,
+        1e-6,
+        1.0,
+        "estimator.measurement_noise_std",
+        unit="m",
+    )
+    check_range(
+        estimator.acceleration_noise_std, 0.0, 100.0, "estimator.acceleration_noise_std"
+    )
+    check_range(
+        estimator.initial_velocity_std,
+        0.0,
+        10.0,
+        "estimator.initial_velocity_std",
+        unit="m/s",
+    )
+    check_range(
+        estimator.stale_timeout,
+        1e-3,
+        MAX_LONG_DURATION,
+        "estimator.stale_timeout",
+        unit="s",
+    )
+    check_range(
+        estimator.reset_distance, 1e-3, 10.0, "estimator.reset_distance", unit="m"
+    )
+
+
+# The supervisor's ranges: (lo, hi, unit) of each numeric field.
+_SUPERVISOR_RANGES = {
+    "approach_height": (0.0, 1.0, "m"),
+    "carry_height": (0.0, 2.0, "m"),
+    "move_speed": (1e-3, 5.0, "m/s"),
+    "descend_speed": (1e-3, 5.0, "m/s"),
+    "approach_tolerance": (1e-4, 1.0, "m"),
+    "position_tolerance": (1e-4, 1.0, "m"),
+    "orientation_tolerance_deg": (1e-3, 180.0, "deg"),
+    "relative_speed_tolerance": (1e-4, 5.0, "m/s"),
+    "capture_radius": (1e-4, 1.0, "m"),
+    "max_item_time": (1e-3, MAX_LONG_DURATION, "s"),
+    "max_stale_time": (1e-3, MAX_LONG_DURATION, "s"),
+    "reach_radius": (1e-3, 10.0, "m"),
+    "release_gap": (0.0, 1.0, "m"),
+}
 
 
 def _validate_supervisor(supervisor) -> None:
-    for name in (
-        "move_speed",
-        "descend_speed",
-        "position_tolerance",
-        "orientation_tolerance_deg",
-        "relative_speed_tolerance",
-        "capture_radius",
-        "max_item_time",
-        "max_stale_time",
-        "reach_radius",
-        "approach_tolerance",
-    ):
-        check_positive(getattr(supervisor, name), f"supervisor.{name}")
-    for name in ("approach_height", "carry_height", "release_gap"):
-        check_nonnegative(getattr(supervisor, name), f"supervisor.{name}")
-    check_count(supervisor.max_grasp_attempts, "supervisor.max_grasp_attempts", 1)
+    for name, (lo, hi, unit) in _SUPERVISOR_RANGES.items():
+        check_range(getattr(supervisor, name), lo, hi, f"supervisor.{name}", unit=unit)
+    check_range(
+        supervisor.max_grasp_attempts,
+        1,
+        100,
+        "supervisor.max_grasp_attempts",
+        integer=True,
+    )
     if supervisor.box_floor is not None:
-        check_vector(supervisor.box_floor, 3, "supervisor.box_floor")
-    if not supervisor.box_slots:
+        check_position(supervisor.box_floor, "supervisor.box_floor")
+    slots = supervisor.box_slots
+    if not slots:
         raise ScenarioError("supervisor.box_slots: at least one place is needed")
-    for i, slot in enumerate(supervisor.box_slots):
-        check_vector(slot, 2, f"supervisor.box_slots[{i}]")
+    if len(slots) > 1000:
+        raise ScenarioError(
+            f"supervisor.box_slots: at most 1000 places, got {len(slots)}"
+        )
+    for i, slot in enumerate(slots):
+        check_vector(slot, 2, f"supervisor.box_slots[{i}]", lo=-2.0, hi=2.0, unit="m")
     if supervisor.home is not None:
-        check_vector(supervisor.home, 3, "supervisor.home")
+        check_position(supervisor.home, "supervisor.home")
 
 
 def load_warehouse_scenario(path, name: str | None = None) -> WarehouseScenario:

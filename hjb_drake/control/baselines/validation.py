@@ -24,62 +24,54 @@ from hjb_drake.control.baselines.configs import (
     StompConfig,
     SvfClikConfig,
 )
-from hjb_drake.loading import (
-    ScenarioError,
-    check_count,
-    check_nonnegative,
-    check_positive,
-    check_vector,
-)
+from hjb_drake.loading import ScenarioError, check_range, check_vector
 
 
 def _path(name: str) -> str:
     return f"controller.{name}"
 
 
-def _positive(config, name: str) -> None:
-    check_positive(getattr(config, name), _path(name))
-
-
-def _nonnegative(config, name: str) -> None:
-    check_nonnegative(getattr(config, name), _path(name))
+def _range(config, name: str, lo, hi, **kwargs) -> None:
+    """In [lo, hi] (``lo_open``, ``hi_open``, ``integer``, ``unit`` as
+    `check_range` takes them)."""
+    check_range(getattr(config, name), lo, hi, _path(name), **kwargs)
 
 
 def _fraction(config, name: str) -> None:
     """In (0, 1]."""
+    _range(config, name, 0.0, 1.0, lo_open=True)
+
+
+def _count(config, name: str, minimum: int, maximum: int) -> None:
+    _range(config, name, minimum, maximum, integer=True)
+
+
+def _per_joint(config, name: str, lo: float, hi: float, *, allow_empty: bool) -> None:
+    """One value per joint (6) or one for all, each in [lo, hi]; empty
+    where allowed."""
     value = getattr(config, name)
-    check_positive(value, _path(name))
-    if value > 1.0:
-        raise ScenarioError(f"{_path(name)}: must be in (0, 1], got {value!r}")
-
-
-def _count(config, name: str, minimum: int) -> None:
-    check_count(getattr(config, name), _path(name), minimum)
-
-
-def _per_joint(config, name: str, *, allow_empty: bool, nonnegative: bool) -> None:
-    """One value per joint (6) or one for all; empty where allowed."""
-    value = getattr(config, name)
-    size = len(value) if isinstance(value, (list, tuple, np.ndarray)) else -1
-    if size == 0 and allow_empty:
+    if allow_empty and isinstance(value, (list, tuple, np.ndarray)) and len(value) == 0:
         return
-    if size not in (1, 6):
+    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) not in (1, 6):
         raise ScenarioError(
             f"{_path(name)}: expected 1 or 6 numbers"
             + (" (or none)" if allow_empty else "")
             + f", got {value!r}"
         )
-    check = check_nonnegative if nonnegative else check_positive
     for i, element in enumerate(value):
-        check(element, f"{_path(name)}[{i}]")
+        check_range(element, lo, hi, f"{_path(name)}[{i}]")
 
 
 def _less(config, smaller: str, larger: str) -> None:
-    if not getattr(config, smaller) < getattr(config, larger):
-        raise ScenarioError(
-            f"{_path(smaller)}: must be less than {_path(larger)} "
-            f"({getattr(config, larger)!r}), got {getattr(config, smaller)!r}"
-        )
+    """`smaller` in [0, `larger`) (`larger` already checked)."""
+    _range(
+        config,
+        smaller,
+        0.0,
+        getattr(config, larger),
+        hi_open=True,
+        unit=f"(less than {_path(larger)})",
+    )
 
 
 def _flag(config, name: str) -> None:
@@ -116,97 +108,104 @@ def _arm_frames() -> tuple[frozenset[str], tuple[str, ...]]:
 def _arm_frame(config, name: str) -> None:
     value = getattr(config, name)
     frames, links = _arm_frames()
-    if value not in frames:
+    if not isinstance(value, str) or value not in frames:
         raise ScenarioError(
             f"{_path(name)}: no frame {value!r} in the arm model "
             f"(its links: {', '.join(links)})"
         )
 
 
+# The ranges the baselines share: a feedback rate or gain, 1/s; a joint
+# acceleration, rad/s²; a distance of the arm to an obstacle, m; a seed.
+RATE = (1e-3, 1e3)
+ACCELERATION = (1e-3, 1e3)
+DISTANCE = (1e-3, 1.0)
+MAX_SEED = 2**31 - 2
+
+
 def _planned_motion(config) -> None:
     """The fields RRT+KDL and STOMP share (the timed path, its feedback,
     the goal IK)."""
-    _count(config, "seed", 0)
+    _count(config, "seed", 0, MAX_SEED)
     _fraction(config, "velocity_fraction")
-    for name in ("acceleration", "feedback_gain", "tracking_gain", "path_step"):
-        _positive(config, name)
-    _count(config, "ik_attempts", 0)
-    _nonnegative(config, "ik_perturbation")
-    _nonnegative(config, "replan_tolerance")
+    _range(config, "acceleration", *ACCELERATION)
+    _range(config, "feedback_gain", *RATE)
+    _range(config, "tracking_gain", *RATE)
+    _range(config, "path_step", 1e-4, 1.0)
+    _count(config, "ik_attempts", 0, 1000)
+    _range(config, "ik_perturbation", 0.0, 3.2)
+    _range(config, "replan_tolerance", 0.0, 1.0)
 
 
 def _rrt_kdl(config: RrtKdlConfig) -> None:
     _planned_motion(config)
-    for name in ("clearance_margin", "endpoint_relaxation_slope", "sampling_margin"):
-        _nonnegative(config, name)
+    _range(config, "clearance_margin", 0.0, 1.0)
+    _range(config, "endpoint_relaxation_slope", 0.0, 10.0)
+    _range(config, "sampling_margin", 0.0, 6.3)
     # (At most a radian: edges are checked every few millimetres of motion.)
-    _fraction(config, "edge_resolution")
-    _positive(config, "planning_time")
-    _count(config, "planning_checks", 0)
-    _nonnegative(config, "planner_range")
+    _range(config, "edge_resolution", 1e-4, 1.0)
+    _range(config, "planning_time", 0.0, 3600.0, lo_open=True)
+    _count(config, "planning_checks", 0, 100_000_000)
+    _range(config, "planner_range", 0.0, 10.0)
 
 
 def _stomp(config: StompConfig) -> None:
     _planned_motion(config)
-    _count(config, "num_waypoints", 3)
-    _count(config, "num_rollouts", 1)
-    _count(config, "max_iterations", 0)
-    _count(config, "min_iterations", 0)
-    _count(config, "patience", 1)
-    _nonnegative(config, "relative_tolerance")
-    _per_joint(config, "noise_std", allow_empty=False, nonnegative=True)
-    _positive(config, "h")
-    for name in ("obstacle_margin", "obstacle_weight", "smoothness_weight"):
-        _nonnegative(config, name)
-    _count(config, "upsampling", 1)
+    _count(config, "num_waypoints", 3, 1000)
+    _count(config, "num_rollouts", 1, 1000)
+    _count(config, "max_iterations", 0, 10_000)
+    _count(config, "min_iterations", 0, 10_000)
+    _count(config, "patience", 1, 10_000)
+    _range(config, "relative_tolerance", 0.0, 1.0)
+    _per_joint(config, "noise_std", 0.0, 3.2, allow_empty=False)
+    _range(config, "h", 1e-3, 1e3)
+    _range(config, "obstacle_margin", 0.0, 1.0)
+    _range(config, "obstacle_weight", 0.0, 1e6)
+    _range(config, "smoothness_weight", 0.0, 1e6)
+    _count(config, "upsampling", 1, 100)
 
 
 def _adp(config: AdpConfig) -> None:
-    check_vector(config.q_diag, 6, _path("q_diag"), positive=True)
-    check_vector(config.r_diag, 6, _path("r_diag"), positive=True)
-    for name in (
-        "initial_p",
-        "substep_fraction",
-        "obstacle_k",
-        "singular_value_threshold",
-        "max_damping",
-    ):
-        _positive(config, name)
-    _nonnegative(config, "learning_rate")
-    _nonnegative(config, "obstacle_initial_weight")
-    _count(config, "max_substeps", 1)
+    check_vector(config.q_diag, 6, _path("q_diag"), lo=0.0, hi=1e7, lo_open=True)
+    check_vector(config.r_diag, 6, _path("r_diag"), lo=1e-3, hi=1e3)
+    _range(config, "initial_p", 0.0, 1e6, lo_open=True)
+    _fraction(config, "substep_fraction")
+    _range(config, "obstacle_k", 1e-3, 1e3)
+    _range(config, "singular_value_threshold", 1e-6, 1.0)
+    _range(config, "max_damping", 1e-6, 1.0)
+    _range(config, "learning_rate", 0.0, 1e4)
+    _range(config, "obstacle_initial_weight", 0.0, 1e6)
+    _count(config, "max_substeps", 1, 10_000)
 
 
 def _diffik_gains(config) -> None:
-    _positive(config, "position_gain")
-    _positive(config, "orientation_gain")
+    _range(config, "position_gain", *RATE)
+    _range(config, "orientation_gain", *RATE)
     _arm_frame(config, "end_effector_frame")
 
 
 def _drake_diffik(config: DrakeDiffIkConfig) -> None:
     _diffik_gains(config)
-    _per_joint(config, "acceleration_limits", allow_empty=True, nonnegative=False)
+    _per_joint(config, "acceleration_limits", *ACCELERATION, allow_empty=True)
     _flag(config, "use_position_limits")
     _flag(config, "command_stuck_solution")
-    stuck = config.stuck_scaling
-    check_nonnegative(stuck, _path("stuck_scaling"))
-    if stuck >= 1.0:
-        raise ScenarioError(
-            f"{_path('stuck_scaling')}: must be in [0, 1), got {stuck!r}"
-        )
+    _range(config, "stuck_scaling", 0.0, 1.0, hi_open=True)
     _one_of(config, "velocity_reference", ("command", "measured"))
 
 
 def _drake_diffik_collision(config: DrakeDiffIkCollisionConfig) -> None:
     _diffik_gains(config)
-    _per_joint(config, "acceleration_limits", allow_empty=True, nonnegative=False)
-    _positive(config, "influence_distance")
-    _nonnegative(config, "safety_distance")
+    _per_joint(config, "acceleration_limits", *ACCELERATION, allow_empty=True)
+    _range(config, "influence_distance", *DISTANCE)
     _less(config, "safety_distance", "influence_distance")
-    _nonnegative(config, "collision_horizon")
-    _positive(config, "cartesian_qp_weight")
-    _nonnegative(config, "joint_limit_min_margin")
-    _positive(config, "joint_limit_influence_margin")
+    _range(config, "collision_horizon", 0.0, 10.0)
+    if 0.0 < config.collision_horizon < 1e-3:
+        raise ScenarioError(
+            f"{_path('collision_horizon')}: must be 0 (the control period) or in "
+            f"[0.001, 10] s, got {config.collision_horizon!r}"
+        )
+    _range(config, "cartesian_qp_weight", 1e-6, 1e6)
+    _range(config, "joint_limit_influence_margin", 1e-3, 3.2)
     _less(config, "joint_limit_min_margin", "joint_limit_influence_margin")
     _flag(config, "silence_solver_output")
 
@@ -214,30 +213,31 @@ def _drake_diffik_collision(config: DrakeDiffIkCollisionConfig) -> None:
 def _obstacle_pairs(config) -> None:
     """The fields SVF-CLIK and the RNN share (the feedback rate and the
     obstacle pairs they keep)."""
-    _positive(config, "feedback_rate")
-    _positive(config, "influence_distance")
-    _positive(config, "max_escape_speed")
-    _count(config, "max_pairs_per_obstacle", 1)
-    _nonnegative(config, "min_pair_separation")
+    _range(config, "feedback_rate", *RATE)
+    _range(config, "influence_distance", *DISTANCE)
+    _range(config, "max_escape_speed", 1e-3, 10.0)
+    _count(config, "max_pairs_per_obstacle", 1, 100)
+    _range(config, "min_pair_separation", 0.0, 1.0)
 
 
 def _svf_clik(config: SvfClikConfig) -> None:
     _obstacle_pairs(config)
-    for name in ("filter_shape", "min_singular_value", "rank_tolerance"):
-        _positive(config, name)
-    _nonnegative(config, "priority_distance")
+    _range(config, "filter_shape", 1e-3, 100.0)
+    _range(config, "min_singular_value", 1e-6, 1.0)
+    _range(config, "rank_tolerance", 1e-12, 1.0)
     _less(config, "priority_distance", "influence_distance")
-    _nonnegative(config, "escape_gain")
+    _range(config, "escape_gain", 0.0, 10.0)
 
 
 def _rnn(config: RnnConfig) -> None:
     _obstacle_pairs(config)
-    for name in ("task_weight", "limit_gain", "time_constant", "network_tolerance"):
-        _positive(config, name)
-    _nonnegative(config, "safety_distance")
+    _range(config, "task_weight", 1e-6, 1e8)
+    _range(config, "limit_gain", *RATE)
+    _range(config, "time_constant", 1e-9, 1.0)
+    _range(config, "network_tolerance", 1e-15, 1.0)
     _less(config, "safety_distance", "influence_distance")
-    _nonnegative(config, "obstacle_gain")
-    _count(config, "substeps", 1)
+    _range(config, "obstacle_gain", 0.0, 1e3)
+    _count(config, "substeps", 1, 100_000)
 
 
 _RULES = {
