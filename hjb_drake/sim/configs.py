@@ -369,7 +369,7 @@ def validate_duration(
     check_time(duration, "duration", positive=True)
     if not duration > control_period:
         raise ScenarioError(
-            f"duration: must be longer than one control period "
+            f"duration: must be longer than one control_period "
             f"({control_period:g} s), got {duration:g}"
         )
     if duration > MAX_DURATION and not allow_long_duration:
@@ -386,17 +386,17 @@ MIN_TIME_STEP = 1e-5
 def validate_plant(plant: PlantConfig, control_period: float) -> None:
     """Raises ScenarioError naming the first invalid ``plant`` field."""
     driver = plant.driver
+    time_step = plant.multibody_plant.time_step
+    check_range(
+        time_step,
+        MIN_TIME_STEP,
+        control_period,
+        "plant.multibody_plant.time_step",
+        unit="s (at most control_period)",
+    )
     if isinstance(driver, VelocityServoDriver):
         check_vector(driver.kp, 6, "plant.driver.kp", lo=0.0, hi=1e6, lo_open=True)
         check_vector(driver.kd, 6, "plant.driver.kd", lo=0.0, hi=1e5, lo_open=True)
-        time_step = plant.multibody_plant.time_step
-        check_range(
-            time_step,
-            MIN_TIME_STEP,
-            control_period,
-            "plant.multibody_plant.time_step",
-            unit="s (at most control_period)",
-        )
         steps = control_period / time_step
         if abs(steps - round(steps)) > 1e-9:
             raise ScenarioError(

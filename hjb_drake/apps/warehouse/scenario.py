@@ -194,8 +194,9 @@ def _validate_conveyor(conveyor) -> None:
     low, high = conveyor.reach_window
     if not 0 <= low <= high <= conveyor.length:
         raise ScenarioError(
-            "conveyor.reach_window: must satisfy 0 <= from <= to <= length "
-            f"({conveyor.length:g} m), got {list(conveyor.reach_window)}"
+            "conveyor.reach_window: must satisfy 0 <= from <= to <= "
+            f"conveyor.length ({conveyor.length:g} m), got "
+            f"{list(conveyor.reach_window)}"
         )
     _grasp_quaternion(conveyor.grasp_quaternion_wxyz, "conveyor.grasp_quaternion_wxyz")
 

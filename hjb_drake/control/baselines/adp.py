@@ -248,8 +248,9 @@ def integrate_critic(
     stiffness = (sigma_squared + 0.5 * abs(first.delta) * curvature) / (
         1.0 + sigma_squared
     ) ** 2
-    count = int(np.ceil(learning_rate * duration * stiffness / substep_fraction))
-    count = min(max(count, 1), max_substeps)
+    # (An overflowing ratio, inf or NaN, takes the cap: no int of inf.)
+    ratio = learning_rate * duration * stiffness / substep_fraction
+    count = max(int(np.ceil(ratio)), 1) if ratio <= max_substeps else max_substeps
     h = duration / count
     lyapunov_active = first.lyapunov_active
     W = W + h * first.rate

@@ -178,7 +178,7 @@ class AdpConfig:
     # Range: [0, 1e4].
     learning_rate: float = 10.0
     # Largest α·h·(stiffness) allowed per Euler substep of the weight update.
-    # Range: (0, 1].
+    # Range: [1e-3, 1].
     substep_fraction: float = 0.25
     # At most this many substeps per tick.
     # Range: a whole number in [1, 10000].

@@ -169,7 +169,7 @@ def _adp(config: AdpConfig) -> None:
     check_vector(config.q_diag, 6, _path("q_diag"), lo=0.0, hi=1e7, lo_open=True)
     check_vector(config.r_diag, 6, _path("r_diag"), lo=1e-3, hi=1e3)
     _range(config, "initial_p", 0.0, 1e6, lo_open=True)
-    _fraction(config, "substep_fraction")
+    _range(config, "substep_fraction", 1e-3, 1.0)
     _range(config, "obstacle_k", 1e-3, 1e3)
     _range(config, "singular_value_threshold", 1e-6, 1.0)
     _range(config, "max_damping", 1e-6, 1.0)

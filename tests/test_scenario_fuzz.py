@@ -1,0 +1,789 @@
+"""A property-based fuzz of the whole scenario schema (issue 35, "well-typed
+extremes crash"): valid packaged scenarios, episode and warehouse, with any
+numeric field (anywhere: plant, command stage, controller of any type,
+obstacles of any kind, faults, target, start, camera, conveyor, estimator,
+supervisor...) set to an extreme (±0, tiny, huge, ±1e308, ±inf, NaN,
+negative, a float where an int goes, a list of the wrong length).
+
+Either validation refuses the scenario with a ScenarioError whose one line
+names the field, or the scenario builds and runs a few control periods. The
+runs (and the command line's) happen in a subprocess, one per batch: a
+Drake assertion (``Failure at ... condition '...' failed``) aborts the
+process, which the return code shows. The fields are found by walking the
+scenario dataclasses, so a field added later is fuzzed too, and the comment
+above each numeric field states its range (checked here against the
+validators)."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import functools
+import json
+import math
+import re
+import subprocess
+import sys
+import types
+import typing
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from hjb_drake.apps.episode.scenario import (
+    Scenario,
+    dump_scenario,
+    load_scenario,
+    validate_scenario,
+)
+from hjb_drake.apps.warehouse.config import Blackout
+from hjb_drake.apps.warehouse.scenario import (
+    WarehouseScenario,
+    load_warehouse_scenario,
+    validate_warehouse_scenario,
+)
+from hjb_drake.cli.schema import field_comments
+from hjb_drake.control.baselines import BASELINE_CONFIGS
+from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig, HjbReachConfig
+from hjb_drake.loading import ScenarioError
+from hjb_drake.sim.configs import (
+    BoxObstacle,
+    CylinderObstacle,
+    IdealVelocityDriver,
+    SphereObstacle,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# The fuzz's own profile (the suite's settings stay as they are): the same
+# examples on every run (CI is deterministic), no deadline (a first
+# validation builds the arm model), no example database.
+settings.register_profile(
+    "scenario_fuzz",
+    derandomize=True,
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+FUZZ = settings.get_profile("scenario_fuzz")
+
+# ---------------------------------------------------------------------------
+# The scenarios fuzzed: every packaged one, each controller, each obstacle
+# kind, the warehouse scenes (kinematic plant: the runs stay short).
+
+
+def _kinematic(scenario):
+    scenario.plant.driver = IdealVelocityDriver()
+    return scenario
+
+
+def _episode(name, **changes):
+    scenario = load_scenario("scenarios.yaml", name)
+    for key, value in changes.items():
+        setattr(scenario, key, value)
+    return scenario
+
+
+def _with_obstacles(controller):
+    scenario = _kinematic(_episode("regulation_obstacle_clear_goal"))
+    scenario.controller = controller
+    scenario.obstacles = [
+        SphereObstacle(center=[-0.3, 0.6, 0.6], radius=0.05, velocity=[0.0, 0.01, 0]),
+        BoxObstacle(center=[0.4, 0.4, 0.6], size=[0.1, 0.1, 0.1], rpy_deg=[0, 0, 30]),
+        CylinderObstacle(center=[0.5, -0.5, 0.6], radius=0.05, length=0.2),
+    ]
+    return scenario
+
+
+def _conveyor_with_blackout():
+    scenario = load_warehouse_scenario("warehouse.yaml", "conveyor_pick")
+    scenario.camera.blackouts = [Blackout(start=0.5, end=1.0)]
+    return scenario
+
+
+def _tracking_rpy():
+    scenario = _kinematic(_episode("tracking_circle"))
+    scenario.target.quaternion_xyzw = None
+    scenario.target.rpy_deg = [180.0, 0.0, 0.0]
+    return scenario
+
+
+BASES = {
+    "regulation": lambda: _kinematic(_episode("regulation")),
+    "regulation/dynamic": lambda: _episode("regulation"),
+    "regulation_obstacle": lambda: _kinematic(_episode("regulation_obstacle")),
+    "tracking_circle": _tracking_rpy,
+    "regulation/joint_start": lambda: _kinematic(
+        _episode(
+            "regulation",
+            start=dataclasses.replace(
+                _episode("regulation").start,
+                pose=None,
+                joint_positions=[0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0],
+            ),
+        )
+    ),
+    "obstacles/hjb_avoid": lambda: _with_obstacles(HjbAvoidConfig()),
+    "obstacles/hjb_reach": lambda: _with_obstacles(HjbReachConfig()),
+    "obstacles/drake_diffik_collision": lambda: _with_obstacles(
+        BASELINE_CONFIGS["drake_diffik_collision"]()
+    ),
+    "table_pick": lambda: load_warehouse_scenario("warehouse.yaml", "table_pick"),
+    "conveyor_pick": _conveyor_with_blackout,
+}
+for _name, _config in {
+    "hjb": HjbConfig,
+    "hjb_avoid": HjbAvoidConfig,
+    **BASELINE_CONFIGS,
+}.items():
+    BASES[f"regulation/{_name}"] = lambda config=_config: _kinematic(
+        _episode("regulation", controller=config())
+    )
+
+
+@functools.cache
+def _base(name):
+    scenario = BASES[name]()
+    validate(scenario)
+    return scenario
+
+
+def base(name):
+    """A fresh copy of the base scenario `name` (each is loaded once)."""
+    return copy.deepcopy(_base(name))
+
+
+def validate(scenario):
+    if isinstance(scenario, WarehouseScenario):
+        validate_warehouse_scenario(scenario)
+    else:
+        validate_scenario(scenario)
+
+
+# ---------------------------------------------------------------------------
+# The numeric fields of a scenario, found by walking its dataclasses.
+
+# The length of a list field whose default is null (when the fuzz sets one).
+_NULL_LIST_SIZES = {"quaternion_xyzw": 4, "rpy_deg": 3, "box_floor": 3, "home": 3}
+
+
+def _unwrap(annotation):
+    """`annotation` without its ``| None``."""
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(annotation) if a is not type(None)]
+        return args[0] if len(args) == 1 else annotation
+    return annotation
+
+
+def numeric_leaves(value, prefix=""):
+    """(path, kind, size) of every numeric field under `value`: kind
+    ``float``, ``int`` or ``list`` (of floats, `size` long)."""
+    leaves = []
+    if hasattr(type(value), "__fields__") and not dataclasses.is_dataclass(value):
+        # A Drake config (MultibodyPlantConfig): its numeric fields.
+        for f in type(value).__fields__:
+            item = getattr(value, f.name)
+            if isinstance(item, float):
+                leaves.append((f"{prefix}{f.name}", "float", 0))
+        return leaves
+    hints = typing.get_type_hints(type(value))
+    for f in dataclasses.fields(value):
+        path = f"{prefix}{f.name}"
+        item = getattr(value, f.name)
+        hint = _unwrap(hints[f.name])
+        origin = typing.get_origin(hint)
+        if hint is bool or hint is str:
+            continue
+        if hint is float or hint is int:
+            leaves.append((path, hint.__name__, 0))
+        elif origin is list:
+            (element,) = typing.get_args(hint)
+            if element is float:
+                size = (
+                    len(item) if item is not None else _NULL_LIST_SIZES.get(f.name, 6)
+                )
+                leaves.append((path, "list", size))
+            elif typing.get_origin(element) is list:
+                for i, row in enumerate(item):
+                    leaves.append((f"{path}[{i}]", "list", len(row)))
+            else:
+                for i, entry in enumerate(item or []):
+                    leaves.extend(numeric_leaves(entry, f"{path}[{i}]."))
+        elif item is not None:
+            leaves.extend(numeric_leaves(item, f"{path}."))
+    return leaves
+
+
+_STEP = re.compile(r"([A-Za-z_]\w*)|\[(\d+)\]")
+
+
+def _steps(path):
+    return [
+        (name, int(index) if index else None) for name, index in _STEP.findall(path)
+    ]
+
+
+def set_field(scenario, path, value):
+    """Sets the field (or list element) at a dotted path."""
+    *parents, (name, index) = _steps(path)
+    target = scenario
+    for parent, parent_index in parents:
+        target = getattr(target, parent) if parent else target[parent_index]
+    if name:
+        setattr(target, name, value)
+    else:
+        target[index] = value
+
+
+def get_field(scenario, path):
+    target = scenario
+    for name, index in _steps(path):
+        target = getattr(target, name) if name else target[index]
+    return target
+
+
+# ---------------------------------------------------------------------------
+# The extremes.
+
+_FLOATS = [
+    0.0,
+    -0.0,
+    5e-324,
+    1e-300,
+    1e-9,
+    -1e-9,
+    -1.0,
+    1.0,
+    7,  # an int where a float goes
+    1e6,
+    1e12,
+    1e308,
+    -1e308,
+    math.inf,
+    -math.inf,
+    math.nan,
+    2**64,
+]
+_INTS = [0, -1, 1, 2**31 - 2, 2**31, 2**63, 10**30, -(10**30), 1.5, 1e308, math.nan]
+
+
+def _values(kind, default):
+    scaled = []
+    if isinstance(default, (int, float)) and not isinstance(default, bool):
+        scaled = [default * k for k in (1e-6, 1e-3, 0.5, 2.0, 1e3, 1e6)]
+    if kind == "int":
+        return st.sampled_from(_INTS + [int(v) for v in scaled if math.isfinite(v)])
+    return st.sampled_from(_FLOATS + scaled)
+
+
+@st.composite
+def mutation(draw, scenario, path, kind, size):
+    """One (path, value): a scalar set to an extreme, or a list's element
+    set to one, or a list of the wrong length."""
+    current = get_field(scenario, path)
+    if kind != "list":
+        return path, draw(_values(kind, current))
+    if current is None:
+        current = [1.0] * size
+    how = draw(st.sampled_from(["element", "element", "length", "all"]))
+    if how == "length":
+        wrong = draw(st.sampled_from([0, 1, size - 1, size + 1, 100]))
+        return path, [draw(_values("float", 1.0)) for _ in range(wrong)]
+    if how == "all":
+        return path, [draw(_values("float", current[0] if current else 1.0))] * size
+    values = list(current) or [1.0] * max(size, 1)
+    i = draw(st.integers(0, len(values) - 1))
+    values[i] = draw(_values("float", values[i]))
+    return path, values
+
+
+@st.composite
+def cases(draw, bases=tuple(BASES)):
+    """(base name, [(path, value), ...]): one to three mutations of one
+    base scenario."""
+    name = draw(st.sampled_from(bases))
+    scenario = base(name)
+    leaves = numeric_leaves(scenario)
+    chosen = draw(
+        st.lists(st.sampled_from(leaves), min_size=1, max_size=3, unique=True)
+    )
+    return name, [draw(mutation(scenario, *leaf)) for leaf in chosen]
+
+
+def apply(name, mutations):
+    scenario = base(name)
+    for path, value in mutations:
+        set_field(scenario, path, copy.deepcopy(value))
+    return scenario
+
+
+def _field_of(message):
+    return message.split(": ", 1)[0]
+
+
+def names_a_mutated_field(message, mutations):
+    """Whether a one-line message names a field set (or its parent entry:
+    ``obstacles[0]: a moving obstacle...``, ``target.pose: give exactly one
+    of ...``; or one of its elements; or names it as the bound of another:
+    ``... less than controller.influence_distance``)."""
+    field = _field_of(message)
+    for path, _ in mutations:
+        if path in message:
+            return True
+        if path.startswith(field) and path[len(field) : len(field) + 1] in (".", "["):
+            return True
+    # The period bounds the duration and the plant's step.
+    return "control_period" in message and any(
+        path == "control_period" for path, _ in mutations
+    )
+
+
+def check_refusal(exc, mutations):
+    message = str(exc)
+    assert "\n" not in message, message
+    assert names_a_mutated_field(message, mutations), (message, mutations)
+
+
+# ---------------------------------------------------------------------------
+# The properties: validation in this process (it runs no Drake code that
+# could abort), the runs in a subprocess.
+
+
+def test_every_base_scenario_is_valid_and_has_numeric_fields():
+    for name in BASES:
+        scenario = base(name)
+        validate(scenario)
+        assert len(numeric_leaves(scenario)) > 20, name
+
+
+@functools.cache
+def fuzz_validation(max_examples, bases=tuple(BASES)):
+    """Runs the validation property on `max_examples` generated cases (the
+    same ones on every run) and returns each case (base, mutations) with
+    whether validation accepted it: the runs' cases."""
+    seen = {}
+
+    @settings(FUZZ, max_examples=max_examples)
+    @given(case=cases(bases))
+    def validation_accepts_or_names_the_field(case):
+        name, mutations = case
+        scenario = apply(name, mutations)
+        try:
+            validate(scenario)
+        except ScenarioError as exc:
+            check_refusal(exc, mutations)
+            accepted = False
+        else:
+            # What validation accepts, the scenario file keeps (the CLI
+            # writes <name>.scenario.yaml).
+            if isinstance(scenario, Scenario):
+                dump_scenario(scenario)
+            accepted = True
+        seen.setdefault(repr(case), (name, mutations, accepted))
+
+    validation_accepts_or_names_the_field()
+    return list(seen.values())
+
+
+def test_validation_accepts_or_names_the_field():
+    outcomes = fuzz_validation(500)
+    accepted = sum(accepted for *_, accepted in outcomes)
+    # (Both sides are exercised: most extremes are refused, some pass.)
+    assert 50 <= accepted <= len(outcomes) - 100, (accepted, len(outcomes))
+
+
+def _every_leaf():
+    """Each numeric field path once, with the first base that has it."""
+    leaves = {}
+    for name in BASES:
+        for path, kind, size in numeric_leaves(_base(name)):
+            leaves.setdefault(path, (name, path, kind, size))
+    return list(leaves.values())
+
+
+_HUGE = {"float": [1e308, -1e308, math.nan, math.inf], "int": [10**30, -(10**30)]}
+
+
+@pytest.mark.parametrize("value_index", range(4))
+def test_every_numeric_field_has_a_range(value_index):
+    """Every numeric field of every base, set to ±1e308, NaN or inf (±1e30
+    for a count), is refused naming it: no field is unbounded."""
+    unbounded = []
+    for name, path, kind, size in _every_leaf():
+        values = _HUGE["float" if kind == "list" else kind]
+        value = values[value_index % len(values)]
+        if kind == "list":
+            value = [value] * max(size, 1)
+        scenario = base(name)
+        set_field(scenario, path, value)
+        try:
+            validate(scenario)
+        except ScenarioError as exc:
+            check_refusal(exc, [(path, value)])
+        else:
+            unbounded.append((name, path, value))
+    assert not unbounded
+
+
+# "Range: [lo, hi]" (or "(lo, hi]", "each in ...", "a whole number in ...")
+# in a field's comment: the range that field's validator checks.
+_RANGE = re.compile(
+    r"Range: (?:null or )?(?:each(?: \w+)? in |a whole number in )?"
+    r"([\[(])(-?[\d.e+-]+), (-?[\d.e+-]+)([\])])(?![^.;]*(?:,| the ))"
+)
+
+
+def _stated_ranges():
+    ranges = []
+    for name in ("regulation", "regulation/dynamic", "conveyor_pick"):
+        scenario = base(name)
+        for path, kind, size in numeric_leaves(scenario):
+            *parents, _ = path.split(".")
+            owner = scenario
+            for parent in parents:
+                owner = get_field(owner, parent)
+            if not dataclasses.is_dataclass(owner):
+                continue  # (Drake's MultibodyPlantConfig: no source to read)
+            comment = field_comments(type(owner)).get(path.split(".")[-1], "")
+            match = _RANGE.search(comment)
+            if match:
+                ranges.append((name, path, kind, size, match.groups()))
+    return ranges
+
+
+def test_the_stated_ranges_are_the_checked_ones():
+    """Just outside a range a field's comment states, the field is refused
+    naming it; at its closed ends (and inside) accepted, unless another
+    field's bound refuses it (then named too)."""
+    ranges = _stated_ranges()
+    assert len(ranges) > 60
+    for name, path, kind, size, (left, lo, hi, right) in ranges:
+        lo, hi = float(lo), float(hi)
+        if kind == "int":
+            lo, hi = int(lo), int(hi)
+        step = 1 if kind == "int" else max(abs(lo), abs(hi), 1.0) * 1e-6
+        for value, inside in (
+            (lo, left == "["),
+            (hi, right == "]"),
+            (lo - step, False),
+            (hi + step, False),
+        ):
+            scenario = base(name)
+            set_field(scenario, path, [value] * size if kind == "list" else value)
+            try:
+                validate(scenario)
+            except ScenarioError as exc:
+                message = str(exc)
+                check_refusal(exc, [(path, value)])
+                own = re.match(re.escape(path) + r"(\[\d+\])?: must be", message)
+                # (Inside, only another field's rule may refuse it.)
+                assert not (inside and own), (path, value, message)
+            else:
+                assert inside, (path, value, "accepted outside its stated range")
+
+
+# ---------------------------------------------------------------------------
+# The runs: accepted cases, a few control periods each, in one subprocess.
+
+# Fields that only bound how long a plan or a tick may take: their in-range
+# extremes are slow, not wrong (validation still fuzzes them).
+_BUDGETS = {
+    "controller.planning_checks",
+    "controller.planning_time",
+    "controller.max_iterations",
+    "controller.min_iterations",
+    "controller.num_rollouts",
+    "controller.num_waypoints",
+    "controller.upsampling",
+    "controller.substeps",
+    "controller.max_substeps",
+    "controller.ik_attempts",
+    "controller.patience",
+}
+
+
+def _runnable(mutations):
+    return not any(path in _BUDGETS for path, _ in mutations)
+
+
+def run_batch(batch_file):
+    """Runs each case of a JSON batch (base, mutations) for a few control
+    periods; prints one JSON line per case: ok, or the exception."""
+    import warnings
+
+    from hjb_drake.apps.episode.preflight import PreflightError
+    from hjb_drake.apps.episode.run import run_scenario
+    from hjb_drake.apps.warehouse.run import run_warehouse
+    from hjb_drake.model.ik import UnreachableTargetError
+
+    warnings.simplefilter("ignore")
+    for name, mutations in json.loads(Path(batch_file).read_text()):
+        mutations = [(path, _decode(value)) for path, value in mutations]
+        print(json.dumps({"case": [name, repr(mutations)]}), flush=True)
+        scenario = apply(name, mutations)
+        scenario.duration = min(scenario.duration, 3.5 * scenario.control_period)
+        try:
+            if isinstance(scenario, WarehouseScenario):
+                run_warehouse(scenario)
+            else:
+                run_scenario(scenario)
+            outcome = "ok"
+        except (ScenarioError, UnreachableTargetError, PreflightError) as exc:
+            outcome = f"refused: {' '.join(str(exc).split())}"
+        except Exception as exc:  # noqa: BLE001 - what the test reports
+            outcome = f"crash: {type(exc).__name__}: {exc}"
+        print(json.dumps({"outcome": outcome}), flush=True)
+
+
+def _encode(value):
+    # JSON has no inf/NaN/huge ints of its own.
+    if isinstance(value, float) and not math.isfinite(value):
+        return {"float": repr(value)}
+    if isinstance(value, int) and abs(value) > 2**53:
+        return {"int": str(value)}
+    if isinstance(value, list):
+        return [_encode(v) for v in value]
+    return value
+
+
+def _decode(value):
+    if isinstance(value, dict):
+        return float(value["float"]) if "float" in value else int(value["int"])
+    if isinstance(value, list):
+        return [_decode(v) for v in value]
+    return value
+
+
+def _subprocess(args, **kwargs):
+    return subprocess.run(
+        [sys.executable, *args],
+        check=False,
+        capture_output=True,
+        text=True,
+        cwd=kwargs.pop("cwd", ROOT),
+        timeout=kwargs.pop("timeout", 300),
+        **kwargs,
+    )
+
+
+def _run_in_subprocess(accepted, tmp_path):
+    batch = tmp_path / "batch.json"
+    batch.write_text(
+        json.dumps([[n, [(p, _encode(v)) for p, v in m]] for n, m in accepted])
+    )
+    done = _subprocess([__file__, "--run-batch", str(batch)])
+    lines = [
+        json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")
+    ]
+    started = [line["case"] for line in lines if "case" in line]
+    outcomes = [line["outcome"] for line in lines if "outcome" in line]
+    assert done.returncode == 0, (
+        f"the run subprocess ended with {done.returncode} in case {started[-1:]}: "
+        f"{done.stderr[-2000:]}"
+    )
+    assert len(outcomes) == len(accepted)
+    crashes = [(c, o) for c, o in zip(started, outcomes) if o.startswith("crash")]
+    assert not crashes, crashes
+    return outcomes
+
+
+def test_what_validation_accepts_runs(tmp_path):
+    accepted = [
+        (name, mutations)
+        for name, mutations, ok in fuzz_validation(500)
+        if ok and _runnable(mutations)
+    ]
+    assert len(accepted) >= 40
+    outcomes = _run_in_subprocess(accepted, tmp_path)
+    assert sum(o == "ok" for o in outcomes) >= len(outcomes) // 2
+
+
+# ---------------------------------------------------------------------------
+# The command line: `hjb-drake run` / `pick` with --set, in one subprocess
+# for a sample of cases (exit 0 or 2, one `error:` line naming the field,
+# no traceback, nothing written on exit 2).
+
+
+def _yaml_value(value):
+    if isinstance(value, list):
+        return "[" + ", ".join(_yaml_value(v) for v in value) + "]"
+    if isinstance(value, float):
+        if math.isnan(value):
+            return ".nan"
+        if math.isinf(value):
+            return ".inf" if value > 0 else "-.inf"
+        return repr(value)
+    return str(value)
+
+
+_CLI_BASES = {
+    "regulation": ("run", "scenarios.yaml:regulation"),
+    "regulation_obstacle": ("run", "scenarios.yaml:regulation_obstacle"),
+    "tracking_circle": ("run", "scenarios.yaml:tracking_circle"),
+    "table_pick": ("pick", "warehouse.yaml:table_pick"),
+}
+
+
+def cli_command(name, mutations, out):
+    command, spec = _CLI_BASES[name]
+    args = [command, spec, "--set", "duration=0.03", "--output-dir", str(out)]
+    if command == "run":
+        args += ["--plant", "kinematic"]
+        if name == "tracking_circle":
+            args += ["--set", "target.quaternion_xyzw=null"]
+            args += ["--set", "target.rpy_deg=[180, 0, 0]"]
+    for path, value in mutations:
+        args += ["--set", f"{path}={_yaml_value(value)}"]
+    return args
+
+
+def run_cli_batch(batch_file):
+    """Runs `hjb-drake` (hjb_drake.cli.main) on each command line of a JSON
+    batch; prints one JSON line per case: its exit code and stderr."""
+    import contextlib
+    import io
+    import traceback
+
+    from hjb_drake.cli import main
+
+    for args in json.loads(Path(batch_file).read_text()):
+        print(json.dumps({"case": args}), flush=True)
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            try:
+                code = main(args)
+            except SystemExit as exc:
+                code = exc.code
+            except BaseException:  # noqa: BLE001 - an uncaught one is the bug
+                traceback.print_exc(file=err)
+                code = "traceback"
+        print(json.dumps({"code": code, "stderr": err.getvalue()}), flush=True)
+
+
+_CLI_BASE_NAMES = tuple(_CLI_BASES)
+
+
+def cli_names_a_mutated_field(line, mutations):
+    """Whether an ``error: ...`` line names a field set: ``error: --set
+    KEY=VALUE: problem`` (KEY one), or ``error: after --set ...: FIELD:
+    problem`` / ``error: FILE:NAME with the command-line overrides: FIELD:
+    problem`` (the message after the prefix names one)."""
+    where, _, message = line.removeprefix("error: ").partition(": ")
+    if where.startswith("--set "):
+        key = where.removeprefix("--set ").split("=", 1)[0]
+        return any(path == key or path.startswith(key) for path, _ in mutations)
+    assert where.startswith("after --set ") or where.endswith("overrides"), line
+    return names_a_mutated_field(message, mutations)
+
+
+def test_the_command_line_exits_0_or_2_naming_the_field(tmp_path):
+    tmp = tmp_path
+    # A sample: every fifth case the validation fuzz generated on the
+    # command line's scenarios, accepted or not.
+    batch = [
+        (name, mutations)
+        for name, mutations, _ in fuzz_validation(60, _CLI_BASE_NAMES)[::5]
+    ]
+    cases_run = [
+        (mutations, tmp / f"out{i}", cli_command(name, mutations, tmp / f"out{i}"))
+        for i, (name, mutations) in enumerate(batch)
+        if _runnable(mutations)
+    ]
+    (tmp / "batch.json").write_text(json.dumps([args for *_, args in cases_run]))
+    done = _subprocess([__file__, "--run-cli-batch", str(tmp / "batch.json")])
+    assert done.returncode == 0, done.stderr[-2000:]
+    results = [json.loads(x) for x in done.stdout.splitlines() if x.startswith("{")]
+    results = [r for r in results if "code" in r]
+    assert len(results) == len(cases_run)
+    codes = []
+    for (mutations, out, args), result in zip(cases_run, results):
+        codes.append(result["code"])
+        assert result["code"] in (0, 2), (args, result)
+        if result["code"] == 2:
+            (line,) = result["stderr"].strip().splitlines()
+            assert line.startswith("error: "), line
+            assert cli_names_a_mutated_field(line, mutations), (args, line)
+            assert not out.exists() or not any(out.iterdir()), (args, line)
+    assert 2 in codes
+
+
+# ---------------------------------------------------------------------------
+# The three reported crashes, by name.
+
+
+@pytest.mark.parametrize(
+    "controller", ["!HjbReachConfig", "!HjbConfig", "!DrakeDiffIkConfig"]
+)
+def test_a_gain_of_1e308_is_refused_in_a_file(tmp_path, controller):
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        "s:\n"
+        f"  controller: {controller} {{gain: 1e308}}\n"
+        "  start: {joint_positions: [0, -1.5708, 1.5708, -1.5708, -1.5708, 0]}\n"
+        "  target: !FixedTarget\n"
+        "    pose: {position: [-0.5, 0.5, 0.2], rpy_deg: [180, 0, 0]}\n"
+    )
+    with pytest.raises(
+        ScenarioError,
+        match=re.escape("s: controller.gain: must be a number in (0, 100], got 1e+308"),
+    ):
+        load_scenario(str(path), "s")
+
+
+def test_the_reported_crashes_exit_2_from_the_console_script(tmp_path):
+    """``hjb-drake run ... --set controller=!X {gain: 1e308}``: exit 2, one
+    line, nothing written (the DiffIK one aborted the process in Drake)."""
+    for controller in ("!HjbReachConfig", "!HjbConfig", "!DrakeDiffIkConfig"):
+        out = tmp_path / controller.strip("!")
+        done = _subprocess(
+            [
+                "-m",
+                "hjb_drake",
+                "run",
+                "regulation",
+                "--plant",
+                "kinematic",
+                "--set",
+                f"controller={controller} {{gain: 1e308}}",
+                "--output-dir",
+                str(out),
+            ],
+            cwd=tmp_path,
+        )
+        assert done.returncode == 2, done.stderr
+        assert done.stderr.strip().splitlines() == [
+            (
+                f"error: after --set controller={controller} {{gain: 1e308}}: "
+                "controller.gain: must be a number in (0, 100], got 1e+308"
+            )
+        ]
+        assert not out.exists()
+
+
+def test_the_largest_gains_run(tmp_path):
+    """At the top of their ranges, the gains and weights multiply to finite
+    numbers: Q gain² (the OverflowError's product) and DiffIK's gain K (its
+    LinearConstraint's A) run, in a subprocess."""
+    big = [("controller.gain", 100.0)]
+    accepted = [
+        ("regulation/hjb", big + [("controller.q_diag", [1e7] * 6)]),
+        ("regulation", big + [("controller.joint_q_diag", [1e7] * 6)]),
+        ("regulation/hjb", big + [("controller.r_diag", [1e-3] * 6)]),
+        ("regulation/drake_diffik", big + [("controller.position_gain", 1e3)]),
+        ("regulation/drake_diffik", big + [("controller.orientation_gain", 1e3)]),
+        ("obstacles/drake_diffik_collision", big + [("controller.position_gain", 1e3)]),
+        ("regulation/adp", big + [("controller.q_diag", [1e7] * 6)]),
+    ]
+    for name, mutations in accepted:
+        validate(apply(name, mutations))
+    outcomes = _run_in_subprocess(accepted, tmp_path)
+    assert all(o == "ok" for o in outcomes), outcomes
+
+
+if __name__ == "__main__":
+    if sys.argv[1] == "--run-batch":
+        run_batch(sys.argv[2])
+    elif sys.argv[1] == "--run-cli-batch":
+        run_cli_batch(sys.argv[2])
