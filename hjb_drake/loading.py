@@ -416,7 +416,12 @@ def interval_text(
 ) -> str:
     """``[lo, hi]``, ``(lo, hi]``, ...: how a range reads in a message (and
     in the field comments, which state every field's range so)."""
-    return f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+
+    def text(bound):
+        # (A whole-number bound in full: 2147483646, not 2.14748e+09.)
+        return str(bound) if isinstance(bound, int) else f"{bound:g}"
+
+    return f"{'(' if lo_open else '['}{text(lo)}, {text(hi)}{')' if hi_open else ']'}"
 
 
 def check_range(

@@ -270,14 +270,19 @@ def _set(obj, dotted: str, value):
 @pytest.mark.parametrize(
     "field, value, message",
     [
-        ("duration", -1.0, "duration: must be a positive number"),
-        ("duration", float("nan"), "duration: must be a positive number"),
-        ("duration", 0.008, "duration: must be longer than one control period"),
-        ("duration", 1e9, "set allow_long_duration: true"),
-        ("control_period", 0.0, "control_period: must be a positive number"),
-        ("control_period", 1e-6, "control_period: must be between 0.001 and 0.1"),
-        ("controller.gain", -1.0, "controller.gain: must be a positive number"),
-        ("controller.gain", float("nan"), "controller.gain: must be a positive"),
+        ("duration", -1.0, "duration: must be a number in (0, 1e+06] s, got -1.0"),
+        ("duration", float("nan"), "duration: must be a number in (0, 1e+06] s"),
+        ("duration", 0.008, "duration: must be longer than one control_period"),
+        ("duration", 1e5, "set allow_long_duration: true"),
+        (
+            "duration",
+            1e9,
+            "duration: must be a number in (0, 1e+06] s, got 1000000000.0",
+        ),
+        ("control_period", 0.0, "control_period: must be a number in [0.001, 0.1] s"),
+        ("control_period", 1e-6, "control_period: must be a number in [0.001, 0.1] s"),
+        ("controller.gain", -1.0, "controller.gain: must be a number in (0, 100]"),
+        ("controller.gain", float("nan"), "controller.gain: must be a number in"),
         ("controller.law", "hjb_avoidd", "controller.law: no longer a field"),
         ("controller.period", 0.0, "controller.period: no longer a field"),
         ("durration", 3.0, "durration: unknown field (known: name,"),
@@ -289,31 +294,35 @@ def _set(obj, dotted: str, value):
         (
             "command_stage.position_margin",
             -0.1,
-            "command_stage.position_margin: must be in [0, 0.5] rad",
+            "command_stage.position_margin: must be a number in [0, 0.5] rad",
         ),
         (
             "command_stage.following_error_limit",
             float("inf"),
-            "command_stage.following_error_limit: must be a positive number",
+            "command_stage.following_error_limit: must be a number in [0.0001, 6.3] rad",
         ),
         (
             "command_stage.following_error_limit",
             True,
-            "command_stage.following_error_limit: must be a positive number",
+            "command_stage.following_error_limit: must be a number in [0.0001, 6.3] rad",
         ),
         # A traceback from numpy's seeding before:
-        ("random_seed", -1, "random_seed: must be a whole number >= 0, got -1"),
-        ("random_seed", 1.5, "random_seed: must be a whole number >= 0"),
+        (
+            "random_seed",
+            -1,
+            "random_seed: must be a whole number in [0, 2147483646], got -1",
+        ),
+        ("random_seed", 1.5, "random_seed: must be a whole number in"),
         # Passed a '< 0' check (NaN) or went unchecked without a freeze time:
         (
             "faults.target_freeze_duration",
             float("nan"),
-            "faults.target_freeze_duration: must be a number >= 0",
+            "faults.target_freeze_duration: must be a number in [0, 1e+06] s",
         ),
         (
             "faults.command_latency_steps",
             2.5,
-            "faults.command_latency_steps: must be a whole number >= 0",
+            "faults.command_latency_steps: must be a whole number in [0, 1000]",
         ),
         # Values of the wrong kind set in Python (a file's are typed on
         # loading): an AttributeError deep in the checks, or kept silently.
@@ -325,12 +334,12 @@ def _set(obj, dotted: str, value):
         (
             "obstacles",
             [SphereObstacle(center=[1e300, 0.0, 0.0], radius=1e300)],
-            "obstacles[0].center: must be within 1e+06 m",
+            "obstacles[0].center[0]: must be a number in [-100, 100] m",
         ),
         (
             "obstacles",
             [SphereObstacle(center=[0.5, 0.0, 0.5], velocity=[0.0, 1e4, 0.0])],
-            "obstacles[0].velocity: must be within 1000 m/s",
+            "obstacles[0].velocity[1]: must be a number in [-10, 10] m/s",
         ),
     ],
 )
@@ -372,7 +381,10 @@ def test_a_circle_phase_that_is_not_finite_is_refused():
     # (A Drake assertion from the preflight IK's constraint bounds before.)
     scenario = load_scenario("scenarios.yaml", "tracking_circle")
     scenario.target.phase = float("nan")
-    with pytest.raises(ScenarioError, match=re.escape("target.phase: not finite")):
+    with pytest.raises(
+        ScenarioError,
+        match=re.escape("target.phase: must be a number in [-100, 100] rad, got nan"),
+    ):
         run_scenario(scenario)
 
 
@@ -389,9 +401,9 @@ def test_a_long_duration_runs_when_allowed():
 @pytest.mark.parametrize(
     "field, value, message",
     [
-        ("duration", -1.0, "duration: must be a positive number"),
-        ("control_period", 0.5, "control_period: must be between"),
-        ("controller.gain", 0.0, "controller.gain: must be a positive number"),
+        ("duration", -1.0, "duration: must be a number in (0, 1e+06] s, got -1.0"),
+        ("control_period", 0.5, "control_period: must be a number in [0.001, 0.1]"),
+        ("controller.gain", 0.0, "controller.gain: must be a number in (0, 100]"),
         ("table.item_heigth", 0.1, "table.item_heigth: unknown field"),
         (
             "command_stage.acceleration_limits",
@@ -399,30 +411,38 @@ def test_a_long_duration_runs_when_allowed():
             "command_stage.acceleration_limits: not finite",
         ),
         # NaN compares false with everything: these passed a `< 0` check.
-        ("camera.latency", float("nan"), "camera.latency: must be a number >= 0"),
+        (
+            "camera.latency",
+            float("nan"),
+            "camera.latency: must be a number in [0, 10] s",
+        ),
         (
             "camera.position_noise_std",
             float("nan"),
-            "camera.position_noise_std: must be a number >= 0",
+            "camera.position_noise_std: must be a number in [0, 1] m",
         ),
         (
             "supervisor.approach_height",
             float("nan"),
-            "supervisor.approach_height: must be a number >= 0",
+            "supervisor.approach_height: must be a number in [0, 1] m",
         ),
-        ("table.item_height", True, "table.item_height: must be a positive number"),
+        (
+            "table.item_height",
+            True,
+            "table.item_height: must be a number in [0.001, 1] m",
+        ),
         ("supervisor.home", [0.5, 0.0], "supervisor.home: expected 3 numbers, got 2"),
         # Unchecked before (ran with them, or a traceback from numpy):
         ("estimator.stale_timeout", float("nan"), "estimator.stale_timeout: must be"),
         (
             "estimator.acceleration_noise_std",
             -1.0,
-            "estimator.acceleration_noise_std: must be a number >= 0",
+            "estimator.acceleration_noise_std: must be a number in [0, 100]",
         ),
         ("supervisor.carry_height", float("inf"), "supervisor.carry_height: must be"),
         ("supervisor.max_grasp_attempts", 1.5, "max_grasp_attempts: must be a whole"),
-        ("camera.random_seed", -1, "camera.random_seed: must be a whole number >= 0"),
-        ("random_seed", -1, "random_seed: must be a whole number >= 0"),
+        ("camera.random_seed", -1, "camera.random_seed: must be a whole number in"),
+        ("random_seed", -1, "random_seed: must be a whole number in [0,"),
         (
             "table.grasp_quaternion_wxyz",
             [0.0, 0.0, 0.0, 0.0],
@@ -453,7 +473,7 @@ def test_a_duration_of_one_control_period_exits_2(tmp_path, capsys, command):
     arguments = [command, name, "--plant", "kinematic", "--duration", "0.001"]
     assert main([*arguments, "--output-dir", str(out)]) == 2
     message = _one_line_error(capsys.readouterr().err)
-    assert "duration: must be longer than one control period" in message
+    assert "duration: must be longer than one control_period" in message
     assert not out.exists()
 
 
@@ -462,7 +482,7 @@ def test_a_duration_of_one_control_period_exits_2(tmp_path, capsys, command):
     [
         ("pick", "estimator.stale_timeout=-1", "estimator.stale_timeout: must be"),
         ("pick", "conveyor.reach_window=[0.5]", "conveyor.reach_window: expected 2"),
-        ("run", "random_seed=-1", "random_seed: must be a whole number >= 0"),
+        ("run", "random_seed=-1", "random_seed: must be a whole number in [0,"),
         ("run", "faults.target_freeze_duration=.nan", "target_freeze_duration: must"),
     ],
 )

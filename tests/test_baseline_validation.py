@@ -62,15 +62,15 @@ def test_every_field_has_a_rule(method, field, kind):
         # What crashed inside the controller before (OMPL, STOMP):
         (
             BASELINE_CONFIGS["rrt_kdl"](edge_resolution=0.0),
-            "controller.edge_resolution: must be a positive number",
+            "controller.edge_resolution: must be a number in [0.0001, 1], got 0.0",
         ),
         (
             BASELINE_CONFIGS["rrt_kdl"](seed=-1),
-            "controller.seed: must be a whole number >= 0",
+            "controller.seed: must be a whole number in [0, 2147483646], got -1",
         ),
         (
             BASELINE_CONFIGS["stomp"](num_waypoints=2),
-            "controller.num_waypoints: must be a whole number >= 3, got 2",
+            "controller.num_waypoints: must be a whole number in [3, 1000], got 2",
         ),
         (
             BASELINE_CONFIGS["drake_diffik"](end_effector_frame="hand"),
@@ -79,11 +79,11 @@ def test_every_field_has_a_rule(method, field, kind):
         # What ran silently before:
         (
             BASELINE_CONFIGS["rrt_kdl"](planning_time=-1.0),
-            "controller.planning_time: must be a positive number",
+            "controller.planning_time: must be a number in (0, 3600], got -1.0",
         ),
         (
             BASELINE_CONFIGS["rrt_kdl"](planning_checks=-5),
-            "controller.planning_checks: must be a whole number >= 0, got -5",
+            "controller.planning_checks: must be a whole number in [0, 100000000], got -5",
         ),
         (
             BASELINE_CONFIGS["stomp"](noise_std=[0.3, 0.3]),
@@ -91,17 +91,20 @@ def test_every_field_has_a_rule(method, field, kind):
         ),
         (
             BASELINE_CONFIGS["rnn"](safety_distance=0.2),
-            "controller.safety_distance: must be less than controller.influence_distance",
+            (
+                "controller.safety_distance: must be a number in [0, 0.15) (less "
+                "than controller.influence_distance), got 0.2"
+            ),
         ),
         (
             BASELINE_CONFIGS["drake_diffik"](
                 acceleration_limits=[10.0, -1.0] + [1.0] * 4
             ),
-            "controller.acceleration_limits[1]: must be a positive number",
+            "controller.acceleration_limits[1]: must be a number in [0.001, 1000], got -1.0",
         ),
         (
             BASELINE_CONFIGS["drake_diffik"](stuck_scaling=1.0),
-            "controller.stuck_scaling: must be in [0, 1)",
+            "controller.stuck_scaling: must be a number in [0, 1), got 1.0",
         ),
         (
             BASELINE_CONFIGS["adp"](r_diag=[1.0] * 5),
@@ -139,15 +142,15 @@ def test_every_benchmark_method_passes():
     [
         (
             "controller=!RrtKdlConfig {edge_resolution: 0.0}",
-            "controller.edge_resolution: must be a positive number, got 0.0",
+            "controller.edge_resolution: must be a number in [0.0001, 1], got 0.0",
         ),
         (
             "controller=!StompConfig {num_waypoints: 1}",
-            "controller.num_waypoints: must be a whole number >= 3, got 1",
+            "controller.num_waypoints: must be a whole number in [3, 1000], got 1",
         ),
         (
             "controller=!DrakeDiffIkCollisionConfig {safety_distance: 0.2}",
-            "controller.safety_distance: must be less than",
+            "(less than controller.influence_distance)",
         ),
     ],
 )
@@ -172,6 +175,7 @@ def test_a_scenario_file_names_the_field(tmp_path):
         "    pose: {position: [-0.5, 0.5, 0.2], quaternion_xyzw: [0, 0, 0, 1]}\n"
     )
     with pytest.raises(
-        ScenarioError, match=r"controller\.priority_distance: must be less"
+        ScenarioError,
+        match=r"controller\.priority_distance: must be a number in \[0, 0\.15\) \(less",
     ):
         load_scenario(str(path), "bad")

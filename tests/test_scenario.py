@@ -234,7 +234,9 @@ def test_the_control_period_is_the_scenarios(tmp_path):
     path = _write(tmp_path, BASE + "  control_period: 0.004\n")
     assert load_scenario(path, "case").control_period == 0.004
     path = _write(tmp_path, BASE + "  control_period: 0\n")
-    with pytest.raises(ScenarioError, match="control_period: must be a positive"):
+    with pytest.raises(
+        ScenarioError, match="control_period: must be a number in \\[0.001, 0.1\\] s"
+    ):
         load_scenario(path, "case")
 
 

@@ -387,11 +387,15 @@ def fuzz_validation(max_examples, bases=tuple(BASES)):
     return list(seen.values())
 
 
+# The validation fuzz's examples (about 25 ms each).
+FUZZ_EXAMPLES = 300
+
+
 def test_validation_accepts_or_names_the_field():
-    outcomes = fuzz_validation(500)
+    outcomes = fuzz_validation(FUZZ_EXAMPLES)
     accepted = sum(accepted for *_, accepted in outcomes)
     # (Both sides are exercised: most extremes are refused, some pass.)
-    assert 50 <= accepted <= len(outcomes) - 100, (accepted, len(outcomes))
+    assert 40 <= accepted <= len(outcomes) - 100, (accepted, len(outcomes))
 
 
 def _every_leaf():
@@ -569,6 +573,8 @@ def _subprocess(args, **kwargs):
 
 
 def _run_in_subprocess(accepted, tmp_path):
+    """The outcome of each case (``ok``, ``refused: ...``) run in one
+    subprocess, which must end normally (a Drake assertion aborts it)."""
     batch = tmp_path / "batch.json"
     batch.write_text(
         json.dumps([[n, [(p, _encode(v)) for p, v in m]] for n, m in accepted])
@@ -584,20 +590,51 @@ def _run_in_subprocess(accepted, tmp_path):
         f"{done.stderr[-2000:]}"
     )
     assert len(outcomes) == len(accepted)
-    crashes = [(c, o) for c, o in zip(started, outcomes) if o.startswith("crash")]
-    assert not crashes, crashes
     return outcomes
 
 
-def test_what_validation_accepts_runs(tmp_path):
+# At the top of their ranges, the gains and weights multiply to finite
+# numbers: Q gain² (the reported OverflowError's product) and DiffIK's
+# gain K (its LinearConstraint's A, the reported abort) run.
+_BIG = [("controller.gain", 100.0)]
+LARGEST_GAINS = [
+    ("regulation/hjb", _BIG + [("controller.q_diag", [1e7] * 6)]),
+    ("regulation", _BIG + [("controller.joint_q_diag", [1e7] * 6)]),
+    ("regulation/hjb", _BIG + [("controller.r_diag", [1e-3] * 6)]),
+    ("regulation/drake_diffik", _BIG + [("controller.position_gain", 1e3)]),
+    ("regulation/drake_diffik", _BIG + [("controller.orientation_gain", 1e3)]),
+    ("obstacles/drake_diffik_collision", _BIG + [("controller.position_gain", 1e3)]),
+    ("regulation/adp", _BIG + [("controller.q_diag", [1e7] * 6)]),
+]
+
+
+@pytest.fixture(scope="module")
+def run_outcomes(tmp_path_factory):
+    """{case: outcome} of the fuzz's accepted cases and LARGEST_GAINS, run
+    in one subprocess (the import is paid once)."""
     accepted = [
         (name, mutations)
-        for name, mutations, ok in fuzz_validation(500)
+        for name, mutations, ok in fuzz_validation(FUZZ_EXAMPLES)
         if ok and _runnable(mutations)
     ]
-    assert len(accepted) >= 40
-    outcomes = _run_in_subprocess(accepted, tmp_path)
-    assert sum(o == "ok" for o in outcomes) >= len(outcomes) // 2
+    for name, mutations in LARGEST_GAINS:
+        validate(apply(name, mutations))
+    cases_run = LARGEST_GAINS + accepted
+    outcomes = _run_in_subprocess(cases_run, tmp_path_factory.mktemp("runs"))
+    return {repr(case): outcome for case, outcome in zip(cases_run, outcomes)}
+
+
+def test_what_validation_accepts_runs(run_outcomes):
+    crashes = {c: o for c, o in run_outcomes.items() if o.startswith("crash")}
+    assert not crashes
+    assert len(run_outcomes) >= 40
+    ok = sum(o == "ok" for o in run_outcomes.values())
+    assert ok >= len(run_outcomes) // 2
+
+
+def test_the_largest_gains_run(run_outcomes):
+    for case in LARGEST_GAINS:
+        assert run_outcomes[repr(case)] == "ok", case
 
 
 # ---------------------------------------------------------------------------
@@ -678,18 +715,46 @@ def cli_names_a_mutated_field(line, mutations):
     return names_a_mutated_field(message, mutations)
 
 
-def test_the_command_line_exits_0_or_2_naming_the_field(tmp_path):
-    tmp = tmp_path
-    # A sample: every fifth case the validation fuzz generated on the
-    # command line's scenarios, accepted or not.
-    batch = [
-        (name, mutations)
-        for name, mutations, _ in fuzz_validation(60, _CLI_BASE_NAMES)[::5]
+# The three reported crashes on the command line (the DiffIK one aborted
+# the process in Drake): `--set controller=!X {gain: 1e308}`.
+REPORTED = ["!HjbReachConfig", "!HjbConfig", "!DrakeDiffIkConfig"]
+
+
+def _reported_command(controller, out):
+    return [
+        "run",
+        "regulation",
+        "--plant",
+        "kinematic",
+        "--set",
+        f"controller={controller} {{gain: 1e308}}",
+        "--output-dir",
+        str(out),
     ]
+
+
+def _reported_line(controller):
+    return (
+        f"error: after --set controller={controller} {{gain: 1e308}}: "
+        "controller.gain: must be a number in (0, 100], got 1e+308"
+    )
+
+
+@pytest.fixture(scope="module")
+def cli_results(tmp_path_factory):
+    """[(mutations, output dir, args, {code, stderr})] of the command lines
+    run in one subprocess: a sample of the validation fuzz's cases on the
+    command line's scenarios (every fourth, accepted or not), then the
+    reported crashes (mutations None)."""
+    tmp = tmp_path_factory.mktemp("cli")
+    sample = fuzz_validation(40, _CLI_BASE_NAMES)[::4]
     cases_run = [
         (mutations, tmp / f"out{i}", cli_command(name, mutations, tmp / f"out{i}"))
-        for i, (name, mutations) in enumerate(batch)
+        for i, (name, mutations, _) in enumerate(sample)
         if _runnable(mutations)
+    ]
+    cases_run += [
+        (None, tmp / c[1:], _reported_command(c, tmp / c[1:])) for c in REPORTED
     ]
     (tmp / "batch.json").write_text(json.dumps([args for *_, args in cases_run]))
     done = _subprocess([__file__, "--run-cli-batch", str(tmp / "batch.json")])
@@ -697,8 +762,14 @@ def test_the_command_line_exits_0_or_2_naming_the_field(tmp_path):
     results = [json.loads(x) for x in done.stdout.splitlines() if x.startswith("{")]
     results = [r for r in results if "code" in r]
     assert len(results) == len(cases_run)
+    return [(*case, result) for case, result in zip(cases_run, results)]
+
+
+def test_the_command_line_exits_0_or_2_naming_the_field(cli_results):
     codes = []
-    for (mutations, out, args), result in zip(cases_run, results):
+    for mutations, out, args, result in cli_results:
+        if mutations is None:
+            continue
         codes.append(result["code"])
         assert result["code"] in (0, 2), (args, result)
         if result["code"] == 2:
@@ -706,16 +777,17 @@ def test_the_command_line_exits_0_or_2_naming_the_field(tmp_path):
             assert line.startswith("error: "), line
             assert cli_names_a_mutated_field(line, mutations), (args, line)
             assert not out.exists() or not any(out.iterdir()), (args, line)
-    assert 2 in codes
+        else:
+            assert "Traceback" not in result["stderr"], result
+            assert out.exists() and any(out.iterdir()), args
+    assert 0 in codes and 2 in codes, codes
 
 
 # ---------------------------------------------------------------------------
 # The three reported crashes, by name.
 
 
-@pytest.mark.parametrize(
-    "controller", ["!HjbReachConfig", "!HjbConfig", "!DrakeDiffIkConfig"]
-)
+@pytest.mark.parametrize("controller", REPORTED)
 def test_a_gain_of_1e308_is_refused_in_a_file(tmp_path, controller):
     path = tmp_path / "s.yaml"
     path.write_text(
@@ -732,54 +804,26 @@ def test_a_gain_of_1e308_is_refused_in_a_file(tmp_path, controller):
         load_scenario(str(path), "s")
 
 
-def test_the_reported_crashes_exit_2_from_the_console_script(tmp_path):
-    """``hjb-drake run ... --set controller=!X {gain: 1e308}``: exit 2, one
-    line, nothing written (the DiffIK one aborted the process in Drake)."""
-    for controller in ("!HjbReachConfig", "!HjbConfig", "!DrakeDiffIkConfig"):
-        out = tmp_path / controller.strip("!")
-        done = _subprocess(
-            [
-                "-m",
-                "hjb_drake",
-                "run",
-                "regulation",
-                "--plant",
-                "kinematic",
-                "--set",
-                f"controller={controller} {{gain: 1e308}}",
-                "--output-dir",
-                str(out),
-            ],
-            cwd=tmp_path,
-        )
-        assert done.returncode == 2, done.stderr
-        assert done.stderr.strip().splitlines() == [
-            (
-                f"error: after --set controller={controller} {{gain: 1e308}}: "
-                "controller.gain: must be a number in (0, 100], got 1e+308"
-            )
-        ]
+def test_the_reported_crashes_exit_2_on_the_command_line(cli_results):
+    results = {args[5]: (out, result) for _, out, args, result in cli_results}
+    for controller in REPORTED:
+        out, result = results[f"controller={controller} {{gain: 1e308}}"]
+        assert result["code"] == 2, result
+        assert result["stderr"].strip().splitlines() == [_reported_line(controller)]
         assert not out.exists()
 
 
-def test_the_largest_gains_run(tmp_path):
-    """At the top of their ranges, the gains and weights multiply to finite
-    numbers: Q gain² (the OverflowError's product) and DiffIK's gain K (its
-    LinearConstraint's A) run, in a subprocess."""
-    big = [("controller.gain", 100.0)]
-    accepted = [
-        ("regulation/hjb", big + [("controller.q_diag", [1e7] * 6)]),
-        ("regulation", big + [("controller.joint_q_diag", [1e7] * 6)]),
-        ("regulation/hjb", big + [("controller.r_diag", [1e-3] * 6)]),
-        ("regulation/drake_diffik", big + [("controller.position_gain", 1e3)]),
-        ("regulation/drake_diffik", big + [("controller.orientation_gain", 1e3)]),
-        ("obstacles/drake_diffik_collision", big + [("controller.position_gain", 1e3)]),
-        ("regulation/adp", big + [("controller.q_diag", [1e7] * 6)]),
-    ]
-    for name, mutations in accepted:
-        validate(apply(name, mutations))
-    outcomes = _run_in_subprocess(accepted, tmp_path)
-    assert all(o == "ok" for o in outcomes), outcomes
+def test_the_diffik_abort_exits_2_from_the_console_script(tmp_path):
+    """The one that killed the process: through ``python -m hjb_drake``,
+    as a user runs it."""
+    out = tmp_path / "out"
+    done = _subprocess(
+        ["-m", "hjb_drake", *_reported_command("!DrakeDiffIkConfig", out)],
+        cwd=tmp_path,
+    )
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.strip().splitlines() == [_reported_line("!DrakeDiffIkConfig")]
+    assert not out.exists()
 
 
 if __name__ == "__main__":

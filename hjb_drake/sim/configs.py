@@ -366,16 +366,17 @@ def validate_duration(
     """Raises ScenarioError unless the duration is longer than one control
     period and at most MAX_DURATION (MAX_LONG_DURATION with
     `allow_long_duration`)."""
+    long = isinstance(duration, int | float) and MAX_DURATION < duration
+    if long and duration <= MAX_LONG_DURATION and not allow_long_duration:
+        raise ScenarioError(
+            f"duration: {duration:g} s is more than {MAX_DURATION:g} s of "
+            "simulated time; set allow_long_duration: true to run it anyway"
+        )
     check_time(duration, "duration", positive=True)
     if not duration > control_period:
         raise ScenarioError(
             f"duration: must be longer than one control_period "
             f"({control_period:g} s), got {duration:g}"
-        )
-    if duration > MAX_DURATION and not allow_long_duration:
-        raise ScenarioError(
-            f"duration: {duration:g} s is more than {MAX_DURATION:g} s of "
-            "simulated time; set allow_long_duration: true to run it anyway"
         )
 
 

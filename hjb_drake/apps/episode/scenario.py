@@ -172,7 +172,7 @@ class Scenario:
     convergence_threshold: float = 1e-3
     # Largest IK pose residual (norm of the 6-vector error) for a target to be
     # called reachable.
-    # Range: [1e-12, 1].
+    # Range: [1e-8, 1] (the IK reaches about 1e-10).
     reachability_tolerance: float = 1e-4
     # Run anyway when the target is not reachable (the error becomes a
     # warning and the result records it).
@@ -328,7 +328,7 @@ def validate_scenario(scenario: Scenario) -> None:
         scenario.duration, scenario.control_period, scenario.allow_long_duration
     )
     check_range(scenario.convergence_threshold, 1e-9, 1.0, "convergence_threshold")
-    check_range(scenario.reachability_tolerance, 1e-12, 1.0, "reachability_tolerance")
+    check_range(scenario.reachability_tolerance, 1e-8, 1.0, "reachability_tolerance")
     validate_faults(scenario.faults)
     check_seed(scenario.random_seed, "random_seed")
     check_range(scenario.singularity_threshold, 0.0, 10.0, "singularity_threshold")
