@@ -444,17 +444,36 @@ def _stated_ranges():
     for name in ("regulation", "regulation/dynamic", "conveyor_pick"):
         scenario = base(name)
         for path, kind, size in numeric_leaves(scenario):
-            *parents, _ = path.split(".")
-            owner = scenario
-            for parent in parents:
-                owner = get_field(owner, parent)
-            if not dataclasses.is_dataclass(owner):
-                continue  # (Drake's MultibodyPlantConfig: no source to read)
-            comment = field_comments(type(owner)).get(path.split(".")[-1], "")
-            match = _RANGE.search(comment)
+            match = _RANGE.search(_comment(scenario, path) or "")
             if match:
                 ranges.append((name, path, kind, size, match.groups()))
     return ranges
+
+
+def _comment(scenario, path):
+    """The comment above the field at `path` (followed when it is "See
+    `other`."), or None for a field of a Drake config."""
+    *parents, name = path.split(".")
+    owner = scenario
+    for parent in parents:
+        owner = get_field(owner, parent)
+    if not dataclasses.is_dataclass(owner):
+        return None
+    comments = field_comments(type(owner))
+    name = re.sub(r"\[\d+\]$", "", name)
+    comment = comments.get(name, "")
+    see = re.fullmatch(r"See `(\w+)`\.", comment)
+    return comments.get(see.group(1), "") if see else comment
+
+
+def test_every_numeric_field_states_its_range():
+    """In the comment above it (and so on the schema page)."""
+    silent = [
+        (name, path)
+        for name, path, _, _ in _every_leaf()
+        if "Range" not in (_comment(_base(name), path) or "Range")
+    ]
+    assert not silent
 
 
 def test_the_stated_ranges_are_the_checked_ones():

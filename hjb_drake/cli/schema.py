@@ -40,7 +40,10 @@ missing one keeps the default shown. A field that holds one of several types
 names its type with a YAML tag, e.g. `target: !CircularTarget {radius: 0.1}`
 or `controller: !AdpConfig {gain: 2.0}` (an untagged `controller` is the HJB
 controller). `hjb-drake run FILE:NAME --set KEY=VALUE` overrides any field
-below by its dotted path (`--set controller.gain=0.5`).
+below by its dotted path (`--set controller.gain=0.5`). Every numeric field
+states its range in its meaning ("Range: (0, 100]": both ends included unless
+the bracket is round); a value outside it (NaN and infinities too) is refused
+with one line naming the field and the range.
 """
 
 
@@ -124,10 +127,20 @@ def _default(item: dataclasses.Field) -> object:
 
 
 def field_comments(cls: type) -> dict[str, str]:
-    """The ``#`` comment lines directly above each field of a dataclass; a
-    field of the same type right below a commented one, with no comment of
-    its own, shares that one's (``servo_kp`` and ``servo_kd`` under one
-    comment): "See `servo_kp`."."""
+    """The ``#`` comment lines directly above each field of a dataclass (an
+    inherited field's from the base that declares it, unless the class
+    comments it again); a field of the same type right below a commented
+    one, with no comment of its own, shares that one's (``servo_kp`` and
+    ``servo_kd`` under one comment): "See `servo_kp`."."""
+    comments = {}
+    for klass in reversed(cls.__mro__):
+        if dataclasses.is_dataclass(klass):
+            comments.update(_own_field_comments(klass))
+    return comments
+
+
+def _own_field_comments(cls: type) -> dict[str, str]:
+    """`field_comments` of the fields `cls`'s own body declares."""
     source = textwrap.dedent(inspect.getsource(cls))
     lines = source.splitlines()
     (node,) = ast.parse(source).body

@@ -128,6 +128,7 @@ class HjbReachConfig(AvoidLawConfig):
     # diag(Q_q) (6), the joint goal's weights; None: joint_weight on every
     # joint. Scaled by gain², as Q is. Range: each in (0, 1e7].
     joint_q_diag: list[float] | None = None
+    # The weight of every joint when joint_q_diag is null. Range: (0, 1e7].
     joint_weight: float = 10.0
     # (hjb_avoid's, with other defaults: a stall switches the goal's branch
     # instead of escaping tangentially; the arm moves faster in free space,
@@ -140,9 +141,9 @@ class HjbReachConfig(AvoidLawConfig):
     pose_weight: float = 0.0
     # On a stall at an obstacle, give up the goal's IK branch and take the
     # nearest solution on another; the goal moves there over
-    # switch_ramp_time, s (a smoothstep: no jump in the command). Range of
-    # the ramp time: [0, 10] s.
+    # switch_ramp_time, s (a smoothstep: no jump in the command).
     switch_branches: bool = True
+    # The goal's ramp to another branch, s. Range: [0, 10].
     switch_ramp_time: float = 0.5
     # Proximity slow-down: within proximity_distance (m) of an obstacle the
     # feedback is slowed smoothly, to proximity_floor at the inflated

@@ -260,18 +260,18 @@ class FaultConfig:
     dropout_holds_last_command: bool = True
     # Stale target: from this time (s) the target stops updating for
     # target_freeze_duration seconds (the controller sees the last pose and
-    # twist received); null for never. Range: null or [0, 1e6] s, the
-    # duration [0, 1e6] s.
+    # twist received); null for never. Range: null or [0, 1e6].
     target_freeze_time: float | None = None
+    # How long the target stays stale, s. Range: [0, 1e6].
     target_freeze_duration: float = 0.0
     # With a stale target, the arm is stopped (zero command) once the target
     # is older than this, s (MoveIt Servo's incoming-command timeout is
     # 0.1 s), and resumes when it is fresh again. Range: [1e-3, 1e6].
     target_timeout: float = 0.1
     # Target jump: from this time (s) the target position is offset by
-    # target_jump (m, in W); null for never. Range: the time null or
-    # [0, 1e6] s, each component of the jump in [-10, 10] m.
+    # target_jump (m, in W); null for never. Range: null or [0, 1e6].
     target_jump_time: float | None = None
+    # The jump, m in W. Range: each component in [-10, 10].
     target_jump: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
     def any(self) -> bool:

@@ -179,9 +179,11 @@ class SupervisorConfig:
     # Grasp tolerances (the defaults): tool centre point to the
     # (estimated) grasp point, m; tool axis to the grasp orientation, deg;
     # tool velocity relative to the item's, m/s.
-    # Range: [1e-4, 1] m, the angle [1e-3, 180] deg, the speed [1e-4, 5] m/s.
+    # Range: [1e-4, 1] m.
     position_tolerance: float = 0.01
+    # Range: [1e-3, 180] deg.
     orientation_tolerance_deg: float = 5.0
+    # Range: [1e-4, 5] m/s.
     relative_speed_tolerance: float = 0.02
     # The suction cup holds the item only if the true grasp point is this
     # close to the cup's centre when it closes, m (else the grasp is missed
