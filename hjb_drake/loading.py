@@ -448,6 +448,10 @@ def check_range(
     # (A huge int is compared exactly; no float conversion to overflow.)
     if ok and not isinstance(value, bool) and (integer or math.isfinite(value)):
         above = value > lo if lo_open else value >= lo
+        # (-0.0 is below a range from 0 too: numpy refuses it as a scale,
+        # "scale < 0", where a standard deviation goes.)
+        if value == 0 == lo and math.copysign(1.0, value) < 0:
+            above = False
         below = value < hi if hi_open else value <= hi
         if above and below:
             return

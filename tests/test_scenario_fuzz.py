@@ -832,6 +832,48 @@ def test_the_reported_crashes_exit_2_on_the_command_line(cli_results):
         assert not out.exists()
 
 
+# What the fuzz found beyond the reported three, each refused now (it was
+# accepted, then crashed or misled).
+@pytest.mark.parametrize(
+    "name, path, value, message",
+    [
+        # int(inf) in ADP's substep count: OverflowError.
+        (
+            "regulation/adp",
+            "controller.substep_fraction",
+            5e-324,
+            "controller.substep_fraction: must be a number in [0.001, 1], got 5e-324",
+        ),
+        # numpy's normal(scale=-0.0) in the IK retries: "ValueError: scale < 0".
+        (
+            "regulation/stomp",
+            "controller.ik_perturbation",
+            -0.0,
+            "controller.ik_perturbation: must be a number in [0, 3.2], got -0.0",
+        ),
+        # Below what the IK reaches: an exact target called unreachable.
+        (
+            "tracking_circle",
+            "reachability_tolerance",
+            1e-10,
+            "reachability_tolerance: must be a number in [1e-08, 1], got 1e-10",
+        ),
+        # Unchecked with the kinematic plant.
+        (
+            "regulation",
+            "plant.multibody_plant.time_step",
+            math.nan,
+            "plant.multibody_plant.time_step: must be a number in [1e-05, 0.008]",
+        ),
+    ],
+)
+def test_what_the_fuzz_found_is_refused(name, path, value, message):
+    scenario = base(name)
+    set_field(scenario, path, value)
+    with pytest.raises(ScenarioError, match=re.escape(message)):
+        validate(scenario)
+
+
 def test_the_diffik_abort_exits_2_from_the_console_script(tmp_path):
     """The one that killed the process: through ``python -m hjb_drake``,
     as a user runs it."""
