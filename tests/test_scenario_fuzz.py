@@ -97,6 +97,16 @@ def _with_obstacles(controller):
     return scenario
 
 
+def _inside(controller):
+    """The arm deep inside a large sphere (allowed), the collision cost at
+    the top of its ranges: the exponentials of a clearance of -100 m."""
+    scenario = _kinematic(_episode("regulation", controller=controller))
+    scenario.obstacles = [SphereObstacle(center=[0.0, 0.0, 0.5], radius=100.0)]
+    scenario.collision_cost.w = scenario.collision_cost.k = 1e3
+    scenario.allow_start_in_collision = scenario.allow_target_in_collision = True
+    return scenario
+
+
 def _conveyor_with_blackout():
     scenario = load_warehouse_scenario("warehouse.yaml", "conveyor_pick")
     scenario.camera.blackouts = [Blackout(start=0.5, end=1.0)]
@@ -133,6 +143,18 @@ BASES = {
     "table_pick": lambda: load_warehouse_scenario("warehouse.yaml", "table_pick"),
     "conveyor_pick": _conveyor_with_blackout,
 }
+for _name in (
+    "hjb_avoid",
+    "hjb_reach",
+    "adp",
+    "svf_clik",
+    "rnn",
+    "drake_diffik_collision",
+):
+    _config = {"hjb_avoid": HjbAvoidConfig, "hjb_reach": HjbReachConfig}.get(_name)
+    BASES[f"inside/{_name}"] = lambda config=_config or BASELINE_CONFIGS[_name]: (
+        _inside(config())
+    )
 for _name, _config in {
     "hjb": HjbConfig,
     "hjb_avoid": HjbAvoidConfig,
@@ -624,7 +646,7 @@ LARGEST_GAINS = [
     ("regulation/drake_diffik", _BIG + [("controller.orientation_gain", 1e3)]),
     ("obstacles/drake_diffik_collision", _BIG + [("controller.position_gain", 1e3)]),
     ("regulation/adp", _BIG + [("controller.q_diag", [1e7] * 6)]),
-]
+] + [(name, _BIG) for name in BASES if name.startswith("inside/")]
 
 
 @pytest.fixture(scope="module")

@@ -114,6 +114,10 @@ def quadratic_weights(P) -> np.ndarray:
     return np.where(_ROWS == _COLS, 0.5, 1.0) * P[_ROWS, _COLS]
 
 
+# The largest exponent of an obstacle feature's exp(-k d_bo).
+MAX_EXPONENT = 50.0
+
+
 def obstacle_features(
     e, J, sphere_set: SphereSet, centers, radii, k: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -141,7 +145,10 @@ def obstacle_features(
     distances = norms(offsets)
     normals = offsets / np.maximum(distances, 1e-12)[:, :, None]
     clearances = distances - sphere_set.radii[:, None] - radii[None, :]
-    exponentials = np.exp(-k * clearances)  # (m, O)
+    # (Capped: an arm sphere deep inside a large obstacle, k·depth past
+    # ~709, overflowed to inf and the critic's SVD to NaN; e^50 is far
+    # beyond any feature a clearance above -1 m gives at the default k.)
+    exponentials = np.exp(np.minimum(-k * clearances, MAX_EXPONENT))  # (m, O)
     closeness = exponentials.sum(axis=0)  # exp(-k d_o), (O,)
     # ∂d_bo/∂q = n_boᵀ J_pb, (m, O, n).
     clearance_rows = np.einsum("moi,min->mon", normals, sphere_set.jacobians)
