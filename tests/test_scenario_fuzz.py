@@ -31,6 +31,8 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import DiagramBuilder
 
 from hjb_drake.apps.episode.scenario import (
     Scenario,
@@ -49,6 +51,7 @@ from hjb_drake.control.baselines import BASELINE_CONFIGS
 from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig, HjbReachConfig
 from hjb_drake.loading import ScenarioError
 from hjb_drake.sim.configs import (
+    MULTIBODY_PLANT_CHOICES,
     BoxObstacle,
     CylinderObstacle,
     IdealVelocityDriver,
@@ -894,6 +897,21 @@ def test_what_the_fuzz_found_is_refused(name, path, value, message):
     set_field(scenario, path, value)
     with pytest.raises(ScenarioError, match=re.escape(message)):
         validate(scenario)
+
+
+def test_drakes_plant_names_are_checked_before_building():
+    """A name Drake's AddMultibodyPlant refuses (a RuntimeError and a
+    traceback after loading, before) is refused naming the field; every
+    name allowed builds."""
+    for name, choices in MULTIBODY_PLANT_CHOICES.items():
+        scenario = base("regulation/dynamic")
+        setattr(scenario.plant.multibody_plant, name, "foo")
+        with pytest.raises(ScenarioError, match=f"plant.multibody_plant.{name}: "):
+            validate(scenario)
+        for choice in choices:
+            config = MultibodyPlantConfig(time_step=0.001)
+            setattr(config, name, choice)
+            AddMultibodyPlant(config, DiagramBuilder())
 
 
 def test_the_diffik_abort_exits_2_from_the_console_script(tmp_path):

@@ -79,7 +79,8 @@ class PlantConfig:
     # Drake's MultibodyPlantConfig of the simulated plant; its time_step is
     # the servo-driven plant's discrete step, s (it must divide the control
     # period). Range: time_step [1e-5, control_period], penetration_allowance
-    # and stiction_tolerance (0, 1], sap_near_rigid_threshold [0, 1e3].
+    # and stiction_tolerance (0, 1], sap_near_rigid_threshold [0, 1e3]; the
+    # names one of Drake's (sim.configs.MULTIBODY_PLANT_CHOICES).
     multibody_plant: MultibodyPlantConfig = field(
         default_factory=_default_multibody_plant
     )
@@ -382,6 +383,14 @@ def validate_duration(
 
 # The discrete plant's smallest time step, s.
 MIN_TIME_STEP = 1e-5
+# What Drake's MultibodyPlantConfig's names may be (another is a
+# RuntimeError from AddMultibodyPlant, after loading; "tamsi", deprecated in
+# drake 1.51, is gone from 1.58).
+MULTIBODY_PLANT_CHOICES = {
+    "contact_model": ("point", "hydroelastic", "hydroelastic_with_fallback"),
+    "discrete_contact_approximation": ("", "sap", "similar", "lagged"),
+    "contact_surface_representation": ("triangle", "polygon"),
+}
 
 
 def validate_plant(plant: PlantConfig, control_period: float) -> None:
@@ -405,6 +414,13 @@ def validate_plant(plant: PlantConfig, control_period: float) -> None:
                 f"({control_period} / {time_step} = {steps:.4g})"
             )
     multibody = plant.multibody_plant
+    for name, choices in MULTIBODY_PLANT_CHOICES.items():
+        if getattr(multibody, name) not in choices:
+            raise ScenarioError(
+                f"plant.multibody_plant.{name}: must be one of "
+                f"{', '.join(repr(c) for c in choices)}, got "
+                f"{getattr(multibody, name)!r}"
+            )
     for name in ("penetration_allowance", "stiction_tolerance"):
         check_range(
             getattr(multibody, name),
