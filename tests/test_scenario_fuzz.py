@@ -359,10 +359,7 @@ def names_a_mutated_field(message, mutations):
             return True
         if path.startswith(field) and path[len(field) : len(field) + 1] in (".", "["):
             return True
-    # The period bounds the duration and the plant's step.
-    return "control_period" in message and any(
-        path == "control_period" for path, _ in mutations
-    )
+    return False
 
 
 def check_refusal(exc, mutations):
