@@ -26,6 +26,7 @@ import subprocess
 import sys
 import types
 import typing
+import warnings
 from pathlib import Path
 
 import pytest
@@ -181,10 +182,14 @@ def base(name):
 
 
 def validate(scenario):
-    if isinstance(scenario, WarehouseScenario):
-        validate_warehouse_scenario(scenario)
-    else:
-        validate_scenario(scenario)
+    """The validator of the scenario's kind. (A mutated quaternion warns that
+    it is normalized: expected here, kept out of the test output.)"""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "start.pose|target", UserWarning)
+        if isinstance(scenario, WarehouseScenario):
+            validate_warehouse_scenario(scenario)
+        else:
+            validate_scenario(scenario)
 
 
 # ---------------------------------------------------------------------------
@@ -556,8 +561,6 @@ def _runnable(mutations):
 def run_batch(batch_file):
     """Runs each case of a JSON batch (base, mutations) for a few control
     periods; prints one JSON line per case: ok, or the exception."""
-    import warnings
-
     from hjb_drake.apps.episode.preflight import PreflightError
     from hjb_drake.apps.episode.run import run_scenario
     from hjb_drake.apps.warehouse.run import run_warehouse
