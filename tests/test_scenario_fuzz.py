@@ -899,6 +899,25 @@ def test_what_the_fuzz_found_is_refused(name, path, value, message):
         validate(scenario)
 
 
+@pytest.mark.parametrize(
+    "name, path, entry",
+    [
+        ("regulation", "obstacles", SphereObstacle(center=[5.0, 5.0, 5.0])),
+        ("table_pick", "table.items", None),
+        ("conveyor_pick", "camera.blackouts", Blackout(start=1.0, end=2.0)),
+        ("table_pick", "supervisor.box_slots", [0.0, 0.0]),
+    ],
+)
+def test_the_lists_of_entries_are_bounded(name, path, entry):
+    scenario = base(name)
+    entries = get_field(scenario, path)
+    set_field(scenario, path, [entry or entries[0]] * 1000)
+    validate(scenario)
+    set_field(scenario, path, [entry or entries[0]] * 1001)
+    with pytest.raises(ScenarioError, match=re.escape(f"{path}: at most 1000 entries")):
+        validate(scenario)
+
+
 def test_drakes_plant_names_are_checked_before_building():
     """A name Drake's AddMultibodyPlant refuses (a RuntimeError and a
     traceback after loading, before) is refused naming the field; every

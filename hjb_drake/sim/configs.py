@@ -319,6 +319,16 @@ ANGLE_LIMIT_DEG = 360.0
 QUATERNION_ELEMENT_LIMIT = 2.0
 
 
+# The most entries a scenario's list may hold (obstacles, items, blackouts,
+# places in the box).
+MAX_ENTRIES = 1000
+
+
+def check_length(entries, limit: int, path: str) -> None:
+    if len(entries) > limit:
+        raise ScenarioError(f"{path}: at most {limit} entries, got {len(entries)}")
+
+
 def check_seed(value, path: str) -> None:
     check_range(value, 0, MAX_SEED, path, integer=True)
 

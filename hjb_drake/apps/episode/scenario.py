@@ -45,6 +45,7 @@ from hjb_drake.loading import (
     unit_quaternion,
 )
 from hjb_drake.sim.configs import (
+    MAX_ENTRIES,
     CollisionCostConfig,
     CommandStageConfig,
     FaultConfig,
@@ -52,6 +53,7 @@ from hjb_drake.sim.configs import (
     PlantConfig,
     SphereObstacle,
     check_joint_angles,
+    check_length,
     check_position,
     check_quaternion_elements,
     check_rpy_deg,
@@ -156,7 +158,8 @@ class Scenario:
     command_stage: CommandStageConfig = field(default_factory=CommandStageConfig)
     start: StartConfig = field(default_factory=StartConfig)
     target: FixedTarget | CircularTarget = field(default_factory=FixedTarget)
-    # Spheres (untagged), !BoxObstacle or !CylinderObstacle entries.
+    # Spheres (untagged), !BoxObstacle or !CylinderObstacle entries; at
+    # most 1000.
     obstacles: list[Obstacle] = field(default_factory=list)
     collision_cost: CollisionCostConfig = field(default_factory=CollisionCostConfig)
     # Tool offset from the tool0 flange to the controlled point, in tool0, m.
@@ -304,6 +307,7 @@ def validate_scenario(scenario: Scenario) -> None:
             raise ScenarioError("target.normal: must be nonzero")
         orientation_wxyz(target.quaternion_xyzw, target.rpy_deg, "target")
 
+    check_length(scenario.obstacles, MAX_ENTRIES, "obstacles")
     for i, obstacle in enumerate(scenario.obstacles):
         validate_obstacle(obstacle, f"obstacles[{i}]")
         moving = any(v != 0.0 for v in obstacle.velocity)

@@ -80,7 +80,8 @@ class CameraConfig:
     # Probability that a frame is lost (independently per frame).
     # Range: [0, 1].
     dropout_probability: float = 0.0
-    # Scripted intervals (of capture time) in which every frame is lost.
+    # Scripted intervals (of capture time) in which every frame is lost; at
+    # most 1000.
     blackouts: list[Blackout] = field(default_factory=list)
     # Seed of the noise and the dropouts (deterministic per seed).
     # Range: a whole number in [0, 2147483646].
@@ -142,6 +143,7 @@ def _default_table_items() -> list:
 class TableConfig:
     """The table case's items (static targets, picked in order)."""
 
+    # The items, picked in order; at most 1000.
     items: list[TableItem] = field(default_factory=_default_table_items)
     # Height of every item (its top face is its grasp point), m.
     # Range: [1e-3, 1] m.

@@ -34,6 +34,7 @@ from hjb_drake.loading import (
     unit_quaternion,
 )
 from hjb_drake.sim.configs import (
+    MAX_ENTRIES,
     MAX_LONG_DURATION,
     QUATERNION_ELEMENT_LIMIT,
     CollisionCostConfig,
@@ -42,6 +43,7 @@ from hjb_drake.sim.configs import (
     IdealVelocityDriver,
     PlantConfig,
     check_joint_angles,
+    check_length,
     check_position,
     check_seed,
     check_time,
@@ -157,6 +159,7 @@ def _grasp_quaternion(value, path: str) -> None:
 
 
 def _validate_table(table) -> None:
+    check_length(table.items, MAX_ENTRIES, "table.items")
     for i, item in enumerate(table.items):
         check_position(item.position, f"table.items[{i}].position")
     check_range(table.item_height, 1e-3, 1.0, "table.item_height", unit="m")
@@ -209,6 +212,7 @@ def _validate_camera(camera) -> None:
         camera.position_noise_std, 0.0, 1.0, "camera.position_noise_std", unit="m"
     )
     check_range(camera.dropout_probability, 0.0, 1.0, "camera.dropout_probability")
+    check_length(camera.blackouts, MAX_ENTRIES, "camera.blackouts")
     for i, blackout in enumerate(camera.blackouts):
         check_time(blackout.start, f"camera.blackouts[{i}].start")
         check_time(blackout.end, f"camera.blackouts[{i}].end")
@@ -283,10 +287,7 @@ def _validate_supervisor(supervisor) -> None:
     slots = supervisor.box_slots
     if not slots:
         raise ScenarioError("supervisor.box_slots: at least one place is needed")
-    if len(slots) > 1000:
-        raise ScenarioError(
-            f"supervisor.box_slots: at most 1000 places, got {len(slots)}"
-        )
+    check_length(slots, MAX_ENTRIES, "supervisor.box_slots")
     for i, slot in enumerate(slots):
         check_vector(slot, 2, f"supervisor.box_slots[{i}]", lo=-2.0, hi=2.0, unit="m")
     if supervisor.home is not None:
