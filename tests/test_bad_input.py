@@ -281,7 +281,7 @@ def _set(obj, dotted: str, value):
         ),
         ("control_period", 0.0, "control_period: must be a number in [0.001, 0.1] s"),
         ("control_period", 1e-6, "control_period: must be a number in [0.001, 0.1] s"),
-        ("controller.gain", -1.0, "controller.gain: must be a number in (0, 100]"),
+        ("controller.gain", -1.0, "controller.gain: must be a number in (0, 1000]"),
         ("controller.gain", float("nan"), "controller.gain: must be a number in"),
         ("controller.law", "hjb_avoidd", "controller.law: no longer a field"),
         ("controller.period", 0.0, "controller.period: no longer a field"),
@@ -403,7 +403,7 @@ def test_a_long_duration_runs_when_allowed():
     [
         ("duration", -1.0, "duration: must be a number in (0, 1e+06] s, got -1.0"),
         ("control_period", 0.5, "control_period: must be a number in [0.001, 0.1]"),
-        ("controller.gain", 0.0, "controller.gain: must be a number in (0, 100]"),
+        ("controller.gain", 0.0, "controller.gain: must be a number in (0, 1000]"),
         ("table.item_heigth", 0.1, "table.item_heigth: unknown field"),
         (
             "command_stage.acceleration_limits",

@@ -49,7 +49,12 @@ from hjb_drake.apps.warehouse.scenario import (
 )
 from hjb_drake.cli.schema import field_comments
 from hjb_drake.control.baselines import BASELINE_CONFIGS
-from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig, HjbReachConfig
+from hjb_drake.control.configs import (
+    MAX_GAIN,
+    HjbAvoidConfig,
+    HjbConfig,
+    HjbReachConfig,
+)
 from hjb_drake.loading import ScenarioError
 from hjb_drake.sim.configs import (
     MULTIBODY_PLANT_CHOICES,
@@ -640,7 +645,7 @@ def _run_in_subprocess(accepted, tmp_path):
 # At the top of their ranges, the gains and weights multiply to finite
 # numbers: Q gain² (the reported OverflowError's product) and DiffIK's
 # gain K (its LinearConstraint's A, the reported abort) run.
-_BIG = [("controller.gain", 100.0)]
+_BIG = [("controller.gain", MAX_GAIN)]
 LARGEST_GAINS = [
     ("regulation/hjb", _BIG + [("controller.q_diag", [1e7] * 6)]),
     ("regulation", _BIG + [("controller.joint_q_diag", [1e7] * 6)]),
@@ -780,7 +785,7 @@ def _reported_command(controller, out):
 def _reported_line(controller):
     return (
         f"error: after --set controller={controller} {{gain: 1e308}}: "
-        "controller.gain: must be a number in (0, 100], got 1e+308"
+        "controller.gain: must be a number in (0, 1000], got 1e+308"
     )
 
 
@@ -843,7 +848,9 @@ def test_a_gain_of_1e308_is_refused_in_a_file(tmp_path, controller):
     )
     with pytest.raises(
         ScenarioError,
-        match=re.escape("s: controller.gain: must be a number in (0, 100], got 1e+308"),
+        match=re.escape(
+            "s: controller.gain: must be a number in (0, 1000], got 1e+308"
+        ),
     ):
         load_scenario(str(path), "s")
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from hjb_drake.benchmark.episodes import Method, Protocol, run_episode
 from hjb_drake.benchmark.tasks import RegulationTask
+from hjb_drake.control.configs import MAX_GAIN
 
 
 @dataclass
@@ -57,7 +58,7 @@ def calibrate_gain(
     *,
     tolerance: float = 0.05,
     max_evaluations: int = 10,
-    gain_range: tuple[float, float] = (1e-3, 1e3),
+    gain_range: tuple[float, float] = (1e-3, MAX_GAIN),
 ) -> CalibrationResult:
     """Finds the gain whose median convergence time is `target_time` within
     `tolerance` (relative), or the closest one found."""

@@ -58,7 +58,7 @@ class HjbLawConfig:
     r_diag: list[float] | None = None
     # Speed scale: Q is multiplied by gain², so the feedback speed
     # sqrt(eᵀQe/R) by gain (the benchmark's calibration sets it). Range:
-    # (0, 100] (every controller's gain).
+    # (0, 1000] (every controller's gain).
     gain: float = 1.0
     # Sampled-data guard: the feedback is scaled so that one control period
     # removes at most this fraction of any error mode (see
@@ -168,11 +168,12 @@ ControllerConfig = (
 )
 
 
-# Every controller's speed scale: at most 100 times its default speed (the
-# gains grow as gain or gain²; the sampled loop and the arm's limits bind
-# long before). With q_diag (and joint_q_diag) at most 1e7, Q gain² stays
-# below 1e11, and sqrt(eᵀQe/R) with R >= 1e-3 far from overflow.
-MAX_GAIN = 100.0
+# Every controller's speed scale: at most 1000 times its default speed, the
+# range the benchmark's calibration searches (the gains grow as gain or
+# gain²; the sampled loop and the arm's limits bind long before). With
+# q_diag (and joint_q_diag) at most 1e7, Q gain² stays below 1e13, and
+# sqrt(eᵀQe/R) with R >= 1e-3 far from overflow.
+MAX_GAIN = 1000.0
 MAX_Q = 1e7
 MIN_R, MAX_R = 1e-3, 1e3
 

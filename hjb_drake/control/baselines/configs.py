@@ -18,7 +18,7 @@ class RrtKdlConfig:
 
     # Speed scale: the timed path lasts 1/gain as long, the feedback gains
     # grow with it (see PlannedMotionController).
-    # Range: (0, 100].
+    # Range: (0, 1000].
     gain: float = 1.0
     # Seed of OMPL's sampler (set as seed + 1: OMPL refuses 0) and of the
     # IK's perturbed retries.
@@ -85,7 +85,7 @@ class StompConfig:
 
     # Speed scale: the timed path lasts 1/gain as long, the feedback gains
     # grow with it (see PlannedMotionController).
-    # Range: (0, 100].
+    # Range: (0, 1000].
     gain: float = 1.0
     # Seed of the rollouts' noise and of the IK's perturbed retries.
     # Range: a whole number in [0, 2147483646].
@@ -162,7 +162,7 @@ class AdpConfig:
     # gain, so the closed loop (rate about σ(J) sqrt(Q/R)) runs gain times
     # faster. The sampled loop (125 Hz) stays clean up to about gain 3; at
     # gain 4 the fast modes overshoot every tick and the command chatters.
-    # Range: (0, 100].
+    # Range: (0, 1000].
     gain: float = 1.0
     # diag(Q) of the running cost at gain 1: position (1/m²) then orientation.
     # Range: each in (0, 1e7].
@@ -206,7 +206,7 @@ class DrakeDiffIkConfig:
 
     # Scales the feedback gains: V = -gain K e + Ẋ_r, so the error decays
     # gain times faster (until a limit scales V down).
-    # Range: (0, 100].
+    # Range: (0, 1000].
     gain: float = 1.0
     # Feedback gain K at gain 1 on the position error, 1/s.
     # Range: [1e-3, 1e3].
@@ -249,7 +249,7 @@ class DrakeDiffIkConfig:
 class SvfClikConfig:
     # Scales the convergence rate: K = gain · feedback_rate (larger = faster,
     # proportionally, until the joint-velocity limits bind).
-    # Range: (0, 100].
+    # Range: (0, 1000].
     gain: float = 1.0
     # Pose feedback rate at gain 1, 1/s: the error decays as exp(−K t).
     # Range: [1e-3, 1e3].
@@ -291,7 +291,7 @@ class SvfClikConfig:
 class RnnConfig:
     # Scales the convergence rate: K = gain · feedback_rate (larger = faster,
     # proportionally, until the joint-velocity limits bind).
-    # Range: (0, 100].
+    # Range: (0, 1000].
     gain: float = 1.0
     # Pose feedback rate at gain 1, 1/s.
     # Range: [1e-3, 1e3].
@@ -347,7 +347,7 @@ class DrakeDiffIkCollisionConfig:
     handles_any_obstacle: ClassVar[bool] = True
 
     # Scales the feedback gains: V = -gain K e + Ẋ_r.
-    # Range: (0, 100].
+    # Range: (0, 1000].
     gain: float = 1.0
     # Feedback gain K at gain 1 on the position error, 1/s.
     # Range: [1e-3, 1e3].
