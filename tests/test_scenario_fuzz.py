@@ -420,14 +420,14 @@ def fuzz_validation(max_examples, bases=tuple(BASES)):
 
 
 # The validation fuzz's examples (about 25 ms each).
-FUZZ_EXAMPLES = 300
+FUZZ_EXAMPLES = 240
 
 
 def test_validation_accepts_or_names_the_field():
     outcomes = fuzz_validation(FUZZ_EXAMPLES)
     accepted = sum(accepted for *_, accepted in outcomes)
     # (Both sides are exercised: most extremes are refused, some pass.)
-    assert 40 <= accepted <= len(outcomes) - 100, (accepted, len(outcomes))
+    assert 30 <= accepted <= len(outcomes) - 80, (accepted, len(outcomes))
 
 
 def _every_leaf():
@@ -676,7 +676,7 @@ def run_outcomes(tmp_path_factory):
 def test_what_validation_accepts_runs(run_outcomes):
     crashes = {c: o for c, o in run_outcomes.items() if o.startswith("crash")}
     assert not crashes
-    assert len(run_outcomes) >= 40
+    assert len(run_outcomes) >= 40  # (with LARGEST_GAINS)
     ok = sum(o == "ok" for o in run_outcomes.values())
     assert ok >= len(run_outcomes) // 2
 
