@@ -251,10 +251,10 @@ def _validate_avoid(controller: AvoidLawConfig) -> None:
 
 
 def validate_any_controller(controller) -> None:
-    """Raises ScenarioError naming the first invalid field of any
-    controller entry (the fields every controller has, then the HJB
-    configs' own)."""
-    check_range(controller.gain, 0.0, MAX_GAIN, "controller.gain", lo_open=True)
+    """Raises ScenarioError naming the first invalid field of one of this
+    package's controller entries (the HJB configs' own fields, or a
+    baseline's; the gain, which every controller has, is checked by
+    `hjb_drake.control.registry.validate_controller`)."""
     if isinstance(controller, HjbLawConfig):
         validate_hjb(controller)
     else:

@@ -345,12 +345,14 @@ def controller_label(config) -> str:
 
 def validate_controller(config) -> None:
     """Raises ScenarioError naming the first invalid field of a
-    ``controller`` entry: an unregistered type, a gain that is no positive
-    number, then the spec's own checks."""
-    from hjb_drake.loading import check_positive
+    ``controller`` entry: an unregistered type, a gain outside (0,
+    MAX_GAIN] (every controller's speed scale, what calibration searches),
+    then the spec's own checks."""
+    from hjb_drake.control.configs import MAX_GAIN
+    from hjb_drake.loading import check_range
 
     spec = spec_for(config)
-    check_positive(config.gain, "controller.gain")
+    check_range(config.gain, 0.0, MAX_GAIN, "controller.gain", lo_open=True)
     if spec.validate is not None:
         spec.validate(config)
 
