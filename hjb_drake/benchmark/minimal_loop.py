@@ -31,6 +31,8 @@ from hjb_drake.sim.configs import PlantConfig
 class MinimalHjbController(LeafSystem):
     """Eq. (16) at a fixed rate, and nothing else."""
 
+    __slots__ = ()
+
     def __init__(
         self, plant: MultibodyPlant, X_WR: RigidTransform, Q, R, period, input_size
     ):

@@ -187,6 +187,8 @@ class MeshcatOverlay(LeafSystem):
     initialization, like a MeshcatVisualizer's).
     """
 
+    __slots__ = ()
+
     def __init__(self, meshcat: Meshcat, *, publish_period: float = 1.0 / 32.0):
         super().__init__()
         self._meshcat = meshcat

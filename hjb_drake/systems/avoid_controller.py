@@ -127,6 +127,8 @@ class HjbAvoidController(JointVelocityController):
         velocity_limits: joint-velocity limits (n,), the plant's by default.
     """
 
+    __slots__ = ()
+
     saturates_itself = True
     compiled_kinematics = True
     # (EscapeMemory is a NamedTuple, replaced at each tick; hjb_reach's

@@ -79,6 +79,8 @@ class HjbController(JointVelocityController):
             written.
     """
 
+    __slots__ = ()
+
     carries_memory = False
     saturates_itself = True
 

@@ -54,6 +54,8 @@ class TargetFault(LeafSystem):
         jump: the step (3,), m.
     """
 
+    __slots__ = ()
+
     def __init__(
         self,
         *,
@@ -156,6 +158,8 @@ class StaleTargetGuard(LeafSystem):
         period: the control period, s.
     """
 
+    __slots__ = ()
+
     def __init__(self, num_positions: int, timeout: float, period: float):
         super().__init__()
         self._n = int(num_positions)
@@ -215,6 +219,8 @@ class CommandJitter(LeafSystem):
         period: the control period T, s.
         std: σ, s.
     """
+
+    __slots__ = ()
 
     def __init__(self, num_positions: int, period: float, std: float):
         super().__init__()
@@ -277,6 +283,8 @@ class CommandDropout(LeafSystem):
         probability: p.
         hold: keep the last received command (True) or send zero.
     """
+
+    __slots__ = ()
 
     def __init__(
         self, num_positions: int, period: float, probability: float, hold: bool = True
@@ -344,6 +352,8 @@ class CommandLatency(LeafSystem):
         period: the control period, s.
         steps: k >= 1.
     """
+
+    __slots__ = ()
 
     def __init__(self, num_positions: int, period: float, steps: int):
         super().__init__()

@@ -65,6 +65,8 @@ class JointVelocityIntegrator(Diagram):
         position_limits: optional (lower, upper) joint limits.
     """
 
+    __slots__ = ()
+
     def __init__(
         self,
         num_positions: int,

@@ -61,6 +61,8 @@ class CollisionCostObserver(LeafSystem):
             proximity geometry that is not an obstacle's when None).
     """
 
+    __slots__ = ()
+
     def __init__(
         self,
         kinematics: ArmKinematics,

@@ -51,6 +51,8 @@ class ObstacleGeometry(LeafSystem):
         obstacles: the scenario's obstacles (spheres, boxes, cylinders).
     """
 
+    __slots__ = ()
+
     def __init__(self, scene_graph: SceneGraph, obstacles: Sequence):
         super().__init__()
         self._obstacles = list(obstacles)

@@ -61,6 +61,8 @@ class HjbReachController(HjbAvoidController):
         **options: ``HjbAvoidController``'s keyword arguments.
     """
 
+    __slots__ = ()
+
     law_name = "hjb_reach"
 
     def __init__(

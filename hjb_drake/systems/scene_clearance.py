@@ -42,6 +42,8 @@ class SceneClearanceObserver(LeafSystem):
         max_distance: the query's cut-off, m.
     """
 
+    __slots__ = ()
+
     def __init__(
         self,
         arm_geometry_ids: Sequence[GeometryId],

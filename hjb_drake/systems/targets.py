@@ -28,6 +28,8 @@ class FixedPoseSource(LeafSystem):
         X_r: the target pose vector; its quaternion is validated.
     """
 
+    __slots__ = ()
+
     def __init__(self, X_r):
         super().__init__()
         self._path = FixedPath(X_r)
@@ -75,6 +77,8 @@ class CircularTrajectorySource(LeafSystem):
     Args: those of ``CirclePath`` (center, radius, angular_speed, normal,
     quaternion_wxyz, phase).
     """
+
+    __slots__ = ()
 
     def __init__(
         self, center, radius, angular_speed, normal, quaternion_wxyz, phase=0.0

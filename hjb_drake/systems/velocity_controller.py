@@ -141,6 +141,8 @@ class JointVelocityController(LeafSystem):
     (which the simulator would copy at every tick).
     """
 
+    __slots__ = ()
+
     # Whether `compute` carries memory from tick to tick.
     carries_memory = True
     # Whether `compute` never changes a memory in place (it returns new

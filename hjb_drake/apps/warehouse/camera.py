@@ -70,6 +70,8 @@ class ItemCamera(LeafSystem):
         config: rate, latency, noise, dropouts and seed.
     """
 
+    __slots__ = ()
+
     def __init__(self, config: CameraConfig | None = None):
         super().__init__()
         self._config = config or CameraConfig()
@@ -218,6 +220,8 @@ class ConstantVelocityKalmanFilter(LeafSystem):
     Args:
         config: period, noises, prior, timeout and reset distance.
     """
+
+    __slots__ = ()
 
     def __init__(self, config: EstimatorConfig | None = None):
         super().__init__()

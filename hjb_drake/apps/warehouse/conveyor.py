@@ -213,6 +213,8 @@ class ConveyorTargetSource(LeafSystem):
         config: the belt and its items (defaults: the conveyor scene's belt).
     """
 
+    __slots__ = ()
+
     def __init__(self, config: ConveyorConfig | None = None):
         super().__init__()
         self._belt = Belt.from_config(config or ConveyorConfig())

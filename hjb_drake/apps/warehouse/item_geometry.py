@@ -46,6 +46,8 @@ class ItemGeometry(LeafSystem):
         size: the items' box (x, y, height), m.
     """
 
+    __slots__ = ()
+
     def __init__(
         self, scene_graph: SceneGraph, num_items: int, size=(0.06, 0.06, 0.05)
     ):

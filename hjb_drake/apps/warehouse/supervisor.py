@@ -97,6 +97,8 @@ class PickPlaceSupervisor(LeafSystem):
         period: the update period, s (the controller's).
     """
 
+    __slots__ = ()
+
     def __init__(
         self,
         kinematics: ArmKinematics,

@@ -44,6 +44,8 @@ class TableItemSource(LeafSystem):
         grasp_quaternion_wxyz: the tool's orientation at the grasp.
     """
 
+    __slots__ = ()
+
     def __init__(self, layout: TableLayout, grasp_quaternion_wxyz):
         super().__init__()
         if layout.num_items == 0:

@@ -305,6 +305,8 @@ class AdpController(JointVelocityController):
         spheres: the arm's collision spheres (needed only with obstacles).
     """
 
+    __slots__ = ()
+
     # (Its memory, a frozen dataclass, is built anew every tick.)
     memory_is_immutable = True
 

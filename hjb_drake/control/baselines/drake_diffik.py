@@ -151,6 +151,8 @@ class DrakeDiffIkController(JointVelocityController):
         config: the parameters.
     """
 
+    __slots__ = ()
+
     # (Its memory, a frozen dataclass, is built anew every tick.)
     memory_is_immutable = True
 

@@ -178,6 +178,8 @@ class DrakeDiffIkCollisionController(JointVelocityController):
         obstacles: the scenario's obstacles (sphere, box, cylinder).
     """
 
+    __slots__ = ()
+
     # (Its memory, a frozen dataclass, is built anew every tick.)
     memory_is_immutable = True
 

@@ -770,6 +770,8 @@ class PlannedMotionController(JointVelocityController):
             above which the controller plans again.
     """
 
+    __slots__ = ()
+
     # (Its memory, a frozen dataclass, is replaced when it plans again, never
     # changed in place.)
     memory_is_immutable = True

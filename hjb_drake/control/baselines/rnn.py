@@ -308,6 +308,8 @@ class RnnController(JointVelocityController):
         spheres: the arm's collision spheres (needed when obstacles exist).
     """
 
+    __slots__ = ()
+
     # (Its memory, a frozen dataclass, is built anew every tick.)
     memory_is_immutable = True
 

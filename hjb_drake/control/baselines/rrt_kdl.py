@@ -247,6 +247,8 @@ class RrtKdlController(PlannedMotionController):
         period: the control period, s (keyword).
     """
 
+    __slots__ = ()
+
     def validity_checker(self, q_start, q_goal) -> Callable[[np.ndarray], bool]:
         """The state validity the planner uses for a start and goal: inside
         the joint limits and clear of the obstacles by ``clearance_floor``."""

@@ -245,6 +245,8 @@ class StompController(PlannedMotionController):
         period: the control period, s (keyword).
     """
 
+    __slots__ = ()
+
     def state_costs(self, trajectories: np.ndarray) -> np.ndarray:
         """The weighted obstacle cost of each free waypoint (K, N-2)."""
         config = self._config

@@ -218,6 +218,8 @@ class SvfClikController(JointVelocityController):
         spheres: the arm's collision spheres (needed when obstacles exist).
     """
 
+    __slots__ = ()
+
     # (No memory: the context then holds no abstract state for the
     # simulator to copy at every tick.)
     carries_memory = False
