@@ -12,6 +12,7 @@ that grew, what refers to each diagram left alive (types, two levels up)."""
 import gc
 import json
 import sys
+import typing
 import warnings
 
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
@@ -20,12 +21,19 @@ from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import load_scenario
 from hjb_drake.apps.warehouse.run import run_warehouse
 from hjb_drake.apps.warehouse.scenario import load_warehouse_scenario
-from hjb_drake.control.configs import HjbAvoidConfig
-from hjb_drake.systems.callbacks import pydrake_frees_python_systems
+from hjb_drake.benchmark.episodes import Protocol
+from hjb_drake.benchmark.jobs import Job, JobContext, run_job
+from hjb_drake.benchmark.methods import KNOWN_METHODS, make_method
+from hjb_drake.benchmark.tasks import CASES as BENCHMARK_CASES
+from hjb_drake.benchmark.tasks import SamplingConfig, generate_task_set
+from hjb_drake.control.configs import ControllerConfig
+from hjb_drake.geometry.arm_spheres import make_arm_spheres
+from hjb_drake.model.arm import make_kinematics_plant
+from hjb_drake.model.kinematics import ArmKinematics
 
 
 class _Probe(LeafSystem):
-    pass
+    __slots__ = ()
 
 
 def _collect() -> None:
@@ -59,12 +67,34 @@ def _referrers(obj, ignore: set, depth: int = 3) -> list:
     return found
 
 
-def _episode(name: str, controller=None):
+def _episode(name: str, controller=None, plant_mode: str | None = None):
     scenario = load_scenario("scenarios.yaml", name)
     scenario.duration = 0.1
     if controller is not None:
         scenario.controller = controller
+    if plant_mode is not None:
+        scenario.plant.mode = plant_mode
     return lambda: run_scenario(scenario)
+
+
+def _benchmark_jobs():
+    # Each run: one job of every benchmark method, each on its own case,
+    # as the benchmark runner runs them in a worker process.
+    kinematics = ArmKinematics(make_kinematics_plant())
+    task_set = generate_task_set(kinematics, make_arm_spheres(), SamplingConfig())
+    protocol = Protocol(num_trials=1, regulation_duration=0.1, tracking_duration=0.1)
+    methods = [make_method(name) for name in KNOWN_METHODS]
+    context = JobContext(methods, task_set, protocol)
+    jobs = [
+        Job(m, BENCHMARK_CASES[m % len(BENCHMARK_CASES)], 0, 0)
+        for m in range(len(methods))
+    ]
+
+    def run():
+        for job in jobs:
+            run_job(context, job)
+
+    return run
 
 
 def _pick(name: str):
@@ -89,13 +119,18 @@ def _keeping():
 CASES = {
     "kept_alive": _keeping,
     "regulation": lambda: _episode("regulation"),
-    "regulation_obstacle": lambda: _episode("regulation_obstacle"),
-    "regulation_obstacle_hjb_avoid": lambda: _episode(
-        "regulation_obstacle", HjbAvoidConfig()
-    ),
+    "regulation_dynamic": lambda: _episode("regulation", plant_mode="dynamic"),
     "tracking_circle": lambda: _episode("tracking_circle"),
+    # Every controller kind a scenario can name.
+    **{
+        f"regulation_obstacle_{config.__name__}": (
+            lambda config=config: _episode("regulation_obstacle", config())
+        )
+        for config in typing.get_args(ControllerConfig)
+    },
     "table_pick": lambda: _pick("table_pick"),
     "conveyor_pick": lambda: _pick("conveyor_pick"),
+    "benchmark_jobs": _benchmark_jobs,
 }
 
 
@@ -116,9 +151,7 @@ def measure(case: str) -> dict:
 def main(cases: list[str]) -> None:
     warnings.simplefilter("ignore")
     results = {case: measure(case) for case in cases}
-    print(
-        json.dumps({"frees_diagrams": pydrake_frees_python_systems(), "cases": results})
-    )
+    print(json.dumps({"cases": results}))
 
 
 if __name__ == "__main__":

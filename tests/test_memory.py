@@ -1,34 +1,48 @@
-"""An episode's diagram is freed once the run is over: nothing of ours keeps
-it alive (a held CacheEntry, a bound method as an abstract port's or a
-cache entry's calc, a GeometryId returned by the plant each did on drake
-1.58, 2.1 MB an episode; on drake 1.51 with Python 3.10, a bound method as
-a vector output port's calc too). Where pydrake keeps even a bare Python
-system alive (drake 1.51 on Python 3.11), there is nothing to test.
+"""An episode's diagram is freed once the run is over, on every path a user
+drives from Python (both plants, every controller kind, the warehouse, a
+benchmark job): nothing keeps it alive. What did, 2.1 MB an episode: a
+held CacheEntry, a bound method as an abstract port's or a cache entry's
+calc, a GeometryId returned by the plant (each on drake 1.58); a bound
+method as a vector output port's calc (drake 1.51 with Python 3.10); and on
+drake 1.51 with Python 3.11, any system class without ``__slots__``
+(hjb_drake.systems.callbacks says why).
 
 The counts come from a process of their own (tests/memory_probe.py), so
 that what earlier tests of the suite left alive does not count."""
 
 import ast
+import importlib
 import json
+import pkgutil
 import subprocess
 import sys
+import typing
 from pathlib import Path
 
 import pytest
+from pydrake.systems.framework import Diagram, LeafSystem
+
+import hjb_drake
+from hjb_drake.control.configs import ControllerConfig
+from hjb_drake.systems.callbacks import keeps_diagram_alive
 
 PROBE = Path(__file__).with_name("memory_probe.py")
 CASES = [
     "regulation",
-    "regulation_obstacle",
-    "regulation_obstacle_hjb_avoid",
+    "regulation_dynamic",
     "tracking_circle",
+    *(
+        f"regulation_obstacle_{config.__name__}"
+        for config in typing.get_args(ControllerConfig)
+    ),
     "table_pick",
     "conveyor_pick",
+    "benchmark_jobs",
 ]
 
 
-def _probe(cases: list[str]) -> tuple[bool, dict]:
-    """Whether this Drake frees episode diagrams, and the probe's counts."""
+def _probe(cases: list[str]) -> dict:
+    """The probe's counts for `cases`."""
     done = subprocess.run(
         [sys.executable, str(PROBE), *cases],
         check=False,
@@ -37,19 +51,12 @@ def _probe(cases: list[str]) -> tuple[bool, dict]:
         timeout=600,
     )
     assert done.returncode == 0, done.stderr[-4000:]
-    result = json.loads(done.stdout.splitlines()[-1])
-    return result["frees_diagrams"], result["cases"]
+    return json.loads(done.stdout.splitlines()[-1])["cases"]
 
 
 @pytest.fixture(scope="module")
 def counts() -> dict:
-    frees, counts = _probe(CASES)
-    if not frees:
-        pytest.skip(
-            "this pydrake keeps every Python-defined system alive "
-            "(hjb_drake.systems.callbacks.pydrake_frees_python_systems)"
-        )
-    return counts
+    return _probe(CASES)
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -62,9 +69,49 @@ def test_an_episode_frees_its_diagram(counts, case):
 
 def test_the_probe_counts_a_diagram_kept_alive():
     # The count can fail: two runs that each keep their diagram count two.
-    count = _probe(["kept_alive"])[1]["kept_alive"]
+    count = _probe(["kept_alive"])["kept_alive"]
     assert count["after"] - count["before"] == 2
     assert count["referrers"], "no referrer reported"
+
+
+def _system_classes() -> list[type]:
+    """Every system class the package defines (its modules imported)."""
+    for module in pkgutil.walk_packages(hjb_drake.__path__, "hjb_drake."):
+        if not module.name.endswith(".__main__"):
+            importlib.import_module(module.name)
+    found, todo = [], [LeafSystem, Diagram]
+    while todo:
+        for subclass in todo.pop().__subclasses__():
+            todo.append(subclass)
+            if subclass.__module__.startswith("hjb_drake."):
+                found.append(subclass)
+    return found
+
+
+def test_every_system_class_declares_slots():
+    # A system class without __slots__ keeps every diagram holding one of
+    # its systems alive on drake 1.51 with Python 3.11; the probe covers
+    # the shipped paths, this every system class.
+    classes = _system_classes()
+    assert len(classes) >= 25, classes
+    missing = [
+        f"{cls.__module__}.{cls.__qualname__}"
+        for cls in classes
+        if "__slots__" not in vars(cls)
+    ]
+    assert not missing, missing
+
+
+def test_a_system_class_with_slots_frees_its_diagram():
+    class Slotted(LeafSystem):
+        __slots__ = ()
+
+        def __init__(self):
+            super().__init__()
+            self._port = self.DeclareVectorInputPort("u", 1)
+            self._self = self  # a cycle through the system itself
+
+    assert not keeps_diagram_alive(Slotted)
 
 
 # The yardstick of benchmarks/performance.py, which is no product code.

@@ -250,8 +250,8 @@ class Cluster:
 
         With `episodes_per_worker`, the jobs go in batches of that many per
         worker, and every worker process is replaced by a fresh one between
-        two batches (`restart_workers`): what the runner does where pydrake
-        keeps every episode's diagram alive in the process that ran it."""
+        two batches (`restart_workers`): ``run_jobs(episodes_per_process=...)``
+        on a cluster, for episodes whose systems keep their diagram alive."""
         first = 0
         while first < len(jobs):
             count = len(jobs) - first

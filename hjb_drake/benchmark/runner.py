@@ -25,29 +25,9 @@ from hjb_drake.benchmark.jobs import Job, JobContext, run_job
 from hjb_drake.benchmark.tasks import CASES, TaskSet
 from hjb_drake.loading import check_count
 from hjb_drake.progress import Progress
-from hjb_drake.systems.callbacks import pydrake_frees_python_systems
 
 if TYPE_CHECKING:
     from hjb_drake.benchmark.cluster import Cluster
-
-
-# Where pydrake keeps every episode's diagram alive (drake 1.51 on Python
-# 3.11: 2.1 MB an episode), a worker process is replaced after this many
-# episodes, which bounds what it holds to about 0.85 GB more than a fresh
-# one (measured, 500 episodes a worker: 1212 MB at most unbounded, 342 MB
-# replaced every 100).
-LEAKY_PYDRAKE_EPISODES_PER_PROCESS = 400
-
-
-def default_episodes_per_process() -> int | None:
-    """How many episodes a worker process (local, or a cluster's) runs
-    before a fresh one replaces it: as many as the run has (None) where
-    pydrake frees each episode's diagram,
-    ``LEAKY_PYDRAKE_EPISODES_PER_PROCESS`` where it keeps every Python
-    system alive (drake 1.51 on Python 3.11)."""
-    if pydrake_frees_python_systems():
-        return None
-    return LEAKY_PYDRAKE_EPISODES_PER_PROCESS
 
 
 # The process pool's worker state: the run's context, set once per process
@@ -194,9 +174,13 @@ def run_jobs(
     default), or on `cluster`'s workers when given (`workers` is then
     ignored), with a progress bar; returns the summaries in job order.
 
-    Worker processes are replaced by fresh ones after `episodes_per_process`
-    episodes each (``default_episodes_per_process()`` when None: only where
-    pydrake keeps every diagram alive): locally the jobs go to one pool
+    A worker process runs as many episodes as it is given: one frees each
+    episode's diagram, so its memory stays flat (docs/results/memory.md).
+    With `episodes_per_process`, worker processes are replaced by fresh ones
+    after that many episodes each, which bounds what a process can keep of
+    episodes whose systems do not free their diagram (a system class of a
+    user's without ``__slots__`` on drake 1.51 / Python 3.11, see
+    ``hjb_drake.systems.callbacks``): locally the jobs go to one pool
     after another, each of `workers` processes for at most `workers` x
     `episodes_per_process` jobs (with one worker, the jobs run in this
     process when they are no more than `episodes_per_process`); on a
@@ -210,9 +194,7 @@ def run_jobs(
     finish). Episodes in `previous` (an earlier run's summaries) count as
     done too."""
     workers = workers or os.cpu_count() or 1
-    if episodes_per_process is None:
-        episodes_per_process = default_episodes_per_process()
-    else:
+    if episodes_per_process is not None:
         check_count(episodes_per_process, "episodes_per_process", minimum=1)
     context = JobContext(methods, task_set, protocol)
     done = finished_episodes(checkpoint, previous)

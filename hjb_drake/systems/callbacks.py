@@ -7,14 +7,19 @@ alive: measured, 2.1 MB an episode kept in a benchmark worker, every
 episode. pydrake 1.58 frees that cycle for a vector output port's calc and
 an event's handler, not for an abstract output port's or a cache entry's
 calc; pydrake 1.51 on Python 3.10 not for a vector output port's calc
-either. Every system of ours therefore hands Drake ``weak_method``s. (pydrake 1.51 on Python 3.11
-keeps even a bare ``LeafSystem()`` of a built diagram alive: nothing here
-frees those; ``pydrake_frees_python_systems`` tells which pydrake runs.)
+either. Every system of ours therefore hands Drake ``weak_method``s.
+
+The other half of a system's part in freeing its diagram is its class's
+``__slots__ = ()``: on pydrake 1.51 (pybind11) with Python 3.11, a Python
+subclass of a pydrake class that declares no slots gets an instance dict
+of its own beside the base's managed one, the collector's traversal
+visits it twice, and no cycle through the system is ever freed, the
+builder/system/diagram cycle ``DiagramBuilder.AddSystem`` and ``Build``
+make among them. ``keeps_diagram_alive`` tells whether a system class does.
 """
 
 from __future__ import annotations
 
-import functools
 import gc
 import weakref
 from collections.abc import Callable
@@ -39,22 +44,16 @@ def weak_method(method) -> Callable:
     return call
 
 
-class _BareSystem(LeafSystem):
-    pass
-
-
-@functools.cache
-def pydrake_frees_python_systems() -> bool:
-    """Whether this pydrake frees a built diagram's Python-defined systems
-    once nothing refers to the diagram (1.58 does; 1.51 does on Python 3.10
-    and not on 3.11). Where it does, an episode's diagram is freed after the
-    run (tests/test_memory.py). Found by building one, once per process
-    (about a millisecond)."""
+def keeps_diagram_alive(system_type: type[LeafSystem]) -> bool:
+    """Whether a built diagram holding a `system_type()` (constructed with
+    no arguments) stays alive once nothing refers to it, in this pydrake.
+    A class without ``__slots__`` does on pydrake 1.51 with Python 3.11
+    (see above); one with them does nowhere. About a millisecond."""
     builder = DiagramBuilder()
-    builder.AddSystem(_BareSystem())
+    system = weakref.ref(builder.AddSystem(system_type()))
     builder.Build()
     del builder
     for _ in range(10):
         if gc.collect() == 0:
             break
-    return not any(type(o) is _BareSystem for o in gc.get_objects())
+    return system() is not None

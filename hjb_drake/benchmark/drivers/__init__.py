@@ -16,4 +16,5 @@ DRIVERS = {
     "conveyor": "benchmarks/conveyor.py",
     "reproduce": "benchmarks/reproduce.py",
     "scaling": "benchmarks/scaling.py",
+    "memory": "benchmarks/memory.py",
 }

@@ -18,6 +18,7 @@ import os
 import platform
 import sys
 import time
+import typing
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -31,8 +32,7 @@ from hjb_drake.benchmark.episodes import Protocol
 from hjb_drake.benchmark.methods import KNOWN_METHODS, make_method
 from hjb_drake.benchmark.runner import make_jobs, run_jobs
 from hjb_drake.benchmark.tasks import SamplingConfig, generate_task_set
-from hjb_drake.control.baselines import BASELINE_CONFIGS
-from hjb_drake.control.configs import HjbAvoidConfig, HjbConfig, HjbReachConfig
+from hjb_drake.control.configs import ControllerConfig
 from hjb_drake.geometry.arm_spheres import make_arm_spheres
 from hjb_drake.model.arm import make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
@@ -41,13 +41,8 @@ from hjb_drake.versions import drake_version, software_versions
 # Simulated seconds an episode of every path (the sweep: 0.5 s).
 EPISODE_DURATION = 0.5
 
-# Every controller kind a scenario can name, in the registry's words.
-CONTROLLER_KINDS = {
-    "hjb": HjbConfig,
-    "hjb_avoid": HjbAvoidConfig,
-    "hjb_reach": HjbReachConfig,
-    **BASELINE_CONFIGS,
-}
+# Every controller kind a scenario can name.
+CONTROLLER_KINDS = typing.get_args(ControllerConfig)
 
 
 @dataclass
@@ -77,7 +72,7 @@ def _sweep(plant_mode: str) -> Callable[[int, int], None]:
 
 
 def _controllers() -> Callable[[int, int], None]:
-    kinds = list(CONTROLLER_KINDS.values())
+    kinds = CONTROLLER_KINDS
     scenario = load_scenario("scenarios.yaml", "regulation_obstacle")
     scenario.duration = EPISODE_DURATION
 
@@ -123,7 +118,7 @@ def make_paths(episodes: int) -> list[Loop]:
     return [
         Loop(
             "run_scenario, kinematic",
-            "`run_scenario(load_scenario(\"scenarios.yaml\", \"regulation\"))`, "
+            '`run_scenario(load_scenario("scenarios.yaml", "regulation"))`, '
             "kinematic plant",
             _sweep("kinematic"),
         ),
@@ -135,7 +130,9 @@ def make_paths(episodes: int) -> list[Loop]:
         Loop(
             "every controller",
             f"`regulation_obstacle` with each of the {len(CONTROLLER_KINDS)} "
-            f"controller kinds in turn ({', '.join(CONTROLLER_KINDS)})",
+            "controller kinds in turn ("
+            + ", ".join(kind.__name__ for kind in CONTROLLER_KINDS)
+            + ")",
             _controllers(),
         ),
         Loop(
@@ -202,11 +199,11 @@ def _section(toolchain: str, command: str, results: list[dict]) -> str:
         + f" | growth {first} → {last} (MB) | per episode (kB) "
         + f"| diagrams alive from episodes {first + 1}-{last} | wall (s) |"
     )
+    when = time.strftime("%Y-%m-%d", time.gmtime())
     lines = [
         f"## {toolchain}",
         "",
-        f"`{command}` on {software_versions()}, "
-        f"{time.strftime('%Y-%m-%d', time.gmtime())}.",
+        f"`{command}` on {software_versions()}, {when}.",
         "",
         header,
         "|" + "---|" * (len(marks) + 5),
@@ -280,9 +277,7 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--paths", default="", help="comma-separated path names (default: all)"
     )
-    parser.add_argument(
-        "--output", type=Path, default=Path("docs/results/memory.md")
-    )
+    parser.add_argument("--output", type=Path, default=Path("docs/results/memory.md"))
     args = parser.parse_args(argv)
     warnings.simplefilter("ignore")
     step = max(1, (args.episodes - args.first) // 4)

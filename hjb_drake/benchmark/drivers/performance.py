@@ -57,7 +57,6 @@ from hjb_drake.benchmark.jobs import Job, JobContext, run_job
 from hjb_drake.benchmark.methods import make_method
 from hjb_drake.benchmark.minimal_loop import MinimalHjbController, run_minimal_loop
 from hjb_drake.benchmark.runner import (
-    LEAKY_PYDRAKE_EPISODES_PER_PROCESS,
     make_jobs,
     run_jobs,
 )
@@ -86,7 +85,6 @@ from hjb_drake.resources import EPISODE_SCENARIOS
 from hjb_drake.sim.configs import CollisionCostConfig, SphereObstacle
 from hjb_drake.sim.station import add_obstacle_geometry, arm_geometry_ids
 from hjb_drake.systems import CollisionCostObserver
-from hjb_drake.systems.callbacks import pydrake_frees_python_systems
 from hjb_drake.task_space import pose_error, rigid_transform_from_pose
 from hjb_drake.versions import provenance_line
 
@@ -644,17 +642,12 @@ def memory_table(warmup: int, episodes: int) -> list[str]:
             f"| {name} | {case} | {resident:.0f} | {after:.0f} "
             f"| {(after - resident) / episodes:.2f} | {left} |"
         )
-    if pydrake_frees_python_systems():
-        lines += ["", "This pydrake frees a Python system once nothing refers to it."]
-    else:
-        note = (
-            "This pydrake keeps every Python system of a built diagram alive "
-            "(drake 1.51 on Python 3.11), and with it the diagram: the benchmark "
-            "runner replaces its worker processes, and restarts a cluster's "
-            f"workers, every {LEAKY_PYDRAKE_EPISODES_PER_PROCESS} episodes a "
-            "worker."
-        )
-        lines += ["", note]
+    note = (
+        "Longer loops of every path a user drives from Python, on both ends "
+        "of the supported Drake range: [results/memory.md](results/memory.md) "
+        "(`python benchmarks/memory.py`)."
+    )
+    lines += ["", note]
     return lines
 
 
@@ -708,8 +701,6 @@ def main(argv=None) -> int:
             "Memory: what a process keeps of each episode",
             memory_table(*((2, 3) if args.quick else (10, 40))),
         ),
-        # (After the memory table: its episodes stay alive where pydrake
-        # keeps them.)
         (
             "Where Table I's time goes",
             time_share_lines(2 if args.quick else 10),
