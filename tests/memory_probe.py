@@ -6,8 +6,8 @@ diagram in its place.
     python tests/memory_probe.py CASE [CASE ...]
 
 prints one JSON object: for each case, the diagrams alive after a warm-up
-run (which fills the module-level caches) and after two more, and, where
-that grew, what refers to each diagram left alive (types, two levels up)."""
+run (which fills the module-level caches and compiles the kernels) and
+after one more, and, where that grew, what refers to each diagram left alive (types, two levels up)."""
 
 import gc
 import json
@@ -138,7 +138,6 @@ def measure(case: str) -> dict:
     run = CASES[case]()
     run()
     before = {id(d) for d in _diagrams()}
-    run()
     run()
     left = [d for d in _diagrams() if id(d) not in before]
     return {

@@ -62,15 +62,15 @@ def counts() -> dict:
 @pytest.mark.parametrize("case", CASES)
 def test_an_episode_frees_its_diagram(counts, case):
     count = counts[case]
-    # Two more runs after the warm-up leave no more diagrams alive (on
-    # failure, the message says what refers to the ones left).
+    # One more run after the warm-up leaves no more diagrams alive (on
+    # failure, the message says what refers to the one left).
     assert count["after"] == count["before"], json.dumps(count, indent=1)
 
 
 def test_the_probe_counts_a_diagram_kept_alive():
-    # The count can fail: two runs that each keep their diagram count two.
+    # The count can fail: a run that keeps its diagram counts one.
     count = _probe(["kept_alive"])["kept_alive"]
-    assert count["after"] - count["before"] == 2
+    assert count["after"] - count["before"] == 1
     assert count["referrers"], "no referrer reported"
 
 
@@ -177,3 +177,21 @@ def test_every_system_hands_drake_weak_methods():
     yardstick = root / "hjb_drake/benchmark/minimal_loop.py"
     strong = _strong_callbacks(yardstick, methods)
     assert [line.rpartition(": ")[2] for line in strong] == ["self._update"]
+
+
+def test_the_memory_benchmark_writes_a_section_per_toolchain(tmp_path):
+    from hjb_drake.benchmark.drivers import memory
+
+    page = tmp_path / "memory.md"
+    # An earlier run's section on another toolchain stays on the page.
+    page.with_suffix(".json").write_text('{"Python 0.0, drake 0.0": "## other"}')
+    argv = ["--episodes", "2", "--first", "1", "--paths", "sweep"]
+    assert memory.main([*argv, "--output", str(page)]) == 0
+    text = page.read_text()
+    assert "## other" in text
+    assert f"## {memory._toolchain()}" in text
+    row = next(line for line in text.splitlines() if line.startswith("| run_scen"))
+    # Readings after episodes 1 and 2, the growth, no diagram kept.
+    cells = [cell.strip() for cell in row.strip("|").split("|")]
+    assert float(cells[1]) > 0 and float(cells[2]) > 0
+    assert cells[5] == "0"

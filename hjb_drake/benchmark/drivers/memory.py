@@ -47,10 +47,12 @@ CONTROLLER_KINDS = typing.get_args(ControllerConfig)
 
 @dataclass
 class Loop:
-    """One loop: its name as the page shows it, what one episode runs
-    (`run(start, stop)` runs episodes start..stop-1, so that a path whose
-    API takes a batch, the benchmark runner, gets one call per reading)."""
+    """One loop: its key (for ``--paths``), its name as the page shows it,
+    and what it runs (`run(start, stop)` runs episodes start..stop-1, so
+    that a path whose API takes a batch, the benchmark runner, gets one
+    call per reading)."""
 
+    key: str
     name: str
     description: str
     run: Callable[[int, int], None]
@@ -117,17 +119,20 @@ def _benchmark(episodes: int) -> Callable[[int, int], None]:
 def make_paths(episodes: int) -> list[Loop]:
     return [
         Loop(
+            "sweep",
             "run_scenario, kinematic",
             '`run_scenario(load_scenario("scenarios.yaml", "regulation"))`, '
             "kinematic plant",
             _sweep("kinematic"),
         ),
         Loop(
+            "dynamic",
             "run_scenario, dynamic",
             "the same sweep on the dynamic plant",
             _sweep("dynamic"),
         ),
         Loop(
+            "controllers",
             "every controller",
             f"`regulation_obstacle` with each of the {len(CONTROLLER_KINDS)} "
             "controller kinds in turn ("
@@ -136,11 +141,13 @@ def make_paths(episodes: int) -> list[Loop]:
             _controllers(),
         ),
         Loop(
+            "warehouse",
             "run_warehouse",
             "`table_pick` and `conveyor_pick` in turn",
             _warehouse(),
         ),
         Loop(
+            "benchmark",
             "benchmark runner",
             "`run_jobs(..., workers=1)` over Table I's methods and cases, "
             "in this process, no worker recycling",
@@ -225,11 +232,11 @@ INTRO = """\
 # Memory over a long loop in one process
 
 What one Python process keeps of each episode, on the loops a user drives
-from Python: 250 episodes of {duration} s simulated time each, resident
+from Python: {last} episodes of {duration} s simulated time each, resident
 memory (RSS) read after a full garbage collection. The first {first}
 episodes fill the module caches, the compiled kernels and the allocator's
 arenas; what the process gains after them is what a longer loop would keep
-gaining. The target (issue 37): at most 20 MB from episode {first} to 250,
+gaining. The target (issue 37): at most 20 MB from episode 50 to 250,
 on both ends of the supported Drake range.
 
 Before the fix, drake 1.51 on Python 3.11 kept every episode's diagram
@@ -260,12 +267,14 @@ def _toolchain() -> str:
     return f"Python {platform.python_version()}, drake {drake_version()}"
 
 
-def write_page(output: Path, toolchain: str, section: str, first: int) -> None:
+def write_page(
+    output: Path, toolchain: str, section: str, first: int, last: int
+) -> None:
     store = output.with_suffix(".json")
     sections = json.loads(store.read_text()) if store.exists() else {}
     sections[toolchain] = section
     store.write_text(json.dumps(sections, indent=1, sort_keys=True) + "\n")
-    text = INTRO.format(duration=EPISODE_DURATION, first=first)
+    text = INTRO.format(duration=EPISODE_DURATION, first=first, last=last)
     body = "\n\n".join(sections[k] for k in sorted(sections))
     output.write_text(text + "\n" + body + "\n")
 
@@ -275,7 +284,10 @@ def main(argv=None) -> int:
     parser.add_argument("--episodes", type=int, default=250)
     parser.add_argument("--first", type=int, default=50, help="first reading")
     parser.add_argument(
-        "--paths", default="", help="comma-separated path names (default: all)"
+        "--paths",
+        default="",
+        help="comma-separated keys: sweep, dynamic, controllers, warehouse, "
+        "benchmark (default: all)",
     )
     parser.add_argument("--output", type=Path, default=Path("docs/results/memory.md"))
     args = parser.parse_args(argv)
@@ -285,7 +297,7 @@ def main(argv=None) -> int:
     wanted = {name.strip() for name in args.paths.split(",") if name.strip()}
     results = []
     for loop in make_paths(args.episodes):
-        if wanted and loop.name not in wanted:
+        if wanted and loop.key not in wanted:
             continue
         result = measure(loop, marks)
         print(json.dumps(result), flush=True)
@@ -295,7 +307,7 @@ def main(argv=None) -> int:
     )
     section = _section(_toolchain(), command, results)
     args.output.parent.mkdir(parents=True, exist_ok=True)
-    write_page(args.output, _toolchain(), section, args.first)
+    write_page(args.output, _toolchain(), section, args.first, args.episodes)
     print(section)
     print(f"wrote {args.output}")
     return 0
