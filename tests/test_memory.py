@@ -184,11 +184,11 @@ def test_the_memory_benchmark_writes_a_section_per_toolchain(tmp_path):
 
     page = tmp_path / "memory.md"
     # An earlier run's section on another toolchain stays on the page.
-    page.with_suffix(".json").write_text('{"Python 0.0, drake 0.0": "## other"}')
+    page.write_text("# Memory\n\n## Python 0.0, drake 0.0\n\nother's table\n")
     argv = ["--episodes", "2", "--first", "1", "--paths", "sweep"]
     assert memory.main([*argv, "--output", str(page)]) == 0
     text = page.read_text()
-    assert "## other" in text
+    assert "## Python 0.0, drake 0.0\n\nother's table" in text
     assert f"## {memory._toolchain()}" in text
     row = next(line for line in text.splitlines() if line.startswith("| run_scen"))
     # Readings after episodes 1 and 2, the growth, no diagram kept.

@@ -282,13 +282,25 @@ def _toolchain() -> str:
     return f"Python {platform.python_version()}, drake {drake_version()}"
 
 
+def _sections(page: str) -> dict[str, str]:
+    """The toolchain sections of a page this wrote, by toolchain."""
+    sections, key = {}, None
+    for line in page.splitlines():
+        if line.startswith("## Python "):
+            key = line[3:]
+            sections[key] = []
+        if key is not None:
+            sections[key].append(line)
+    return {key: "\n".join(lines).strip() for key, lines in sections.items()}
+
+
 def write_page(
     output: Path, toolchain: str, section: str, first: int, last: int
 ) -> None:
-    store = output.with_suffix(".json")
-    sections = json.loads(store.read_text()) if store.exists() else {}
+    """Writes the page with `section` as `toolchain`'s, the other
+    toolchains' sections kept from the page `output` holds."""
+    sections = _sections(output.read_text()) if output.exists() else {}
     sections[toolchain] = section
-    store.write_text(json.dumps(sections, indent=1, sort_keys=True) + "\n")
     text = INTRO.format(duration=EPISODE_DURATION, first=first, last=last)
     body = "\n\n".join(sections[k] for k in sorted(sections))
     output.write_text(text + "\n" + body + "\n")
