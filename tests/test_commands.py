@@ -156,6 +156,7 @@ def test_help(subcommand, capsys):
         "conveyor",
         "reproduce",
         "scaling",
+        "memory",
     ],
 )
 def test_benchmark_help_reaches_the_script(name, capsys):
