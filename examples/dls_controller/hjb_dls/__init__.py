@@ -51,6 +51,9 @@ class DlsController(JointVelocityController):
     """The DLS law behind hjb-drake's controller ports (see
     JointVelocityController for them)."""
 
+    # (Every system class declares __slots__: on drake 1.51 with Python
+    # 3.11 a system class without it keeps each diagram alive.)
+    __slots__ = ()
     carries_memory = False
 
     def __init__(self, kinematics, config: DlsConfig, *, period: float):
