@@ -21,6 +21,7 @@ from hjb_drake.control.baselines.configs import (
 )
 from hjb_drake.control.baselines.validation import validate_baseline
 from hjb_drake.control.gains import GAIN_PRESETS
+from hjb_drake.control.hybrid import GlobalPlannerConfig, validate_planner
 from hjb_drake.loading import (
     ScenarioError,
     check_nonnegative,
@@ -145,6 +146,11 @@ class HjbReachConfig(AvoidLawConfig):
     # surface (1: off).
     proximity_distance: float = 0.2
     proximity_floor: float = 0.3
+    # The hybrid: a global joint-space planner the supervisor calls when the
+    # law stalls at an obstacle, its path fed to the law as a moving joint
+    # goal (hjb_drake.control.hybrid; ``planner: {}`` for its defaults).
+    # None: the law alone.
+    planner: GlobalPlannerConfig | None = None
 
 
 # Any controller a scenario may name: the HJB laws (untagged: the paper's)
@@ -204,6 +210,7 @@ def validate_hjb(controller: HjbLawConfig) -> None:
             check_vector(
                 controller.joint_q_diag, 6, "controller.joint_q_diag", positive=True
             )
+        validate_planner(controller.planner, "controller.planner")
 
 
 def _validate_avoid(controller: AvoidLawConfig) -> None:

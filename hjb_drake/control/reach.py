@@ -96,6 +96,9 @@ class ReachMemory(NamedTuple):
     # (measured: a switch taken then sent the arm 5 rad round, into the
     # crossing sphere).
     moving_nearby: bool = False
+    # The hybrid's global-planner supervisor (``control.hybrid.PlanMemory``;
+    # None for the law alone).
+    plan: object = None
 
     def stalled_at_static_obstacle(self) -> bool:
         return self.escape.stalled and not self.moving_nearby
@@ -436,11 +439,13 @@ def reach_velocity(
     twist=None,
     singular_value_threshold: float = 0.05,
     max_damping: float = 0.05,
+    joint_feedforward=None,
 ) -> ReachCommand:
     """Returns one tick of ``hjb_reach`` (``ReachCommand``): the
     ``hjb_avoid`` command with the joint goal of `goal` (diag Q_q =
     `joint_weights`) in P, the target feed-forward J⁺Ẋ_r (zeros without a
-    `twist`) and the proximity slow-down."""
+    `twist`) plus `joint_feedforward` (n,) when given (the velocity of a
+    moving joint goal: a planned path's), and the proximity slow-down."""
     pull = goal.pull(t, switch_ramp_time)
     joint_goal = (
         None
@@ -479,6 +484,8 @@ def reach_velocity(
         )
     else:
         feedforward = np.zeros(J.shape[1])
+    if joint_feedforward is not None:
+        feedforward = feedforward + joint_feedforward
     slowed = slowed_feedback(command.feedback, command.moving_cost_gradient, R, slow)
     braking = None
     if braking_acceleration is not None and pull is not None:

@@ -30,6 +30,7 @@ from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.sim.configs import CollisionCostConfig
 from hjb_drake.systems.avoid_controller import HjbAvoidController
 from hjb_drake.systems.controller import HjbController
+from hjb_drake.systems.hybrid_controller import HybridReachController
 from hjb_drake.systems.reach_controller import HjbReachController
 from hjb_drake.systems.velocity_controller import JointVelocityController
 
@@ -117,7 +118,15 @@ def make_hjb_reach_controller(
         if config.joint_q_diag is not None
         else np.full(context.kinematics.num_positions, config.joint_weight)
     )
-    return HjbReachController(
+    if config.planner is not None:
+        reach_type = functools.partial(
+            HybridReachController,
+            planner=config.planner,
+            self_pairs=context.spheres.self_pairs(),
+        )
+    else:
+        reach_type = HjbReachController
+    return reach_type(
         context.kinematics,
         Q * config.gain**2,
         R,

@@ -86,7 +86,7 @@ class ArmSpheres:
         self._context = plant.CreateDefaultContext()
         self._positions_set = None
         inspector = scene_graph.model_inspector()
-        bodies, points, radii = [], [], []
+        bodies, points, radii, geometries = [], [], [], []
         for index in range(1, plant.num_bodies()):  # 0 is the world
             body = plant.get_body(BodyIndex(index))
             for geometry_id in plant.GetCollisionGeometriesForBody(body):
@@ -95,7 +95,9 @@ class ArmSpheres:
                     bodies.append(body)
                     points.append(X_BG @ p_GS)
                     radii.append(radius)
+                    geometries.append(geometry_id)
         self._bodies = bodies
+        self._geometries = geometries
         self._points = np.array(points)
         self._radii = np.array(radii)
         self._frames = [body.body_frame() for body in bodies]
@@ -144,6 +146,25 @@ class ArmSpheres:
         if (links < 0).any():
             return None, None
         return chain, links.astype(np.int64)
+
+    def self_pairs(self, plant_inspector=None) -> np.ndarray:
+        """The sphere pairs (P, 2), i < j, of links the arm can bring
+        together: on different bodies whose collision geometries SceneGraph
+        does not filter (MultibodyPlant filters bodies joined by a joint,
+        the adjacent links), as Drake's own self-collision query pairs them.
+        The spheres' gap, ``‖c_i − c_j‖ − r_i − r_j``, is the arm's
+        clearance to itself in this cover."""
+        inspector = plant_inspector or self._scene_graph.model_inspector()
+        pairs = []
+        for i in range(len(self._bodies)):
+            for j in range(i + 1, len(self._bodies)):
+                if self._bodies[i].index() == self._bodies[j].index():
+                    continue
+                if not inspector.CollisionFiltered(
+                    self._geometries[i], self._geometries[j]
+                ):
+                    pairs.append((i, j))
+        return np.array(pairs, dtype=int).reshape(-1, 2)
 
     @property
     def num_spheres(self) -> int:

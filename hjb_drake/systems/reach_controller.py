@@ -139,6 +139,14 @@ class HjbReachController(HjbAvoidController):
 
     def compute(self, step: ControllerInput, memory) -> ControllerOutput:
         memory = memory if isinstance(memory, ReachMemory) else ReachMemory()
+        goal, escape = self.next_goal(step, memory, memory.stalled_at_static_obstacle())
+        return self.command(step, memory, goal, escape)
+
+    def next_goal(self, step: ControllerInput, memory: ReachMemory, stalled: bool):
+        """The supervisor's goal memory after this tick and the escape
+        memory the law starts from (afresh after a branch switch); a stall
+        at a static obstacle (`stalled`) switches the branch when the config
+        says so."""
         escape = memory.escape
         goal = choose_goal(
             self._ik,
@@ -146,7 +154,7 @@ class HjbReachController(HjbAvoidController):
             step.q,
             memory.goal,
             self._R,
-            stalled=memory.stalled_at_static_obstacle() and self._switch_branches,
+            stalled=stalled and self._switch_branches,
             t=step.t,
             clearance=self._goal_clearance(step.t) if self._obstacles else None,
             clear_distance=self._config.influence_distance,
@@ -155,6 +163,25 @@ class HjbReachController(HjbAvoidController):
             # A new goal: the stall logic starts afresh (its P history is
             # of the old potential); its counts are kept.
             escape = fresh_escape(escape)
+        return goal, escape
+
+    def command(
+        self,
+        step: ControllerInput,
+        memory: ReachMemory,
+        goal,
+        escape,
+        *,
+        pull=None,
+        joint_feedforward=None,
+        config=None,
+    ) -> ControllerOutput:
+        """One tick of the law towards `goal` (or, given, the joint goal
+        `pull` with the feed-forward `joint_feedforward`; with `config`, the
+        law's parameters), its memory ``memory`` with the goal and escape
+        memory replaced."""
+        config = self._config if config is None else config
+        law_goal = goal if pull is None else goal._replace(q=pull, origin=None)
         reach = reach_velocity(
             step.J,
             step.e,
@@ -164,7 +191,7 @@ class HjbReachController(HjbAvoidController):
             spheres=self._spheres.at(step.q, compiled=True),
             obstacles=self._obstacle_arrays,
             joint_weights=self._joint_weights,
-            goal=goal,
+            goal=law_goal,
             pose_weight=self._pose_weight,
             switch_ramp_time=self._switch_ramp_time,
             proximity_floor=self._proximity_floor,
@@ -175,13 +202,14 @@ class HjbReachController(HjbAvoidController):
                 else float(np.min(self.command_stage.acceleration))
             ),
             position_limits=self._position_limits,
-            config=self._config,
+            config=config,
             period=self.period,
             t=step.t,
             escape=escape,
             twist=step.twist,
             singular_value_threshold=self._singular_value_threshold,
             max_damping=self._max_damping,
+            joint_feedforward=joint_feedforward,
         )
         command = reach.avoid
         velocity, scale, sent = reach.velocity(self._velocity_limits)
@@ -191,8 +219,10 @@ class HjbReachController(HjbAvoidController):
         )
         return ControllerOutput(
             velocity=velocity,
-            memory=ReachMemory(
-                command.memory, goal, bool(command.moving_cost_gradient.any())
+            memory=memory._replace(
+                escape=command.memory,
+                goal=goal,
+                moving_nearby=bool(command.moving_cost_gradient.any()),
             ),
             value=command.value,
             residual=residual,
