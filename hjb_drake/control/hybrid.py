@@ -16,7 +16,8 @@ leaves the law alone (the branch switch of hjb_reach), and says so.
 
 The planner's validity check (``ValidityCheck``) takes every obstacle kind
 the law takes (spheres, boxes, cylinders, moving ones at the planning time)
-through the same analytic signed distances, on the same arm spheres, plus
+through the same signed distances (the law's compiled ones,
+``avoid.cost_kernel.min_clearance``), on the same arm spheres, plus
 the arm's own non-adjacent links (``ArmSpheres.self_pairs``).
 
 Reproducible: the planner is seeded, its budget counted in validity checks
@@ -33,6 +34,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hjb_drake.control.avoid.cost_kernel import min_clearance, min_pair_gap
 from hjb_drake.control.timed_path import TimedPath, densify_path, time_parameterize
 from hjb_drake.loading import ScenarioError, check_nonnegative, check_positive
 
@@ -50,8 +52,8 @@ class GlobalPlannerConfig:
     latency: float = 0.2
     # The planning budget in state-validity checks (counted: the same plan
     # on every machine), and a wall-clock cap, s.
-    max_checks: int = 40000
-    time_limit: float = 2.0
+    max_checks: int = 20000
+    time_limit: float = 20.0
     # Clearance every planned state keeps from the obstacles, m (lowered near
     # a start closer than that, as RRT + KDL does).
     clearance_margin: float = 0.05
@@ -61,7 +63,7 @@ class GlobalPlannerConfig:
     # Edges are checked every this many rad.
     edge_resolution: float = 0.03
     # RRT-Connect samples in the start-goal box grown by this, rad.
-    sampling_margin: float = 0.7
+    sampling_margin: float = 3.0
     # Every arm sphere a joint moves keeps its centre above this height, m
     # (the floor the arm stands on; None: no floor).
     floor_height: float | None = 0.0
@@ -182,11 +184,15 @@ class PlanMemory(NamedTuple):
             f"{self.planning_time():.3f} s planning"
         )
         if self.calls:
-            text += " (" + ", ".join(
-                f"t = {c.t:.2f} s {c.reason}: {'found' if c.found else 'none'}"
-                f" in {c.wall_time:.2f} s, {c.checks} checks"
-                for c in self.calls
-            ) + ")"
+            text += (
+                " ("
+                + ", ".join(
+                    f"t = {c.t:.2f} s {c.reason}: {'found' if c.found else 'none'}"
+                    f" in {c.wall_time:.2f} s, {c.checks} checks"
+                    for c in self.calls
+                )
+                + ")"
+            )
         failed = [c for c in self.calls if not c.found]
         if failed:
             text += "; no path at " + ", ".join(
@@ -249,6 +255,7 @@ class ValidityCheck:
         self._lower = np.asarray(lower, dtype=float)
         self._upper = np.asarray(upper, dtype=float)
         self._t = float(t)
+        self._centers = np.ascontiguousarray(obstacles.centers_at(self._t))
         self._margin = float(margin)
         self._slope = float(slope)
         self._pairs = (
@@ -276,18 +283,24 @@ class ValidityCheck:
         if self._obstacles.count == 0:
             return np.inf
         s = self._spheres.at(q, compiled=True) if spheres is None else spheres
-        distances = self._obstacles.distances(s.centers, self._t).values
-        return float(np.min(distances - s.radii))
+        o = self._obstacles
+        return float(
+            min_clearance(
+                s.centers,
+                s.radii,
+                o.kinds,
+                o.positions,
+                self._centers,
+                o.shape_arrays,
+            )
+        )
 
     def self_clearance(self, q, spheres=None) -> float:
         """The smallest gap between spheres of non-adjacent links, m."""
         if self._pairs is None:
             return np.inf
         s = self._spheres.at(q, compiled=True) if spheres is None else spheres
-        c, r = s.centers, s.radii
-        i, j = self._pairs[:, 0], self._pairs[:, 1]
-        gaps = np.sqrt(np.sum((c[i] - c[j]) ** 2, axis=1)) - r[i] - r[j]
-        return float(np.min(gaps))
+        return float(min_pair_gap(s.centers, s.radii, self._pairs))
 
     def __call__(self, q) -> bool:
         q = np.asarray(q, dtype=float)

@@ -71,9 +71,7 @@ class HybridReachController(HjbReachController):
             if influence is None
             else dataclasses.replace(
                 self._config,
-                influence_distance=max(
-                    influence, 1.5 * self._config.clearance_margin
-                ),
+                influence_distance=max(influence, 1.5 * self._config.clearance_margin),
             )
         )
 
@@ -117,14 +115,49 @@ class HybridReachController(HjbReachController):
             else (self._movable, config.floor_height),
         )
 
-    def _plan(self, step: ControllerInput, q_goal, plan: PlanMemory, reason: str):
+    def _goal_candidates(self, step: ControllerInput, goal, t: float):
+        """The joint goals a plan may end at, with their checks: the
+        target's IK solutions that the check allows, those clear of the
+        obstacles by the planner's margin and of the arm itself first
+        (a path need not end as deep as the law's goal), each group
+        nearest the arm (weighted by R); the law's goal first among
+        equals."""
+        found = [(goal.q, goal.branch)] + [
+            (c.q, c.branch)
+            for c in self._ik.candidates(step.X_r, step.q)
+            if not np.allclose(c.q, goal.q)
+        ]
+        ranked = []
+        for order, (q_goal, branch) in enumerate(found):
+            check = self.validity(step.q, t, q_goal)
+            if not check(q_goal):
+                continue
+            deep = (
+                check.clearance(q_goal) < self._planner.clearance_margin
+                or check.self_clearance(q_goal) < 0.0
+            )
+            distance = float(self._R @ (q_goal - step.q) ** 2)
+            ranked.append(((deep, order > 0, distance), q_goal, branch, check))
+        ranked.sort(key=lambda item: item[0])
+        return [item[1:] for item in ranked]
+
+    def _plan(self, step: ControllerInput, goal, plan: PlanMemory, reason: str):
+        """Calls the planner to the first joint goal the check allows
+        (``_goal_candidates``); returns the plan memory and the goal memory
+        (its goal moved to the plan's end when that is another solution)."""
         config = self._planner
         t_effect = step.t + config.latency
         lower, upper = self._position_limits
+        candidates = self._goal_candidates(step, goal, t_effect)
+        if candidates:
+            q_goal, branch, check = candidates[0]
+        else:
+            q_goal, branch = goal.q, goal.branch
+            check = self.validity(step.q, t_effect, q_goal)
         result = plan_to(
             step.q,
             q_goal,
-            self.validity(step.q, t_effect, q_goal),
+            check,
             lower,
             upper,
             config=config,
@@ -136,8 +169,10 @@ class HybridReachController(HjbReachController):
         )
         calls = plan.calls + (result.call,)
         if result.path is None:
-            return plan._replace(calls=calls, path=None)
-        return PlanMemory(calls, result.path, t_effect, step.t)
+            return plan._replace(calls=calls, path=None), goal
+        if q_goal is not goal.q:
+            goal = goal._replace(q=q_goal, branch=branch, origin=None)
+        return PlanMemory(calls, result.path, t_effect, step.t), goal
 
     def compute(self, step: ControllerInput, memory) -> ControllerOutput:
         memory = memory if isinstance(memory, ReachMemory) else ReachMemory()
@@ -177,7 +212,8 @@ class HybridReachController(HjbReachController):
             and memory.goal.q is not None
         ):
             was_leading = plan.active(t)
-            plan = self._plan(step, memory.goal.q, plan, reason)
+            plan, planned_goal = self._plan(step, memory.goal, plan, reason)
+            memory = memory._replace(goal=planned_goal)
             if plan.path is not None:
                 stalled = False
                 escape_reset = True

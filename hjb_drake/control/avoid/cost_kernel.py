@@ -481,3 +481,36 @@ def potential(
         cost_gradient,
         cost_hessian,
     )
+
+
+@compiled
+def min_clearance(points, radii, kinds, positions, centers, shapes):
+    """The smallest clearance sd_o(p_b) − r_b over every (arm sphere,
+    obstacle) pair (``_distance_and_normal`` without normals): a planner's
+    state check, one call per state. +inf with no obstacles."""
+    best = np.inf
+    normals = np.empty((1, 3))
+    for o in range(centers.shape[0]):
+        for b in range(points.shape[0]):
+            d = _pair(o, b, points, centers, kinds, positions, shapes, normals, -1)
+            d -= radii[b]
+            if d < best:
+                best = d
+    return best
+
+
+@compiled
+def min_pair_gap(points, radii, pairs):
+    """The smallest gap ‖p_i − p_j‖ − r_i − r_j over the sphere index
+    `pairs` (P, 2): the arm's clearance to itself in its sphere cover.
+    +inf with no pairs."""
+    best = np.inf
+    for k in range(pairs.shape[0]):
+        i, j = pairs[k, 0], pairs[k, 1]
+        dx = points[i, 0] - points[j, 0]
+        dy = points[i, 1] - points[j, 1]
+        dz = points[i, 2] - points[j, 2]
+        gap = math.sqrt(dx * dx + dy * dy + dz * dz) - radii[i] - radii[j]
+        if gap < best:
+            best = gap
+    return best

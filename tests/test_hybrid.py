@@ -1,0 +1,205 @@
+"""The hybrid reach controller (hjb_reach + a global planner when it
+stalls), the arm's self-contact, and the clutter task generator."""
+
+import dataclasses
+import warnings
+
+import numpy as np
+import pytest
+
+from hjb_drake.apps.episode.preflight import Preflight
+from hjb_drake.apps.episode.run import run_scenario
+from hjb_drake.benchmark.clutter_tasks import (
+    ClutterSampling,
+    ClutterTask,
+    sample_clutter_tasks,
+    task_scenario,
+)
+from hjb_drake.control.configs import HjbReachConfig
+from hjb_drake.control.hybrid import GlobalPlannerConfig, ValidityCheck
+from hjb_drake.geometry.arm_spheres import make_arm_spheres
+from hjb_drake.geometry.obstacles import law_obstacle
+from hjb_drake.geometry.self_contact import self_contact_checker
+from hjb_drake.geometry.shapes import pack_obstacles
+from hjb_drake.loading import ScenarioError
+from hjb_drake.model.arm import make_arm_model
+from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle, SphereObstacle
+
+# A start on which hjb_reach alone stalls among three obstacles of three
+# shapes (the clutter generator's seed 11, first version, task clutter08:
+# "ended stalled ... after 3 branch switch(es)", RMS error 0.31).
+STALLING_TASK = ClutterTask(
+    task_id="clutter08",
+    kind="clutter",
+    start_q=[3.06996264794539, -1.56484538296056, 0.76457718049569,
+             -2.92086457539133, 2.78972042836116, 1.63718223447723],
+    goal_q=[-2.92168748643599, -2.91207725433706, 0.53266085054067,
+            -2.59662956688331, 0.66197893637397, 0.19697715018744],
+    target_pose=[-1.13181872322283, -0.01047767440092, 0.57683715598781,
+                 0.30026271892230, -0.58131324091791, -0.67734319086402,
+                 -0.33633824841825],
+    obstacles=[
+        {"shape": "sphere", "center": [-0.52058825986878, -0.07288963770248,
+                                       0.39216387735252],
+         "radius": 0.05237350812841},
+        {"shape": "cylinder", "center": [-0.50899116673442, 0.06391923454395,
+                                         1.18781493247589],
+         "radius": 0.03018306793089, "length": 0.23963716957534,
+         "rpy_deg": [58.46200498320292, -82.22696415573697, -150.54048343413]},
+        {"shape": "box", "center": [-0.08190187409425, 0.16664651298963,
+                                    1.25376791719796],
+         "size": [0.09746762723204, 0.09234645232861, 0.07467415943754],
+         "rpy_deg": [-9.404943038271767, 63.47703201623216, -43.21859804627033]},
+    ],
+)  # fmt: skip
+
+
+def _run(task, controller, duration=10.0, obstacles=None):
+    scenario = task_scenario(task, controller, duration=duration)
+    if obstacles is not None:
+        scenario.obstacles = obstacles
+    preflight = Preflight(
+        q0=np.asarray(task.start_q), start_ik=None, target_ik=None, reachable=True
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return run_scenario(scenario, preflight=preflight, stop_when_settled=0.5)
+
+
+def test_hybrid_equals_the_law_where_the_law_does_not_stall():
+    # The stalling task's start and goal with one sphere far off the way:
+    # hjb_reach converges without a stall, so the hybrid never plans and
+    # its episode is the law's.
+    far = [SphereObstacle(name="far", center=[1.0, 1.0, 1.5], radius=0.05)]
+    law = _run(STALLING_TASK, HjbReachConfig(), obstacles=far)
+    hybrid = _run(
+        STALLING_TASK, HjbReachConfig(planner=GlobalPlannerConfig()), obstacles=far
+    )
+    assert law.converged
+    assert "stalled" not in law.controller_status
+    assert "planner: 0 call(s)" in hybrid.controller_status
+    assert law.q.shape == hybrid.q.shape
+    np.testing.assert_allclose(hybrid.q, law.q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(hybrid.u, law.u, rtol=0, atol=1e-9)
+    assert hybrid.antc == pytest.approx(law.antc, abs=1e-9)
+
+
+def test_hybrid_plans_where_the_law_stalls_and_reaches():
+    law = _run(STALLING_TASK, HjbReachConfig())
+    assert not law.converged and "ended stalled" in law.controller_status
+    hybrid = _run(STALLING_TASK, HjbReachConfig(planner=GlobalPlannerConfig()))
+    status = hybrid.controller_status
+    assert "planner: " in status and "0 call(s)" not in status, status
+    assert "stall: found" in status, status
+    assert hybrid.converged, status
+    assert not hybrid.collided
+    assert hybrid.min_clearance > 0.0
+    # The arm never touches itself (Drake's geometry, every 3rd step).
+    assert self_contact_checker().path_clearance(hybrid.q[::3]) > 0.0
+
+
+def test_planner_failure_falls_back_to_the_law_and_says_so():
+    # A budget of one validity check finds nothing: the law alone (its
+    # branch switches), and the status says so.
+    planner = GlobalPlannerConfig(max_checks=1, max_calls=1)
+    hybrid = _run(STALLING_TASK, HjbReachConfig(planner=planner), duration=3.0)
+    status = hybrid.controller_status
+    assert "planner: 1 call(s), 0 path(s) found" in status, status
+    assert "the law alone" in status
+    assert "branch switch" in status
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return make_arm_model(), make_arm_spheres()
+
+
+def _check(arm, obstacles, q_start, t=0.0, self_pairs=None):
+    model, spheres = arm
+    lower, upper = model.kinematics().position_limits()
+    return ValidityCheck(
+        spheres,
+        pack_obstacles([law_obstacle(o) for o in obstacles]),
+        lower,
+        upper,
+        t=t,
+        margin=0.02,
+        q_start=q_start,
+        self_pairs=self_pairs,
+    )
+
+
+Q_CLEAR = np.array([0.0, -1.2, 1.4, -1.0, 1.2, 0.2])
+Q_OTHER = np.array([1.5, -1.2, 1.4, -1.0, 1.2, 0.2])
+
+
+@pytest.mark.parametrize("kind", ["sphere", "box", "cylinder", "moving"])
+def test_validity_check_takes_every_obstacle_kind(arm, kind):
+    model, spheres = arm
+    # An obstacle on the wrist at Q_OTHER, of each kind (the moving one
+    # gets there at t = 1 s from 1 m away).
+    p = spheres.centers(Q_OTHER)[-3]
+    obstacle = {
+        "sphere": SphereObstacle(center=p.tolist(), radius=0.05),
+        "box": BoxObstacle(center=p.tolist(), size=[0.1, 0.1, 0.1]),
+        "cylinder": CylinderObstacle(center=p.tolist(), radius=0.05, length=0.1),
+        "moving": SphereObstacle(
+            center=(p - [1.0, 0.0, 0.0]).tolist(), radius=0.05, velocity=[1, 0, 0]
+        ),
+    }[kind]
+    t = 1.0 if kind == "moving" else 0.0
+    check = _check(arm, [obstacle], Q_CLEAR, t=t)
+    assert check(Q_CLEAR)
+    assert not check(Q_OTHER)
+    if kind == "moving":
+        # At t = 0 the sphere is 1 m away: the same configuration is valid.
+        assert _check(arm, [obstacle], Q_CLEAR, t=0.0)(Q_OTHER)
+
+
+def test_validity_check_takes_the_arm_itself(arm):
+    _, spheres = arm
+    folded = np.array([0.0, -1.5, 2.9, 0.0, 0.0, 0.0])
+    assert self_contact_checker().clearance(folded) < 0.0  # Drake's geometry
+    pairs = spheres.self_pairs()
+    assert not _check(arm, [], Q_CLEAR, self_pairs=pairs)(folded)
+    assert _check(arm, [], Q_CLEAR, self_pairs=pairs)(Q_CLEAR)
+    assert _check(arm, [], Q_CLEAR)(folded)  # without the pairs: not seen
+
+
+def test_self_pairs_are_drakes_non_adjacent_links(arm):
+    _, spheres = arm
+    names = spheres.body_names
+    names = names() if callable(names) else names
+    pairs = {frozenset((names[i], names[j])) for i, j in spheres.self_pairs()}
+    assert pairs == self_contact_checker().body_pairs()
+    assert frozenset(("upper_arm_link", "forearm_link")) not in pairs  # adjacent
+    assert frozenset(("upper_arm_link", "wrist_3_link")) in pairs
+
+
+def test_planner_config_errors_name_the_field():
+    from hjb_drake.control.configs import validate_any_controller
+
+    for field, value in [("latency", -0.1), ("algorithm", "bogus"), ("max_calls", 0)]:
+        planner = dataclasses.replace(GlobalPlannerConfig(), **{field: value})
+        with pytest.raises(ScenarioError, match=rf"controller\.planner\.{field}"):
+            validate_any_controller(HjbReachConfig(planner=planner))
+
+
+def test_clutter_tasks_are_clear_at_both_ends():
+    config = ClutterSampling(seed=5)
+    tasks = sample_clutter_tasks(config, {"sphere": 1, "clutter": 1, "crossing": 1})
+    _, spheres = make_arm_model(), make_arm_spheres()
+    checker = self_contact_checker()
+    for task in tasks:
+        for q in (task.start_q, task.goal_q):
+            assert checker.clearance(q) >= config.min_self_clearance
+            s = spheres.at(q, compiled=True)
+            arrays = pack_obstacles([law_obstacle(o) for o in task.obstacle_configs()])
+            clearance = np.min(arrays.distances(s.centers).values - s.radii)
+            assert clearance >= config.endpoint_clearance
+        assert np.linalg.norm(np.subtract(task.goal_q, task.start_q)) > 0
+    clutter = next(t for t in tasks if t.kind == "clutter")
+    assert len(clutter.obstacles) >= 3
+    assert len({o["shape"] for o in clutter.obstacles}) >= 2
+    crossing = next(t for t in tasks if t.kind == "crossing")
+    assert np.linalg.norm(crossing.obstacles[0]["velocity"]) > 0.0
