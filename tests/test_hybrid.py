@@ -135,7 +135,7 @@ Q_OTHER = np.array([1.5, -1.2, 1.4, -1.0, 1.2, 0.2])
 
 @pytest.mark.parametrize("kind", ["sphere", "box", "cylinder", "moving"])
 def test_validity_check_takes_every_obstacle_kind(arm, kind):
-    model, spheres = arm
+    _model, spheres = arm
     # An obstacle on the wrist at Q_OTHER, of each kind (the moving one
     # gets there at t = 1 s from 1 m away).
     p = spheres.centers(Q_OTHER)[-3]
@@ -203,3 +203,23 @@ def test_clutter_tasks_are_clear_at_both_ends():
     assert len({o["shape"] for o in clutter.obstacles}) >= 2
     crossing = next(t for t in tasks if t.kind == "crossing")
     assert np.linalg.norm(crossing.obstacles[0]["velocity"]) > 0.0
+
+
+def test_planner_clearance_is_the_laws_signed_distance(arm):
+    # The compiled minimum over (sphere, obstacle) pairs is the numpy
+    # signed distances' minimum, for a mix of every kind.
+    _, spheres = arm
+    obstacles = [
+        SphereObstacle(center=[0.5, 0.2, 0.6], radius=0.07),
+        BoxObstacle(center=[-0.4, 0.3, 0.5], size=[0.1, 0.2, 0.15], rpy_deg=[10, 20, 30]),
+        CylinderObstacle(center=[0.1, -0.6, 0.4], radius=0.05, length=0.3,
+                         rpy_deg=[40, 0, 70]),
+        SphereObstacle(center=[0.0, 0.5, 0.9], radius=0.05, velocity=[0.1, 0, 0]),
+    ]  # fmt: skip
+    arrays = pack_obstacles([law_obstacle(o) for o in obstacles])
+    check = _check(arm, obstacles, Q_CLEAR, t=0.7)
+    rng = np.random.default_rng(3)
+    for q in rng.uniform(-3.0, 3.0, (50, 6)):
+        s = spheres.at(q, compiled=True)
+        expected = np.min(arrays.distances(s.centers, 0.7).values - s.radii)
+        assert check.clearance(q) == pytest.approx(expected, abs=1e-12)

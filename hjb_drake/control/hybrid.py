@@ -69,8 +69,8 @@ class GlobalPlannerConfig:
     floor_height: float | None = 0.0
     # The path is timed within these fractions of the velocity limits and
     # this acceleration, rad/s² (the command stage's when lower).
-    velocity_fraction: float = 0.5
-    acceleration: float = 2.0
+    velocity_fraction: float = 0.8
+    acceleration: float = 3.0
     # Once a path was found, the law's obstacle cost reaches only this far,
     # m (the path keeps clearance_margin; the law's own influence distance
     # would hold it off the path and off a goal near an obstacle); None:

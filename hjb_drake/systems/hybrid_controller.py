@@ -117,11 +117,9 @@ class HybridReachController(HjbReachController):
 
     def _goal_candidates(self, step: ControllerInput, goal, t: float):
         """The joint goals a plan may end at, with their checks: the
-        target's IK solutions that the check allows, those clear of the
-        obstacles by the planner's margin and of the arm itself first
-        (a path need not end as deep as the law's goal), each group
-        nearest the arm (weighted by R); the law's goal first among
-        equals."""
+        target's IK solutions that the check allows, those not in contact
+        with an obstacle or the arm itself first, each group nearest the
+        arm (weighted by R; a far branch makes a long path)."""
         found = [(goal.q, goal.branch)] + [
             (c.q, c.branch)
             for c in self._ik.candidates(step.X_r, step.q)
@@ -132,12 +130,9 @@ class HybridReachController(HjbReachController):
             check = self.validity(step.q, t, q_goal)
             if not check(q_goal):
                 continue
-            deep = (
-                check.clearance(q_goal) < self._planner.clearance_margin
-                or check.self_clearance(q_goal) < 0.0
-            )
+            contact = check.clearance(q_goal) < 0.0 or check.self_clearance(q_goal) < 0.0
             distance = float(self._R @ (q_goal - step.q) ** 2)
-            ranked.append(((deep, order > 0, distance), q_goal, branch, check))
+            ranked.append(((contact, distance, order), q_goal, branch, check))
         ranked.sort(key=lambda item: item[0])
         return [item[1:] for item in ranked]
 

@@ -494,8 +494,7 @@ def min_clearance(points, radii, kinds, positions, centers, shapes):
         for b in range(points.shape[0]):
             d = _pair(o, b, points, centers, kinds, positions, shapes, normals, -1)
             d -= radii[b]
-            if d < best:
-                best = d
+            best = min(best, d)
     return best
 
 
@@ -511,6 +510,5 @@ def min_pair_gap(points, radii, pairs):
         dy = points[i, 1] - points[j, 1]
         dz = points[i, 2] - points[j, 2]
         gap = math.sqrt(dx * dx + dy * dy + dz * dz) - radii[i] - radii[j]
-        if gap < best:
-            best = gap
+        best = min(best, gap)
     return best
