@@ -51,8 +51,10 @@ class GlobalPlannerConfig:
     # law commands meanwhile). A bound, so that runs are reproducible.
     latency: float = 0.2
     # The planning budget in state-validity checks (counted: the same plan
-    # on every machine), and a wall-clock cap, s.
+    # on every machine).
     max_checks: int = 20000
+    # A wall-clock cap on a call, s (a call that hits it is not
+    # reproducible; its status says "Approximate solution" alone).
     time_limit: float = 20.0
     # Clearance every planned state keeps from the obstacles, m (lowered near
     # a start closer than that, as RRT + KDL does).
