@@ -356,7 +356,7 @@ def plan_to(
         high,
         resolution=config.edge_resolution,
         time_limit=config.time_limit,
-        seed=config.seed + len_calls_seed(t),
+        seed=config.seed + call_seed(t),
         max_checks=config.max_checks,
     )
     path = None
@@ -374,7 +374,7 @@ def plan_to(
     )
 
 
-def len_calls_seed(t: float) -> int:
+def call_seed(t: float) -> int:
     """A seed offset from the call's simulated time (ticks), so that calls
     of one episode sample differently and a rerun samples the same."""
     return round(t * 1000.0)
