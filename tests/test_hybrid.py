@@ -25,31 +25,22 @@ from hjb_drake.loading import ScenarioError
 from hjb_drake.model.arm import make_arm_model
 from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle, SphereObstacle
 
-# A start on which hjb_reach alone stalls among three obstacles of three
-# shapes (the clutter generator's seed 11, first version, task clutter08:
-# "ended stalled ... after 3 branch switch(es)", RMS error 0.31).
+# A task on which hjb_reach alone stalls among 5 obstacles of
+# 3 shapes and does not converge (the clutter generator's reporting
+# seed 12, task clutter01: "stalled first at t = 2.34 s ... after 4 branch
+# switch(es)", RMS error 0.95 at 10 s); the hybrid plans once and reaches.
 STALLING_TASK = ClutterTask(
-    task_id="clutter08",
+    task_id="clutter01",
     kind="clutter",
-    start_q=[3.06996264794539, -1.56484538296056, 0.76457718049569,
-             -2.92086457539133, 2.78972042836116, 1.63718223447723],
-    goal_q=[-2.92168748643599, -2.91207725433706, 0.53266085054067,
-            -2.59662956688331, 0.66197893637397, 0.19697715018744],
-    target_pose=[-1.13181872322283, -0.01047767440092, 0.57683715598781,
-                 0.30026271892230, -0.58131324091791, -0.67734319086402,
-                 -0.33633824841825],
+    start_q=[-2.4273930358824938, -2.8249255099236175, 0.8280307492140815, 1.3324892276805347, -1.0465904636260541, 0.04577740353606119],
+    goal_q=[-0.235208496624022, -2.278176120749386, 0.626184892135643, 2.953821733145353, 2.076316044295731, -0.06902229460470988],
+    target_pose=[0.4917155327724128, -0.24050639441969338, 1.054362623514275, 0.12293890544681144, -0.5942110982621243, 0.7540863598029302, 0.2513025232440496],
     obstacles=[
-        {"shape": "sphere", "center": [-0.52058825986878, -0.07288963770248,
-                                       0.39216387735252],
-         "radius": 0.05237350812841},
-        {"shape": "cylinder", "center": [-0.50899116673442, 0.06391923454395,
-                                         1.18781493247589],
-         "radius": 0.03018306793089, "length": 0.23963716957534,
-         "rpy_deg": [58.46200498320292, -82.22696415573697, -150.54048343413]},
-        {"shape": "box", "center": [-0.08190187409425, 0.16664651298963,
-                                    1.25376791719796],
-         "size": [0.09746762723204, 0.09234645232861, 0.07467415943754],
-         "rpy_deg": [-9.404943038271767, 63.47703201623216, -43.21859804627033]},
+        {"shape": "cylinder", "center": [0.19573323088346237, 0.09262787429456504, 1.229213116856037], "radius": 0.05110220552823139, "length": 0.1548477065922919, "rpy_deg": [-129.63054719751577, -63.85863247455066, -47.93335867402362]},
+        {"shape": "cylinder", "center": [-0.46948805077317896, -0.0871269478436831, 0.8907176760633434], "radius": 0.05108066374540425, "length": 0.23307106489176196, "rpy_deg": [-127.07026655641722, 31.99781336378524, -148.81223589846175]},
+        {"shape": "box", "center": [-0.21890424455128477, 0.16756682484371266, 1.0866034917831628], "size": [0.11863296906571154, 0.14085366381053874, 0.09958295055402441], "rpy_deg": [102.30650514643906, 53.61042962879014, -69.83331653654523]},
+        {"shape": "sphere", "center": [-0.2389525801057003, 0.09022631164745987, 0.6882108256054502], "radius": 0.10996320360256205},
+        {"shape": "box", "center": [-0.47713097237341956, -0.03637471652808416, 1.1325524785681533], "size": [0.1299066080755003, 0.10647333968693551, 0.16378518825474642], "rpy_deg": [-177.35181077685573, 35.3160813444955, 25.877728616376288]},
     ],
 )  # fmt: skip
 
@@ -86,7 +77,7 @@ def test_hybrid_equals_the_law_where_the_law_does_not_stall():
 
 def test_hybrid_plans_where_the_law_stalls_and_reaches():
     law = _run(STALLING_TASK, HjbReachConfig())
-    assert not law.converged and "ended stalled" in law.controller_status
+    assert not law.converged and "stalled first" in law.controller_status
     hybrid = _run(STALLING_TASK, HjbReachConfig(planner=GlobalPlannerConfig()))
     status = hybrid.controller_status
     assert "planner: " in status and "0 call(s)" not in status, status
