@@ -214,3 +214,10 @@ def test_planner_clearance_is_the_laws_signed_distance(arm):
         s = spheres.at(q, compiled=True)
         expected = np.min(arrays.distances(s.centers, 0.7).values - s.radii)
         assert check.clearance(q) == pytest.approx(expected, abs=1e-12)
+
+
+def test_the_planner_names_are_ompls():
+    from hjb_drake.control.baselines.rrt_kdl import OMPL_PLANNERS
+    from hjb_drake.control.hybrid import PLANNERS
+
+    assert set(PLANNERS) == set(OMPL_PLANNERS)

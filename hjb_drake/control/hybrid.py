@@ -38,14 +38,17 @@ from hjb_drake.control.avoid.cost_kernel import min_clearance, min_pair_gap
 from hjb_drake.control.timed_path import TimedPath, densify_path, time_parameterize
 from hjb_drake.loading import ScenarioError, check_nonnegative, check_positive
 
-PLANNERS = ("rrt_connect",)
+# OMPL's planners by name (``baselines.rrt_kdl.OMPL_PLANNERS``; a tuple
+# here so that this module does not import OMPL until it plans).
+PLANNERS = ("rrt_connect", "bit_star", "prm", "lbkpiece")
 
 
 @dataclass
 class GlobalPlannerConfig:
     """The hybrid's global planner (``HjbReachConfig.planner``)."""
 
-    # OMPL planner: "rrt_connect" (then OMPL's simplifier).
+    # OMPL planner: "rrt_connect", "bit_star", "prm" or "lbkpiece" (then
+    # OMPL's simplifier).
     algorithm: str = "rrt_connect"
     # Modelled latency, s: a plan takes effect this long after the call (the
     # law commands meanwhile). A bound, so that runs are reproducible.
@@ -358,6 +361,7 @@ def plan_to(
         time_limit=config.time_limit,
         seed=config.seed + call_seed(t),
         max_checks=config.max_checks,
+        algorithm=config.algorithm,
     )
     path = None
     if result.waypoints is not None:

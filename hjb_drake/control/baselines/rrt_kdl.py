@@ -77,6 +77,15 @@ def sampling_bounds(
     return low, high
 
 
+# The OMPL geometric planners a joint path may be planned with, by name.
+OMPL_PLANNERS = {
+    "rrt_connect": og.RRTConnect,
+    "bit_star": og.BITstar,
+    "prm": og.PRM,
+    "lbkpiece": og.LBKPIECE1,
+}
+
+
 class RrtResult(NamedTuple):
     """What ``rrt_connect_path`` found."""
 
@@ -101,8 +110,10 @@ def rrt_connect_path(
     seed: int,
     planner_range: float = 0.0,
     max_checks: int = 0,
+    algorithm: str = "rrt_connect",
 ) -> RrtResult:
-    """Plans a joint path with OMPL's RRT-Connect and simplifies it.
+    """Plans a joint path with OMPL's RRT-Connect (or another of
+    ``OMPL_PLANNERS``, `algorithm`) and simplifies it.
 
     The state space is OMPL's ``RealVectorStateSpace`` bounded by [lower,
     upper]; OMPL's discrete motion validator checks states every
@@ -161,7 +172,7 @@ def rrt_connect_path(
         start[i] = float(q_start[i])
         goal[i] = float(q_goal[i])
     setup.setStartAndGoalStates(start, goal)
-    planner = og.RRTConnect(information)
+    planner = OMPL_PLANNERS[algorithm](information)
     if planner_range > 0.0:
         planner.setRange(planner_range)
     setup.setPlanner(planner)
