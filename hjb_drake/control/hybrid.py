@@ -40,15 +40,15 @@ from hjb_drake.loading import ScenarioError, check_nonnegative, check_positive
 
 # OMPL's planners by name (``baselines.rrt_kdl.OMPL_PLANNERS``; a tuple
 # here so that this module does not import OMPL until it plans).
-PLANNERS = ("rrt_connect", "bit_star", "prm", "lbkpiece")
+PLANNERS = ("rrt_connect", "bit_star", "lbkpiece")
 
 
 @dataclass
 class GlobalPlannerConfig:
     """The hybrid's global planner (``HjbReachConfig.planner``)."""
 
-    # OMPL planner: "rrt_connect", "bit_star", "prm" or "lbkpiece" (then
-    # OMPL's simplifier).
+    # OMPL planner: "rrt_connect", "bit_star" or "lbkpiece" (then OMPL's
+    # simplifier).
     algorithm: str = "rrt_connect"
     # Modelled latency, s: a plan takes effect this long after the call (the
     # law commands meanwhile). A bound, so that runs are reproducible.

@@ -78,10 +78,12 @@ def sampling_bounds(
 
 
 # The OMPL geometric planners a joint path may be planned with, by name.
+# (Not PRM: its roadmap grows in a thread of its own, which calls the
+# Python validity check while solve holds the interpreter: a run of it
+# here never returned.)
 OMPL_PLANNERS = {
     "rrt_connect": og.RRTConnect,
     "bit_star": og.BITstar,
-    "prm": og.PRM,
     "lbkpiece": og.LBKPIECE1,
 }
 
