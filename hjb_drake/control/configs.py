@@ -13,6 +13,7 @@ from typing import ClassVar
 
 from hjb_drake.control.baselines.validation import validate_baseline
 from hjb_drake.control.gains import GAIN_PRESETS
+from hjb_drake.control.hybrid import GlobalPlannerConfig, validate_planner
 from hjb_drake.loading import ScenarioError, check_range, check_vector
 
 # Fields the HJB config had before 0.2, and where they went (the loader says
@@ -139,6 +140,11 @@ class HjbReachConfig(AvoidLawConfig):
     # surface (1: off). Range: the distance [1e-3, 1] m, the floor (0, 1].
     proximity_distance: float = 0.2
     proximity_floor: float = 0.3
+    # The hybrid: a global joint-space planner the supervisor calls when the
+    # law stalls at an obstacle, its path fed to the law as a moving joint
+    # goal (hjb_drake.control.hybrid; ``planner: {}`` for its defaults).
+    # None: the law alone.
+    planner: GlobalPlannerConfig | None = None
 
 
 # Every controller's speed scale: at most 1000 times its default speed, the
@@ -213,6 +219,7 @@ def validate_hjb(controller: HjbLawConfig) -> None:
                 hi=MAX_Q,
                 lo_open=True,
             )
+        validate_planner(controller.planner, "controller.planner")
 
 
 def _validate_avoid(controller: AvoidLawConfig) -> None:

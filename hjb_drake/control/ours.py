@@ -94,6 +94,7 @@ def _avoid_law_options(config: AvoidLawConfig, context: ControllerContext) -> di
 def _make_hjb_reach(config: HjbReachConfig, context: ControllerContext):
     """``hjb_avoid`` with the closed-form IK joint goal (``!HjbReachConfig``)."""
     from hjb_drake.geometry.obstacles import law_obstacle
+    from hjb_drake.systems.hybrid_controller import HybridReachController
     from hjb_drake.systems.reach_controller import HjbReachController
 
     Q, R = resolve_gains(config.gains, config.q_diag, config.r_diag)
@@ -102,7 +103,17 @@ def _make_hjb_reach(config: HjbReachConfig, context: ControllerContext):
         if config.joint_q_diag is not None
         else np.full(context.kinematics.num_positions, config.joint_weight)
     )
-    return HjbReachController(
+    # With a planner, the hybrid: the same law, and a global planner when
+    # it stalls (hjb_drake.control.hybrid).
+    if config.planner is not None:
+        reach_type = functools.partial(
+            HybridReachController,
+            planner=config.planner,
+            self_pairs=context.spheres.self_pairs(),
+        )
+    else:
+        reach_type = HjbReachController
+    return reach_type(
         context.kinematics,
         Q * config.gain**2,
         R,

@@ -77,6 +77,17 @@ def sampling_bounds(
     return low, high
 
 
+# The OMPL geometric planners a joint path may be planned with, by name.
+# (Not PRM: its roadmap grows in a thread of its own, which calls the
+# Python validity check while solve holds the interpreter: a run of it
+# here never returned.)
+OMPL_PLANNERS = {
+    "rrt_connect": og.RRTConnect,
+    "bit_star": og.BITstar,
+    "lbkpiece": og.LBKPIECE1,
+}
+
+
 class RrtResult(NamedTuple):
     """What ``rrt_connect_path`` found."""
 
@@ -101,8 +112,10 @@ def rrt_connect_path(
     seed: int,
     planner_range: float = 0.0,
     max_checks: int = 0,
+    algorithm: str = "rrt_connect",
 ) -> RrtResult:
-    """Plans a joint path with OMPL's RRT-Connect and simplifies it.
+    """Plans a joint path with OMPL's RRT-Connect (or another of
+    ``OMPL_PLANNERS``, `algorithm`) and simplifies it.
 
     The state space is OMPL's ``RealVectorStateSpace`` bounded by [lower,
     upper]; OMPL's discrete motion validator checks states every
@@ -161,7 +174,7 @@ def rrt_connect_path(
         start[i] = float(q_start[i])
         goal[i] = float(q_goal[i])
     setup.setStartAndGoalStates(start, goal)
-    planner = og.RRTConnect(information)
+    planner = OMPL_PLANNERS[algorithm](information)
     if planner_range > 0.0:
         planner.setRange(planner_range)
     setup.setPlanner(planner)
