@@ -12,7 +12,6 @@ after one more, and, where that grew, what refers to each diagram left alive (ty
 import gc
 import json
 import sys
-import typing
 import warnings
 
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
@@ -26,7 +25,7 @@ from hjb_drake.benchmark.jobs import Job, JobContext, run_job
 from hjb_drake.benchmark.methods import KNOWN_METHODS, make_method
 from hjb_drake.benchmark.tasks import CASES as BENCHMARK_CASES
 from hjb_drake.benchmark.tasks import SamplingConfig, generate_task_set
-from hjb_drake.control.configs import ControllerConfig
+from hjb_drake.controllers import controllers
 from hjb_drake.geometry.arm_spheres import make_arm_spheres
 from hjb_drake.model.arm import make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
@@ -126,7 +125,7 @@ CASES = {
         f"regulation_obstacle_{config.__name__}": (
             lambda config=config: _episode("regulation_obstacle", config())
         )
-        for config in typing.get_args(ControllerConfig)
+        for config in [spec.config_type for spec in controllers()]
     },
     "table_pick": lambda: _pick("table_pick"),
     "conveyor_pick": lambda: _pick("conveyor_pick"),

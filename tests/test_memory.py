@@ -16,14 +16,13 @@ import json
 import pkgutil
 import subprocess
 import sys
-import typing
 from pathlib import Path
 
 import pytest
 from pydrake.systems.framework import Diagram, LeafSystem
 
 import hjb_drake
-from hjb_drake.control.configs import ControllerConfig
+from hjb_drake.controllers import controllers
 from hjb_drake.systems.callbacks import keeps_diagram_alive
 
 PROBE = Path(__file__).with_name("memory_probe.py")
@@ -33,7 +32,7 @@ CASES = [
     "tracking_circle",
     *(
         f"regulation_obstacle_{config.__name__}"
-        for config in typing.get_args(ControllerConfig)
+        for config in [spec.config_type for spec in controllers()]
     ),
     "table_pick",
     "conveyor_pick",

@@ -18,7 +18,6 @@ import os
 import platform
 import sys
 import time
-import typing
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -32,7 +31,7 @@ from hjb_drake.benchmark.episodes import Protocol
 from hjb_drake.benchmark.methods import KNOWN_METHODS, make_method
 from hjb_drake.benchmark.runner import make_jobs, run_jobs
 from hjb_drake.benchmark.tasks import SamplingConfig, generate_task_set
-from hjb_drake.control.configs import ControllerConfig
+from hjb_drake.controllers import controllers
 from hjb_drake.geometry.arm_spheres import make_arm_spheres
 from hjb_drake.model.arm import make_kinematics_plant
 from hjb_drake.model.kinematics import ArmKinematics
@@ -42,7 +41,7 @@ from hjb_drake.versions import drake_version, software_versions
 EPISODE_DURATION = 0.5
 
 # Every controller kind a scenario can name.
-CONTROLLER_KINDS = typing.get_args(ControllerConfig)
+CONTROLLER_KINDS = [spec.config_type for spec in controllers()]
 
 
 @dataclass
