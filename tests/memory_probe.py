@@ -22,7 +22,7 @@ from hjb_drake.apps.warehouse.run import run_warehouse
 from hjb_drake.apps.warehouse.scenario import load_warehouse_scenario
 from hjb_drake.benchmark.episodes import Protocol
 from hjb_drake.benchmark.jobs import Job, JobContext, run_job
-from hjb_drake.benchmark.methods import KNOWN_METHODS, make_method
+from hjb_drake.benchmark.methods import known_methods, make_method
 from hjb_drake.benchmark.tasks import CASES as BENCHMARK_CASES
 from hjb_drake.benchmark.tasks import SamplingConfig, generate_task_set
 from hjb_drake.controllers import controllers
@@ -82,7 +82,7 @@ def _benchmark_jobs():
     kinematics = ArmKinematics(make_kinematics_plant())
     task_set = generate_task_set(kinematics, make_arm_spheres(), SamplingConfig())
     protocol = Protocol(num_trials=1, regulation_duration=0.1, tracking_duration=0.1)
-    methods = [make_method(name) for name in KNOWN_METHODS]
+    methods = [make_method(name) for name in known_methods()]
     context = JobContext(methods, task_set, protocol)
     jobs = [
         Job(m, BENCHMARK_CASES[m % len(BENCHMARK_CASES)], 0, 0)

@@ -28,6 +28,7 @@ is recorded).
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -36,7 +37,7 @@ import numpy as np
 
 from hjb_drake.control.avoid.cost_kernel import min_clearance, min_pair_gap
 from hjb_drake.control.timed_path import TimedPath, densify_path, time_parameterize
-from hjb_drake.loading import ScenarioError, check_nonnegative, check_positive
+from hjb_drake.loading import ScenarioError, check_range
 
 # OMPL's planners by name (``baselines.rrt_kdl.OMPL_PLANNERS``; a tuple
 # here so that this module does not import OMPL until it plans).
@@ -52,53 +53,60 @@ class GlobalPlannerConfig:
     algorithm: str = "rrt_connect"
     # Modelled latency, s: a plan takes effect this long after the call (the
     # law commands meanwhile). A bound, so that runs are reproducible.
+    # Range: [0, 60] s.
     latency: float = 0.2
     # The planning budget in state-validity checks (counted: the same plan
-    # on every machine).
+    # on every machine). Range: [1, 1e7].
     max_checks: int = 20000
     # A wall-clock cap on a call, s (a call that hits it is not
     # reproducible; its status says "Approximate solution" alone).
+    # Range: (0, 600] s.
     time_limit: float = 20.0
     # Clearance every planned state keeps from the obstacles, m (lowered near
-    # a start closer than that, as RRT + KDL does).
+    # a start closer than that, as RRT + KDL does). Range: (0, 1] m.
     clearance_margin: float = 0.05
     # Clearance between non-adjacent links of the arm's sphere cover, m
-    # (None: the arm's own body is not checked).
+    # (None: the arm's own body is not checked). Range: [0, 1] m.
     self_margin: float | None = 0.0
-    # Edges are checked every this many rad.
+    # Edges are checked every this many rad. Range: [1e-4, 1] rad.
     edge_resolution: float = 0.03
     # RRT-Connect samples in the start-goal box grown by this, rad.
+    # Range: [0, 4π] rad.
     sampling_margin: float = 3.0
     # Every arm sphere a joint moves keeps its centre above this height, m
-    # (the floor the arm stands on; None: no floor).
+    # (the floor the arm stands on; None: no floor). Range: [-10, 10] m.
     floor_height: float | None = 0.0
     # The path is timed within these fractions of the velocity limits and
     # this acceleration, rad/s² (the command stage's when lower).
+    # Range: the fraction (0, 1], the acceleration (0, 100] rad/s².
     velocity_fraction: float = 0.8
     acceleration: float = 3.0
     # Once a path was found, the law's obstacle cost reaches only this far,
     # m (the path keeps clearance_margin; the law's own influence distance
     # would hold it off the path and off a goal near an obstacle); None:
-    # the law's own.
+    # the law's own. Range: (0, 1] m.
     path_influence_distance: float | None = 0.05
-    # Calls per episode at most.
+    # Calls per episode at most. Range: [1, 100].
     max_calls: int = 4
     # While a path leads, the law's stall logic is off (a goal moving ahead
     # keeps P from falling, which it reads as a stall); the path is replanned
     # when the arm lags its goal by more than lag_limit (rad, joint-space
-    # distance) for stall_grace s.
+    # distance) for stall_grace s. Range: lag_limit (0, 4π] rad,
+    # stall_grace [0, 60] s.
     lag_limit: float = 0.4
     stall_grace: float = 0.5
     # With moving obstacles, the rest of the path is checked against their
     # positions this often, s (0: never), over this horizon, s.
+    # Range: the period [0, 60] s, the horizon (0, 60] s.
     recheck_period: float = 0.1
     recheck_horizon: float = 1.0
-    # OMPL's seed.
+    # OMPL's seed. Range: [0, 2³¹ − 2].
     seed: int = 0
 
 
 def validate_planner(config: GlobalPlannerConfig | None, field: str) -> None:
-    """Raises ScenarioError naming the first invalid field of a planner."""
+    """Raises ScenarioError naming the first invalid field of a planner
+    (each range stated above its field)."""
     if config is None:
         return
     if config.algorithm not in PLANNERS:
@@ -106,33 +114,43 @@ def validate_planner(config: GlobalPlannerConfig | None, field: str) -> None:
             f"{field}.algorithm: unknown planner {config.algorithm!r} "
             f"(known: {', '.join(PLANNERS)})"
         )
-    for name in ("latency", "recheck_period", "sampling_margin", "stall_grace"):
-        check_nonnegative(getattr(config, name), f"{field}.{name}")
-    for name in (
-        "time_limit",
-        "clearance_margin",
-        "edge_resolution",
-        "acceleration",
-        "recheck_horizon",
-        "lag_limit",
-    ):
-        check_positive(getattr(config, name), f"{field}.{name}")
-    if config.path_influence_distance is not None:
-        check_positive(
-            config.path_influence_distance, f"{field}.path_influence_distance"
+    turn = 4.0 * math.pi
+    ranges = {
+        # name: (lo, hi, lo_open, unit)
+        "latency": (0.0, 60.0, False, "s"),
+        "time_limit": (0.0, 600.0, True, "s"),
+        "clearance_margin": (0.0, 1.0, True, "m"),
+        "edge_resolution": (1e-4, 1.0, False, "rad"),
+        "sampling_margin": (0.0, turn, False, "rad"),
+        "velocity_fraction": (0.0, 1.0, True, ""),
+        "acceleration": (0.0, 100.0, True, "rad/s²"),
+        "lag_limit": (0.0, turn, True, "rad"),
+        "stall_grace": (0.0, 60.0, False, "s"),
+        "recheck_period": (0.0, 60.0, False, "s"),
+        "recheck_horizon": (0.0, 60.0, True, "s"),
+    }
+    for name, (lo, hi, lo_open, unit) in ranges.items():
+        check_range(
+            getattr(config, name), lo, hi, f"{field}.{name}", lo_open=lo_open, unit=unit
         )
-    if config.self_margin is not None:
-        check_nonnegative(config.self_margin, f"{field}.self_margin")
-    if not (0.0 < config.velocity_fraction <= 1.0):
-        raise ScenarioError(
-            f"{field}.velocity_fraction: must be in (0, 1], got "
-            f"{config.velocity_fraction}"
-        )
-    for name in ("max_checks", "max_calls"):
-        if int(getattr(config, name)) < 1:
-            raise ScenarioError(
-                f"{field}.{name}: must be at least 1, got {getattr(config, name)}"
+    optional = {
+        "self_margin": (0.0, 1.0, False, "m"),
+        "floor_height": (-10.0, 10.0, False, "m"),
+        "path_influence_distance": (0.0, 1.0, True, "m"),
+    }
+    for name, (lo, hi, lo_open, unit) in optional.items():
+        if getattr(config, name) is not None:
+            check_range(
+                getattr(config, name),
+                lo,
+                hi,
+                f"{field}.{name}",
+                lo_open=lo_open,
+                unit=unit,
             )
+    check_range(config.max_checks, 1, 10**7, f"{field}.max_checks", integer=True)
+    check_range(config.max_calls, 1, 100, f"{field}.max_calls", integer=True)
+    check_range(config.seed, 0, 2**31 - 2, f"{field}.seed", integer=True)
 
 
 class PlanCall(NamedTuple):

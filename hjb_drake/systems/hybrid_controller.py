@@ -54,6 +54,8 @@ class HybridReachController(HjbReachController):
         *args, **options: ``HjbReachController``'s.
     """
 
+    __slots__ = ()
+
     law_name = "hjb_reach"
 
     def __init__(self, *args, planner: GlobalPlannerConfig, self_pairs=None, **options):

@@ -28,7 +28,7 @@ from hjb_drake.apps.episode.scenario import load_scenario
 from hjb_drake.apps.warehouse.run import run_warehouse
 from hjb_drake.apps.warehouse.scenario import load_warehouse_scenario
 from hjb_drake.benchmark.episodes import Protocol
-from hjb_drake.benchmark.methods import KNOWN_METHODS, make_method
+from hjb_drake.benchmark.methods import known_methods, make_method
 from hjb_drake.benchmark.runner import make_jobs, run_jobs
 from hjb_drake.benchmark.tasks import SamplingConfig, generate_task_set
 from hjb_drake.controllers import controllers
@@ -104,7 +104,7 @@ def _benchmark(episodes: int) -> Callable[[int, int], None]:
         regulation_duration=EPISODE_DURATION,
         tracking_duration=EPISODE_DURATION,
     )
-    methods = [make_method(name) for name in KNOWN_METHODS]
+    methods = [make_method(name) for name in known_methods()]
     jobs = make_jobs(methods, task_set, protocol, max_tasks=1)[:episodes]
 
     def run(start: int, stop: int) -> None:
