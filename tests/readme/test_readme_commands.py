@@ -1,89 +1,43 @@
-"""Every command of the README's fenced bash blocks and of the ``examples:``
-of every ``--help``, executed as written in a fresh working directory, must
-exit 0; and the README's own scenario file does
-what its text says. (Marker ``readme``: deselected from the plain ``pytest``,
-run once by CI as ``pytest -m readme tests/readme``.)
+"""Every fenced block of the README and the documentation pages does what
+the page says (marker ``readme``: deselected from the plain ``pytest``, run
+once by CI as ``pytest -m readme tests/readme``):
 
-Not executed, each for the reason its table gives: the install and test
-commands CI itself runs, ``--meshcat`` (serves until a person presses
-Enter), an address of a cluster that is not there, and the benchmarks
-whose full runs take from a quarter of an hour to hours (those are run with
-``--help``, so the program and its flags are checked to exist).
+- every command of every ``bash`` block, and of the ``examples:`` of every
+  ``--help``, executed as written in a fresh working directory, exits 0;
+- every ``text`` block marked ``<!-- output of: COMMAND -->`` is what
+  COMMAND prints now, numbers within 0.5 %; every figure of
+  ``docs_blocks.FIGURES`` is what its command draws now;
+- every ``yaml`` block loads: a scenario file as every scenario in it, a
+  fragment as fields set on a packaged scenario;
+- every ``python`` block executes.
+
+How blocks are marked, and the command that regenerates the output blocks
+and figures: ``docs_blocks.py``. Not executed, each for the reason its
+table gives (``docs_blocks.NOT_RUN``): the install and test commands CI
+itself runs, commands that serve until a person stops them, addresses of
+machines that are not there; the benchmarks whose full runs take from a
+quarter of an hour to hours run with ``--help`` (``docs_blocks.LONG``).
 """
 
 from __future__ import annotations
 
+import argparse
 import os
-import re
-import shlex
-import subprocess
-import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
+import yaml
 
-from hjb_drake.apps.episode.scenario import load_scenario
-from hjb_drake.control.configs import HjbAvoidConfig
-from hjb_drake.scenario_files import scenario_names
-
-REPO = Path(__file__).resolve().parents[2]
-README = REPO / "README.md"
+import docs_blocks
+from docs_blocks import FIGURES, REPO, Block, all_blocks
 
 pytestmark = pytest.mark.readme
-
-# What is not run as written, and why.
-NOT_RUN = {
-    "pip install": "CI's own install command",
-    "pytest": "CI's own test command",
-    "--meshcat": "serves Meshcat until a person presses Enter",
-    "tcp://scheduler:8786": "the address of a cluster that is not there",
-}
-# Full benchmark runs (a quarter of an hour to hours): their --help is run.
-LONG = (
-    "hjb-drake benchmark avoidance",
-    "hjb-drake benchmark scenarios",
-    "python examples/run_table_benchmark.py",
-    "python benchmarks/conveyor.py",
-)
-
-
-def fenced_blocks(language: str) -> list[str]:
-    return re.findall(rf"```{language}\n(.*?)```", README.read_text(), re.DOTALL)
-
-
-def readme_commands() -> list[str]:
-    """The commands of the bash blocks: continuations joined, comments off."""
-    commands = []
-    for block in fenced_blocks("bash"):
-        for line in block.replace("\\\n", " ").splitlines():
-            line = line.split("  #")[0].strip()
-            if line and not line.startswith("#"):
-                commands.append(" ".join(line.split()))
-    return commands
-
-
-def _argv(command: str) -> list[str]:
-    """The command's argv with this interpreter and its venv's hjb-drake; a
-    long benchmark's becomes its program's ``--help``."""
-    words = shlex.split(command)
-    if command.startswith(LONG):
-        words = [*words[: 3 if words[0] == "hjb-drake" else 2], "--help"]
-    if words[0] == "hjb-drake":
-        return [str(Path(sys.executable).with_name("hjb-drake")), *words[1:]]
-    if words[0] == "python":
-        return [sys.executable, str(REPO / words[1]), *words[2:]]
-    raise AssertionError(f"README command of an unknown program: {command}")
-
-
-def _reason_not_run(command: str) -> str | None:
-    return next((why for key, why in NOT_RUN.items() if key in command), None)
 
 
 def help_commands() -> list[str]:
     """The commands of the ``examples:`` of every subcommand's --help,
     continuations joined."""
-    import argparse
-
     from hjb_drake.cli import build_parser
 
     commands = []
@@ -102,10 +56,48 @@ def help_commands() -> list[str]:
     return commands
 
 
-def test_the_readme_has_commands():
-    commands = readme_commands()
-    assert any(c.startswith("hjb-drake run") for c in commands)
-    assert any(c.startswith("hjb-drake pick") for c in commands)
+COMMANDS = sorted(set(docs_blocks.documented_commands()) | set(help_commands()))
+
+
+@pytest.fixture(scope="session")
+def runs(tmp_path_factory):
+    """Each command's completed process and working directory, run once
+    however many tests look at it."""
+    done = {}
+
+    def run(command: str):
+        if command not in done:
+            directory = tmp_path_factory.mktemp("command")
+            done[command] = (docs_blocks.run(command, directory), directory)
+        return done[command]
+
+    return run
+
+
+def _blocks(language: str, marked: str | None = None) -> list[Block]:
+    return [
+        b
+        for b in all_blocks()
+        if b.language == language
+        and (marked is None or b.marker.startswith(marked))
+    ]
+
+
+def test_the_docs_have_blocks_of_each_kind():
+    assert any(c.startswith("hjb-drake run") for c in COMMANDS)
+    assert any(c.startswith("hjb-drake pick") for c in COMMANDS)
+    assert OUTPUT_BLOCKS, "no output block"
+    assert _blocks("python") and _blocks("yaml", "file:")
+    readme = [b for b in all_blocks() if b.page == docs_blocks.README]
+    assert any(docs_blocks.is_output(b) for b in readme)
+
+
+def test_every_block_says_its_language():
+    """A block runs by its language: one without (or with a language the
+    test does not know) would silently not run."""
+    known = {"bash", "yaml", "python", "text"}
+    unknown = [f"{b.where()}: ```{b.language}" for b in all_blocks() if b.language not in known]
+    assert not unknown, f"fenced blocks the docs test cannot place: {unknown}"
 
 
 def test_the_helps_have_examples():
@@ -114,34 +106,126 @@ def test_the_helps_have_examples():
     assert any(c.startswith("hjb-drake pick ") for c in commands)
 
 
-@pytest.mark.parametrize(
-    "command", sorted(set(readme_commands()) | set(help_commands()))
-)
-def test_a_readme_or_help_command_runs(command, tmp_path):
-    reason = _reason_not_run(command)
+@pytest.mark.parametrize("command", COMMANDS)
+def test_a_documented_or_help_command_runs(command, runs):
+    reason = docs_blocks.reason_not_run(command)
     if reason:
         pytest.skip(reason)
-    # The README's own scenario file, for the commands that name it.
-    (tmp_path / "my_scenarios.yaml").write_text(fenced_blocks("yaml")[0])
-    argv = _argv(command)
-    environment = {**os.environ, "MPLBACKEND": "Agg"}
-    completed = subprocess.run(
-        argv,
-        cwd=tmp_path,
-        env=environment,
-        capture_output=True,
-        text=True,
-        timeout=900,
-        check=False,
-    )
+    completed, _ = runs(command)
     assert completed.returncode == 0, (
         f"{command}: exit {completed.returncode}\n{completed.stderr[-2000:]}"
     )
 
 
+OUTPUT_BLOCKS = [b for b in _blocks("text") if docs_blocks.is_output(b)]
+
+
+@pytest.mark.parametrize("block", OUTPUT_BLOCKS, ids=lambda b: b.where())
+def test_an_output_block_is_what_its_command_prints(block, runs):
+    command = docs_blocks.output_command(block)
+    assert not docs_blocks.reason_not_run(command), f"{command} is never run"
+    completed, _ = runs(command)
+    assert completed.returncode == docs_blocks.output_exit_code(block), (
+        completed.stderr[-2000:]
+    )
+    stale = docs_blocks.stale_lines(block, completed.stdout + completed.stderr)
+    assert not stale, (
+        f"{block.where()} is stale ({'; '.join(stale)}): run "
+        "`python tests/readme/docs_blocks.py --update` and commit"
+    )
+
+
+@pytest.mark.parametrize("figure", sorted(FIGURES), ids=lambda p: p.name)
+def test_a_figure_is_what_its_command_draws(figure, runs):
+    from matplotlib.image import imread
+
+    command, written = FIGURES[figure]
+    completed, directory = runs(command)
+    assert completed.returncode == 0, completed.stderr[-2000:]
+    committed = imread(figure)[..., :3]
+    fresh = imread(directory / written)[..., :3]
+    assert committed.shape == fresh.shape, (
+        f"{figure.relative_to(REPO)}: {committed.shape} now {fresh.shape}: "
+        "run `python tests/readme/docs_blocks.py --update`"
+    )
+    # Anti-aliasing moves with matplotlib and freetype; a curve that moved
+    # changes whole strokes.
+    difference = float(np.mean(np.abs(committed - fresh)))
+    assert difference < 0.01, (
+        f"{figure.relative_to(REPO)} differs from `{command}`'s {written} "
+        f"(mean |difference| {difference:.4f}): run "
+        "`python tests/readme/docs_blocks.py --update`"
+    )
+
+
+def _load_yaml_block(block: Block) -> None:
+    from pydrake.common.yaml import yaml_load_typed
+
+    from hjb_drake.apps.episode.scenario import (
+        Scenario,
+        load_scenario,
+        validate_scenario,
+    )
+    from hjb_drake.apps.warehouse.scenario import (
+        WarehouseScenario,
+        load_warehouse_scenario,
+        validate_warehouse_scenario,
+    )
+    from hjb_drake.loading import check_fields, field_types, raw_loader
+    from hjb_drake.scenario_files import scenario_names
+
+    raw = yaml.load(block.text, Loader=raw_loader())
+    assert isinstance(raw, dict), f"{block.where()}: not a mapping"
+    if block.marker.startswith("file:"):
+        path = Path(os.environ.get("TMPDIR", "/tmp")) / f"docs_block_{block.line}.yaml"
+        path.write_text(block.text)
+        try:
+            names = scenario_names(path)
+            assert names, f"{block.where()}: a scenario file with no scenario"
+            for name in names:
+                load_scenario(path, name)
+        finally:
+            path.unlink()
+        return
+    # A fragment: fields of one scenario, set on a packaged one.
+    for schema, packaged, validate in (
+        (Scenario, lambda: load_scenario("scenarios.yaml", "regulation"), validate_scenario),
+        (
+            WarehouseScenario,
+            lambda: load_warehouse_scenario("warehouse.yaml", "table_pick"),
+            validate_warehouse_scenario,
+        ),
+    ):
+        if set(raw) <= set(field_types(schema)):
+            check_fields(raw, schema, block.where())
+            scenario = yaml_load_typed(schema=schema, data=block.text, defaults=packaged())
+            validate(scenario)
+            return
+    raise AssertionError(
+        f"{block.where()}: neither a scenario file (mark it <!-- file: NAME -->) "
+        f"nor fields of a scenario: {sorted(raw)}"
+    )
+
+
+@pytest.mark.parametrize("block", _blocks("yaml"), ids=lambda b: b.where())
+def test_a_yaml_block_loads(block):
+    _load_yaml_block(block)
+
+
+@pytest.mark.parametrize("block", _blocks("python"), ids=lambda b: b.where())
+def test_a_python_block_runs(block, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    exec(compile(block.text, block.where(), "exec"), {"__name__": "__docs__"})
+
+
 def test_the_readme_scenario_does_what_its_text_says(tmp_path):
+    from hjb_drake.apps.episode.scenario import load_scenario
+    from hjb_drake.control.configs import HjbAvoidConfig
+    from hjb_drake.scenario_files import scenario_names
+
     path = tmp_path / "my_scenarios.yaml"
-    path.write_text(fenced_blocks("yaml")[0])
+    path.write_text(docs_blocks.scenario_files()["my_scenarios.yaml"])
     assert scenario_names(path) == ["mine", "mine_avoid"]
     mine = load_scenario(path, "mine")
     avoid = load_scenario(path, "mine_avoid")
