@@ -32,6 +32,11 @@ plugins:
           paths: [.]
           options:
             docstring_style: google
+            # Types come from the signatures' annotations; a parameter with
+            # none is not an error. A documented parameter the signature
+            # does not have is (warn_unknown_params, on by default).
+            docstring_options:
+              warn_missing_types: false
             show_source: false
             show_root_heading: true
             show_signature_annotations: true
@@ -44,7 +49,7 @@ markdown_extensions:
   - tables
   - admonition
   - pymdownx.snippets:
-      base_path: [.]
+      base_path: [!relative $config_dir]
       check_paths: true
 nav:
   - Home: index.md
