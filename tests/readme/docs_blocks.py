@@ -9,7 +9,8 @@ A page marks a block with an HTML comment on the line before it:
   working directory every command runs in.
 - ``<!-- output of: COMMAND -->`` before a ``text`` block: the block is
   lines of what COMMAND prints, its standard output then its standard
-  error (``...`` for lines left out; ``output of (exit 2): COMMAND`` for a
+  error (``...`` for lines left out, a line ending in ``...`` for the rest
+  of that line left out; ``output of (exit 2): COMMAND`` for a
   command that is to fail with that code). The docs test
   runs COMMAND and fails when a line is missing or one of its numbers has
   moved; ``python tests/readme/docs_blocks.py --update`` rewrites every such
@@ -71,6 +72,18 @@ FIGURES = {
         "outputs/regulation.png",
     ),
 }
+
+
+# Pages their commands write (see docs/maintainers.md), not edited by hand.
+GENERATED = (
+    DOCS / "scenario_schema.md",
+    DOCS / "performance.md",
+    DOCS / "results",
+)
+
+
+def generated(page: Path) -> bool:
+    return any(page == g or g in page.parents for g in GENERATED)
 
 
 @dataclass(frozen=True)
@@ -228,13 +241,39 @@ def _numbers(line: str) -> list[float]:
     return [float(x) for x in _NUMBER.findall(line)]
 
 
+def _prefix(line: str) -> tuple[str, bool]:
+    """A block's line without its trailing ``...`` (which stands for the
+    rest of the output's line: a wall time, say), and whether it had one."""
+    stripped = line.rstrip()
+    if stripped.endswith("...") and stripped.strip() != "...":
+        return stripped[:-3].rstrip(), True
+    return line, False
+
+
+def _fits(expected: str, actual: str) -> bool:
+    """Whether `actual` is a line of `expected`'s shape (its numbers aside)."""
+    text, partial = _prefix(expected)
+    if partial:
+        return _shape(actual).startswith(_shape(text))
+    return _shape(actual) == _shape(text)
+
+
 def _same(expected: str, actual: str) -> bool:
-    if _shape(expected) != _shape(actual):
+    if not _fits(expected, actual):
         return False
     return all(
         abs(a - b) <= RELATIVE_TOLERANCE * max(abs(a), abs(b)) + 1e-12
-        for a, b in zip(_numbers(expected), _numbers(actual))
+        for a, b in zip(_numbers(_prefix(expected)[0]), _numbers(actual))
     )
+
+
+def _rewritten(expected: str, actual: str) -> str:
+    """`expected` with the numbers of `actual` (its ``...`` kept)."""
+    text, partial = _prefix(expected)
+    if not partial:
+        return actual
+    numbers = iter(_NUMBER.findall(actual))
+    return _NUMBER.sub(lambda _: next(numbers), text) + " ..."
 
 
 def matched_lines(block: Block, output: str) -> list[str | None]:
@@ -252,7 +291,7 @@ def matched_lines(block: Block, output: str) -> list[str | None]:
             (
                 k
                 for k in range(position, len(actual))
-                if _shape(actual[k]) == _shape(line)
+                if _fits(line, actual[k])
             ),
             None,
         )
@@ -286,10 +325,12 @@ def update() -> None:
             completed = run(command, Path(directory))
         if completed.returncode != output_exit_code(block):
             raise SystemExit(f"{command}: exit {completed.returncode}")
+        expected = block.text.splitlines()
         lines = matched_lines(block, completed.stdout + completed.stderr)
         if None in lines:
-            missing = [e for e, a in zip(block.text.splitlines(), lines) if a is None]
+            missing = [e for e, a in zip(expected, lines) if a is None]
             raise SystemExit(f"{block.where()}: lines no longer printed: {missing}")
+        lines = [_rewritten(e, a) for e, a in zip(expected, lines)]
         text = block.page.read_text()
         fence = f"```{block.language}\n"
         old = f"<!-- {block.marker} -->\n{fence}{block.text}```"

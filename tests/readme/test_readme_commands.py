@@ -61,14 +61,27 @@ COMMANDS = sorted(set(docs_blocks.documented_commands()) | set(help_commands()))
 
 @pytest.fixture(scope="session")
 def runs(tmp_path_factory):
-    """Each command's completed process and working directory, run once
-    however many tests look at it."""
+    """Each command's completed process and working directory. The first
+    call runs every command that is to run, as many at once as the machine
+    has cores (each is one process, mostly one core); later calls look the
+    result up."""
+    from concurrent.futures import ThreadPoolExecutor
+
     done = {}
 
+    def start(command: str):
+        directory = tmp_path_factory.mktemp("command")
+        return docs_blocks.run(command, directory), directory
+
     def run(command: str):
+        if not done:
+            to_run = [c for c in COMMANDS if not docs_blocks.reason_not_run(c)]
+            to_run += [docs_blocks.output_command(b) for b in OUTPUT_BLOCKS]
+            to_run = list(dict.fromkeys(to_run))
+            with ThreadPoolExecutor(max_workers=max(2, os.cpu_count() or 1)) as pool:
+                done.update(zip(to_run, pool.map(start, to_run)))
         if command not in done:
-            directory = tmp_path_factory.mktemp("command")
-            done[command] = (docs_blocks.run(command, directory), directory)
+            done[command] = start(command)
         return done[command]
 
     return run
@@ -94,9 +107,14 @@ def test_the_docs_have_blocks_of_each_kind():
 
 def test_every_block_says_its_language():
     """A block runs by its language: one without (or with a language the
-    test does not know) would silently not run."""
+    test does not know) would silently not run. (The generated pages are
+    their commands' output, checked by their own tests.)"""
     known = {"bash", "yaml", "python", "text"}
-    unknown = [f"{b.where()}: ```{b.language}" for b in all_blocks() if b.language not in known]
+    unknown = [
+        f"{b.where()}: ```{b.language}"
+        for b in all_blocks()
+        if b.language not in known and not docs_blocks.generated(b.page)
+    ]
     assert not unknown, f"fenced blocks the docs test cannot place: {unknown}"
 
 
