@@ -49,21 +49,27 @@ NOT_RUN = {
     "--robot-ip": "talks to a real UR10",
     "--update": "rewrites the committed files the docs test compares against",
 }
-# Runs of a quarter of an hour to hours, or that rewrite committed result
-# pages: their program's --help is run instead, so the program and its
-# flags are checked to exist.
-LONG = (
-    "hjb-drake benchmark avoidance",
-    "hjb-drake benchmark scenarios",
-    "hjb-drake benchmark table1",
-    "hjb-drake benchmark faults",
-    "hjb-drake benchmark conveyor",
-    "hjb-drake benchmark reproduce",
-    "hjb-drake benchmark scaling",
-    "hjb-drake benchmark performance",
-    "python examples/run_table_benchmark.py",
-    "python benchmarks/",
+# Commands whose program's --help is run instead, so the program and its
+# flags are checked to exist, each for its reason.
+_FULL_RUN = "a full run takes from a quarter of an hour to hours"
+_SMOKE = (
+    "a minute or more; the smoke protocol runs in the plain pytest "
+    "(tests/test_benchmark.py, tests/test_cluster.py)"
 )
+LONG = {
+    "hjb-drake benchmark table1 --smoke": _SMOKE,
+    "python examples/run_table_benchmark.py --smoke": _SMOKE,
+    "hjb-drake benchmark avoidance": _FULL_RUN,
+    "hjb-drake benchmark scenarios": "about a minute idle, several beside the rest",
+    "hjb-drake benchmark table1": _FULL_RUN,
+    "hjb-drake benchmark faults": _FULL_RUN,
+    "hjb-drake benchmark conveyor": _FULL_RUN,
+    "hjb-drake benchmark reproduce": _FULL_RUN,
+    "hjb-drake benchmark scaling": _FULL_RUN,
+    "hjb-drake benchmark performance": "minutes, on an idle machine to mean anything",
+    "python examples/run_table_benchmark.py": _FULL_RUN,
+    "python benchmarks/": _FULL_RUN,
+}
 # The docs' figures: each is a file a documented command writes, committed
 # under docs/ (command, the file it writes in its working directory).
 FIGURES = {
@@ -192,7 +198,7 @@ def argv(command: str) -> list[str]:
     """The command's argv with this interpreter and its venv's hjb-drake; a
     long benchmark's becomes its program's ``--help``."""
     words = shlex.split(command)
-    if command.startswith(LONG):
+    if command.startswith(tuple(LONG)):
         words = [*words[: 3 if words[0] == "hjb-drake" else 2], "--help"]
     if words[0] == "hjb-drake":
         return [str(Path(sys.executable).with_name("hjb-drake")), *words[1:]]
@@ -288,11 +294,7 @@ def matched_lines(block: Block, output: str) -> list[str | None]:
             result.append(line)
             continue
         index = next(
-            (
-                k
-                for k in range(position, len(actual))
-                if _fits(line, actual[k])
-            ),
+            (k for k in range(position, len(actual)) if _fits(line, actual[k])),
             None,
         )
         if index is None:

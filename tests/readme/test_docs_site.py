@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from docs_blocks import README, REPO
 from test_replay_browser import CHROMIUM, _screenshot
 
@@ -47,7 +46,15 @@ def site(tmp_path_factory) -> Path:
         pytest.skip('no MkDocs: pip install -e ".[docs]"')
     directory = tmp_path_factory.mktemp("site")
     completed = subprocess.run(
-        [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(directory)],
+        [
+            sys.executable,
+            "-m",
+            "mkdocs",
+            "build",
+            "--strict",
+            "--site-dir",
+            str(directory),
+        ],
         cwd=REPO,
         capture_output=True,
         text=True,
@@ -59,8 +66,16 @@ def site(tmp_path_factory) -> Path:
 
 
 def test_every_page_is_built(site):
-    for page in ("index", "getting-started", "scenarios", "controllers/hjb_reach",
-                 "results/table1", "performance", "api", "changelog"):
+    for page in (
+        "index",
+        "getting-started",
+        "scenarios",
+        "controllers/hjb_reach",
+        "results/table1",
+        "performance",
+        "api",
+        "changelog",
+    ):
         assert (site / f"{page}.html").is_file(), f"{page}.html not built"
     api = (site / "api.html").read_text()
     # The API page holds the docstrings, not just the directives.
@@ -109,18 +124,26 @@ def test_the_readme_links_resolve():
             continue
         path, _, anchor = target.partition("#")
         file = REPO / path
-        if not file.exists():
-            broken.append(target)
-        elif anchor and anchor not in _heading_slugs(file):
+        if not file.exists() or anchor and anchor not in _heading_slugs(file):
             broken.append(target)
     assert not broken, f"README links to what is not there: {broken}"
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="no Chromium installed")
 def test_the_home_page_renders_offline(site, tmp_path):
-    image = _screenshot(site / "index.html", tmp_path / "home.png", tmp_path / "profile", 2000)
+    # A loaded machine now and then screenshots before the first paint: a
+    # blank shot is taken again, twice, each with a fresh profile.
+    for attempt in range(3):
+        image = _screenshot(
+            site / "index.html",
+            tmp_path / "home.png",
+            tmp_path / f"profile{attempt}",
+            2000,
+        )
+        not_white = np.mean(np.any(image < 0.9, axis=-1))
+        if not_white > 0.05:
+            break
     # Not blank: text, tables and the plot are drawn...
-    not_white = np.mean(np.any(image < 0.9, axis=-1))
     assert not_white > 0.05, f"the page is nearly blank ({not_white:.1%} drawn)"
     # ...with the theme's own stylesheet, loaded from disk: its navigation
     # bar across the top is blue (unstyled, the page starts white).

@@ -16,7 +16,8 @@ and figures: ``docs_blocks.py``. Not executed, each for the reason its
 table gives (``docs_blocks.NOT_RUN``): the install and test commands CI
 itself runs, commands that serve until a person stops them, addresses of
 machines that are not there; the benchmarks whose full runs take from a
-quarter of an hour to hours run with ``--help`` (``docs_blocks.LONG``).
+quarter of an hour to hours, and the smoke protocol the plain ``pytest``
+runs, run with ``--help`` (``docs_blocks.LONG``, each with its reason).
 """
 
 from __future__ import annotations
@@ -25,11 +26,10 @@ import argparse
 import os
 from pathlib import Path
 
+import docs_blocks
 import numpy as np
 import pytest
 import yaml
-
-import docs_blocks
 from docs_blocks import FIGURES, REPO, Block, all_blocks
 
 pytestmark = pytest.mark.readme
@@ -91,8 +91,7 @@ def _blocks(language: str, marked: str | None = None) -> list[Block]:
     return [
         b
         for b in all_blocks()
-        if b.language == language
-        and (marked is None or b.marker.startswith(marked))
+        if b.language == language and (marked is None or b.marker.startswith(marked))
     ]
 
 
@@ -207,7 +206,11 @@ def _load_yaml_block(block: Block) -> None:
         return
     # A fragment: fields of one scenario, set on a packaged one.
     for schema, packaged, validate in (
-        (Scenario, lambda: load_scenario("scenarios.yaml", "regulation"), validate_scenario),
+        (
+            Scenario,
+            lambda: load_scenario("scenarios.yaml", "regulation"),
+            validate_scenario,
+        ),
         (
             WarehouseScenario,
             lambda: load_warehouse_scenario("warehouse.yaml", "table_pick"),
@@ -216,7 +219,9 @@ def _load_yaml_block(block: Block) -> None:
     ):
         if set(raw) <= set(field_types(schema)):
             check_fields(raw, schema, block.where())
-            scenario = yaml_load_typed(schema=schema, data=block.text, defaults=packaged())
+            scenario = yaml_load_typed(
+                schema=schema, data=block.text, defaults=packaged()
+            )
             validate(scenario)
             return
     raise AssertionError(
@@ -234,7 +239,9 @@ def test_a_yaml_block_loads(block):
 def test_a_python_block_runs(block, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("MPLBACKEND", "Agg")
-    exec(compile(block.text, block.where(), "exec"), {"__name__": "__docs__"})
+    # Executing the page's code is what this test is for.
+    code = compile(block.text, block.where(), "exec")
+    exec(code, {"__name__": "__docs__"})  # noqa: S102
 
 
 def test_the_readme_scenario_does_what_its_text_says(tmp_path):
