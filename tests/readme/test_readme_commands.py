@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import time
 from pathlib import Path
 
 import docs_blocks
@@ -60,7 +61,7 @@ COMMANDS = sorted(set(docs_blocks.documented_commands()) | set(help_commands()))
 
 
 @pytest.fixture(scope="session")
-def runs(tmp_path_factory):
+def runs(tmp_path_factory, request):
     """Each command's completed process and working directory. The first
     call runs every command that is to run, as many at once as the machine
     has cores (each is one process, mostly one core); later calls look the
@@ -69,9 +70,14 @@ def runs(tmp_path_factory):
 
     done = {}
 
+    seconds = {}
+
     def start(command: str):
         directory = tmp_path_factory.mktemp("command")
-        return docs_blocks.run(command, directory), directory
+        began = time.monotonic()
+        completed = docs_blocks.run(command, directory)
+        seconds[command] = time.monotonic() - began
+        return completed, directory
 
     def run(command: str):
         if not done:
@@ -84,7 +90,17 @@ def runs(tmp_path_factory):
             done[command] = start(command)
         return done[command]
 
-    return run
+    yield run
+    # What the docs test's time goes to: the documented commands to shorten
+    # first when it grows.
+    reporter = request.config.pluginmanager.get_plugin("terminalreporter")
+    if reporter and seconds:
+        reporter.write_line(
+            f"docs commands: {len(seconds)} in {sum(seconds.values()):.0f} s "
+            "(summed over the parallel runs); the slowest:"
+        )
+        for command, took in sorted(seconds.items(), key=lambda x: -x[1])[:8]:
+            reporter.write_line(f"  {took:6.1f} s  {command}")
 
 
 def _blocks(language: str, marked: str | None = None) -> list[Block]:
