@@ -92,6 +92,11 @@ def generated(page: Path) -> bool:
     return any(page == g or g in page.parents for g in GENERATED)
 
 
+# How long each command the docs test ran took, s (its conftest reports the
+# slowest: the documented commands to shorten first when the test grows).
+SECONDS: dict[str, float] = {}
+
+
 @dataclass(frozen=True)
 class Block:
     page: Path

@@ -61,7 +61,7 @@ COMMANDS = sorted(set(docs_blocks.documented_commands()) | set(help_commands()))
 
 
 @pytest.fixture(scope="session")
-def runs(tmp_path_factory, request):
+def runs(tmp_path_factory):
     """Each command's completed process and working directory. The first
     call runs every command that is to run, as many at once as the machine
     has cores (each is one process, mostly one core); later calls look the
@@ -91,16 +91,7 @@ def runs(tmp_path_factory, request):
         return done[command]
 
     yield run
-    # What the docs test's time goes to: the documented commands to shorten
-    # first when it grows.
-    reporter = request.config.pluginmanager.get_plugin("terminalreporter")
-    if reporter and seconds:
-        reporter.write_line(
-            f"docs commands: {len(seconds)} in {sum(seconds.values()):.0f} s "
-            "(summed over the parallel runs); the slowest:"
-        )
-        for command, took in sorted(seconds.items(), key=lambda x: -x[1])[:8]:
-            reporter.write_line(f"  {took:6.1f} s  {command}")
+    docs_blocks.SECONDS.update(seconds)
 
 
 def _blocks(language: str, marked: str | None = None) -> list[Block]:
