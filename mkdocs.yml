@@ -62,7 +62,9 @@ nav:
       - The paper's law (hjb): controllers/hjb.md
       - hjb_avoid: controllers/hjb_avoid.md
       - hjb_reach: controllers/hjb_reach.md
+      - Hybrid reach (hjb_reach + a planner): hybrid.md
       - Baselines: controllers/baselines.md
+      - Write your own controller: controllers/your_own.md
       - Conventions and ANTC: conventions.md
   - Benchmarks:
       - Benchmarks: benchmarks.md
@@ -82,6 +84,9 @@ nav:
           - Faults, paper's law: results/faults_paper_law/faults.md
           - Conveyor: results/conveyor.md
           - Scaling: results/scaling.md
+          - Clutter, sphere, crossing (reporting seed 12): results/clutter_seed12/summary.md
+          - Clutter, sphere, crossing (tuning seed 11): results/clutter_seed11/summary.md
+          - Memory over long loops: results/memory.md
   - Warehouse: warehouse.md
   - Robustness: robustness.md
   - Running on a real UR10: real-ur10.md

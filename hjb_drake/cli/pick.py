@@ -17,8 +17,8 @@ field or --set."""
 
 EPILOG = """\
 examples:
-  hjb-drake pick table_pick
-  hjb-drake pick conveyor_pick --set conveyor.speed=0.4"""
+  hjb-drake pick table_pick --set duration=6
+  hjb-drake pick conveyor_pick --set conveyor.speed=0.4 --set conveyor.max_items=2"""
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:

@@ -4,7 +4,7 @@
   (Q = 1e6 on position, 1e5 on orientation; R = 0.5, 1). They are continuous-
   time figures: the loop gain is about σ(J)·sqrt(Q/R) ≈ 1e3 1/s, and a
   sampled loop at 125 Hz is stable only while gain × period stays well below
-  2. At 125 Hz they chatter between the velocity limits (see README).
+  2. At 125 Hz they chatter between the velocity limits (see docs/controllers/hjb.md).
 - ``paper_obstacle``: the paper's gains for Case I with obstacles (R halved).
 - ``default``: the paper's Q scaled by 1e-4, R as in the paper: the same
   weighting between position and orientation, a loop gain about 100 times

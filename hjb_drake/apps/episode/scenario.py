@@ -181,7 +181,7 @@ class Scenario:
     duration: float = 5.0
     # Run a duration over an hour of simulated time (refused otherwise).
     allow_long_duration: bool = False
-    # RMS pose error (m and rad mixed, see README) counted as converged.
+    # RMS pose error (m and rad mixed, see docs/conventions.md) counted as converged.
     # Range: [1e-9, 1].
     convergence_threshold: float = 1e-3
     # Largest IK pose residual (norm of the 6-vector error) for a target to be

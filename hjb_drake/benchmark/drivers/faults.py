@@ -256,7 +256,7 @@ def main(argv=None) -> int:
             "`dynamic` the servo-driven MultibodyPlant with the command stage "
             "on, its default (acceleration-limited at 1.4 rad/s², position-"
             "limit braking, the command latency estimated and predicted "
-            'across; see README, "Running on a real UR10"); '
+            'across; see docs/real-ur10.md); '
             "`kinematic_stage` the kinematic plant with the stage on, swept "
             "for the command latency only."
         ),
