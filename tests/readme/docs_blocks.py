@@ -16,6 +16,11 @@ A page marks a block with an HTML comment on the line before it:
   moved; ``python tests/readme/docs_blocks.py --update`` rewrites every such
   block from a fresh run (and the figures of ``FIGURES``).
 
+- ``<!-- script -->`` before a ``bash`` block: the block runs whole, as
+  one bash script (``set -euo pipefail``) from the repository's root with
+  the venv's ``bin`` first on the PATH: for a page whose commands depend
+  on each other (an ``export``, a file written by a here-document, a pipe).
+
 Every other ``bash`` block's commands run; every other ``yaml`` block is
 loaded as fields of a packaged scenario; every ``python`` block is executed.
 
@@ -156,11 +161,34 @@ def commands_of(block: Block) -> list[str]:
     return commands
 
 
+def is_script(block: Block) -> bool:
+    return block.language == "bash" and block.marker == "script"
+
+
+def run_script(block: Block) -> subprocess.CompletedProcess:
+    """Runs a ``<!-- script -->`` block whole (see the module's docstring)."""
+    bin_dir = str(Path(sys.executable).parent)
+    return subprocess.run(
+        ["bash", "-c", "set -euo pipefail\n" + block.text],
+        cwd=REPO,
+        env={
+            **os.environ,
+            "MPLBACKEND": "Agg",
+            "PATH": bin_dir + os.pathsep + os.environ.get("PATH", ""),
+        },
+        capture_output=True,
+        text=True,
+        timeout=900,
+        check=False,
+    )
+
+
 def documented_commands() -> list[str]:
-    """Every command of every bash block and every output block, once."""
+    """Every command of every bash block (but the scripts, which run
+    whole) and every output block, once."""
     commands = []
     for block in all_blocks():
-        if block.language == "bash":
+        if block.language == "bash" and not is_script(block):
             commands += commands_of(block)
         elif is_output(block) and output_exit_code(block) == 0:
             commands.append(output_command(block))

@@ -130,6 +130,18 @@ def test_the_helps_have_examples():
     assert any(c.startswith("hjb-drake pick ") for c in commands)
 
 
+SCRIPTS = [b for b in _blocks("bash", "script") if docs_blocks.is_script(b)]
+
+
+@pytest.mark.parametrize("block", SCRIPTS, ids=lambda b: b.where())
+def test_a_script_block_runs(block):
+    completed = docs_blocks.run_script(block)
+    assert completed.returncode == 0, (
+        f"{block.where()}: exit {completed.returncode}\n"
+        f"{completed.stdout[-1500:]}\n{completed.stderr[-2500:]}"
+    )
+
+
 @pytest.mark.parametrize("command", COMMANDS)
 def test_a_documented_or_help_command_runs(command, runs):
     reason = docs_blocks.reason_not_run(command)
