@@ -680,7 +680,7 @@ def test_the_protective_stop_brings_an_arm_held_by_a_contact_to_rest():
         return run_scenario(scenario)
 
     pressed = run(None)
-    assert pressed.protective_stop.size == 0
+    assert not pressed.protective_stop.any()  # no stop configured
     assert pressed.peak_following_error > 1.0  # measured: 3.4 rad
     assert np.abs(pressed.u[-1]).max() > 0.5  # still driving into the contact
     stopped = run(0.05)

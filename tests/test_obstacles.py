@@ -83,7 +83,7 @@ def test_baselines_written_for_spheres_refuse_other_shapes(scenarios_file):
     with pytest.raises(ScenarioError, match=r"obstacles\[0\]: a !BoxObstacle"):
         validate_scenario(scenario)
     scenario.obstacles = [SphereObstacle(velocity=[0.1, 0.0, 0.0])]
-    with pytest.raises(ScenarioError, match="a moving obstacle"):
+    with pytest.raises(ScenarioError, match="a moving !SphereObstacle"):
         validate_scenario(scenario)
     # The controllers that take any obstacle say so on their config.
     for config in (

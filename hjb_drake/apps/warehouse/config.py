@@ -34,8 +34,9 @@ class ConveyorConfig:
     # Range: a whole number in [0, 10000].
     max_items: int = 0
     # Offsets across the belt (m, along up × direction), used in turn by
-    # items 0, 1, 2, ...; [0] keeps every item on the centre line.
-    # Range: 1 to 100 numbers, each in [-1, 1] m.
+    # items 0, 1, 2, ...; [0] keeps every item on the centre line (an item
+    # beyond the arm's reach is skipped, saying so).
+    # Range: 1 to 100 numbers, each in [-3, 3] m.
     lateral_offsets: list[float] = field(default_factory=lambda: [0.0])
     # Height of an item: its grasp point is the centre of its top face, m.
     # Range: [1e-3, 1] m.

@@ -214,8 +214,8 @@ def _validate_conveyor(conveyor) -> None:
         offsets,
         tuple(range(1, 101)) if isinstance(offsets, list) else 1,
         "conveyor.lateral_offsets",
-        lo=-1.0,
-        hi=1.0,
+        lo=-3.0,
+        hi=3.0,
         unit="m",
     )
     check_vector(conveyor.reach_window, 2, "conveyor.reach_window")
