@@ -114,3 +114,48 @@ class CircularTrajectorySource(LeafSystem):
 
     def _calc_twist(self, context, output) -> None:
         output.SetFromVector(self._path.twist(context.get_time()))
+
+
+class PathTargetSource(LeafSystem):
+    """Any target path as a system: its pose and twist at the context's
+    time (an ellipse, timed waypoints; see `hjb_drake.geometry.paths`).
+
+    .. pydrake_system::
+
+        name: PathTargetSource
+        output_ports:
+        - desired_pose
+        - desired_twist
+
+    Args:
+        path: an object with ``pose(t)`` (7,) and ``twist(t)`` (6,).
+    """
+
+    def __init__(self, path):
+        super().__init__()
+        self._path = path
+        self.DeclareVectorOutputPort(
+            "desired_pose",
+            BasicVector(7),
+            weak_method(self._calc_pose),
+            {self.time_ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "desired_twist",
+            BasicVector(6),
+            weak_method(self._calc_twist),
+            {self.time_ticket()},
+        )
+
+    @property
+    def path(self):
+        return self._path
+
+    def pose(self, t: float) -> np.ndarray:
+        return self._path.pose(t)
+
+    def _calc_pose(self, context, output) -> None:
+        output.SetFromVector(self._path.pose(context.get_time()))
+
+    def _calc_twist(self, context, output) -> None:
+        output.SetFromVector(self._path.twist(context.get_time()))

@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hjb_drake.apps.episode.scenario import FixedTarget, Scenario, pose_vector
+from hjb_drake.apps.episode.scenario import Scenario, pose_vector
 from hjb_drake.apps.episode.targets import target_path
 from hjb_drake.geometry.arm_spheres import ArmSpheres, make_arm_spheres
 from hjb_drake.geometry.obstacles import is_moving, law_obstacle
@@ -52,7 +52,8 @@ from hjb_drake.model.ik import (
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.task_space import pose_text
 
-# Points of a circular target checked for reachability.
+# Points of a moving target checked for reachability (a circle's or an
+# ellipse's turn; a trajectory adds its waypoints).
 CIRCLE_SAMPLES = 16
 
 
@@ -132,16 +133,15 @@ class Preflight:
 
 
 def _sample_times(scenario: Scenario) -> np.ndarray:
-    if isinstance(scenario.target, FixedTarget):
-        return np.zeros(1)
-    omega = scenario.target.angular_speed
-    period = 2.0 * np.pi / abs(omega) if omega != 0.0 else 0.0
-    return np.linspace(0.0, period, CIRCLE_SAMPLES, endpoint=False)
+    return target_path(scenario.target).check_times(
+        scenario.duration, CIRCLE_SAMPLES
+    )
 
 
 def target_samples(scenario: Scenario) -> np.ndarray:
     """Returns the target poses to check (1 for a fixed target, several
-    around a circle), as rows of 7-vectors."""
+    around a circle or an ellipse, the waypoints and points between them
+    for a trajectory), as rows of 7-vectors."""
     path = target_path(scenario.target)
     return np.array([path.pose(t) for t in _sample_times(scenario)]).reshape(-1, 7)
 

@@ -14,10 +14,10 @@ from hjb_drake.apps.episode import metrics
 from hjb_drake.apps.episode.diagram import ControllerFactory, HjbDiagram, build_diagram
 from hjb_drake.apps.episode.preflight import Preflight, run_preflight
 from hjb_drake.apps.episode.scenario import (
-    CircularTarget,
     Scenario,
     validate_scenario,
 )
+from hjb_drake.apps.episode.targets import is_tracking
 from hjb_drake.control.configs import controller_label
 from hjb_drake.loading import check_positive
 from hjb_drake.sim.logs import StepLogs
@@ -338,7 +338,7 @@ def _collect(
     threshold = scenario.convergence_threshold
     index = metrics.convergence_index(e, threshold)
     converged = index is not None
-    tracking = isinstance(scenario.target, CircularTarget)
+    tracking = is_tracking(scenario.target)
     num_cost_steps = None if (tracking or not converged) else max(index, 1)
     limits = hjb.kinematics.velocity_limits()
     tail = min(logs.num_steps, round(1.0 / period))

@@ -114,6 +114,65 @@ class CircularTarget:
 
 
 @dataclass
+class EllipticalTarget:
+    """A target moving on an ellipse at constant angular speed with a fixed
+    orientation, its centre and semi-axes optionally drifting at constant
+    rates (the paper's "time varying elliptical trajectory", Fig. 2 k-o;
+    see hjb_drake.geometry.paths.EllipsePath)."""
+
+    one_of_fields: ClassVar[tuple[tuple[str, ...], ...]] = (ORIENTATION_FIELDS,)
+
+    # Centre of the ellipse at t = 0 in W, metres.
+    center: list[float] = field(default_factory=lambda: [-0.8, 0.0, 0.5])
+    # Semi-axes at t = 0, metres: along major_axis, then along normal ×
+    # major_axis (either may be the longer).
+    semi_axes: list[float] = field(default_factory=lambda: [0.2, 0.1])
+    # Angular speed of the parameter φ(t) = phase + angular_speed t, rad/s
+    # (the sign gives the direction about `normal`).
+    angular_speed: float = 1.0
+    # Normal of the ellipse's plane in W (normalized on use).
+    normal: list[float] = field(default_factory=lambda: [0.0, 0.0, 1.0])
+    # Direction of the first semi-axis in W, projected on the plane; None:
+    # W's x axis projected (y when x is the normal).
+    major_axis: list[float] | None = None
+    # Phase at t = 0, radians, measured from the first axis.
+    phase: float = 0.0
+    # Drift of the centre, m/s (zero: a fixed ellipse).
+    center_velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Rates of change of the two semi-axes, m/s; both must stay positive
+    # over the duration.
+    semi_axes_rate: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    # The fixed orientation of the target: one of these two.
+    quaternion_xyzw: list[float] | None = None
+    rpy_deg: list[float] | None = None
+
+
+@dataclass
+class TimedPose:
+    one_of_fields: ClassVar[tuple[tuple[str, ...], ...]] = (ORIENTATION_FIELDS,)
+
+    # When the target passes this pose, s.
+    time: float = 0.0
+    # Position in W, metres.
+    position: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Orientation: one of these two (as in PoseConfig).
+    quaternion_xyzw: list[float] | None = None
+    rpy_deg: list[float] | None = None
+
+
+@dataclass
+class TrajectoryTarget:
+    """A target through timed poses, interpolated by Drake's PiecewisePose:
+    the position a cubic spline (C², at rest at the first and last
+    waypoints), the orientation a slerp eased per segment so its angular
+    velocity is continuous; before the first time and after the last the
+    target holds still (see hjb_drake.geometry.paths.PosePath)."""
+
+    # At least two, their times strictly increasing.
+    waypoints: list[TimedPose] = field(default_factory=list)
+
+
+@dataclass
 class StartConfig:
     # Start joint positions, rad. When absent, they are solved from `pose`
     # with Drake's InverseKinematics from `ik_seed`.
@@ -149,7 +208,11 @@ class Scenario:
     # default with the dynamic plant only; see CommandStageConfig).
     command_stage: CommandStageConfig = field(default_factory=CommandStageConfig)
     start: StartConfig = field(default_factory=StartConfig)
-    target: FixedTarget | CircularTarget = field(default_factory=FixedTarget)
+    # The target, by tag: !FixedTarget (the default, and what an untagged
+    # entry is), !CircularTarget, !EllipticalTarget or !TrajectoryTarget.
+    target: FixedTarget | CircularTarget | EllipticalTarget | TrajectoryTarget = (
+        field(default_factory=FixedTarget)
+    )
     # Spheres (untagged), !BoxObstacle or !CylinderObstacle entries.
     obstacles: list[Obstacle] = field(default_factory=list)
     collision_cost: CollisionCostConfig = field(default_factory=CollisionCostConfig)
@@ -259,6 +322,79 @@ def pose_vector(pose: PoseConfig, path: str) -> np.ndarray:
     return np.concatenate([np.asarray(pose.position, dtype=float), q])
 
 
+def _check_finite(value, path: str) -> None:
+    if not (
+        isinstance(value, (int, float))
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+    ):
+        raise ScenarioError(f"{path}: must be a finite number, got {value!r}")
+
+
+def _check_plane(target, path: str) -> np.ndarray:
+    """The unit normal of a circle's or an ellipse's plane."""
+    check_vector(target.normal, 3, f"{path}.normal")
+    normal = np.asarray(target.normal, dtype=float)
+    if np.linalg.norm(normal) < 1e-9:
+        raise ScenarioError(f"{path}.normal: must be nonzero")
+    return normal / np.linalg.norm(normal)
+
+
+def validate_target(target, duration: float, path: str = "target") -> None:
+    """Raises ScenarioError naming the first field of a target that cannot
+    be used (`duration`: how long the run follows it)."""
+    if isinstance(target, FixedTarget):
+        pose_vector(target.pose, f"{path}.pose")
+        return
+    if isinstance(target, TrajectoryTarget):
+        if len(target.waypoints) < 2:
+            raise ScenarioError(
+                f"{path}.waypoints: give at least two, got {len(target.waypoints)}"
+            )
+        previous = -math.inf
+        for i, waypoint in enumerate(target.waypoints):
+            where = f"{path}.waypoints[{i}]"
+            check_attributes(waypoint, where)
+            _check_finite(waypoint.time, f"{where}.time")
+            if waypoint.time <= previous:
+                raise ScenarioError(
+                    f"{where}.time: must be later than the waypoint before "
+                    f"({previous:g} s), got {waypoint.time:g}"
+                )
+            previous = waypoint.time
+            check_vector(waypoint.position, 3, f"{where}.position")
+            orientation_wxyz(waypoint.quaternion_xyzw, waypoint.rpy_deg, where)
+        return
+    check_vector(target.center, 3, f"{path}.center")
+    _check_finite(target.angular_speed, f"{path}.angular_speed")
+    _check_finite(target.phase, f"{path}.phase")
+    normal = _check_plane(target, path)
+    orientation_wxyz(target.quaternion_xyzw, target.rpy_deg, path)
+    if isinstance(target, CircularTarget):
+        check_positive(target.radius, f"{path}.radius")
+        return
+    check_vector(target.semi_axes, 2, f"{path}.semi_axes", positive=True)
+    if target.major_axis is not None:
+        check_vector(target.major_axis, 3, f"{path}.major_axis")
+        in_plane = np.asarray(target.major_axis, dtype=float)
+        in_plane = in_plane - (in_plane @ normal) * normal
+        if np.linalg.norm(in_plane) < 1e-6:
+            raise ScenarioError(
+                f"{path}.major_axis: must not be parallel to the normal "
+                "(it is projected on the plane)"
+            )
+    check_vector(target.center_velocity, 3, f"{path}.center_velocity")
+    check_vector(target.semi_axes_rate, 2, f"{path}.semi_axes_rate")
+    final = np.asarray(target.semi_axes, float) + duration * np.asarray(
+        target.semi_axes_rate, float
+    )
+    if np.any(final <= 0.0):
+        raise ScenarioError(
+            f"{path}.semi_axes_rate: the semi-axes reach {final.tolist()} m at "
+            f"the end of the duration ({duration:g} s); they must stay positive"
+        )
+
+
 def validate_scenario(scenario: Scenario) -> None:
     """Raises ScenarioError naming the first field that cannot be used
     (however the scenario was built: from a file, or changed in Python)."""
@@ -277,20 +413,7 @@ def validate_scenario(scenario: Scenario) -> None:
         pose_vector(start.pose, "start.pose")
     check_vector(start.ik_seed, 6, "start.ik_seed")
 
-    target = scenario.target
-    if isinstance(target, FixedTarget):
-        pose_vector(target.pose, "target.pose")
-    else:
-        check_vector(target.center, 3, "target.center")
-        check_positive(target.radius, "target.radius")
-        if not math.isfinite(target.angular_speed):
-            raise ScenarioError("target.angular_speed: not finite")
-        if not math.isfinite(target.phase):
-            raise ScenarioError("target.phase: not finite")
-        check_vector(target.normal, 3, "target.normal")
-        if np.linalg.norm(target.normal) < 1e-9:
-            raise ScenarioError("target.normal: must be nonzero")
-        orientation_wxyz(target.quaternion_xyzw, target.rpy_deg, "target")
+    validate_target(scenario.target, scenario.duration)
 
     for i, obstacle in enumerate(scenario.obstacles):
         validate_obstacle(obstacle, f"obstacles[{i}]")
