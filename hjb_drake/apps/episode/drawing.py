@@ -9,16 +9,19 @@ import numpy as np
 from pydrake.geometry import Box, Cylinder, Meshcat, Shape, Sphere
 
 from hjb_drake.apps.episode.scenario import Scenario
-from hjb_drake.apps.episode.targets import target_path
+from hjb_drake.apps.episode.targets import is_tracking, target_path
 from hjb_drake.control.configs import AvoidLawConfig
 from hjb_drake.geometry import obstacles as obstacle_geometry
 from hjb_drake.geometry.reach import bounding_radius
 from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle
-from hjb_drake.sim.viz import InfluenceHalo, draw_target_frame
+from hjb_drake.sim.viz import InfluenceHalo, draw_target, draw_target_frame
 
 # The paper's collision cost w·exp(-k d) is drawn out to where it has fallen
 # to this fraction of w.
 COST_FRACTION_SHOWN = 0.01
+
+# Points of a moving target's path drawn before the run.
+TARGET_PATH_POINTS = 400
 
 
 def influence_distance(scenario: Scenario) -> float | None:
@@ -79,6 +82,11 @@ def influence_halos(scenario: Scenario) -> list[InfluenceHalo]:
 
 
 def draw_scenario(meshcat: Meshcat, scenario: Scenario) -> None:
-    """Draws what a scenario fixes before it runs: for a fixed target, the
-    target frame (the influence zones come with the diagram's overlay)."""
-    draw_target_frame(meshcat, target_path(scenario.target).pose(0.0))
+    """Draws what a scenario fixes before it runs: the target frame at t = 0
+    and, for a moving target, the path it will follow over the duration
+    (the influence zones come with the diagram's overlay)."""
+    path = target_path(scenario.target)
+    draw_target_frame(meshcat, path.pose(0.0))
+    if is_tracking(scenario.target):
+        times = np.linspace(0.0, scenario.duration, TARGET_PATH_POINTS)
+        draw_target(meshcat, np.array([path.position(t) for t in times]))
