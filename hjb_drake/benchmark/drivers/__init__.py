@@ -19,4 +19,5 @@ DRIVERS = {
     "conveyor": "benchmarks/conveyor.py",
     "reproduce": "benchmarks/reproduce.py",
     "scaling": "benchmarks/scaling.py",
+    "fig2": "benchmarks/fig2.py",
 }
