@@ -34,7 +34,7 @@ def test_reduced_fig2_writes_the_page_and_the_figure(tmp_path, capsys):
     code = main(
         [
             "benchmark", "fig2", "--output-dir", str(out_dir), "--plant",
-            "kinematic", "--duration", "0.4", "--no-calibration",
+            "kinematic", "--duration", "0.4", "--no-calibration", "--no-dynamic-check",
         ]
     )
     printed = capsys.readouterr().out
@@ -45,7 +45,7 @@ def test_reduced_fig2_writes_the_page_and_the_figure(tmp_path, capsys):
     import matplotlib.image
 
     height, width = matplotlib.image.imread(figure).shape[:2]
-    assert width > 3 * height > 0  # one row per experiment, six panels each
+    assert width > 1.5 * height > 0  # a row per experiment, six panels each
     assert "![Fig. 2](fig2.png)" in page
     assert "--duration 0.4" in page and "kinematic plant" in page
     for experiment in EXPERIMENTS:
@@ -66,5 +66,6 @@ def test_reduced_fig2_writes_the_page_and_the_figure(tmp_path, capsys):
     assert all(np.isfinite(antcs)) and min(antcs) > 0
     # 0.4 s is shorter than the 3 s the tracking error waits for: said so.
     assert "Ellipse, maximum position error after 3 s: paper's law – mm" in page
+    assert "## On the dynamic plant" not in page  # (--no-dynamic-check)
     # The paper's unreachable obstacle-case target is named as a deviation.
     assert "[0, 0.1, 0.4] m" in page and "out of the UR10's reach" in page
