@@ -33,8 +33,16 @@ def test_reduced_fig2_writes_the_page_and_the_figure(tmp_path, capsys):
     out_dir = tmp_path / "results"
     code = main(
         [
-            "benchmark", "fig2", "--output-dir", str(out_dir), "--plant",
-            "kinematic", "--duration", "0.4", "--no-calibration", "--no-dynamic-check",
+            "benchmark",
+            "fig2",
+            "--output-dir",
+            str(out_dir),
+            "--plant",
+            "kinematic",
+            "--duration",
+            "0.4",
+            "--no-calibration",
+            "--no-dynamic-check",
         ]
     )
     printed = capsys.readouterr().out
@@ -60,7 +68,8 @@ def test_reduced_fig2_writes_the_page_and_the_figure(tmp_path, capsys):
         match = re.match(r"(\w+) (.+): converged .* ANTC ([0-9.e+-]+)", line)
         if match:
             assert any(
-                f"| {match.group(3)} |" in row and match.group(2) in row for row in table
+                f"| {match.group(3)} |" in row and match.group(2) in row
+                for row in table
             ), line
     antcs = [float(row.split("|")[6]) for row in table]
     assert all(np.isfinite(antcs)) and min(antcs) > 0

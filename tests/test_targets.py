@@ -28,12 +28,24 @@ def _finite_difference_twist(path, t):
 
 
 ELLIPSES = [
-    dict(center=[-0.8, 0, 0.5], semi_axes=[0.2, 0.12], angular_speed=1.5,
-         normal=[0, 0, 1], quaternion_wxyz=[0, 1, 0, 0]),
-    dict(center=[-0.6, 0.1, 0.4], semi_axes=[0.1, 0.25], angular_speed=-0.7,
-         normal=[0.3, -0.5, 0.8], quaternion_wxyz=[0.5, 0.5, 0.5, 0.5],
-         phase=0.4, major_axis=[0, 1, 0], center_velocity=[0.01, -0.02, 0.03],
-         semi_axes_rate=[-0.01, 0.02]),
+    {
+        "center": [-0.8, 0, 0.5],
+        "semi_axes": [0.2, 0.12],
+        "angular_speed": 1.5,
+        "normal": [0, 0, 1],
+        "quaternion_wxyz": [0, 1, 0, 0],
+    },
+    {
+        "center": [-0.6, 0.1, 0.4],
+        "semi_axes": [0.1, 0.25],
+        "angular_speed": -0.7,
+        "normal": [0.3, -0.5, 0.8],
+        "quaternion_wxyz": [0.5, 0.5, 0.5, 0.5],
+        "phase": 0.4,
+        "major_axis": [0, 1, 0],
+        "center_velocity": [0.01, -0.02, 0.03],
+        "semi_axes_rate": [-0.01, 0.02],
+    },
 ]
 
 
@@ -58,8 +70,14 @@ def test_ellipse_pose_and_twist_against_finite_differences(arguments):
         )
     if "major_axis" in arguments:
         # φ = 0 lies on the given major axis (projected on the plane).
-        still = EllipsePath(**{**arguments, "phase": 0.0, "center_velocity":
-                               [0, 0, 0], "semi_axes_rate": [0, 0]})
+        still = EllipsePath(
+            **{
+                **arguments,
+                "phase": 0.0,
+                "center_velocity": [0, 0, 0],
+                "semi_axes_rate": [0, 0],
+            }
+        )
         direction = still.position(0.0) - arguments["center"]
         axis = np.asarray(arguments["major_axis"], float)
         axis -= (axis @ n) * n
@@ -70,8 +88,9 @@ def test_fixed_ellipse_with_equal_axes_is_the_circle():
     from hjb_drake.geometry.paths import CirclePath
 
     circle = CirclePath([-0.8, 0, 0.5], 0.2, 1.5, [0.3, 0.2, 1.0], [0, 1, 0, 0], 0.3)
-    ellipse = EllipsePath([-0.8, 0, 0.5], [0.2, 0.2], 1.5, [0.3, 0.2, 1.0],
-                          [0, 1, 0, 0], 0.3)
+    ellipse = EllipsePath(
+        [-0.8, 0, 0.5], [0.2, 0.2], 1.5, [0.3, 0.2, 1.0], [0, 1, 0, 0], 0.3
+    )
     for t in (0.0, 0.7, 2.9):
         assert np.allclose(circle.pose(t), ellipse.pose(t))
         assert np.allclose(circle.twist(t), ellipse.twist(t))
@@ -81,8 +100,7 @@ def _waypoint_path():
     rotations = [[1, 0, 0, 0], [0.9, 0.1, 0.3, -0.2], [0.6, -0.5, 0.2, 0.4]]
     poses = [
         np.concatenate([p, np.asarray(q) / np.linalg.norm(q)])
-        for p, q in zip([[-0.8, 0, 0.5], [-0.7, 0.15, 0.45], [-0.6, 0, 0.3]],
-                        rotations)
+        for p, q in zip([[-0.8, 0, 0.5], [-0.7, 0.15, 0.45], [-0.6, 0, 0.3]], rotations)
     ]
     return PosePath([0.5, 2.0, 3.0], poses), poses
 
@@ -94,13 +112,11 @@ def test_trajectory_passes_its_waypoints_with_a_continuous_twist():
     # The twist is the pose's derivative, inside segments and at knots.
     for t in [0.6, 1.1, 1.9999, 2.0, 2.5, 2.9]:
         # (At a knot the eased angular speed is 6hω/Δt one step h away.)
-        assert np.allclose(path.twist(t), _finite_difference_twist(path, t),
-                           atol=1e-5)
+        assert np.allclose(path.twist(t), _finite_difference_twist(path, t), atol=1e-5)
     # C¹: no jump of the twist across a waypoint, nor at either end, where
     # the target comes to rest and holds.
     for knot in path.times:
-        assert np.allclose(path.twist(knot - 1e-7), path.twist(knot + 1e-7),
-                           atol=1e-5)
+        assert np.allclose(path.twist(knot - 1e-7), path.twist(knot + 1e-7), atol=1e-5)
     assert np.all(path.twist(0.2) == 0.0) and np.all(path.twist(3.5) == 0.0)
     assert np.allclose(path.pose(0.0), path.pose(0.5))
     assert np.allclose(path.pose(9.0), path.pose(3.0))
@@ -115,8 +131,12 @@ def test_sources_give_the_paths_pose_and_twist():
     path = target_path(scenario.target)
     context = source.CreateDefaultContext()
     context.SetTime(1.3)
-    assert np.allclose(source.GetOutputPort("desired_pose").Eval(context), path.pose(1.3))
-    assert np.allclose(source.GetOutputPort("desired_twist").Eval(context), path.twist(1.3))
+    assert np.allclose(
+        source.GetOutputPort("desired_pose").Eval(context), path.pose(1.3)
+    )
+    assert np.allclose(
+        source.GetOutputPort("desired_twist").Eval(context), path.twist(1.3)
+    )
 
 
 ELLIPSE = """
@@ -144,7 +164,10 @@ target: !TrajectoryTarget
         ("{semi_axes_rate: [0, -0.1], rpy_deg: [180, 0, 0]}", "target.semi_axes_rate"),
         ("{major_axis: [0, 0, 2], rpy_deg: [180, 0, 0]}", "target.major_axis"),
         ("{normal: [0, 0, 0], rpy_deg: [180, 0, 0]}", "target.normal"),
-        ("{center_velocity: [0, .nan, 0], rpy_deg: [180, 0, 0]}", "target.center_velocity"),
+        (
+            "{center_velocity: [0, .nan, 0], rpy_deg: [180, 0, 0]}",
+            "target.center_velocity",
+        ),
         ("{angular_speed: .inf, rpy_deg: [180, 0, 0]}", "target.angular_speed"),
         ("{semi_axes: [0.2, 0.1]}", "target: give exactly one"),
     ],
@@ -157,12 +180,18 @@ def test_bad_ellipse_names_the_field(fields, named):
 @pytest.mark.parametrize(
     "second, named",
     [
-        ("{time: 0.0, position: [-0.7, 0, 0.5], rpy_deg: [180, 0, 0]}",
-         r"target\.waypoints\[1\]\.time: must be later"),
-        ("{time: 1.0, position: [-0.7, 0], rpy_deg: [180, 0, 0]}",
-         r"target\.waypoints\[1\]\.position"),
-        ("{time: 1.0, position: [-0.7, 0, 0.5]}",
-         r"target\.waypoints\[1\]: give exactly one"),
+        (
+            "{time: 0.0, position: [-0.7, 0, 0.5], rpy_deg: [180, 0, 0]}",
+            r"target\.waypoints\[1\]\.time: must be later",
+        ),
+        (
+            "{time: 1.0, position: [-0.7, 0], rpy_deg: [180, 0, 0]}",
+            r"target\.waypoints\[1\]\.position",
+        ),
+        (
+            "{time: 1.0, position: [-0.7, 0, 0.5]}",
+            r"target\.waypoints\[1\]: give exactly one",
+        ),
     ],
 )
 def test_bad_waypoints_name_the_field(second, named):

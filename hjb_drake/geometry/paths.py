@@ -293,8 +293,6 @@ class PosePath:
         """The waypoint times and `samples` more across the path (within
         the duration)."""
         end = min(duration, self._times[-1])
-        times = np.concatenate(
-            [self._times, np.linspace(self._times[0], end, samples)]
-        )
+        times = np.concatenate([self._times, np.linspace(self._times[0], end, samples)])
         times = times[(times >= 0.0) & (times <= max(end, 0.0))]
         return np.unique(np.concatenate([[0.0], times]))

@@ -133,9 +133,7 @@ class Preflight:
 
 
 def _sample_times(scenario: Scenario) -> np.ndarray:
-    return target_path(scenario.target).check_times(
-        scenario.duration, CIRCLE_SAMPLES
-    )
+    return target_path(scenario.target).check_times(scenario.duration, CIRCLE_SAMPLES)
 
 
 def target_samples(scenario: Scenario) -> np.ndarray:

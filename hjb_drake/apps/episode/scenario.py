@@ -210,8 +210,8 @@ class Scenario:
     start: StartConfig = field(default_factory=StartConfig)
     # The target, by tag: !FixedTarget (the default, and what an untagged
     # entry is), !CircularTarget, !EllipticalTarget or !TrajectoryTarget.
-    target: FixedTarget | CircularTarget | EllipticalTarget | TrajectoryTarget = (
-        field(default_factory=FixedTarget)
+    target: FixedTarget | CircularTarget | EllipticalTarget | TrajectoryTarget = field(
+        default_factory=FixedTarget
     )
     # Spheres (untagged), !BoxObstacle or !CylinderObstacle entries.
     obstacles: list[Obstacle] = field(default_factory=list)

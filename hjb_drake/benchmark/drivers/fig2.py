@@ -96,8 +96,8 @@ EXPERIMENTS = (
             "regulation_obstacle), leaves the wrist inside or within 3.5 mm "
             "of the sphere on every IK branch of the goal, so a law that "
             "keeps the arm clear cannot converge there. The paper requires "
-            "the obstacle to be \"farther than a minimum of 10 cm from the "
-            "goal point\"; this run takes the packaged goal clear of it, "
+            'the obstacle to be "farther than a minimum of 10 cm from the '
+            'goal point"; this run takes the packaged goal clear of it, '
             "[0, -0.3, 0.45] m with the same orientation "
             "(regulation_obstacle_clear_goal, 12 cm from the other). The "
             "paper gives no radius; the sphere is 5 cm. The paper's start "
@@ -112,7 +112,7 @@ EXPERIMENTS = (
         scenario="targets.yaml:tracking_ellipse",
         r_diag=(0.25,) * 3 + (0.5,) * 3,
         paper=(
-            "\"A time varying elliptical trajectory\" (the caption) whose "
+            '"A time varying elliptical trajectory" (the caption) whose '
             "parameters are not given; the text's example is a circle of "
             "radius 0.2 m centred at [-0.8, 0, 0.5] m at 1.5 rad/s, from a "
             "sampled start; diag(Q) as before, diag(R) = [0.25 ×3, 0.5 ×3]."
@@ -311,7 +311,9 @@ def make_figure(all_runs: dict[str, dict[str, MethodRun]], path: Path) -> Path:
         axes = []
         for column in range(6):
             projection = "3d" if column == 0 else None
-            axes.append(fig.add_subplot(rows, 6, 6 * row + column + 1, projection=projection))
+            axes.append(
+                fig.add_subplot(rows, 6, 6 * row + column + 1, projection=projection)
+            )
             axes[-1].set_title(
                 f"({letters[column]}) {experiment.title}: {PANEL_TITLES[column]}",
                 fontsize=9,
@@ -321,15 +323,20 @@ def make_figure(all_runs: dict[str, dict[str, MethodRun]], path: Path) -> Path:
         for key, label, _ in METHODS:
             result = runs[key].result
             axes[1].semilogy(
-                result.times, np.maximum(result.rms_error, 1e-9), color=COLORS[key],
+                result.times,
+                np.maximum(result.rms_error, 1e-9),
+                color=COLORS[key],
                 label=label,
             )
             axes[5].semilogy(
-                result.times, np.maximum(running_cost(result), 1e-9), color=COLORS[key],
+                result.times,
+                np.maximum(running_cost(result), 1e-9),
+                color=COLORS[key],
                 label=f"{label}: ANTC {result.antc:.3g}",
             )
-        axes[1].axhline(threshold, color="k", linestyle=":", linewidth=0.8,
-                        label="threshold")
+        axes[1].axhline(
+            threshold, color="k", linestyle=":", linewidth=0.8, label="threshold"
+        )
         axes[1].set_xlabel("t (s)")
         axes[1].legend(fontsize=7)
         axes[5].set_xlabel("t (s)")
@@ -343,7 +350,9 @@ def make_figure(all_runs: dict[str, dict[str, MethodRun]], path: Path) -> Path:
             ax.set_ylim(-top, top)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    write_atomically(path, lambda temporary: fig.savefig(temporary, dpi=70, format="png"))
+    write_atomically(
+        path, lambda temporary: fig.savefig(temporary, dpi=70, format="png")
+    )
     plt.close(fig)
     return path
 
@@ -361,13 +370,19 @@ def _mm(value: float) -> str:
 
 
 def _clearance(result: EpisodeResult) -> str:
-    return f"{100 * result.min_clearance:.1f}" if np.isfinite(result.min_clearance) else "–"
+    return (
+        f"{100 * result.min_clearance:.1f}"
+        if np.isfinite(result.min_clearance)
+        else "–"
+    )
 
 
 def results_table(all_runs) -> list[str]:
     lines = [
-        "| experiment | method | gain | converged (s) | final RMS | ANTC | "
-        "max error after 3 s (mm) | arm clearance (cm) | saturated | flips (last s) |",
+        (
+            "| experiment | method | gain | converged (s) | final RMS | ANTC | "
+            "max error after 3 s (mm) | arm clearance (cm) | saturated | flips (last s) |"
+        ),
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for experiment in EXPERIMENTS:
@@ -377,7 +392,9 @@ def results_table(all_runs) -> list[str]:
             run = all_runs[experiment.key][key]
             r = run.result
             gain = "1" if run.gain is None else f"{run.gain:g}"
-            error = _mm(steady_tracking_error(r)) if experiment.key == "ellipse" else "–"
+            error = (
+                _mm(steady_tracking_error(r)) if experiment.key == "ellipse" else "–"
+            )
             lines.append(
                 f"| {experiment.title} | {label} (`{tag}`) | {gain} | "
                 f"{_seconds(r.convergence_time)} | {r.final_rms_error:.2e} | "
@@ -439,8 +456,10 @@ def run_dynamic_check(all_runs, duration: float | None) -> dict:
                 controller(key, experiment, 1.0 if gain is None else gain),
             )
             checks[experiment.key][key] = MethodRun(result, gain)
-            print(f"{experiment.key} {label}, dynamic: {_line(experiment, result)}",
-                  flush=True)
+            print(
+                f"{experiment.key} {label}, dynamic: {_line(experiment, result)}",
+                flush=True,
+            )
     return checks
 
 
@@ -448,8 +467,7 @@ def _line(experiment: Experiment, r: EpisodeResult) -> str:
     text = f"converged {_seconds(r.convergence_time)} s, ANTC {r.antc:.4g}"
     if experiment.key == "ellipse":
         text += (
-            f", max error after {STEADY_AFTER:g} s "
-            f"{_mm(steady_tracking_error(r))} mm"
+            f", max error after {STEADY_AFTER:g} s {_mm(steady_tracking_error(r))} mm"
         )
     return text
 
@@ -468,19 +486,30 @@ cause, not one this page isolates. Its ANTC is lower because the stage
 bounds u̇, the largest term otherwise."""
 
 
-def write_page(all_runs, path: Path, figure: Path, *, mode: str, calibrate: bool,
-               command: str, wall: float, dynamic=None) -> Path:
+def write_page(
+    all_runs,
+    path: Path,
+    figure: Path,
+    *,
+    mode: str,
+    calibrate: bool,
+    command: str,
+    wall: float,
+    dynamic=None,
+) -> Path:
     ellipse = all_runs.get("ellipse")
     lines = [
         "# The paper's Fig. 2, reproduced",
         "",
         provenance_line(),
         "",
-        f"Generated by `{command}` in {wall:.0f} s ({mode} plant, 125 Hz "
-        "control). ANTC as in the README: e in m and rad, u in rad/s, u̇ in "
-        "rad/s²; over the steps until the RMS error first falls below 1e-3 "
-        "for regulation (all steps when it never does), over every step for "
-        "tracking.",
+        (
+            f"Generated by `{command}` in {wall:.0f} s ({mode} plant, 125 Hz "
+            "control). ANTC as in the README: e in m and rad, u in rad/s, u̇ in "
+            "rad/s²; over the steps until the RMS error first falls below 1e-3 "
+            "for regulation (all steps when it never does), over every step for "
+            "tracking."
+        ),
         "",
         f"![Fig. 2]({figure.name})",
         "",
@@ -494,13 +523,16 @@ def write_page(all_runs, path: Path, figure: Path, *, mode: str, calibrate: bool
             f"{label} {_mm(steady_tracking_error(ellipse[key].result))} mm"
             for key, label, _ in METHODS
         )
-        lines += [f"Ellipse, maximum position error after {STEADY_AFTER:g} s: {summary}.", ""]
+        lines += [
+            f"Ellipse, maximum position error after {STEADY_AFTER:g} s: {summary}.",
+            "",
+        ]
     lines += [
         "Gain: the speed scale of hjb_reach and ADP (Q = gain² × their Q), "
         + (
             "picked from a grid as the one converging closest to the paper "
             "law's time in the same experiment (the paper tuned ADP \"to obtain "
-            "similar time domain performance\"); in bold below."
+            'similar time domain performance"); in bold below.'
             if calibrate
             else "fixed (run with --no-calibration: the grid's middle)."
         ),
@@ -509,7 +541,14 @@ def write_page(all_runs, path: Path, figure: Path, *, mode: str, calibrate: bool
         "",
     ]
     if dynamic:
-        lines += ["## On the dynamic plant", "", DYNAMIC_TEXT, "", *results_table(dynamic), ""]
+        lines += [
+            "## On the dynamic plant",
+            "",
+            DYNAMIC_TEXT,
+            "",
+            *results_table(dynamic),
+            "",
+        ]
     lines += [
         "## The panels",
         "",
@@ -529,28 +568,36 @@ def write_page(all_runs, path: Path, figure: Path, *, mode: str, calibrate: bool
     lines += [
         "## The methods and what departs from the paper",
         "",
-        "- **The paper's law** (`!HjbConfig`, eq. 16/17) with the paper's Q "
-        "and R as printed, and the project's sampled-data guard (the feedback "
-        "scaled so one 8 ms period removes at most 90 % of an error mode): the "
-        "paper's gains are continuous-time figures, and as written they "
-        "chatter between the velocity limits at 125 Hz (docs/results/"
-        "scenarios.md, \"paper, as written\"). Its collision cost changes only "
-        "its speed, never its direction, so in (f-j) it passes through the "
-        "obstacle wherever the straight line does.",
-        "- **hjb_reach** (`!HjbReachConfig`, the project's default law) with "
-        "the paper's Q and R, its speed calibrated as above; it steers around "
-        "the obstacle's whole-arm cost.",
-        f"- **ADP** (`!AdpConfig`, single-network adaptive critic; "
-        f"docs/BASELINES) with the paper's Q × {ADP_Q_SCALE:g} (the same "
-        "position/orientation ratio) and the experiment's R, its speed "
-        "calibrated as above. The paper reports ADP oscillating above 1 rad/s "
-        "because its weights adapt too slowly; nothing here is tuned to hide "
-        "or provoke that: the table's saturation and sign flips say what it "
-        "does.",
-        "- One run per method and experiment, in simulation (the paper's are "
-        "one typical run each on the real UR10): the figure's ANTC are those "
-        "runs', not Table I's averages over 25 tasks (hjb-drake benchmark "
-        "table1).",
+        (
+            "- **The paper's law** (`!HjbConfig`, eq. 16/17) with the paper's Q "
+            "and R as printed, and the project's sampled-data guard (the feedback "
+            "scaled so one 8 ms period removes at most 90 % of an error mode): the "
+            "paper's gains are continuous-time figures, and as written they "
+            "chatter between the velocity limits at 125 Hz (docs/results/"
+            'scenarios.md, "paper, as written"). Its collision cost changes only '
+            "its speed, never its direction, so in (f-j) it passes through the "
+            "obstacle wherever the straight line does."
+        ),
+        (
+            "- **hjb_reach** (`!HjbReachConfig`, the project's default law) with "
+            "the paper's Q and R, its speed calibrated as above; it steers around "
+            "the obstacle's whole-arm cost."
+        ),
+        (
+            f"- **ADP** (`!AdpConfig`, single-network adaptive critic; "
+            f"docs/BASELINES) with the paper's Q × {ADP_Q_SCALE:g} (the same "
+            "position/orientation ratio) and the experiment's R, its speed "
+            "calibrated as above. The paper reports ADP oscillating above 1 rad/s "
+            "because its weights adapt too slowly; nothing here is tuned to hide "
+            "or provoke that: the table's saturation and sign flips say what it "
+            "does."
+        ),
+        (
+            "- One run per method and experiment, in simulation (the paper's are "
+            "one typical run each on the real UR10): the figure's ANTC are those "
+            "runs', not Table I's averages over 25 tasks (hjb-drake benchmark "
+            "table1)."
+        ),
         "",
     ]
     text = "\n".join(lines)
@@ -569,25 +616,34 @@ def main(argv: list[str] | None = None) -> int:
         "working directory (the committed page: docs/results)",
     )
     parser.add_argument(
-        "--plant", choices=PLANT_MODES, default="kinematic",
+        "--plant",
+        choices=PLANT_MODES,
+        default="kinematic",
         help="plant mode of every run (default: kinematic, ideal velocity "
         "tracking: the commands the paper plots, as the benchmark runs them)",
     )
     parser.add_argument(
-        "--duration", type=float, default=None,
+        "--duration",
+        type=float,
+        default=None,
         help="override every experiment's simulated time, s (a quick check)",
     )
     parser.add_argument(
-        "--no-calibration", action="store_true",
+        "--no-calibration",
+        action="store_true",
         help="one gain per method instead of the calibration grid",
     )
     parser.add_argument(
-        "--no-dynamic-check", action="store_true",
+        "--no-dynamic-check",
+        action="store_true",
         help="skip the kinematic runs' repeat on the dynamic plant",
     )
     parser.add_argument(
-        "--experiments", nargs="+", choices=[e.key for e in EXPERIMENTS],
-        default=[e.key for e in EXPERIMENTS], help="a subset (default: all three)",
+        "--experiments",
+        nargs="+",
+        choices=[e.key for e in EXPERIMENTS],
+        default=[e.key for e in EXPERIMENTS],
+        help="a subset (default: all three)",
     )
     args = parser.parse_args(argv)
     if args.duration is not None and not (args.duration > 0.0):
@@ -602,8 +658,10 @@ def main(argv: list[str] | None = None) -> int:
         )
         all_runs[experiment.key] = runs
         for key, label, _ in METHODS:
-            print(f"{experiment.key} {label}: {_line(experiment, runs[key].result)}",
-                  flush=True)
+            print(
+                f"{experiment.key} {label}: {_line(experiment, runs[key].result)}",
+                flush=True,
+            )
     dynamic = (
         run_dynamic_check(all_runs, args.duration)
         if args.plant == "kinematic" and not args.no_dynamic_check
@@ -614,8 +672,13 @@ def main(argv: list[str] | None = None) -> int:
     given = argv if argv is not None else sys.argv[1:]
     command = ("hjb-drake benchmark fig2 " + " ".join(given)).strip()
     page = write_page(
-        all_runs, args.output_dir / "fig2.md", figure, mode=args.plant,
-        calibrate=not args.no_calibration, command=command, wall=wall,
+        all_runs,
+        args.output_dir / "fig2.md",
+        figure,
+        mode=args.plant,
+        calibrate=not args.no_calibration,
+        command=command,
+        wall=wall,
         dynamic=dynamic,
     )
     print(f"wrote {page} and {figure} ({wall:.0f} s)")
