@@ -75,6 +75,10 @@ def test_reduced_fig2_writes_the_page_and_the_figure(tmp_path, capsys):
     assert all(np.isfinite(antcs)) and min(antcs) > 0
     # 0.4 s is shorter than the 3 s the tracking error waits for: said so.
     assert "Ellipse, maximum position error after 3 s: paper's law – mm" in page
+    # Every panel of the paper's fifteen named beside what is drawn there.
+    for letter in "abcdefghijklmno":
+        assert f"({letter})" in page, letter
+    assert "| (d′), (i′), (n′) | (not in the paper) |" in page
     assert "## On the dynamic plant" not in page  # (--no-dynamic-check)
     # The paper's unreachable obstacle-case target is named as a deviation.
     assert "[0, 0.1, 0.4] m" in page and "out of the UR10's reach" in page

@@ -486,6 +486,38 @@ cause, not one this page isolates. Its ANTC is lower because the stage
 bounds u̇, the largest term otherwise."""
 
 
+# What the paper's text says of each of the five panels (by position), and
+# what this figure shows there (the sixth entry: the extra panel d′).
+PANEL_PAPER = (
+    "named for both methods",
+    "named for both methods",
+    "named for ADP only",
+    "named for the HJB law only",
+    "(not in the paper)",
+    "named for both methods",
+)
+PANEL_HERE = (
+    "end-effector path in 3-D, the target (its path when it moves) and the obstacle",
+    "RMS of the 6-vector pose error e (m, rad), log scale, the 1e-3 threshold",
+    "ADP's joint-velocity commands u",
+    "the paper's law's joint-velocity commands u",
+    "hjb_reach's joint-velocity commands u",
+    "the per-step cost eᵀe + uᵀu + u̇ᵀu̇ whose mean is the ANTC (in the legend)",
+)
+
+
+def panel_table(all_runs) -> list[str]:
+    experiments = [e for e in EXPERIMENTS if e.key in all_runs]
+    lines = [
+        "| panels | the paper's text | this figure |",
+        "|---|---|---|",
+    ]
+    for column in range(6):
+        letters = ", ".join(f"({_panel_letters(e)[column]})" for e in experiments)
+        lines.append(f"| {letters} | {PANEL_PAPER[column]} | {PANEL_HERE[column]} |")
+    return lines
+
+
 def write_page(
     all_runs,
     path: Path,
@@ -554,6 +586,8 @@ def write_page(
         "",
         PANELS_TEXT,
         "",
+        *panel_table(all_runs),
+        "",
         "## The experiments beside the paper",
         "",
     ]
@@ -585,7 +619,7 @@ def write_page(
         ),
         (
             f"- **ADP** (`!AdpConfig`, single-network adaptive critic; "
-            f"docs/BASELINES) with the paper's Q × {ADP_Q_SCALE:g} (the same "
+            f"hjb_drake/control/baselines/adp.py) with the paper's Q × {ADP_Q_SCALE:g} (the same "
             "position/orientation ratio) and the experiment's R, its speed "
             "calibrated as above. The paper reports ADP oscillating above 1 rad/s "
             "because its weights adapt too slowly; nothing here is tuned to hide "
