@@ -472,18 +472,19 @@ def _line(experiment: Experiment, r: EpisodeResult) -> str:
     return text
 
 
-DYNAMIC_TEXT = """The same runs on the dynamic plant: the MultibodyPlant with gravity and
+DYNAMIC_TEXT = """\
+The same runs on the dynamic plant: the MultibodyPlant with gravity and
 effort limits, each joint's PD servo tracking the integral of the command
 (as the UR10's speedj), and the command stage's acceleration and velocity
 limits between controller and arm (on by default with this plant). The
 gains are the ones picked on the kinematic plant. The figure is the
-kinematic plant's: the paper plots commanded velocities, and its Table I
-was computed from them; the benchmark (table1) runs kinematic for the same
-reason. A law that converges on the kinematic plant and not here meets
-the servo's lag and the stage's acceleration limit with a loop gain set for
+kinematic plant's: the paper's ANTC is a cost of the commanded velocities
+as if the arm followed them, and the benchmark (table1) runs kinematic too.
+A law that converges on the kinematic plant and not here meets the
+servo's lag and the stage's acceleration limit with a loop gain set for
 ideal velocity tracking (the paper's Q: about 1e3 1/s); that is the likely
-cause, not one this page isolates. Its ANTC is lower because the stage
-bounds u̇, the largest term otherwise."""
+cause, not one this page isolates. ANTC is lower here because the stage
+bounds u̇ (the logged u is the staged command), the largest term otherwise."""
 
 
 # What the paper's text says of each of the five panels (by position), and
