@@ -6,8 +6,8 @@ diagram in its place.
     python tests/memory_probe.py CASE [CASE ...]
 
 prints one JSON object: for each case, the diagrams alive after a warm-up
-run (which fills the module-level caches) and after two more, and, where
-that grew, what refers to each diagram left alive (types, two levels up)."""
+run (which fills the module-level caches and compiles the kernels) and
+after one more, and, where that grew, what refers to each diagram left alive (types, two levels up)."""
 
 import gc
 import json
@@ -20,12 +20,19 @@ from hjb_drake.apps.episode.run import run_scenario
 from hjb_drake.apps.episode.scenario import load_scenario
 from hjb_drake.apps.warehouse.run import run_warehouse
 from hjb_drake.apps.warehouse.scenario import load_warehouse_scenario
-from hjb_drake.control.configs import HjbAvoidConfig
-from hjb_drake.systems.callbacks import pydrake_frees_python_systems
+from hjb_drake.benchmark.episodes import Protocol
+from hjb_drake.benchmark.jobs import Job, JobContext, run_job
+from hjb_drake.benchmark.methods import known_methods, make_method
+from hjb_drake.benchmark.tasks import CASES as BENCHMARK_CASES
+from hjb_drake.benchmark.tasks import SamplingConfig, generate_task_set
+from hjb_drake.controllers import controllers
+from hjb_drake.geometry.arm_spheres import make_arm_spheres
+from hjb_drake.model.arm import make_kinematics_plant
+from hjb_drake.model.kinematics import ArmKinematics
 
 
 class _Probe(LeafSystem):
-    pass
+    __slots__ = ()
 
 
 def _collect() -> None:
@@ -59,12 +66,34 @@ def _referrers(obj, ignore: set, depth: int = 3) -> list:
     return found
 
 
-def _episode(name: str, controller=None):
+def _episode(name: str, controller=None, plant_mode: str | None = None):
     scenario = load_scenario("scenarios.yaml", name)
     scenario.duration = 0.1
     if controller is not None:
         scenario.controller = controller
+    if plant_mode is not None:
+        scenario.plant.mode = plant_mode
     return lambda: run_scenario(scenario)
+
+
+def _benchmark_jobs():
+    # Each run: one job of every benchmark method, each on its own case,
+    # as the benchmark runner runs them in a worker process.
+    kinematics = ArmKinematics(make_kinematics_plant())
+    task_set = generate_task_set(kinematics, make_arm_spheres(), SamplingConfig())
+    protocol = Protocol(num_trials=1, regulation_duration=0.1, tracking_duration=0.1)
+    methods = [make_method(name) for name in known_methods()]
+    context = JobContext(methods, task_set, protocol)
+    jobs = [
+        Job(m, BENCHMARK_CASES[m % len(BENCHMARK_CASES)], 0, 0)
+        for m in range(len(methods))
+    ]
+
+    def run():
+        for job in jobs:
+            run_job(context, job)
+
+    return run
 
 
 def _pick(name: str):
@@ -89,13 +118,18 @@ def _keeping():
 CASES = {
     "kept_alive": _keeping,
     "regulation": lambda: _episode("regulation"),
-    "regulation_obstacle": lambda: _episode("regulation_obstacle"),
-    "regulation_obstacle_hjb_avoid": lambda: _episode(
-        "regulation_obstacle", HjbAvoidConfig()
-    ),
+    "regulation_dynamic": lambda: _episode("regulation", plant_mode="dynamic"),
     "tracking_circle": lambda: _episode("tracking_circle"),
+    # Every controller kind a scenario can name.
+    **{
+        f"regulation_obstacle_{config.__name__}": (
+            lambda config=config: _episode("regulation_obstacle", config())
+        )
+        for config in [spec.config_type for spec in controllers()]
+    },
     "table_pick": lambda: _pick("table_pick"),
     "conveyor_pick": lambda: _pick("conveyor_pick"),
+    "benchmark_jobs": _benchmark_jobs,
 }
 
 
@@ -103,7 +137,6 @@ def measure(case: str) -> dict:
     run = CASES[case]()
     run()
     before = {id(d) for d in _diagrams()}
-    run()
     run()
     left = [d for d in _diagrams() if id(d) not in before]
     return {
@@ -116,9 +149,7 @@ def measure(case: str) -> dict:
 def main(cases: list[str]) -> None:
     warnings.simplefilter("ignore")
     results = {case: measure(case) for case in cases}
-    print(
-        json.dumps({"frees_diagrams": pydrake_frees_python_systems(), "cases": results})
-    )
+    print(json.dumps({"cases": results}))
 
 
 if __name__ == "__main__":

@@ -218,6 +218,8 @@ class MeshcatOverlay(LeafSystem):
     initialization, like a MeshcatVisualizer's).
     """
 
+    __slots__ = ()
+
     def __init__(
         self,
         meshcat: Meshcat,

@@ -20,4 +20,5 @@ DRIVERS = {
     "reproduce": "benchmarks/reproduce.py",
     "scaling": "benchmarks/scaling.py",
     "fig2": "benchmarks/fig2.py",
+    "memory": "benchmarks/memory.py",
 }

@@ -7,34 +7,38 @@ rate with a joint-space feedback, ending with a task-space feedback that
 settles on the pose. When the target moves (a nonzero target twist) they
 track it with the resolved-rate law instead.
 
-Pure functions (arrays in, arrays out):
-    ``truncated_pseudoinverse``, ``kdl_newton_raphson_ik``,
-    ``solve_goal_configuration``, ``time_parameterize``,
-    ``path_following_velocity``, ``task_space_feedback_velocity``,
-    ``tracking_velocity``.
-Plus ``SphereChain`` (the arm's collision spheres with a vectorized forward
-kinematics, for checking or costing many configurations at once),
-``TimedPath`` and the common controller ``PlannedMotionController``.
+Here: the KDL-style IK (``truncated_pseudoinverse``,
+``kdl_newton_raphson_ik``, ``solve_goal_configuration``), the per-tick laws
+(``path_following_velocity``, ``task_space_feedback_velocity``,
+``tracking_velocity``) and the common controller
+``PlannedMotionController``. The arm's vectorized collision spheres are in
+``sphere_chain`` (``SphereChain``, ``ClearanceCheck``), the time law in
+``hjb_drake.control.timed_path`` (``TimedPath``, ``time_parameterize``,
+``densify_path``); re-exported here, where the baselines and their tests
+import them.
 """
 
 from __future__ import annotations
 
-import bisect
-import functools
-import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JointIndex
 
 from hjb_drake.control import laws
+from hjb_drake.control.baselines.sphere_chain import (  # noqa: F401 (re-exported)
+    ClearanceCheck,
+    SphereChain,
+    _rows,
+)
 from hjb_drake.control.laws import DEFAULT_CONTROL_PERIOD
+from hjb_drake.control.timed_path import (  # noqa: F401 (re-exported)
+    TimedPath,
+    densify_path,
+    time_parameterize,
+)
 from hjb_drake.geometry.arm_spheres import ArmSpheres
-from hjb_drake.geometry.reach import point_reach
 from hjb_drake.model.kinematics import ArmKinematics
 from hjb_drake.sim.configs import SphereObstacle
 from hjb_drake.systems.velocity_controller import (
@@ -49,9 +53,6 @@ from hjb_drake.task_space import pose_error
 KDL_MAX_ITERATIONS = 100
 KDL_EPSILON = 1e-6
 KDL_SINGULAR_VALUE_CUTOFF = 1e-5
-# Up to this many configurations, SphereChain asks the plant for the body
-# poses; beyond, its vectorized chain is faster.
-_FEW_CONFIGURATIONS = 4
 
 
 # --------------------------------------------------------------------------
@@ -194,479 +195,6 @@ def solve_goal_configuration(
 
 
 # --------------------------------------------------------------------------
-# The collision spheres with a vectorized forward kinematics
-# --------------------------------------------------------------------------
-
-
-def _rotations_about(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """Rotation matrices (B, 3, 3) about a unit axis by each angle."""
-    x, y, z = axis
-    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    s = np.sin(angles)[:, None, None]
-    c = np.cos(angles)[:, None, None]
-    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
-
-
-def _rows(indices: np.ndarray):
-    """`indices` (sorted) as a slice when they are consecutive, else as
-    they are: the same rows either way."""
-    if indices.size and np.array_equal(
-        indices, np.arange(indices[0], indices[0] + indices.size)
-    ):
-        return slice(int(indices[0]), int(indices[0]) + indices.size)
-    return indices
-
-
-class SphereChain:
-    """The arm's collision spheres (``ArmSpheres``) with a forward
-    kinematics vectorized over many configurations.
-
-    Each sphere is attached to the child body of the last joint that moves
-    it (read from its Jacobian), at the body-frame point found at a
-    reference configuration; the chain of revolute joints is read from the
-    plant. The result is checked against ``ArmSpheres.centers`` at two
-    configurations when built.
-
-    Args:
-        plant: the arm's finalized plant (a serial chain of revolute joints).
-        spheres: the arm's collision spheres.
-        obstacles: sphere obstacles the clearances are measured to.
-    """
-
-    def __init__(
-        self,
-        plant: MultibodyPlant,
-        spheres: ArmSpheres,
-        obstacles: list[SphereObstacle] | None = None,
-    ):
-        # A private scratch context, fully overwritten on every use.
-        context = plant.CreateDefaultContext()
-        self._plant = plant
-        self._context = context
-        n = plant.num_positions()
-        self._n = n
-        self._radii = spheres.radii
-        obstacles = list(obstacles or [])
-        self._obstacle_centers = np.array(
-            [o.center for o in obstacles], dtype=float
-        ).reshape(-1, 3)
-        self._obstacle_radii = np.array([o.radius for o in obstacles], dtype=float)
-
-        # The revolute joints in chain order, as (position index, parent body
-        # index, child body index, X_PF, axis in F, X_CM).
-        joints = []
-        for i in range(plant.num_joints()):
-            joint = plant.get_joint(JointIndex(i))
-            if joint.num_positions() == 0:
-                continue
-            if joint.type_name() != "revolute":
-                raise ValueError(f"SphereChain: joint {joint.name()} is not revolute")
-            joints.append(joint)
-        children = {joint.child_body().index(): joint for joint in joints}
-        ordered, placed = [], set()
-        while len(ordered) < len(joints):
-            progress = False
-            for joint in joints:
-                parent = joint.parent_body().index()
-                if joint.index() in placed:
-                    continue
-                if parent in children and children[parent].index() not in placed:
-                    continue
-                ordered.append(joint)
-                placed.add(joint.index())
-                progress = True
-            if not progress:
-                raise ValueError("SphereChain: the joints do not form a tree")
-        self._joints = [
-            (
-                joint.position_start(),
-                joint.parent_body().index(),
-                joint.child_body().index(),
-                joint.frame_on_parent().GetFixedPoseInBodyFrame().GetAsMatrix4(),
-                np.asarray(joint.revolute_axis(), dtype=float),
-                joint.frame_on_child()
-                .GetFixedPoseInBodyFrame()
-                .inverse()
-                .GetAsMatrix4(),
-            )
-            for joint in ordered
-        ]
-        # Poses of the bodies no joint moves (welded to the world).
-        q_ref = np.linspace(0.3, -0.4, n) + 0.1
-        plant.SetPositions(context, q_ref)
-        self._fixed_poses = {}
-        for joint in ordered:
-            parent = joint.parent_body()
-            if parent.index() not in children:
-                self._fixed_poses[parent.index()] = plant.EvalBodyPoseInWorld(
-                    context, parent
-                ).GetAsMatrix4()
-
-        # Attach each sphere to the child body of the last joint that moves it.
-        sphere_set = spheres.at(q_ref)
-        moved_by = np.abs(sphere_set.jacobians).max(axis=1) > 1e-12  # (m, n)
-        child_of_position = {j[0]: j[2] for j in self._joints}
-        body_poses = self._body_poses(q_ref[None, :])
-        self._sphere_bodies = []
-        self._sphere_points = np.zeros((self._radii.size, 3))
-        self._fixed_centers = {}
-        for b, moved in enumerate(moved_by):
-            columns = np.flatnonzero(moved)
-            if columns.size == 0:
-                self._sphere_bodies.append(None)
-                self._fixed_centers[b] = sphere_set.centers[b]
-                continue
-            body = child_of_position[int(columns[-1])]
-            X = body_poses[body][0]
-            self._sphere_bodies.append(body)
-            self._sphere_points[b] = X[:3, :3].T @ (sphere_set.centers[b] - X[:3, 3])
-        # Spheres grouped by body: (body, sphere indices, body-frame points).
-        bodies = [
-            body for body in dict.fromkeys(self._sphere_bodies) if body is not None
-        ]
-        # (A group's rows are a slice where its spheres are consecutive, as
-        # ArmSpheres lists them link by link: a slice assigns faster.)
-        self._groups = []
-        for body in bodies:
-            indices = np.array(
-                [b for b, owner in enumerate(self._sphere_bodies) if owner == body]
-            )
-            self._groups.append(
-                (
-                    body,
-                    plant.get_body(body),
-                    _rows(indices),
-                    self._sphere_points[indices].T.copy(),
-                )
-            )
-        self._fixed_indices = np.array(sorted(self._fixed_centers), dtype=int)
-        self._fixed_points = np.array(
-            [self._fixed_centers[b] for b in self._fixed_indices]
-        ).reshape(-1, 3)
-        self._reach = self._joint_reach()
-        for q_check in (q_ref, -0.7 * q_ref + 0.5):
-            expected = spheres.centers(q_check)
-            batch = np.repeat(q_check[None, :], _FEW_CONFIGURATIONS + 1, axis=0)
-            error = np.maximum(
-                np.abs(self.centers(q_check)[0] - expected),
-                np.abs(self.centers(batch)[0] - expected),
-            )
-            if error.max() > 1e-9:
-                raise ValueError(
-                    f"SphereChain does not reproduce ArmSpheres ({error.max():.3g} m)"
-                )
-
-    def _joint_reach(self) -> np.ndarray:
-        reach = np.zeros((self._radii.size, self._n))
-        for b, body in enumerate(self._sphere_bodies):
-            if body is not None:
-                distance = float(np.linalg.norm(self._sphere_points[b]))
-                row = point_reach(self._plant, body, distance)
-                if row is None:
-                    raise ValueError(
-                        "SphereChain: a joint is neither revolute nor welded"
-                    )
-                reach[b] = row
-        return reach
-
-    @property
-    def joint_reach(self) -> np.ndarray:
-        """ρ (m, n): sphere i's centre is never farther than ρ_ij from joint
-        j's axis (``hjb_drake.geometry.reach.point_reach``), so a joint
-        motion Δq moves it by at most Σ_j ρ_ij |Δq_j| (along the straight
-        joint line) and its clearance changes by no more than that."""
-        return self._reach.copy()
-
-    @property
-    def radii(self) -> np.ndarray:
-        return self._radii.copy()
-
-    @property
-    def num_obstacles(self) -> int:
-        return self._obstacle_radii.size
-
-    def _body_poses(self, Q: np.ndarray) -> dict[Any, np.ndarray]:
-        batch = Q.shape[0]
-        poses = {
-            body: np.broadcast_to(X, (batch, 4, 4))
-            for body, X in self._fixed_poses.items()
-        }
-        for index, parent, child, X_PF, axis, X_MC in self._joints:
-            R = np.zeros((batch, 4, 4))
-            R[:, :3, :3] = _rotations_about(axis, Q[:, index])
-            R[:, 3, 3] = 1.0
-            poses[child] = poses[parent] @ X_PF @ R @ X_MC
-        return poses
-
-    def centers(self, Q) -> np.ndarray:
-        """Sphere centres in W (B, m, 3) for configurations Q (B, n)."""
-        Q = np.asarray(Q, dtype=float).reshape(-1, self._n)
-        if Q.shape[0] <= _FEW_CONFIGURATIONS:
-            return np.array([self._centers_by_plant(q) for q in Q])
-        poses = self._body_poses(Q)
-        centers = np.empty((Q.shape[0], self._radii.size, 3))
-        centers[:, self._fixed_indices] = self._fixed_points
-        for body, _, rows, points in self._groups:
-            X = poses[body]
-            centers[:, rows] = (
-                np.swapaxes(X[:, :3, :3] @ points, 1, 2) + X[:, None, :3, 3]
-            )
-        return centers
-
-    def _centers_by_plant(self, q: np.ndarray) -> np.ndarray:
-        """One configuration's centres from the plant's body poses (faster
-        than the vectorized chain for a single configuration)."""
-        self._plant.SetPositions(self._context, q)
-        centers = np.empty((self._radii.size, 3))
-        centers[self._fixed_indices] = self._fixed_points
-        for _, body, rows, points in self._groups:
-            X = self._plant.EvalBodyPoseInWorld(self._context, body).GetAsMatrix34()
-            centers[rows] = (X[:, :3] @ points + X[:, 3:]).T
-        return centers
-
-    def _pair_clearances(self, centers: np.ndarray) -> np.ndarray:
-        """The clearance of every sphere-obstacle pair (..., m, k) from the
-        sphere centres (..., m, 3): centre distance less both radii."""
-        offsets = centers[..., :, None, :] - self._obstacle_centers
-        # (np.linalg.norm's own arithmetic, without its wrapper.)
-        distances = np.sqrt(np.add.reduce(offsets * offsets, axis=-1))
-        return distances - self._radii[:, None] - self._obstacle_radii
-
-    def sphere_clearances(self, Q) -> np.ndarray:
-        """Each sphere's clearance to its nearest obstacle (B, m), m: the
-        distance between surfaces, negative when they overlap; +inf with no
-        obstacles."""
-        Q = np.asarray(Q, dtype=float).reshape(-1, self._n)
-        if self.num_obstacles == 0:
-            return np.full((Q.shape[0], self._radii.size), np.inf)
-        return self._pair_clearances(self.centers(Q)).min(axis=2)
-
-    def min_clearance(self, Q) -> np.ndarray:
-        """The arm's clearance (B,) at each configuration: min over spheres."""
-        return self.sphere_clearances(Q).min(axis=1)
-
-    def sphere_clearances_at(self, q) -> np.ndarray:
-        """``sphere_clearances`` of one configuration q (n,): (m,)."""
-        q = np.asarray(q, dtype=float).reshape(self._n)
-        if self.num_obstacles == 0:
-            return np.full(self._radii.size, np.inf)
-        return self._pair_clearances(self._centers_by_plant(q)).min(axis=1)
-
-    def min_clearance_at(self, q) -> float:
-        """``min_clearance`` of one configuration q (n,): the same number,
-        without the batch's overhead."""
-        return float(self.sphere_clearances_at(q).min())
-
-
-class ClearanceCheck:
-    """Whether a configuration keeps a clearance: ``chain.min_clearance_at(q)
-    >= floor``, the same verdict, mostly without computing the clearance.
-
-    It keeps the sphere clearances of the last configuration it computed
-    (the anchor, first `q_anchor`). A sphere's clearance changes by at most
-    its displacement, and that is at most ``Σ_j ρ_ij |Δq_j|``
-    (``SphereChain.joint_reach``); so when even the bounds from the anchor
-    leave the floor on one side (by more than `slack`, m, far above the
-    rounding of the computed clearance) that is the verdict, and otherwise
-    the clearance is computed and becomes the anchor. A planner checking
-    nearby states (along an edge, about a sample) mostly decides from the
-    bound.
-    """
-
-    def __init__(self, chain: SphereChain, q_anchor, slack: float = 1e-9):
-        self._chain = chain
-        self._reach = chain.joint_reach
-        self._slack = float(slack)
-        self._anchor = np.array(q_anchor, dtype=float)
-        self._clearances = chain.sphere_clearances_at(self._anchor)
-        # How many verdicts were computed, and how many came from the bound.
-        self.computed = 0
-        self.bounded = 0
-
-    def __call__(self, q: np.ndarray, floor: float) -> bool:
-        moved = self._reach @ np.abs(q - self._anchor)
-        if (self._clearances - moved).min() > floor + self._slack:
-            self.bounded += 1
-            return True
-        if (self._clearances + moved).min() < floor - self._slack:
-            self.bounded += 1
-            return False
-        self.computed += 1
-        self._anchor = np.array(q, dtype=float)
-        self._clearances = self._chain.sphere_clearances_at(self._anchor)
-        return float(self._clearances.min()) >= floor
-
-
-# --------------------------------------------------------------------------
-# Time parameterization
-# --------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class TimedPath:
-    """A joint path with a time law: q(t) moves along the straight segment
-    between vertices j and j+1 with constant path acceleration, from path
-    speed ``speeds[j]`` at ``times[j]`` to ``speeds[j+1]`` at ``times[j+1]``
-    (path speed = joint-space Euclidean speed, rad/s)."""
-
-    # Vertex times (M,), s; times[0] = 0.
-    times: np.ndarray
-    # Vertices (M, n), rad.
-    positions: np.ndarray
-    # Path speed at each vertex (M,), rad/s; zero at both ends.
-    speeds: np.ndarray
-
-    @property
-    def duration(self) -> float:
-        return float(self.times[-1])
-
-    @property
-    def start(self) -> np.ndarray:
-        return self.positions[0].copy()
-
-    @property
-    def end(self) -> np.ndarray:
-        return self.positions[-1].copy()
-
-    @functools.cached_property
-    def _vertex_lists(self) -> tuple[list, list]:
-        # The vertex times and speeds as Python floats, for `sample` at one
-        # time (a follower samples the path twice a control step).
-        return self.times.tolist(), self.speeds.tolist()
-
-    def sample(self, t) -> np.ndarray:
-        """q at each time in t ((K,) -> (K, n); a scalar -> (n,)), held at the
-        ends outside [0, duration]."""
-        if isinstance(t, float | int) and self.positions.shape[0] > 1:
-            return self._sample_at(float(t))
-        scalar = np.ndim(t) == 0
-        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration)
-        if self.positions.shape[0] == 1:
-            q = np.repeat(self.positions, t.size, axis=0)
-            return q[0] if scalar else q
-        j = np.clip(
-            np.searchsorted(self.times, t, side="right") - 1, 0, self.times.size - 2
-        )
-        dt = self.times[j + 1] - self.times[j]
-        tau = t - self.times[j]
-        accel = np.where(
-            dt > 0, (self.speeds[j + 1] - self.speeds[j]) / np.where(dt > 0, dt, 1), 0
-        )
-        s = self.speeds[j] * tau + 0.5 * accel * tau * tau
-        delta = self.positions[j + 1] - self.positions[j]
-        length = np.linalg.norm(delta, axis=1)
-        fraction = np.where(length > 0, s / np.where(length > 0, length, 1.0), 0.0)
-        q = self.positions[j] + np.clip(fraction, 0.0, 1.0)[:, None] * delta
-        return q[0] if scalar else q
-
-    def _sample_at(self, t: float) -> np.ndarray:
-        """`sample` at one time, in Python floats where the array path works
-        on one-element arrays: the same operations in the same order, so the
-        same numbers (tests/test_baseline_rrt_kdl.py compares them)."""
-        times, speeds = self._vertex_lists
-        t = min(max(t, 0.0), times[-1])
-        j = min(max(bisect.bisect_right(times, t) - 1, 0), len(times) - 2)
-        dt = times[j + 1] - times[j]
-        tau = t - times[j]
-        accel = (speeds[j + 1] - speeds[j]) / dt if dt > 0 else 0.0
-        s = speeds[j] * tau + 0.5 * accel * tau * tau
-        # (The segment as a one-row array: its length is the array path's
-        # row reduction.)
-        delta = self.positions[j + 1 : j + 2] - self.positions[j : j + 1]
-        length = float(np.sqrt(np.add.reduce(delta * delta, axis=1))[0])
-        fraction = s / length if length > 0 else 0.0
-        return self.positions[j] + min(max(fraction, 0.0), 1.0) * delta[0]
-
-
-def densify_path(waypoints, max_step: float) -> np.ndarray:
-    """Subdivides every segment of a joint polyline into equal pieces no
-    longer than ``max_step`` (rad, Euclidean); the original vertices stay, so
-    the polyline itself is unchanged."""
-    waypoints = np.asarray(waypoints, dtype=float)
-    points = [waypoints[0]]
-    for a, b in itertools.pairwise(waypoints):
-        length = float(np.linalg.norm(b - a))
-        if length == 0.0:
-            continue
-        pieces = max(1, int(np.ceil(length / max_step)))
-        for k in range(1, pieces + 1):
-            points.append(a + (b - a) * (k / pieces))
-    return np.array(points)
-
-
-def time_parameterize(
-    waypoints,
-    velocity_limits,
-    acceleration_limits,
-    *,
-    max_step: float = 0.01,
-    period: float | None = None,
-) -> TimedPath:
-    """Times a joint polyline within joint velocity and acceleration limits.
-
-    The polyline is subdivided into pieces of at most ``max_step`` rad; the
-    path speed ṡ at each vertex is capped by the velocity limits of the
-    adjacent pieces (ṡ |d_i| <= v_i, d the unit direction), by the corner
-    (the direction change Δd over a piece of length h needs ṡ² |Δd_i| / h <=
-    a_i, and, with a control ``period`` T, ṡ |Δd_i| / T <= a_i: a follower
-    sampling at T sees the corner as a velocity step within one period) and
-    by zero at both ends; a forward and a backward pass then apply
-    the tangential acceleration limit (ṡ_{j+1}² <= ṡ_j² + 2 a_s h with a_s =
-    min_i a_i / |d_i|), and each piece takes 2h / (ṡ_j + ṡ_{j+1}).
-
-    Args:
-        waypoints: (M, n) joint positions, the path's vertices.
-        velocity_limits: (n,) rad/s, positive.
-        acceleration_limits: (n,) rad/s², positive.
-        max_step: the longest piece, rad.
-        period: the follower's sampling period, s (None: no corner term for
-            it).
-
-    Returns:
-        The TimedPath (a single vertex, duration 0, when the path has no
-        length).
-    """
-    points = densify_path(waypoints, max_step)
-    v = np.asarray(velocity_limits, dtype=float)
-    a = np.asarray(acceleration_limits, dtype=float)
-    if points.shape[0] < 2:
-        return TimedPath(np.zeros(1), points[:1].copy(), np.zeros(1))
-    delta = np.diff(points, axis=0)
-    lengths = np.linalg.norm(delta, axis=1)
-    directions = delta / lengths[:, None]
-    with np.errstate(divide="ignore"):
-        speed_cap = np.min(v / np.abs(directions), axis=1)  # per piece
-        accel_cap = np.min(a / np.abs(directions), axis=1)
-    cap = np.empty(points.shape[0])
-    cap[0] = cap[-1] = 0.0
-    turn = np.abs(directions[1:] - directions[:-1])  # (M-2, n)
-    h = 0.5 * (lengths[1:] + lengths[:-1])
-    with np.errstate(divide="ignore"):
-        corner_cap = np.min(np.sqrt(a * h[:, None] / turn), axis=1)
-        if period is not None:
-            corner_cap = np.minimum(corner_cap, np.min(a * period / turn, axis=1))
-    cap[1:-1] = np.minimum(np.minimum(speed_cap[1:], speed_cap[:-1]), corner_cap)
-    return _profile(points, lengths, cap, accel_cap)
-
-
-def _profile(points, lengths, cap, accel_cap) -> TimedPath:
-    """The forward-backward pass: the fastest vertex speeds under the caps
-    and the tangential acceleration limit, and the times they give."""
-    speeds = cap.copy()
-    for j in range(lengths.size):
-        speeds[j + 1] = min(
-            speeds[j + 1], np.sqrt(speeds[j] ** 2 + 2.0 * accel_cap[j] * lengths[j])
-        )
-    for j in range(lengths.size - 1, -1, -1):
-        speeds[j] = min(
-            speeds[j], np.sqrt(speeds[j + 1] ** 2 + 2.0 * accel_cap[j] * lengths[j])
-        )
-    durations = 2.0 * lengths / (speeds[:-1] + speeds[1:])
-    times = np.concatenate([[0.0], np.cumsum(durations)])
-    return TimedPath(times, points, speeds)
-
-
-# --------------------------------------------------------------------------
 # Per-tick laws
 # --------------------------------------------------------------------------
 
@@ -769,6 +297,8 @@ class PlannedMotionController(JointVelocityController):
         replan_tolerance: a target pose change (norm of X_r ⊖ X_r,planned)
             above which the controller plans again.
     """
+
+    __slots__ = ()
 
     # (Its memory, a frozen dataclass, is replaced when it plans again, never
     # changed in place.)

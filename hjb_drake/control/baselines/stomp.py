@@ -245,6 +245,8 @@ class StompController(PlannedMotionController):
         period: the control period, s (keyword).
     """
 
+    __slots__ = ()
+
     def state_costs(self, trajectories: np.ndarray) -> np.ndarray:
         """The weighted obstacle cost of each free waypoint (K, N-2)."""
         config = self._config
@@ -294,6 +296,6 @@ def make_controller(
     spheres: ArmSpheres,
     period: float = DEFAULT_CONTROL_PERIOD,
 ) -> StompController:
-    """Returns the STOMP controller (a ``ControllerFactory`` once the config
-    is bound)."""
+    """Returns the STOMP controller (what its registry factory,
+    `hjb_drake.control.ours`, calls with the context's fields)."""
     return StompController(config, kinematics, obstacles, spheres, period=period)
