@@ -135,6 +135,8 @@ class PathTargetSource(LeafSystem):
         path: an object with ``pose(t)`` (7,) and ``twist(t)`` (6,).
     """
 
+    __slots__ = ()
+
     def __init__(self, path):
         super().__init__()
         self._path = path
