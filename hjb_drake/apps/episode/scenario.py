@@ -21,6 +21,7 @@ wrong length, a bad quaternion) is a ``ScenarioError`` naming the file and the
 field.
 """
 
+import math
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -129,6 +130,72 @@ class CircularTarget:
 
 
 @dataclass
+class EllipticalTarget:
+    """A target moving on an ellipse at constant angular speed with a fixed
+    orientation, its centre and semi-axes optionally drifting at constant
+    rates (the paper's "time varying elliptical trajectory", Fig. 2 k-o;
+    see hjb_drake.geometry.paths.EllipsePath)."""
+
+    one_of_fields: ClassVar[tuple[tuple[str, ...], ...]] = (ORIENTATION_FIELDS,)
+
+    # Centre of the ellipse at t = 0 in W, metres.
+    # Range: each coordinate in [-10, 10] m.
+    center: list[float] = field(default_factory=lambda: [-0.8, 0.0, 0.5])
+    # Semi-axes at t = 0, metres: along major_axis, then along normal ×
+    # major_axis (either may be the longer). Range: each in [1e-4, 2] m.
+    semi_axes: list[float] = field(default_factory=lambda: [0.2, 0.1])
+    # Angular speed of the parameter φ(t) = phase + angular_speed t, rad/s
+    # (the sign gives the direction about `normal`). Range: [-10, 10] rad/s.
+    angular_speed: float = 1.0
+    # Normal of the ellipse's plane in W (normalized on use).
+    # Range: each element in [-1e3, 1e3], not all zero.
+    normal: list[float] = field(default_factory=lambda: [0.0, 0.0, 1.0])
+    # Direction of the first semi-axis in W, projected on the plane; None:
+    # W's x axis projected (y when x is the normal). Range: each element
+    # in [-1e3, 1e3], not along the normal.
+    major_axis: list[float] | None = None
+    # Phase at t = 0, radians, measured from the first axis.
+    # Range: [-100, 100] rad.
+    phase: float = 0.0
+    # Drift of the centre, m/s (zero: a fixed ellipse). Range: each in
+    # [-2, 2] m/s.
+    center_velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Rates of change of the two semi-axes, m/s; both must stay positive
+    # over the duration. Range: each in [-2, 2] m/s.
+    semi_axes_rate: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    # The fixed orientation of the target: one of these two.
+    # Range: each element in [-2, 2], rpy_deg each in [-360, 360].
+    quaternion_xyzw: list[float] | None = None
+    rpy_deg: list[float] | None = None
+
+
+@dataclass
+class TimedPose:
+    one_of_fields: ClassVar[tuple[tuple[str, ...], ...]] = (ORIENTATION_FIELDS,)
+
+    # When the target passes this pose, s. Range: [0, 1e6] s.
+    time: float = 0.0
+    # Position in W, metres. Range: each coordinate in [-10, 10] m.
+    position: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Orientation: one of these two (as in PoseConfig). Range: quaternion
+    # elements in [-2, 2], rpy_deg each in [-360, 360].
+    quaternion_xyzw: list[float] | None = None
+    rpy_deg: list[float] | None = None
+
+
+@dataclass
+class TrajectoryTarget:
+    """A target through timed poses, interpolated by Drake's PiecewisePose:
+    the position a cubic spline (C², at rest at the first and last
+    waypoints), the orientation a slerp eased per segment so its angular
+    velocity is continuous; before the first time and after the last the
+    target holds still (see hjb_drake.geometry.paths.PosePath)."""
+
+    # At least two (at most 1000), their times strictly increasing.
+    waypoints: list[TimedPose] = field(default_factory=list)
+
+
+@dataclass
 class StartConfig:
     # Start joint positions, rad. When absent, they are solved from `pose`
     # with Drake's InverseKinematics from `ik_seed`.
@@ -168,7 +235,11 @@ class Scenario:
     # default with the dynamic plant only; see CommandStageConfig).
     command_stage: CommandStageConfig = field(default_factory=CommandStageConfig)
     start: StartConfig = field(default_factory=StartConfig)
-    target: FixedTarget | CircularTarget = field(default_factory=FixedTarget)
+    # The target, by tag: !FixedTarget (the default, and what an untagged
+    # entry is), !CircularTarget, !EllipticalTarget or !TrajectoryTarget.
+    target: FixedTarget | CircularTarget | EllipticalTarget | TrajectoryTarget = field(
+        default_factory=FixedTarget
+    )
     # Spheres (untagged), !BoxObstacle or !CylinderObstacle entries; at
     # most 1000.
     obstacles: list[Obstacle] = field(default_factory=list)
@@ -310,7 +381,7 @@ def unhandled_lines(scenario: Scenario) -> list[str]:
     the controller does not handle (obstacles, a moving target), or none."""
     spec = spec_for(scenario.controller)
     missing = [kind for _, kind in unhandled_obstacles(scenario)]
-    if isinstance(scenario.target, CircularTarget) and not spec.handles.tracking:
+    if not isinstance(scenario.target, FixedTarget) and not spec.handles.tracking:
         missing.append("a moving target")
     if not missing:
         return []
@@ -327,6 +398,91 @@ def unhandled_lines(scenario: Scenario) -> list[str]:
 MAX_TOOL_OFFSET = 1.0
 MAX_CIRCLE_RADIUS = 2.0
 MAX_ANGULAR_SPEED = 10.0
+# An ellipse's drift (of its centre, of its semi-axes), m/s, and the latest
+# waypoint time, s.
+MAX_DRIFT_SPEED = 2.0
+MAX_TARGET_TIME = 1e6
+
+
+def validate_target(target, duration: float, path: str = "target") -> None:
+    """Raises ScenarioError naming the first field of a target that cannot
+    be used (`duration`: how long the run follows it); each range is stated
+    above its field."""
+    if isinstance(target, FixedTarget):
+        pose_vector(target.pose, f"{path}.pose")
+        return
+    if isinstance(target, TrajectoryTarget):
+        check_length(target.waypoints, MAX_ENTRIES, f"{path}.waypoints")
+        if len(target.waypoints) < 2:
+            raise ScenarioError(
+                f"{path}.waypoints: give at least two, got {len(target.waypoints)}"
+            )
+        previous = -math.inf
+        for i, waypoint in enumerate(target.waypoints):
+            where = f"{path}.waypoints[{i}]"
+            check_attributes(waypoint, where)
+            check_range(waypoint.time, 0.0, MAX_TARGET_TIME, f"{where}.time", unit="s")
+            if waypoint.time <= previous:
+                raise ScenarioError(
+                    f"{where}.time: must be later than the waypoint before "
+                    f"({previous:g} s), got {waypoint.time:g}"
+                )
+            previous = waypoint.time
+            check_position(waypoint.position, f"{where}.position")
+            orientation_wxyz(waypoint.quaternion_xyzw, waypoint.rpy_deg, where)
+        return
+    check_position(target.center, f"{path}.center")
+    check_range(
+        target.angular_speed,
+        -MAX_ANGULAR_SPEED,
+        MAX_ANGULAR_SPEED,
+        f"{path}.angular_speed",
+        unit="rad/s",
+    )
+    check_range(target.phase, -100.0, 100.0, f"{path}.phase", unit="rad")
+    check_vector(target.normal, 3, f"{path}.normal", lo=-1e3, hi=1e3)
+    normal = np.asarray(target.normal, dtype=float)
+    if np.linalg.norm(normal) < 1e-9:
+        raise ScenarioError(f"{path}.normal: must be nonzero")
+    normal = normal / np.linalg.norm(normal)
+    orientation_wxyz(target.quaternion_xyzw, target.rpy_deg, path)
+    if isinstance(target, CircularTarget):
+        check_range(target.radius, 1e-4, MAX_CIRCLE_RADIUS, f"{path}.radius", unit="m")
+        return
+    check_vector(
+        target.semi_axes, 2, f"{path}.semi_axes", lo=1e-4, hi=MAX_CIRCLE_RADIUS
+    )
+    if target.major_axis is not None:
+        check_vector(target.major_axis, 3, f"{path}.major_axis", lo=-1e3, hi=1e3)
+        in_plane = np.asarray(target.major_axis, dtype=float)
+        in_plane = in_plane - (in_plane @ normal) * normal
+        if np.linalg.norm(in_plane) < 1e-6:
+            raise ScenarioError(
+                f"{path}.major_axis: must not be parallel to the normal "
+                "(it is projected on the plane)"
+            )
+    check_vector(
+        target.center_velocity,
+        3,
+        f"{path}.center_velocity",
+        lo=-MAX_DRIFT_SPEED,
+        hi=MAX_DRIFT_SPEED,
+    )
+    check_vector(
+        target.semi_axes_rate,
+        2,
+        f"{path}.semi_axes_rate",
+        lo=-MAX_DRIFT_SPEED,
+        hi=MAX_DRIFT_SPEED,
+    )
+    final = np.asarray(target.semi_axes, float) + duration * np.asarray(
+        target.semi_axes_rate, float
+    )
+    if np.any(final <= 0.0):
+        raise ScenarioError(
+            f"{path}.semi_axes_rate: the semi-axes reach {final.tolist()} m at "
+            f"the end of the duration ({duration:g} s); they must stay positive"
+        )
 
 
 def validate_scenario(scenario: Scenario) -> None:
@@ -348,24 +504,7 @@ def validate_scenario(scenario: Scenario) -> None:
         pose_vector(start.pose, "start.pose")
     check_joint_angles(start.ik_seed, "start.ik_seed")
 
-    target = scenario.target
-    if isinstance(target, FixedTarget):
-        pose_vector(target.pose, "target.pose")
-    else:
-        check_position(target.center, "target.center")
-        check_range(target.radius, 1e-4, MAX_CIRCLE_RADIUS, "target.radius", unit="m")
-        check_range(
-            target.angular_speed,
-            -MAX_ANGULAR_SPEED,
-            MAX_ANGULAR_SPEED,
-            "target.angular_speed",
-            unit="rad/s",
-        )
-        check_range(target.phase, -100.0, 100.0, "target.phase", unit="rad")
-        check_vector(target.normal, 3, "target.normal", lo=-1e3, hi=1e3)
-        if np.linalg.norm(target.normal) < 1e-9:
-            raise ScenarioError("target.normal: must be nonzero")
-        orientation_wxyz(target.quaternion_xyzw, target.rpy_deg, "target")
+    validate_target(scenario.target, scenario.duration)
 
     check_length(scenario.obstacles, MAX_ENTRIES, "obstacles")
     for i, obstacle in enumerate(scenario.obstacles):

@@ -19,5 +19,6 @@ DRIVERS = {
     "conveyor": "benchmarks/conveyor.py",
     "reproduce": "benchmarks/reproduce.py",
     "scaling": "benchmarks/scaling.py",
+    "fig2": "benchmarks/fig2.py",
     "memory": "benchmarks/memory.py",
 }
