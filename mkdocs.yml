@@ -56,6 +56,7 @@ nav:
   - Getting started: getting-started.md
   - Scenarios:
       - Scenarios and obstacles: scenarios.md
+      - Targets (fixed, circle, ellipse, waypoints): targets.md
       - Field reference (generated): scenario_schema.md
   - Controllers:
       - Overview: controllers/index.md
@@ -70,6 +71,7 @@ nav:
       - Benchmarks: benchmarks.md
       - Results:
           - Packaged scenarios: results/scenarios.md
+          - Fig. 2: results/fig2.md
           - Table I: results/table1.md
           - Table I, seed 2025: results/table1_seed2025/table1.md
           - Table I, command stage: results/table1_stage/table1.md
@@ -86,6 +88,7 @@ nav:
           - Scaling: results/scaling.md
           - Clutter, sphere, crossing (reporting seed 12): results/clutter_seed12/summary.md
           - Clutter, sphere, crossing (tuning seed 11): results/clutter_seed11/summary.md
+          - The hybrid's planners compared (seed 11): results/clutter_seed11/planners.md
           - Memory over long loops: results/memory.md
   - Warehouse: warehouse.md
   - Robustness: robustness.md

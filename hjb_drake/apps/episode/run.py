@@ -241,7 +241,8 @@ def run_scenario(
 
     Args:
         scenario: the episode (validated here).
-        meshcat, meldis: visualization (see `build_diagram`).
+        meshcat: where to draw and record the run (see `build_diagram`).
+        meldis: publish the run to Meldis over LCM (see `build_diagram`).
         preflight: the scenario's preflight, when already run.
         controller_factory: runs a controller no scenario entry names:
             ``controller_factory(context) -> JointVelocityController``, with
@@ -255,7 +256,10 @@ def run_scenario(
             (`hjb_drake.controllers`).
         stop_when_settled: end the run once the RMS error stayed below the
             convergence threshold this long, s.
-        realtime_rate, progress, clearance_series: see above.
+        realtime_rate: pace the simulator at this rate (see above).
+        progress: print a progress line while it runs.
+        clearance_series: evaluate the whole arm's clearance at every
+            sample (False: only where its minimum can be; see above).
 
     Returns:
         The EpisodeResult (its ``controller`` names what ran; its notes
