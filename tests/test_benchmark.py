@@ -133,6 +133,7 @@ def test_calibration_reaches_the_target_time(task_set):
     assert abs(again - target) <= 0.10 * target
 
 
+@pytest.mark.slow
 def test_smoke_benchmark_has_every_row_with_finite_numbers(tmp_path):
     import csv
 

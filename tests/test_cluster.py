@@ -44,6 +44,7 @@ def benchmark_tasks(kinematics, spheres):
     return generate_task_set(kinematics, spheres, SamplingConfig())
 
 
+@pytest.mark.slow
 def test_smoke_protocol_on_a_local_cluster_gives_the_process_pool_episodes(
     benchmark_tasks,
 ):

@@ -256,6 +256,7 @@ def test_the_protective_stop_ramps_the_arm_to_rest_while_it_is_off_track(
     assert not limit_command(u_prev, u_prev, limits, q=held).off_track
 
 
+@pytest.mark.slow
 @GUARANTEE
 @given(q=joint_angles, e=errors, Q=weights, R=weights, u_prev=velocities)
 def test_the_paper_law_through_the_stage_keeps_every_bound(
@@ -273,6 +274,7 @@ def test_the_paper_law_through_the_stage_keeps_every_bound(
     _drive(law, q, u_prev, limits, ticks=4)
 
 
+@pytest.mark.slow
 @GUARANTEE
 @given(
     q=joint_angles,
@@ -310,6 +312,7 @@ def test_hjb_avoid_through_the_stage_keeps_every_bound(
     _drive(law, q, u_prev, limits, ticks=2)
 
 
+@pytest.mark.slow
 @GUARANTEE
 @given(
     q=joint_angles,

@@ -88,8 +88,8 @@ def test_a_moving_obstacles_zone_moves_with_it(scenarios_file, meshcat):
     # its obstacle is then, the fixed one where it always was.
     overlay = MeshcatOverlay(meshcat, halos=[moving, fixed])
     context = overlay.CreateDefaultContext()
-    for name, size in [("desired_pose", 7), ("pose_error", 6)]:
-        overlay.GetInputPort(name).FixValue(context, np.r_[1.0, np.zeros(size - 1)])
+    overlay.GetInputPort("desired_pose").FixValue(context, [0, 0, 0, 1, 0, 0, 0])
+    overlay.GetInputPort("pose_error").FixValue(context, np.zeros(6))
     overlay.GetInputPort("value").FixValue(context, [1.0])
     overlay.GetInputPort("arm_clearance").FixValue(context, [0.1])
     Simulator(overlay, context).AdvanceTo(0.5)

@@ -96,6 +96,7 @@ def test_the_fault_systems_sit_in_the_warehouse_loop():
     )
 
 
+@pytest.mark.slow
 def test_faults_change_the_run_and_a_seed_repeats_it():
     clean = run_warehouse(_short_conveyor())
     faulty = run_warehouse(

@@ -51,6 +51,7 @@ def test_table_pick_places_every_item_without_collision(table_result):
     assert np.all(result.cycle_times > 0) and np.all(result.cycle_times < 15)
 
 
+@pytest.mark.slow
 def test_conveyor_at_02_mps_picks_at_least_9_of_10(conveyor_result):
     result = conveyor_result
     assert result.scenario.conveyor.speed == 0.2 and result.scenario.use_camera
@@ -60,6 +61,7 @@ def test_conveyor_at_02_mps_picks_at_least_9_of_10(conveyor_result):
     assert _within_limits(result)
 
 
+@pytest.mark.slow
 def test_conveyor_approach_tracks_the_moving_item(conveyor_result):
     # Once the blend onto the item is over, the tracking law holds the tool
     # within the grasp tolerance of its moving reference.
