@@ -62,64 +62,6 @@ class FixedPoseSource(LeafSystem):
         output.SetFromVector(np.zeros(6))
 
 
-class CircularTrajectorySource(LeafSystem):
-    """A target moving on a circle at constant angular speed, with a fixed
-    orientation (the paper's Case II): `hjb_drake.geometry.paths.CirclePath`
-    as a system.
-
-    .. pydrake_system::
-
-        name: CircularTrajectorySource
-        output_ports:
-        - desired_pose
-        - desired_twist
-
-    Args: those of ``CirclePath`` (center, radius, angular_speed, normal,
-    quaternion_wxyz, phase).
-    """
-
-    __slots__ = ()
-
-    def __init__(
-        self, center, radius, angular_speed, normal, quaternion_wxyz, phase=0.0
-    ):
-        super().__init__()
-        self._path = CirclePath(
-            center, radius, angular_speed, normal, quaternion_wxyz, phase
-        )
-        self.DeclareVectorOutputPort(
-            "desired_pose",
-            BasicVector(7),
-            weak_method(self._calc_pose),
-            {self.time_ticket()},
-        )
-        self.DeclareVectorOutputPort(
-            "desired_twist",
-            BasicVector(6),
-            weak_method(self._calc_twist),
-            {self.time_ticket()},
-        )
-
-    @property
-    def path(self) -> CirclePath:
-        return self._path
-
-    def position(self, t: float) -> np.ndarray:
-        return self._path.position(t)
-
-    def velocity(self, t: float) -> np.ndarray:
-        return self._path.velocity(t)
-
-    def pose(self, t: float) -> np.ndarray:
-        return self._path.pose(t)
-
-    def _calc_pose(self, context, output) -> None:
-        output.SetFromVector(self._path.pose(context.get_time()))
-
-    def _calc_twist(self, context, output) -> None:
-        output.SetFromVector(self._path.twist(context.get_time()))
-
-
 class PathTargetSource(LeafSystem):
     """Any target path as a system: its pose and twist at the context's
     time (an ellipse, timed waypoints; see `hjb_drake.geometry.paths`).
@@ -165,3 +107,35 @@ class PathTargetSource(LeafSystem):
 
     def _calc_twist(self, context, output) -> None:
         output.SetFromVector(self._path.twist(context.get_time()))
+
+
+class CircularTrajectorySource(PathTargetSource):
+    """A target moving on a circle at constant angular speed, with a fixed
+    orientation (the paper's Case II): `hjb_drake.geometry.paths.CirclePath`
+    as a system.
+
+    .. pydrake_system::
+
+        name: CircularTrajectorySource
+        output_ports:
+        - desired_pose
+        - desired_twist
+
+    Args: those of ``CirclePath`` (center, radius, angular_speed, normal,
+    quaternion_wxyz, phase).
+    """
+
+    __slots__ = ()
+
+    def __init__(
+        self, center, radius, angular_speed, normal, quaternion_wxyz, phase=0.0
+    ):
+        super().__init__(
+            CirclePath(center, radius, angular_speed, normal, quaternion_wxyz, phase)
+        )
+
+    def position(self, t: float) -> np.ndarray:
+        return self._path.position(t)
+
+    def velocity(self, t: float) -> np.ndarray:
+        return self._path.velocity(t)
