@@ -22,8 +22,17 @@ def main(argv: list[str] | None = None) -> int:
     parser = warehouse_argument_parser(__doc__.split("\n\n")[0], "conveyor_pick")
     parser.add_argument("--belt-speed", type=float, help="m/s (default 0.2)")
     parser.add_argument("--items", type=int, help="how many items (default 10)")
-    parser.add_argument("--camera-latency", type=float, help="s (default 0.05)")
-    parser.add_argument("--camera-noise", type=float, help="m per axis (default 0.002)")
+    parser.add_argument(
+        "--camera-latency",
+        type=float,
+        help="s, of the camera in use (default 0.05)",
+    )
+    parser.add_argument(
+        "--camera-noise",
+        type=float,
+        help="m per axis: the pose-noise camera instead of the rendered one "
+        "(its default 0.001)",
+    )
     args = parser.parse_args(argv)
 
     def adjust(scenario) -> None:
@@ -31,11 +40,12 @@ def main(argv: list[str] | None = None) -> int:
             scenario.conveyor.speed = args.belt_speed
         if args.items is not None:
             scenario.conveyor.max_items = args.items
-        if args.camera_latency is not None:
-            scenario.camera.latency = args.camera_latency
         if args.camera_noise is not None:
+            scenario.camera_kind = "pose_noise"
             scenario.camera.position_noise_std = args.camera_noise
             scenario.estimator.measurement_noise_std = args.camera_noise
+        if args.camera_latency is not None:
+            scenario.set_camera_latency(args.camera_latency)
 
     return run_warehouse_example(args, adjust)
 

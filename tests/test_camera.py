@@ -75,7 +75,7 @@ def test_camera_measures_the_pose_at_its_timestamp_after_the_latency():
     t, t_m = out["t"], out["time"][:, 0]
     seen = t_m >= 0
     age = t[seen] - t_m[seen]
-    period = 1.0 / 30.0
+    period = 1.0 / CameraConfig().rate_hz
     assert age.min() >= LATENCY - 1e-9
     assert age.max() <= LATENCY + period + PERIOD + 1e-9
     # Without noise the measurement is the true position at its capture time.
@@ -120,7 +120,8 @@ def test_blackout_coasts_sets_stale_and_reacquires():
     out = _run(CameraConfig(latency=LATENCY, blackouts=[blackout]), duration=3.0)
     t, stale = out["t"], out["stale"][:, 0]
     timeout = EstimatorConfig().stale_timeout
-    last_frame = np.floor(1.5 * 30.0 - 1e-9) / 30.0  # the last frame before it
+    rate = CameraConfig().rate_hz
+    last_frame = np.floor(1.5 * rate - 1e-9) / rate  # the last frame before it
     arrival = last_frame + LATENCY
     # Stale exactly once no measurement has arrived for the timeout.
     assert np.all(stale[(t > 1.2) & (t < arrival + timeout - 0.01)] == 0.0)

@@ -146,6 +146,7 @@ RESULT_PAGES = [
     "docs/results/table1.md",
     "docs/results/avoidance.md",
     "docs/results/conveyor.md",
+    "docs/results/camera.md",
     "docs/results/faults.md",
     "docs/results/scenarios.md",
     "docs/results/scaling.md",

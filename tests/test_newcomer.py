@@ -127,7 +127,8 @@ def test_set_rpy_deg_replaces_the_inherited_quaternion(tmp_path, capsys):
     [
         ("pick", "table_pick", "conveyor.speed=0.4", "scene is 'table'"),
         ("pick", "conveyor_pick", "table.items=[]", "scene is 'conveyor'"),
-        ("pick", "table_pick", "camera.rate_hz=10", None),
+        ("pick", "table_pick", "camera.rate_hz=10", "camera_kind is 'rendered'"),
+        ("pick", "table_pick", "rendered_camera.picture_period=1", None),
         ("run", "regulation", "start.ik_seed=[0, 0, 0, 0, 0, 0]", None),
     ],
 )
@@ -135,7 +136,7 @@ def test_a_set_of_a_field_the_scenario_does_not_read_is_refused(
     command, spec, override, why, tmp_path, capsys
 ):
     extra = []
-    if override.startswith("camera."):
+    if override.startswith("rendered_camera."):
         # The camera is read only with use_camera.
         extra = ["--set", "use_camera=false"]
         why = "use_camera is false"

@@ -119,6 +119,7 @@ def _inside(controller):
 def _conveyor_with_blackout():
     scenario = load_warehouse_scenario("warehouse.yaml", "conveyor_pick")
     scenario.camera.blackouts = [Blackout(start=0.5, end=1.0)]
+    scenario.rendered_camera.blackouts = [Blackout(start=0.5, end=1.0)]
     return scenario
 
 
@@ -912,6 +913,7 @@ def test_what_the_fuzz_found_is_refused(name, path, value, message):
         ("regulation", "obstacles", SphereObstacle(center=[5.0, 5.0, 5.0])),
         ("table_pick", "table.items", None),
         ("conveyor_pick", "camera.blackouts", Blackout(start=1.0, end=2.0)),
+        ("table_pick", "rendered_camera.blackouts", Blackout(start=1.0, end=2.0)),
         ("table_pick", "supervisor.box_slots", [0.0, 0.0]),
     ],
 )

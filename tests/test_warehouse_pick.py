@@ -83,7 +83,7 @@ def _conveyor(**changes) -> WarehouseScenario:
 def test_a_camera_blackout_does_not_make_the_arm_lunge():
     # Item 0 enters the window at 2.5 s; the camera sees nothing for 0.5 s
     # from 3.0 s, in the middle of the approach.
-    scenario = _conveyor(camera__blackouts=[Blackout(3.0, 3.5)])
+    scenario = _conveyor(rendered_camera__blackouts=[Blackout(3.0, 3.5)])
     result = run_warehouse(scenario)
     assert _within_limits(result)
     assert result.stale is not None and result.stale[result.times > 3.4].max() == 1
@@ -99,8 +99,10 @@ def test_a_camera_blackout_does_not_make_the_arm_lunge():
 
 
 def test_an_item_spawned_out_of_reach_is_skipped_with_its_reason():
-    # Item 1 rides 1.2 m across the belt's centre line: beyond the arm.
+    # Item 1 rides 1.2 m across the belt's centre line: beyond the arm (and
+    # the rendered camera's pick region: the pose-noise camera sees it).
     scenario = _conveyor(conveyor__lateral_offsets=[0.0, 1.2])
+    scenario.camera_kind = "pose_noise"
     result = run_warehouse(scenario)
     records = {r.index: r for r in result.records}
     assert records[0].outcome == "placed"

@@ -89,7 +89,8 @@ def scenario_from_args(
 
 def run_warehouse_example(args, adjust=None) -> int:
     """Runs the scenario the flags name, prints its summary and writes
-    ``<output-dir>/<name>.html`` and ``.png``; returns the exit code (2 on a
+    ``<output-dir>/<name>.html`` and ``.png`` (and ``_camera.png``, the
+    rendered camera's frames with its detections drawn); returns the exit code (2 on a
     bad scenario, with the message on stderr). Warnings are printed once,
     as ``warning: ...`` lines after the summary."""
     with warnings.catch_warnings(record=True) as caught:
@@ -101,14 +102,19 @@ def run_warehouse_example(args, adjust=None) -> int:
 
 def _run_warehouse_example(args, adjust) -> int:
     from hjb_drake.apps.warehouse.plots import plot_warehouse
+    from hjb_drake.apps.warehouse.pictures import (
+        takes_pictures,
+        write_camera_pictures,
+    )
     from hjb_drake.apps.warehouse.run import run_warehouse
 
     try:
         scenario = scenario_from_args(args, adjust)
         # (Every output path is checked before anything is simulated.)
-        paths = plan_output_files(
-            args.output_dir, scenario.name, {"png": ".png", "html": ".html"}
-        )
+        suffixes = {"png": ".png", "html": ".html"}
+        if takes_pictures(scenario):
+            suffixes["camera"] = "_camera.png"
+        paths = plan_output_files(args.output_dir, scenario.name, suffixes)
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -121,6 +127,9 @@ def _run_warehouse_example(args, adjust) -> int:
     print(result.summary())
     png = plot_warehouse(result, paths["png"])
     print(f"wrote plot: {png}")
+    if "camera" in paths and result.pictures:
+        sheet = write_camera_pictures(result.pictures, paths["camera"])
+        print(f"wrote what the camera saw: {sheet}")
     if meshcat is not None and not args.no_replay:
         html = write_html_replay(meshcat, paths["html"])
         print(f"wrote replay: {html}")

@@ -6,18 +6,29 @@
 kind: warehouse
 
 # Case I: four items among the clutter on the table, into the storage box,
-# seen by the eye-to-hand camera (30 Hz, 50 ms late, 2 mm noise).
+# seen by the rendered eye-to-hand camera (Drake's RgbdSensor, 320x240 at
+# 15 Hz, 50 ms late; the item found by its colour, placed by the depth
+# image). The arm hides the item in the last centimetres of the descent:
+# the filter coasts through it (a static item: exactly), so the estimate
+# is stale only after 2 s without a frame (the descent takes 1-1.5 s).
 table_pick:
   description: pick four items from the cluttered table into the box
   scene: table
   duration: 60.0
+  camera_kind: rendered
+  estimator:
+    stale_timeout: 2.0
 
 # Case II: ten items riding the belt at 0.2 m/s, one every 8 s, picked off
-# it with the camera's filtered estimate and put in the box on its stand.
+# it with the rendered camera's filtered estimate and put in the box on its
+# stand (the filter coasts on the belt's speed while the arm hides the item).
 conveyor_pick:
   description: pick ten moving items off the conveyor into the box
   scene: conveyor
   duration: 100.0
+  camera_kind: rendered
+  estimator:
+    stale_timeout: 2.0
   conveyor:
     speed: 0.2
     item_rate: 0.125

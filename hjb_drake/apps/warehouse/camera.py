@@ -29,17 +29,138 @@ def _frame(time: float, valid: float, pose) -> np.ndarray:
     return np.concatenate([[time, valid], pose])
 
 
-class ItemCamera(LeafSystem):
-    """A camera fixed in the world that measures an item's pose.
+class DelayedFrameCamera(LeafSystem):
+    """A camera fixed in the world whose frames become measurements late:
+    what the pose-noise camera (``ItemCamera``) and the rendered one
+    (``hjb_drake.apps.warehouse.rendered_camera.RenderedItemCamera``) share.
 
     Frames are captured at ``rate_hz`` (a periodic discrete update at
-    t_k = k / rate_hz). A frame is lost with probability
+    t_k = offset + k / rate_hz). A subclass's ``measure`` makes frame k's
+    measurement (valid or not, and the pose); a frame becomes available
+    ``latency`` after its capture: the captured frames wait in a queue in
+    the discrete state, and the outputs at time t show the newest valid
+    frame captured at or before t − latency.
+
+    Ports:
+        measured_pose (7): the newest available valid measurement (the
+            identity pose before the first).
+        measurement_time (1): its capture time, s (-1 before the first).
+        measurement_valid (1): 1 when the newest available frame was valid
+            (0 while frames are being lost, or before the first).
+
+    Args:
+        rate_hz: the frame rate, Hz (> 0).
+        latency: capture to availability, s (>= 0).
+        offset: the first frame's capture time, s.
+    """
+
+    __slots__ = ()
+
+    def __init__(self, rate_hz: float, latency: float, offset: float = 0.0):
+        super().__init__()
+        if rate_hz <= 0 or latency < 0:
+            raise ValueError("camera rate_hz must be > 0 and latency >= 0")
+        self._period = 1.0 / rate_hz
+        self._latency = float(latency)
+        self._offset = float(offset)
+        # Frames captured in (t - latency, t] are still in flight.
+        self._queue_length = math.floor(self._latency / self._period) + 2
+        initial = np.tile(_frame(_NO_TIME, 0.0, _IDENTITY_POSE), 1 + self._queue_length)
+        # Slot 0: the newest frame already delivered at the last capture
+        # (time and pose of the newest valid one, the valid flag of the
+        # newest); slots 1..: frames in flight, oldest first.
+        self._state_index = self.DeclareDiscreteState(initial)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=self._period,
+            offset_sec=self._offset,
+            update=weak_method(self._capture),
+        )
+        depends = {self.time_ticket(), self.xd_ticket()}
+        self.DeclareVectorOutputPort(
+            "measured_pose", BasicVector(7), weak_method(self._calc_pose), depends
+        )
+        self.DeclareVectorOutputPort(
+            "measurement_time", BasicVector(1), weak_method(self._calc_time), depends
+        )
+        self.DeclareVectorOutputPort(
+            "measurement_valid", BasicVector(1), weak_method(self._calc_valid), depends
+        )
+
+    @property
+    def period(self) -> float:
+        return self._period
+
+    def frame_index(self, t: float) -> int:
+        """The index k of the frame captured at t."""
+        return round((t - self._offset) / self._period)
+
+    def measure(self, context, k: int, discrete_state) -> tuple[bool, np.ndarray]:
+        """Frame k's measurement at the context's time: (valid, pose (7))."""
+        raise NotImplementedError
+
+    def _delivered(self, state: np.ndarray, t: float) -> np.ndarray:
+        """Slot 0 updated with every in-flight frame available at time t."""
+        frames = state.reshape(-1, _FRAME)
+        held = frames[0].copy()
+        for frame in frames[1:]:
+            if frame[0] < 0 or frame[0] + self._latency > t + 1e-9:
+                continue
+            held[1] = frame[1]
+            if frame[1] > 0:
+                held[0] = frame[0]
+                held[2:] = frame[2:]
+        return held
+
+    def _capture(self, context, discrete_state) -> None:
+        t = context.get_time()
+        state = context.get_discrete_state(self._state_index).get_value()
+        frames = state.reshape(-1, _FRAME)
+        held = self._delivered(state, t)
+        pending = [
+            f for f in frames[1:] if f[0] >= 0 and f[0] + self._latency > t + 1e-9
+        ]
+        valid, pose = self.measure(context, self.frame_index(t), discrete_state)
+        pending.append(_frame(t, 1.0 if valid else 0.0, pose))
+        empty = _frame(_NO_TIME, 0.0, _IDENTITY_POSE)
+        pending = pending[-self._queue_length :]
+        pending += [empty] * (self._queue_length - len(pending))
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(
+            np.concatenate([held, *pending])
+        )
+
+    def _held(self, context) -> np.ndarray:
+        state = context.get_discrete_state(self._state_index).get_value()
+        return self._delivered(state, context.get_time())
+
+    def _calc_pose(self, context, output) -> None:
+        output.SetFromVector(self._held(context)[2:])
+
+    def _calc_time(self, context, output) -> None:
+        output.SetFromVector(self._held(context)[:1])
+
+    def _calc_valid(self, context, output) -> None:
+        output.SetFromVector(self._held(context)[1:2])
+
+
+def frame_is_lost(
+    t: float, blackouts, dropout_probability: float, rng: np.random.Generator
+) -> bool:
+    """A frame captured at t is lost in a blackout, or with the dropout
+    probability (drawn from `rng`)."""
+    if any(b.start <= t < b.end for b in blackouts):
+        return True
+    return bool(rng.random() < dropout_probability)
+
+
+class ItemCamera(DelayedFrameCamera):
+    """A camera fixed in the world that measures an item's pose from the
+    true pose plus noise (the fast option: nothing is rendered).
+
+    Frames are captured at ``rate_hz`` and delivered ``latency`` late
+    (``DelayedFrameCamera``). A frame is lost with probability
     ``dropout_probability`` or when t_k falls in a blackout; otherwise it is
     the true pose with Gaussian noise of ``position_noise_std`` per axis on
-    the position (the orientation is exact). A frame becomes available
-    ``latency`` after its capture: the captured frames wait in a queue in the
-    discrete state, and the outputs at time t show the newest valid frame
-    captured at or before t − latency.
+    the position (the orientation is exact).
 
     The noise and the dropouts of frame k come from a numpy Generator seeded
     with (``random_seed``, k), so a run is the same for one seed whatever
@@ -60,11 +181,8 @@ class ItemCamera(LeafSystem):
         true_pose (7): the item's pose [p ; q_wxyz] in W.
         visible (1): 0 while the item is out of the camera's view (not yet
             on the belt): its frames are lost; visible when unconnected.
-        measured_pose (7): the newest available valid measurement (the
-            identity pose before the first).
-        measurement_time (1): its capture time, s (-1 before the first).
-        measurement_valid (1): 1 when the newest available frame was valid
-            (0 while frames are being lost, or before the first).
+        measured_pose, measurement_time, measurement_valid: as
+            ``DelayedFrameCamera``'s.
 
     Args:
         config: rate, latency, noise, dropouts and seed.
@@ -73,96 +191,30 @@ class ItemCamera(LeafSystem):
     __slots__ = ()
 
     def __init__(self, config: CameraConfig | None = None):
-        super().__init__()
-        self._config = config or CameraConfig()
-        if self._config.rate_hz <= 0 or self._config.latency < 0:
-            raise ValueError("camera rate_hz must be > 0 and latency >= 0")
-        if self._config.random_seed < 0:
+        config = config or CameraConfig()
+        super().__init__(config.rate_hz, config.latency)
+        if config.random_seed < 0:
             raise ValueError("camera random_seed must be >= 0")
-        self._period = 1.0 / self._config.rate_hz
-        # Frames captured in (t - latency, t] are still in flight.
-        self._queue_length = math.floor(self._config.latency / self._period) + 2
+        self._config = config
         self._true_pose_port = self.DeclareVectorInputPort("true_pose", 7)
         self._visible_port = self.DeclareVectorInputPort("visible", 1)
-        initial = np.tile(_frame(_NO_TIME, 0.0, _IDENTITY_POSE), 1 + self._queue_length)
-        # Slot 0: the newest frame already delivered at the last capture
-        # (time and pose of the newest valid one, the valid flag of the
-        # newest); slots 1..: frames in flight, oldest first.
-        self._state_index = self.DeclareDiscreteState(initial)
-        self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=self._period, offset_sec=0.0, update=weak_method(self._capture)
-        )
-        depends = {self.time_ticket(), self.xd_ticket()}
-        self.DeclareVectorOutputPort(
-            "measured_pose", BasicVector(7), weak_method(self._calc_pose), depends
-        )
-        self.DeclareVectorOutputPort(
-            "measurement_time", BasicVector(1), weak_method(self._calc_time), depends
-        )
-        self.DeclareVectorOutputPort(
-            "measurement_valid", BasicVector(1), weak_method(self._calc_valid), depends
-        )
-
-    @property
-    def period(self) -> float:
-        return self._period
 
     def frame_is_lost(self, frame_index: int, rng: np.random.Generator) -> bool:
-        t = frame_index * self._period
-        if any(b.start <= t < b.end for b in self._config.blackouts):
-            return True
-        return bool(rng.random() < self._config.dropout_probability)
+        return frame_is_lost(
+            frame_index * self._period,
+            self._config.blackouts,
+            self._config.dropout_probability,
+            rng,
+        )
 
-    def _delivered(self, state: np.ndarray, t: float) -> np.ndarray:
-        """Slot 0 updated with every in-flight frame available at time t."""
-        frames = state.reshape(-1, _FRAME)
-        held = frames[0].copy()
-        for frame in frames[1:]:
-            if frame[0] < 0 or frame[0] + self._config.latency > t + 1e-9:
-                continue
-            held[1] = frame[1]
-            if frame[1] > 0:
-                held[0] = frame[0]
-                held[2:] = frame[2:]
-        return held
-
-    def _capture(self, context, discrete_state) -> None:
-        t = context.get_time()
-        state = context.get_discrete_state(self._state_index).get_value()
-        frames = state.reshape(-1, _FRAME)
-        held = self._delivered(state, t)
-        pending = [
-            f
-            for f in frames[1:]
-            if f[0] >= 0 and f[0] + self._config.latency > t + 1e-9
-        ]
-        k = round(t / self._period)
+    def measure(self, context, k: int, discrete_state) -> tuple[bool, np.ndarray]:
         rng = np.random.default_rng([self._config.random_seed, k])
         lost = self.frame_is_lost(k, rng)
         if self._visible_port.HasValue(context):
             lost = lost or self._visible_port.Eval(context)[0] < 0.5
         pose = np.array(self._true_pose_port.Eval(context), dtype=float)
         pose[:3] += rng.normal(0.0, self._config.position_noise_std, 3)
-        pending.append(_frame(t, 0.0 if lost else 1.0, pose))
-        empty = _frame(_NO_TIME, 0.0, _IDENTITY_POSE)
-        pending = pending[-self._queue_length :]
-        pending += [empty] * (self._queue_length - len(pending))
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(
-            np.concatenate([held, *pending])
-        )
-
-    def _held(self, context) -> np.ndarray:
-        state = context.get_discrete_state(self._state_index).get_value()
-        return self._delivered(state, context.get_time())
-
-    def _calc_pose(self, context, output) -> None:
-        output.SetFromVector(self._held(context)[2:])
-
-    def _calc_time(self, context, output) -> None:
-        output.SetFromVector(self._held(context)[:1])
-
-    def _calc_valid(self, context, output) -> None:
-        output.SetFromVector(self._held(context)[1:2])
+        return not lost, pose
 
 
 # Layout of the filter's state.

@@ -7,6 +7,8 @@ The conveyor's defaults match ``models/conveyor_scene.dmd.yaml``.
 
 from dataclasses import dataclass, field
 
+from pydrake.systems.sensors import CameraConfig as SensorConfig
+
 
 @dataclass
 class ConveyorConfig:
@@ -67,17 +69,22 @@ class Blackout:
 
 @dataclass
 class CameraConfig:
-    """The simulated eye-to-hand camera (``hjb_drake.apps.warehouse.camera``)."""
+    """The pose-noise eye-to-hand camera (``camera_kind: pose_noise``,
+    ``hjb_drake.apps.warehouse.camera``): the item's true pose plus noise,
+    late and with dropouts; nothing rendered. Its defaults are the rendered
+    camera's, measured (``hjb-drake benchmark camera``,
+    docs/results/camera.md): its frame rate and latency, and its position error at the
+    packaged camera distance (0.81 mm RMS per axis, rounded up to 1 mm)."""
 
     # Frame rate, Hz.
     # Range: [0.1, 1000].
-    rate_hz: float = 30.0
+    rate_hz: float = 15.0
     # Time from a frame's capture to its measurement being available, s.
     # Range: [0, 10] s.
     latency: float = 0.05
     # Standard deviation of the position noise, per axis, m.
     # Range: [0, 1] m.
-    position_noise_std: float = 0.002
+    position_noise_std: float = 0.001
     # Probability that a frame is lost (independently per frame).
     # Range: [0, 1].
     dropout_probability: float = 0.0
@@ -87,6 +94,63 @@ class CameraConfig:
     # Seed of the noise and the dropouts (deterministic per seed).
     # Range: a whole number in [0, 2147483646].
     random_seed: int = 0
+
+
+@dataclass
+class RenderedCameraConfig:
+    """The rendered eye-to-hand camera
+    (``hjb_drake.apps.warehouse.rendered_camera``): Drake's RgbdSensor
+    rendering colour, depth and label images with RenderEngineVtk, and an
+    OpenCV detector finding the target item in them."""
+
+    # Drake's camera configuration (pydrake.systems.sensors.CameraConfig):
+    # image size, focal length (or field of view), pose X_PB in W, frame
+    # rate (fps), first frame (capture_offset), latency from capture to
+    # measurement (output_delay), renderer (renderer_class: a
+    # !RenderEngineVtkParams with its lights) and clipping; null for the
+    # scene's camera (hjb_drake.apps.warehouse.scene.CAMERA_VIEWS, 320x240
+    # at 15 Hz, 50 ms late).
+    # Range: width and height whole numbers in [16, 4096] px; fps in
+    # [0.1, 1000] Hz; output_delay in [0, 10] s; capture_offset in [0, 1e6]
+    # s; the focal length or field of view positive (fov below 180 deg);
+    # 0 < clipping_near < clipping_far, 0 < z_near < z_far.
+    sensor: SensorConfig | None = None
+    # Where the camera really is, differing from what ``sensor`` says by
+    # this offset (a calibration fault: the detector believes the sensor's
+    # pose, the images are rendered from the true one), m in W.
+    # Range: each coordinate in [-1, 1] m.
+    mount_error_translation: list[float] = field(
+        default_factory=lambda: [0.0, 0.0, 0.0]
+    )
+    # And this rotation (roll, pitch, yaw about the camera body's own axes),
+    # deg.
+    # Range: each angle in [-45, 45] deg.
+    mount_error_rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Probability that a frame is lost (independently per frame).
+    # Range: [0, 1].
+    dropout_probability: float = 0.0
+    # Scripted intervals (of capture time) in which every frame is lost; at
+    # most 1000.
+    blackouts: list[Blackout] = field(default_factory=list)
+    # Seed of the dropouts.
+    # Range: a whole number in [0, 2147483646].
+    random_seed: int = 0
+    # A pixel's hue within this of the item's colour is the item's, deg.
+    # Range: [1, 90] deg.
+    hue_tolerance_deg: float = 12.0
+    # A top face shorter than the item's footprint by more than this (each
+    # side) is partly hidden and gives no measurement, m.
+    # Range: [1e-3, 0.1] m.
+    footprint_tolerance: float = 0.008
+    # A top face farther than this from the items' known grasp height gives
+    # no measurement and is reported (the camera is not where ``sensor``
+    # says), m.
+    # Range: [1e-3, 1] m.
+    surface_tolerance: float = 0.015
+    # Frames kept for the run's pictures (with the detections drawn): one
+    # every this many seconds of simulated time; 0 for none.
+    # Range: [0, 1e6] s.
+    picture_period: float = 2.0
 
 
 @dataclass
@@ -196,7 +260,8 @@ class SupervisorConfig:
     # Grasp attempts per item before it is skipped.
     # Range: a whole number in [1, 100].
     max_grasp_attempts: int = 3
-    # An item not grasped this long after it was first seen is skipped, s.
+    # An item not grasped this long after it was first seen, or in reach
+    # and not seen for this long, is skipped, s.
     # Range: [1e-3, 1e6] s.
     max_item_time: float = 15.0
     # An item whose estimate has been stale this long is skipped, s.

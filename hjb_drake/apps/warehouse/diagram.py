@@ -15,7 +15,8 @@ any controller a scenario names, the scenario's measurement noise and
 faults, the same loggers. Systems: ``ur10.*`` (the station, with the scene
 and the gripper welded in its plant), ``controller`` (and the loop's fault
 systems), ``items`` (the source), ``camera`` and ``item_estimator`` (with
-``use_camera``), ``supervisor``, ``item_geometry``, ``scene_clearance`` and
+``use_camera``; the rendered camera adds its ``camera.sensor``, an
+RgbdSensor, and ``camera.pictures``), ``supervisor``, ``item_geometry``, ``scene_clearance`` and
 the loggers ``log.<signal>``.
 """
 
@@ -28,16 +29,29 @@ import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
+from pydrake.systems.sensors import RgbdSensor
 
 from hjb_drake.apps.warehouse.camera import ConstantVelocityKalmanFilter, ItemCamera
 from hjb_drake.apps.warehouse.conveyor import ConveyorTargetSource
+from hjb_drake.apps.warehouse.item_detector import DetectionSettings
 from hjb_drake.apps.warehouse.item_geometry import ItemGeometry
 from hjb_drake.apps.warehouse.items import TableLayout, belt_source_positions
+from hjb_drake.apps.warehouse.rendered_camera import (
+    CameraPictures,
+    ItemFinder,
+    RenderedItemCamera,
+    add_rgbd_sensor,
+    believed_pose,
+    intrinsics,
+    sensor_config,
+    true_pose,
+)
 from hjb_drake.apps.warehouse.scenario import WarehouseScenario
 from hjb_drake.apps.warehouse.scene import (
     BOX_FLOORS,
     NOMINAL_POSITIONS,
     NOMINAL_TCP_POSITIONS,
+    PICK_REGIONS,
     TCP_OFFSET,
     add_suction_gripper,
     add_warehouse_scene,
@@ -77,8 +91,12 @@ class WarehouseDiagram:
     source: TableItemSource | ConveyorTargetSource
     supervisor: PickPlaceSupervisor
     clearance: SceneClearanceObserver
-    camera: ItemCamera | None = None
+    camera: ItemCamera | RenderedItemCamera | None = None
     estimator: ConstantVelocityKalmanFilter | None = None
+    # The rendered camera's RgbdSensor and picture keeper (camera_kind:
+    # rendered; pictures only with rendered_camera.picture_period > 0).
+    sensor: RgbdSensor | None = None
+    pictures: CameraPictures | None = None
     # Loggers at the control period, by signal name.
     loggers: dict[str, VectorLogSink] = field(default_factory=dict)
 
@@ -200,16 +218,23 @@ def build_warehouse_diagram(
     builder.Connect(
         source.GetOutputPort("item_pose"), supervisor.GetInputPort("true_item_pose")
     )
-    camera = estimator = None
+    camera = estimator = sensor = pictures = None
     if scenario.use_camera:
-        camera = builder.AddNamedSystem("camera", ItemCamera(scenario.camera))
+        if scenario.camera_kind == "rendered":
+            camera, sensor, pictures = _add_rendered_camera(
+                builder, scenario, station, items, supervisor
+            )
+        else:
+            camera = builder.AddNamedSystem("camera", ItemCamera(scenario.camera))
+            builder.Connect(
+                source.GetOutputPort("item_pose"), camera.GetInputPort("true_pose")
+            )
+            builder.Connect(
+                source.GetOutputPort("in_view"), camera.GetInputPort("visible")
+            )
         estimator = builder.AddNamedSystem(
             "item_estimator", ConstantVelocityKalmanFilter(scenario.estimator)
         )
-        builder.Connect(
-            source.GetOutputPort("item_pose"), camera.GetInputPort("true_pose")
-        )
-        builder.Connect(source.GetOutputPort("in_view"), camera.GetInputPort("visible"))
         for name in ("measured_pose", "measurement_time", "measurement_valid"):
             builder.Connect(camera.GetOutputPort(name), estimator.GetInputPort(name))
         builder.Connect(
@@ -272,6 +297,8 @@ def build_warehouse_diagram(
         logged["estimated_item_pose"] = estimator.GetOutputPort("desired_pose")
         logged["estimated_item_twist"] = estimator.GetOutputPort("desired_twist")
         logged["item_stale"] = estimator.GetOutputPort("stale")
+    if sensor is not None:
+        logged["camera_frame_status"] = camera.GetOutputPort("frame_status")
     loggers = {**loop.loggers, **add_loggers(builder, logged, period)}
 
     if meshcat is not None:
@@ -291,8 +318,67 @@ def build_warehouse_diagram(
         clearance=clearance,
         camera=camera,
         estimator=estimator,
+        sensor=sensor,
+        pictures=pictures,
         loggers=loggers,
     )
+
+
+def _add_rendered_camera(
+    builder, scenario: WarehouseScenario, station, items, supervisor
+):
+    """The RgbdSensor (rendering from where the camera really is) and the
+    detector (believing the scenario's pose), connected to SceneGraph and
+    the item source; and the picture keeper when asked for."""
+    config = scenario.rendered_camera
+    sensor_settings = sensor_config(config, scenario.scene)
+    sensor = add_rgbd_sensor(
+        builder,
+        station.scene_graph,
+        sensor_settings,
+        true_pose(config, sensor_settings),
+    )
+    # The depth camera's frame: the detector back-projects its pixels.
+    X_BD = sensor_settings.MakeCameras()[1].core().sensor_pose_in_camera_body()
+    finder = ItemFinder(
+        intrinsics(sensor_settings),
+        believed_pose(sensor_settings) @ X_BD,
+        DetectionSettings(
+            footprint=ITEM_FOOTPRINT,
+            pick_region=PICK_REGIONS[scenario.scene],
+            grasp_height=items.grasp_height,
+            hue_tolerance_deg=config.hue_tolerance_deg,
+            footprint_tolerance=config.footprint_tolerance,
+            surface_tolerance=config.surface_tolerance,
+        ),
+        items.grasp_quaternion_wxyz,
+    )
+    camera = builder.AddNamedSystem(
+        "camera", RenderedItemCamera(config, sensor_settings, finder)
+    )
+    builder.Connect(station.query_object, sensor.query_object_input_port())
+    readers = [camera]
+    pictures = None
+    if config.picture_period > 0:
+        pictures = builder.AddNamedSystem(
+            "camera.pictures", CameraPictures(finder, config.picture_period)
+        )
+        readers.append(pictures)
+    for reader in readers:
+        builder.Connect(
+            sensor.color_image_output_port(), reader.GetInputPort("color_image")
+        )
+        builder.Connect(
+            sensor.depth_image_32F_output_port(), reader.GetInputPort("depth_image")
+        )
+        builder.Connect(
+            items.source.GetOutputPort("target_index"),
+            reader.GetInputPort("target_index"),
+        )
+        builder.Connect(
+            supervisor.GetOutputPort("carried"), reader.GetInputPort("carried")
+        )
+    return camera, sensor, pictures
 
 
 def start_positions(scenario: WarehouseScenario) -> np.ndarray:

@@ -11,22 +11,33 @@ from pydrake.geometry import (
     GeometryFrame,
     GeometryInstance,
     IllustrationProperties,
+    PerceptionProperties,
+    RenderLabel,
     Rgba,
     SceneGraph,
 )
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
+from hjb_drake.apps.warehouse.item_detector import item_color
 from hjb_drake.systems.callbacks import weak_method
 
-ITEM_RGBA = Rgba(0.95, 0.6, 0.1, 1.0)
+# Item i's render label (in the camera's label image) is FIRST_ITEM_LABEL + i.
+FIRST_ITEM_LABEL = 1000
+
+
+def item_rgba(index: int) -> Rgba:
+    """Item `index`'s colour (``item_detector.ITEM_COLORS``)."""
+    return Rgba(*item_color(index), 1.0)
 
 
 class ItemGeometry(LeafSystem):
     """A SceneGraph source drawing N items as boxes, each on its own frame
     posed by the ``item_poses`` input (the grasp point, the centre of the
-    item's top face). Illustration only: the items are not simulated
-    physically, so they have no proximity geometry.
+    item's top face), item i in colour ``item_rgba(i)``, for the viewer
+    (illustration) and the camera (perception, render label
+    ``FIRST_ITEM_LABEL + i``). The items are not simulated physically, so
+    they have no proximity geometry.
 
     .. pydrake_system::
 
@@ -69,8 +80,12 @@ class ItemGeometry(LeafSystem):
                 GeometryInstance(X_FG, Box(width, depth, height), f"item_{i}"),
             )
             illustration = IllustrationProperties()
-            illustration.AddProperty("phong", "diffuse", ITEM_RGBA)
+            illustration.AddProperty("phong", "diffuse", item_rgba(i))
             scene_graph.AssignRole(self._source_id, geometry_id, illustration)
+            perception = PerceptionProperties()
+            perception.AddProperty("phong", "diffuse", item_rgba(i))
+            perception.AddProperty("label", "id", RenderLabel(FIRST_ITEM_LABEL + i))
+            scene_graph.AssignRole(self._source_id, geometry_id, perception)
             self._frame_ids.append(frame_id)
         self._poses_port = self.DeclareVectorInputPort(
             "item_poses", 7 * self._num_items

@@ -34,9 +34,11 @@ index up to ``done_through`` is placed or skipped):
 
 An item is skipped, with a reason recorded, when it is out of the arm's
 reach, when it leaves the reachable window (the source moves on to the next
-item), when it is not grasped within ``max_item_time`` of being first worked
-on, after ``max_grasp_attempts`` missed grasps, or when the camera loses it
-for ``max_stale_time``.
+item), when it is in reach but not seen for ``max_item_time`` (the camera
+cannot see it: hidden behind clutter, or the camera looks elsewhere), when
+it is not grasped within ``max_item_time`` of being first worked on, after
+``max_grasp_attempts`` missed grasps, or when the camera loses it for
+``max_stale_time``.
 
 The reference moves are minimum-jerk blends from a fixed start to a goal
 that may move (``Blend``): position and velocity are continuous, so the
@@ -367,7 +369,21 @@ def _step_wait(state: PickPlaceState, obs: Observation, plan: Plan):
         if _move_finished(state, obs):
             return replace(state, phase="done", phase_start=obs.t)
         return state
-    if index <= state.done_through or not obs.in_reach or obs.stale:
+    if index <= state.done_through or not obs.in_reach:
+        return state if state.stale_since is None else replace(state, stale_since=None)
+    if obs.stale:
+        # In reach and not seen: waited for, but not for ever.
+        since = state.stale_since if state.stale_since is not None else obs.t
+        if obs.t - since >= config.max_item_time:
+            return skip(
+                state,
+                obs,
+                plan,
+                index,
+                f"not seen by the camera for {config.max_item_time:g} s in reach",
+            )
+        if state.stale_since is None:
+            state = replace(state, stale_since=since)
         return state
     distance = float(np.linalg.norm(obs.item_position - plan.shoulder))
     if distance > config.reach_radius:

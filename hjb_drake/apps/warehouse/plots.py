@@ -66,8 +66,8 @@ def plot_warehouse(result: WarehouseResult, path) -> Path:
         # to the next item the filter still holds the last one, until the
         # new item's first frame arrives (the camera's latency plus up to a
         # frame): those samples compare two items and are left out.
-        camera = result.scenario.camera
-        settle = camera.latency + 1.5 / camera.rate_hz
+        rate_hz, latency = result.scenario.camera_timing()
+        settle = latency + 1.5 / rate_hz
         switches = result.times[1:][np.diff(result.target_index) != 0]
         since = result.times[:, None] - switches[None, :]
         settling = np.any((since >= 0.0) & (since < settle), axis=1)

@@ -4,8 +4,9 @@ placed and skipped, and how long and how close it came."""
 from __future__ import annotations
 
 import math
+import warnings
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.geometry import Meshcat
@@ -19,6 +20,10 @@ from hjb_drake.apps.warehouse.diagram import (
     start_positions,
 )
 from hjb_drake.apps.warehouse.pick_place import ItemRecord, phase_code
+from hjb_drake.apps.warehouse.rendered_camera import (
+    RenderedItemCamera,
+    sensor_config,
+)
 from hjb_drake.apps.warehouse.scenario import (
     WarehouseScenario,
     validate_warehouse_scenario,
@@ -51,10 +56,19 @@ class WarehouseResult:
     in_view: np.ndarray
     estimated_item_position: np.ndarray | None
     stale: np.ndarray | None
+    # The rendered camera's newest frame status at each step (an index of
+    # item_detector.STATUS_NAMES; None with another camera).
+    frame_status: np.ndarray | None
     velocity_limits: np.ndarray
     wall_time: float
     # Where Ctrl-C stopped the run, s (None: it ran to the end).
     interrupted_at: float | None = None
+    # What perceived the items, one line (which camera, its frames).
+    camera_line: str = ""
+    # The rendered camera's frames by status (item_detector.STATUS_NAMES).
+    frame_counts: dict[str, int] | None = None
+    # What the camera saw: (time, RGB image with the detections drawn).
+    pictures: list = field(default_factory=list)
 
     @property
     def placed(self) -> list[ItemRecord]:
@@ -136,6 +150,8 @@ class WarehouseResult:
                 f"interrupted (Ctrl-C) at t = {self.interrupted_at:.2f} s of "
                 f"{self.scenario.duration:g} s"
             )
+        if self.camera_line:
+            lines.append(f"  {self.camera_line}")
         for reason, count in self.skip_reasons.items():
             lines.append(f"  skipped ×{count}: {reason}")
         if cycle.size:
@@ -201,6 +217,43 @@ def run_warehouse(
     return result
 
 
+def _camera_report(warehouse: WarehouseDiagram, context, scenario):
+    """(the summary's camera line, frame counts or None); warns when the
+    rendered camera's view contradicts the scenario's camera pose."""
+    if not scenario.use_camera:
+        return "camera: none (the supervisor is given the true item poses)", None
+    camera = warehouse.camera
+    if not isinstance(camera, RenderedItemCamera):
+        c = scenario.camera
+        line = (
+            f"camera: pose_noise (true pose + {1000 * c.position_noise_std:g} mm "
+            f"noise, {c.rate_hz:g} Hz, {1000 * c.latency:g} ms late; nothing "
+            "rendered)"
+        )
+        return line, None
+    camera_context = camera.GetMyContextFromRoot(context)
+    counts = camera.frame_counts(camera_context)
+    sensor = sensor_config(scenario.rendered_camera, scenario.scene)
+    shown = ", ".join(f"{n} {name}" for name, n in counts.items() if n)
+    height = camera.mean_height_error(camera_context)
+    line = (
+        f"camera: rendered (RgbdSensor {sensor.width}x{sensor.height} at "
+        f"{sensor.fps:g} Hz, {1000 * sensor.output_delay:g} ms late, "
+        f"RenderEngineVtk; OpenCV colour + depth detector): "
+        f"{sum(counts.values())} frames: {shown}"
+    )
+    off = counts["off the known surface height"]
+    if off:
+        message = (
+            f"the rendered camera saw the item's top face {1000 * height:+.0f} mm "
+            f"off its known height in {off} frames (no measurement from them): "
+            "the camera is not where rendered_camera.sensor.X_PB says"
+        )
+        warnings.warn(message, stacklevel=2)
+        line += f"; CAMERA POSE WRONG? {message}"
+    return line, counts
+
+
 def _num_seen(warehouse: WarehouseDiagram, scenario, t_end: float) -> int:
     if scenario.scene == "table":
         return len(scenario.table.items)
@@ -224,7 +277,14 @@ def _collect(warehouse: WarehouseDiagram, context, scenario, wall_time):
     if "estimated_item_pose" in warehouse.loggers:
         estimated = now("estimated_item_pose")[:, :3]
         stale = now("item_stale")[:, 0]
+    frame_status = None
+    if "camera_frame_status" in warehouse.loggers:
+        frame_status = now("camera_frame_status")[:, 0].astype(int)
+    camera_line, frame_counts = _camera_report(warehouse, context, scenario)
     return WarehouseResult(
+        camera_line=camera_line,
+        frame_counts=frame_counts,
+        pictures=warehouse.pictures.pictures() if warehouse.pictures else [],
         scenario=scenario,
         num_items=warehouse.supervisor.plan.num_items,
         records=sorted(state.records, key=lambda r: r.index),
@@ -240,6 +300,7 @@ def _collect(warehouse: WarehouseDiagram, context, scenario, wall_time):
         in_view=now("in_view")[:, 0],
         estimated_item_position=estimated,
         stale=stale,
+        frame_status=frame_status,
         velocity_limits=warehouse.kinematics.velocity_limits(),
         wall_time=wall_time,
     )

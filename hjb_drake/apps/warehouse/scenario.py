@@ -10,11 +10,14 @@ annotations in this module.)
 from dataclasses import dataclass, field
 
 import numpy as np
+from pydrake.geometry import RenderEngineVtkParams
 
 from hjb_drake.apps.warehouse.config import (
     CameraConfig,
     ConveyorConfig,
     EstimatorConfig,
+    RenderedCameraConfig,
+    SensorConfig,
     SupervisorConfig,
     TableConfig,
 )
@@ -97,7 +100,15 @@ class WarehouseScenario:
     # Feed the supervisor the camera's filtered estimate of the item (true)
     # or the item's true pose and twist (false: perfect perception).
     use_camera: bool = True
+    # Which camera: "rendered" (Drake's RgbdSensor renders the scene and an
+    # OpenCV detector finds the item in its colour and depth images:
+    # rendered_camera.*) or "pose_noise" (the item's true pose plus noise,
+    # late and with dropouts: camera.*; fast, nothing rendered).
+    camera_kind: str = "rendered"
+    # The pose-noise camera.
     camera: CameraConfig = field(default_factory=CameraConfig)
+    # The rendered camera.
+    rendered_camera: RenderedCameraConfig = field(default_factory=RenderedCameraConfig)
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     supervisor: SupervisorConfig = field(default_factory=SupervisorConfig)
     # Simulated time, s: the run also ends once every item is placed or
@@ -113,6 +124,30 @@ class WarehouseScenario:
     # dropout, stale or jumping reference), as in an episode; off by default.
     faults: FaultConfig = field(default_factory=FaultConfig)
 
+    def camera_timing(self) -> tuple[float, float]:
+        """(frame rate, Hz; latency from capture to measurement, s) of the
+        camera ``camera_kind`` names."""
+        if self.camera_kind == "rendered":
+            from hjb_drake.apps.warehouse.rendered_camera import sensor_config
+
+            sensor = sensor_config(self.rendered_camera, self.scene)
+            return sensor.fps, sensor.output_delay
+        return self.camera.rate_hz, self.camera.latency
+
+    def set_camera_latency(self, latency: float) -> None:
+        """Sets the latency (s) of the camera ``camera_kind`` names (the
+        rendered one's ``sensor.output_delay``, the scene's sensor copied
+        in when the scenario names none)."""
+        if self.camera_kind == "rendered":
+            from hjb_drake.apps.warehouse.rendered_camera import sensor_config
+
+            self.rendered_camera.sensor = sensor_config(
+                self.rendered_camera, self.scene
+            )
+            self.rendered_camera.sensor.output_delay = latency
+        else:
+            self.camera.latency = latency
+
     def unused_fields(self) -> dict[str, str]:
         """The sections this scenario does not read, each with why (a
         ``--set`` of one would change nothing: `hjb_drake.cli.overrides`
@@ -127,10 +162,20 @@ class WarehouseScenario:
                 f"scene is {self.scene!r} (conveyor.* is read by scene: conveyor)"
             )
         if not self.use_camera:
-            for section in ("camera", "estimator"):
+            for section in ("camera", "rendered_camera", "estimator"):
                 unused[section] = (
                     f"use_camera is false ({section}.* is read with the camera)"
                 )
+        elif self.camera_kind == "rendered":
+            unused["camera"] = (
+                "camera_kind is 'rendered' (camera.* is read by camera_kind: "
+                "pose_noise)"
+            )
+        else:
+            unused["rendered_camera"] = (
+                f"camera_kind is {self.camera_kind!r} (rendered_camera.* is read "
+                "by camera_kind: rendered)"
+            )
         return unused
 
 
@@ -170,7 +215,13 @@ def validate_warehouse_scenario(scenario: WarehouseScenario) -> None:
             "conveyor.max_items: a pick scenario needs a finite number of "
             f"items (> 0), got {scenario.conveyor.max_items}"
         )
+    if scenario.camera_kind not in CAMERA_KINDS:
+        raise ScenarioError(
+            f"camera_kind: unknown camera {scenario.camera_kind!r} "
+            f"(one of {list(CAMERA_KINDS)})"
+        )
     _validate_camera(scenario.camera)
+    validate_rendered_camera(scenario.rendered_camera)
     _validate_estimator(scenario.estimator)
     _validate_supervisor(scenario.supervisor)
 
@@ -229,6 +280,112 @@ def _validate_conveyor(conveyor) -> None:
     _grasp_quaternion(conveyor.grasp_quaternion_wxyz, "conveyor.grasp_quaternion_wxyz")
 
 
+# The cameras a scenario names by camera_kind.
+CAMERA_KINDS = ("rendered", "pose_noise")
+
+
+def _validate_blackouts(blackouts, path: str) -> None:
+    check_length(blackouts, MAX_ENTRIES, path)
+    for i, blackout in enumerate(blackouts):
+        check_time(blackout.start, f"{path}[{i}].start")
+        check_time(blackout.end, f"{path}[{i}].end")
+        if blackout.end < blackout.start:
+            raise ScenarioError(
+                f"{path}[{i}]: ends ({blackout.end}) before it starts "
+                f"({blackout.start})"
+            )
+
+
+def _validate_sensor(sensor, path: str) -> None:
+    for name in ("width", "height"):
+        check_range(getattr(sensor, name), 16, 4096, f"{path}.{name}", integer=True)
+    check_range(sensor.fps, 0.1, 1000.0, f"{path}.fps", unit="Hz")
+    check_range(sensor.output_delay, 0.0, 10.0, f"{path}.output_delay", unit="s")
+    check_time(sensor.capture_offset, f"{path}.capture_offset")
+    focal = sensor.focal
+    if isinstance(focal, SensorConfig.FovDegrees):
+        for axis in ("x", "y"):
+            value = getattr(focal, axis)
+            if value is not None:
+                check_range(
+                    value,
+                    0.0,
+                    180.0,
+                    f"{path}.focal.{axis}",
+                    lo_open=True,
+                    hi_open=True,
+                    unit="deg",
+                )
+    else:
+        for axis in ("x", "y"):
+            value = getattr(focal, axis)
+            if value is not None:
+                check_range(
+                    value, 0.0, 1e5, f"{path}.focal.{axis}", lo_open=True, unit="px"
+                )
+    for near, far in (("clipping_near", "clipping_far"), ("z_near", "z_far")):
+        lo, hi = getattr(sensor, near), getattr(sensor, far)
+        check_range(lo, 0.0, 1e4, f"{path}.{near}", lo_open=True, unit="m")
+        check_range(hi, 0.0, 1e4, f"{path}.{far}", lo_open=True, unit="m")
+        if not lo < hi:
+            raise ScenarioError(f"{path}.{far}: must exceed {near} ({lo:g} m)")
+    if sensor.X_PB.base_frame not in (None, "", "world"):
+        raise ScenarioError(
+            f"{path}.X_PB.base_frame: the warehouse camera is posed in the world "
+            f"(null or world), got {sensor.X_PB.base_frame!r}"
+        )
+    check_position(sensor.X_PB.translation, f"{path}.X_PB.translation")
+    renderer = sensor.renderer_class
+    if not isinstance(renderer, RenderEngineVtkParams) and renderer not in (
+        "",
+        "RenderEngineVtk",
+    ):
+        raise ScenarioError(
+            f"{path}.renderer_class: the warehouse camera renders with "
+            f"RenderEngineVtk (a !RenderEngineVtkParams), got {renderer!r}"
+        )
+    try:
+        sensor.MakeCameras()
+    except RuntimeError as exc:
+        raise ScenarioError(f"{path}: {exc}") from None
+
+
+def validate_rendered_camera(camera, path: str = "rendered_camera") -> None:
+    """Raises ScenarioError naming the first invalid field of a
+    RenderedCameraConfig."""
+    if camera.sensor is not None:
+        _validate_sensor(camera.sensor, f"{path}.sensor")
+    check_vector(
+        camera.mount_error_translation,
+        3,
+        f"{path}.mount_error_translation",
+        lo=-1.0,
+        hi=1.0,
+        unit="m",
+    )
+    check_vector(
+        camera.mount_error_rpy_deg,
+        3,
+        f"{path}.mount_error_rpy_deg",
+        lo=-45.0,
+        hi=45.0,
+        unit="deg",
+    )
+    check_range(camera.dropout_probability, 0.0, 1.0, f"{path}.dropout_probability")
+    _validate_blackouts(camera.blackouts, f"{path}.blackouts")
+    check_seed(camera.random_seed, f"{path}.random_seed")
+    check_range(
+        camera.hue_tolerance_deg, 1.0, 90.0, f"{path}.hue_tolerance_deg", unit="deg"
+    )
+    check_range(
+        camera.footprint_tolerance, 1e-3, 0.1, f"{path}.footprint_tolerance", unit="m"
+    )
+    check_range(
+        camera.surface_tolerance, 1e-3, 1.0, f"{path}.surface_tolerance", unit="m"
+    )
+    check_time(camera.picture_period, f"{path}.picture_period")
+
+
 def _validate_camera(camera) -> None:
     check_range(camera.rate_hz, 0.1, 1000.0, "camera.rate_hz", unit="Hz")
     check_seed(camera.random_seed, "camera.random_seed")
@@ -237,15 +394,7 @@ def _validate_camera(camera) -> None:
         camera.position_noise_std, 0.0, 1.0, "camera.position_noise_std", unit="m"
     )
     check_range(camera.dropout_probability, 0.0, 1.0, "camera.dropout_probability")
-    check_length(camera.blackouts, MAX_ENTRIES, "camera.blackouts")
-    for i, blackout in enumerate(camera.blackouts):
-        check_time(blackout.start, f"camera.blackouts[{i}].start")
-        check_time(blackout.end, f"camera.blackouts[{i}].end")
-        if blackout.end < blackout.start:
-            raise ScenarioError(
-                f"camera.blackouts[{i}]: ends ({blackout.end}) before it starts "
-                f"({blackout.start})"
-            )
+    _validate_blackouts(camera.blackouts, "camera.blackouts")
 
 
 def _validate_estimator(estimator) -> None:

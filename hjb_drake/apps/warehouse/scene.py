@@ -217,3 +217,18 @@ def scene_obstacles(plant: MultibodyPlant, scene_graph) -> list:
                 "cylinder or sphere"
             )
     return obstacles
+
+
+# The eye-to-hand camera of each scene: where it is and the point it looks
+# at (W, m), on the side away from the arm's base, looking down at about
+# 50 deg so the gripper over an item hides little of its top face.
+CAMERA_VIEWS = {
+    "table": ((-0.80, 0.55, 1.30), (-0.78, 0.10, 0.0)),
+    "conveyor": ((-1.25, -0.10, 1.50), (-0.80, 0.02, 0.0)),
+}
+# Where the items are picked from, ((x_min, x_max), (y_min, y_max)) in W,
+# m: the detector ignores blobs elsewhere (items in the box or the cup).
+PICK_REGIONS = {
+    "table": ((-1.10, -0.45), (-0.15, 0.45)),
+    "conveyor": ((-1.00, -0.60), (-1.00, 1.00)),
+}

@@ -21,4 +21,5 @@ DRIVERS = {
     "scaling": "benchmarks/scaling.py",
     "fig2": "benchmarks/fig2.py",
     "memory": "benchmarks/memory.py",
+    "camera": "benchmarks/camera.py",
 }

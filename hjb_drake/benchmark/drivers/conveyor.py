@@ -39,6 +39,10 @@ LATENCIES = [0.0, 0.05, 0.1, 0.2, 0.3, 0.5]
 # Fast belts again with a 3× faster final descent (0.3 m/s).
 FAST_SPEEDS = [0.6, 0.8, 1.0, 1.2]
 NOISES = [0.001, 0.002, 0.005, 0.01, 0.02, 0.05]
+# Every case's pose-noise camera, unless its sweep changes it: 30 Hz, 2 mm
+# per axis (and the default 50 ms latency).
+BASE_RATE_HZ = 30.0
+BASE_NOISE = 0.002
 
 
 def cases() -> list[dict]:
@@ -71,6 +75,11 @@ def run_case(case: dict) -> dict:
     scenario.conveyor.speed = case["speed"]
     scenario.conveyor.max_items = case["items"]
     scenario.use_camera = case.get("camera", True)
+    # The envelope is the pose-noise camera's, from this page's own base
+    # settings (not the camera's defaults, which follow the rendered one).
+    scenario.camera_kind = "pose_noise"
+    scenario.camera.rate_hz = BASE_RATE_HZ
+    scenario.camera.position_noise_std = BASE_NOISE
     scenario.camera.random_seed = case["seed"]
     if "latency" in case:
         scenario.camera.latency = case["latency"]
