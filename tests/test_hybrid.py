@@ -23,7 +23,12 @@ from hjb_drake.geometry.self_contact import self_contact_checker
 from hjb_drake.geometry.shapes import pack_obstacles
 from hjb_drake.loading import ScenarioError
 from hjb_drake.model.arm import make_arm_model
-from hjb_drake.sim.configs import BoxObstacle, CylinderObstacle, SphereObstacle
+from hjb_drake.sim.configs import (
+    BoxObstacle,
+    CylinderObstacle,
+    ObstacleWaypoint,
+    SphereObstacle,
+)
 
 # A task on which hjb_reach alone stalls among 5 obstacles of
 # 3 shapes and does not converge (the clutter generator's reporting
@@ -124,7 +129,7 @@ Q_CLEAR = np.array([0.0, -1.2, 1.4, -1.0, 1.2, 0.2])
 Q_OTHER = np.array([1.5, -1.2, 1.4, -1.0, 1.2, 0.2])
 
 
-@pytest.mark.parametrize("kind", ["sphere", "box", "cylinder", "moving"])
+@pytest.mark.parametrize("kind", ["sphere", "box", "cylinder", "moving", "scripted"])
 def test_validity_check_takes_every_obstacle_kind(arm, kind):
     _model, spheres = arm
     # An obstacle on the wrist at Q_OTHER, of each kind (the moving one
@@ -137,12 +142,22 @@ def test_validity_check_takes_every_obstacle_kind(arm, kind):
         "moving": SphereObstacle(
             center=(p - [1.0, 0.0, 0.0]).tolist(), radius=0.05, velocity=[1, 0, 0]
         ),
+        # On timed waypoints: 1 m above at t = 0, on the wrist at t = 1 s.
+        "scripted": SphereObstacle(
+            radius=0.05,
+            waypoints=[
+                ObstacleWaypoint(time=0.0, offset=(p + [0.0, 0.0, 1.0]).tolist()),
+                ObstacleWaypoint(time=1.0, offset=p.tolist()),
+                ObstacleWaypoint(time=2.0, offset=(p + [1.0, 0.0, 0.0]).tolist()),
+            ],
+            interpolation="cubic",
+        ),
     }[kind]
-    t = 1.0 if kind == "moving" else 0.0
+    t = 1.0 if kind in ("moving", "scripted") else 0.0
     check = _check(arm, [obstacle], Q_CLEAR, t=t)
     assert check(Q_CLEAR)
     assert not check(Q_OTHER)
-    if kind == "moving":
+    if kind in ("moving", "scripted"):
         # At t = 0 the sphere is 1 m away: the same configuration is valid.
         assert _check(arm, [obstacle], Q_CLEAR, t=0.0)(Q_OTHER)
 

@@ -1,6 +1,7 @@
 """The obstacle shapes the avoidance law sees, and their signed distance.
 
 Analytic boxes, cylinders and spheres, each posed at ``center + velocity·t``
+plus an optional waypoint script's offset (``hjb_drake.geometry.motion``),
 with a fixed orientation (pure numpy). ``hjb_drake.geometry.obstacles``
 builds them from a scenario's obstacles (``law_obstacle``); any object with
 ``center`` and ``radius`` (and optionally ``velocity``) counts as a sphere.
@@ -17,6 +18,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hjb_drake.geometry.motion import WaypointMotion, waypoint_motion
+
 
 @dataclass(frozen=True)
 class BoxShape:
@@ -27,6 +30,7 @@ class BoxShape:
         half_size: half the side lengths along O's x, y, z (3,), m.
         rotation: R_WO (3, 3); identity when None.
         velocity: constant translational velocity in W (3,), m/s; None = 0.
+        motion: a waypoint script whose offset adds to the centre; None.
         name: a label.
     """
 
@@ -34,6 +38,7 @@ class BoxShape:
     half_size: Sequence[float]
     rotation: np.ndarray | None = None
     velocity: Sequence[float] | None = None
+    motion: WaypointMotion | None = None
     name: str = "box"
 
 
@@ -47,6 +52,7 @@ class CylinderShape:
         half_length: half the length along O's z, m.
         rotation: R_WO (3, 3); identity when None.
         velocity: constant translational velocity in W (3,), m/s; None = 0.
+        motion: a waypoint script whose offset adds to the centre; None.
         name: a label.
     """
 
@@ -55,6 +61,7 @@ class CylinderShape:
     half_length: float
     rotation: np.ndarray | None = None
     velocity: Sequence[float] | None = None
+    motion: WaypointMotion | None = None
     name: str = "cylinder"
 
 
@@ -68,12 +75,14 @@ class SphereShape:
         center: centre in W at t = 0 (3,), m.
         radius: m.
         velocity: constant velocity in W (3,), m/s.
+        motion: a waypoint script whose offset adds to the centre; None.
         name: a label.
     """
 
     center: Sequence[float]
     radius: float
     velocity: Sequence[float] = (0.0, 0.0, 0.0)
+    motion: WaypointMotion | None = None
     name: str = "sphere"
 
 
@@ -85,10 +94,24 @@ def obstacle_velocity(obstacle) -> np.ndarray:
 
 
 def obstacle_center(obstacle, t: float = 0.0) -> np.ndarray:
-    """Returns the obstacle's centre at time t: ``c0 + v·t`` (3,)."""
-    return np.asarray(obstacle.center, dtype=float).reshape(3) + obstacle_velocity(
+    """Returns the obstacle's centre at time t: ``c0 + v·t`` plus its
+    script's offset (3,)."""
+    c = np.asarray(obstacle.center, dtype=float).reshape(3) + obstacle_velocity(
         obstacle
     ) * float(t)
+    script = obstacle_script(obstacle)
+    return c if script is None else c + script.offset(t)
+
+
+def obstacle_script(obstacle) -> WaypointMotion | None:
+    """The obstacle's waypoint script: a shape's ``motion``, or a scenario
+    obstacle's ``waypoints`` (None when it has neither)."""
+    script = getattr(obstacle, "motion", None)
+    if script is None and getattr(obstacle, "waypoints", None):
+        script = waypoint_motion(
+            obstacle.waypoints, getattr(obstacle, "interpolation", "linear")
+        )
+    return script
 
 
 def norms(vectors: np.ndarray) -> np.ndarray:
@@ -208,8 +231,10 @@ class ObstacleArrays:
     Attributes:
         centers: the centres at t = 0 (O, 3), in the obstacles' order.
         velocities: their constant velocities (O, 3).
-        moving: whether each has a nonzero velocity (O,); any_moving:
-            whether any has.
+        moving: whether each moves (a nonzero velocity or a script) (O,);
+            any_moving: whether any does.
+        scripts: (index, ``WaypointMotion``) of each scripted obstacle,
+            whose offset and rate add to ``c0 + v·t`` and ``v``.
         kinds: each obstacle's kind (O,): 0 sphere, 1 box, 2 cylinder.
         positions: each obstacle's position among those of its kind (O,).
         sphere_index, box_index, cylinder_index: the positions (in the
@@ -235,6 +260,7 @@ class ObstacleArrays:
     cylinder_rotations: np.ndarray
     cylinder_radii: np.ndarray
     cylinder_half_lengths: np.ndarray
+    scripts: tuple = ()
 
     @property
     def count(self) -> int:
@@ -256,10 +282,24 @@ class ObstacleArrays:
         )
 
     def centers_at(self, t: float = 0.0) -> np.ndarray:
-        """The centres at time t, ``c0 + v·t`` (O, 3)."""
+        """The centres at time t, ``c0 + v·t`` plus the scripts' offsets
+        (O, 3)."""
         if not self.any_moving:
             return self.centers
-        return self.centers + self.velocities * float(t)
+        centers = self.centers + self.velocities * float(t)
+        for index, script in self.scripts:
+            centers[index] += script.offset(t)
+        return centers
+
+    def velocities_at(self, t: float = 0.0) -> np.ndarray:
+        """The centres' velocities at time t, ``v`` plus the scripts' rates
+        (O, 3)."""
+        if not self.scripts:
+            return self.velocities
+        velocities = self.velocities.copy()
+        for index, script in self.scripts:
+            velocities[index] += script.rate(t)
+        return velocities
 
     def distances(self, points, t: float = 0.0) -> ObstacleDistances:
         """Returns the signed distances of `points` (P, 3) in W to every
@@ -365,13 +405,16 @@ def pack_obstacles(obstacles: Sequence) -> ObstacleArrays:
     ``CylinderShape``, or anything with ``center`` and ``radius`` (a sphere),
     each with an optional ``velocity``, as ``signed_distance_to_obstacle``
     reads them."""
-    kinds, positions, centers, velocities = [], [], [], []
+    kinds, positions, centers, velocities, scripts = [], [], [], [], []
     spheres = {"radii": []}
     boxes = {"rotations": [], "half_sizes": []}
     cylinders = {"rotations": [], "radii": [], "half_lengths": []}
     for o in obstacles:
         centers.append(np.asarray(o.center, dtype=float).reshape(3))
         velocities.append(obstacle_velocity(o))
+        script = obstacle_script(o)
+        if script is not None:
+            scripts.append((len(centers) - 1, script))
         if isinstance(o, BoxShape):
             kinds.append(_BOX)
             positions.append(len(boxes["half_sizes"]))
@@ -390,6 +433,8 @@ def pack_obstacles(obstacles: Sequence) -> ObstacleArrays:
     kinds = np.array(kinds, dtype=int)
     velocities = np.array(velocities, dtype=float).reshape(-1, 3)
     moving = np.any(velocities != 0.0, axis=1)
+    for index, _script in scripts:
+        moving[index] = True
     return ObstacleArrays(
         centers=np.array(centers, dtype=float).reshape(-1, 3),
         velocities=velocities,
@@ -408,6 +453,7 @@ def pack_obstacles(obstacles: Sequence) -> ObstacleArrays:
         ),
         cylinder_radii=np.array(cylinders["radii"], dtype=float),
         cylinder_half_lengths=np.array(cylinders["half_lengths"], dtype=float),
+        scripts=tuple(scripts),
     )
 
 

@@ -112,3 +112,22 @@ regulation_obstacle_clear_goal:
       position: [0.0, -0.3, 0.45]
       quaternion_xyzw: [-0.053, 0.034, 0.704, 0.707]
   duration: 6.0
+
+# Case I while an obstacle moves on a script (timed waypoints): a sphere
+# comes in across the arm's way, waits on it from 0.8 s to 1.6 s, and leaves.
+# The law's cost, the clearance and the replay all take it where the script
+# puts it (hjb_drake/geometry/motion.py); offsets with `center` left at the
+# origin are positions in W.
+regulation_scripted_obstacle:
+  <<: *regulation
+  name: regulation_scripted_obstacle
+  description: Case I while a sphere crosses the arm's way on timed waypoints
+  obstacles:
+    - name: crossing
+      radius: 0.05
+      waypoints:
+        - {time: 0.0, offset: [-0.45, 0.75, 0.45]}
+        - {time: 0.8, offset: [-0.6, 0.42, 0.45]}
+        - {time: 1.6, offset: [-0.6, 0.42, 0.45]}
+        - {time: 2.4, offset: [-0.75, 0.05, 0.4]}
+  collision_cost: {w: 5.0, k: 50.0}

@@ -17,6 +17,7 @@ from hjb_drake.control.command_stage import (
     CommandLimits,
     command_limits,
 )
+from hjb_drake.geometry.motion import INTERPOLATIONS, waypoint_motion
 from hjb_drake.loading import (
     ScenarioError,
     check_range,
@@ -172,6 +173,19 @@ class CommandStageConfig:
 
 
 @dataclass
+class ObstacleWaypoint:
+    """Where an obstacle's centre is at a time (an entry of its
+    ``waypoints``): scripted motion, ``hjb_drake.geometry.motion``."""
+
+    # Time, s. Range: [0, 1e6]; the waypoints' times increase strictly.
+    time: float = 0.0
+    # The centre's offset from the obstacle's `center` at `time`, metres (a
+    # position in W when `center` is left at [0, 0, 0]). Range: each
+    # coordinate in [-100, 100].
+    offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dataclass
 class SphereObstacle:
     """A sphere (untagged obstacle entries are spheres)."""
 
@@ -186,6 +200,13 @@ class SphereObstacle:
     # Constant velocity in W, m/s: the centre is center + velocity * t.
     # Range: each component in [-10, 10].
     velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Scripted motion: two or more timed waypoints the centre passes (added
+    # to center + velocity * t; none by default). Range: see
+    # ObstacleWaypoint; the script's speed at most 10 m/s.
+    waypoints: list[ObstacleWaypoint] = field(default_factory=list)
+    # How the waypoints are joined: "linear" (constant velocity from one to
+    # the next) or "cubic" (C2, from rest to rest).
+    interpolation: str = "linear"
 
 
 @dataclass
@@ -203,6 +224,13 @@ class BoxObstacle:
     rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Constant velocity in W, m/s. Range: each component in [-10, 10].
     velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Scripted motion: two or more timed waypoints the centre passes (added
+    # to center + velocity * t; none by default). Range: see
+    # ObstacleWaypoint; the script's speed at most 10 m/s.
+    waypoints: list[ObstacleWaypoint] = field(default_factory=list)
+    # How the waypoints are joined: "linear" (constant velocity from one to
+    # the next) or "cubic" (C2, from rest to rest).
+    interpolation: str = "linear"
 
 
 @dataclass
@@ -221,6 +249,13 @@ class CylinderObstacle:
     rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     # Constant velocity in W, m/s. Range: each component in [-10, 10].
     velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Scripted motion: two or more timed waypoints the centre passes (added
+    # to center + velocity * t; none by default). Range: see
+    # ObstacleWaypoint; the script's speed at most 10 m/s.
+    waypoints: list[ObstacleWaypoint] = field(default_factory=list)
+    # How the waypoints are joined: "linear" (constant velocity from one to
+    # the next) or "cubic" (C2, from rest to rest).
+    interpolation: str = "linear"
 
 
 # Any obstacle a scenario may hold.
@@ -522,6 +557,7 @@ def validate_obstacle(obstacle, path: str) -> None:
     check_vector(
         obstacle.velocity, 3, f"{path}.velocity", lo=-speed, hi=speed, unit="m/s"
     )
+    validate_waypoints(obstacle, path)
     if isinstance(obstacle, BoxObstacle):
         check_vector(
             obstacle.size, 3, f"{path}.size", lo=MIN_OBSTACLE_SIZE, hi=limit, unit="m"
@@ -536,6 +572,52 @@ def validate_obstacle(obstacle, path: str) -> None:
         )
     if not isinstance(obstacle, SphereObstacle):
         check_rpy_deg(obstacle.rpy_deg, f"{path}.rpy_deg")
+
+
+def validate_waypoints(obstacle, path: str) -> None:
+    """An obstacle's script: its interpolation, each waypoint's time and
+    offset, the times strictly increasing, its speed within the limit."""
+    if obstacle.interpolation not in INTERPOLATIONS:
+        raise ScenarioError(
+            f"{path}.interpolation: must be one of {', '.join(INTERPOLATIONS)}, "
+            f"got {obstacle.interpolation!r}"
+        )
+    waypoints = obstacle.waypoints
+    if not waypoints:
+        return
+    if len(waypoints) < 2:
+        raise ScenarioError(
+            f"{path}.waypoints: a script needs two or more waypoints, got one "
+            "(a fixed obstacle needs none: give its center)"
+        )
+    limit = OBSTACLE_LENGTH_LIMIT
+    for i, waypoint in enumerate(waypoints):
+        check_time(waypoint.time, f"{path}.waypoints[{i}].time")
+        check_vector(
+            waypoint.offset,
+            3,
+            f"{path}.waypoints[{i}].offset",
+            lo=-limit,
+            hi=limit,
+            unit="m",
+        )
+        if i and waypoint.time <= waypoints[i - 1].time:
+            raise ScenarioError(
+                f"{path}.waypoints[{i}].time: the waypoints' times must increase "
+                f"strictly, got {waypoint.time:g} s after {waypoints[i - 1].time:g} s"
+            )
+    motion = waypoint_motion(waypoints, obstacle.interpolation)
+    speed = motion.max_speed()
+    if speed > OBSTACLE_SPEED_LIMIT:
+        raise ScenarioError(
+            f"{path}.waypoints: the script moves at up to {speed:.3g} m/s; at most "
+            f"{OBSTACLE_SPEED_LIMIT:g} m/s (space the waypoints' times further apart)"
+        )
+    if motion.extent() > limit:
+        raise ScenarioError(
+            f"{path}.waypoints: the cubic script overshoots its waypoints beyond "
+            f"{limit:g} m (space the waypoints' times, or use linear interpolation)"
+        )
 
 
 def validate_faults(faults: FaultConfig) -> None:

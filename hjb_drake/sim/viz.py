@@ -30,7 +30,7 @@ from pydrake.geometry import (
     Sphere,
 )
 from pydrake.lcm import DrakeLcm, DrakeLcmInterface
-from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 
 from hjb_drake.output_files import write_atomically
@@ -177,26 +177,24 @@ def draw_target_frame(meshcat: Meshcat, pose, time_in_recording=None) -> None:
 class InfluenceHalo(NamedTuple):
     """A translucent shape drawn around an obstacle: where its cost is felt.
 
-    Its pose at time t is ``X_WO`` translated by ``velocity·t`` (obstacles
-    move by translation at constant velocity)."""
+    Its pose at time t is ``R_WO`` at the obstacle's centre then
+    (obstacles move by translation: ``hjb_drake.geometry.obstacles``)."""
 
     # Meshcat path, under ``hjb/obstacle_influence/``.
     path: str
     # The zone, in the obstacle's frame O.
     shape: Shape
-    # X_WO at t = 0.
-    X_WO: RigidTransform
-    # The obstacle's velocity in W, m/s (3,).
-    velocity: np.ndarray
+    # R_WO, the obstacle frame's fixed orientation.
+    rotation: RotationMatrix
+    # Where the obstacle's centre is over time (a CenterMotion).
+    motion: object
 
     def pose(self, t: float) -> RigidTransform:
-        return RigidTransform(
-            self.X_WO.rotation(), self.X_WO.translation() + self.velocity * t
-        )
+        return RigidTransform(self.rotation, self.motion.center(t))
 
     @property
     def moves(self) -> bool:
-        return bool(np.any(self.velocity != 0.0))
+        return bool(self.motion.moving)
 
 
 class MeshcatOverlay(LeafSystem):

@@ -78,7 +78,9 @@ class CollisionCostObserver(LeafSystem):
         self._obstacles = list(obstacles)
         # The law's analytic geometry of each obstacle, built once.
         self._law_obstacles = [obstacle_geometry.law_obstacle(o) for o in obstacles]
-        self._moving = any(obstacle_geometry.is_moving(o) for o in self._obstacles)
+        # Where each obstacle's centre is over time, built once.
+        self._motions = [obstacle_geometry.motion(o) for o in self._obstacles]
+        self._moving = any(m.moving for m in self._motions)
         self._centers = obstacle_geometry.centers(self._obstacles)
         if self._obstacles and obstacle_geometry_ids is None:
             raise ValueError(
@@ -124,19 +126,15 @@ class CollisionCostObserver(LeafSystem):
 
     @property
     def obstacle_speed(self) -> float:
-        """The fastest obstacle's speed, m/s (0 when none moves)."""
-        return max(
-            (
-                float(np.linalg.norm(obstacle_geometry.velocity(o)))
-                for o in self._obstacles
-            ),
-            default=0.0,
-        )
+        """The fastest obstacle's speed, m/s (0 when none moves; a scripted
+        one's largest)."""
+        return max((m.max_speed() for m in self._motions), default=0.0)
 
     def _centers_at(self, context) -> np.ndarray:
         if not self._moving:
             return self._centers
-        return obstacle_geometry.centers(self._obstacles, context.get_time())
+        t = context.get_time()
+        return np.array([m.center(t) for m in self._motions]).reshape(-1, 3)
 
     def _end_effector_at(self, q) -> np.ndarray:
         return self._kinematics.transform(q).translation()
@@ -176,12 +174,10 @@ class CollisionCostObserver(LeafSystem):
         depend on the number of rows, and a moving obstacle is where it is
         at each time: those go row by row.)"""
         distances = np.empty((len(positions), self.num_obstacles))
-        for j, (obstacle, shape) in enumerate(
-            zip(self._obstacles, self._law_obstacles, strict=True)
+        for j, (motion, shape) in enumerate(
+            zip(self._motions, self._law_obstacles, strict=True)
         ):
-            if isinstance(shape, SphereShape) and not obstacle_geometry.is_moving(
-                obstacle
-            ):
+            if isinstance(shape, SphereShape) and not motion.moving:
                 distances[:, j] = signed_distance_to_obstacle(positions, shape)[0]
                 continue
             for k, (p, t) in enumerate(zip(positions, times, strict=True)):

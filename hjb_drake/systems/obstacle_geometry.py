@@ -28,7 +28,8 @@ OBSTACLE_RGBA = Rgba(0.9, 0.25, 0.2, 0.55)
 
 class ObstacleGeometry(LeafSystem):
     """A SceneGraph geometry source holding a scenario's obstacles, each on
-    its own frame, posed at ``center + velocity·t``.
+    its own frame, posed where its centre's motion puts it at t
+    (``center + velocity·t`` and its waypoint script).
 
     The obstacles are virtual, as in the paper: they have proximity geometry
     (so SceneGraph measures the arm's true signed distance to them) but are
@@ -75,9 +76,10 @@ class ObstacleGeometry(LeafSystem):
             scene_graph.AssignRole(self._source_id, geometry_id, illustration)
             self._frame_ids.append(frame_id)
             self._geometry_ids.append(geometry_id)
-        # Each frame moves by translation only: X_WO(t) = [R ; p0 + v·t].
-        self._start_poses = [obstacle_geometry.pose(o) for o in self._obstacles]
-        self._velocities = [obstacle_geometry.velocity(o) for o in self._obstacles]
+        # Each frame moves by translation only: X_WO(t) = [R ; p(t)], p(t)
+        # the centre's motion (a constant velocity and a waypoint script).
+        self._rotations = [obstacle_geometry.rotation(o) for o in self._obstacles]
+        self._motions = [obstacle_geometry.motion(o) for o in self._obstacles]
         if self._geometry_ids:
             mine = GeometrySet(self._geometry_ids)
             others = GeometrySet(
@@ -116,9 +118,7 @@ class ObstacleGeometry(LeafSystem):
     def _calc_poses(self, context, output) -> None:
         poses = output.get_mutable_value()
         t = context.get_time()
-        for frame_id, X_WO, v in zip(
-            self._frame_ids, self._start_poses, self._velocities, strict=True
+        for frame_id, R_WO, motion in zip(
+            self._frame_ids, self._rotations, self._motions, strict=True
         ):
-            poses.set_value(
-                frame_id, RigidTransform(X_WO.rotation(), X_WO.translation() + v * t)
-            )
+            poses.set_value(frame_id, RigidTransform(R_WO, motion.center(t)))

@@ -74,8 +74,8 @@ def influence_halos(scenario: Scenario) -> list[InfluenceHalo]:
             InfluenceHalo(
                 path=f"hjb/obstacle_influence/{i}_{obstacle.name}",
                 shape=shape,
-                X_WO=obstacle_geometry.pose(obstacle),
-                velocity=obstacle_geometry.velocity(obstacle),
+                rotation=obstacle_geometry.rotation(obstacle),
+                motion=obstacle_geometry.motion(obstacle),
             )
         )
     return halos

@@ -214,8 +214,14 @@ def _plot_path_3d(ax, result: EpisodeResult, positions: np.ndarray) -> None:
     end_time = float(result.times[-1]) if len(result.times) else 0.0
     for obstacle in obstacles:
         # A moving obstacle is drawn where it starts and, fainter, where it
-        # is at the end.
-        moving = obstacle_geometry.is_moving(obstacle)
+        # is at the end, its centre's path dashed between.
+        motion = obstacle_geometry.motion(obstacle)
+        moving = motion.moving
+        if moving:
+            # Its centre's path over the run (a script's waypoints bend it).
+            times = np.linspace(0.0, end_time, 200)
+            centers = np.array([motion.center(t) for t in times])
+            ax.plot(*centers.T, color="tab:red", lw=1.0, ls="--", alpha=0.6, zorder=1)
         for t, alpha in [(0.0, 0.25)] + ([(end_time, 0.1)] if moving else []):
             for surface in obstacle_surfaces(obstacle, t):
                 ax.plot_surface(

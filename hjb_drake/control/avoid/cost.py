@@ -219,7 +219,7 @@ def watched_pair_arrays(
         packed.kinds,
         packed.positions,
         packed.centers_at(t),
-        packed.velocities,
+        packed.velocities_at(t),
         packed.moving,
         packed.any_moving,
         packed.shape_arrays,

@@ -69,6 +69,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common import Parallelism
 from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
 from pydrake.multibody.inverse_kinematics import DifferentialInverseKinematicsSystem
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.planning import (
@@ -199,6 +200,7 @@ class DrakeDiffIkCollisionController(JointVelocityController):
         self._config = config
         self._obstacles = list(obstacles)
         self._moving = [o for o in self._obstacles if obstacle_geometry.is_moving(o)]
+        self._moving_motions = [obstacle_geometry.motion(o) for o in self._moving]
         self._checker, instance = make_collision_checker(self._obstacles)
         plant = self._checker.plant()
         if plant.num_positions() != self._n:
@@ -278,12 +280,12 @@ class DrakeDiffIkCollisionController(JointVelocityController):
         checker = self._checker
         checker.RemoveAllAddedCollisionShapes(_MOVING_GROUP)
         world = self._checker_plant.world_body()
-        for obstacle in self._moving:
+        for obstacle, motion in zip(self._moving, self._moving_motions, strict=True):
             checker.AddCollisionShapeToBody(
                 _MOVING_GROUP,
                 world,
                 obstacle_geometry.shape(obstacle),
-                obstacle_geometry.pose(obstacle, t),
+                RigidTransform(obstacle_geometry.rotation(obstacle), motion.center(t)),
             )
 
     def solve(self, q, X, e, twist, t: float = 0.0) -> np.ndarray:
