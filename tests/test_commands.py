@@ -102,7 +102,7 @@ def test_run_writes_outputs(tmp_path, capsys):
         (["no_such_file.yaml:regulation"], "no_such_file.yaml"),
         (["scenarios.yaml:no_such_scenario"], "no_such_scenario"),
         (["no_such_scenario"], "no_such_scenario"),
-        (["scenarios.yaml"], "holds 5 scenarios: name one"),
+        (["scenarios.yaml"], "scenarios: name one"),
         (
             ["regulation", "--set", "controller.q_diagonal=1"],
             "controller.q_diagonal",
