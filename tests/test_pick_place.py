@@ -228,3 +228,20 @@ def test_done_once_every_item_is_done_and_home_is_reached():
     )
     assert state.phase == "done"
     assert np.linalg.norm(tool - plan.home) < 0.02
+
+
+def test_an_item_in_reach_never_seen_is_waited_for_then_skipped():
+    plan = _plan(max_item_time=2.0)
+    state = PickPlaceState()
+    # Stale from the start (no frame has measured it): the arm waits.
+    for t in (0.0, 1.0, 1.99):
+        state = step(state, _observe(t, plan.home, stale=True), plan)
+        assert state.phase == "wait" and not state.records
+    # Seen at last before the limit would restart the wait.
+    seen = step(state, _observe(1.995, plan.home), plan)
+    assert seen.phase == "approach" and seen.item == 0
+    state = step(state, _observe(2.0, plan.home, stale=True), plan)
+    (record,) = state.records
+    assert record.outcome == "skipped"
+    assert record.reason == "not seen by the camera for 2 s in reach"
+    assert state.done_through == 0

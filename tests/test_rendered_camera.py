@@ -166,8 +166,10 @@ def test_missed_frames_make_the_filter_coast_and_the_supervisor_wait():
         ),
         (
             "rendered_camera.sensor={renderer_class: RenderEngineGl}",
-            "rendered_camera.sensor.renderer_class: the warehouse camera renders "
-            "with RenderEngineVtk",
+            (
+                "rendered_camera.sensor.renderer_class: the warehouse camera renders "
+                "with RenderEngineVtk"
+            ),
         ),
         (
             "rendered_camera.mount_error_rpy_deg=[0, 90, 0]",
@@ -183,7 +185,9 @@ def test_a_bad_rendered_camera_field_is_one_line_and_writes_nothing(
 ):
     from hjb_drake.cli import main
 
-    code = main(["pick", "table_pick", "--set", override, "--output-dir", str(tmp_path)])
+    code = main(
+        ["pick", "table_pick", "--set", override, "--output-dir", str(tmp_path)]
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
     assert len(err) == 1 and message in err[0], err
@@ -222,3 +226,19 @@ def test_the_pose_noise_cameras_defaults_are_the_rendered_cameras():
     # measures (docs/results/camera.md).
     sigma = noise["sigma"]
     assert sigma / 2 <= default.position_noise_std <= 2 * sigma, sigma
+
+
+def test_an_item_the_camera_never_measures_is_skipped_with_the_reason():
+    scenario = _scenario(
+        "table_pick",
+        rendered_camera__blackouts=[Blackout(0.0, 1e6)],
+        supervisor__max_item_time=1.5,
+    )
+    scenario.table.items = scenario.table.items[:1]
+    scenario.duration = 4.0
+    result = run_warehouse(scenario)
+    (record,) = result.records
+    assert record.outcome == "skipped", result.summary()
+    assert record.reason == "not seen by the camera for 1.5 s in reach"
+    assert np.all(result.stale == 1.0)
+    assert "skipped ×1: not seen by the camera" in result.summary()

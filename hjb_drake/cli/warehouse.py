@@ -101,11 +101,11 @@ def run_warehouse_example(args, adjust=None) -> int:
 
 
 def _run_warehouse_example(args, adjust) -> int:
-    from hjb_drake.apps.warehouse.plots import plot_warehouse
     from hjb_drake.apps.warehouse.pictures import (
         takes_pictures,
         write_camera_pictures,
     )
+    from hjb_drake.apps.warehouse.plots import plot_warehouse
     from hjb_drake.apps.warehouse.run import run_warehouse
 
     try:

@@ -11,6 +11,10 @@ kind: warehouse
 # image). The arm hides the item in the last centimetres of the descent:
 # the filter coasts through it (a static item: exactly), so the estimate
 # is stale only after 2 s without a frame (the descent takes 1-1.5 s).
+# The items are at rest: the filter's model is constant position (no
+# velocity, which it would otherwise learn from the last frames before the
+# arm hides the item and coast on: 6-9 mm of drift in the descent, measured
+# on docs/results/camera.md's runs).
 table_pick:
   description: pick four items from the cluttered table into the box
   scene: table
@@ -18,6 +22,8 @@ table_pick:
   camera_kind: rendered
   estimator:
     stale_timeout: 2.0
+    initial_velocity_std: 0.0
+    acceleration_noise_std: 0.0
 
 # Case II: ten items riding the belt at 0.2 m/s, one every 8 s, picked off
 # it with the rendered camera's filtered estimate and put in the box on its

@@ -59,25 +59,8 @@ def plot_warehouse(result: WarehouseResult, path) -> Path:
 
     ax = axes[1, 1]
     if result.estimated_item_position is not None:
-        error = np.linalg.norm(
-            result.estimated_item_position - result.true_item_position, axis=1
-        )
-        # The estimate is of the item in view. Just after the source moves on
-        # to the next item the filter still holds the last one, until the
-        # new item's first frame arrives (the camera's latency plus up to a
-        # frame): those samples compare two items and are left out.
-        rate_hz, latency = result.scenario.camera_timing()
-        settle = latency + 1.5 / rate_hz
-        switches = result.times[1:][np.diff(result.target_index) != 0]
-        since = result.times[:, None] - switches[None, :]
-        settling = np.any((since >= 0.0) & (since < settle), axis=1)
-        fresh = (result.stale < 0.5) & (result.in_view > 0.5) & ~settling
-        ax.semilogy(
-            result.times[fresh],
-            np.maximum(1000.0 * error[fresh], 1e-3),
-            ".",
-            markersize=1,
-        )
+        times, error = result.estimate_errors()
+        ax.semilogy(times, np.maximum(1000.0 * error, 1e-3), ".", markersize=1)
         ax.set_ylabel("‖p̂ − p‖ (mm)")
         ax.set_title("(d) camera + filter error on the item in view (when fresh)")
     else:

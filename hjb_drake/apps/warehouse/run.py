@@ -19,6 +19,7 @@ from hjb_drake.apps.warehouse.diagram import (
     build_warehouse_diagram,
     start_positions,
 )
+from hjb_drake.apps.warehouse.item_detector import SEEN
 from hjb_drake.apps.warehouse.pick_place import ItemRecord, phase_code
 from hjb_drake.apps.warehouse.rendered_camera import (
     RenderedItemCamera,
@@ -109,6 +110,45 @@ class WarehouseResult:
     @property
     def peak_velocity_ratio(self) -> float:
         return metrics.peak_velocity_ratio(self.velocity_command, self.velocity_limits)
+
+    def estimate_errors(self) -> tuple[np.ndarray, np.ndarray]:
+        """(times, ‖p̂ − p‖ in m) of the camera + filter's estimate of the
+        item in view, at the steps where it is that item's estimate: in
+        view and not stale, and a measurement of it has arrived since the
+        source moved on to it (until then the filter still holds the last
+        item), until it is grasped. With the rendered camera, a frame that measured it (status
+        ``seen``) delivered ``latency`` later; steps coasting between such
+        frames (the arm hiding the item) count. Empty without a camera."""
+        if self.estimated_item_position is None:
+            return np.zeros(0), np.zeros(0)
+        error = np.linalg.norm(
+            self.estimated_item_position - self.true_item_position, axis=1
+        )
+        rate_hz, latency = self.scenario.camera_timing()
+        switch = np.concatenate([[True], np.diff(self.target_index) != 0])
+        last_switch = np.maximum.accumulate(np.where(switch, self.times, -np.inf))
+        if self.frame_status is not None:
+            seen = self.frame_status == SEEN
+            arrived = np.where(seen, self.times + latency, -np.inf)
+            # The newest measured frame delivered by each step.
+            order = np.searchsorted(self.times, arrived[seen], side="left")
+            delivered = np.full(self.times.shape, -np.inf)
+            np.maximum.at(
+                delivered, np.minimum(order, len(self.times) - 1), self.times[seen]
+            )
+            newest = np.maximum.accumulate(delivered)
+            same_item = newest > last_switch
+        else:
+            # Every in-view frame measures: the first arrives within a frame
+            # and the latency of the switch.
+            same_item = self.times - last_switch >= latency + 1.5 / rate_hz
+        # (Once grasped the item rides in the cup: its estimate is done.)
+        before_grasp = np.isin(
+            self.phase,
+            [phase_code(p) for p in ("wait", "approach", "descend", "reacquire")],
+        )
+        fresh = (self.stale < 0.5) & (self.in_view > 0.5) & same_item & before_grasp
+        return self.times[fresh], error[fresh]
 
     def approach_errors(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
         """Per item worked on: (index, time since the approach began,

@@ -58,6 +58,8 @@ CAMERAS = ("rendered", "pose_noise")
 SAMPLE_REGION = ((-1.02, -0.52), (-0.12, 0.42))
 CLUTTER_CENTERS = ((-0.62, 0.12), (-0.90, 0.30))
 ITEM_TOP = 0.05
+# A measurement this far from the target (m) is of another object.
+WRONG_ITEM = 0.10
 
 
 def _table_scenario(items=None):
@@ -302,23 +304,14 @@ def pick_case(case: tuple[str, str, float | None]) -> dict:
     start = time.perf_counter()
     result = run_warehouse(scenario)
     wall = time.perf_counter() - start
-    rate_hz, latency = scenario.camera_timing()
-    error = np.linalg.norm(
-        result.estimated_item_position - result.true_item_position, axis=1
-    )
-    switches = result.times[1:][np.diff(result.target_index) != 0]
-    since = result.times[:, None] - switches[None, :]
-    settling = np.any((since >= 0.0) & (since < latency + 1.5 / rate_hz), axis=1)
-    fresh = (result.stale < 0.5) & (result.in_view > 0.5) & ~settling
+    _, error = result.estimate_errors()
     return {
         "case": case,
         "items": result.num_items,
         "placed": len(result.placed),
         "skips": dict(result.skip_reasons),
         "cycle": float(np.mean(result.cycle_times)) if result.placed else math.nan,
-        "estimate_mm": (
-            1000 * np.percentile(error[fresh], [50, 95]) if fresh.any() else None
-        ),
+        "estimate_mm": (1000 * np.percentile(error, [50, 95]) if error.size else None),
         "frames": result.frame_counts,
         "simulated": float(result.times[-1]),
         "wall": wall,
@@ -344,6 +337,8 @@ def _stats(measured: list[Measured]) -> dict:
     return {
         "n": len(measured),
         "seen": len(seen),
+        # Measured more than WRONG_ITEM off: another object taken for it.
+        "wrong": int(np.sum(p > WRONG_ITEM)),
         "p50": 1000 * float(np.median(p)) if p.size else math.nan,
         "p95": 1000 * float(np.percentile(p, 95)) if p.size else math.nan,
         "pmax": 1000 * float(p.max()) if p.size else math.nan,
@@ -365,16 +360,37 @@ def _row(label: str, measured: list[Measured]) -> str:
     s = _stats(measured)
     return (
         f"| {label} | {s['seen']}/{s['n']} ({100 * s['seen'] / s['n']:.0f} %) | "
-        f"{s['p50']:.2f} | {s['p95']:.2f} | {s['pmax']:.2f} | {s['a50']:.2f} | "
-        f"{s['amax']:.2f} | {_why(measured)} |"
+        f"{s['wrong']} | "
+        + " | ".join(_number(s[k]) for k in ("p50", "p95", "pmax", "a50", "amax"))
+        + f" | {_why(measured)} |"
     )
 
 
 _HEADER = (
-    "| {} | detected | position error median (mm) | p95 | max | "
-    "orientation error median (deg) | max | no measurement, why |\n"
-    "|---|---|---|---|---|---|---|---|"
+    "| {} | measured | of them > 10 cm off | position error median (mm) | "
+    "p95 | max | orientation error median (deg) | max | no measurement, why |\n"
+    "|---|---|---|---|---|---|---|---|---|"
 )
+
+
+def _first_reported(faults: dict) -> str:
+    """Which mount errors the height check reported first (a frame with
+    status `off the known surface height`), by kind."""
+    from hjb_drake.apps.warehouse.item_detector import OFF_SURFACE
+
+    out = []
+    for kind in ("tilted", "moved"):
+        for name, measured in faults.items():
+            if name.startswith(kind) and any(m.status == OFF_SURFACE for m in measured):
+                out.append(f"from `{name}` on")
+                break
+        else:
+            out.append(f"no `{kind}` fault here")
+    return " and ".join(out)
+
+
+def _number(value: float) -> str:
+    return "–" if math.isnan(value) else f"{value:.2f}"
 
 
 def noise_model(distance: dict) -> dict:
@@ -414,9 +430,7 @@ def make_figure(distance, occlusion, belt, path: Path) -> Path:
     ax = axes[0, 1]
     heights = list(HOVER_HEIGHTS)
     fractions = [np.mean([f for f, _ in occlusion[h]]) for h in heights]
-    rate = [
-        100 * np.mean([m.status == SEEN for _, m in occlusion[h]]) for h in heights
-    ]
+    rate = [100 * np.mean([m.status == SEEN for _, m in occlusion[h]]) for h in heights]
     ax.plot(heights, [100 * f for f in fractions], "o-", label="item's pixels seen")
     ax.plot(heights, rate, "s--", label="frames measured")
     ax.set_xlabel("cup's height over the item (m)")
@@ -459,13 +473,15 @@ def write_page(path: Path, data: dict, command: str, wall: float) -> Path:
     lines = [
         "# The rendered warehouse camera",
         "",
-        "Drake's `RgbdSensor` renders the scene with `RenderEngineVtk` "
-        f"({DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]}, {DEFAULT_FPS:g} Hz, "
-        f"{1000 * DEFAULT_LATENCY:g} ms from capture to measurement); the "
-        "OpenCV detector finds the target item by its colour and places its "
-        "top face with the depth image (`hjb_drake.apps.warehouse."
-        "item_detector`; why colours and not a fiducial: that module's "
-        "docstring). Every number below is measured by",
+        (
+            "Drake's `RgbdSensor` renders the scene with `RenderEngineVtk` "
+            f"({DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]}, {DEFAULT_FPS:g} Hz, "
+            f"{1000 * DEFAULT_LATENCY:g} ms from capture to measurement); the "
+            "OpenCV detector finds the target item by its colour and places its "
+            "top face with the depth image (`hjb_drake.apps.warehouse."
+            "item_detector`; why colours and not a fiducial: that module's "
+            "docstring). Every number below is measured by"
+        ),
         "",
         f"    {command}",
         "",
@@ -473,20 +489,24 @@ def write_page(path: Path, data: dict, command: str, wall: float) -> Path:
         "",
         provenance_line(),
         "",
-        "Item placements come "
-        f"from the page's own sampler (uniform in x {SAMPLE_REGION[0]} and "
-        f"y {SAMPLE_REGION[1]} m, 12 cm apart, clear of the clutter; "
-        f"{len(data['layouts'])} layouts of {len(data['layouts'][0])} items, "
-        f"seed {data['seed']}), not the packaged scenarios'. An item counts "
-        "as detected when its frame gives a measurement; the errors are "
-        "those measurements' against the item's true grasp pose.",
+        (
+            "Item placements come "
+            f"from the page's own sampler (uniform in x {SAMPLE_REGION[0]} and "
+            f"y {SAMPLE_REGION[1]} m, 12 cm apart, clear of the clutter; "
+            f"{len(data['layouts'])} layouts of {len(data['layouts'][0])} items, "
+            f"seed {data['seed']}), not the packaged scenarios'. An item counts "
+            "as detected when its frame gives a measurement; the errors are "
+            "those measurements' against the item's true grasp pose."
+        ),
         "",
         "![The rendered camera](camera.png)",
         "",
         "## Distance",
         "",
-        "The table's camera moved along its line of sight (the packaged one "
-        "is 1.38 m from the point it looks at).",
+        (
+            "The table's camera moved along its line of sight (the packaged one "
+            "is 1.38 m from the point it looks at)."
+        ),
         "",
         _HEADER.format("distance (m)"),
     ]
@@ -498,14 +518,18 @@ def write_page(path: Path, data: dict, command: str, wall: float) -> Path:
         "",
         "## Occlusion",
         "",
-        "The arm's cup hovering over each of `table_pick`'s four items "
-        "(default camera). The detector measures an item only when its "
-        "whole top face is seen: a partly hidden face would pull the centre "
-        "towards what is still visible, so it gives no measurement and the "
-        "filter coasts.",
+        (
+            "The arm's cup hovering over each of `table_pick`'s four items "
+            "(default camera). The detector measures an item only when its "
+            "whole top face is seen: a partly hidden face would pull the centre "
+            "towards what is still visible, so it gives no measurement and the "
+            "filter coasts."
+        ),
         "",
-        "| cup over the item (m) | item's pixels seen (mean) | measured | "
-        "position error median (mm) | no measurement, why |",
+        (
+            "| cup over the item (m) | item's pixels seen (mean) | measured | "
+            "position error median (mm) | no measurement, why |"
+        ),
         "|---|---|---|---|---|",
     ]
     for h in HOVER_HEIGHTS:
@@ -514,7 +538,7 @@ def write_page(path: Path, data: dict, command: str, wall: float) -> Path:
         s = _stats(measured)
         lines.append(
             f"| {h:g} | {100 * np.mean([f for f, _ in pairs]):.0f} % | "
-            f"{s['seen']}/{s['n']} | {s['p50']:.2f} | {_why(measured)} |"
+            f"{s['seen']}/{s['n']} | {_number(s['p50'])} | {_why(measured)} |"
         )
     belt = data["belt"]
     measured = [b[2] for b in belt if b[2].status == SEEN]
@@ -541,79 +565,124 @@ def write_page(path: Path, data: dict, command: str, wall: float) -> Path:
         "",
         "## Faults",
         "",
-        "The same layouts with the camera mounted off the pose the scenario "
-        "states (the images rendered from the true pose, the detector "
-        "believing the stated one), and lit otherwise. A mount error that "
-        "moves the item's top face off its known height by more than "
-        "`rendered_camera.surface_tolerance` (15 mm) is *reported*: no "
-        "measurement, and the run's summary says `CAMERA POSE WRONG?` and "
-        "warns; a smaller one is absorbed as a position error.",
+        (
+            "The same layouts with the camera mounted off the pose the scenario "
+            "states (the images rendered from the true pose, the detector "
+            "believing the stated one), and lit otherwise. A mount error that "
+            "moves the item's top face off its known height by more than "
+            "`rendered_camera.surface_tolerance` (15 mm) is *reported*: no "
+            "measurement, and the run's summary says `CAMERA POSE WRONG?` and "
+            "warns; a smaller one is absorbed as a position error."
+        ),
         "",
         _HEADER.format("fault"),
         _row("none", data["distance"][packaged]),
     ]
     lines += [_row(name, m) for name, m in data["faults"].items()]
+    lights = {
+        name[len("lit ") :]: _stats(m)
+        for name, m in data["faults"].items()
+        if name.startswith("lit ")
+    }
+    wrong = {name: s["wrong"] for name, s in lights.items() if s["wrong"]}
+    lines += [
+        "",
+        "Mount errors are absorbed, as they must be by any camera that "
+        "believes its calibration, at about the camera distance times the "
+        "angle (1.38 m × 1 deg ≈ 24 mm) or the shift; the height check "
+        f"reports {_first_reported(data['faults'])}. "
+        "Light: the detector thresholds hue, saturation and brightness, so "
+        "a dimmer or brighter white light changes little until the colours "
+        "fall below its brightness floor (then nothing is found: `not in "
+        "view`, no false measurement); a coloured light shifts the hues"
+        + (
+            ": under "
+            + ", ".join(
+                f"the {name} light {n} of the measurements" for name, n in wrong.items()
+            )
+            + " were of another item, whose colour the light had shifted "
+            "onto the target's. A grasp on such "
+            "a measurement misses (the true item is not under the cup) and "
+            "is retried, then skipped; a white-balanced camera, or markers, "
+            "would be needed under coloured light."
+            if wrong
+            else "."
+        ),
+    ]
     cost = data["cost"]
     lines += [
         "",
         "## Cost per frame",
         "",
-        f"Wall time over {cost['render'].size} frames (after each diagram's "
-        "first render, which sets VTK up: median "
-        f"{1000 * np.median(cost['first']):.0f} ms): render (colour and "
-        f"depth) median {1000 * np.median(cost['render']):.1f} ms, p90 "
-        f"{1000 * np.percentile(cost['render'], 90):.1f} ms; detection median "
-        f"{1000 * np.median(cost['detect']):.1f} ms, p90 "
-        f"{1000 * np.percentile(cost['detect'], 90):.1f} ms. At "
-        f"{DEFAULT_FPS:g} Hz that is about "
-        f"{100 * DEFAULT_FPS * (np.median(cost['render']) + np.median(cost['detect'])):.0f}"
-        " % of a core per simulated second.",
+        (
+            f"Wall time over {cost['render'].size} frames (after each diagram's "
+            "first render, which sets VTK up: median "
+            f"{1000 * np.median(cost['first']):.0f} ms): render (colour and "
+            f"depth) median {1000 * np.median(cost['render']):.1f} ms, p90 "
+            f"{1000 * np.percentile(cost['render'], 90):.1f} ms; detection median "
+            f"{1000 * np.median(cost['detect']):.1f} ms, p90 "
+            f"{1000 * np.percentile(cost['detect'], 90):.1f} ms. At "
+            f"{DEFAULT_FPS:g} Hz that is about "
+            f"{100 * DEFAULT_FPS * (np.median(cost['render']) + np.median(cost['detect'])):.0f}"
+            " % of a core per simulated second."
+        ),
         "",
         "## Picking",
         "",
-        "The packaged scenarios (`hjb-drake pick table_pick`, "
-        "`hjb-drake pick conveyor_pick --set conveyor.speed=...`; plant as "
-        "packaged), with the rendered camera and with the pose-noise camera "
-        "(`--set camera_kind=pose_noise`). The estimate's error is the "
-        "Kalman filter's on the item in view while its estimate is fresh.",
+        (
+            "The packaged scenarios (`hjb-drake pick table_pick`, "
+            "`hjb-drake pick conveyor_pick --set conveyor.speed=...`; plant as "
+            "packaged), with the rendered camera and with the pose-noise camera "
+            "(`--set camera_kind=pose_noise`). The estimate's error is the "
+            "Kalman filter's on the item it estimates, from that item's first "
+            "measurement until its grasp, coasting through the frames the arm "
+            "hides it included (`WarehouseResult.estimate_errors`); wall / "
+            "simulated is the run's wall time per simulated second."
+        ),
         "",
-        "| scene | belt (m/s) | camera | placed | mean cycle (s) | estimate "
-        "error median / p95 (mm) | frames | skipped | wall / simulated |",
+        (
+            "| scene | belt (m/s) | camera | placed | mean cycle (s) | estimate "
+            "error median / p95 (mm) | frames | skipped | wall / simulated |"
+        ),
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for run in data["picking"]:
         scene, camera, speed = run["case"]
         frames = run["frames"]
-        shown = (
-            ", ".join(f"{n} {k}" for k, n in frames.items() if n) if frames else "–"
-        )
+        shown = ", ".join(f"{n} {k}" for k, n in frames.items() if n) if frames else "–"
         estimate = run["estimate_mm"]
         skips = "; ".join(f"{n}× {r}" for r, n in run["skips"].items()) or "–"
         lines.append(
             f"| {scene} | {'–' if speed is None else f'{speed:g}'} | {camera} | "
             f"{run['placed']}/{run['items']} | {run['cycle']:.2f} | "
-            + (f"{estimate[0]:.1f} / {estimate[1]:.1f}" if estimate is not None else "–")
+            + (
+                f"{estimate[0]:.1f} / {estimate[1]:.1f}"
+                if estimate is not None
+                else "–"
+            )
             + f" | {shown} | {skips} | {run['wall'] / run['simulated']:.2f} |"
         )
     lines += [
         "",
         "## The pose-noise camera's defaults",
         "",
-        "`camera_kind: pose_noise` (the fast option: nothing rendered) adds "
-        "Gaussian noise of `camera.position_noise_std` per axis to the true "
-        "position. Set from the rendered camera at the packaged distance: "
-        f"the RMS of its {noise['n']} position errors is "
-        f"{1000 * noise['rms_3d']:.2f} mm in 3-D, "
-        f"{1000 * noise['sigma']:.2f} mm per axis; the default is "
-        f"{1000 * default.position_noise_std:g} mm, its rate "
-        f"{default.rate_hz:g} Hz and latency {1000 * default.latency:g} ms "
-        "(the rendered sensor's). What it does not model: the rendered "
-        "camera's frames lost while the arm hides the item (the pose-noise "
-        "camera sees through the arm), its orientation error (median "
-        f"{_stats(data['distance'][packaged])['a50']:.1f} deg; the pose-noise "
-        "orientation is exact) and its errors' bias (a fixed camera sees a "
-        "still item with the same error every frame; the noise model draws "
-        "anew).",
+        (
+            "`camera_kind: pose_noise` (the fast option: nothing rendered) adds "
+            "Gaussian noise of `camera.position_noise_std` per axis to the true "
+            "position. Set from the rendered camera at the packaged distance: "
+            f"the RMS of its {noise['n']} position errors is "
+            f"{1000 * noise['rms_3d']:.2f} mm in 3-D, "
+            f"{1000 * noise['sigma']:.2f} mm per axis; the default is "
+            f"{1000 * default.position_noise_std:g} mm, its rate "
+            f"{default.rate_hz:g} Hz and latency {1000 * default.latency:g} ms "
+            "(the rendered sensor's). What it does not model: the rendered "
+            "camera's frames lost while the arm hides the item (the pose-noise "
+            "camera sees through the arm), its orientation error (median "
+            f"{_stats(data['distance'][packaged])['a50']:.1f} deg; the pose-noise "
+            "orientation is exact) and its errors' bias (a fixed camera sees a "
+            "still item with the same error every frame; the noise model draws "
+            "anew)."
+        ),
         "",
         "Frame statuses: " + ", ".join(f"`{n}`" for n in STATUS_NAMES) + ".",
         "",
@@ -666,7 +735,10 @@ def main(argv: list[str] | None = None) -> int:
         data["picking"] = [future.result() for future in picking]
     data["noise"] = noise_model(data["distance"])
     figure = make_figure(
-        data["distance"], data["occlusion"], data["belt"], args.output_dir / "camera.png"
+        data["distance"],
+        data["occlusion"],
+        data["belt"],
+        args.output_dir / "camera.png",
     )
     table = next(
         (r for r in data["picking"] if r["case"] == ("table", "rendered", None)),
