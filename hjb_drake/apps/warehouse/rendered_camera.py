@@ -172,10 +172,32 @@ def _quaternion(wxyz):
     return Quaternion(wxyz / np.linalg.norm(wxyz))
 
 
-def _images(color_port, depth_port, context):
-    rgb = color_port.Eval(context).data[..., :3]
-    depth = depth_port.Eval(context).data[..., 0]
-    return rgb, depth
+class _DetectorInputs:
+    """The input ports a system that runs the detector declares (the
+    sensor's colour and depth images, the target and the carried item),
+    and the detection they give at a context."""
+
+    def __init__(self, system: LeafSystem):
+        self.color = system.DeclareAbstractInputPort(
+            "color_image", AbstractValue.Make(ImageRgba8U())
+        )
+        self.depth = system.DeclareAbstractInputPort(
+            "depth_image", AbstractValue.Make(ImageDepth32F())
+        )
+        self.target = system.DeclareVectorInputPort("target_index", 1)
+        self.carried = system.DeclareVectorInputPort("carried", 1)
+
+    def find(self, context, finder: ItemFinder):
+        """(target index, RGB image, status, the measured detection or
+        None, every detection) at `context`."""
+        target = round(float(self.target.Eval(context)[0]))
+        carried = -1
+        if self.carried.HasValue(context):
+            carried = round(float(self.carried.Eval(context)[0]))
+        rgb = self.color.Eval(context).data[..., :3]
+        depth = self.depth.Eval(context).data[..., 0]
+        status, chosen, found = finder.find(rgb, depth, target, carried)
+        return target, rgb, status, chosen, found
 
 
 # The frame statistics in the camera's second state group: a count per
@@ -239,14 +261,7 @@ class RenderedItemCamera(DelayedFrameCamera):
         super().__init__(sensor.fps, sensor.output_delay, sensor.capture_offset)
         self._config = config
         self._finder = finder
-        self._color_port = self.DeclareAbstractInputPort(
-            "color_image", AbstractValue.Make(ImageRgba8U())
-        )
-        self._depth_port = self.DeclareAbstractInputPort(
-            "depth_image", AbstractValue.Make(ImageDepth32F())
-        )
-        self._target_port = self.DeclareVectorInputPort("target_index", 1)
-        self._carried_port = self.DeclareVectorInputPort("carried", 1)
+        self._inputs = _DetectorInputs(self)
         self._stats_index = self.DeclareDiscreteState(_COUNTS + 3)
         self.DeclareVectorOutputPort(
             "frame_status",
@@ -269,12 +284,7 @@ class RenderedItemCamera(DelayedFrameCamera):
         ):
             status, chosen, found = item_detector.LOST, None, []
         else:
-            target = round(float(self._target_port.Eval(context)[0]))
-            carried = -1
-            if self._carried_port.HasValue(context):
-                carried = round(float(self._carried_port.Eval(context)[0]))
-            rgb, depth = _images(self._color_port, self._depth_port, context)
-            status, chosen, found = self._finder.find(rgb, depth, target, carried)
+            _, _, status, chosen, found = self._inputs.find(context, self._finder)
         stats[status] += 1
         for d in found:
             if d.status in (item_detector.SEEN, item_detector.OFF_SURFACE):
@@ -328,14 +338,7 @@ class CameraPictures(LeafSystem):
         super().__init__()
         self._finder = finder
         self._pictures: list[tuple[float, np.ndarray]] = []
-        self._color_port = self.DeclareAbstractInputPort(
-            "color_image", AbstractValue.Make(ImageRgba8U())
-        )
-        self._depth_port = self.DeclareAbstractInputPort(
-            "depth_image", AbstractValue.Make(ImageDepth32F())
-        )
-        self._target_port = self.DeclareVectorInputPort("target_index", 1)
-        self._carried_port = self.DeclareVectorInputPort("carried", 1)
+        self._inputs = _DetectorInputs(self)
         self.DeclarePeriodicPublishEvent(
             period_sec=period, offset_sec=0.0, publish=weak_method(self._take)
         )
@@ -345,12 +348,7 @@ class CameraPictures(LeafSystem):
         return list(self._pictures)
 
     def _take(self, context) -> None:
-        target = round(float(self._target_port.Eval(context)[0]))
-        carried = -1
-        if self._carried_port.HasValue(context):
-            carried = round(float(self._carried_port.Eval(context)[0]))
-        rgb, depth = _images(self._color_port, self._depth_port, context)
-        status, _, found = self._finder.find(rgb, depth, target, carried)
+        target, rgb, status, _, found = self._inputs.find(context, self._finder)
         caption = f"t={context.get_time():.1f}s item {target}: {STATUS_NAMES[status]}"
         self._pictures.append(
             (context.get_time(), item_detector.draw(rgb, found, caption))
