@@ -149,6 +149,10 @@ def test_missed_frames_make_the_filter_coast_and_the_supervisor_wait():
     [
         ("camera_kind=lidar", "camera_kind: unknown camera 'lidar'"),
         (
+            "rendered_camera.sensor={width: 640, height: 480}",
+            "rendered_camera.sensor.X_PB: not given",
+        ),
+        (
             "rendered_camera.sensor={width: 8}",
             "rendered_camera.sensor.width: must be a whole number in [16, 4096]",
         ),

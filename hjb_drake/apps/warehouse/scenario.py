@@ -348,6 +348,12 @@ def _validate_sensor(sensor, path: str) -> None:
         sensor.MakeCameras()
     except RuntimeError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
+    if sensor.X_PB.GetDeterministicValue().IsExactlyIdentity():
+        raise ScenarioError(
+            f"{path}.X_PB: not given (the identity: the camera at the world's "
+            "origin, looking up); a sensor replaces the scene's camera whole, "
+            "so give its pose"
+        )
 
 
 def validate_rendered_camera(camera, path: str = "rendered_camera") -> None:
