@@ -24,7 +24,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
+import types
 from pathlib import Path
 
 import docs_blocks
@@ -258,9 +260,13 @@ def test_a_yaml_block_loads(block):
 def test_a_python_block_runs(block, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("MPLBACKEND", "Agg")
-    # Executing the page's code is what this test is for.
+    # Executing the page's code is what this test is for, as a module of
+    # its own, as a reader's script is (dataclasses and pickling look the
+    # defining module up in sys.modules).
+    module = types.ModuleType("__docs__")
+    monkeypatch.setitem(sys.modules, module.__name__, module)
     code = compile(block.text, block.where(), "exec")
-    exec(code, {"__name__": "__docs__"})  # noqa: S102
+    exec(code, module.__dict__)  # noqa: S102
 
 
 def test_the_readme_scenario_does_what_its_text_says(tmp_path):
