@@ -245,3 +245,18 @@ def test_an_item_in_reach_never_seen_is_waited_for_then_skipped():
     assert record.outcome == "skipped"
     assert record.reason == "not seen by the camera for 2 s in reach"
     assert state.done_through == 0
+
+
+def test_items_the_source_passes_while_the_arm_waits_are_skipped():
+    plan = _plan()
+    # Item 0 never measured in reach; the source moves on to item 1 ...
+    state = step(PickPlaceState(), _observe(0.0, plan.home, stale=True), plan)
+    state = step(state, _observe(0.1, plan.home, index=1, stale=True), plan)
+    (record,) = state.records
+    assert record.index == 0 and record.outcome == "skipped"
+    assert record.reason.startswith("left the reachable window while the arm waited")
+    assert state.done_through == 0
+    # ... then past the last one: every item has its record.
+    state = step(state, _observe(0.2, plan.home, index=-1, stale=True), plan)
+    assert [r.index for r in state.records] == [0, 1]
+    assert state.done_through == 1

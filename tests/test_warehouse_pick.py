@@ -112,6 +112,17 @@ def test_an_item_spawned_out_of_reach_is_skipped_with_its_reason():
     assert result.finished
 
 
+def test_an_item_the_rendered_camera_never_sees_is_skipped_when_it_passes():
+    # Item 1 rides 1.2 m across the belt, outside the camera's pick region.
+    scenario = _conveyor(conveyor__lateral_offsets=[0.0, 1.2])
+    result = run_warehouse(scenario)
+    records = {r.index: r for r in result.records}
+    assert records[0].outcome == "placed"
+    assert records[1].outcome == "skipped"
+    assert records[1].reason.startswith("left the reachable window while the arm")
+    assert result.finished
+
+
 def test_perfect_perception_runs_without_the_camera():
     scenario = _conveyor(conveyor__max_items=1)
     scenario.use_camera = False

@@ -34,7 +34,8 @@ index up to ``done_through`` is placed or skipped):
 
 An item is skipped, with a reason recorded, when it is out of the arm's
 reach, when it leaves the reachable window (the source moves on to the next
-item), when it is in reach but not seen for ``max_item_time`` (the camera
+item; also when the arm was waiting for it, never having seen it in reach),
+when it is in reach but not seen for ``max_item_time`` (the camera
 cannot see it: hidden behind clutter, or the camera looks elsewhere), when
 it is not grasped within ``max_item_time`` of being first worked on, after
 ``max_grasp_attempts`` missed grasps, or when the camera loses it for
@@ -365,6 +366,9 @@ def _step_wait(state: PickPlaceState, obs: Observation, plan: Plan):
     if state.blend is None:
         state = _move(state, "wait", plan.home, obs, plan)
     index = obs.target_index
+    passed = plan.num_items if index < 0 else index
+    if passed > state.done_through + 1:
+        state = _record_passed(state, obs, passed)
     if index < 0 or state.done_through >= plan.num_items - 1:
         if _move_finished(state, obs):
             return replace(state, phase="done", phase_start=obs.t)
@@ -397,6 +401,30 @@ def _step_wait(state: PickPlaceState, obs: Observation, plan: Plan):
         )
     state = replace(state, item=index, started=obs.t, attempts=0, stale_since=None)
     return _start_approach(state, obs, plan)
+
+
+def _record_passed(state: PickPlaceState, obs: Observation, passed: int):
+    """Items done_through + 1 .. passed - 1, which the source moved past
+    while the arm waited (never seen in reach, or never in reach), skipped
+    with that reason."""
+    records = tuple(
+        ItemRecord(
+            index=i,
+            outcome="skipped",
+            reason="left the reachable window while the arm waited (never "
+            "seen in reach)",
+            started=math.nan,
+            ended=obs.t,
+            grasp_attempts=0,
+        )
+        for i in range(state.done_through + 1, passed)
+    )
+    return replace(
+        state,
+        done_through=passed - 1,
+        stale_since=None,
+        records=state.records + records,
+    )
 
 
 def _step_picking(state: PickPlaceState, obs: Observation, plan: Plan):
