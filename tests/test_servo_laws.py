@@ -134,7 +134,7 @@ def test_the_hjb_identity_holds_and_the_potential_decreases(seed):
     assert command.gradient @ command.velocity < 0.0
 
 
-def _servo(X_WC, law, *, seconds=8.0, dt=0.004, estimate="current"):
+def _servo(X_WC, law, *, seconds=8.0, dt=0.004, estimate="current", damping=None):
     """Servos the free-flying camera from X_WC onto the goal's features;
     returns (final feature error ‖e‖, fraction of frames with every feature
     in a 60 deg x 45 deg view, camera path length, the HJB law's potential
@@ -158,9 +158,9 @@ def _servo(X_WC, law, *, seconds=8.0, dt=0.004, estimate="current"):
         if law == "hjb":
             border = servo.border_cost(s, half_w, half_h, w=0.05, k=30.0, margin=0.08)
             J_s = servo.feature_jacobian(L, M, np.eye(6))
-            command = servo.hjb_servo_velocity(
-                J_s, e, np.full(8, 4.0), np.ones(6), border=border
-            )
+            Q = np.full(8, 4.0)
+            R = np.ones(6) if damping is None else servo.image_metric(J_s, Q, damping)
+            command = servo.hjb_servo_velocity(J_s, e, Q, R, border=border)
             u = command.velocity
             potentials.append(command.potential)
         elif law == "ibvs":
@@ -197,6 +197,31 @@ def test_the_hjb_law_servos_a_free_camera_onto_the_features(start):
     assert in_view == 1.0
     # Not far longer than the straight line to the goal.
     assert length < 3.0 * np.linalg.norm(start.translation())
+
+
+@pytest.mark.parametrize(
+    "start", [START_SHIFTED, START_TWISTED], ids=["shifted", "twisted"]
+)
+def test_the_hjb_law_with_the_image_metric_converges(start):
+    # R(q) = J_sᵀQJ_s + 0.01 I: the Gauss-Newton direction at the HJB speed.
+    error, in_view, _, potentials = _servo(start, "hjb", damping=0.01)
+    assert error < 1e-3 and in_view == 1.0
+    assert np.all(np.diff(potentials) <= 0.0)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 10_000))
+def test_the_hjb_identity_holds_for_a_state_dependent_metric(seed):
+    rng = np.random.default_rng(seed)
+    J_s = rng.normal(size=(8, 6))
+    e = rng.normal(scale=0.1, size=8)
+    Q = rng.uniform(1.0, 100.0, 8)
+    R = servo.image_metric(J_s, Q, 0.01)
+    command = servo.hjb_servo_velocity(J_s, e, Q, R)
+    assert (
+        abs(servo.servo_hjb_residual(command.velocity, command.running_cost, R)) < 1e-9
+    )
+    assert command.gradient @ command.velocity < 0.0
 
 
 @pytest.mark.parametrize(

@@ -150,19 +150,26 @@ def hjb_servo_velocity(
 ) -> ServoCommand:
     """The closed-form HJB law in image space (module docstring).
 
+    ``u = −R^{-1}∇P / sqrt(∇Pᵀ R^{-1} ∇P) · sqrt(eᵀQe + C_vis + C)``: for a
+    diagonal R (the paper's), the module docstring's form; R may also be a
+    symmetric positive-definite matrix that depends on the state (the
+    running cost's control weight at this state, ``image_metric``), and the
+    identity ``uᵀRu = eᵀQe + C_vis + C`` holds all the same.
+
     Args:
         J_s: the feature Jacobian (2N, n).
         e: s − s* (2N,).
         Q: diag(Q) (2N,), positive.
-        R: diag(R) (n,), positive.
+        R: diag(R) (n,), positive, or an (n, n) symmetric positive-definite
+            matrix.
         border: C_vis and its gradient in s (none: C_vis = 0).
         joint_cost, joint_cost_gradient: C(q) and ∇_q C (n,).
-        gradient_threshold: below this ‖R^{-1/2}∇P‖, no command.
+        gradient_threshold: below this sqrt(∇Pᵀ R^{-1} ∇P), no command.
     """
     J_s = np.asarray(J_s, dtype=float)
     e = np.asarray(e, dtype=float).reshape(-1)
     Q = np.asarray(Q, dtype=float).reshape(-1)
-    R = np.asarray(R, dtype=float).reshape(-1)
+    R = np.asarray(R, dtype=float)
     task = Q * e
     cost_vis = 0.0
     if border is not None:
@@ -173,19 +180,32 @@ def hjb_servo_velocity(
         gradient = gradient + np.asarray(joint_cost_gradient, dtype=float)
     running = float(e @ (Q * e)) + cost_vis + float(joint_cost)
     P = 0.5 * float(e @ (Q * e)) + cost_vis + float(joint_cost)
-    scaled = gradient / np.sqrt(R)
-    norm = math.sqrt(float(scaled @ scaled))
+    direction = gradient / R if R.ndim == 1 else np.linalg.solve(R, gradient)
+    norm = math.sqrt(max(float(gradient @ direction), 0.0))
     if not norm > gradient_threshold:
         return ServoCommand(np.zeros(J_s.shape[1]), P, running, gradient)
-    u = -(scaled / norm) / np.sqrt(R) * math.sqrt(max(running, 0.0))
+    u = -(direction / norm) * math.sqrt(max(running, 0.0))
     return ServoCommand(u, P, running, gradient)
+
+
+def image_metric(J_s, Q, damping: float) -> np.ndarray:
+    """R(q) = J_sᵀ diag(Q) J_s + damping·I: the control weight that makes
+    the HJB law's direction the damped Gauss-Newton step of ½eᵀQe (IBVS's
+    direction at the current features) while keeping its speed
+    ``uᵀRu = eᵀQe + C``. The paper's constant diagonal R makes the
+    direction J_sᵀQe, slow along J_s's weak directions
+    (``tests/test_servo_laws.py``)."""
+    J_s = np.asarray(J_s, dtype=float)
+    Q = np.asarray(Q, dtype=float).reshape(-1)
+    return J_s.T @ (Q[:, None] * J_s) + damping * np.eye(J_s.shape[1])
 
 
 def servo_hjb_residual(u, running_cost: float, R) -> float:
     """``(uᵀRu − (eᵀQe + C_vis + C)) / (eᵀQe + C_vis + C)`` (0 where the
     running cost vanishes): zero for the unsaturated HJB law."""
     u = np.asarray(u, dtype=float)
-    achieved = float(u @ (np.asarray(R, dtype=float) * u))
+    R = np.asarray(R, dtype=float)
+    achieved = float(u @ (R * u)) if R.ndim == 1 else float(u @ R @ u)
     if running_cost <= 0.0:
         return 0.0
     return (achieved - running_cost) / running_cost
