@@ -86,6 +86,7 @@ nav:
           - Faults, paper's law: results/faults_paper_law/faults.md
           - Conveyor: results/conveyor.md
           - The rendered camera: results/camera.md
+          - Visual servoing laws, free-flying camera: results/servo.md
           - Scaling: results/scaling.md
           - Clutter, sphere, crossing (reporting seed 12): results/clutter_seed12/summary.md
           - Clutter, sphere, crossing (tuning seed 11): results/clutter_seed11/summary.md

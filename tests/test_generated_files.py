@@ -147,6 +147,7 @@ RESULT_PAGES = [
     "docs/results/avoidance.md",
     "docs/results/conveyor.md",
     "docs/results/camera.md",
+    "docs/results/servo.md",
     "docs/results/faults.md",
     "docs/results/scenarios.md",
     "docs/results/scaling.md",

@@ -12,35 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
+from hjb_drake.benchmark.drivers.servo import move, run_servo
 from hjb_drake.control import servo
-
-# Four points of a 20 cm square in W, 1 m in front of the goal camera.
-SQUARE_W = np.array(
-    [[-0.1, -0.1, 1.0], [0.1, -0.1, 1.0], [0.1, 0.1, 1.0], [-0.1, 0.1, 1.0]]
-)
-GOAL = RigidTransform()  # X_WC*: at the origin, looking along +z
-
-
-def _points_in(X_WC: RigidTransform, points_W=SQUARE_W) -> np.ndarray:
-    return np.array([X_WC.inverse().multiply(p) for p in points_W])
-
-
-def _rotation_step(omega, dt) -> np.ndarray:
-    angle = float(np.linalg.norm(omega)) * dt
-    if angle == 0.0:
-        return np.eye(3)
-    axis = omega / np.linalg.norm(omega)
-    K = np.array(
-        [[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]]
-    )
-    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
-
-
-def _move(X_WC: RigidTransform, twist_W, dt) -> RigidTransform:
-    """The camera moved by E's twist [v ; ω] in W (E = C) for dt."""
-    v, omega = twist_W[:3], twist_W[3:]
-    R = _rotation_step(omega, dt) @ X_WC.rotation().matrix()
-    return RigidTransform(RotationMatrix(R), X_WC.translation() + v * dt)
 
 
 @settings(max_examples=40, deadline=None)
@@ -77,7 +50,7 @@ def test_the_camera_twist_map_is_the_mounted_cameras_twist(rpy, offset, twist):
     )
     dt = 1e-6
     twist = np.array(twist)
-    X_WC_later = _move(X_WE, twist, dt) @ X_EC
+    X_WC_later = move(X_WE, twist, dt) @ X_EC
     # The camera's twist in C from the two poses.
     v_W = (X_WC_later.translation() - X_WC.translation()) / dt
     dR = X_WC_later.rotation().matrix() @ X_WC.rotation().matrix().T
@@ -134,50 +107,6 @@ def test_the_hjb_identity_holds_and_the_potential_decreases(seed):
     assert command.gradient @ command.velocity < 0.0
 
 
-def _servo(X_WC, law, *, seconds=8.0, dt=0.004, estimate="current", damping=None):
-    """Servos the free-flying camera from X_WC onto the goal's features;
-    returns (final feature error ‖e‖, fraction of frames with every feature
-    in a 60 deg x 45 deg view, camera path length, the HJB law's potential
-    at each step (empty for the other laws))."""
-    s_star = servo.project(_points_in(GOAL)).reshape(-1)
-    Z_star = _points_in(GOAL)[:, 2]
-    L_star = servo.interaction_matrix(s_star, Z_star)
-    half_w, half_h = math.tan(math.radians(30)), math.tan(math.radians(22.5))
-    in_view = 0
-    length = 0.0
-    potentials = []
-    steps = int(seconds / dt)
-    for _ in range(steps):
-        points = _points_in(X_WC)
-        s = servo.project(points).reshape(-1)
-        e = s - s_star
-        inside = np.all(np.abs(s[0::2]) <= half_w) and np.all(np.abs(s[1::2]) <= half_h)
-        in_view += bool(inside)
-        L = servo.interaction_matrix(s, points[:, 2])
-        M = servo.camera_twist_map(X_WC.rotation().matrix(), np.zeros(3))
-        if law == "hjb":
-            border = servo.border_cost(s, half_w, half_h, w=0.05, k=30.0, margin=0.08)
-            J_s = servo.feature_jacobian(L, M, np.eye(6))
-            Q = np.full(8, 4.0)
-            R = np.ones(6) if damping is None else servo.image_metric(J_s, Q, damping)
-            command = servo.hjb_servo_velocity(J_s, e, Q, R, border=border)
-            u = command.velocity
-            potentials.append(command.potential)
-        elif law == "ibvs":
-            u = np.linalg.solve(M, servo.ibvs_camera_twist(e, L, L_star, 1.0, estimate))
-        else:
-            X_DC = GOAL.inverse() @ X_WC
-            v_C = servo.pbvs_camera_twist(
-                X_DC.rotation().matrix(), X_DC.translation(), 1.0
-            )
-            u = np.linalg.solve(M, v_C)
-        moved = _move(X_WC, u, dt)
-        length += float(np.linalg.norm(moved.translation() - X_WC.translation()))
-        X_WC = moved
-    e = servo.project(_points_in(X_WC)).reshape(-1) - s_star
-    return float(np.linalg.norm(e)), in_view / steps, length, np.array(potentials)
-
-
 START_SHIFTED = RigidTransform(RollPitchYaw([0.1, -0.15, 0.2]), [0.08, -0.05, -0.25])
 START_TWISTED = RigidTransform(RollPitchYaw([0.0, 0.0, math.radians(40)]), [0, 0, -0.1])
 
@@ -186,17 +115,15 @@ START_TWISTED = RigidTransform(RollPitchYaw([0.0, 0.0, math.radians(40)]), [0, 0
     "start", [START_SHIFTED, START_TWISTED], ids=["shifted", "twisted"]
 )
 def test_the_hjb_law_servos_a_free_camera_onto_the_features(start):
-    s_star = servo.project(_points_in(GOAL)).reshape(-1)
-    initial = np.linalg.norm(servo.project(_points_in(start)).reshape(-1) - s_star)
-    error, in_view, length, potentials = _servo(start, "hjb")
+    run = run_servo(start, "hjb")
     # P decreases at every step, the error falls to under 2 % of its start
     # (the gradient law is slow along J_s's weak directions: 1.1-1.4 % left
     # after 8 s, then slower), every feature in view.
-    assert np.all(np.diff(potentials) < 0.0)
-    assert error < 0.02 * initial, (error, initial)
-    assert in_view == 1.0
+    assert np.all(np.diff(run.potentials) < 0.0)
+    assert run.final_error < 0.02 * run.initial_error, run
+    assert run.in_view == 1.0
     # Not far longer than the straight line to the goal.
-    assert length < 3.0 * np.linalg.norm(start.translation())
+    assert run.path_length < 3.0 * run.straight_line
 
 
 @pytest.mark.parametrize(
@@ -204,9 +131,9 @@ def test_the_hjb_law_servos_a_free_camera_onto_the_features(start):
 )
 def test_the_hjb_law_with_the_image_metric_converges(start):
     # R(q) = J_sᵀQJ_s + 0.01 I: the Gauss-Newton direction at the HJB speed.
-    error, in_view, _, potentials = _servo(start, "hjb", damping=0.01)
-    assert error < 1e-3 and in_view == 1.0
-    assert np.all(np.diff(potentials) <= 0.0)
+    run = run_servo(start, "hjb", damping=0.01)
+    assert run.converged and run.in_view == 1.0
+    assert np.all(np.diff(run.potentials) <= 0.0)
 
 
 @settings(max_examples=30, deadline=None)
@@ -228,5 +155,20 @@ def test_the_hjb_identity_holds_for_a_state_dependent_metric(seed):
     "law, estimate", [("ibvs", "current"), ("ibvs", "mean"), ("pbvs", "")]
 )
 def test_the_classical_laws_converge_on_the_shifted_start(law, estimate):
-    error, in_view, _, _ = _servo(START_SHIFTED, law, estimate=estimate or "current")
-    assert error < 1e-3 and in_view == 1.0
+    run = run_servo(START_SHIFTED, law, estimate=estimate or "current")
+    assert run.converged and run.in_view == 1.0
+
+
+def test_the_servo_benchmark_writes_its_page(tmp_path):
+    from hjb_drake.benchmark.drivers import DRIVERS
+    from hjb_drake.benchmark.drivers import servo as benchmark
+
+    assert DRIVERS["servo"] == "benchmarks/servo.py"
+    code = benchmark.main(
+        ["--tasks", "2", "--seconds", "1", "--output-dir", str(tmp_path)]
+    )
+    page = (tmp_path / "servo.md").read_text()
+    assert code == 0
+    assert "Written with Python" in page
+    for name, *_ in benchmark.LAWS:
+        assert f"| {name} | " in page

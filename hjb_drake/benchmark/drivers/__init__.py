@@ -22,4 +22,5 @@ DRIVERS = {
     "fig2": "benchmarks/fig2.py",
     "memory": "benchmarks/memory.py",
     "camera": "benchmarks/camera.py",
+    "servo": "benchmarks/servo.py",
 }
