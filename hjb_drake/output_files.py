@@ -127,3 +127,11 @@ def write_atomically(path, write: Callable[[Path], object]) -> Path:
     finally:
         temporary.unlink(missing_ok=True)
     return path
+
+
+def write_text_atomically(path, text: str) -> Path:
+    """Writes `text` to `path` (its folder created) with ``write_atomically``;
+    returns `path`."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return write_atomically(path, lambda temporary: temporary.write_text(text))

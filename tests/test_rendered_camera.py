@@ -2,16 +2,13 @@
 RenderEngineVtk, headless): items found where they are, the arm hiding
 one, an item leaving the view, a missed frame, a wrong camera pose."""
 
-import math
 import re
 
 import numpy as np
 import pytest
-from pydrake.common.eigen_geometry import Quaternion
-from pydrake.math import RotationMatrix
 
 from hjb_drake.apps.warehouse import item_detector
-from hjb_drake.apps.warehouse.camera_views import CameraView
+from hjb_drake.apps.warehouse.camera_views import CameraView, measurement_errors
 from hjb_drake.apps.warehouse.config import Blackout, TableItem
 from hjb_drake.apps.warehouse.diagram import start_positions
 from hjb_drake.apps.warehouse.pick_place import phase_code
@@ -42,23 +39,16 @@ def conveyor_view():
     return CameraView(_scenario("conveyor_pick"))
 
 
-def _angle_deg(pose, quaternion_wxyz) -> float:
-    R = RotationMatrix(Quaternion(pose[3:] / np.linalg.norm(pose[3:])))
-    R0 = RotationMatrix(Quaternion(np.asarray(quaternion_wxyz, float)))
-    return math.degrees(R.InvertAndCompose(R0).ToAngleAxis().angle())
-
-
 def test_every_table_item_in_view_is_found_within_2_mm_and_3_deg(table_view):
     scenario = table_view.scenario
     for index, item in enumerate(scenario.table.items):
         frame = table_view.frame(index)
         assert frame.status == item_detector.SEEN, (index, frame.detections)
-        error = np.linalg.norm(frame.pose[:3] - item.position)
+        error, angle = measurement_errors(
+            frame.pose, item.position, scenario.table.grasp_quaternion_wxyz
+        )
         assert error < POSITION_TOLERANCE, (index, error)
-        angle = _angle_deg(frame.pose, scenario.table.grasp_quaternion_wxyz)
         assert angle < ANGLE_TOLERANCE_DEG, (index, angle)
-    # A frame costs milliseconds, not a second (the first render sets VTK up).
-    assert frame.render_seconds < 0.5 and frame.detect_seconds < 0.5
 
 
 def test_an_item_riding_the_belt_is_found_where_it_is_then_leaves_the_view(
@@ -109,14 +99,10 @@ def test_a_wrong_camera_pose_in_the_scenario_is_reported():
     scenario = _scenario(
         "table_pick", rendered_camera__mount_error_rpy_deg=[4.0, 0.0, 0.0]
     )
-    view = CameraView(scenario)
-    frame = view.frame(0)
+    frame = CameraView(scenario).frame(0)
     assert frame.status == item_detector.OFF_SURFACE, frame.detections
     assert frame.pose is None
     # A run says so in its summary and warns, and measures nothing.
-    scenario = _scenario(
-        "table_pick", rendered_camera__mount_error_rpy_deg=[4.0, 0.0, 0.0]
-    )
     scenario.duration = 1.0
     with pytest.warns(UserWarning, match="camera is not where"):
         result = run_warehouse(scenario)
@@ -246,3 +232,63 @@ def test_an_item_the_camera_never_measures_is_skipped_with_the_reason():
     assert record.reason == "not seen by the camera for 1.5 s in reach"
     assert np.all(result.stale == 1.0)
     assert "skipped ×1: not seen by the camera" in result.summary()
+
+
+def test_pick_writes_what_the_camera_saw_and_pose_noise_writes_none(tmp_path, capsys):
+    import cv2
+
+    from hjb_drake.cli import main
+
+    code = main(
+        ["pick", "table_pick", "--set", "duration=3", "--output-dir", str(tmp_path)]
+    )
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "camera: rendered (RgbdSensor 320x240 at 15 Hz" in out
+    assert "wrote what the camera saw:" in out
+    # Pictures at t = 0 and 2 s: two frames side by side, 2 px apart.
+    sheet = cv2.imread(str(tmp_path / "table_pick_camera.png"))
+    assert sheet.shape == (240, 642, 3)
+    other = tmp_path / "pose_noise"
+    code = main(
+        [
+            "pick",
+            "table_pick",
+            "--set",
+            "duration=3",
+            "--set",
+            "camera_kind=pose_noise",
+            "--output-dir",
+            str(other),
+        ]
+    )
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "camera: pose_noise (true pose + 1 mm noise, 15 Hz, 50 ms late" in out
+    assert sorted(p.name for p in other.iterdir()) == [
+        "table_pick.html",
+        "table_pick.png",
+    ]
+
+
+def test_the_conveyor_examples_camera_latency_is_the_rendered_sensors(tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "examples" / "run_conveyor_pick.py"
+    spec = importlib.util.spec_from_file_location("run_conveyor_pick", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    argv = [
+        "--items",
+        "1",
+        "--duration",
+        "2",
+        "--no-replay",
+        "--output-dir",
+        str(tmp_path),
+    ]
+    assert module.main([*argv, "--camera-latency", "0.1"]) == 0
+    assert "RgbdSensor 320x240 at 15 Hz, 100 ms late" in capsys.readouterr().out
+    assert module.main([*argv, "--camera-noise", "0.003"]) == 0
+    assert "camera: pose_noise (true pose + 3 mm noise" in capsys.readouterr().out

@@ -31,6 +31,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from pydrake.math import RotationMatrix
 
 from hjb_drake.control.avoid.cost import compact_support_cost
 
@@ -233,23 +234,7 @@ def pbvs_camera_twist(R_DC, p_DC, gain: float) -> np.ndarray:
     p_DC), e = (p_DC, θu) and ``v_C = −λ R_DCᵀ p_DC``, ``ω_C = −λ θu``: the
     camera's origin moves on a straight line to the goal."""
     R_DC = np.asarray(R_DC, dtype=float)
-    theta_u = _rotation_vector(R_DC)
+    angle_axis = RotationMatrix(R_DC).ToAngleAxis()
+    theta_u = angle_axis.angle() * angle_axis.axis()
     v = -gain * R_DC.T @ np.asarray(p_DC, dtype=float)
     return np.concatenate([v, -gain * theta_u])
-
-
-def _rotation_vector(R) -> np.ndarray:
-    """θu of a rotation matrix (θ in [0, π])."""
-    cos = min(1.0, max(-1.0, 0.5 * (float(np.trace(R)) - 1.0)))
-    theta = math.acos(cos)
-    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if theta < 1e-9:
-        return 0.5 * axis
-    if math.pi - theta < 1e-6:
-        # Near π: the axis from the symmetric part.
-        B = 0.5 * (R + np.eye(3))
-        u = np.sqrt(np.maximum(np.diag(B), 0.0))
-        i = int(np.argmax(u))
-        u = B[i] / max(u[i], 1e-12)
-        return theta * u / np.linalg.norm(u)
-    return theta * axis / (2.0 * math.sin(theta))

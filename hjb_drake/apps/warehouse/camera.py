@@ -20,7 +20,7 @@ from hjb_drake.apps.warehouse.config import CameraConfig, EstimatorConfig
 from hjb_drake.systems.callbacks import weak_method
 
 _NO_TIME = -1.0
-_IDENTITY_POSE = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+IDENTITY_POSE = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
 # A frame record: [capture time, valid, pose (7)].
 _FRAME = 9
 
@@ -65,7 +65,7 @@ class DelayedFrameCamera(LeafSystem):
         self._offset = float(offset)
         # Frames captured in (t - latency, t] are still in flight.
         self._queue_length = math.floor(self._latency / self._period) + 2
-        initial = np.tile(_frame(_NO_TIME, 0.0, _IDENTITY_POSE), 1 + self._queue_length)
+        initial = np.tile(_frame(_NO_TIME, 0.0, IDENTITY_POSE), 1 + self._queue_length)
         # Slot 0: the newest frame already delivered at the last capture
         # (time and pose of the newest valid one, the valid flag of the
         # newest); slots 1..: frames in flight, oldest first.
@@ -121,7 +121,7 @@ class DelayedFrameCamera(LeafSystem):
         ]
         valid, pose = self.measure(context, self.frame_index(t), discrete_state)
         pending.append(_frame(t, 1.0 if valid else 0.0, pose))
-        empty = _frame(_NO_TIME, 0.0, _IDENTITY_POSE)
+        empty = _frame(_NO_TIME, 0.0, IDENTITY_POSE)
         pending = pending[-self._queue_length :]
         pending += [empty] * (self._queue_length - len(pending))
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(

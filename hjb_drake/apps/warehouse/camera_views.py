@@ -8,7 +8,7 @@ tests on real rendered images and the camera benchmark
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -18,7 +18,8 @@ from hjb_drake.apps.warehouse.diagram import (
     start_positions,
 )
 from hjb_drake.apps.warehouse.item_geometry import FIRST_ITEM_LABEL
-from hjb_drake.apps.warehouse.rendered_camera import RenderedItemCamera
+from hjb_drake.apps.warehouse.pick_place import orientation_error_deg
+from hjb_drake.apps.warehouse.rendered_camera import RenderedItemCamera, rotation_of
 from hjb_drake.apps.warehouse.scenario import (
     WarehouseScenario,
     validate_warehouse_scenario,
@@ -49,6 +50,20 @@ class Frame:
         return seen / full_pixels if full_pixels else 0.0
 
 
+def measurement_errors(
+    pose, true_position, grasp_quaternion_wxyz
+) -> tuple[float, float]:
+    """A measured grasp pose's (7) errors against the truth: position (m)
+    and orientation (deg, against the scene's grasp orientation)."""
+    return (
+        float(np.linalg.norm(np.asarray(pose[:3]) - np.asarray(true_position))),
+        orientation_error_deg(
+            rotation_of(pose[3:]).matrix(),
+            rotation_of(grasp_quaternion_wxyz).matrix(),
+        ),
+    )
+
+
 class CameraView:
     """A built warehouse diagram (rendered camera) and one context of it.
 
@@ -60,13 +75,24 @@ class CameraView:
     def __init__(self, scenario: WarehouseScenario):
         if not scenario.use_camera or scenario.camera_kind != "rendered":
             raise ValueError("a CameraView needs the rendered camera")
-        scenario.rendered_camera.picture_period = 0.0
+        # (A copy: the caller's scenario keeps its pictures.)
+        scenario = replace(
+            scenario,
+            rendered_camera=replace(scenario.rendered_camera, picture_period=0.0),
+        )
         validate_warehouse_scenario(scenario)
         self.scenario = scenario
         self.warehouse: WarehouseDiagram = build_warehouse_diagram(scenario)
         self.context = self.warehouse.diagram.CreateDefaultContext()
         self._ik = UrArmIk.from_kinematics(self.warehouse.kinematics)
         self.pose_arm(start_positions(scenario))
+
+    @property
+    def grasp_quaternion_wxyz(self):
+        """The scene's grasp orientation (what a measurement's is held to)."""
+        scenario = self.scenario
+        section = scenario.table if scenario.scene == "table" else scenario.conveyor
+        return section.grasp_quaternion_wxyz
 
     @property
     def camera(self) -> RenderedItemCamera:

@@ -377,8 +377,8 @@ def _step_wait(state: PickPlaceState, obs: Observation, plan: Plan):
         return state if state.stale_since is None else replace(state, stale_since=None)
     if obs.stale:
         # In reach and not seen: waited for, but not for ever.
-        since = state.stale_since if state.stale_since is not None else obs.t
-        if obs.t - since >= config.max_item_time:
+        state, stale_for = _stale(state, obs)
+        if stale_for >= config.max_item_time:
             return skip(
                 state,
                 obs,
@@ -386,8 +386,6 @@ def _step_wait(state: PickPlaceState, obs: Observation, plan: Plan):
                 index,
                 f"not seen by the camera for {config.max_item_time:g} s in reach",
             )
-        if state.stale_since is None:
-            state = replace(state, stale_since=since)
         return state
     distance = float(np.linalg.norm(obs.item_position - plan.shoulder))
     if distance > config.reach_radius:
@@ -401,6 +399,15 @@ def _step_wait(state: PickPlaceState, obs: Observation, plan: Plan):
         )
     state = replace(state, item=index, started=obs.t, attempts=0, stale_since=None)
     return _start_approach(state, obs, plan)
+
+
+def _stale(state: PickPlaceState, obs: Observation):
+    """The state with the time the estimate went stale (now, when it was
+    fresh until now), and for how long it has been stale, s."""
+    since = state.stale_since if state.stale_since is not None else obs.t
+    if state.stale_since is None:
+        state = replace(state, stale_since=since)
+    return state, obs.t - since
 
 
 def _record_passed(state: PickPlaceState, obs: Observation, passed: int):
@@ -446,8 +453,8 @@ def _step_picking(state: PickPlaceState, obs: Observation, plan: Plan):
             f"not grasped within {config.max_item_time:g} s",
         )
     if obs.stale:
-        since = state.stale_since if state.stale_since is not None else obs.t
-        if obs.t - since >= config.max_stale_time:
+        state, stale_for = _stale(state, obs)
+        if stale_for >= config.max_stale_time:
             return skip(
                 state,
                 obs,
@@ -455,7 +462,6 @@ def _step_picking(state: PickPlaceState, obs: Observation, plan: Plan):
                 state.item,
                 f"camera lost the item for {config.max_stale_time:g} s",
             )
-        state = replace(state, stale_since=since)
         if state.phase != "reacquire":
             return _start_approach(state, obs, plan, phase="reacquire")
         return state

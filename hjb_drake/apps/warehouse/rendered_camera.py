@@ -18,6 +18,7 @@ events: one render a frame, at the capture time.
 from __future__ import annotations
 
 import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.schema import Transform
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import MakeRenderEngineVtk, RenderEngineVtkParams, SceneGraph
@@ -26,7 +27,11 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U, RgbdSensor
 
 from hjb_drake.apps.warehouse import item_detector
-from hjb_drake.apps.warehouse.camera import DelayedFrameCamera, frame_is_lost
+from hjb_drake.apps.warehouse.camera import (
+    IDENTITY_POSE,
+    DelayedFrameCamera,
+    frame_is_lost,
+)
 from hjb_drake.apps.warehouse.config import RenderedCameraConfig, SensorConfig
 from hjb_drake.apps.warehouse.item_detector import (
     STATUS_NAMES,
@@ -139,9 +144,7 @@ class ItemFinder:
         self.K = K
         self.X_WC = X_WC.GetAsMatrix4()
         self.settings = settings
-        self.grasp_rotation = RotationMatrix(
-            _quaternion(np.asarray(grasp_quaternion_wxyz, dtype=float))
-        )
+        self.grasp_rotation = rotation_of(grasp_quaternion_wxyz)
 
     def find(self, rgb, depth, target: int, carried: int = -1):
         """(status, the measured detection or None, every detection) of
@@ -166,10 +169,10 @@ class ItemFinder:
         return np.concatenate([detection.position, R.ToQuaternion().wxyz()])
 
 
-def _quaternion(wxyz):
-    from pydrake.common.eigen_geometry import Quaternion
-
-    return Quaternion(wxyz / np.linalg.norm(wxyz))
+def rotation_of(quaternion_wxyz) -> RotationMatrix:
+    """The rotation of a (not necessarily unit) quaternion [w, x, y, z]."""
+    wxyz = np.asarray(quaternion_wxyz, dtype=float)
+    return RotationMatrix(Quaternion(wxyz / np.linalg.norm(wxyz)))
 
 
 class _DetectorInputs:
@@ -278,7 +281,7 @@ class RenderedItemCamera(DelayedFrameCamera):
         stats = np.array(context.get_discrete_state(self._stats_index).get_value())
         rng = np.random.default_rng([self._config.random_seed, k])
         t = context.get_time()
-        pose = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+        pose = IDENTITY_POSE
         if frame_is_lost(
             t, self._config.blackouts, self._config.dropout_probability, rng
         ):

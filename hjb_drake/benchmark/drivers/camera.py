@@ -37,7 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hjb_drake.output_files import OUTPUTS, write_atomically
+from hjb_drake.benchmark.options import invocation
+from hjb_drake.output_files import OUTPUTS, write_atomically, write_text_atomically
 from hjb_drake.resources import WAREHOUSE_SCENARIOS
 from hjb_drake.versions import provenance_line
 
@@ -124,27 +125,14 @@ class Measured:
     angle_error: float  # deg (nan when not measured)
 
 
-def _angle_deg(pose, quaternion_wxyz) -> float:
-    from pydrake.common.eigen_geometry import Quaternion
-    from pydrake.math import RotationMatrix
-
-    R = RotationMatrix(Quaternion(pose[3:] / np.linalg.norm(pose[3:])))
-    R0 = RotationMatrix(Quaternion(np.asarray(quaternion_wxyz, float)))
-    return math.degrees(R.InvertAndCompose(R0).ToAngleAxis().angle())
-
-
 def _measure(view, index: int, truth) -> Measured:
+    from hjb_drake.apps.warehouse.camera_views import measurement_errors
+
     frame = view.frame(index)
     if frame.pose is None:
         return Measured(frame.status, math.nan, math.nan)
-    quaternion = view.scenario.table.grasp_quaternion_wxyz
-    if view.scenario.scene == "conveyor":
-        quaternion = view.scenario.conveyor.grasp_quaternion_wxyz
-    return Measured(
-        frame.status,
-        float(np.linalg.norm(frame.pose[:3] - np.asarray(truth))),
-        _angle_deg(frame.pose, quaternion),
-    )
+    position, angle = measurement_errors(frame.pose, truth, view.grasp_quaternion_wxyz)
+    return Measured(frame.status, position, angle)
 
 
 def _view(scenario, sensor=None, mount_rpy=None, mount_shift=None):
@@ -298,7 +286,6 @@ def pick_case(case: tuple[str, str, float | None]) -> dict:
     name = "table_pick" if scene == "table" else "conveyor_pick"
     scenario = load_warehouse_scenario(WAREHOUSE_SCENARIOS, name)
     scenario.camera_kind = camera
-    scenario.rendered_camera.picture_period = 2.0 if camera == "rendered" else 0.0
     if speed is not None:
         scenario.conveyor.speed = speed
     start = time.perf_counter()
@@ -687,9 +674,7 @@ def write_page(path: Path, data: dict, command: str, wall: float) -> Path:
         "Frame statuses: " + ", ".join(f"`{n}`" for n in STATUS_NAMES) + ".",
         "",
     ]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_atomically(path, lambda temporary: temporary.write_text("\n".join(lines)))
-    return path
+    return write_text_atomically(path, "\n".join(lines))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -747,8 +732,7 @@ def main(argv: list[str] | None = None) -> int:
     if table is not None and table["pictures"]:
         write_camera_pictures(table["pictures"], args.output_dir / "camera_frames.png")
     wall = time.perf_counter() - start
-    given = argv if argv is not None else sys.argv[1:]
-    command = ("hjb-drake benchmark camera " + " ".join(given)).strip()
+    command = invocation(list(sys.argv[1:] if argv is None else argv))
     page = write_page(args.output_dir / "camera.md", data, command, wall)
     print(f"wrote {page} and {figure} ({wall / 60:.1f} min)")
     return 0

@@ -29,9 +29,10 @@ from hjb_drake.apps.episode.metrics import command_rate
 from hjb_drake.apps.episode.plots import end_effector_positions, obstacle_surfaces
 from hjb_drake.apps.episode.run import EpisodeResult, run_scenario
 from hjb_drake.apps.episode.scenario import Scenario, load_scenario
+from hjb_drake.benchmark.options import invocation
 from hjb_drake.control.baselines.configs import AdpConfig
 from hjb_drake.control.configs import HjbConfig, HjbReachConfig
-from hjb_drake.output_files import OUTPUTS, write_atomically
+from hjb_drake.output_files import OUTPUTS, write_atomically, write_text_atomically
 from hjb_drake.sim.configs import PLANT_MODES
 from hjb_drake.versions import provenance_line
 
@@ -635,10 +636,7 @@ def write_page(
         ),
         "",
     ]
-    text = "\n".join(lines)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_atomically(path, lambda temporary: temporary.write_text(text))
-    return path
+    return write_text_atomically(path, "\n".join(lines))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -704,8 +702,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     figure = make_figure(all_runs, args.output_dir / "fig2.png")
     wall = time.perf_counter() - start
-    given = argv if argv is not None else sys.argv[1:]
-    command = ("hjb-drake benchmark fig2 " + " ".join(given)).strip()
+    command = invocation(list(sys.argv[1:] if argv is None else argv))
     page = write_page(
         all_runs,
         args.output_dir / "fig2.md",

@@ -26,8 +26,9 @@ import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
+from hjb_drake.benchmark.options import invocation
 from hjb_drake.control import servo
-from hjb_drake.output_files import OUTPUTS, write_atomically
+from hjb_drake.output_files import OUTPUTS, write_text_atomically
 from hjb_drake.versions import provenance_line
 
 # Four points of a 20 cm square in W, 1 m in front of the goal camera.
@@ -54,8 +55,7 @@ LAWS = (
 
 def points_in(X_WC: RigidTransform, points_W=SQUARE_W) -> np.ndarray:
     """The points (N, 3) in the camera frame C."""
-    X_CW = X_WC.inverse()
-    return np.array([X_CW.multiply(p) for p in points_W])
+    return X_WC.inverse().multiply(np.asarray(points_W, dtype=float).T).T
 
 
 def _rotation_step(omega, dt) -> np.ndarray:
@@ -265,9 +265,7 @@ def write_page(path: Path, results: dict, hard: dict, args, command: str, wall: 
         ),
         "",
     ]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_atomically(path, lambda temporary: temporary.write_text("\n".join(lines)))
-    return path
+    return write_text_atomically(path, "\n".join(lines))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -306,8 +304,7 @@ def main(argv: list[str] | None = None) -> int:
             flush=True,
         )
     wall = time.perf_counter() - start
-    given = argv if argv is not None else sys.argv[1:]
-    command = ("hjb-drake benchmark servo " + " ".join(given)).strip()
+    command = invocation(list(sys.argv[1:] if argv is None else argv))
     page = write_page(args.output_dir / "servo.md", results, hard, args, command, wall)
     print(f"wrote {page} ({wall:.0f} s)")
     return 0
